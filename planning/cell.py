@@ -1,0 +1,379 @@
+"""The textile cell as one Drake model: forward kinematics, collision and clearance queries.
+
+Every part of the toolkit (tasks, IK, planners, the RL environment, metrics, the viewer) asks
+the same :class:`TextileCell`; there is no second kinematic or collision model anywhere.
+
+Frames: W is the world frame, which is the arm's DH base frame (z up). The TCP frame T sits at
+the claw tip with z pointing out of the tool. Units: metres, radians, seconds.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+from pydrake.geometry import Cylinder, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
+
+from planning.cell_config import CellConfig, load_cell_config
+from planning.errors import CellModelError, ConfigurationError
+
+#: Default joint-space step (rad, L2 norm over the six joints) between collision checks along
+#: an edge. At the arm's full reach (~1 m lever) that is at most ~2 cm of TCP travel.
+DEFAULT_EDGE_STEP = 0.02
+
+#: Name of the collision group that holds the bobbin's shape.
+_BOBBIN_GROUP = "bobbin"
+
+#: Body names under which the bobbin's shape is reported in body pairs.
+BOBBIN_RESTING = "bobbin"
+BOBBIN_HELD = "bobbin(held)"
+
+
+class BobbinMode(enum.Enum):
+    """Where the bobbin is, for collision checking."""
+
+    ABSENT = "absent"
+    RESTING = "resting"  # standing on a surface at a given base centre (an obstacle)
+    HELD = "held"  # in the claw: it moves with the TCP and is collision-checked with the arm
+
+
+@dataclass(frozen=True)
+class BobbinState:
+    """The bobbin's placement. ``base_center`` (W, m) is set only when RESTING."""
+
+    mode: BobbinMode
+    base_center: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Minimum signed distance (m, negative = penetration) and the pair of bodies that realise it.
+
+    ``distance`` is ``inf`` and the bodies are ``None`` when no pair is within the influence
+    distance the query was made with.
+    """
+
+    distance: float
+    body_a: str | None
+    body_b: str | None
+
+
+class TextileCell:
+    """The cell: a UR5-kinematics arm with a claw, the table, obstacles, platform, beam and person.
+
+    Loads ``models/`` once. Collision queries use Drake's ``SceneGraphCollisionChecker`` over the
+    whole plant; the bobbin is added to (or removed from) its collision model at run time with
+    :meth:`place_bobbin`, :meth:`hold_bobbin` and :meth:`remove_bobbin`.
+
+    Args:
+        model_dir: folder with ``cell.yaml`` and the model files it names (default: shipped).
+        edge_step: joint-space step (rad) between checks along edges, see ``DEFAULT_EDGE_STEP``.
+        meshcat: if given, a ``MeshcatVisualizer`` is added to the same diagram (see
+            :meth:`publish`).
+    """
+
+    def __init__(
+        self,
+        model_dir: str | Path | None = None,
+        *,
+        edge_step: float = DEFAULT_EDGE_STEP,
+        meshcat: Meshcat | None = None,
+    ) -> None:
+        if not (np.isfinite(edge_step) and edge_step > 0):
+            raise ValueError(f"edge_step must be a positive step in rad, got {edge_step!r}.")
+        self.config: CellConfig = load_cell_config(model_dir)
+        builder = RobotDiagramBuilder(time_step=0.0)
+        parser = builder.parser()
+        arm = self._parse(parser, self.config.arm_model)[0]
+        self._parse(parser, self.config.environment_model)
+        plant = builder.plant()
+        try:
+            base = plant.GetFrameByName(self.config.base_frame, arm)
+            plant.GetFrameByName(self.config.tcp_frame, arm)
+        except RuntimeError as exc:
+            raise CellModelError(
+                f"{self.config.arm_model}: frames '{self.config.base_frame}' and '{self.config.tcp_frame}' "
+                f"named in cell.yaml must exist in the arm model ({exc})."
+            ) from exc
+        plant.WeldFrames(plant.world_frame(), base)
+        plant.Finalize()
+        if plant.num_positions() != 6:
+            raise CellModelError(
+                f"{self.config.arm_model}: expected an arm with 6 joints, the model has {plant.num_positions()} positions."
+            )
+        self._meshcat = meshcat
+        if meshcat is not None:
+            MeshcatVisualizer.AddToBuilder(
+                builder.builder(), builder.scene_graph(), meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
+            )
+        diagram = builder.Build()
+        self._checker = SceneGraphCollisionChecker(
+            model=diagram,
+            robot_model_instances=[arm],
+            edge_step_size=float(edge_step),
+            env_collision_padding=0.0,
+            self_collision_padding=0.0,
+        )
+        # The checker owns the diagram from here on: use its plant.
+        self.plant = self._checker.plant()
+        self._context = self._checker.MakeStandaloneModelContext()
+        self._plant_context = self._context.plant_context()
+        self._tcp = self.plant.GetFrameByName(self.config.tcp_frame, arm)
+        self._world = self.plant.world_frame()
+        self._tcp_body_index = self._tcp.body().index()
+        self._world_body_index = self.plant.world_body().index()
+        self.joint_names: tuple[str, ...] = tuple(
+            self.plant.get_joint(j).name() for j in self.plant.GetJointIndices(arm) if self.plant.get_joint(j).num_positions() == 1
+        )
+        self.lower_limits = self.plant.GetPositionLowerLimits().copy()
+        self.upper_limits = self.plant.GetPositionUpperLimits().copy()
+        self.velocity_limits = self.plant.GetVelocityUpperLimits().copy()
+        self.acceleration_limits = self.config.acceleration_limits.copy()
+        self.tool_down = RotationMatrix(RollPitchYaw(self.config.tool_down_rpy))
+        self._bobbin = BobbinState(BobbinMode.ABSENT)
+
+    @staticmethod
+    def _parse(parser, path: Path) -> list:
+        try:
+            return parser.AddModels(str(path))
+        except RuntimeError as exc:
+            raise CellModelError(f"{path}: Drake could not load this model file: {exc}") from exc
+
+    # ------------------------------------------------------------------ properties
+
+    @property
+    def num_joints(self) -> int:
+        """Number of arm joints (6)."""
+        return 6
+
+    @property
+    def home(self) -> np.ndarray:
+        """Home configuration A (rad)."""
+        return self.config.home.copy()
+
+    @property
+    def checker(self) -> SceneGraphCollisionChecker:
+        """The Drake collision checker (for planners that talk to it directly)."""
+        return self._checker
+
+    @property
+    def edge_step(self) -> float:
+        """Joint-space step (rad) between checks along edges."""
+        return float(self._checker.edge_step_size())
+
+    @property
+    def meshcat(self) -> Meshcat | None:
+        """The Meshcat instance this cell publishes to, if any."""
+        return self._meshcat
+
+    # ------------------------------------------------------------------ validation
+
+    def check_configuration(self, q: Sequence[float], *, name: str = "q") -> np.ndarray:
+        """Return ``q`` as a float array after checking it is a usable joint configuration.
+
+        Raises:
+            ConfigurationError: wrong length, a NaN or infinite entry, or a joint outside its
+                position limits (rad).
+        """
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (6,):
+            raise ConfigurationError(f"{name} must hold 6 joint angles (rad), got shape {arr.shape}.")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigurationError(f"{name} must be finite, got {arr.tolist()}.")
+        bad = np.flatnonzero((arr < self.lower_limits - 1e-9) | (arr > self.upper_limits + 1e-9))
+        if bad.size:
+            j = int(bad[0])
+            raise ConfigurationError(
+                f"{name}[{j}] ({self.joint_names[j]}) = {arr[j]:.4f} rad is outside its limits "
+                f"[{self.lower_limits[j]:.4f}, {self.upper_limits[j]:.4f}] rad."
+            )
+        return arr
+
+    def within_limits(self, q: np.ndarray) -> bool:
+        """True if every joint of ``q`` (rad) lies within its position limits."""
+        q = np.asarray(q, dtype=float)
+        return bool(np.all(q >= self.lower_limits - 1e-9) and np.all(q <= self.upper_limits + 1e-9))
+
+    # ------------------------------------------------------------------ kinematics
+
+    def tcp_pose(self, q: Sequence[float]) -> RigidTransform:
+        """Pose X_WT of the TCP frame in the world frame for configuration ``q`` (rad)."""
+        q = self.check_configuration(q)
+        self.plant.SetPositions(self._plant_context, q)
+        return self.plant.CalcRelativeTransform(self._plant_context, self._world, self._tcp)
+
+    def tcp_position(self, q: Sequence[float]) -> np.ndarray:
+        """Position of the TCP in W (m)."""
+        return self.tcp_pose(q).translation()
+
+    def frame_pose(self, q: Sequence[float], frame_name: str) -> RigidTransform:
+        """Pose X_WF of any named frame of the model (W, m)."""
+        q = self.check_configuration(q)
+        self.plant.SetPositions(self._plant_context, q)
+        return self.plant.CalcRelativeTransform(self._plant_context, self._world, self.plant.GetFrameByName(frame_name))
+
+    # ------------------------------------------------------------------ bobbin
+
+    @property
+    def bobbin(self) -> BobbinState:
+        """Current bobbin placement used by the collision queries."""
+        return self._bobbin
+
+    def remove_bobbin(self) -> None:
+        """Take the bobbin out of the collision model."""
+        self._checker.RemoveAllAddedCollisionShapes(_BOBBIN_GROUP)
+        self._bobbin = BobbinState(BobbinMode.ABSENT)
+
+    def place_bobbin(self, base_center: Sequence[float]) -> None:
+        """Stand the bobbin upright with its base centre at ``base_center`` (W, m): an obstacle."""
+        c = np.asarray(base_center, dtype=float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"base_center must be 3 finite coordinates in W (m), got {base_center!r}.")
+        spec = self.config.bobbin
+        self.remove_bobbin()
+        self._checker.AddCollisionShapeToBody(
+            _BOBBIN_GROUP,
+            self.plant.world_body(),
+            Cylinder(spec.radius, spec.height),
+            RigidTransform(c + [0.0, 0.0, spec.height / 2]),
+        )
+        self._bobbin = BobbinState(BobbinMode.RESTING, c.copy())
+
+    def hold_bobbin(self) -> None:
+        """Put the bobbin in the claw (segment 2): the claw tip sits ``grip_depth`` into its bore.
+
+        The held bobbin moves with the TCP and is checked against the environment and the arm;
+        only the claw, whose fingers grip the bore, is exempt.
+        """
+        spec = self.config.bobbin
+        self.remove_bobbin()
+        # T's z points out of the tool; the bobbin's top is grip_depth behind the tip.
+        X_TG = RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
+        self._checker.AddCollisionShapeToFrame(_BOBBIN_GROUP, self._tcp, Cylinder(spec.radius, spec.height), X_TG)
+        self._bobbin = BobbinState(BobbinMode.HELD)
+
+    def set_bobbin(self, state: BobbinState) -> None:
+        """Apply a :class:`BobbinState` (as stored on a task)."""
+        if state.mode is BobbinMode.ABSENT:
+            self.remove_bobbin()
+        elif state.mode is BobbinMode.HELD:
+            self.hold_bobbin()
+        else:
+            self.place_bobbin(state.base_center)
+
+    def held_bobbin_pose(self, q: Sequence[float]) -> RigidTransform:
+        """Pose of the held bobbin's centre (W) for configuration ``q``."""
+        spec = self.config.bobbin
+        return self.tcp_pose(q) @ RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
+
+    # ------------------------------------------------------------------ collision
+
+    def in_collision(self, q: Sequence[float]) -> bool:
+        """True if configuration ``q`` (rad) touches or penetrates anything (self or environment)."""
+        return not self._checker.CheckConfigCollisionFree(self.check_configuration(q))
+
+    def in_collision_batch(self, qs: Iterable[Sequence[float]], *, parallelize: bool = True) -> np.ndarray:
+        """Collision flags (bool array) for many configurations; uses both cores when allowed."""
+        configs = [self.check_configuration(q, name=f"qs[{i}]") for i, q in enumerate(qs)]
+        free = self._checker.CheckConfigsCollisionFree(configs, parallelize=parallelize)
+        return ~np.asarray(free, dtype=bool)
+
+    def _set_step(self, resolution: float | None) -> None:
+        if resolution is None:
+            return
+        if not (np.isfinite(resolution) and resolution > 0):
+            raise ValueError(f"resolution must be a positive joint-space step in rad, got {resolution!r}.")
+        self._checker.set_edge_step_size(float(resolution))
+
+    def edge_collision_free(self, q1: Sequence[float], q2: Sequence[float], *, resolution: float | None = None) -> bool:
+        """True if the straight joint-space edge q1 -> q2 is collision-free.
+
+        Checked at configurations at most ``resolution`` rad apart (L2 over the joints; default
+        :attr:`edge_step`), both ends included.
+        """
+        a = self.check_configuration(q1, name="q1")
+        b = self.check_configuration(q2, name="q2")
+        old = self.edge_step
+        self._set_step(resolution)
+        try:
+            return bool(self._checker.CheckEdgeCollisionFree(a, b))
+        finally:
+            self._checker.set_edge_step_size(old)
+
+    def edges_collision_free(
+        self, edges: Iterable[tuple[Sequence[float], Sequence[float]]], *, resolution: float | None = None, parallelize: bool = True
+    ) -> np.ndarray:
+        """Batch of :meth:`edge_collision_free` (bool array), parallel over edges when allowed."""
+        pairs = [(self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]")) for i, (a, b) in enumerate(edges)]
+        old = self.edge_step
+        self._set_step(resolution)
+        try:
+            free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
+        finally:
+            self._checker.set_edge_step_size(old)
+        return np.asarray(free, dtype=bool)
+
+    def path_collision_free(self, path: Sequence[Sequence[float]], *, resolution: float | None = None) -> bool:
+        """True if every edge of a piecewise-linear joint path is collision-free."""
+        pts = list(path)
+        if len(pts) == 1:
+            return not self.in_collision(pts[0])
+        return bool(np.all(self.edges_collision_free(list(zip(pts[:-1], pts[1:])), resolution=resolution)))
+
+    # ------------------------------------------------------------------ distances
+
+    def _body_name(self, index, *, robot_side: bool) -> str:
+        if robot_side and index == self._tcp_body_index and self._bobbin.mode is BobbinMode.HELD:
+            return BOBBIN_HELD
+        if index == self._world_body_index:
+            return BOBBIN_RESTING
+        return self.plant.get_body(index).name()
+
+    def _pairs(self, q: np.ndarray, influence_distance: float) -> list[tuple[float, str, str]]:
+        clearance = self._checker.CalcRobotClearance(q, influence_distance)
+        return [
+            (float(d), self._body_name(r, robot_side=True), self._body_name(o, robot_side=False))
+            for r, o, d in zip(clearance.robot_indices(), clearance.other_indices(), clearance.distances())
+        ]
+
+    def clearance(self, q: Sequence[float], *, influence_distance: float = 0.5) -> Clearance:
+        """Minimum signed distance (m) between the arm (and a held bobbin) and everything else.
+
+        Only pairs closer than ``influence_distance`` (m) are examined; if none is, the result's
+        distance is ``inf``. Collision-filtered pairs (adjacent links) are not counted.
+        """
+        pairs = self._pairs(self.check_configuration(q), float(influence_distance))
+        if not pairs:
+            return Clearance(float("inf"), None, None)
+        d, a, b = min(pairs)
+        return Clearance(d, a, b)
+
+    def clearance_batch(self, qs: Iterable[Sequence[float]], *, influence_distance: float = 0.5) -> np.ndarray:
+        """Minimum signed distance (m) for each configuration (``inf`` where nothing is near)."""
+        return np.array([self.clearance(q, influence_distance=influence_distance).distance for q in qs])
+
+    def colliding_pairs(self, q: Sequence[float]) -> list[tuple[str, str]]:
+        """Body pairs (robot body, other body) in contact or penetration at ``q``, deepest first.
+
+        The bobbin is named ``"bobbin"`` when resting and ``"bobbin(held)"`` when in the claw.
+        """
+        pairs = sorted(p for p in self._pairs(self.check_configuration(q), 1e-9) if p[0] <= 0.0)
+        seen: list[tuple[str, str]] = []
+        for _, a, b in pairs:
+            if (a, b) not in seen:
+                seen.append((a, b))
+        return seen
+
+    # ------------------------------------------------------------------ viewer
+
+    def publish(self, q: Sequence[float]) -> None:
+        """Draw the arm at ``q`` in Meshcat (requires ``meshcat=`` at construction)."""
+        if self._meshcat is None:
+            raise RuntimeError("this TextileCell was built without meshcat=; pass a pydrake.geometry.Meshcat to draw.")
+        self.plant.SetPositions(self._plant_context, self.check_configuration(q))
+        self._checker.model().ForcedPublish(self._context.model_context())

@@ -1,0 +1,165 @@
+"""The cell's named data (``models/cell.yaml``): home pose, regions, heights, teach points.
+
+Everything is converted to SI units and radians on load; keys ending in ``_deg`` are the only
+place degrees appear.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from planning.errors import CellModelError
+
+#: The folder that ships the cell's models.
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
+
+
+@dataclass(frozen=True)
+class Region:
+    """An axis-aligned box in the world frame W (m). A flat region has ``low[2] == high[2]``."""
+
+    low: np.ndarray
+    high: np.ndarray
+
+    def contains(self, point: np.ndarray, tol: float = 1e-9) -> bool:
+        """True if ``point`` (W, m) lies inside the box (boundary included)."""
+        p = np.asarray(point, dtype=float)
+        return bool(np.all(p >= self.low - tol) and np.all(p <= self.high + tol))
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly drawn point of the box (W, m)."""
+        return self.low + rng.random(3) * (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class BobbinSpec:
+    """The yarn bobbin: a cylinder with a central bore (m)."""
+
+    radius: float
+    height: float
+    bore_radius: float
+    grip_depth: float
+
+
+@dataclass(frozen=True)
+class CellConfig:
+    """Named data of the cell, in SI units and radians, frame W."""
+
+    model_dir: Path
+    arm_model: Path
+    environment_model: Path
+    tcp_frame: str
+    base_frame: str
+    home: np.ndarray
+    acceleration_limits: np.ndarray
+    tool_down_rpy: np.ndarray
+    bobbin: BobbinSpec
+    region_1: Region
+    region_2: Region
+    approach_height_b: float
+    approach_height_c: float
+    retreat_height_c: float
+    teach_points: dict[int, np.ndarray]
+
+
+def _require(data: dict[str, Any], key: str, path: Path) -> Any:
+    if key not in data:
+        raise CellModelError(f"{path}: missing key '{key}'. Expected it as in the shipped models/cell.yaml.")
+    return data[key]
+
+
+def _vector(value: Any, n: int, key: str, path: Path) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise CellModelError(f"{path}: '{key}' must be a list of {n} numbers, got {value!r}.") from exc
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise CellModelError(f"{path}: '{key}' must be a list of {n} finite numbers, got {value!r}.")
+    return v
+
+
+def _region(value: Any, key: str, path: Path) -> Region:
+    if not isinstance(value, dict) or "low" not in value or "high" not in value:
+        raise CellModelError(f"{path}: '{key}' must be a mapping with 'low' and 'high' (3 numbers each).")
+    low = _vector(value["low"], 3, f"{key}.low", path)
+    high = _vector(value["high"], 3, f"{key}.high", path)
+    if np.any(high < low):
+        raise CellModelError(f"{path}: '{key}' has high < low in some axis: low={low}, high={high}.")
+    return Region(low=low, high=high)
+
+
+def _positive(value: Any, key: str, path: Path) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise CellModelError(f"{path}: '{key}' must be a positive number (m), got {value!r}.") from exc
+    if not np.isfinite(x) or x <= 0:
+        raise CellModelError(f"{path}: '{key}' must be a positive number (m), got {value!r}.")
+    return x
+
+
+def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.yaml") -> CellConfig:
+    """Read and validate ``<model_dir>/<filename>``.
+
+    Raises:
+        CellModelError: the file is missing, is not YAML, or a key is absent or malformed.
+    """
+    model_dir = Path(model_dir) if model_dir is not None else DEFAULT_MODEL_DIR
+    path = model_dir / filename
+    if not path.is_file():
+        raise CellModelError(
+            f"cell data file not found: {path}. Pass the folder that holds cell.yaml, "
+            f"{'ur5_claw.urdf'} and textile_cell.sdf (the shipped one is {DEFAULT_MODEL_DIR})."
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise CellModelError(f"{path}: not valid YAML ({exc}).") from exc
+    if not isinstance(data, dict):
+        raise CellModelError(f"{path}: expected a YAML mapping at the top level, got {type(data).__name__}.")
+
+    def model_file(key: str) -> Path:
+        f = model_dir / str(_require(data, key, path))
+        if not f.is_file():
+            raise CellModelError(f"{path}: '{key}' names {f}, which does not exist.")
+        return f
+
+    bob = _require(data, "bobbin", path)
+    if not isinstance(bob, dict):
+        raise CellModelError(f"{path}: 'bobbin' must be a mapping of radius, height, bore_radius, grip_depth.")
+    bobbin = BobbinSpec(
+        radius=_positive(_require(bob, "radius", path), "bobbin.radius", path),
+        height=_positive(_require(bob, "height", path), "bobbin.height", path),
+        bore_radius=_positive(_require(bob, "bore_radius", path), "bobbin.bore_radius", path),
+        grip_depth=_positive(_require(bob, "grip_depth", path), "bobbin.grip_depth", path),
+    )
+    teach_raw = _require(data, "teach_points", path)
+    teach: dict[int, np.ndarray] = {}
+    for seg in (1, 2, 3):
+        pts = teach_raw.get(seg, teach_raw.get(str(seg))) if isinstance(teach_raw, dict) else None
+        if pts is None:
+            raise CellModelError(f"{path}: 'teach_points' needs an entry for segment {seg} (a list of [x, y, z]).")
+        teach[seg] = np.array([_vector(p, 3, f"teach_points.{seg}", path) for p in pts]).reshape(-1, 3)
+
+    return CellConfig(
+        model_dir=model_dir,
+        arm_model=model_file("arm_model"),
+        environment_model=model_file("environment_model"),
+        tcp_frame=str(_require(data, "tcp_frame", path)),
+        base_frame=str(_require(data, "base_frame", path)),
+        home=np.radians(_vector(_require(data, "home_deg", path), 6, "home_deg", path)),
+        acceleration_limits=_vector(_require(data, "acceleration_limits", path), 6, "acceleration_limits", path),
+        tool_down_rpy=np.radians(_vector(_require(data, "tool_down_rpy_deg", path), 3, "tool_down_rpy_deg", path)),
+        bobbin=bobbin,
+        region_1=_region(_require(data, "region_1", path), "region_1", path),
+        region_2=_region(_require(data, "region_2", path), "region_2", path),
+        approach_height_b=_positive(_require(data, "approach_height_b", path), "approach_height_b", path),
+        approach_height_c=_positive(_require(data, "approach_height_c", path), "approach_height_c", path),
+        retreat_height_c=_positive(_require(data, "retreat_height_c", path), "retreat_height_c", path),
+        teach_points=teach,
+    )

@@ -1,0 +1,65 @@
+"""``cell-view``: show the cell, its regions and a sampled task in Drake's Meshcat.
+
+Serves the scene on localhost and prints the URL (Ctrl-C ends), or with ``--html FILE``
+writes one self-contained page and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from planning.errors import CellModelError, UnknownSegmentError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cell-view", description=__doc__.splitlines()[0])
+    p.add_argument("--segment", default="1", help="segment of the sampled task: 1 (A->B), 2 (B->C), 3 (C->A); default 1")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampled task (default 0)")
+    p.add_argument("--html", type=Path, default=None, help="write a self-contained HTML page here instead of serving")
+    p.add_argument("--models", type=Path, default=None, help="folder with cell.yaml and the model files (default: shipped)")
+    p.add_argument("--at", choices=["start", "goal"], default="start", help="draw the arm at the task's start or goal")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        from pydrake.geometry import Meshcat
+
+        from planning.cell import TextileCell
+        from planning.tasks import Segment, TaskSampler
+        from planning.viz import draw_bobbin_state, draw_cell_data, draw_frame
+
+        segment = Segment.parse(args.segment)
+        meshcat = Meshcat()
+        cell = TextileCell(args.models, meshcat=meshcat)
+        task = TaskSampler(cell, args.seed).sample(segment)
+    except (CellModelError, UnknownSegmentError) as exc:
+        print(f"cell-view: error: {exc}", file=sys.stderr)
+        return 2
+    q = task.start_q if args.at == "start" else task.goal_q
+    cell.set_bobbin(task.bobbin)
+    draw_cell_data(cell, meshcat)
+    draw_bobbin_state(cell, meshcat, q)
+    draw_frame(meshcat, "/cell/goal", task.goal_pose)
+    cell.publish(q)
+    spots = ", ".join(f"({s[0]:+.3f}, {s[1]:+.3f}, {s[2]:+.3f})" for s in task.spots)
+    print(f"task {task.task_id}: segment {int(segment)}, bobbin spot(s) {spots} m (W)")
+    if args.html is not None:
+        args.html.parent.mkdir(parents=True, exist_ok=True)
+        args.html.write_text(meshcat.StaticHtml())
+        print(f"wrote {args.html} (open it in a browser; it needs no server)")
+        return 0
+    print(f"Meshcat is serving the cell at {meshcat.web_url()}  (Ctrl-C to stop)")
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

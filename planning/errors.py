@@ -1,0 +1,13 @@
+"""Errors a user of the toolkit can act on: each says what was wrong and what was expected."""
+
+
+class CellModelError(ValueError):
+    """A model file of the cell is missing or malformed."""
+
+
+class ConfigurationError(ValueError):
+    """A joint configuration is unusable (wrong length, not finite, or outside the limits)."""
+
+
+class UnknownSegmentError(ValueError):
+    """A segment number or name that the cell does not define."""

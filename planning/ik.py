@@ -1,0 +1,104 @@
+"""Collision-free inverse kinematics for TCP goal poses, with Drake's ``InverseKinematics``.
+
+Each call tries several initial guesses drawn from a seeded generator (the first is the
+nominal configuration), so the same seed gives the same solutions. A solution is kept only if
+it reaches the pose within the tolerances below, lies within the joint limits and is
+collision-free in the cell's current bobbin state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.solvers import Solve
+
+from planning.cell import TextileCell
+from planning.poses import pose_error
+
+#: Accepted TCP position error of an IK solution (m).
+IK_POSITION_TOLERANCE = 1e-5
+#: Accepted TCP orientation error of an IK solution (rad).
+IK_ORIENTATION_TOLERANCE = 1e-4
+
+#: Nominal "elbow up, wrist down" posture the solver is pulled towards (rad).
+NOMINAL_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+
+
+@dataclass
+class IkResult:
+    """Outcome of :func:`solve_ik`. ``q`` is None when no collision-free solution was found."""
+
+    q: np.ndarray | None
+    position_error: float = float("inf")
+    orientation_error: float = float("inf")
+    solver_calls: int = 0
+    rejected_in_collision: int = 0
+    solutions: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def success(self) -> bool:
+        return self.q is not None
+
+
+def solve_ik(
+    cell: TextileCell,
+    X_WT: RigidTransform,
+    *,
+    rng: np.random.Generator | int | None = 0,
+    num_seeds: int = 8,
+    q_nominal: np.ndarray | None = None,
+    seed_spread: float = 0.6,
+    stop_at_first: bool = True,
+) -> IkResult:
+    """Collision-free joint configurations that put the TCP at pose ``X_WT`` (W frame).
+
+    Args:
+        cell: the cell (its current bobbin state is used for the collision check).
+        X_WT: goal pose of the TCP in W.
+        rng: generator or integer seed for the initial guesses (deterministic for a given seed).
+        num_seeds: how many initial guesses to try at most.
+        q_nominal: posture (rad) the solver is pulled towards and the first guess; default
+            :data:`NOMINAL_Q`.
+        seed_spread: standard deviation (rad) of the later guesses around ``q_nominal``.
+        stop_at_first: return after the first accepted solution.
+
+    Returns:
+        An :class:`IkResult`; ``q`` is the accepted solution closest to ``q_nominal``.
+    """
+    gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+    q_nom = NOMINAL_Q if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
+    plant = cell.plant
+    result = IkResult(q=None)
+    lo, hi = cell.lower_limits, cell.upper_limits
+    guesses = [q_nom] + [np.clip(q_nom + seed_spread * gen.standard_normal(6), lo, hi) for _ in range(num_seeds - 1)]
+    for guess in guesses:
+        ik = InverseKinematics(plant, plant.CreateDefaultContext(), with_joint_limits=True)
+        tcp = plant.GetFrameByName(cell.config.tcp_frame)
+        p = X_WT.translation()
+        ik.AddPositionConstraint(tcp, np.zeros(3), plant.world_frame(), p, p)
+        ik.AddOrientationConstraint(tcp, RotationMatrix(), plant.world_frame(), X_WT.rotation(), 1e-6)
+        q = ik.q()
+        ik.prog().AddQuadraticErrorCost(0.05 * np.eye(6), q_nom, q)
+        ik.prog().SetInitialGuess(q, guess)
+        sol = Solve(ik.prog())
+        result.solver_calls += 1
+        if not sol.is_success():
+            continue
+        qs = np.clip(sol.GetSolution(q), lo, hi)
+        dp, dr = pose_error(cell.tcp_pose(qs), X_WT)
+        if dp > IK_POSITION_TOLERANCE or dr > IK_ORIENTATION_TOLERANCE:
+            continue
+        if cell.in_collision(qs):
+            result.rejected_in_collision += 1
+            continue
+        result.solutions.append(qs)
+        if stop_at_first:
+            break
+    if result.solutions:
+        best = min(result.solutions, key=lambda s: float(np.linalg.norm(s - q_nom)))
+        result.q = best
+        result.position_error, result.orientation_error = pose_error(cell.tcp_pose(best), X_WT)
+    return result

@@ -1,0 +1,317 @@
+"""Planning tasks of the cell: segments, goal poses, a seeded sampler and the frozen test sets.
+
+Segment 1: A -> B (home to the approach pose above a bobbin on the table, Region 1).
+Segment 2: B -> C (bobbin held in the claw, to the placing approach above the platform, Region 2).
+Segment 3: C -> A (after the release, from above the placed bobbin back home).
+
+A task is kept only if its start and goal configurations are collision-free IK solutions in
+the segment's bobbin state. Success of any planner is judged against the task's goal pose with
+:data:`POSITION_TOLERANCE` and :data:`ORIENTATION_TOLERANCE`.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from planning.cell import BobbinMode, BobbinState, TextileCell
+from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.errors import UnknownSegmentError
+from planning.ik import solve_ik
+from planning.poses import pose_from_dict, pose_to_dict
+
+#: Success: TCP within this distance of the goal position (m). Same for every planner.
+POSITION_TOLERANCE = 0.01
+#: Success: TCP within this rotation angle of the goal orientation (rad, 5 degrees).
+ORIENTATION_TOLERANCE = float(np.radians(5.0))
+
+#: Tasks per segment in a frozen test set, and the seeds that generate them.
+TEST_SET_SIZE = 500
+TEST_SET_SEEDS = {1: 1_000_001, 2: 1_000_002, 3: 1_000_003}
+TEST_SET_DIR = DEFAULT_MODEL_DIR / "test_sets"
+#: A training task whose bobbin spots lie within this distance (m) of a test task's is redrawn.
+TEST_SET_EXCLUSION_RADIUS = 0.005
+
+
+class Segment(enum.IntEnum):
+    """The three segments of the pick-and-place cycle."""
+
+    A_TO_B = 1
+    B_TO_C = 2
+    C_TO_A = 3
+
+    @classmethod
+    def parse(cls, value: int | str | "Segment") -> "Segment":
+        """Segment from 1/2/3 (int or string). Raises UnknownSegmentError listing the valid ones."""
+        try:
+            return cls(int(value))
+        except (TypeError, ValueError):
+            raise UnknownSegmentError(
+                f"unknown segment {value!r}: valid segments are 1 (A->B), 2 (B->C) and 3 (C->A)."
+            ) from None
+
+    @property
+    def bobbin_mode(self) -> BobbinMode:
+        """Where the bobbin is while this segment is planned."""
+        return BobbinMode.HELD if self is Segment.B_TO_C else BobbinMode.RESTING
+
+
+@dataclass(frozen=True)
+class Task:
+    """One planning query.
+
+    Attributes:
+        segment: which segment.
+        task_id: a stable name, e.g. ``"test-s2-0007"``.
+        start_q: start configuration (rad).
+        goal_pose: goal pose X_WT of the TCP (W).
+        goal_q: a collision-free IK solution of ``goal_pose`` (rad); home A for segment 3.
+        bobbin: the bobbin state to plan in (held, or resting at a spot).
+        spots: bobbin base centres (W, m) that define the task: B's for segment 1, B's and C's
+            for segment 2, C's for segment 3.
+    """
+
+    segment: Segment
+    task_id: str
+    start_q: np.ndarray
+    goal_pose: RigidTransform
+    goal_q: np.ndarray
+    bobbin: BobbinState
+    spots: np.ndarray
+
+    def to_dict(self) -> dict:
+        """JSON-friendly form; floats round-trip exactly."""
+        return {
+            "segment": int(self.segment),
+            "task_id": self.task_id,
+            "start_q": self.start_q.tolist(),
+            "goal_pose": pose_to_dict(self.goal_pose),
+            "goal_q": self.goal_q.tolist(),
+            "bobbin": {
+                "mode": self.bobbin.mode.value,
+                "base_center": None if self.bobbin.base_center is None else self.bobbin.base_center.tolist(),
+            },
+            "spots": self.spots.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Task":
+        """Inverse of :meth:`to_dict`."""
+        b = d["bobbin"]
+        center = None if b["base_center"] is None else np.asarray(b["base_center"], dtype=float)
+        return cls(
+            segment=Segment.parse(d["segment"]),
+            task_id=str(d["task_id"]),
+            start_q=np.asarray(d["start_q"], dtype=float),
+            goal_pose=pose_from_dict(d["goal_pose"]),
+            goal_q=np.asarray(d["goal_q"], dtype=float),
+            bobbin=BobbinState(BobbinMode(b["mode"]), center),
+            spots=np.asarray(d["spots"], dtype=float),
+        )
+
+
+# ---------------------------------------------------------------------- named goal poses
+
+
+def pose_above_bobbin(cell: TextileCell, base_center: np.ndarray, height: float) -> RigidTransform:
+    """Tool-down TCP pose ``height`` (m) above the top of a bobbin standing at ``base_center``."""
+    top = np.asarray(base_center, dtype=float) + [0.0, 0.0, cell.config.bobbin.height]
+    return RigidTransform(cell.tool_down, top + [0.0, 0.0, height])
+
+
+def pose_b(cell: TextileCell, spot: np.ndarray) -> RigidTransform:
+    """B: the approach pose above a bobbin on the table (segment 1 goal, segment 2 start)."""
+    return pose_above_bobbin(cell, spot, cell.config.approach_height_b)
+
+
+def pose_c(cell: TextileCell, spot: np.ndarray) -> RigidTransform:
+    """C: the held bobbin's base ``approach_height_c`` above the placing spot (segment 2 goal)."""
+    b = cell.config.bobbin
+    tip = np.asarray(spot, dtype=float) + [0.0, 0.0, cell.config.approach_height_c + b.height - b.grip_depth]
+    return RigidTransform(cell.tool_down, tip)
+
+
+def pose_c_retreat(cell: TextileCell, spot: np.ndarray) -> RigidTransform:
+    """Segment 3's start: above the placed bobbin after the release."""
+    return pose_above_bobbin(cell, spot, cell.config.retreat_height_c)
+
+
+# ---------------------------------------------------------------------- sampling
+
+
+class TaskSampler:
+    """Draws tasks of any segment from one seed.
+
+    Every random choice (bobbin spots, IK initial guesses) comes from one
+    ``numpy.random.Generator`` seeded with ``seed``, so a seed gives the same task sequence.
+
+    Args:
+        cell: the cell (its bobbin state is changed while sampling and left as the last task's).
+        seed: the seed.
+        exclude: tasks that must never be drawn (default: the shipped frozen test sets); a
+            draw whose spots lie within :data:`TEST_SET_EXCLUSION_RADIUS` of one is redrawn.
+        max_attempts: draws per task before giving up with an error.
+        id_prefix: prefix of the generated task ids.
+    """
+
+    def __init__(
+        self,
+        cell: TextileCell,
+        seed: int,
+        *,
+        exclude: Iterable[Task] | None = None,
+        exclude_test_sets: bool = True,
+        max_attempts: int = 200,
+        id_prefix: str | None = None,
+    ) -> None:
+        self.cell = cell
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.max_attempts = max_attempts
+        self.id_prefix = id_prefix if id_prefix is not None else f"seed{self.seed}"
+        self._count = 0
+        self._excluded: dict[int, np.ndarray] = {}
+        excluded = list(exclude) if exclude is not None else []
+        if exclude_test_sets:
+            for seg in Segment:
+                path = test_set_path(seg)
+                if path.is_file():
+                    excluded.extend(load_test_set(seg, path))
+        for t in excluded:
+            key = int(t.segment)
+            row = t.spots.reshape(1, -1)
+            self._excluded[key] = row if key not in self._excluded else np.vstack([self._excluded[key], row])
+
+    def _is_excluded(self, segment: Segment, spots: np.ndarray) -> bool:
+        rows = self._excluded.get(int(segment))
+        if rows is None:
+            return False
+        return bool(np.min(np.linalg.norm(rows - spots.reshape(1, -1), axis=1)) < TEST_SET_EXCLUSION_RADIUS)
+
+    def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> np.ndarray | None:
+        self.cell.set_bobbin(bobbin)
+        return solve_ik(self.cell, pose, rng=self.rng).q
+
+    def sample(self, segment: int | Segment) -> Task:
+        """Draw one task of ``segment``. Raises RuntimeError after ``max_attempts`` failed draws."""
+        seg = Segment.parse(segment)
+        cfg = self.cell.config
+        for _ in range(self.max_attempts):
+            if seg is Segment.A_TO_B:
+                b = cfg.region_1.sample(self.rng)
+                spots = b.reshape(1, 3)
+                if self._is_excluded(seg, spots):
+                    continue
+                bobbin = BobbinState(BobbinMode.RESTING, b)
+                start_q, goal = self.cell.home, pose_b(self.cell, b)
+                goal_q = self._ik(goal, bobbin)
+                if goal_q is None:
+                    continue
+            elif seg is Segment.B_TO_C:
+                b, c = cfg.region_1.sample(self.rng), cfg.region_2.sample(self.rng)
+                spots = np.vstack([b, c])
+                if self._is_excluded(seg, spots):
+                    continue
+                bobbin = BobbinState(BobbinMode.HELD)
+                start_q = self._ik(pose_b(self.cell, b), bobbin)
+                if start_q is None:
+                    continue
+                goal = pose_c(self.cell, c)
+                goal_q = self._ik(goal, bobbin)
+                if goal_q is None:
+                    continue
+            else:
+                c = cfg.region_2.sample(self.rng)
+                spots = c.reshape(1, 3)
+                if self._is_excluded(seg, spots):
+                    continue
+                bobbin = BobbinState(BobbinMode.RESTING, c)
+                start_q = self._ik(pose_c_retreat(self.cell, c), bobbin)
+                if start_q is None:
+                    continue
+                goal_q = self.cell.home
+                goal = self.cell.tcp_pose(goal_q)
+                self.cell.set_bobbin(bobbin)
+                if self.cell.in_collision(goal_q):
+                    continue
+            task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self._count:04d}", start_q, goal, goal_q, bobbin, spots)
+            self._count += 1
+            return task
+        raise RuntimeError(
+            f"no reachable, collision-free task for segment {int(seg)} in {self.max_attempts} draws: "
+            "check the regions and approach heights in cell.yaml."
+        )
+
+    def sample_many(self, segment: int | Segment, n: int) -> list[Task]:
+        """``n`` tasks of one segment, in draw order."""
+        return [self.sample(segment) for _ in range(n)]
+
+
+# ---------------------------------------------------------------------- frozen test sets
+
+
+def test_set_path(segment: int | Segment, directory: Path | None = None) -> Path:
+    """Where the frozen test set of ``segment`` is stored."""
+    return (directory or TEST_SET_DIR) / f"segment_{int(Segment.parse(segment))}.json"
+
+
+def generate_test_set(cell: TextileCell, segment: int | Segment, n: int = TEST_SET_SIZE, seed: int | None = None) -> list[Task]:
+    """Regenerate a frozen test set: ``n`` tasks from the segment's fixed seed (bit-for-bit)."""
+    seg = Segment.parse(segment)
+    sampler = TaskSampler(
+        cell, TEST_SET_SEEDS[int(seg)] if seed is None else seed, exclude_test_sets=False, id_prefix="test"
+    )
+    return sampler.sample_many(seg, n)
+
+
+def save_tasks(tasks: list[Task], path: Path, **meta) -> None:
+    """Write tasks as JSON (atomically: a temporary file renamed into place)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps({"meta": meta, "tasks": [t.to_dict() for t in tasks]}, indent=1))
+    tmp.replace(path)
+
+
+def load_test_set(segment: int | Segment, path: Path | None = None) -> list[Task]:
+    """The frozen test set of ``segment`` (500 tasks, fixed seed), read from ``models/test_sets``."""
+    seg = Segment.parse(segment)
+    path = path or test_set_path(seg)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"frozen test set for segment {int(seg)} not found at {path}; regenerate it with "
+            f"`python -m planning.tasks --write-test-sets`."
+        )
+    tasks = [Task.from_dict(d) for d in json.loads(path.read_text())["tasks"]]
+    if any(t.segment is not seg for t in tasks):
+        raise ValueError(f"{path} holds tasks of another segment than {int(seg)}.")
+    return tasks
+
+
+def _main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Regenerate the frozen test sets in models/test_sets.")
+    parser.add_argument("--write-test-sets", action="store_true", help="write all three test sets")
+    parser.add_argument("--n", type=int, default=TEST_SET_SIZE, help="tasks per segment")
+    args = parser.parse_args()
+    if not args.write_test_sets:
+        parser.error("nothing to do: pass --write-test-sets")
+    from tqdm import tqdm
+
+    cell = TextileCell()
+    for seg in Segment:
+        tasks = []
+        sampler = TaskSampler(cell, TEST_SET_SEEDS[int(seg)], exclude_test_sets=False, id_prefix="test")
+        for _ in tqdm(range(args.n), desc=f"segment {int(seg)}"):
+            tasks.append(sampler.sample(seg))
+        save_tasks(tasks, test_set_path(seg), segment=int(seg), seed=TEST_SET_SEEDS[int(seg)], n=args.n)
+
+
+if __name__ == "__main__":
+    _main()
