@@ -48,6 +48,15 @@ def draw_frame(meshcat: Meshcat, path: str, X_WF: RigidTransform, length: float 
     meshcat.SetTransform(path, X_WF)
 
 
+#: Camera for overview pictures: front-right of the work area, looking at the table (W, m).
+OVERVIEW_CAMERA = (np.array([-1.9, -1.5, 1.2]), np.array([-0.3, 0.0, 0.15]))
+
+
+def set_overview_camera(meshcat: Meshcat) -> None:
+    """Point Meshcat's camera at the whole cell from the front-right."""
+    meshcat.SetCameraPose(*OVERVIEW_CAMERA)
+
+
 def draw_cell_data(cell: TextileCell, meshcat: Meshcat) -> None:
     """Both regions of the cell."""
     draw_region(meshcat, "/cell/region_1", cell.config.region_1, REGION_COLORS[1])

@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
 
         from planning.cell import TextileCell
         from planning.tasks import Segment, TaskSampler
-        from planning.viz import draw_bobbin_state, draw_cell_data, draw_frame
+        from planning.viz import draw_bobbin_state, draw_cell_data, draw_frame, set_overview_camera
 
         segment = Segment.parse(args.segment)
         meshcat = Meshcat()
@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     q = task.start_q if args.at == "start" else task.goal_q
     cell.set_bobbin(task.bobbin)
+    set_overview_camera(meshcat)
     draw_cell_data(cell, meshcat)
     draw_bobbin_state(cell, meshcat, q)
     draw_frame(meshcat, "/cell/goal", task.goal_pose)

@@ -1,0 +1,75 @@
+"""Microseconds per cell query: FK, collision check, clearance, edge check (single and batch).
+
+Targets (issue 2): collision check <= 30 us median on a free configuration, FK <= 10 us.
+Prints medians over repeated timings; the machine is shared and noisy, so read them as orders
+of magnitude and compare ratios within one run.
+
+    python benchmarks/bench_cell.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.tasks import Segment, TaskSampler
+
+
+def median_us(fn, repeats: int, inner: int = 1) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append((time.perf_counter() - t0) / inner)
+    return float(np.median(times) * 1e6)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=2000)
+    args = parser.parse_args()
+    n = args.repeats
+    cell = TextileCell()
+    rng = np.random.default_rng(0)
+    free = []
+    while len(free) < 200:
+        q = rng.uniform(cell.lower_limits, cell.upper_limits)
+        if not cell.in_collision(q):
+            free.append(q)
+    task = TaskSampler(cell, 0).sample(Segment.B_TO_C)
+    cell.remove_bobbin()
+    it = iter(range(10**9))
+
+    def pick():
+        return free[next(it) % len(free)]
+
+    plant, ctx, tcp = cell.plant, cell._plant_context, cell._tcp  # raw Drake call, for reference
+    rows = [
+        ("FK tcp_pose (checked input)", median_us(lambda: cell.tcp_pose(pick()), n)),
+        ("FK raw Drake (SetPositions + CalcRelativeTransform)", median_us(lambda: (plant.SetPositions(ctx, pick()), plant.CalcRelativeTransform(ctx, plant.world_frame(), tcp)), n)),
+        ("in_collision, free q", median_us(lambda: cell.in_collision(pick()), n)),
+        ("clearance (default influence 0.25 m)", median_us(lambda: cell.clearance(pick()), n // 4)),
+        ("clearance (influence 0.05 m)", median_us(lambda: cell.clearance(pick(), influence_distance=0.05), n // 4)),
+    ]
+    batch = free[:100]
+    rows.append(("in_collision_batch, per q (100, 2 threads)", median_us(lambda: cell.in_collision_batch(batch), 50, len(batch))))
+    rows.append(("in_collision_batch, per q (100, serial)", median_us(lambda: cell.in_collision_batch(batch, parallelize=False), 50, len(batch))))
+    a, b = task.start_q, task.goal_q
+    cell.hold_bobbin()
+    rows.append((f"edge check B->C held bobbin ({np.linalg.norm(b - a):.2f} rad at {cell.edge_step} rad)", median_us(lambda: cell.edge_collision_free(a, b), n // 10)))
+    cell.remove_bobbin()
+    short = [(q, q + 0.5 * (free[(i + 1) % 100] - q) / max(np.linalg.norm(free[(i + 1) % 100] - q), 1e-9)) for i, q in enumerate(batch)]
+    short = [(p, np.clip(e, cell.lower_limits, cell.upper_limits)) for p, e in short]
+    rows.append(("edge check 0.5 rad, free start", median_us(lambda: cell.edge_collision_free(*short[next(it) % 100]), n // 4)))
+    rows.append(("edges_collision_free batch, per edge (100 x 0.5 rad)", median_us(lambda: cell.edges_collision_free(short), 20, len(short))))
+    width = max(len(r[0]) for r in rows)
+    print(f"{'query':<{width}}  median us")
+    for name, us in rows:
+        print(f"{name:<{width}}  {us:9.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""Bad input gets an error that says what was wrong and what was expected."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from planning.cell import TextileCell
+from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.errors import CellModelError, ConfigurationError, UnknownSegmentError
+from planning.tasks import Segment
+
+
+@pytest.mark.parametrize(
+    "q, words",
+    [
+        (np.zeros(5), "6 joint angles"),
+        ([0, 0, np.nan, 0, 0, 0], "finite"),
+        ([0, 0, 0, 4.0, 0, 0], "wrist_1_joint"),
+    ],
+)
+def test_bad_configurations(cell, q, words):
+    for query in (cell.in_collision, cell.tcp_pose, cell.clearance):
+        with pytest.raises(ConfigurationError, match=words):
+            query(q)
+
+
+def test_unknown_segment_lists_valid_ones():
+    with pytest.raises(UnknownSegmentError, match=r"1 \(A->B\), 2 \(B->C\) and 3 \(C->A\)"):
+        Segment.parse(4)
+    with pytest.raises(UnknownSegmentError):
+        Segment.parse("two")
+    assert Segment.parse("2") is Segment.B_TO_C
+
+
+@pytest.fixture()
+def model_copy(tmp_path):
+    d = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, d, ignore=shutil.ignore_patterns("test_sets", "policies"))
+    return d
+
+
+def test_missing_folder_or_file(tmp_path, model_copy):
+    with pytest.raises(CellModelError, match="cell data file not found"):
+        TextileCell(tmp_path / "nowhere")
+    (model_copy / "textile_cell.sdf").unlink()
+    with pytest.raises(CellModelError, match="does not exist"):
+        TextileCell(model_copy)
+
+
+def test_malformed_files(model_copy):
+    (model_copy / "ur5_claw.urdf").write_text("<robot name='x'><link name='a'>")
+    with pytest.raises(CellModelError, match="could not load"):
+        TextileCell(model_copy)
+
+
+def test_malformed_yaml(model_copy):
+    (model_copy / "cell.yaml").write_text("home_deg: [1, 2\n")
+    with pytest.raises(CellModelError, match="not valid YAML"):
+        TextileCell(model_copy)
+    (model_copy / "cell.yaml").write_text((DEFAULT_MODEL_DIR / "cell.yaml").read_text().replace("home_deg: [150.0, -100.0, 35.0, -100.0, -90.0, 0.0]", "home_deg: [1, 2]"))
+    with pytest.raises(CellModelError, match="'home_deg' must be a list of 6"):
+        TextileCell(model_copy)
