@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/cell-view --html build/cell.html
+	$(BIN)/plan-compare --segment 2
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

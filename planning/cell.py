@@ -107,8 +107,9 @@ class TextileCell:
                 f"{self.config.arm_model}: expected an arm with 6 joints, the model has {plant.num_positions()} positions."
             )
         self._meshcat = meshcat
+        self._visualizer = None
         if meshcat is not None:
-            MeshcatVisualizer.AddToBuilder(
+            self._visualizer = MeshcatVisualizer.AddToBuilder(
                 builder.builder(), builder.scene_graph(), meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
             )
         diagram = builder.Build()
@@ -380,9 +381,14 @@ class TextileCell:
 
     # ------------------------------------------------------------------ viewer
 
-    def publish(self, q: Sequence[float]) -> None:
-        """Draw the arm at ``q`` in Meshcat (requires ``meshcat=`` at construction)."""
+    def publish(self, q: Sequence[float], time: float = 0.0) -> None:
+        """Draw the arm at ``q`` in Meshcat (requires ``meshcat=`` at construction).
+
+        ``time`` (s) is the context time; while Meshcat is recording it is the frame's time.
+        """
         if self._meshcat is None:
             raise RuntimeError("this TextileCell was built without meshcat=; pass a pydrake.geometry.Meshcat to draw.")
         self.plant.SetPositions(self._plant_context, self.check_configuration(q))
-        self._checker.model().ForcedPublish(self._context.model_context())
+        root = self._context.model_context()
+        root.SetTime(float(time))
+        self._checker.model().ForcedPublish(root)

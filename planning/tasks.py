@@ -75,6 +75,8 @@ class Task:
         bobbin: the bobbin state to plan in (held, or resting at a spot).
         spots: bobbin base centres (W, m) that define the task: B's for segment 1, B's and C's
             for segment 2, C's for segment 3.
+        goal_ik_calls: IK solver calls it took to find ``goal_q`` (0 when the goal is a joint
+            configuration, as home A is); planners that plan to ``goal_q`` report them.
     """
 
     segment: Segment
@@ -84,6 +86,7 @@ class Task:
     goal_q: np.ndarray
     bobbin: BobbinState
     spots: np.ndarray
+    goal_ik_calls: int = 0
 
     def to_dict(self) -> dict:
         """JSON-friendly form; floats round-trip exactly."""
@@ -98,6 +101,7 @@ class Task:
                 "base_center": None if self.bobbin.base_center is None else self.bobbin.base_center.tolist(),
             },
             "spots": self.spots.tolist(),
+            "goal_ik_calls": self.goal_ik_calls,
         }
 
     @classmethod
@@ -113,6 +117,7 @@ class Task:
             goal_q=np.asarray(d["goal_q"], dtype=float),
             bobbin=BobbinState(BobbinMode(b["mode"]), center),
             spots=np.asarray(d["spots"], dtype=float),
+            goal_ik_calls=int(d.get("goal_ik_calls", 0)),
         )
 
 
@@ -194,9 +199,10 @@ class TaskSampler:
             return False
         return bool(np.min(np.linalg.norm(rows - spots.reshape(1, -1), axis=1)) < TEST_SET_EXCLUSION_RADIUS)
 
-    def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> np.ndarray | None:
+    def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> tuple[np.ndarray | None, int]:
         self.cell.set_bobbin(bobbin)
-        return solve_ik(self.cell, pose, rng=self.rng).q
+        res = solve_ik(self.cell, pose, rng=self.rng)
+        return res.q, res.solver_calls
 
     def sample(self, segment: int | Segment) -> Task:
         """Draw one task of ``segment``. Raises RuntimeError after ``max_attempts`` failed draws."""
@@ -210,7 +216,7 @@ class TaskSampler:
                     continue
                 bobbin = BobbinState(BobbinMode.RESTING, b)
                 start_q, goal = self.cell.home, pose_b(self.cell, b)
-                goal_q = self._ik(goal, bobbin)
+                goal_q, calls = self._ik(goal, bobbin)
                 if goal_q is None:
                     continue
             elif seg is Segment.B_TO_C:
@@ -219,11 +225,11 @@ class TaskSampler:
                 if self._is_excluded(seg, spots):
                     continue
                 bobbin = BobbinState(BobbinMode.HELD)
-                start_q = self._ik(pose_b(self.cell, b), bobbin)
+                start_q, _ = self._ik(pose_b(self.cell, b), bobbin)
                 if start_q is None:
                     continue
                 goal = pose_c(self.cell, c)
-                goal_q = self._ik(goal, bobbin)
+                goal_q, calls = self._ik(goal, bobbin)
                 if goal_q is None:
                     continue
             else:
@@ -232,15 +238,15 @@ class TaskSampler:
                 if self._is_excluded(seg, spots):
                     continue
                 bobbin = BobbinState(BobbinMode.RESTING, c)
-                start_q = self._ik(pose_c_retreat(self.cell, c), bobbin)
+                start_q, _ = self._ik(pose_c_retreat(self.cell, c), bobbin)
                 if start_q is None:
                     continue
-                goal_q = self.cell.home
+                goal_q, calls = self.cell.home, 0
                 goal = self.cell.tcp_pose(goal_q)
                 self.cell.set_bobbin(bobbin)
                 if self.cell.in_collision(goal_q):
                     continue
-            task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self._count:04d}", start_q, goal, goal_q, bobbin, spots)
+            task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self._count:04d}", start_q, goal, goal_q, bobbin, spots, calls)
             self._count += 1
             return task
         raise RuntimeError(

@@ -75,3 +75,51 @@ def draw_bobbin_state(cell: TextileCell, meshcat: Meshcat, q: np.ndarray) -> Non
         X = RigidTransform(state.base_center + [0.0, 0.0, cell.config.bobbin.height / 2])
     # Drake's Cylinder is along z; the bobbin stands along z of X.
     draw_bobbin(meshcat, "/cell/bobbin", cell, X)
+
+
+#: Colours of the planners' TCP traces, in order.
+TRACE_COLORS = [
+    Rgba(0.90, 0.10, 0.10, 1), Rgba(0.10, 0.45, 0.90, 1), Rgba(0.10, 0.70, 0.20, 1), Rgba(0.95, 0.60, 0.05, 1),
+    Rgba(0.60, 0.20, 0.80, 1), Rgba(0.05, 0.75, 0.75, 1), Rgba(0.50, 0.50, 0.50, 1), Rgba(0.85, 0.30, 0.60, 1),
+]
+
+
+def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: float = 0.5) -> float:
+    """Record the trajectories ``items`` one after the other as a Meshcat animation.
+
+    ``items`` are ``(label, task, trajectory)`` triples; each planner's TCP trace is drawn as a
+    coloured line under ``/replay/<label>``, and the bobbin follows the task's state (in the
+    claw in segment 2). The animation slider in Meshcat's controls plays it back. Returns the
+    animation's length (s).
+    """
+    meshcat = cell.meshcat
+    if meshcat is None:
+        raise RuntimeError("record_replay needs a TextileCell built with meshcat=.")
+    draw_cell_data(cell, meshcat)
+    meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
+    t0 = 0.0
+    for k, (label, task, traj) in enumerate(items):
+        cell.set_bobbin(task.bobbin)
+        ts = np.arange(0.0, traj.duration + 1.0 / fps, 1.0 / fps)
+        qs = traj.positions(ts)
+        trace = np.array([cell.tcp_position(q) for q in qs]).T
+        meshcat.SetLine(f"/replay/{label}/tcp_trace", trace, 3.0, TRACE_COLORS[k % len(TRACE_COLORS)])
+        draw_frame(meshcat, "/cell/goal", task.goal_pose)
+        for t, q in zip(ts, qs):
+            cell.publish(q, time=t0 + t)
+            _record_bobbin(cell, meshcat, q, t0 + t)
+        t0 += traj.duration + pause
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    cell.remove_bobbin()
+    return t0
+
+
+def _record_bobbin(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, t: float) -> None:
+    state = cell.bobbin
+    if state.mode is BobbinMode.ABSENT:
+        return
+    if not meshcat.HasPath("/cell/bobbin/body"):
+        draw_bobbin(meshcat, "/cell/bobbin", cell, RigidTransform())
+    X = cell.held_bobbin_pose(q) if state.mode is BobbinMode.HELD else RigidTransform(state.base_center + [0.0, 0.0, cell.config.bobbin.height / 2])
+    meshcat.SetTransform("/cell/bobbin", X, time_in_recording=t)

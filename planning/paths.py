@@ -1,0 +1,136 @@
+"""Metrics of a planned, time-parameterised motion, the same for every planner.
+
+Definitions (units):
+- success: a path was found, TOPP-RA timed it within the joint velocity and acceleration
+  limits, the trajectory sampled densely is collision-free, and its final TCP pose is within
+  ``POSITION_TOLERANCE`` (m) and ``ORIENTATION_TOLERANCE`` (rad) of the task's goal pose.
+- planning time (s): the planner's own wall-clock time, simplification excluded.
+- joint path length (rad): sum over the densely sampled trajectory of the Euclidean norm of
+  consecutive joint-vector differences.
+- TCP path length (m): the same for the TCP position in W.
+- duration (s): the trajectory's duration under TOPP-RA.
+- minimum clearance (m): the smallest signed distance between the arm (with a held bobbin) and
+  anything else along the trajectory; distances beyond ``CLEARANCE_INFLUENCE`` are reported as
+  that value.
+- RMS jerk (rad/s^3): sqrt of (1/T) * integral of |d3q/dt3|^2 dt, with the jerk taken by finite
+  differences of the acceleration sampled at ``JERK_RATE``; lower is smoother.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.poses import pose_error
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task
+from planning.timing import Trajectory, limit_ratios
+
+#: Clearance queries look this far (m); farther is reported as this value.
+CLEARANCE_INFLUENCE = 0.25
+#: Sampling rate (Hz) of the acceleration used for the jerk estimate.
+JERK_RATE = 200.0
+#: At most this many configurations are used for the clearance of one trajectory.
+CLEARANCE_SAMPLES = 150
+
+
+@dataclass
+class TrajectoryCheck:
+    """Dense re-check of a trajectory. ``reason`` says what failed (empty when ``ok``)."""
+
+    ok: bool
+    reason: str
+    samples: np.ndarray  # configurations checked (rad)
+    velocity_ratio: float  # peak |qd| / limit
+    acceleration_ratio: float  # peak |qdd| / limit
+    final_position_error: float  # m
+    final_orientation_error: float  # rad
+
+
+@dataclass
+class MotionMetrics:
+    """Metrics of a successful motion (see the module docstring for definitions)."""
+
+    joint_path_length: float
+    tcp_path_length: float
+    duration: float
+    min_clearance: float
+    rms_jerk: float
+
+
+def dense_samples(cell: TextileCell, traj: Trajectory, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and configurations of ``traj`` no more than ``resolution`` rad apart (L2).
+
+    Uses the velocity-limit bound: at most |v_max|_2 rad/s of joint-space speed, so a time step
+    of resolution / |v_max|_2 is always fine enough.
+    """
+    step = float(resolution or cell.edge_step)
+    dt = step / float(np.linalg.norm(cell.velocity_limits))
+    n = max(2, int(np.ceil(traj.duration / dt)) + 1)
+    t = np.linspace(0.0, traj.duration, n)
+    return t, traj.positions(t)
+
+
+def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolution: float | None = None) -> TrajectoryCheck:
+    """Re-check a trajectory densely: limits, collisions (task's bobbin state) and the goal."""
+    cell.set_bobbin(task.bobbin)
+    t, qs = dense_samples(cell, traj, resolution)
+    rv, ra = limit_ratios(traj, cell.velocity_limits, cell.acceleration_limits)
+    dp, dr = pose_error(cell.tcp_pose(qs[-1]), task.goal_pose)
+    reasons = []
+    if rv > 1.0 + 1e-3:
+        reasons.append(f"velocity {rv:.3f}x the limit")
+    if ra > 1.0 + 1e-3:
+        reasons.append(f"acceleration {ra:.3f}x the limit")
+    if not cell.within_limits(qs.min(axis=0)) or not cell.within_limits(qs.max(axis=0)):
+        reasons.append("leaves the joint position limits")
+    else:
+        hits = np.flatnonzero(cell.in_collision_batch(qs))
+        if hits.size:
+            k = int(hits[0])
+            pairs = cell.colliding_pairs(qs[k])
+            what = ", ".join(f"{a}-{b}" for a, b in pairs[:2]) or "contact"
+            reasons.append(f"collides at t={t[k]:.3f} s ({what})")
+    if dp > POSITION_TOLERANCE or dr > ORIENTATION_TOLERANCE:
+        reasons.append(f"ends {dp * 1000:.1f} mm / {np.degrees(dr):.2f} deg from the goal pose")
+    return TrajectoryCheck(not reasons, "; ".join(reasons), qs, rv, ra, dp, dr)
+
+
+def joint_path_length(qs: np.ndarray) -> float:
+    """Sum of Euclidean joint-space steps along a sampled path (rad)."""
+    return float(np.linalg.norm(np.diff(qs, axis=0), axis=1).sum()) if len(qs) > 1 else 0.0
+
+
+def tcp_path_length(cell: TextileCell, qs: np.ndarray) -> float:
+    """Length of the TCP's polyline in W over a sampled path (m)."""
+    p = np.array([cell.tcp_position(q) for q in qs])
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def rms_jerk(traj: Trajectory, rate: float = JERK_RATE) -> float:
+    """Root-mean-square jerk (rad/s^3) by finite differences of sampled accelerations."""
+    t = traj.sample_times(rate)
+    if len(t) < 3 or traj.duration <= 0:
+        return 0.0
+    jerk = np.diff(traj.accelerations(t), axis=0) / np.diff(t)[:, None]
+    return float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
+
+
+def min_clearance(cell: TextileCell, qs: np.ndarray, max_samples: int = CLEARANCE_SAMPLES) -> float:
+    """Smallest signed distance (m) over (a uniform subset of) the sampled configurations."""
+    idx = np.unique(np.linspace(0, len(qs) - 1, min(len(qs), max_samples)).round().astype(int))
+    d = min(cell.clearance(qs[i], influence_distance=CLEARANCE_INFLUENCE).distance for i in idx)
+    return float(min(d, CLEARANCE_INFLUENCE))
+
+
+def motion_metrics(cell: TextileCell, traj: Trajectory, check: TrajectoryCheck) -> MotionMetrics:
+    """All metrics of a checked trajectory (the task's bobbin state must be applied)."""
+    qs = check.samples
+    return MotionMetrics(
+        joint_path_length=joint_path_length(qs),
+        tcp_path_length=tcp_path_length(cell, qs),
+        duration=traj.duration,
+        min_clearance=min_clearance(cell, qs),
+        rms_jerk=rms_jerk(traj),
+    )

@@ -1,0 +1,70 @@
+"""What every planner returns, and the interface the comparison harness calls."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.tasks import Task
+
+
+class PlannerUnavailable(RuntimeError):
+    """The planner cannot run here (e.g. its trained policy file is absent); says why."""
+
+
+@dataclass
+class PlanResult:
+    """A planner's answer to one task.
+
+    Attributes:
+        path: joint waypoints (rad), shape (n, 6), start first; None if no path was found.
+        planning_time: wall-clock seconds spent planning (simplification excluded).
+        ik_calls: inverse-kinematics solver calls the plan needed (the goal's included).
+        collision_checks: configuration collision checks made while planning.
+        path_kind: "linear" if consecutive waypoints are joined by straight joint-space
+            segments (to be densified before timing), "spline" if the waypoints are knots of a
+            spline through them.
+        raw_path: the path before simplification, when it was simplified.
+        simplify_time: seconds spent simplifying (0 if not simplified).
+        message: why no path was found, or other notes.
+    """
+
+    path: np.ndarray | None
+    planning_time: float
+    ik_calls: int = 0
+    collision_checks: int = 0
+    path_kind: str = "linear"
+    raw_path: np.ndarray | None = None
+    simplify_time: float = 0.0
+    message: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def found(self) -> bool:
+        return self.path is not None
+
+
+class Planner(abc.ABC):
+    """A planner turns a :class:`~planning.tasks.Task` into a joint path.
+
+    Subclasses are built with the shared cell and keyword options; :meth:`plan` must be
+    deterministic for a given ``seed``.
+    """
+
+    #: Registry name, set by the registry when the planner is loaded.
+    name: str = ""
+
+    def __init__(self, cell: TextileCell, **options) -> None:
+        self.cell = cell
+        self.options = options
+
+    @abc.abstractmethod
+    def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        """Plan ``task`` within ``time_limit`` seconds, seeded by ``seed``."""
+
+    def describe(self) -> str:
+        """Settings, for the records (the SQLite plannerConfigs table among them)."""
+        return ", ".join(f"{k}={v}" for k, v in sorted(self.options.items()))

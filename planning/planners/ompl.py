@@ -1,0 +1,105 @@
+"""OMPL planners (RRT, RRT-Connect, RRT*, PRM, AORRTC) over the cell's Drake collision model.
+
+The state space is the six joint angles within the model's limits. A state is valid when
+:meth:`TextileCell.in_collision` says it is free, with the task's bobbin state applied. Motions
+are checked by OMPL's discrete motion validator at the cell's edge step (rad, L2 over the
+joints; OMPL takes it as a fraction of the space's extent). Each plan reseeds OMPL's
+generator before any of its samplers are made, so a seed fixes the plan.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from planning.planners.base import Planner, PlanResult
+from planning.tasks import Task
+
+ou.setLogLevel(ou.LOG_NONE)
+
+#: Registry name -> OMPL planner class.
+ALGORITHMS = {
+    "rrt": og.RRT,
+    "rrtconnect": og.RRTConnect,
+    "rrtstar": og.RRTstar,
+    "prm": og.PRM,
+    "aorrtc": og.AORRTC,
+}
+
+
+class OmplPlanner(Planner):
+    """One OMPL geometric planner, chosen by ``algorithm`` (a key of :data:`ALGORITHMS`).
+
+    Options:
+        algorithm: OMPL planner name (defaults to the registry name).
+        range: the tree planners' extension range (rad); OMPL's default when omitted.
+        resolution: motion-check step (rad); default the cell's edge step.
+    """
+
+    def __init__(self, cell, algorithm: str | None = None, range: float | None = None, resolution: float | None = None) -> None:
+        super().__init__(cell, algorithm=algorithm, range=range, resolution=resolution)
+        self.algorithm = algorithm
+
+    def _make(self, si):
+        algo = self.algorithm or self.name
+        if algo not in ALGORITHMS:
+            raise ValueError(f"unknown OMPL algorithm {algo!r}; known: {', '.join(sorted(ALGORITHMS))}.")
+        planner = ALGORITHMS[algo](si)
+        if self.options.get("range") is not None and hasattr(planner, "setRange"):
+            planner.setRange(float(self.options["range"]))
+        return planner
+
+    def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        cell = self.cell
+        cell.set_bobbin(task.bobbin)
+        # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
+        ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
+        space = ob.RealVectorStateSpace(6)
+        bounds = ob.RealVectorBounds(6)
+        for i in range(6):
+            bounds.setLow(i, float(cell.lower_limits[i]))
+            bounds.setHigh(i, float(cell.upper_limits[i]))
+        space.setBounds(bounds)
+        setup = og.SimpleSetup(space)
+        checks = [0]
+
+        def is_valid(state) -> bool:
+            checks[0] += 1
+            return not cell.in_collision(np.array(state[0:6]))
+
+        setup.setStateValidityChecker(is_valid)
+        si = setup.getSpaceInformation()
+        step = float(self.options.get("resolution") or cell.edge_step)
+        si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
+        start, goal = space.allocState(), space.allocState()
+        start[0:6] = task.start_q.tolist()
+        goal[0:6] = task.goal_q.tolist()
+        setup.setStartAndGoalStates(start, goal)
+        setup.setPlanner(self._make(si))
+
+        t0 = time.perf_counter()
+        status = setup.solve(float(time_limit))
+        planning_time = time.perf_counter() - t0
+        exact = bool(status) and setup.haveExactSolutionPath()
+        result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls)
+        if not exact:
+            result.message = f"OMPL {self.algorithm or self.name}: no exact solution in {time_limit:g} s (OMPL status: {status})"
+            return result
+        raw = _states(setup.getSolutionPath())
+        result.path = raw
+        result.collision_checks = checks[0]  # planning only; simplification's checks are not counted
+        if simplify:
+            t1 = time.perf_counter()
+            setup.simplifySolution(float(time_limit))
+            result.simplify_time = time.perf_counter() - t1
+            result.raw_path = raw
+            result.path = _states(setup.getSolutionPath())
+        return result
+
+
+def _states(path) -> np.ndarray:
+    return np.array([path.getState(i)[0:6] for i in range(path.getStateCount())])

@@ -1,0 +1,78 @@
+"""Planners by name. Entries are import strings, loaded only when asked for.
+
+So ``plan-compare --planners rrtconnect`` never imports torch, and a cell engineer can add a
+planner without editing the harness::
+
+    from planning.planners import register_planner
+    register_planner("my-planner", "my_package.my_module:MyPlanner", some_option=3)
+
+A planner class takes ``(cell, **options)`` and implements
+:class:`planning.planners.base.Planner`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+
+from planning.cell import TextileCell
+from planning.planners.base import Planner
+
+
+@dataclass(frozen=True)
+class PlannerEntry:
+    """Registry entry: ``target`` is ``"module:Class"``; ``options`` go to the constructor."""
+
+    target: str
+    options: dict = field(default_factory=dict)
+    description: str = ""
+
+
+_REGISTRY: dict[str, PlannerEntry] = {
+    "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect"}, "OMPL RRT-Connect"),
+    "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt"}, "OMPL RRT"),
+    "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar"}, "OMPL RRT* (runs to the time limit)"),
+    "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"}, "OMPL PRM (runs to the time limit)"),
+    "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc"}, "OMPL AORRTC (runs to the time limit)"),
+    "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
+    "hm-ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "hm-ddpg"}, "HM-DDPG policy rollout"),
+    "ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "ddpg"}, "plain DDPG policy rollout"),
+}
+
+
+def register_planner(name: str, target: str, *, description: str = "", **options) -> None:
+    """Add (or replace) a planner under ``name``; ``target`` is ``"module:Class"``."""
+    if ":" not in target:
+        raise ValueError(f"planner target must look like 'package.module:ClassName', got {target!r}.")
+    _REGISTRY[name] = PlannerEntry(target, dict(options), description)
+
+
+def available_planners() -> list[str]:
+    """Registered planner names, in registration order."""
+    return list(_REGISTRY)
+
+
+def planner_entry(name: str) -> PlannerEntry:
+    """The registry entry of ``name``. Raises KeyError listing the valid names."""
+    if name not in _REGISTRY:
+        raise KeyError(f"unknown planner {name!r}; valid planners: {', '.join(_REGISTRY)}.")
+    return _REGISTRY[name]
+
+
+def load_planner(name: str, cell: TextileCell) -> Planner:
+    """Import and construct the planner registered as ``name``.
+
+    Raises:
+        KeyError: ``name`` is not registered (the message lists the valid names).
+        PlannerUnavailable: the planner cannot run here (e.g. its policy file is absent).
+        ImportError: the target's module or class cannot be imported.
+    """
+    entry = planner_entry(name)
+    module_name, _, class_name = entry.target.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError) as exc:
+        raise ImportError(f"planner {name!r}: cannot import {entry.target} ({exc}).") from exc
+    planner = cls(cell, **entry.options)
+    planner.name = name
+    return planner

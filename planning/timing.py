@@ -1,0 +1,171 @@
+"""Time parameterisation with TOPP-RA, identical for every planner.
+
+A joint path (waypoints, rad) becomes a trajectory q(t) that respects the model's joint
+velocity and acceleration limits. TOPP-RA enforces the limits at its grid points only; sampled
+densely, the acceleration overshoots between them (NOTES.md: up to ~1.1x with
+``ParametrizeConstAccel``). So the acceleration limit handed to TOPP-RA is scaled by
+``accel_margin`` and the sampled trajectory is checked against the true limits; if it still
+exceeds them the margin is tightened and TOPP-RA run again, a few times at most. A trajectory
+that cannot be made to fit is reported as such, never silently accepted.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import toppra
+import toppra.algorithm
+import toppra.constraint
+from toppra.algorithm.algorithm import ParameterizationReturnCode
+
+logging.getLogger("toppra").setLevel(logging.WARNING)
+
+#: Relative slack allowed when checking sampled velocities and accelerations against limits.
+LIMIT_TOLERANCE = 1e-3
+#: Sampling rate (Hz) used to check a trajectory's velocities and accelerations.
+CHECK_RATE = 1000.0
+
+
+class TimingError(RuntimeError):
+    """TOPP-RA found no feasible parameterisation, or the result breaks the limits."""
+
+
+@dataclass
+class Trajectory:
+    """A time-parameterised joint trajectory q(t), t in [0, duration] (s), q in rad.
+
+    The path is a cubic spline q(s) in the arc-length parameter s (rad); TOPP-RA's
+    parameterisation is kept as path velocities ``sd`` at grid points ``s_grid`` with constant
+    path acceleration in between (toppra's ``ParametrizeConstAccel`` model), evaluated here
+    vectorised.
+    """
+
+    waypoints: np.ndarray  # the geometric path's knots (rad), shape (n, 6)
+    path: toppra.SplineInterpolator  # q(s)
+    s_grid: np.ndarray  # grid of path positions (rad)
+    sd_grid: np.ndarray  # path velocity at the grid points (rad/s)
+    accel_scale: float  # fraction of the acceleration limit handed to TOPP-RA
+
+    def __post_init__(self) -> None:
+        ds = np.diff(self.s_grid)
+        self._t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / (self.sd_grid[:-1] + self.sd_grid[1:]))])
+        self._sdd = 0.5 * np.diff(self.sd_grid**2) / ds
+
+    @property
+    def duration(self) -> float:
+        """Duration (s)."""
+        return float(self._t_grid[-1])
+
+    def _params(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        i = np.clip(np.searchsorted(self._t_grid, t, side="right") - 1, 0, len(self._sdd) - 1)
+        dt = t - self._t_grid[i]
+        u = self._sdd[i]
+        return self.s_grid[i] + self.sd_grid[i] * dt + 0.5 * u * dt**2, self.sd_grid[i] + u * dt, u
+
+    def positions(self, t: np.ndarray) -> np.ndarray:
+        """q(t) in rad, shape (len(t), 6)."""
+        s, _, _ = self._params(t)
+        return self.path(np.clip(s, 0.0, self.s_grid[-1]))
+
+    def velocities(self, t: np.ndarray) -> np.ndarray:
+        """dq/dt in rad/s, shape (len(t), 6)."""
+        s, v, _ = self._params(t)
+        return self.path(s, 1) * v[:, None]
+
+    def accelerations(self, t: np.ndarray) -> np.ndarray:
+        """d2q/dt2 in rad/s^2, shape (len(t), 6)."""
+        s, v, u = self._params(t)
+        return self.path(s, 2) * (v**2)[:, None] + self.path(s, 1) * u[:, None]
+
+    def sample_times(self, rate: float = CHECK_RATE) -> np.ndarray:
+        """Evenly spaced times (s) covering [0, duration] at ``rate`` Hz, both ends included."""
+        n = max(2, int(np.ceil(self.duration * rate)) + 1)
+        return np.linspace(0.0, self.duration, n)
+
+
+def densify(waypoints: np.ndarray, max_step: float) -> np.ndarray:
+    """Insert points along each straight segment so consecutive points are <= ``max_step`` rad apart.
+
+    A cubic spline through the densified points hugs the piecewise-linear path, cutting corners
+    only near the original waypoints.
+    """
+    pts = [waypoints[0]]
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / max_step)))
+        pts.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+    return np.array(pts)
+
+
+def _dedupe(waypoints: np.ndarray, eps: float = 1e-9) -> np.ndarray:
+    keep = [0] + [i for i in range(1, len(waypoints)) if np.linalg.norm(waypoints[i] - waypoints[i - 1]) > eps]
+    return waypoints[keep]
+
+
+def time_parameterize(
+    waypoints: np.ndarray,
+    velocity_limits: np.ndarray,
+    acceleration_limits: np.ndarray,
+    *,
+    gridpoints: int | None = None,
+    accel_margin: float = 0.9,
+    max_attempts: int = 4,
+) -> Trajectory:
+    """Fastest trajectory along a cubic spline through ``waypoints`` within the joint limits.
+
+    The spline is parameterised by cumulative joint-space arc length (rad) with zero path
+    velocity at both ends (rest to rest).
+
+    Args:
+        waypoints: (n, 6) joint configurations (rad), n >= 2.
+        velocity_limits: per-joint |dq/dt| limits (rad/s).
+        acceleration_limits: per-joint |d2q/dt2| limits (rad/s^2).
+        gridpoints: TOPP-RA grid intervals; default 8 per waypoint interval, 100 to 1000.
+        accel_margin: first fraction of the acceleration limit given to TOPP-RA.
+        max_attempts: how many times the margin is tightened (x0.85) when the sampled
+            trajectory exceeds a limit.
+
+    Raises:
+        TimingError: no feasible parameterisation, or none within the limits after
+            ``max_attempts``.
+    """
+    wp = _dedupe(np.asarray(waypoints, dtype=float))
+    if wp.ndim != 2 or wp.shape[1] != len(velocity_limits):
+        raise ValueError(f"waypoints must be (n, {len(velocity_limits)}) joint angles in rad, got {wp.shape}.")
+    if len(wp) < 2:
+        raise TimingError("the path has fewer than two distinct waypoints: nothing to time.")
+    ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
+    path = toppra.SplineInterpolator(ss, wp, bc_type="clamped")
+    n_grid = gridpoints if gridpoints is not None else int(np.clip(8 * (len(wp) - 1), 100, 1000))
+    grid = np.linspace(0.0, ss[-1], n_grid + 1)
+    v = np.asarray(velocity_limits, dtype=float)
+    a = np.asarray(acceleration_limits, dtype=float)
+    scale = accel_margin
+    worst = ""
+    for _ in range(max_attempts):
+        constraints = [
+            toppra.constraint.JointVelocityConstraint(np.c_[-v, v]),
+            toppra.constraint.JointAccelerationConstraint(np.c_[-a * scale, a * scale]),
+        ]
+        algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
+        algo.compute_parameterization(0.0, 0.0)
+        data = algo.problem_data
+        if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
+            raise TimingError(f"TOPP-RA found no feasible time parameterisation of this path ({data.return_code}).")
+        result = Trajectory(wp, path, np.asarray(data.gridpoints), np.asarray(data.sd_vec), scale)
+        ratio_v, ratio_a = limit_ratios(result, v, a)
+        if ratio_v <= 1 + LIMIT_TOLERANCE and ratio_a <= 1 + LIMIT_TOLERANCE:
+            return result
+        worst = f"peak velocity {ratio_v:.3f}x, acceleration {ratio_a:.3f}x the limit"
+        scale *= 0.85
+    raise TimingError(f"TOPP-RA result exceeds the joint limits after {max_attempts} attempts ({worst}).")
+
+
+def limit_ratios(traj: Trajectory, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
+    """Largest |qd|/v_max and |qdd|/a_max over the trajectory sampled at ``CHECK_RATE``."""
+    t = traj.sample_times()
+    qd = np.abs(traj.velocities(t)) / velocity_limits
+    qdd = np.abs(traj.accelerations(t)) / acceleration_limits
+    return float(qd.max()), float(qdd.max())
