@@ -22,10 +22,10 @@ from toppra.algorithm.algorithm import ParameterizationReturnCode
 
 logging.getLogger("toppra").setLevel(logging.WARNING)
 
-#: Relative slack allowed when checking sampled velocities and accelerations against limits.
-LIMIT_TOLERANCE = 1e-3
-#: Sampling rate (Hz) used to check a trajectory's velocities and accelerations.
+#: Default sampling rate (Hz) of :meth:`Trajectory.sample_times`.
 CHECK_RATE = 1000.0
+#: Samples per TOPP-RA grid interval when checking velocities and accelerations.
+CHECK_SAMPLES_PER_INTERVAL = 12
 
 
 class TimingError(RuntimeError):
@@ -80,6 +80,16 @@ class Trajectory:
         s, v, u = self._params(t)
         return self.path(s, 2) * (v**2)[:, None] + self.path(s, 1) * u[:, None]
 
+    def grid_sample_times(self, per_interval: int = CHECK_SAMPLES_PER_INTERVAL) -> np.ndarray:
+        """``per_interval`` evenly spaced times (s) inside every TOPP-RA grid interval, plus the end.
+
+        The acceleration peaks between grid points, wherever they are in time; sampling each
+        interval finds them whatever the interval's duration.
+        """
+        t0, t1 = self._t_grid[:-1, None], self._t_grid[1:, None]
+        frac = np.arange(per_interval)[None, :] / per_interval
+        return np.concatenate([(t0 + (t1 - t0) * frac).ravel(), [self.duration]])
+
     def sample_times(self, rate: float = CHECK_RATE) -> np.ndarray:
         """Evenly spaced times (s) covering [0, duration] at ``rate`` Hz, both ends included."""
         n = max(2, int(np.ceil(self.duration * rate)) + 1)
@@ -115,14 +125,14 @@ def time_parameterize(
 ) -> Trajectory:
     """Fastest trajectory along a cubic spline through ``waypoints`` within the joint limits.
 
-    The spline is parameterised by cumulative joint-space arc length (rad) with zero path
-    velocity at both ends (rest to rest).
+    The spline (natural end conditions, so two waypoints give a straight line) is parameterised
+    by cumulative joint-space arc length (rad); the motion starts and ends at rest.
 
     Args:
         waypoints: (n, 6) joint configurations (rad), n >= 2.
         velocity_limits: per-joint |dq/dt| limits (rad/s).
         acceleration_limits: per-joint |d2q/dt2| limits (rad/s^2).
-        gridpoints: TOPP-RA grid intervals; default 8 per waypoint interval, 100 to 1000.
+        gridpoints: TOPP-RA grid intervals; default 4 per waypoint interval, 100 to 1000.
         accel_margin: first fraction of the acceleration limit given to TOPP-RA.
         max_attempts: how many times the margin is tightened (x0.85) when the sampled
             trajectory exceeds a limit.
@@ -137,8 +147,8 @@ def time_parameterize(
     if len(wp) < 2:
         raise TimingError("the path has fewer than two distinct waypoints: nothing to time.")
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
-    path = toppra.SplineInterpolator(ss, wp, bc_type="clamped")
-    n_grid = gridpoints if gridpoints is not None else int(np.clip(8 * (len(wp) - 1), 100, 1000))
+    path = toppra.SplineInterpolator(ss, wp, bc_type="natural")
+    n_grid = gridpoints if gridpoints is not None else int(np.clip(4 * (len(wp) - 1), 100, 1000))
     grid = np.linspace(0.0, ss[-1], n_grid + 1)
     v = np.asarray(velocity_limits, dtype=float)
     a = np.asarray(acceleration_limits, dtype=float)
@@ -156,7 +166,7 @@ def time_parameterize(
             raise TimingError(f"TOPP-RA found no feasible time parameterisation of this path ({data.return_code}).")
         result = Trajectory(wp, path, np.asarray(data.gridpoints), np.asarray(data.sd_vec), scale)
         ratio_v, ratio_a = limit_ratios(result, v, a)
-        if ratio_v <= 1 + LIMIT_TOLERANCE and ratio_a <= 1 + LIMIT_TOLERANCE:
+        if ratio_v <= 1.0 and ratio_a <= 1.0:
             return result
         worst = f"peak velocity {ratio_v:.3f}x, acceleration {ratio_a:.3f}x the limit"
         scale *= 0.85
@@ -164,8 +174,8 @@ def time_parameterize(
 
 
 def limit_ratios(traj: Trajectory, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
-    """Largest |qd|/v_max and |qdd|/a_max over the trajectory sampled at ``CHECK_RATE``."""
-    t = traj.sample_times()
+    """Largest |qd|/v_max and |qdd|/a_max, sampled inside every grid interval and at 1 kHz."""
+    t = np.union1d(traj.grid_sample_times(), traj.sample_times())
     qd = np.abs(traj.velocities(t)) / velocity_limits
     qdd = np.abs(traj.accelerations(t)) / acceleration_limits
     return float(qd.max()), float(qdd.max())

@@ -5,6 +5,11 @@ The state space is the six joint angles within the model's limits. A state is va
 are checked by OMPL's discrete motion validator at the cell's edge step (rad, L2 over the
 joints; OMPL takes it as a fraction of the space's extent). Each plan reseeds OMPL's
 generator before any of its samplers are made, so a seed fixes the plan.
+
+Anytime planners (RRT*, AORRTC) keep improving until they are stopped. Stopped by the clock
+their result would depend on the machine's speed, so they also stop after ``max_checks``
+collision checks: as long as that budget binds before the time limit, a seed fixes their plan
+too. Planners that stop at their first solution need no such budget.
 """
 
 from __future__ import annotations
@@ -38,11 +43,21 @@ class OmplPlanner(Planner):
         algorithm: OMPL planner name (defaults to the registry name).
         range: the tree planners' extension range (rad); OMPL's default when omitted.
         resolution: motion-check step (rad); default the cell's edge step.
+        max_checks: stop after this many collision checks (or the time limit, whichever
+            comes first); None for no such budget.
     """
 
-    def __init__(self, cell, algorithm: str | None = None, range: float | None = None, resolution: float | None = None) -> None:
-        super().__init__(cell, algorithm=algorithm, range=range, resolution=resolution)
+    def __init__(
+        self,
+        cell,
+        algorithm: str | None = None,
+        range: float | None = None,
+        resolution: float | None = None,
+        max_checks: int | None = None,
+    ) -> None:
+        super().__init__(cell, algorithm=algorithm, range=range, resolution=resolution, max_checks=max_checks)
         self.algorithm = algorithm
+        self.max_checks = max_checks
 
     def _make(self, si):
         algo = self.algorithm or self.name
@@ -81,13 +96,18 @@ class OmplPlanner(Planner):
         setup.setStartAndGoalStates(start, goal)
         setup.setPlanner(self._make(si))
 
+        stop = ob.timedPlannerTerminationCondition(float(time_limit))
+        if self.max_checks is not None:
+            budget = int(self.max_checks)
+            stop = ob.plannerOrTerminationCondition(stop, ob.PlannerTerminationCondition(lambda: checks[0] >= budget))
         t0 = time.perf_counter()
-        status = setup.solve(float(time_limit))
+        status = setup.solve(stop)
         planning_time = time.perf_counter() - t0
         exact = bool(status) and setup.haveExactSolutionPath()
         result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls)
         if not exact:
-            result.message = f"OMPL {self.algorithm or self.name}: no exact solution in {time_limit:g} s (OMPL status: {status})"
+            budget = f" or {self.max_checks} checks" if self.max_checks is not None else ""
+            result.message = f"OMPL {self.algorithm or self.name}: no exact solution in {time_limit:g} s{budget} (OMPL status: {status})"
             return result
         raw = _states(setup.getSolutionPath())
         result.path = raw

@@ -1,0 +1,94 @@
+"""Classical planners and the registry, on the real cell, OMPL and TOPP-RA."""
+
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from planning.cell import TextileCell
+from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.compare import run_comparison, run_trial, select_tasks, trial_seed
+from planning.paths import check_trajectory
+from planning.planners import available_planners, load_planner, register_planner
+from planning.tasks import Segment
+
+CLASSICAL = ["rrtconnect", "rrt", "rrtstar", "prm", "aorrtc", "spline"]
+
+
+def test_registry_lists_and_rejects(cell):
+    names = available_planners()
+    assert set(CLASSICAL + ["hm-ddpg", "ddpg"]) <= set(names)
+    with pytest.raises(KeyError, match="valid planners: rrtconnect"):
+        load_planner("rrt-nope", cell)
+    with pytest.raises(ValueError, match="module:ClassName"):
+        register_planner("bad", "no_colon_here")
+
+
+def test_every_successful_trajectory_is_free_and_within_limits(cell):
+    comparison = run_comparison(cell, CLASSICAL, segment=2, trials=4, seed=5, time_limit=0.5, simplify=True, progress=False)
+    successes = [r for r in comparison.records if r.success]
+    assert len(successes) >= 12
+    for r in successes:
+        traj = comparison.trajectories[(r.planner, r.trial)]
+        task = comparison.tasks[r.trial]
+        # Independent re-check: 4x finer than the harness's collision step, 5 kHz limit sampling.
+        check = check_trajectory(cell, traj, task, resolution=cell.edge_step / 4)
+        assert check.ok, f"{r.planner} trial {r.trial}: {check.reason}"
+        t = traj.sample_times(5000.0)
+        assert np.all(np.abs(traj.velocities(t)) <= cell.velocity_limits * (1 + 1e-3))
+        assert np.all(np.abs(traj.accelerations(t)) <= cell.acceleration_limits * (1 + 1e-3))
+    cell.remove_bobbin()
+
+
+def test_same_seed_identical_classical_results(cell):
+    names = ["rrtconnect", "rrt", "prm", "rrtstar", "spline"]
+    a = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=1.0, simplify=True, progress=False)
+    b = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=1.0, simplify=True, progress=False)
+    assert [t.task_id for t in a.tasks] == [t.task_id for t in b.tasks]
+    for ra, rb in zip(a.records, b.records):
+        assert (ra.planner, ra.trial, ra.success) == (rb.planner, rb.trial, rb.success)
+        assert ra.path == rb.path
+    c = run_comparison(cell, ["rrt"], segment=2, trials=3, seed=12, time_limit=1.0, simplify=False, progress=False)
+    assert [t.task_id for t in c.tasks] != [t.task_id for t in a.tasks]
+
+
+def test_rrtconnect_solves_segment_2_at_the_default_budget(cell):
+    from planning.cli.compare import DEFAULT_TIME_LIMIT
+
+    comparison = run_comparison(cell, ["rrtconnect"], segment=2, trials=60, seed=3, time_limit=DEFAULT_TIME_LIMIT,
+                                simplify=True, progress=False)
+    rate = np.mean([r.success for r in comparison.records])
+    assert rate >= 0.95, [r.failure for r in comparison.records if not r.success]
+
+
+@pytest.fixture()
+def cell_with_bad_teach_point(tmp_path):
+    """A copy of the cell whose segment-2 teach point sits low behind the tall obstacle."""
+    d = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, d, ignore=shutil.ignore_patterns("test_sets", "policies"))
+    data = yaml.safe_load((d / "cell.yaml").read_text())
+    data["teach_points"][2] = [[-0.50, 0.06, 0.22]]  # the held bobbin's base is below the obstacle's top
+    (d / "cell.yaml").write_text(yaml.safe_dump(data))
+    return TextileCell(d)
+
+
+def test_spline_failures_are_reported_as_failures(cell_with_bad_teach_point):
+    cell = cell_with_bad_teach_point
+    planner = load_planner("spline", cell)
+    tasks = [t for t in select_tasks(Segment.B_TO_C, 30, seed=0) if t.spots[0][1] < -0.30][:3]
+    assert tasks
+    for k, task in enumerate(tasks):
+        rec, _ = run_trial(cell, planner, task, k, trial_seed(0, k), 0.5, True)
+        assert not rec.success
+        assert rec.failure.startswith("trajectory collides") or "IK" in rec.failure
+
+
+def test_a_raising_planner_is_a_recorded_failure(cell):
+    register_planner("flaky", "helpers_planners:FlakyPlanner")
+    comparison = run_comparison(cell, ["flaky"], segment=1, trials=3, seed=0, time_limit=0.5, simplify=False, progress=False)
+    assert len(comparison.records) == 3
+    failed = [r for r in comparison.records if r.failure.startswith("planner raised RuntimeError")]
+    assert len(failed) == 1 and "deliberate failure" in failed[0].failure
+    # The straight A->B line through the beam is checked, not trusted.
+    assert any("collides" in r.failure for r in comparison.records)
