@@ -80,6 +80,23 @@ class Trajectory:
         s, v, u = self._params(t)
         return self.path(s, 2) * (v**2)[:, None] + self.path(s, 1) * u[:, None]
 
+    def times_at(self, s: np.ndarray) -> np.ndarray:
+        """Times (s) at which the motion passes path positions ``s`` (rad), inverting s(t)."""
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.s_grid[-1])
+        i = np.clip(np.searchsorted(self.s_grid, s, side="right") - 1, 0, len(self._sdd) - 1)
+        ds, v, u = s - self.s_grid[i], self.sd_grid[i], self._sdd[i]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            quad = (np.sqrt(np.maximum(v**2 + 2.0 * u * ds, 0.0)) - v) / u
+            lin = ds / v
+        dt = np.where(np.abs(u) > 1e-12, quad, lin)
+        return self._t_grid[i] + np.nan_to_num(dt, nan=0.0, posinf=0.0)
+
+    def interval_end_accelerations(self) -> np.ndarray:
+        """d2q/dt2 (rad/s^2) at the end of each grid interval, with that interval's path
+        acceleration: the left limits at the grid points, where the acceleration jumps."""
+        s, sd = self.s_grid[1:], self.sd_grid[1:]
+        return self.path(s, 2) * (sd**2)[:, None] + self.path(s, 1) * self._sdd[:, None]
+
     def grid_sample_times(self, per_interval: int = CHECK_SAMPLES_PER_INTERVAL) -> np.ndarray:
         """``per_interval`` evenly spaced times (s) inside every TOPP-RA grid interval, plus the end.
 
@@ -174,8 +191,11 @@ def time_parameterize(
 
 
 def limit_ratios(traj: Trajectory, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
-    """Largest |qd|/v_max and |qdd|/a_max, sampled inside every grid interval and at 1 kHz."""
-    t = np.union1d(traj.grid_sample_times(), traj.sample_times())
+    """Largest |qd|/v_max and |qdd|/a_max: sampled inside every grid interval, at 1 kHz, at the
+    spline's knots (where d3q/ds3 jumps) and at both sides of every grid point (where the
+    acceleration jumps)."""
+    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1))])
+    t = np.unique(np.concatenate([traj.grid_sample_times(), traj.sample_times(), traj.times_at(knots)]))
     qd = np.abs(traj.velocities(t)) / velocity_limits
-    qdd = np.abs(traj.accelerations(t)) / acceleration_limits
+    qdd = np.abs(np.vstack([traj.accelerations(t), traj.interval_end_accelerations()])) / acceleration_limits
     return float(qd.max()), float(qdd.max())

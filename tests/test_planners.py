@@ -42,7 +42,8 @@ def test_every_successful_trajectory_is_free_and_within_limits(cell):
 
 
 def test_same_seed_identical_classical_results(cell):
-    names = ["rrtconnect", "rrt", "prm", "rrtstar", "spline"]
+    # PRM is left out: OMPL grows its roadmap in a second thread, so when it stops is timing.
+    names = ["rrtconnect", "rrt", "rrtstar", "aorrtc", "spline"]
     a = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=1.0, simplify=True, progress=False)
     b = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=1.0, simplify=True, progress=False)
     assert [t.task_id for t in a.tasks] == [t.task_id for t in b.tasks]

@@ -10,6 +10,9 @@ Anytime planners (RRT*, AORRTC) keep improving until they are stopped. Stopped b
 their result would depend on the machine's speed, so they also stop after ``max_checks``
 collision checks: as long as that budget binds before the time limit, a seed fixes their plan
 too. Planners that stop at their first solution need no such budget.
+
+PRM is the exception to seed-determinism: OMPL's PRM grows its roadmap in one thread while
+another looks for a solution, so the roadmap it stops with depends on thread timing.
 """
 
 from __future__ import annotations

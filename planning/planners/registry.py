@@ -32,7 +32,7 @@ _REGISTRY: dict[str, PlannerEntry] = {
     "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect"}, "OMPL RRT-Connect"),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt"}, "OMPL RRT"),
     "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 10000}, "OMPL RRT* (anytime: 10k checks or the time limit)"),
-    "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"}, "OMPL PRM"),
+    "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"}, "OMPL PRM (not seed-deterministic: OMPL grows its roadmap in a thread)"),
     "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks or the time limit)"),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
     "hm-ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "hm-ddpg"}, "HM-DDPG policy rollout"),
