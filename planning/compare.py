@@ -27,7 +27,7 @@ from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimingError, Trajectory, densify, time_parameterize
 
 #: Straight segments of linear paths are densified to this step (rad) before the spline fit.
-DENSIFY_STEP = 0.2
+DENSIFY_STEP = 0.1
 
 
 @dataclass

@@ -24,6 +24,9 @@ logging.getLogger("toppra").setLevel(logging.WARNING)
 
 #: Default sampling rate (Hz) of :meth:`Trajectory.sample_times`.
 CHECK_RATE = 1000.0
+#: Relative slack for round-off when comparing sampled peaks with the limits (TOPP-RA puts the
+#: velocity exactly on its limit at grid points).
+NUMERICAL_SLACK = 1e-6
 #: Samples per TOPP-RA grid interval when checking velocities and accelerations.
 CHECK_SAMPLES_PER_INTERVAL = 12
 
@@ -151,8 +154,8 @@ def time_parameterize(
         acceleration_limits: per-joint |d2q/dt2| limits (rad/s^2).
         gridpoints: TOPP-RA grid intervals; default 4 per waypoint interval, 100 to 1000.
         accel_margin: first fraction of the acceleration limit given to TOPP-RA.
-        max_attempts: how many times the margin is tightened (x0.85) when the sampled
-            trajectory exceeds a limit.
+        max_attempts: how many times TOPP-RA is run; after a result that exceeds a limit the
+            margin is tightened (x0.85) and the grid doubled (up to 4000 intervals).
 
     Raises:
         TimingError: no feasible parameterisation, or none within the limits after
@@ -166,7 +169,6 @@ def time_parameterize(
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
     path = toppra.SplineInterpolator(ss, wp, bc_type="natural")
     n_grid = gridpoints if gridpoints is not None else int(np.clip(4 * (len(wp) - 1), 100, 1000))
-    grid = np.linspace(0.0, ss[-1], n_grid + 1)
     v = np.asarray(velocity_limits, dtype=float)
     a = np.asarray(acceleration_limits, dtype=float)
     scale = accel_margin
@@ -176,6 +178,7 @@ def time_parameterize(
             toppra.constraint.JointVelocityConstraint(np.c_[-v, v]),
             toppra.constraint.JointAccelerationConstraint(np.c_[-a * scale, a * scale]),
         ]
+        grid = np.linspace(0.0, ss[-1], n_grid + 1)
         algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
         algo.compute_parameterization(0.0, 0.0)
         data = algo.problem_data
@@ -183,10 +186,11 @@ def time_parameterize(
             raise TimingError(f"TOPP-RA found no feasible time parameterisation of this path ({data.return_code}).")
         result = Trajectory(wp, path, np.asarray(data.gridpoints), np.asarray(data.sd_vec), scale)
         ratio_v, ratio_a = limit_ratios(result, v, a)
-        if ratio_v <= 1.0 and ratio_a <= 1.0:
+        if ratio_v <= 1.0 + NUMERICAL_SLACK and ratio_a <= 1.0 + NUMERICAL_SLACK:
             return result
         worst = f"peak velocity {ratio_v:.3f}x, acceleration {ratio_a:.3f}x the limit"
         scale *= 0.85
+        n_grid = min(2 * n_grid, 4000)
     raise TimingError(f"TOPP-RA result exceeds the joint limits after {max_attempts} attempts ({worst}).")
 
 
