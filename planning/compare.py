@@ -158,7 +158,9 @@ def run_comparison(
     unavailable: dict[str, str] = {}
     for name in planner_names:
         try:
-            planners.append(load_planner(name, cell))
+            planner = load_planner(name, cell)
+            planner.prepare(int(seg))
+            planners.append(planner)
         except (PlannerUnavailable, ImportError) as exc:
             unavailable[name] = str(exc)
     result = Comparison(int(seg), int(seed), float(time_limit), bool(simplify), [], unavailable,

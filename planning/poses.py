@@ -2,21 +2,32 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
 
 
 def rotation_angle(R_a: RotationMatrix, R_b: RotationMatrix) -> float:
     """Angle (rad, in [0, pi]) of the rotation that takes orientation ``R_a`` to ``R_b``."""
-    R = (R_a.inverse() @ R_b).matrix()
-    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    return float(np.arccos(c))
+    return matrix_rotation_angle(R_a.matrix(), R_b.matrix())
+
+
+def matrix_rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    """:func:`rotation_angle` for 3x3 numpy rotation matrices (trace(Ra^T Rb) = sum(Ra * Rb))."""
+    c = (float((Ra * Rb).sum()) - 1.0) / 2.0
+    return math.acos(min(1.0, max(-1.0, c)))
+
+
+def matrix_rpy(R: np.ndarray) -> np.ndarray:
+    """Roll-pitch-yaw (rad) of a rotation matrix R = Rz(yaw) Ry(pitch) Rx(roll), Drake's convention."""
+    return np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(min(1.0, max(-1.0, -R[2, 0]))), math.atan2(R[1, 0], R[0, 0])])
 
 
 def pose_error(X_actual: RigidTransform, X_goal: RigidTransform) -> tuple[float, float]:
     """(position error in m, orientation error in rad) between two poses expressed in W."""
-    dp = float(np.linalg.norm(X_goal.translation() - X_actual.translation()))
-    return dp, rotation_angle(X_actual.rotation(), X_goal.rotation())
+    d = X_goal.translation() - X_actual.translation()
+    return math.sqrt(float(d @ d)), rotation_angle(X_actual.rotation(), X_goal.rotation())
 
 
 def pose_offset(X_actual: RigidTransform, X_goal: RigidTransform) -> np.ndarray:
@@ -28,7 +39,7 @@ def pose_offset(X_actual: RigidTransform, X_goal: RigidTransform) -> np.ndarray:
     differencing two absolute RPY triples.
     """
     dp = X_goal.translation() - X_actual.translation()
-    drpy = RollPitchYaw(X_actual.rotation().inverse() @ X_goal.rotation()).vector()
+    drpy = matrix_rpy(X_actual.rotation().matrix().T @ X_goal.rotation().matrix())
     return np.concatenate([dp, drpy])
 
 

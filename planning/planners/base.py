@@ -61,6 +61,10 @@ class Planner(abc.ABC):
         self.cell = cell
         self.options = options
 
+    def prepare(self, segment: int) -> None:
+        """Called once before a run's trials on ``segment``; raise PlannerUnavailable if the
+        planner cannot run there (e.g. no trained policy for it)."""
+
     @abc.abstractmethod
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         """Plan ``task`` within ``time_limit`` seconds, seeded by ``seed``."""

@@ -1,0 +1,63 @@
+"""``rl-eval``: a trained policy on a frozen test set, and the paper's noise-robustness test.
+
+Prints a table and writes JSON: success rate, mean and SD of episode steps and return, for
+the plain policy and (with ``--noise-test``) under each exploration noise (Table 5: 100
+episodes per segment and noise).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rl-eval", description=__doc__.splitlines()[0])
+    p.add_argument("--policy", type=Path, required=True, help="policy stem or .pt file (its .json must be beside it)")
+    p.add_argument("--segment", default=None, help="segment to test on (default: the policy's own)")
+    p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500)")
+    p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
+    p.add_argument("--noise-episodes", type=int, default=100, help="episodes per noise in the robustness test (default 100)")
+    p.add_argument("--max-steps", type=int, default=1000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path, default=None, help="write the results here")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from planning.errors import UnknownSegmentError
+    from planning.tasks import Segment
+    from rl.evaluation import evaluate, noise_robustness
+    from rl.policy import PolicyFileError, load_policy
+
+    try:
+        policy = load_policy(args.policy)
+        seg = int(Segment.parse(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)))
+    except (PolicyFileError, UnknownSegmentError) as exc:
+        print(f"rl-eval: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        rows = [evaluate(policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps, progress=not args.no_progress)]
+        if args.noise_test:
+            rows += noise_robustness(policy, seg, episodes=args.noise_episodes, seed=args.seed, max_steps=args.max_steps,
+                                     progress=not args.no_progress)[1:]
+    except ValueError as exc:
+        print(f"rl-eval: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{'noise':10s} {'episodes':>8s} {'success':>8s} {'collide':>8s} {'steps mean':>10s} {'steps SD':>9s} {'return mean':>11s} {'return SD':>9s}")
+    for r in rows:
+        print(f"{r.noise:10s} {r.episodes:8d} {r.success_rate:8.1%} {r.collision_rate:8.1%} {r.steps_mean:10.1f} "
+              f"{r.steps_sd:9.1f} {r.return_mean:11.2f} {r.return_sd:9.2f}")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"policy": str(args.policy), "segment": seg, "results": [r.as_dict() for r in rows]}, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""``rl-train``: train HM-DDPG or a baseline on one segment of the cell.
+
+Writes the run folder (see :mod:`rl.training`): per-episode CSV, atomic checkpoints every
+``--checkpoint-every`` episodes and on Ctrl-C, and at the end the exported policy with its
+provenance and test-set result.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from rl.algorithms import ALGORITHMS
+    from rl.noise import NOISES
+
+    p = argparse.ArgumentParser(prog="rl-train", description=__doc__.splitlines()[0])
+    p.add_argument("--segment", default="2", help="1, 2 or 3 (default 2)")
+    p.add_argument("--algo", default="hm-ddpg", help=f"one of {', '.join(ALGORITHMS)} (default hm-ddpg)")
+    p.add_argument("--episodes", type=int, default=1000, help="training episodes (paper: 1000)")
+    p.add_argument("--max-steps", type=int, default=1000, help="step limit per episode (paper: 1000)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", default="ou", help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
+    p.add_argument("--checkpoint-every", type=int, default=50, help="episodes between checkpoints (default 50)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
+    p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
+    p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
+    p.add_argument("--export", type=Path, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def _error(msg: str) -> int:
+    print(f"rl-train: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from planning.errors import UnknownSegmentError
+    from planning.tasks import Segment
+    from rl.algorithms import ALGORITHMS, Hyperparameters
+    from rl.noise import NOISES
+
+    try:
+        seg = int(Segment.parse(args.segment))
+    except UnknownSegmentError as exc:
+        return _error(str(exc))
+    if args.algo not in ALGORITHMS:
+        return _error(f"unknown algorithm {args.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
+    if args.noise not in NOISES:
+        return _error(f"unknown noise {args.noise!r}; valid noises: {', '.join(NOISES)}.")
+    for name in ("episodes", "max_steps"):
+        if getattr(args, name) < 1:
+            return _error(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.")
+
+    import shutil
+
+    from rl.evaluation import evaluate
+    from rl.policy import command_line, export_policy, load_policy, update_provenance
+    from rl.training import TrainConfig, TrainingInterrupted, train
+
+    out = args.out or Path("runs") / "train" / f"{args.algo}-segment{seg}-seed{args.seed}"
+    sat = args.saturation_episode if args.saturation_episode is not None else int(0.75 * args.episodes)
+    config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
+                         noise=args.noise, checkpoint_every=args.checkpoint_every,
+                         hp=Hyperparameters(saturation_episode=sat), command=command_line())
+    try:
+        result = train(config, out, resume=args.resume, progress=not args.no_progress)
+    except TrainingInterrupted as exc:
+        print(f"rl-train: {exc}", file=sys.stderr)
+        return 130
+    except (FileNotFoundError, ValueError) as exc:
+        return _error(str(exc))
+    print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
+    stem = out / "policy"
+    export_policy(result.model, stem, {
+        "command": config.command, "seed": config.seed, "algo": config.algo, "segment": seg,
+        "episodes": result.episodes, "max_steps": config.max_steps, "noise": config.noise,
+        "hyperparameters": config.to_dict()["hp"],
+    })
+    if args.eval_episodes > 0:
+        summary = evaluate(load_policy(stem), seg, episodes=args.eval_episodes, seed=args.seed,
+                           max_steps=config.max_steps, progress=not args.no_progress)
+        update_provenance(stem, test_set=summary.as_dict())
+        print(f"test set (segment {seg}, {summary.episodes} tasks): success {summary.success_rate:.1%}, "
+              f"steps {summary.steps_mean:.1f} +- {summary.steps_sd:.1f}")
+    print(f"policy: {stem}.pt, {stem}.json")
+    if args.export is not None:
+        args.export.parent.mkdir(parents=True, exist_ok=True)
+        for suffix in (".pt", ".json"):
+            shutil.copyfile(stem.with_suffix(suffix), args.export.with_suffix(suffix))
+        print(f"exported to {args.export}.pt/.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

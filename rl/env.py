@@ -1,0 +1,189 @@
+"""Gymnasium environment of the textile cell for learning a joint-space planner (paper Sec. IV).
+
+Observation (Eq. 11), 16 floats: TCP position in W (3, m), joint angles (6, rad), pose offset to
+the goal S = [dx, dy, dz, d_alpha, d_beta, d_gamma] (6; m, then rad: see
+:func:`planning.poses.pose_offset`), done flag (1: 1.0 once the TCP is within the success
+tolerances).
+
+Action (Eq. 13): joint increments, normalised to [-1, 1]^6 and scaled by ``max_step``
+(1.5 degrees a step by default); the result is clipped to the joint limits.
+
+Episode: starts at a task's start configuration (tasks from a seeded sampler, or a frozen test
+set in order). It terminates on success (TCP within ``POSITION_TOLERANCE`` and
+``ORIENTATION_TOLERANCE`` of the goal pose) or on collision, and is truncated after
+``max_steps``. Only the shared :class:`~planning.cell.TextileCell` answers FK and collision.
+
+Reward (dense; each term is a field of :class:`RewardWeights`):
+    r = progress_position * (d_prev - d)        d: TCP distance to the goal position (m)
+      + progress_orientation * (a_prev - a)     a: rotation angle to the goal orientation (rad)
+      - step_cost
+      + success_bonus   on success
+      - collision_penalty  on collision (the arm does not move into the colliding pose)
+The progress terms are potential-based shaping, so they do not change which policies are
+optimal; the step cost rewards short paths.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from planning.cell import TextileCell
+from planning.poses import pose_error, pose_offset
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, TaskSampler, load_test_set
+
+#: Largest joint increment per step (rad): 1.5 degrees, as in the paper.
+MAX_STEP = float(np.radians(1.5))
+#: Default step limit (paper, Table 3).
+MAX_STEPS = 1000
+OBS_DIM = 16
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward's terms (see the module docstring)."""
+
+    progress_position: float = 10.0  # per metre of progress
+    progress_orientation: float = 1.0  # per radian of progress
+    step_cost: float = 0.02
+    success_bonus: float = 5.0
+    collision_penalty: float = 5.0
+
+
+def compute_reward(
+    w: RewardWeights, d_prev: float, d: float, a_prev: float, a: float, *, success: bool, collision: bool
+) -> float:
+    """The reward of one step from the distances before and after it (m, rad)."""
+    r = w.progress_position * (d_prev - d) + w.progress_orientation * (a_prev - a) - w.step_cost
+    if success:
+        r += w.success_bonus
+    if collision:
+        r -= w.collision_penalty
+    return float(r)
+
+
+class TextileCellEnv(gym.Env):
+    """One segment of the pick-and-place cycle as a Gymnasium environment.
+
+    Args:
+        segment: 1, 2 or 3.
+        cell: the shared cell (one is made if omitted).
+        max_steps: truncation limit.
+        max_step: largest joint increment per step (rad).
+        task_source: "sampler" (seeded training sampler, never draws test tasks) or "test"
+            (the segment's frozen test set, in order, wrapping around).
+        reward: reward weights.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        segment: int | Segment = 2,
+        *,
+        cell: TextileCell | None = None,
+        max_steps: int = MAX_STEPS,
+        max_step: float = MAX_STEP,
+        task_source: str = "sampler",
+        reward: RewardWeights | None = None,
+    ) -> None:
+        super().__init__()
+        self.segment = Segment.parse(segment)
+        if task_source not in ("sampler", "test"):
+            raise ValueError(f"task_source must be 'sampler' or 'test', got {task_source!r}.")
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {max_steps}.")
+        self.cell = cell if cell is not None else TextileCell()
+        self.max_steps = int(max_steps)
+        self.max_step = float(max_step)
+        self.task_source = task_source
+        self.weights = reward or RewardWeights()
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        # TCP within 2 m of the base, joints within their limits, offsets within 4 m and pi rad.
+        low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0]])
+        high = np.concatenate([[2.0] * 3, self.cell.upper_limits, [4.0] * 3, [np.pi] * 3, [1.0]])
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self._sampler: TaskSampler | None = None
+        self._test_tasks: list[Task] | None = None
+        self._test_index = 0
+        self.task: Task | None = None
+        self.q = np.zeros(6)
+        self._steps = 0
+
+    # ------------------------------------------------------------------ helpers
+
+    def _update_pose(self) -> None:
+        """FK once per step: the TCP pose and its distances to the goal."""
+        self._X = self.cell.tcp_pose(self.q)
+        self._d, self._a = pose_error(self._X, self.task.goal_pose)
+
+    def _observation(self, done: bool) -> np.ndarray:
+        X = self._X
+        return np.concatenate([X.translation(), self.q, pose_offset(X, self.task.goal_pose), [1.0 if done else 0.0]]).astype(np.float32)
+
+    def _next_task(self) -> Task:
+        if self.task_source == "test":
+            if self._test_tasks is None:
+                self._test_tasks = load_test_set(self.segment)
+            task = self._test_tasks[self._test_index % len(self._test_tasks)]
+            self._test_index += 1
+            return task
+        return self._sampler.sample(self.segment)
+
+    # ------------------------------------------------------------------ gymnasium API
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. ``options={"task": Task}`` plays a given task."""
+        super().reset(seed=seed)
+        if self._sampler is None or seed is not None:
+            self._sampler = TaskSampler(self.cell, int(self.np_random.integers(2**31)))
+            if seed is not None:
+                self._test_index = 0
+        self.task = options["task"] if options and "task" in options else self._next_task()
+        if self.task.segment is not self.segment:
+            raise ValueError(f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}.")
+        self.cell.set_bobbin(self.task.bobbin)
+        self.q = self.task.start_q.copy()
+        self._steps = 0
+        self._update_pose()
+        success = self._d <= POSITION_TOLERANCE and self._a <= ORIENTATION_TOLERANCE
+        return self._observation(success), self._info(success, False)
+
+    def _info(self, success: bool, collision: bool) -> dict:
+        return {
+            "success": success, "collision": collision, "position_error": self._d,
+            "orientation_error": self._a, "task_id": self.task.task_id, "steps": self._steps,
+        }
+
+    def step(self, action):
+        a = np.asarray(action, dtype=float)
+        if a.shape != (6,):
+            raise ValueError(f"action must hold 6 joint increments in [-1, 1], got shape {a.shape}.")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}.")
+        q_next = np.clip(self.q + np.clip(a, -1.0, 1.0) * self.max_step, self.cell.lower_limits, self.cell.upper_limits)
+        self._steps += 1
+        collision = self.cell.in_collision(q_next)
+        d_prev, a_prev = self._d, self._a
+        if not collision:
+            self.q = q_next
+            self._update_pose()
+        success = (not collision) and self._d <= POSITION_TOLERANCE and self._a <= ORIENTATION_TOLERANCE
+        reward = compute_reward(self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision)
+        terminated = success or collision
+        truncated = (not terminated) and self._steps >= self.max_steps
+        return self._observation(success), reward, terminated, truncated, self._info(success, collision)
+
+
+def register_envs() -> None:
+    """Register ``TextileCell-Segment{1,2,3}-v0`` with Gymnasium (idempotent)."""
+    for seg in Segment:
+        env_id = f"TextileCell-Segment{int(seg)}-v0"
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="rl.env:TextileCellEnv", kwargs={"segment": int(seg)}, max_episode_steps=None)
+
+
+register_envs()

@@ -1,0 +1,112 @@
+"""Rolling out a policy on the cell: test-set success, episode statistics, noise robustness.
+
+The paper's Table 5 robustness test plays episodes with exploration noise added to the
+policy's actions; here every noise of :mod:`rl.noise` is applied at every step (exploration
+probability 1) to the deterministic action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.tasks import Segment, Task, load_test_set
+from rl.env import MAX_STEPS, TextileCellEnv
+from rl.noise import NOISES, make_noise
+from rl.policy import PolicyNet
+
+
+@dataclass
+class EpisodeResult:
+    """One rollout. ``path`` holds the visited configurations (rad), start first."""
+
+    task_id: str
+    success: bool
+    collision: bool
+    steps: int
+    episode_return: float
+    path: list = field(default_factory=list, repr=False)
+
+
+def run_episode(env: TextileCellEnv, policy: PolicyNet, task: Task, *, noise=None, keep_path: bool = False) -> EpisodeResult:
+    """Play ``task`` with the policy's deterministic actions (plus ``noise()`` if given)."""
+    obs, info = env.reset(options={"task": task})
+    if noise is not None:
+        noise.reset()
+    path = [env.q.copy()] if keep_path else []
+    total, terminated, truncated = 0.0, info["success"], False
+    while not (terminated or truncated):
+        action = policy.act(obs)
+        if noise is not None:
+            action = np.clip(action + noise(), -1.0, 1.0)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        if keep_path:
+            path.append(env.q.copy())
+    return EpisodeResult(task.task_id, bool(info["success"]), bool(info["collision"]), int(info["steps"]), float(total), path)
+
+
+@dataclass
+class EvalSummary:
+    """Success rate and episode statistics (steps and return: mean and standard deviation)."""
+
+    segment: int
+    noise: str
+    episodes: int
+    success_rate: float
+    collision_rate: float
+    steps_mean: float
+    steps_sd: float
+    return_mean: float
+    return_sd: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def summarize_episodes(segment: int, noise: str, results: list[EpisodeResult]) -> EvalSummary:
+    steps = np.array([r.steps for r in results], dtype=float)
+    rets = np.array([r.episode_return for r in results], dtype=float)
+    return EvalSummary(
+        segment=int(segment), noise=noise, episodes=len(results),
+        success_rate=float(np.mean([r.success for r in results])), collision_rate=float(np.mean([r.collision for r in results])),
+        steps_mean=float(steps.mean()), steps_sd=float(steps.std(ddof=1)) if len(steps) > 1 else 0.0,
+        return_mean=float(rets.mean()), return_sd=float(rets.std(ddof=1)) if len(rets) > 1 else 0.0,
+    )
+
+
+def evaluate(
+    policy: PolicyNet,
+    segment: int | Segment,
+    *,
+    episodes: int = 500,
+    noise: str = "none",
+    seed: int = 0,
+    max_steps: int = MAX_STEPS,
+    cell: TextileCell | None = None,
+    progress: bool = False,
+) -> EvalSummary:
+    """Play the first ``episodes`` tasks of the segment's frozen test set."""
+    seg = Segment.parse(segment)
+    tasks = load_test_set(seg)
+    if not 1 <= episodes <= len(tasks):
+        raise ValueError(f"episodes must be between 1 and {len(tasks)}, got {episodes}.")
+    env = TextileCellEnv(seg, cell=cell, max_steps=max_steps, task_source="test")
+    env.reset(seed=seed)
+    act_noise = None if noise == "none" else make_noise(noise, 6, exploration=1.0, seed=seed)
+    it = tasks[:episodes]
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc=f"eval segment {int(seg)} noise {noise}", unit="ep", leave=False)
+    results = [run_episode(env, policy, t, noise=act_noise) for t in it]
+    return summarize_episodes(int(seg), noise, results)
+
+
+def noise_robustness(policy: PolicyNet, segment: int | Segment, *, episodes: int = 100, seed: int = 0,
+                     max_steps: int = MAX_STEPS, cell: TextileCell | None = None, progress: bool = False) -> list[EvalSummary]:
+    """The paper's Table 5 test: ``episodes`` test tasks under each noise (and none)."""
+    return [evaluate(policy, segment, episodes=episodes, noise=n, seed=seed, max_steps=max_steps, cell=cell, progress=progress)
+            for n in ("none", *NOISES)]

@@ -1,0 +1,272 @@
+"""Hierarchical, full-retention replay memory with the Bias-Free schedule (paper Sec. V).
+
+Two pools keep every transition ever added (nothing is overwritten; storage grows by
+doubling): B_Pri for high-reward transitions and B_Inf for the rest. A :class:`RoutingRule`
+decides which pool a transition goes to. Each training batch of N transitions draws N1 from
+B_Inf and N - N1 from B_Pri, with N1 set once per episode by a schedule:
+
+- :class:`BiasFreeSchedule` (HM-DDPG, Algorithm 2): N1 grows logarithmically with the episode
+  count up to N1max = N * N_Inf / N_total, so sampling starts biased towards B_Pri and ends
+  unbiased (each stored transition equally likely).
+- :class:`FixedShareSchedule` (HM1..HM5): a fixed fraction of every batch from B_Pri.
+
+Draws within a pool are uniform with replacement, as stable-baselines3's own buffer draws. If
+one pool is still empty the whole batch comes from the other (documented fallback); sampling
+from an empty memory is an error.
+
+The buffer is a drop-in ``replay_buffer_class`` for stable-baselines3's DDPG (one env).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+
+PRI, INF = 0, 1
+
+
+@dataclass(frozen=True)
+class RoutingRule:
+    """Routes a transition to B_Pri when its reward is at least ``threshold``, else to B_Inf.
+
+    With the environment's shaped reward, a positive reward means the step brought the TCP
+    closer to the goal (or reached it), so the default threshold 0 puts progress in B_Pri.
+    """
+
+    threshold: float = 0.0
+
+    def is_priority(self, reward: float) -> bool:
+        return reward >= self.threshold
+
+
+class SamplingSchedule:
+    """Decides N1, the number of draws from B_Inf in a batch of N, once per episode."""
+
+    def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        return {"type": type(self).__name__, **self.__dict__}
+
+
+@dataclass
+class BiasFreeSchedule(SamplingSchedule):
+    """Algorithm 2 with line 6 made computable.
+
+    As printed, line 6 (N1 <- min(N1max, N1max * log_beta(N1))) never leaves N1 = 0: log of 0
+    is undefined and log of 1 is 0. We read "N1 grows logarithmically with the episode count
+    up to N1max" and implement, at episode e (0-based):
+
+        N1(e) = round(N1max(e) * min(1, log(1 + e) / log(1 + saturation_episode)))
+
+    i.e. log base beta = 1 + saturation_episode. N1 is 0 at the first episode (all draws from
+    B_Pri), reaches N1max at ``saturation_episode`` and tracks N1max = N * N_Inf / N_total
+    after it, which makes every stored transition equally likely (unbiased).
+    """
+
+    saturation_episode: int = 750
+
+    def fraction(self, episode: int) -> float:
+        """How far N1 has grown towards N1max at ``episode`` (0 to 1)."""
+        if self.saturation_episode <= 0:
+            return 1.0
+        return min(1.0, math.log1p(max(episode, 0)) / math.log1p(self.saturation_episode))
+
+    def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
+        total = n_pri + n_inf
+        if total == 0:
+            return 0
+        n1_max = batch_size * n_inf / total
+        return int(round(n1_max * self.fraction(episode)))
+
+
+@dataclass
+class FixedShareSchedule(SamplingSchedule):
+    """A fixed share ``priority_share`` of every batch from B_Pri (HM1..HM5)."""
+
+    priority_share: float = 0.94
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.priority_share <= 1.0:
+            raise ValueError(f"priority_share must be in [0, 1], got {self.priority_share}.")
+
+    def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
+        return batch_size - int(round(self.priority_share * batch_size))
+
+
+class _Pool:
+    """Growable storage of transitions (full retention)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, capacity: int = 1024) -> None:
+        self.n = 0
+        self.obs = np.zeros((capacity, obs_dim), np.float32)
+        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
+        self.actions = np.zeros((capacity, act_dim), np.float32)
+        self.rewards = np.zeros(capacity, np.float32)
+        self.dones = np.zeros(capacity, np.float32)
+        self.timeouts = np.zeros(capacity, np.float32)
+
+    FIELDS = ("obs", "next_obs", "actions", "rewards", "dones", "timeouts")
+
+    def _grow(self) -> None:
+        for f in self.FIELDS:
+            a = getattr(self, f)
+            b = np.zeros((2 * len(a), *a.shape[1:]), a.dtype)
+            b[: self.n] = a[: self.n]
+            setattr(self, f, b)
+
+    def add(self, obs, next_obs, action, reward, done, timeout) -> None:
+        if self.n == len(self.rewards):
+            self._grow()
+        i = self.n
+        self.obs[i], self.next_obs[i], self.actions[i] = obs, next_obs, action
+        self.rewards[i], self.dones[i], self.timeouts[i] = reward, done, timeout
+        self.n += 1
+
+    def state(self, prefix: str) -> dict[str, np.ndarray]:
+        return {f"{prefix}_{f}": getattr(self, f)[: self.n] for f in self.FIELDS}
+
+    def load(self, prefix: str, arrays: dict[str, np.ndarray]) -> None:
+        n = len(arrays[f"{prefix}_rewards"])
+        cap = max(1024, 1 << max(n - 1, 1).bit_length())
+        for f in self.FIELDS:
+            src = arrays[f"{prefix}_{f}"]
+            dst = np.zeros((cap, *src.shape[1:]), getattr(self, f).dtype)
+            dst[:n] = src
+            setattr(self, f, dst)
+        self.n = n
+
+
+class HierarchicalReplayBuffer(ReplayBuffer):
+    """B_Pri + B_Inf, full retention, batches composed by a :class:`SamplingSchedule`.
+
+    Args (beyond stable-baselines3's): ``routing`` (a :class:`RoutingRule`), ``schedule`` (a
+    :class:`SamplingSchedule`; default :class:`BiasFreeSchedule`), ``seed`` (the generator of
+    the draws). ``buffer_size`` is ignored: the memory keeps everything.
+
+    The episode count, which drives the schedule, advances whenever an added transition ends
+    an episode (terminated or truncated). ``n1`` is the current N1.
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        routing: RoutingRule | None = None,
+        schedule: SamplingSchedule | None = None,
+        seed: int | None = None,
+    ) -> None:
+        if n_envs != 1:
+            raise ValueError("HierarchicalReplayBuffer supports one environment (n_envs=1).")
+        # The parent's own arrays are not used: keep them minimal.
+        super().__init__(1, observation_space, action_space, device, n_envs=1,
+                         optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
+        self.routing = routing or RoutingRule()
+        self.schedule = schedule or BiasFreeSchedule()
+        self.rng = np.random.default_rng(seed)
+        obs_dim = int(np.prod(self.obs_shape))
+        self.pools = (_Pool(obs_dim, self.action_dim), _Pool(obs_dim, self.action_dim))
+        self.episode = 0
+        self.batch_size_hint = 64
+        self.n1 = 0
+
+    # ------------------------------------------------------------------ sizes
+
+    @property
+    def n_pri(self) -> int:
+        return self.pools[PRI].n
+
+    @property
+    def n_inf(self) -> int:
+        return self.pools[INF].n
+
+    def size(self) -> int:
+        return self.n_pri + self.n_inf
+
+    def reset(self) -> None:
+        super().reset()
+        if hasattr(self, "pools"):
+            obs_dim, act_dim = self.pools[0].obs.shape[1], self.pools[0].actions.shape[1]
+            self.pools = (_Pool(obs_dim, act_dim), _Pool(obs_dim, act_dim))
+            self.episode, self.n1 = 0, 0
+
+    # ------------------------------------------------------------------ add / sample
+
+    def add(self, obs, next_obs, action, reward, done, infos: list[dict[str, Any]]) -> None:
+        r = float(np.asarray(reward).reshape(-1)[0])
+        d = bool(np.asarray(done).reshape(-1)[0])
+        timeout = bool(infos[0].get("TimeLimit.truncated", False)) if self.handle_timeout_termination else False
+        pool = self.pools[PRI if self.routing.is_priority(r) else INF]
+        pool.add(np.asarray(obs).reshape(-1), np.asarray(next_obs).reshape(-1), np.asarray(action).reshape(-1), r, d, timeout)
+        if d:
+            self.episode += 1
+            self.update_schedule()
+
+    def update_schedule(self, batch_size: int | None = None) -> int:
+        """Recompute N1 for the current episode (Algorithm 2, lines 3-7)."""
+        n = batch_size or self.batch_size_hint
+        self.n1 = int(np.clip(self.schedule.n_inf(n, self.episode, self.n_pri, self.n_inf), 0, n))
+        return self.n1
+
+    def batch_composition(self, batch_size: int) -> tuple[int, int]:
+        """(draws from B_Pri, draws from B_Inf) for a batch, after the empty-pool fallback."""
+        if batch_size != self.batch_size_hint:
+            self.batch_size_hint = batch_size
+            self.update_schedule(batch_size)
+        n_inf = self.n1
+        if self.n_inf == 0:
+            n_inf = 0
+        elif self.n_pri == 0:
+            n_inf = batch_size
+        return batch_size - n_inf, n_inf
+
+    def sample_indices(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
+        """Indices into B_Pri and into B_Inf for one batch."""
+        if self.size() == 0:
+            raise RuntimeError("cannot sample from an empty replay memory: add transitions first.")
+        k_pri, k_inf = self.batch_composition(batch_size)
+        return (self.rng.integers(0, self.n_pri, size=k_pri) if k_pri else np.zeros(0, int),
+                self.rng.integers(0, self.n_inf, size=k_inf) if k_inf else np.zeros(0, int))
+
+    def sample(self, batch_size: int, env=None) -> ReplayBufferSamples:
+        i_pri, i_inf = self.sample_indices(batch_size)
+        p, f = self.pools
+
+        def take(field: str) -> np.ndarray:
+            return np.concatenate([getattr(p, field)[i_pri], getattr(f, field)[i_inf]])
+
+        dones = take("dones") * (1.0 - take("timeouts"))
+        data = (
+            self._normalize_obs(take("obs"), env),
+            take("actions"),
+            self._normalize_obs(take("next_obs"), env),
+            dones.reshape(-1, 1),
+            self._normalize_reward(take("rewards").reshape(-1, 1), env),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+
+    # ------------------------------------------------------------------ persistence
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything needed to restore the memory, as plain arrays (for ``np.savez``)."""
+        arrays = {**self.pools[PRI].state("pri"), **self.pools[INF].state("inf")}
+        arrays["counters"] = np.array([self.episode, self.n1, self.batch_size_hint], dtype=np.int64)
+        return arrays
+
+    def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Inverse of :meth:`state_arrays`."""
+        self.pools[PRI].load("pri", arrays)
+        self.pools[INF].load("inf", arrays)
+        self.episode, self.n1, self.batch_size_hint = (int(x) for x in arrays["counters"])

@@ -1,0 +1,322 @@
+"""Training runs: per-episode CSV, atomic checkpoints, resume, policy export.
+
+A run lives in one folder::
+
+    config.json            what was asked for (segment, algorithm, budget, seed, noise, hp)
+    episodes.csv           one row per finished episode: episode, steps, return, success,
+                           collision, N1, N_Pri, N_Inf, timesteps
+    checkpoints/epNNNNNN/  network and optimiser tensors (params.pt, rng.pt), counters and
+                           generator states (state.json), the replay memory (memory.npz)
+    checkpoints/latest.json  which checkpoint is the newest (replaced atomically)
+    policy.pt, policy.json the exported actor (see :mod:`rl.policy`)
+
+Checkpoints are written into a temporary folder and renamed into place, every
+``checkpoint_every`` episodes, at the end, and on Ctrl-C. Loading them uses
+``torch.load(weights_only=True)`` and ``numpy.load(allow_pickle=False)``: no code is
+unpickled. ``resume=True`` continues from the newest checkpoint; episodes after it (if the run
+was killed rather than interrupted) are dropped from the CSV and trained again.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rl.algorithms import Hyperparameters, make_model, uses_replay_memory
+from rl.env import MAX_STEPS, TextileCellEnv
+from rl.memory import HierarchicalReplayBuffer
+
+CSV_FIELDS = ["episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps"]
+KEEP_CHECKPOINTS = 2
+
+
+@dataclass
+class TrainConfig:
+    """What a training run is asked to do."""
+
+    segment: int
+    algo: str
+    episodes: int
+    max_steps: int = MAX_STEPS
+    seed: int = 0
+    noise: str = "ou"
+    checkpoint_every: int = 50
+    hp: Hyperparameters = field(default_factory=Hyperparameters)
+    command: str = ""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        d = dict(d)
+        d["hp"] = Hyperparameters(**d.get("hp", {}))
+        return cls(**d)
+
+
+class TrainingInterrupted(RuntimeError):
+    """Raised by :func:`train` after Ctrl-C, once the checkpoint is written."""
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+class TrainingRun:
+    """The state of one run folder; :func:`train` drives it."""
+
+    def __init__(self, out: Path, config: TrainConfig) -> None:
+        self.out = Path(out)
+        self.config = config
+        self.ckpt_dir = self.out / "checkpoints"
+        self.csv_path = self.out / "episodes.csv"
+        self.episodes_done = 0
+        self.started = time.perf_counter()
+        self.recent: list[bool] = []
+
+    # ------------------------------------------------------------------ CSV
+
+    def start_csv(self, keep_until: int) -> None:
+        """Create the CSV, or keep only its rows up to episode ``keep_until`` (resume)."""
+        rows = []
+        if keep_until > 0 and self.csv_path.is_file():
+            with self.csv_path.open() as fh:
+                rows = [r for r in csv.DictReader(fh) if int(r["episode"]) <= keep_until]
+        tmp = self.csv_path.with_name("episodes.csv.tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(tmp, self.csv_path)
+        self.recent = [r["success"] == "1" for r in rows][-50:]
+
+    def log_episode(self, row: dict) -> None:
+        with self.csv_path.open("a", newline="") as fh:
+            csv.DictWriter(fh, fieldnames=CSV_FIELDS).writerow(row)
+        self.recent = (self.recent + [bool(row["success"])])[-50:]
+
+    # ------------------------------------------------------------------ checkpoints
+
+    def save_checkpoint(self, model, env: TextileCellEnv, timesteps: int) -> Path:
+        import torch
+
+        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
+        name = f"ep{self.episodes_done:06d}"
+        tmp = self.ckpt_dir / f".tmp-{name}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        torch.save(model.get_parameters(), tmp / "params.pt")
+        extra = {"torch_rng": torch.get_rng_state()}
+        if hasattr(model, "log_ent_coef"):
+            extra["log_ent_coef"] = model.log_ent_coef.detach().clone()
+        torch.save(extra, tmp / "rng.pt")
+        state = {
+            "episodes_done": self.episodes_done,
+            "timesteps": int(timesteps),
+            "n_updates": int(getattr(model, "_n_updates", 0)),
+            "numpy_global": _np_global_state(),
+            "env_sampler": env._sampler.rng.bit_generator.state if env._sampler is not None else None,
+            "env_sampler_count": env._sampler._count if env._sampler is not None else 0,
+        }
+        noise = getattr(model, "action_noise", None)
+        if noise is not None:
+            state["noise_rng"] = noise.rng.bit_generator.state
+            prev = getattr(noise.base, "noise_prev", None)
+            state["noise_prev"] = None if prev is None else np.asarray(prev).tolist()
+        buf = getattr(model, "replay_buffer", None)
+        if isinstance(buf, HierarchicalReplayBuffer):
+            np.savez(tmp / "memory.npz", **buf.state_arrays())
+            state["memory_rng"] = buf.rng.bit_generator.state
+        elif buf is not None:
+            n = buf.buffer_size if buf.full else buf.pos
+            np.savez(tmp / "memory.npz", observations=buf.observations[:n], next_observations=buf.next_observations[:n],
+                     actions=buf.actions[:n], rewards=buf.rewards[:n], dones=buf.dones[:n], timeouts=buf.timeouts[:n])
+        (tmp / "state.json").write_text(json.dumps(state))
+        final = self.ckpt_dir / name
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        _write_atomic(self.ckpt_dir / "latest.json", json.dumps({"checkpoint": name, "episodes_done": self.episodes_done}))
+        for old in sorted(p for p in self.ckpt_dir.glob("ep*") if p.is_dir())[:-KEEP_CHECKPOINTS]:
+            shutil.rmtree(old)
+        return final
+
+    def latest_checkpoint(self) -> Path | None:
+        pointer = self.ckpt_dir / "latest.json"
+        if not pointer.is_file():
+            return None
+        path = self.ckpt_dir / json.loads(pointer.read_text())["checkpoint"]
+        return path if path.is_dir() else None
+
+    def load_checkpoint(self, model, env: TextileCellEnv, path: Path) -> int:
+        """Restore a checkpoint into a freshly built model. Returns its timestep count."""
+        import torch
+
+        params = torch.load(path / "params.pt", map_location=model.device, weights_only=True)
+        model.set_parameters(params, exact_match=True, device=model.device)
+        extra = torch.load(path / "rng.pt", weights_only=True)
+        torch.set_rng_state(extra["torch_rng"])
+        if "log_ent_coef" in extra and hasattr(model, "log_ent_coef"):
+            with torch.no_grad():
+                model.log_ent_coef.copy_(extra["log_ent_coef"])
+        state = json.loads((path / "state.json").read_text())
+        self.episodes_done = int(state["episodes_done"])
+        model.num_timesteps = int(state["timesteps"])
+        model._n_updates = int(state["n_updates"])
+        _set_np_global_state(state["numpy_global"])
+        if state.get("env_sampler") is not None:
+            env.reset()  # creates the sampler, then its generator is restored
+            env._sampler.rng.bit_generator.state = state["env_sampler"]
+            env._sampler._count = int(state["env_sampler_count"])
+        noise = getattr(model, "action_noise", None)
+        if noise is not None and "noise_rng" in state:
+            noise.rng.bit_generator.state = state["noise_rng"]
+            if state.get("noise_prev") is not None and hasattr(noise.base, "noise_prev"):
+                noise.base.noise_prev = np.asarray(state["noise_prev"])
+        buf = getattr(model, "replay_buffer", None)
+        mem = path / "memory.npz"
+        if buf is not None and mem.is_file():
+            with np.load(mem, allow_pickle=False) as arrays:
+                data = {k: arrays[k] for k in arrays.files}
+            if isinstance(buf, HierarchicalReplayBuffer):
+                buf.load_state_arrays(data)
+                buf.rng.bit_generator.state = state["memory_rng"]
+            else:
+                n = len(data["rewards"])
+                for k in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+                    getattr(buf, k)[:n] = data[k]
+                buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
+        return model.num_timesteps
+
+
+def _np_global_state() -> list:
+    name, keys, pos, has_gauss, cached = np.random.get_state()
+    return [name, keys.tolist(), int(pos), int(has_gauss), float(cached)]
+
+
+def _set_np_global_state(s: list) -> None:
+    np.random.set_state((s[0], np.asarray(s[1], dtype=np.uint32), s[2], s[3], s[4]))
+
+
+def _make_callback(run: TrainingRun, env: TextileCellEnv, progress):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EpisodeLogger(BaseCallback):
+        """Logs each finished episode, checkpoints at episode boundaries, stops at the budget."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.ep_return, self.ep_steps = 0.0, 0
+            self.pending_checkpoint, self.stop = False, False
+
+        def _on_step(self) -> bool:
+            # The transition of the previous step is stored by now: a checkpoint taken here
+            # holds exactly the finished episodes (this step's transition is the next one's).
+            if self.pending_checkpoint:
+                run.save_checkpoint(self.model, env, self.model.num_timesteps - 1)
+                self.pending_checkpoint = False
+            if self.stop:
+                return False
+            reward = float(self.locals["rewards"][0])
+            done = bool(self.locals["dones"][0])
+            info = self.locals["infos"][0]
+            self.ep_return += reward
+            self.ep_steps += 1
+            if done:
+                run.episodes_done += 1
+                buf = getattr(self.model, "replay_buffer", None)
+                hm = isinstance(buf, HierarchicalReplayBuffer)
+                run.log_episode({
+                    "episode": run.episodes_done, "steps": self.ep_steps, "return": round(self.ep_return, 6),
+                    "success": int(bool(info.get("success"))), "collision": int(bool(info.get("collision"))),
+                    "n1": buf.n1 if hm else "", "n_pri": buf.n_pri if hm else "",
+                    "n_inf": buf.n_inf if hm else "", "timesteps": self.model.num_timesteps,
+                })
+                self.ep_return, self.ep_steps = 0.0, 0
+                if progress is not None:
+                    progress.update(1)
+                    progress.set_postfix(success_last_50=f"{np.mean(run.recent):.0%}")
+                every = run.config.checkpoint_every
+                if every > 0 and run.episodes_done % every == 0:
+                    self.pending_checkpoint = True
+                if run.episodes_done >= run.config.episodes:
+                    self.pending_checkpoint = True
+                    self.stop = True
+            return True
+
+    return EpisodeLogger()
+
+
+@dataclass
+class TrainResult:
+    out: Path
+    episodes: int
+    timesteps: int
+    seconds: float
+    model: object
+
+
+def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: bool = True, device: str = "cpu") -> TrainResult:
+    """Train (or resume) a run in ``out``. Raises TrainingInterrupted after Ctrl-C."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg_path = out / "config.json"
+    if resume:
+        if not cfg_path.is_file():
+            raise FileNotFoundError(f"nothing to resume in {out}: no config.json (start the run without --resume).")
+        saved = TrainConfig.from_dict(json.loads(cfg_path.read_text()))
+        for key in ("segment", "algo", "seed", "noise", "max_steps"):
+            if getattr(saved, key) != getattr(config, key):
+                raise ValueError(f"--resume: {key} is {getattr(config, key)!r} but the run in {out} used {getattr(saved, key)!r}.")
+        saved.episodes = config.episodes
+        saved.checkpoint_every = config.checkpoint_every
+        config = saved
+    _write_atomic(cfg_path, json.dumps(config.to_dict(), indent=1))
+    run = TrainingRun(out, config)
+    env = TextileCellEnv(config.segment, max_steps=config.max_steps)
+    model = make_model(config.algo, env, seed=config.seed, noise=config.noise, hp=config.hp, device=device)
+    start_steps = 0
+    ckpt = run.latest_checkpoint() if resume else None
+    if resume and ckpt is None:
+        raise FileNotFoundError(f"nothing to resume in {out}: no checkpoint yet.")
+    if ckpt is not None:
+        start_steps = run.load_checkpoint(model, env, ckpt)
+    run.start_csv(run.episodes_done)
+    if run.episodes_done >= config.episodes:
+        return TrainResult(out, run.episodes_done, model.num_timesteps, 0.0, model)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=config.episodes, initial=run.episodes_done, desc=f"{config.algo} segment {config.segment}", unit="ep")
+    callback = _make_callback(run, env, bar)
+    t0 = time.perf_counter()
+    try:
+        model.learn(total_timesteps=10**9, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=False)
+    except KeyboardInterrupt:
+        run.save_checkpoint(model, env, model.num_timesteps)
+        raise TrainingInterrupted(f"interrupted after {run.episodes_done} episodes; checkpoint written, continue with --resume") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    return TrainResult(out, run.episodes_done, model.num_timesteps - start_steps, time.perf_counter() - t0, model)
+
+
+def read_episodes(path: Path) -> list[dict]:
+    """The rows of an ``episodes.csv`` with numeric fields converted."""
+    with Path(path).open() as fh:
+        rows = list(csv.DictReader(fh))
+    out = []
+    for r in rows:
+        out.append({k: (float(v) if v not in ("", None) else None) for k, v in r.items()})
+    return out
