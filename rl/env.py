@@ -48,9 +48,9 @@ class RewardWeights:
 
     progress_position: float = 10.0  # per metre of progress
     progress_orientation: float = 1.0  # per radian of progress
-    step_cost: float = 0.02
-    success_bonus: float = 5.0
-    collision_penalty: float = 5.0
+    step_cost: float = 0.005  # small: a timed-out episode must cost less than a collision
+    success_bonus: float = 10.0
+    collision_penalty: float = 10.0
 
 
 def compute_reward(

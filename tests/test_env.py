@@ -1,0 +1,120 @@
+"""The Gymnasium environment on the real cell."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from planning.poses import pose_error
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, load_test_set
+from rl.env import MAX_STEP, RewardWeights, TextileCellEnv, compute_reward
+
+
+@pytest.fixture()
+def env(cell):
+    return TextileCellEnv(2, cell=cell, max_steps=50)
+
+
+@pytest.mark.parametrize("segment", [1, 2, 3])
+def test_checkers_pass(cell, segment):
+    e = TextileCellEnv(segment, cell=cell, max_steps=20)
+    check_env(e, skip_render_check=True)
+    sb3_check_env(e)
+
+
+def test_registered_ids():
+    for s in (1, 2, 3):
+        e = gym.make(f"TextileCell-Segment{s}-v0", max_steps=5)
+        obs, _ = e.reset(seed=0)
+        assert obs.shape == (16,)
+        e.close()
+
+
+def test_observation_layout_matches_eq_11(env, cell):
+    obs, info = env.reset(seed=3)
+    X = cell.tcp_pose(env.q)
+    np.testing.assert_allclose(obs[:3], X.translation(), atol=1e-6)
+    np.testing.assert_allclose(obs[3:9], env.q, atol=1e-6)
+    np.testing.assert_allclose(obs[9:12], env.task.goal_pose.translation() - X.translation(), atol=1e-6)
+    assert obs[15] == 0.0 and not info["success"]
+
+
+def test_reset_is_deterministic(env):
+    a, _ = env.reset(seed=7)
+    b, _ = env.reset(seed=7)
+    c, _ = env.reset(seed=8)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_action_is_a_clipped_joint_increment(env):
+    env.reset(seed=1)
+    q0 = env.q.copy()
+    env.step(np.array([1.0, -1.0, 0.5, 0.0, 0.0, 0.0], dtype=np.float32))
+    np.testing.assert_allclose(env.q - q0, [MAX_STEP, -MAX_STEP, 0.5 * MAX_STEP, 0, 0, 0], atol=1e-12)
+    q1 = env.q.copy()
+    env.step(np.full(6, 7.0))  # out-of-range actions are clipped to +-1
+    np.testing.assert_allclose(env.q - q1, MAX_STEP, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [np.zeros(5), np.array([0, 0, np.nan, 0, 0, 0])])
+def test_bad_actions_raise(env, bad):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must"):
+        env.step(bad)
+
+
+def test_truncation_at_the_step_limit(cell):
+    e = TextileCellEnv(2, cell=cell, max_steps=3)
+    e.reset(seed=0)
+    out = [e.step(np.zeros(6)) for _ in range(3)]
+    assert [o[3] for o in out] == [False, False, True] and not any(o[2] for o in out)
+
+
+def test_collision_terminates_with_the_penalty(cell):
+    e = TextileCellEnv(2, cell=cell, max_steps=400)
+    e.reset(seed=0)
+    # Shoulder lift down drives the held bobbin into the table.
+    for _ in range(400):
+        obs, r, terminated, truncated, info = e.step(np.array([0, 1.0, 0, 0, 0, 0]))
+        if terminated:
+            break
+    assert terminated and info["collision"] and not info["success"]
+    assert r <= -RewardWeights().collision_penalty + 0.5
+    assert not cell.in_collision(e.q)  # the arm stays at the last free configuration
+
+
+def test_success_terminates(cell):
+    """Walking the straight joint path to the goal configuration reaches the goal pose."""
+    task = next(t for t in load_test_set(2) if cell.set_bobbin(t.bobbin) or cell.edge_collision_free(t.start_q, t.goal_q))
+    e = TextileCellEnv(2, cell=cell, max_steps=1000)
+    e.reset(options={"task": task})
+    for _ in range(1000):
+        delta = (task.goal_q - e.q) / MAX_STEP
+        obs, r, terminated, truncated, info = e.step(delta / max(1.0, np.abs(delta).max()))  # along the straight line
+        if terminated:
+            break
+    assert info["success"] and not info["collision"] and obs[15] == 1.0
+    assert r > RewardWeights().success_bonus - 1.0
+    dp, da = pose_error(cell.tcp_pose(e.q), task.goal_pose)
+    assert dp <= POSITION_TOLERANCE and da <= ORIENTATION_TOLERANCE
+
+
+def test_reward_terms():
+    w = RewardWeights(progress_position=10, progress_orientation=1, step_cost=0.02, success_bonus=5, collision_penalty=5)
+    assert compute_reward(w, 0.30, 0.28, 0.5, 0.5, success=False, collision=False) == pytest.approx(10 * 0.02 - 0.02)
+    assert compute_reward(w, 0.30, 0.30, 0.5, 0.4, success=False, collision=False) == pytest.approx(0.1 - 0.02)
+    assert compute_reward(w, 0.30, 0.31, 0.5, 0.5, success=False, collision=False) == pytest.approx(-0.1 - 0.02)
+    assert compute_reward(w, 0.01, 0.005, 0.1, 0.1, success=True, collision=False) == pytest.approx(0.05 - 0.02 + 5)
+    assert compute_reward(w, 0.3, 0.3, 0.5, 0.5, success=False, collision=True) == pytest.approx(-0.02 - 5)
+
+
+def test_test_set_mode_plays_tasks_in_order(cell):
+    e = TextileCellEnv(1, cell=cell, max_steps=5, task_source="test")
+    e.reset(seed=0)
+    first = e.task.task_id
+    e.reset()
+    second = e.task.task_id
+    tasks = load_test_set(1)
+    assert (first, second) == (tasks[0].task_id, tasks[1].task_id)

@@ -1,0 +1,140 @@
+"""A short real training run: CSV, checkpoints, resume, Ctrl-C, export and reload."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from rl.algorithms import Hyperparameters
+from rl.policy import PolicyFileError, export_policy, load_policy
+from rl.training import TrainConfig, train
+
+
+def _rows(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def _config(algo="hm-ddpg", episodes=4, **kw):
+    return TrainConfig(segment=2, algo=algo, episodes=episodes, max_steps=40, seed=5, checkpoint_every=2,
+                       hp=Hyperparameters(learning_starts=50, net_arch=[32, 32], saturation_episode=3), **kw)
+
+
+def test_train_checkpoint_resume_export(tmp_path):
+    out = tmp_path / "run"
+    result = train(_config(episodes=4), out, progress=False)
+    rows = _rows(out / "episodes.csv")
+    assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4]
+    assert set(rows[0]) == {"episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps"}
+    assert int(rows[0]["n1"]) == 0  # Bias-Free: the first episode draws only from B_Pri
+    assert int(rows[-1]["n_pri"]) + int(rows[-1]["n_inf"]) > 0
+    latest = json.loads((out / "checkpoints" / "latest.json").read_text())
+    assert latest["episodes_done"] == 4
+    ckpt = out / "checkpoints" / latest["checkpoint"]
+    assert {p.name for p in ckpt.iterdir()} >= {"params.pt", "rng.pt", "state.json", "memory.npz"}
+    n_memory = int(rows[-1]["n_pri"]) + int(rows[-1]["n_inf"])
+    with np.load(ckpt / "memory.npz", allow_pickle=False) as m:
+        assert len(m["pri_rewards"]) + len(m["inf_rewards"]) >= n_memory
+
+    resumed = train(_config(episodes=7), out, resume=True, progress=False)
+    rows = _rows(out / "episodes.csv")
+    assert [int(r["episode"]) for r in rows] == list(range(1, 8))
+    assert int(rows[4]["timesteps"]) > int(rows[3]["timesteps"])  # continues the step count
+    assert resumed.episodes == 7
+
+    stem = tmp_path / "policy"
+    export_policy(resumed.model, stem, {"command": "test", "seed": 5})
+    net = load_policy(stem)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        obs = rng.uniform(-1, 1, 16).astype(np.float32)
+        expected, _ = resumed.model.predict(obs, deterministic=True)
+        np.testing.assert_allclose(net.act(obs), expected, atol=1e-5)
+    meta = json.loads(stem.with_suffix(".json").read_text())
+    assert meta["provenance"]["seed"] == 5 and "torch" in meta["provenance"]["libraries"]
+    assert meta["provenance"]["commit"]
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "sac", "ppo"])
+def test_baselines_train_and_export_identical_actions(tmp_path, algo):
+    result = train(_config(algo=algo, episodes=2), tmp_path / algo, progress=False)
+    stem = tmp_path / f"{algo}-policy"
+    export_policy(result.model, stem, {"seed": 5})
+    net = load_policy(stem)
+    obs = np.linspace(-1, 1, 16).astype(np.float32)
+    expected, _ = result.model.predict(obs, deterministic=True)
+    np.testing.assert_allclose(net.act(obs), expected, atol=1e-5)
+
+
+def test_resume_refuses_a_different_run(tmp_path):
+    out = tmp_path / "run"
+    train(_config(episodes=2), out, progress=False)
+    with pytest.raises(ValueError, match="seed"):
+        cfg = _config(episodes=3)
+        cfg.seed = 6
+        train(cfg, out, resume=True, progress=False)
+    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+        train(_config(), tmp_path / "empty", resume=True, progress=False)
+
+
+def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "rl.cli.train", "--segment", "1", "--algo", "hm-ddpg", "--episodes", "500",
+           "--max-steps", "30", "--seed", "2", "--out", str(out), "--checkpoint-every", "1000", "--eval-episodes", "0", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 240
+    while time.time() < deadline:
+        if (out / "episodes.csv").is_file() and len(_rows(out / "episodes.csv")) >= 3:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert "--resume" in err
+    latest = json.loads((out / "checkpoints" / "latest.json").read_text())
+    done = latest["episodes_done"]
+    assert done >= 3 and len(_rows(out / "episodes.csv")) == done
+    cmd[cmd.index("--episodes") + 1] = str(done + 2)
+    res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert [int(r["episode"]) for r in _rows(out / "episodes.csv")] == list(range(1, done + 3))
+    assert (out / "policy.pt").is_file() and (out / "policy.json").is_file()
+
+
+def test_damaged_or_mismatched_policy_files(tmp_path):
+    result = train(_config(algo="ddpg", episodes=1), tmp_path / "r", progress=False)
+    stem = tmp_path / "p"
+    export_policy(result.model, stem, {})
+    # Truncated tensor file.
+    data = stem.with_suffix(".pt").read_bytes()
+    stem.with_suffix(".pt").write_bytes(data[: len(data) // 2])
+    with pytest.raises(PolicyFileError, match="cannot be read as plain tensors"):
+        load_policy(stem)
+    # Shapes that do not match the JSON.
+    export_policy(result.model, stem, {})
+    meta = json.loads(stem.with_suffix(".json").read_text())
+    meta["shapes"][0][1] = 99
+    stem.with_suffix(".json").write_text(json.dumps(meta))
+    with pytest.raises(PolicyFileError, match="does not match"):
+        load_policy(stem)
+    # A pickle that would run code is refused, never executed.
+    export_policy(result.model, stem, {})
+    marker = tmp_path / "executed"
+
+    class Evil:
+        def __reduce__(self):
+            return (os.system, (f"touch {marker}",))
+
+    torch.save({"layer0.weight": Evil()}, stem.with_suffix(".pt"))
+    with pytest.raises(PolicyFileError):
+        load_policy(stem)
+    assert not marker.exists()
+    with pytest.raises(PolicyFileError, match="not found"):
+        load_policy(tmp_path / "missing")
