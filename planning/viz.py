@@ -9,7 +9,7 @@ the ones that live outside the model files (they move with the task). Paths are 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Meshcat, Rgba
+from pydrake.geometry import Box, Cylinder, Meshcat, Rgba, Role
 from pydrake.math import RigidTransform, RotationMatrix
 
 from planning.cell import BobbinMode, TextileCell
@@ -52,9 +52,13 @@ def draw_frame(meshcat: Meshcat, path: str, X_WF: RigidTransform, length: float 
 OVERVIEW_CAMERA = (np.array([-1.9, -1.5, 1.2]), np.array([-0.3, 0.0, 0.15]))
 
 
-def set_overview_camera(meshcat: Meshcat) -> None:
-    """Point Meshcat's camera at the whole cell from the front-right."""
-    meshcat.SetCameraPose(*OVERVIEW_CAMERA)
+#: Camera for replays: closer, on the work area (W, m).
+REPLAY_CAMERA = (np.array([-1.45, -1.05, 0.95]), np.array([-0.35, 0.1, 0.2]))
+
+
+def set_overview_camera(meshcat: Meshcat, camera: tuple[np.ndarray, np.ndarray] = OVERVIEW_CAMERA) -> None:
+    """Point Meshcat's camera (position, target; W, m); default: the whole cell, front-right."""
+    meshcat.SetCameraPose(*camera)
 
 
 def draw_cell_data(cell: TextileCell, meshcat: Meshcat) -> None:
@@ -84,12 +88,39 @@ TRACE_COLORS = [
 ]
 
 
-def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: float = 0.5) -> float:
+def draw_ghost(cell: TextileCell, meshcat: Meshcat, path: str, q: np.ndarray, rgba: Rgba) -> None:
+    """A translucent copy of the arm (its illustration geometry) at configuration ``q``.
+
+    The geometry comes from the cell's own SceneGraph, so the ghost is the same model as the
+    arm; only the arm's moving bodies are drawn (the base and the static cell are not).
+    """
+    plant = cell.plant
+    q = cell.check_configuration(q)
+    inspector = cell._context.GetQueryObject().inspector()
+    arm_bodies = {plant.get_body(i).name() for i in plant.GetBodyIndices(plant.GetModelInstanceByName("ur5_claw"))}
+    for k, gid in enumerate(inspector.GetAllGeometryIds(Role.kIllustration)):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
+        if body is None or body.name() not in arm_bodies or body.name() == cell.config.base_frame:
+            continue
+        X_WG = cell.frame_pose(q, body.body_frame().name()) @ inspector.GetPoseInFrame(gid)
+        meshcat.SetObject(f"{path}/g{k}", inspector.GetShape(gid), rgba)
+        meshcat.SetTransform(f"{path}/g{k}", X_WG)
+
+
+def draw_tcp_trace(cell: TextileCell, meshcat: Meshcat, path: str, qs: np.ndarray, rgba: Rgba, width: float = 3.0) -> np.ndarray:
+    """The TCP's path (W, m) through configurations ``qs`` as a line; returns its points (n, 3)."""
+    points = np.array([cell.tcp_position(q) for q in qs])
+    meshcat.SetLine(path, points.T, width, rgba)
+    return points
+
+
+def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: float = 0.5, ghosts: tuple[float, ...] = (0.5,)) -> float:
     """Record the trajectories ``items`` one after the other as a Meshcat animation.
 
     ``items`` are ``(label, task, trajectory)`` triples; each planner's TCP trace is drawn as a
-    coloured line under ``/replay/<label>``, and the bobbin follows the task's state (in the
-    claw in segment 2). The animation slider in Meshcat's controls plays it back. Returns the
+    coloured line under ``/replay/<label>``, with a translucent ghost of the arm at each
+    fraction of its duration in ``ghosts``; the bobbin follows the task's state (in the claw in
+    segment 2). The animation slider in Meshcat's controls plays it back. Returns the
     animation's length (s).
     """
     meshcat = cell.meshcat
@@ -102,8 +133,11 @@ def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: f
         cell.set_bobbin(task.bobbin)
         ts = np.arange(0.0, traj.duration + 1.0 / fps, 1.0 / fps)
         qs = traj.positions(ts)
-        trace = np.array([cell.tcp_position(q) for q in qs]).T
-        meshcat.SetLine(f"/replay/{label}/tcp_trace", trace, 3.0, TRACE_COLORS[k % len(TRACE_COLORS)])
+        color = TRACE_COLORS[k % len(TRACE_COLORS)]
+        draw_tcp_trace(cell, meshcat, f"/replay/{label}/tcp_trace", qs, color)
+        for g, frac in enumerate(ghosts):
+            q_ghost = traj.positions(np.array([frac * traj.duration]))[0]
+            draw_ghost(cell, meshcat, f"/replay/{label}/ghost{g}", q_ghost, Rgba(color.r(), color.g(), color.b(), 0.25))
         draw_frame(meshcat, "/cell/goal", task.goal_pose)
         for t, q in zip(ts, qs):
             cell.publish(q, time=t0 + t)

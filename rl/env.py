@@ -46,8 +46,8 @@ OBS_DIM = 16
 class RewardWeights:
     """Weights of the reward's terms (see the module docstring)."""
 
-    progress_position: float = 10.0  # per metre of progress
-    progress_orientation: float = 1.0  # per radian of progress
+    progress_position: float = 50.0  # per metre of progress
+    progress_orientation: float = 5.0  # per radian of progress
     step_cost: float = 0.005  # small: a timed-out episode must cost less than a collision
     success_bonus: float = 10.0
     collision_penalty: float = 10.0

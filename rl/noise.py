@@ -1,7 +1,7 @@
 """Exploration noise of the paper's experiments, in normalised action units (1 = 1.5 degrees).
 
-- ``ou``: Ornstein-Uhlenbeck (mu 0, theta 0.2, sigma 0.3) clipped to +-0.5
-- ``ou-large``: the same process with sigma 0.6, clipped to +-1
+- ``ou``: Ornstein-Uhlenbeck (mu 0, theta 0.2, sigma 0.15) clipped to +-0.5
+- ``ou-large``: the same process with sigma 0.3, clipped to +-1
 - ``gaussian``: zero-mean Gaussian with variance 0.5 (sigma = sqrt(0.5))
 
 The paper gives OU's mu and theta and the clip ranges; sigma is our choice (documented here).
@@ -41,9 +41,9 @@ def make_noise(name: str, action_dim: int = 6, *, exploration: float = 0.9, seed
     """The named exploration noise. Raises ValueError listing the valid names."""
     zeros = np.zeros(action_dim)
     if name == "ou":
-        base, clip = OrnsteinUhlenbeckActionNoise(zeros, 0.3 * np.ones(action_dim), theta=0.2), 0.5
+        base, clip = OrnsteinUhlenbeckActionNoise(zeros, 0.15 * np.ones(action_dim), theta=0.2), 0.5
     elif name == "ou-large":
-        base, clip = OrnsteinUhlenbeckActionNoise(zeros, 0.6 * np.ones(action_dim), theta=0.2), 1.0
+        base, clip = OrnsteinUhlenbeckActionNoise(zeros, 0.3 * np.ones(action_dim), theta=0.2), 1.0
     elif name == "gaussian":
         base, clip = NormalActionNoise(zeros, np.sqrt(0.5) * np.ones(action_dim)), np.inf
     else:

@@ -93,11 +93,11 @@ def main(argv: list[str] | None = None) -> int:
     paths = write_results(comparison, out)
     print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
     if args.html is not None:
-        from planning.viz import record_replay, set_overview_camera
+        from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
 
         items = replay_items(comparison)
         if items:
-            set_overview_camera(meshcat)
+            set_overview_camera(meshcat, REPLAY_CAMERA)
             record_replay(cell, items)
             args.html.parent.mkdir(parents=True, exist_ok=True)
             args.html.write_text(meshcat.StaticHtml())
