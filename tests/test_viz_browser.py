@@ -1,0 +1,47 @@
+"""The exported Meshcat pages render in headless Chromium: no errors, and the scene is drawn."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from planning.cli.compare import main as plan_compare
+from planning.screenshot import find_chromium, screenshot
+
+ARTIFACTS = Path(__file__).resolve().parent.parent / "build" / "test-artifacts"
+
+
+@pytest.fixture(scope="module")
+def replay_html(tmp_path_factory):
+    d = tmp_path_factory.mktemp("replay")
+    html = d / "replay.html"
+    assert plan_compare(["--segment", "2", "--planners", "rrtconnect,spline", "--trials", "2", "--no-progress",
+                         "--out", str(d / "run"), "--html", str(html)]) == 0
+    return html
+
+
+def test_chromium_is_installed():
+    assert find_chromium(), "install Debian's chromium package (make test installs it when run as root)"
+
+
+def test_replay_renders_without_errors(replay_html):
+    shot = screenshot(replay_html, ARTIFACTS / "replay.png")
+    assert shot.console_errors == [], shot.console_errors
+    img = np.asarray(Image.open(shot.png).convert("RGB"))
+    colours = len(np.unique(img.reshape(-1, 3), axis=0))
+    assert colours > 1000, f"only {colours} distinct colours: the canvas looks blank"
+    # Not just the grey background: some strongly coloured pixels (arm blue, table brown, traces).
+    saturation = img.max(axis=2).astype(int) - img.min(axis=2).astype(int)
+    assert (saturation > 60).mean() > 0.02
+
+
+def test_cell_view_page_renders(tmp_path):
+    from planning.cli.cell_view import main as cell_view
+
+    html = tmp_path / "cell.html"
+    assert cell_view(["--html", str(html), "--segment", "1"]) == 0
+    shot = screenshot(html, ARTIFACTS / "cell.png")
+    assert shot.console_errors == []
+    img = np.asarray(Image.open(shot.png).convert("RGB"))
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 1000
