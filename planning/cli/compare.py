@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="shortcut OMPL paths before timing (default on); the raw path's length is recorded too")
     p.add_argument("--out", type=Path, default=None, help="folder for trials.csv, trials.json, benchmark.db (default runs/plan-compare/segment-N-seed-S)")
     p.add_argument("--html", type=Path, default=None, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")
+    p.add_argument("--meshcat", action="store_true", help="serve the replay live in Meshcat (prints the URL; Ctrl-C ends)")
     p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
                    help="register a planner of your own for this run (repeatable)")
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")
@@ -74,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     from planning.compare import TABLE_COLUMNS, format_table, run_comparison, summarize, write_results
 
     meshcat = None
-    if args.html is not None:
+    if args.html is not None or args.meshcat:
         from pydrake.geometry import Meshcat
 
         meshcat = Meshcat()
@@ -92,21 +93,36 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("runs") / "plan-compare" / f"segment-{int(segment)}-seed-{args.seed}"
     paths = write_results(comparison, out)
     print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
-    if args.html is not None:
+    if meshcat is not None:
         from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
 
         items = replay_items(comparison)
         if items:
             set_overview_camera(meshcat, REPLAY_CAMERA)
             record_replay(cell, items)
-            args.html.parent.mkdir(parents=True, exist_ok=True)
-            args.html.write_text(meshcat.StaticHtml())
-            print(f"replay of {items[0][1].task_id} ({', '.join(i[0] for i in items)}): {args.html}")
+            what = f"replay of {items[0][1].task_id} ({', '.join(i[0] for i in items)})"
+            if args.html is not None:
+                args.html.parent.mkdir(parents=True, exist_ok=True)
+                args.html.write_text(meshcat.StaticHtml())
+                print(f"{what}: {args.html}")
+            if args.meshcat:
+                print(f"{what} served at {meshcat.web_url()}  (open Controls > Animation to play; Ctrl-C to stop)")
+                _serve_until_interrupted()
         else:
-            print("no successful trajectory to replay; no HTML written")
+            print("no successful trajectory to replay")
     if not rows:
         return _error("no planner could run: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items()))
     return 0
+
+
+def _serve_until_interrupted() -> None:
+    import time
+
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
 
 
 def replay_items(comparison) -> list:

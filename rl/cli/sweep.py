@@ -1,0 +1,68 @@
+"""``rl-sweep``: a grid of trainings (algos x segments x seeds x noises) on Ray, resumable.
+
+The grid comes from a YAML file (``--spec``) or from flags. Each run writes its own folder
+under ``--out``; starting the sweep again skips finished runs and resumes unfinished ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _ints(text: str) -> list[int]:
+    return [int(x) for x in text.split(",") if x.strip()]
+
+
+def _names(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rl-sweep", description=__doc__.splitlines()[0])
+    p.add_argument("--spec", type=Path, default=None, help="YAML with algos, segments, seeds, noises, episodes, max_steps, ...")
+    p.add_argument("--algos", type=_names, default=None, help="comma-separated, e.g. ddpg,hm1,hm5,hm-ddpg")
+    p.add_argument("--segments", type=_ints, default=None, help="comma-separated, e.g. 2")
+    p.add_argument("--seeds", type=_ints, default=None, help="comma-separated, e.g. 0,1,2")
+    p.add_argument("--noises", type=_names, default=None, help="training noises (default ou)")
+    p.add_argument("--episodes", type=int, default=None)
+    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--eval-episodes", type=int, default=None, help="test-set episodes per run (default 500)")
+    p.add_argument("--noise-episodes", type=int, default=None, help="robustness-test episodes per noise for ddpg/hm-ddpg (default 100)")
+    p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
+    p.add_argument("--address", default=None, help="join an existing Ray cluster at this address")
+    p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+    p.add_argument("--no-ray", action="store_true", help="run the grid sequentially in this process")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from rl.sweep import SweepSpec, run_sweep
+
+    try:
+        if args.spec is not None:
+            spec = SweepSpec.from_yaml(args.spec)
+        elif args.algos and args.segments and args.seeds:
+            spec = SweepSpec(algos=args.algos, segments=args.segments, seeds=args.seeds)
+        else:
+            raise ValueError("give --spec FILE, or --algos, --segments and --seeds.")
+        for field in ("noises", "episodes", "max_steps", "eval_episodes", "noise_episodes"):
+            value = getattr(args, field)
+            if value is not None:
+                setattr(spec, field, value)
+        spec.__post_init__()
+    except ValueError as exc:
+        print(f"rl-sweep: error: {exc}", file=sys.stderr)
+        return 2
+    outcome = run_sweep(spec, args.out, use_ray=not args.no_ray, address=args.address, num_cpus=args.num_cpus,
+                        progress=lambda line: print(line, flush=True))
+    for name, err in outcome.failed.items():
+        print(f"rl-sweep: FAILED {name}: {err} (traceback in {args.out / name / 'error.json'})", file=sys.stderr)
+    print(f"rl-sweep: {len(outcome.done)} run(s) done, {len(outcome.skipped)} skipped (already finished), {len(outcome.failed)} failed")
+    return 1 if outcome.failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

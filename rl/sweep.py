@@ -1,0 +1,219 @@
+"""Sweeps: a grid of training runs (algorithms x segments x seeds x noises), on Ray or in-process.
+
+Each cell of the grid is one run folder under the sweep's folder, named
+``<algo>-segment<N>-seed<S>-<noise>``, holding what ``rl-train`` writes plus:
+
+- ``result.json``: written atomically when the run is finished (training, export, test-set
+  evaluation, and for ddpg / hm-ddpg the noise-robustness test). A run with it is skipped when
+  the sweep is started again.
+- ``error.json``: the exception and traceback of a run that failed; the sweep goes on, reports
+  it, and retries it the next time.
+
+A run interrupted half-way (its process killed) resumes from its newest checkpoint. With Ray
+installed (``pip install .[cluster]``) each run is a Ray task; ``address`` joins an existing
+cluster, otherwise a local Ray with the machine's cores is started. Without Ray the grid runs
+sequentially in this process, with the same outputs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import yaml
+
+from rl.algorithms import ALGORITHMS
+from rl.noise import NOISES
+
+#: Algorithms whose noise robustness is measured (the paper's Table 5 compares these two).
+ROBUSTNESS_ALGOS = ("ddpg", "hm-ddpg")
+
+
+@dataclass
+class SweepSpec:
+    """The grid and the per-run budget."""
+
+    algos: list[str]
+    segments: list[int]
+    seeds: list[int]
+    noises: list[str] = field(default_factory=lambda: ["ou"])
+    episodes: int = 1000
+    max_steps: int = 1000
+    checkpoint_every: int = 50
+    eval_episodes: int = 500
+    noise_episodes: int = 100
+    learning_starts: int = 1000
+
+    def __post_init__(self) -> None:
+        bad = [a for a in self.algos if a not in ALGORITHMS]
+        if bad:
+            raise ValueError(f"unknown algorithm(s) {', '.join(bad)}; valid algorithms: {', '.join(ALGORITHMS)}.")
+        bad = [n for n in self.noises if n not in NOISES]
+        if bad:
+            raise ValueError(f"unknown noise(s) {', '.join(bad)}; valid noises: {', '.join(NOISES)}.")
+        bad = [s for s in self.segments if s not in (1, 2, 3)]
+        if bad:
+            raise ValueError(f"unknown segment(s) {bad}; valid segments are 1, 2 and 3.")
+        if not (self.algos and self.segments and self.seeds and self.noises):
+            raise ValueError("a sweep needs at least one algorithm, segment, seed and noise.")
+        if self.episodes < 1 or self.max_steps < 1:
+            raise ValueError("episodes and max_steps must be at least 1.")
+
+    @classmethod
+    def from_yaml(cls, path: Path) -> "SweepSpec":
+        """Read a spec: a YAML mapping with the fields of this class."""
+        try:
+            data = yaml.safe_load(Path(path).read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise ValueError(f"{path}: cannot read the sweep spec ({exc}).") from exc
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: a sweep spec is a mapping (algos, segments, seeds, noises, episodes, ...).")
+        unknown = set(data) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"{path}: unknown keys {sorted(unknown)}; known: {sorted(cls.__dataclass_fields__)}.")
+        return cls(**data)
+
+    def cells(self) -> list["SweepCell"]:
+        return [SweepCell(a, s, seed, n) for a, s, seed, n in itertools.product(self.algos, self.segments, self.seeds, self.noises)]
+
+
+@dataclass(frozen=True)
+class SweepCell:
+    algo: str
+    segment: int
+    seed: int
+    noise: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.algo}-segment{self.segment}-seed{self.seed}-{self.noise}"
+
+
+def _write_atomic(path: Path, data: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
+    """Train, export and evaluate one grid cell in ``root/<cell.name>``; resumes if it can.
+
+    Returns the result dict (also written to ``result.json``). Exceptions propagate to the
+    caller, which records them.
+    """
+    from rl.algorithms import Hyperparameters
+    from rl.evaluation import evaluate, noise_robustness
+    from rl.policy import export_policy, load_policy
+    from rl.training import TrainConfig, train
+
+    folder = Path(root) / cell.name
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "error.json").unlink(missing_ok=True)
+    config = TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
+                         noise=cell.noise, checkpoint_every=spec.checkpoint_every,
+                         hp=Hyperparameters(learning_starts=spec.learning_starts, saturation_episode=int(0.75 * spec.episodes)),
+                         command=f"rl-sweep cell {cell.name}")
+    resume = (folder / "checkpoints" / "latest.json").is_file()
+    t0 = time.time()
+    res = train(config, folder, resume=resume, progress=False)
+    stem = folder / "policy"
+    export_policy(res.model, stem, {"command": config.command, "seed": cell.seed, "algo": cell.algo, "segment": cell.segment,
+                                    "episodes": res.episodes, "max_steps": spec.max_steps, "noise": cell.noise})
+    policy = load_policy(stem)
+    result = {"cell": asdict(cell), "episodes": res.episodes, "resumed": resume, "seconds": time.time() - t0}
+    if spec.eval_episodes > 0:
+        result["test_set"] = evaluate(policy, cell.segment, episodes=spec.eval_episodes, seed=cell.seed, max_steps=spec.max_steps).as_dict()
+    if spec.noise_episodes > 0 and cell.algo in ROBUSTNESS_ALGOS:
+        result["noise_robustness"] = [s.as_dict() for s in noise_robustness(policy, cell.segment, episodes=spec.noise_episodes,
+                                                                           seed=cell.seed, max_steps=spec.max_steps)]
+    _write_atomic(folder / "result.json", result)
+    return result
+
+
+def _record_failure(root: Path, cell: SweepCell, exc: BaseException, tb: str) -> None:
+    folder = root / cell.name
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_atomic(folder / "error.json", {"cell": asdict(cell), "error": f"{type(exc).__name__}: {exc}", "traceback": tb})
+
+
+@dataclass
+class SweepOutcome:
+    done: list[str]
+    skipped: list[str]
+    failed: dict[str, str]
+
+
+def _status_line(total: int, done: int, running: int, failed: int, skipped: int) -> str:
+    return f"rl-sweep: {done + skipped}/{total} done ({skipped} already finished), {running} running, {failed} failed"
+
+
+def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str | None = None,
+              num_cpus: int | None = None, progress=print) -> SweepOutcome:
+    """Run every unfinished cell of the grid. Returns what was done, skipped and failed."""
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    _write_atomic(root / "sweep.json", asdict(spec))
+    cells = spec.cells()
+    todo = [c for c in cells if not (root / c.name / "result.json").is_file()]
+    outcome = SweepOutcome([], [c.name for c in cells if c not in todo], {})
+    ray = None
+    if use_ray:
+        try:
+            import ray  # noqa: F811
+        except ImportError:
+            ray = None
+            progress("rl-sweep: Ray is not installed (pip install .[cluster]); running the grid sequentially")
+    if ray is None:
+        for cell in todo:
+            progress(_status_line(len(cells), len(outcome.done), 1, len(outcome.failed), len(outcome.skipped)) + f" - {cell.name}")
+            try:
+                run_cell(cell, spec, str(root))
+                outcome.done.append(cell.name)
+            except Exception as exc:  # recorded, and the sweep goes on
+                _record_failure(root, cell, exc, traceback.format_exc())
+                outcome.failed[cell.name] = f"{type(exc).__name__}: {exc}"
+        progress(_status_line(len(cells), len(outcome.done), 0, len(outcome.failed), len(outcome.skipped)))
+        return outcome
+
+    os.environ.setdefault("RAY_AUTH_MODE", "disabled")
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        else:
+            import tempfile
+
+            # A short private temp folder: Ray's socket paths must stay under ~100 characters.
+            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
+                     _temp_dir=tempfile.mkdtemp(prefix="tcray-"))
+    remote = ray.remote(num_cpus=1, max_retries=0)(_ray_cell)
+    pending = {remote.remote(c, spec, str(root.resolve())): c for c in todo}
+    progress(_status_line(len(cells), 0, len(pending), 0, len(outcome.skipped)))
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            cell = pending.pop(ref)
+            status, message = ray.get(ref)
+            if status == "ok":
+                outcome.done.append(cell.name)
+            else:
+                outcome.failed[cell.name] = message
+        progress(_status_line(len(cells), len(outcome.done), len(pending), len(outcome.failed), len(outcome.skipped)))
+    return outcome
+
+
+def _ray_cell(cell: SweepCell, spec: SweepSpec, root: str) -> tuple[str, str]:
+    """A Ray task: run one cell; a failure is written to its error.json and returned, not raised."""
+    import torch
+
+    torch.set_num_threads(1)
+    try:
+        run_cell(cell, spec, root)
+        return "ok", ""
+    except Exception as exc:
+        _record_failure(Path(root), cell, exc, traceback.format_exc())
+        return "failed", f"{type(exc).__name__}: {exc}"

@@ -1,0 +1,107 @@
+"""rl-sweep on a local Ray: kill it part-way, resume without redoing finished runs, report."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from rl.report import load_sweep, table4, table5, write_report
+from rl.sweep import SweepSpec, run_sweep
+
+TINY = {"algos": ["ddpg", "hm-ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 3, "max_steps": 20,
+        "checkpoint_every": 2, "eval_episodes": 2, "noise_episodes": 1, "learning_starts": 30}
+
+
+def _sweep_cmd(spec_path, out):
+    return [sys.executable, "-m", "rl.cli.sweep", "--spec", str(spec_path), "--out", str(out), "--num-cpus", "1"]
+
+
+def _wait_until_stable(out, quiet=6.0, limit=60.0):
+    t_end, last, t_last = time.time() + limit, None, time.time()
+    while time.time() < t_end:
+        now = sorted(p.parent.name for p in out.glob("*/result.json"))
+        if now != last:
+            last, t_last = now, time.time()
+        elif time.time() - t_last > quiet:
+            return
+        time.sleep(0.5)
+
+
+def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
+    spec_path = tmp_path / "spec.yaml"
+    spec_path.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen(_sweep_cmd(spec_path, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    deadline = time.time() + 400
+    finished = []
+    while time.time() < deadline and proc.poll() is None:
+        finished = sorted(out.glob("*/result.json"))
+        if finished:
+            break
+        time.sleep(0.5)
+    assert finished, "no run finished before the deadline"
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep's driver and its process group
+    proc.wait(timeout=60)
+    # Ray's own daemons notice the dead driver and stop its workers; let that settle.
+    _wait_until_stable(out)
+    done_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/result.json")}
+    assert 1 <= len(done_before) < 4
+
+    res = subprocess.run(_sweep_cmd(spec_path, out), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    assert f"{len(done_before)} skipped" in res.stdout
+    after = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/result.json")}
+    assert len(after) == 4
+    for name, mtime in done_before.items():
+        assert after[name] == mtime, f"{name} was redone"
+
+    runs = load_sweep(out)
+    assert len(runs) == 4 and all(len(r.episodes) == 3 for r in runs)
+    header, rows = table4(runs, 3, window=2)
+    assert header[:3] == ["Method", "1-2", "3-3"] and [r[0] for r in rows] == ["ORI", "HM"]
+    header5, rows5 = table5(runs)
+    assert [r[1] for r in rows5] == ["ORI", "HM"] and "ou: steps (SD)" in header5
+    written = write_report(out, tmp_path / "report", window=2)
+    assert "Table 4" in written["report"].read_text() and written["curves_segment3"].is_file()
+
+
+def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):
+    spec = SweepSpec(**{**TINY, "algos": ["hm-ddpg"], "seeds": [0, 1, 2], "noise_episodes": 0})
+    out = tmp_path / "sweep"
+    # A run folder with a damaged checkpoint: resuming it raises inside its Ray task.
+    bad = out / "hm-ddpg-segment3-seed1-ou" / "checkpoints" / "ep000002"
+    bad.mkdir(parents=True)
+    (bad / "params.pt").write_bytes(b"not a tensor file")
+    (bad.parent / "latest.json").write_text(json.dumps({"checkpoint": "ep000002", "episodes_done": 2}))
+    (bad.parent.parent / "config.json").write_text(json.dumps({}))
+    lines = []
+    outcome = run_sweep(spec, out, use_ray=True, num_cpus=2, progress=lines.append)
+    assert set(outcome.failed) == {"hm-ddpg-segment3-seed1-ou"}
+    assert sorted(outcome.done) == ["hm-ddpg-segment3-seed0-ou", "hm-ddpg-segment3-seed2-ou"]
+    err = json.loads((out / "hm-ddpg-segment3-seed1-ou" / "error.json").read_text())
+    assert err["error"] and "Traceback" in err["traceback"]
+    assert any("1 failed" in line for line in lines)
+
+
+def test_sequential_fallback_gives_the_same_outputs(tmp_path):
+    spec = SweepSpec(**{**TINY, "algos": ["hm-ddpg"], "seeds": [0], "noise_episodes": 0})
+    outcome = run_sweep(spec, tmp_path / "seq", use_ray=False, progress=lambda line: None)
+    assert outcome.done == ["hm-ddpg-segment3-seed0-ou"]
+    folder = tmp_path / "seq" / "hm-ddpg-segment3-seed0-ou"
+    assert {p.name for p in folder.iterdir()} >= {"config.json", "episodes.csv", "checkpoints", "policy.pt", "policy.json", "result.json"}
+
+
+def test_bad_specs_are_rejected(tmp_path):
+    with pytest.raises(ValueError, match="valid algorithms"):
+        SweepSpec(algos=["dqn"], segments=[2], seeds=[0])
+    p = tmp_path / "s.yaml"
+    p.write_text("algos: [ddpg]\nsegments: [2]\nseeds: [0]\nepisodez: 3\n")
+    with pytest.raises(ValueError, match="unknown keys"):
+        SweepSpec.from_yaml(p)
