@@ -38,7 +38,7 @@ def find_chromium() -> str | None:
     return None
 
 
-def screenshot(html: Path, png: Path, *, size: tuple[int, int] = (900, 600), budget_ms: int = 6000) -> Screenshot:
+def screenshot(html: Path, png: Path, *, size: tuple[int, int] = (900, 600), budget_ms: int = 4000) -> Screenshot:
     """Load ``html`` headless (software WebGL) and save a screenshot to ``png``.
 
     Raises:
@@ -58,7 +58,7 @@ def screenshot(html: Path, png: Path, *, size: tuple[int, int] = (900, 600), bud
             f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}",
             "--enable-logging=stderr", "--v=0", f"--screenshot={png}", Path(html).resolve().as_uri(),
         ]
-        res = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if not png.is_file():
         raise RuntimeError(f"Chromium wrote no screenshot (exit {res.returncode}): {res.stderr[-1500:]}")
     console = [line for line in res.stderr.splitlines() if ":CONSOLE" in line]

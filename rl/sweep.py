@@ -181,7 +181,8 @@ def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str
         return outcome
 
     os.environ.setdefault("RAY_AUTH_MODE", "disabled")
-    if not ray.is_initialized():
+    started_here = not ray.is_initialized()
+    if started_here:
         if address:
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
         else:
@@ -190,19 +191,23 @@ def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str
             # A short private temp folder: Ray's socket paths must stay under ~100 characters.
             ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
                      _temp_dir=tempfile.mkdtemp(prefix="tcray-"))
-    remote = ray.remote(num_cpus=1, max_retries=0)(_ray_cell)
-    pending = {remote.remote(c, spec, str(root.resolve())): c for c in todo}
-    progress(_status_line(len(cells), 0, len(pending), 0, len(outcome.skipped)))
-    while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
-        for ref in ready:
-            cell = pending.pop(ref)
-            status, message = ray.get(ref)
-            if status == "ok":
-                outcome.done.append(cell.name)
-            else:
-                outcome.failed[cell.name] = message
-        progress(_status_line(len(cells), len(outcome.done), len(pending), len(outcome.failed), len(outcome.skipped)))
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_cell)
+        pending = {remote.remote(c, spec, str(root.resolve())): c for c in todo}
+        progress(_status_line(len(cells), 0, len(pending), 0, len(outcome.skipped)))
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                cell = pending.pop(ref)
+                status, message = ray.get(ref)
+                if status == "ok":
+                    outcome.done.append(cell.name)
+                else:
+                    outcome.failed[cell.name] = message
+            progress(_status_line(len(cells), len(outcome.done), len(pending), len(outcome.failed), len(outcome.skipped)))
+    finally:
+        if started_here:
+            ray.shutdown()  # a local Ray we started is not left running
     return outcome
 
 
