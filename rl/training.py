@@ -4,7 +4,8 @@ A run lives in one folder::
 
     config.json            what was asked for (segment, algorithm, budget, seed, noise, hp)
     episodes.csv           one row per finished episode: episode, steps, return, success,
-                           collision, N1, N_Pri, N_Inf, timesteps
+                           collision, N1, N_Pri, N_Inf, timesteps, final position error (m)
+                           and orientation error (rad)
     checkpoints/epNNNNNN/  network and optimiser tensors (params.pt, rng.pt), counters and
                            generator states (state.json), the replay memory (memory.npz)
     checkpoints/latest.json  which checkpoint is the newest (replaced atomically)
@@ -33,7 +34,8 @@ from rl.algorithms import Hyperparameters, make_model, uses_replay_memory
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 
-CSV_FIELDS = ["episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps"]
+CSV_FIELDS = ["episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
+              "final_position_error", "final_orientation_error"]
 KEEP_CHECKPOINTS = 2
 
 
@@ -241,6 +243,8 @@ def _make_callback(run: TrainingRun, env: TextileCellEnv, progress):
                     "success": int(bool(info.get("success"))), "collision": int(bool(info.get("collision"))),
                     "n1": buf.n1 if hm else "", "n_pri": buf.n_pri if hm else "",
                     "n_inf": buf.n_inf if hm else "", "timesteps": self.model.num_timesteps,
+                    "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
+                    "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
                 })
                 self.ep_return, self.ep_steps = 0.0, 0
                 if progress is not None:

@@ -32,7 +32,8 @@ def test_train_checkpoint_resume_export(tmp_path):
     result = train(_config(episodes=4), out, progress=False)
     rows = _rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4]
-    assert set(rows[0]) == {"episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps"}
+    assert set(rows[0]) == {"episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
+                            "final_position_error", "final_orientation_error"}
     assert int(rows[0]["n1"]) == 0  # Bias-Free: the first episode draws only from B_Pri
     assert int(rows[-1]["n_pri"]) + int(rows[-1]["n_inf"]) > 0
     latest = json.loads((out / "checkpoints" / "latest.json").read_text())
