@@ -17,6 +17,18 @@ import numpy as np  # noqa: E402
 from planning.compare import TrialRecord  # noqa: E402
 
 
+def _save(fig, path: Path, title: str = "") -> Path:
+    """Title, lay out, write the PNG (folders created) and free the figure."""
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") -> Path:
     """Five panels per planner: success rate, planning time (log ms), trajectory duration (s),
     minimum clearance (mm) and joint-space path length (rad).
@@ -44,14 +56,7 @@ def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") 
     for ax in axes:
         ax.tick_params(axis="x", rotation=35)
         ax.grid(axis="y", alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)
 
 
 def _windows(values: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
@@ -95,14 +100,7 @@ def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25,
         ax.set_xlabel("episode")
         ax.grid(alpha=0.3)
     axes[0].legend()
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)
 
 
 def plot_tcp_paths(cell, paths: dict[str, np.ndarray], path: Path, *, goal=None, title: str = "") -> Path:
@@ -125,9 +123,4 @@ def plot_tcp_paths(cell, paths: dict[str, np.ndarray], path: Path, *, goal=None,
     ax.legend(loc="upper left", fontsize="small")
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

@@ -136,3 +136,13 @@ def test_resting_bobbin_is_an_obstacle(cell):
         assert ("claw", "bobbin") in cell.colliding_pairs(res.q)
     finally:
         cell.remove_bobbin()
+
+
+def test_batch_clearance_and_paths(free_cell):
+    home = free_cell.home
+    through = np.radians([150, -80, 35, -100, -90, 0])
+    d = free_cell.clearance_batch([home, through])
+    assert d[0] == pytest.approx(free_cell.clearance(home).distance) and d[1] < 0
+    assert free_cell.path_collision_free([home, home + 0.01, home + 0.02])
+    assert not free_cell.path_collision_free([home, through])
+    assert not free_cell.path_collision_free([through])
