@@ -6,7 +6,10 @@ the goal S = [dx, dy, dz, d_alpha, d_beta, d_gamma] (6; m, then rad: see
 tolerances).
 
 Action (Eq. 13): joint increments, normalised to [-1, 1]^6 and scaled by ``max_step``
-(1.5 degrees a step by default); the result is clipped to the joint limits.
+(1.5 degrees a step by default); the result is clipped to the joint limits. Each step checks
+the configuration it arrives at (at most 1.5 degrees per joint from the last one, a few cm of
+TCP travel); a rolled-out path is re-checked densely, like every planner's, by
+``plan-compare``.
 
 Episode: starts at a task's start configuration (tasks from a seeded sampler, or a frozen test
 set in order). It terminates on success (TCP within ``POSITION_TOLERANCE`` and
