@@ -19,6 +19,7 @@ The buffer is a drop-in ``replay_buffer_class`` for stable-baselines3's DDPG (on
 
 from __future__ import annotations
 
+import abc
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -46,14 +47,12 @@ class RoutingRule:
         return reward >= self.threshold
 
 
-class SamplingSchedule:
+class SamplingSchedule(abc.ABC):
     """Decides N1, the number of draws from B_Inf in a batch of N, once per episode."""
 
+    @abc.abstractmethod
     def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
-        raise NotImplementedError
-
-    def describe(self) -> dict:
-        return {"type": type(self).__name__, **self.__dict__}
+        """N1 for a batch of ``batch_size`` at ``episode`` with pools of n_pri and n_inf."""
 
 
 @dataclass
