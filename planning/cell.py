@@ -170,6 +170,11 @@ class TextileCell:
         return float(self._checker.edge_step_size())
 
     @property
+    def inspector(self):
+        """SceneGraph's inspector of the cell's geometry (shapes, frames, roles)."""
+        return self._context.GetQueryObject().inspector()
+
+    @property
     def meshcat(self) -> Meshcat | None:
         """The Meshcat instance this cell publishes to, if any."""
         return self._meshcat

@@ -96,7 +96,7 @@ def draw_ghost(cell: TextileCell, meshcat: Meshcat, path: str, q: np.ndarray, rg
     """
     plant = cell.plant
     q = cell.check_configuration(q)
-    inspector = cell._context.GetQueryObject().inspector()
+    inspector = cell.inspector
     arm_bodies = {plant.get_body(i).name() for i in plant.GetBodyIndices(plant.GetModelInstanceByName("ur5_claw"))}
     for k, gid in enumerate(inspector.GetAllGeometryIds(Role.kIllustration)):
         body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
