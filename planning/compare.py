@@ -94,8 +94,8 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     try:
         res: PlanResult = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
     except Exception as exc:  # a planner's bug must not stop the comparison
-        rec.failure = f"planner raised {type(exc).__name__}: {exc}"
-        rec.path = traceback.format_exc(limit=3).splitlines()[-3:]
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        rec.failure = f"planner raised {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
         return rec, None
     rec.planning_time, rec.simplify_time = res.planning_time, res.simplify_time
     rec.ik_calls, rec.collision_checks = res.ik_calls, res.collision_checks
