@@ -20,15 +20,10 @@ Reward (dense; each term is a field of :class:`RewardWeights`):
     r = progress_position * (d_prev - d)        d: TCP distance to the goal position (m)
       + progress_orientation * (a_prev - a)     a: rotation angle to the goal orientation (rad)
       - step_cost
-      - proximity_penalty * max(0, 1 - c / proximity_distance)
-                                                c: clearance of the arm and held bobbin (m)
       + success_bonus   on success
       - collision_penalty  on collision (the arm does not move into the colliding pose)
 The progress terms are potential-based shaping, so they do not change which policies are
-optimal; the step cost rewards short paths. The proximity term warns of obstacles before
-they are hit: in this cell the greedy way from B to C runs the held bobbin into the tall
-obstacle, so progress alone leads straight into a collision. ``proximity_distance`` is below
-the 50 mm approach heights, so the goal poses themselves are not penalised.
+optimal; the step cost rewards short paths.
 """
 
 from __future__ import annotations
@@ -57,20 +52,15 @@ class RewardWeights:
     progress_position: float = 50.0  # per metre of progress
     progress_orientation: float = 5.0  # per radian of progress
     step_cost: float = 0.005  # small: a timed-out episode must cost less than a collision
-    proximity_penalty: float = 0.5  # per step, at contact; fades to 0 at proximity_distance
-    proximity_distance: float = 0.03  # m
     success_bonus: float = 10.0
     collision_penalty: float = 10.0
 
 
 def compute_reward(
-    w: RewardWeights, d_prev: float, d: float, a_prev: float, a: float, *, success: bool, collision: bool,
-    clearance: float = float("inf"),
+    w: RewardWeights, d_prev: float, d: float, a_prev: float, a: float, *, success: bool, collision: bool
 ) -> float:
-    """The reward of one step from the distances before and after it and the clearance (m, rad)."""
+    """The reward of one step from the distances before and after it (m, rad)."""
     r = w.progress_position * (d_prev - d) + w.progress_orientation * (a_prev - a) - w.step_cost
-    if w.proximity_penalty > 0 and clearance < w.proximity_distance:
-        r -= w.proximity_penalty * (1.0 - max(clearance, 0.0) / w.proximity_distance)
     if success:
         r += w.success_bonus
     if collision:
@@ -185,11 +175,7 @@ class TextileCellEnv(gym.Env):
             self.q = q_next
             self._update_pose()
         success = (not collision) and self._d <= POSITION_TOLERANCE and self._a <= ORIENTATION_TOLERANCE
-        clearance = float("inf")
-        if not collision and self.weights.proximity_penalty > 0:
-            clearance = self.cell.clearance(self.q, influence_distance=self.weights.proximity_distance).distance
-        reward = compute_reward(self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision,
-                                clearance=clearance)
+        reward = compute_reward(self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision)
         terminated = success or collision
         truncated = (not terminated) and self._steps >= self.max_steps
         return self._observation(success), reward, terminated, truncated, self._info(success, collision)

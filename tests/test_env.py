@@ -102,17 +102,12 @@ def test_success_terminates(cell):
 
 
 def test_reward_terms():
-    w = RewardWeights(progress_position=10, progress_orientation=1, step_cost=0.02, success_bonus=5, collision_penalty=5,
-                      proximity_penalty=0.5, proximity_distance=0.03)
+    w = RewardWeights(progress_position=10, progress_orientation=1, step_cost=0.02, success_bonus=5, collision_penalty=5)
     assert compute_reward(w, 0.30, 0.28, 0.5, 0.5, success=False, collision=False) == pytest.approx(10 * 0.02 - 0.02)
     assert compute_reward(w, 0.30, 0.30, 0.5, 0.4, success=False, collision=False) == pytest.approx(0.1 - 0.02)
     assert compute_reward(w, 0.30, 0.31, 0.5, 0.5, success=False, collision=False) == pytest.approx(-0.1 - 0.02)
     assert compute_reward(w, 0.01, 0.005, 0.1, 0.1, success=True, collision=False) == pytest.approx(0.05 - 0.02 + 5)
     assert compute_reward(w, 0.3, 0.3, 0.5, 0.5, success=False, collision=True) == pytest.approx(-0.02 - 5)
-    # Proximity: nothing beyond 3 cm, half the penalty at 1.5 cm, all of it at contact.
-    assert compute_reward(w, 0.3, 0.3, 0.5, 0.5, success=False, collision=False, clearance=0.05) == pytest.approx(-0.02)
-    assert compute_reward(w, 0.3, 0.3, 0.5, 0.5, success=False, collision=False, clearance=0.015) == pytest.approx(-0.02 - 0.25)
-    assert compute_reward(w, 0.3, 0.3, 0.5, 0.5, success=False, collision=False, clearance=0.0) == pytest.approx(-0.02 - 0.5)
 
 
 def test_test_set_mode_plays_tasks_in_order(cell):
