@@ -180,7 +180,7 @@ class TaskSampler:
         self.rng = np.random.default_rng(self.seed)
         self.max_attempts = max_attempts
         self.id_prefix = id_prefix if id_prefix is not None else f"seed{self.seed}"
-        self._count = 0
+        self.drawn = 0  # tasks drawn so far (numbers the task ids)
         self._excluded: dict[int, np.ndarray] = {}
         excluded = list(exclude) if exclude is not None else []
         if exclude_test_sets:
@@ -246,8 +246,8 @@ class TaskSampler:
                 self.cell.set_bobbin(bobbin)
                 if self.cell.in_collision(goal_q):
                     continue
-            task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self._count:04d}", start_q, goal, goal_q, bobbin, spots, calls)
-            self._count += 1
+            task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self.drawn:04d}", start_q, goal, goal_q, bobbin, spots, calls)
+            self.drawn += 1
             return task
         raise RuntimeError(
             f"no reachable, collision-free task for segment {int(seg)} in {self.max_attempts} draws: "

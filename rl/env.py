@@ -136,6 +136,21 @@ class TextileCellEnv(gym.Env):
             return task
         return self._sampler.sample(self.segment)
 
+    def sampler_state(self) -> dict | None:
+        """The training task sampler's generator state (JSON-friendly), for checkpoints."""
+        if self._sampler is None:
+            return None
+        return {"rng": self._sampler.rng.bit_generator.state, "count": self._sampler.drawn}
+
+    def set_sampler_state(self, state: dict | None) -> None:
+        """Restore :meth:`sampler_state` (creates the sampler first if needed)."""
+        if state is None:
+            return
+        if self._sampler is None:
+            self.reset()
+        self._sampler.rng.bit_generator.state = state["rng"]
+        self._sampler.drawn = int(state["count"])
+
     # ------------------------------------------------------------------ gymnasium API
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

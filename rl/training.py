@@ -127,8 +127,7 @@ class TrainingRun:
             "timesteps": int(timesteps),
             "n_updates": int(getattr(model, "_n_updates", 0)),
             "numpy_global": _np_global_state(),
-            "env_sampler": env._sampler.rng.bit_generator.state if env._sampler is not None else None,
-            "env_sampler_count": env._sampler._count if env._sampler is not None else 0,
+            "env_sampler": env.sampler_state(),
         }
         noise = getattr(model, "action_noise", None)
         if noise is not None:
@@ -176,10 +175,7 @@ class TrainingRun:
         model.num_timesteps = int(state["timesteps"])
         model._n_updates = int(state["n_updates"])
         _set_np_global_state(state["numpy_global"])
-        if state.get("env_sampler") is not None:
-            env.reset()  # creates the sampler, then its generator is restored
-            env._sampler.rng.bit_generator.state = state["env_sampler"]
-            env._sampler._count = int(state["env_sampler_count"])
+        env.set_sampler_state(state.get("env_sampler"))
         noise = getattr(model, "action_noise", None)
         if noise is not None and "noise_rng" in state:
             noise.rng.bit_generator.state = state["noise_rng"]
