@@ -1,0 +1,33 @@
+"""The learned planners in plan-compare: absent policies are reported, present ones roll out."""
+
+import numpy as np
+
+from planning.compare import run_comparison
+from planning.planners import register_planner
+from rl.algorithms import Hyperparameters
+from rl.policy import export_policy
+from rl.training import TrainConfig, train
+
+
+def test_absent_policy_is_listed_as_not_run(cell):
+    comparison = run_comparison(cell, ["hm-ddpg", "rrtconnect"], segment=2, trials=2, seed=0, time_limit=0.5,
+                                simplify=True, progress=False)
+    assert "no trained policy at" in comparison.unavailable["hm-ddpg"]
+    assert "rl-train --segment 2 --algo hm-ddpg" in comparison.unavailable["hm-ddpg"]
+    assert {r.planner for r in comparison.records} == {"rrtconnect"}  # no invented row
+
+
+def test_a_policy_file_rolls_out_and_is_measured_like_any_planner(cell, tmp_path):
+    cfg = TrainConfig(segment=2, algo="ddpg", episodes=2, max_steps=30, seed=0, checkpoint_every=10,
+                      hp=Hyperparameters(learning_starts=20, net_arch=[16, 16]))
+    result = train(cfg, tmp_path / "run", progress=False)
+    export_policy(result.model, tmp_path / "policies" / "ddpg-segment2", {"seed": 0})
+    register_planner("tmp-ddpg", "rl.planner:PolicyPlanner", policy="ddpg", directory=str(tmp_path / "policies"), max_steps=30)
+    comparison = run_comparison(cell, ["tmp-ddpg"], segment=2, trials=3, seed=0, time_limit=0.5, simplify=True, progress=False)
+    assert not comparison.unavailable
+    recs = comparison.records
+    assert len(recs) == 3 and all(r.planner == "tmp-ddpg" for r in recs)
+    for r in recs:
+        assert r.ik_calls == 0 and r.collision_checks > 0 and np.isfinite(r.planning_time)
+        # An untrained policy fails, and says how.
+        assert r.success or r.failure.startswith("policy rollout")
