@@ -68,11 +68,12 @@ def _windows(values: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
     return (np.arange(1, n + 1) * window), v
 
 
-def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25, title: str = "") -> Path:
+def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25, smooth: int | None = None, title: str = "") -> Path:
     """Learning curves like the paper's Fig. 6 and 7 for training CSVs (``episodes.csv``).
 
-    Panels: episode reward and episode steps (moving average over ``window`` episodes) and the
-    success rate per window of ``window`` episodes. ``runs`` maps a label to a CSV path.
+    Panels: episode reward and episode steps (moving average over ``smooth`` episodes, default
+    ``window``) and the success rate per window of ``window`` episodes (the paper's Table 4
+    uses 250). ``runs`` maps a label to a CSV path.
     """
     import csv
 
@@ -86,14 +87,14 @@ def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25,
         ret = np.array([float(r["return"]) for r in rows])
         steps = np.array([float(r["steps"]) for r in rows])
         succ = np.array([float(r["success"]) for r in rows])
-        k = max(1, min(window, len(rows)))
+        k = max(1, min(smooth or window, len(rows)))
         kernel = np.ones(k) / k
         axes[0].plot(ep[k - 1:], np.convolve(ret, kernel, mode="valid"), label=label)
         axes[1].plot(ep[k - 1:], np.convolve(steps, kernel, mode="valid"), label=label)
         x, y = _windows(succ, window)
         axes[2].plot(x, 100 * y, marker="o", label=label)
-    axes[0].set_ylabel(f"episode reward (mean of {window})")
-    axes[1].set_ylabel(f"episode steps (mean of {window})")
+    axes[0].set_ylabel(f"episode reward (mean of {smooth or window})")
+    axes[1].set_ylabel(f"episode steps (mean of {smooth or window})")
     axes[2].set_ylabel(f"success per {window}-episode window (%)")
     axes[2].set_ylim(-2, 102)
     for ax in axes:

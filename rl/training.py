@@ -12,7 +12,7 @@ A run lives in one folder::
     policy.pt, policy.json the exported actor (see :mod:`rl.policy`)
 
 Checkpoints are written into a temporary folder and renamed into place, every
-``checkpoint_every`` episodes, at the end, and on Ctrl-C. Loading them uses
+``checkpoint_every`` episodes, at the end, and on Ctrl-C (``rl-train`` treats SIGTERM the same). Loading them uses
 ``torch.load(weights_only=True)`` and ``numpy.load(allow_pickle=False)``: no code is
 unpickled. ``resume=True`` continues from the newest checkpoint; episodes after it (if the run
 was killed rather than interrupted) are dropped from the CSV and trained again.

@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
             return _error(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.")
 
     import shutil
+    import signal
 
     from rl.evaluation import evaluate
     from rl.policy import command_line, export_policy, load_policy, update_provenance
@@ -69,6 +70,13 @@ def main(argv: list[str] | None = None) -> int:
     config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
                          noise=args.noise, checkpoint_every=args.checkpoint_every,
                          hp=Hyperparameters(saturation_episode=sat), command=command_line())
+    # Ctrl-C and SIGTERM both stop training with a checkpoint. A shell starts background jobs
+    # with SIGINT ignored, and Python then never raises KeyboardInterrupt: restore it.
+    def _interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         result = train(config, out, resume=args.resume, progress=not args.no_progress)
     except TrainingInterrupted as exc:
