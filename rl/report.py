@@ -82,7 +82,7 @@ def table5(runs: list[RunData]) -> tuple[list[str], list[list[str]]]:
             mine = [r for r in runs if r.segment == seg and r.algo == algo and r.result and "noise_robustness" in r.result]
             if not mine:
                 continue
-            steps, sds, succ = [], [], []
+            steps, succ = [], []
             for n in noises:
                 entries = [e for r in mine for e in r.result["noise_robustness"] if e["noise"] == n]
                 steps.append(f"{np.mean([e['steps_mean'] for e in entries]):.1f} ({np.mean([e['steps_sd'] for e in entries]):.1f})" if entries else "-")

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rl.algorithms import Hyperparameters, make_model, uses_replay_memory
+from rl.algorithms import Hyperparameters, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 

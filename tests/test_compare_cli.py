@@ -1,7 +1,6 @@
 """plan-compare: the table, the records it writes, and its errors."""
 
 import csv
-import json
 import sqlite3
 import subprocess
 import sys

@@ -1,6 +1,5 @@
 """The three notebooks run end to end on a small budget, and are stored without outputs."""
 
-import os
 from pathlib import Path
 
 import nbformat

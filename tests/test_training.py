@@ -29,7 +29,7 @@ def _config(algo="hm-ddpg", episodes=4, **kw):
 
 def test_train_checkpoint_resume_export(tmp_path):
     out = tmp_path / "run"
-    result = train(_config(episodes=4), out, progress=False)
+    train(_config(episodes=4), out, progress=False)
     rows = _rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4]
     assert set(rows[0]) == {"episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",

@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"--time-limit must be a positive number of seconds, got {args.time_limit}.")
 
     from planning.cell import TextileCell
-    from planning.compare import TABLE_COLUMNS, format_table, run_comparison, summarize, write_results
+    from planning.compare import format_table, run_comparison, summarize, write_results
 
     meshcat = None
     if args.html is not None or args.meshcat:

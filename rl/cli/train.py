@@ -8,7 +8,6 @@ provenance and test-set result.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
