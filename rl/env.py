@@ -17,13 +17,25 @@ set in order). It terminates on success (TCP within ``POSITION_TOLERANCE`` and
 ``max_steps``. Only the shared :class:`~planning.cell.TextileCell` answers FK and collision.
 
 Reward (dense; each term is a field of :class:`RewardWeights`):
-    r = progress_position * (d_prev - d)        d: TCP distance to the goal position (m)
+    r = progress_route * (g_prev - g)           g: joint-space distance still to go along the
+                                                   task's route (rad, :class:`JointRoute`)
+      + progress_position * (d_prev - d)        d: TCP distance to the goal position (m)
       + progress_orientation * (a_prev - a)     a: rotation angle to the goal orientation (rad)
       - step_cost
       + success_bonus   on success
       - collision_penalty  on collision (the arm does not move into the colliding pose)
-The progress terms are potential-based shaping, so they do not change which policies are
-optimal; the step cost rewards short paths.
+The progress terms are potential-based shaping (Ng et al., 1999), so they do not change which
+policies are optimal; the step cost rewards short paths.
+
+Why a route term: in this cell the greedy Cartesian way is deceptive. From B to C it runs the
+held bobbin into the tall obstacle, and from A to B the straight joint move hits the overhead
+beam, so with the Cartesian terms alone DDPG learnt to back away from obstacles and never
+reached a goal (1000-step episodes, ~290k steps, 0 successes). The route is the polyline
+through the task's start, the IK of the segment's teach points (the spline baseline's knots,
+:func:`planning.route.taught_route`) and the goal configuration; ``route="straight"`` uses the
+straight joint move instead, which is the default for segment 3, whose straight move C -> A is
+collision-free (60 of 60 test tasks checked). The route only shapes the reward: the observation
+is Eq. 11's, and a policy that finds a shorter free way is not penalised for leaving the route.
 """
 
 from __future__ import annotations
@@ -36,6 +48,7 @@ from gymnasium import spaces
 
 from planning.cell import TextileCell
 from planning.poses import pose_error, pose_offset
+from planning.route import JointRoute, taught_route
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, TaskSampler, load_test_set
 
 #: Largest joint increment per step (rad): 1.5 degrees, as in the paper.
@@ -43,24 +56,33 @@ MAX_STEP = float(np.radians(1.5))
 #: Default step limit (paper, Table 3).
 MAX_STEPS = 1000
 OBS_DIM = 16
+#: Route the reward's progress term follows, per segment (see the module docstring).
+DEFAULT_ROUTES = {Segment.A_TO_B: "taught", Segment.B_TO_C: "taught", Segment.C_TO_A: "straight"}
 
 
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the reward's terms (see the module docstring)."""
 
-    progress_position: float = 50.0  # per metre of progress
-    progress_orientation: float = 5.0  # per radian of progress
+    progress_route: float = 20.0  # per radian of joint-space progress along the route
+    progress_position: float = 10.0  # per metre of progress
+    progress_orientation: float = 2.0  # per radian of progress
     step_cost: float = 0.005  # small: a timed-out episode must cost less than a collision
     success_bonus: float = 10.0
     collision_penalty: float = 10.0
 
 
 def compute_reward(
-    w: RewardWeights, d_prev: float, d: float, a_prev: float, a: float, *, success: bool, collision: bool
+    w: RewardWeights, d_prev: float, d: float, a_prev: float, a: float, *, success: bool, collision: bool,
+    g_prev: float = 0.0, g: float = 0.0,
 ) -> float:
-    """The reward of one step from the distances before and after it (m, rad)."""
-    r = w.progress_position * (d_prev - d) + w.progress_orientation * (a_prev - a) - w.step_cost
+    """The reward of one step from the distances before and after it.
+
+    ``d``: TCP position error (m), ``a``: orientation error (rad), ``g``: distance to go along
+    the route (rad); ``*_prev`` before the step.
+    """
+    r = (w.progress_route * (g_prev - g) + w.progress_position * (d_prev - d) + w.progress_orientation * (a_prev - a)
+         - w.step_cost)
     if success:
         r += w.success_bonus
     if collision:
@@ -79,6 +101,9 @@ class TextileCellEnv(gym.Env):
         task_source: "sampler" (seeded training sampler, never draws test tasks) or "test"
             (the segment's frozen test set, in order, wrapping around).
         reward: reward weights.
+        route: "taught" (start, IK of the teach points, goal) or "straight" (start, goal) for
+            the reward's route term; default :data:`DEFAULT_ROUTES`. A taught route whose teach
+            point has no IK solution in a task falls back to the straight one.
     """
 
     metadata = {"render_modes": []}
@@ -92,6 +117,7 @@ class TextileCellEnv(gym.Env):
         max_step: float = MAX_STEP,
         task_source: str = "sampler",
         reward: RewardWeights | None = None,
+        route: str | None = None,
     ) -> None:
         super().__init__()
         self.segment = Segment.parse(segment)
@@ -104,6 +130,10 @@ class TextileCellEnv(gym.Env):
         self.max_step = float(max_step)
         self.task_source = task_source
         self.weights = reward or RewardWeights()
+        self.route_kind = DEFAULT_ROUTES[self.segment] if route is None else route
+        if self.route_kind not in ("taught", "straight"):
+            raise ValueError(f"route must be 'taught' or 'straight', got {route!r}.")
+        self.route: JointRoute | None = None
         self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
         # TCP within 2 m of the base, joints within their limits, offsets within 4 m and pi rad.
         low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0]])
@@ -122,6 +152,14 @@ class TextileCellEnv(gym.Env):
         """FK once per step: the TCP pose and its distances to the goal."""
         self._X = self.cell.tcp_pose(self.q)
         self._d, self._a = pose_error(self._X, self.task.goal_pose)
+        self._g = self.route.distance_to_go(self.q)
+
+    def _route_of(self, task: Task) -> JointRoute:
+        if self.route_kind == "taught":
+            knots = taught_route(self.cell, task).knots
+            if knots is not None:
+                return JointRoute(knots)
+        return JointRoute(np.array([task.start_q, task.goal_q]))
 
     def _observation(self, done: bool) -> np.ndarray:
         X = self._X
@@ -163,6 +201,7 @@ class TextileCellEnv(gym.Env):
         self.task = options["task"] if options and "task" in options else self._next_task()
         if self.task.segment is not self.segment:
             raise ValueError(f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}.")
+        self.route = self._route_of(self.task)
         self.cell.set_bobbin(self.task.bobbin)
         self.q = self.task.start_q.copy()
         self._steps = 0
@@ -185,12 +224,13 @@ class TextileCellEnv(gym.Env):
         q_next = np.clip(self.q + np.clip(a, -1.0, 1.0) * self.max_step, self.cell.lower_limits, self.cell.upper_limits)
         self._steps += 1
         collision = self.cell.in_collision(q_next)
-        d_prev, a_prev = self._d, self._a
+        d_prev, a_prev, g_prev = self._d, self._a, self._g
         if not collision:
             self.q = q_next
             self._update_pose()
         success = (not collision) and self._d <= POSITION_TOLERANCE and self._a <= ORIENTATION_TOLERANCE
-        reward = compute_reward(self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision)
+        reward = compute_reward(self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision,
+                                g_prev=g_prev, g=self._g)
         terminated = success or collision
         truncated = (not terminated) and self._steps >= self.max_steps
         return self._observation(success), reward, terminated, truncated, self._info(success, collision)

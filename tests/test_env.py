@@ -8,6 +8,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from planning.poses import pose_error
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, load_test_set
+from planning.route import JointRoute
 from rl.env import MAX_STEP, RewardWeights, TextileCellEnv, compute_reward
 
 
@@ -108,6 +109,55 @@ def test_reward_terms():
     assert compute_reward(w, 0.30, 0.31, 0.5, 0.5, success=False, collision=False) == pytest.approx(-0.1 - 0.02)
     assert compute_reward(w, 0.01, 0.005, 0.1, 0.1, success=True, collision=False) == pytest.approx(0.05 - 0.02 + 5)
     assert compute_reward(w, 0.3, 0.3, 0.5, 0.5, success=False, collision=True) == pytest.approx(-0.02 - 5)
+    w = RewardWeights(progress_route=4, progress_position=0, progress_orientation=0, step_cost=0.0)
+    assert compute_reward(w, 0.3, 0.2, 0.5, 0.1, success=False, collision=False, g_prev=1.0, g=0.9) == pytest.approx(0.4)
+    assert compute_reward(w, 0.3, 0.2, 0.5, 0.1, success=False, collision=False, g_prev=0.9, g=1.0) == pytest.approx(-0.4)
+
+
+def test_route_term_follows_the_taught_route(cell):
+    """The route term rewards progress along the knots start -> teach points -> goal."""
+    e = TextileCellEnv(1, cell=cell, max_steps=5, task_source="test")
+    _, info0 = e.reset(seed=0)
+    knots = e.route.knots
+    assert len(knots) == 2 + len(cell.config.teach_points[1])
+    np.testing.assert_allclose(knots[0], e.task.start_q)
+    np.testing.assert_allclose(knots[-1], e.task.goal_q)
+    assert e.route.distance_to_go(e.task.start_q) == pytest.approx(e.route.length)
+    assert e.route.distance_to_go(e.task.goal_q) == pytest.approx(0.0, abs=1e-12)
+    # One step towards the first teach point earns the route weight times the joint distance.
+    step = (knots[1] - knots[0]) / np.abs(knots[1] - knots[0]).max()
+    _, r, _, _, info = e.step(step)
+    w = e.weights
+    moved = np.linalg.norm(step * MAX_STEP)
+    expected = (w.progress_route * moved + w.progress_position * (info0["position_error"] - info["position_error"])
+                + w.progress_orientation * (info0["orientation_error"] - info["orientation_error"]) - w.step_cost)
+    assert r == pytest.approx(expected, rel=1e-6)
+    g_after = e.route.distance_to_go(e.q)
+    assert g_after == pytest.approx(e.route.length - moved, rel=1e-9)
+    # The straight route of segment 3 is the straight joint move.
+    e3 = TextileCellEnv(3, cell=cell, max_steps=5, task_source="test")
+    e3.reset(seed=0)
+    assert len(e3.route.knots) == 2
+    assert e3.route.length == pytest.approx(np.linalg.norm(e3.task.goal_q - e3.task.start_q))
+
+
+def test_joint_route_distance_to_go():
+    route = JointRoute(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]]), off_route_weight=1.0)
+    assert route.length == pytest.approx(3.0)
+    assert route.distance_to_go(np.array([0.5, 0.0])) == pytest.approx(2.5)
+    # 0.3 off the first piece (0.3 + 2.5) or 0.5 off the second (0.5 + 1.7): the smaller counts.
+    assert route.distance_to_go(np.array([0.5, 0.3])) == pytest.approx(2.2)
+    assert route.distance_to_go(np.array([1.2, 1.0])) == pytest.approx(1.2)  # 0.2 off the second piece
+    # Weight 1: from the start, cutting across to the last piece looks shorter than the route.
+    assert JointRoute(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]]), off_route_weight=1.0).distance_to_go(
+        np.zeros(2)) == pytest.approx(2.0)
+    weighted = JointRoute(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]]), off_route_weight=3.0)
+    assert weighted.distance_to_go(np.zeros(2)) == pytest.approx(4.0)
+    assert weighted.distance_to_go(np.array([0.5, 0.1])) == pytest.approx(3 * 0.1 + 3.5)
+    with pytest.raises(ValueError, match="off_route_weight"):
+        JointRoute(np.zeros((2, 2)), off_route_weight=0.5)
+    with pytest.raises(ValueError, match="knots"):
+        JointRoute(np.zeros(3))
 
 
 def test_test_set_mode_plays_tasks_in_order(cell):

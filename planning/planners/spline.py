@@ -10,11 +10,8 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-from pydrake.math import RigidTransform
-
-from planning.ik import solve_ik
 from planning.planners.base import Planner, PlanResult
+from planning.route import taught_route
 from planning.tasks import Task
 
 
@@ -22,21 +19,11 @@ class SplinePlanner(Planner):
     """The spline baseline (no search; deterministic)."""
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        cell = self.cell
-        cell.set_bobbin(task.bobbin)
         t0 = time.perf_counter()
-        knots = [task.start_q]
-        ik_calls = task.goal_ik_calls
-        for k, p in enumerate(cell.config.teach_points[int(task.segment)]):
-            res = solve_ik(cell, RigidTransform(cell.tool_down, p), rng=seed + k, q_nominal=knots[-1])
-            ik_calls += res.solver_calls
-            if not res.success:
-                return PlanResult(
-                    path=None, planning_time=time.perf_counter() - t0, ik_calls=ik_calls,
-                    message=f"no collision-free IK for teach point {k} at {np.round(p, 3).tolist()} m",
-                )
-            knots.append(res.q)
-        knots.append(task.goal_q)
+        route = taught_route(self.cell, task, seed=seed)
+        ik_calls = task.goal_ik_calls + route.ik_calls
+        if route.knots is None:
+            return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, message=route.message)
         return PlanResult(
-            path=np.array(knots), planning_time=time.perf_counter() - t0, ik_calls=ik_calls, path_kind="spline"
+            path=route.knots, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, path_kind="spline"
         )
