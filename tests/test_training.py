@@ -139,3 +139,15 @@ def test_damaged_or_mismatched_policy_files(tmp_path):
     assert not marker.exists()
     with pytest.raises(PolicyFileError, match="not found"):
         load_policy(tmp_path / "missing")
+
+
+def test_train_cli_gamma(tmp_path, capsys):
+    from rl.cli.train import main
+
+    assert main(["--gamma", "1.5", "--out", str(tmp_path / "bad")]) == 2
+    assert "--gamma must be in (0, 1]" in capsys.readouterr().err
+    out = tmp_path / "run"
+    assert main(["--segment", "3", "--episodes", "1", "--max-steps", "5", "--gamma", "0.9", "--eval-episodes", "0",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert json.loads((out / "config.json").read_text())["hp"]["gamma"] == 0.9
+    assert json.loads((out / "policy.json").read_text())["provenance"]["hyperparameters"]["gamma"] == 0.9

@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-every", type=int, default=50, help="episodes between checkpoints (default 50)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
+    p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
     p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
     p.add_argument("--export", type=Path, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
     p.add_argument("--no-progress", action="store_true")
@@ -53,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"unknown algorithm {args.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
     if args.noise not in NOISES:
         return _error(f"unknown noise {args.noise!r}; valid noises: {', '.join(NOISES)}.")
+    if args.gamma is not None and not 0.0 < args.gamma <= 1.0:
+        return _error(f"--gamma must be in (0, 1], got {args.gamma}.")
     for name in ("episodes", "max_steps"):
         if getattr(args, name) < 1:
             return _error(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.")
@@ -68,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     sat = args.saturation_episode if args.saturation_episode is not None else int(0.75 * args.episodes)
     config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
                          noise=args.noise, checkpoint_every=args.checkpoint_every,
-                         hp=Hyperparameters(saturation_episode=sat), command=command_line())
+                         hp=Hyperparameters(saturation_episode=sat, **({} if args.gamma is None else {"gamma": args.gamma})),
+                         command=command_line())
     # Ctrl-C and SIGTERM both stop training with a checkpoint. A shell starts background jobs
     # with SIGINT ignored, and Python then never raises KeyboardInterrupt: restore it.
     def _interrupt(signum, frame):
