@@ -53,7 +53,9 @@ class PolicyPlanner(Planner):
             self._nets[seg] = load_policy(path)
         except PolicyFileError as exc:
             raise PlannerUnavailable(str(exc)) from exc
-        self._envs[seg] = TextileCellEnv(seg, cell=self.cell, max_steps=self.max_steps)
+        # The straight route: the rollout needs no reward, and a taught route's IK would count
+        # as planning time of a planner that uses no IK.
+        self._envs[seg] = TextileCellEnv(seg, cell=self.cell, max_steps=self.max_steps, route="straight")
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         from rl.evaluation import run_episode

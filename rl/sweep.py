@@ -48,6 +48,7 @@ class SweepSpec:
     eval_episodes: int = 500
     noise_episodes: int = 100
     learning_starts: int = 1000
+    gamma: float = 0.99
 
     def __post_init__(self) -> None:
         bad = [a for a in self.algos if a not in ALGORITHMS]
@@ -63,6 +64,8 @@ class SweepSpec:
             raise ValueError("a sweep needs at least one algorithm, segment, seed and noise.")
         if self.episodes < 1 or self.max_steps < 1:
             raise ValueError("episodes and max_steps must be at least 1.")
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {self.gamma}.")
 
     @classmethod
     def from_yaml(cls, path: Path) -> "SweepSpec":
@@ -116,7 +119,8 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     (folder / "error.json").unlink(missing_ok=True)
     config = TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
                          noise=cell.noise, checkpoint_every=spec.checkpoint_every,
-                         hp=Hyperparameters(learning_starts=spec.learning_starts, saturation_episode=int(0.75 * spec.episodes)),
+                         hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma,
+                                            saturation_episode=int(0.75 * spec.episodes)),
                          command=f"rl-sweep cell {cell.name}")
     resume = (folder / "checkpoints" / "latest.json").is_file()
     t0 = time.time()

@@ -14,7 +14,8 @@ from rl.report import load_sweep, table4, table5, write_report
 from rl.sweep import SweepSpec, run_sweep
 
 TINY = {"algos": ["ddpg", "hm-ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 3, "max_steps": 20,
-        "checkpoint_every": 2, "eval_episodes": 2, "noise_episodes": 1, "learning_starts": 30}
+        "checkpoint_every": 2, "eval_episodes": 2, "noise_episodes": 1, "learning_starts": 30,
+        "gamma": 0.9}
 
 
 def _sweep_cmd(spec_path, out):
@@ -58,6 +59,7 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     assert f"{len(done_before)} skipped" in res.stdout
     after = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/result.json")}
     assert len(after) == 4
+    assert all(json.loads(p.read_text())["hp"]["gamma"] == 0.9 for p in out.glob("*/config.json"))
     for name, mtime in done_before.items():
         assert after[name] == mtime, f"{name} was redone"
 
@@ -104,3 +106,5 @@ def test_bad_specs_are_rejected(tmp_path):
     p.write_text("algos: [ddpg]\nsegments: [2]\nseeds: [0]\nepisodez: 3\n")
     with pytest.raises(ValueError, match="unknown keys"):
         SweepSpec.from_yaml(p)
+    with pytest.raises(ValueError, match="gamma must be in"):
+        SweepSpec(algos=["ddpg"], segments=[2], seeds=[0], gamma=0.0)
