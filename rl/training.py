@@ -259,11 +259,15 @@ def _make_callback(run: TrainingRun, env: TextileCellEnv, progress):
 
 @dataclass
 class TrainResult:
+    """What :func:`train` did: the run folder, the episodes done in all, the steps and seconds
+    of this session, the model, and the run's config (the saved one when resumed)."""
+
     out: Path
     episodes: int
     timesteps: int
     seconds: float
     model: object
+    config: TrainConfig | None = None
 
 
 def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: bool = True, device: str = "cpu") -> TrainResult:
@@ -280,6 +284,9 @@ def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: boo
                 raise ValueError(f"--resume: {key} is {getattr(config, key)!r} but the run in {out} used {getattr(saved, key)!r}.")
         saved.episodes = config.episodes
         saved.checkpoint_every = config.checkpoint_every
+        # The provenance is the whole sequence of commands that produced the run.
+        if config.command and config.command not in saved.command.split(" && "):
+            saved.command = f"{saved.command} && {config.command}" if saved.command else config.command
         config = saved
     _write_atomic(cfg_path, json.dumps(config.to_dict(), indent=1))
     run = TrainingRun(out, config)
@@ -293,7 +300,7 @@ def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: boo
         start_steps = run.load_checkpoint(model, env, ckpt)
     run.start_csv(run.episodes_done)
     if run.episodes_done >= config.episodes:
-        return TrainResult(out, run.episodes_done, model.num_timesteps, 0.0, model)
+        return TrainResult(out, run.episodes_done, model.num_timesteps, 0.0, model, config)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -309,7 +316,7 @@ def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: boo
     finally:
         if bar is not None:
             bar.close()
-    return TrainResult(out, run.episodes_done, model.num_timesteps - start_steps, time.perf_counter() - t0, model)
+    return TrainResult(out, run.episodes_done, model.num_timesteps - start_steps, time.perf_counter() - t0, model, config)
 
 
 def read_episodes(path: Path) -> list[dict]:

@@ -29,7 +29,7 @@ def _config(algo="hm-ddpg", episodes=4, **kw):
 
 def test_train_checkpoint_resume_export(tmp_path):
     out = tmp_path / "run"
-    train(_config(episodes=4), out, progress=False)
+    train(_config(episodes=4, command="rl-train --episodes 4"), out, progress=False)
     rows = _rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4]
     assert set(rows[0]) == {"episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
@@ -44,7 +44,8 @@ def test_train_checkpoint_resume_export(tmp_path):
     with np.load(ckpt / "memory.npz", allow_pickle=False) as m:
         assert len(m["pri_rewards"]) + len(m["inf_rewards"]) >= n_memory
 
-    resumed = train(_config(episodes=7), out, resume=True, progress=False)
+    resumed = train(_config(episodes=7, command="rl-train --episodes 7 --resume"), out, resume=True, progress=False)
+    assert json.loads((out / "config.json").read_text())["command"] == "rl-train --episodes 4 && rl-train --episodes 7 --resume"
     rows = _rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == list(range(1, 8))
     assert int(rows[4]["timesteps"]) > int(rows[3]["timesteps"])  # continues the step count

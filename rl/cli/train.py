@@ -87,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except (FileNotFoundError, ValueError) as exc:
         return _error(str(exc))
+    config = result.config  # when resumed: the run's saved config, with every command that made it
     print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
     stem = out / "policy"
     export_policy(result.model, stem, {
