@@ -24,8 +24,10 @@ Reward (dense; each term is a field of :class:`RewardWeights`):
       - step_cost
       + success_bonus   on success
       - collision_penalty  on collision (the arm does not move into the colliding pose)
-The progress terms are potential-based shaping (Ng et al., 1999), so they do not change which
-policies are optimal; the step cost rewards short paths.
+The progress terms are differences of a potential Phi = -(w_route g + w_pos d + w_rot a). With
+discount gamma, shaping that provably keeps the optimal policies (Ng et al., 1999) is
+gamma Phi(s') - Phi(s); ours, Phi(s') - Phi(s), adds (1 - gamma) Phi(s') a step, a small pull
+towards states nearer the goal. The step cost rewards short paths.
 
 Why a route term: in this cell the greedy Cartesian way is deceptive. From B to C it runs the
 held bobbin into the tall obstacle, and from A to B the straight joint move hits the overhead
