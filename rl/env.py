@@ -37,7 +37,8 @@ through the task's start, the IK of the segment's teach points (the spline basel
 :func:`planning.route.taught_route`) and the goal configuration; ``route="straight"`` uses the
 straight joint move instead, which is the default for segment 3, whose straight move C -> A is
 collision-free (60 of 60 test tasks checked). The route only shapes the reward: the observation
-is Eq. 11's, and a policy that finds a shorter free way is not penalised for leaving the route.
+is Eq. 11's, and the shaping telescopes over an episode (its undiscounted sum is Phi(end) -
+Phi(start)), so a policy that finds a shorter free way than the route collects as much of it.
 """
 
 from __future__ import annotations
