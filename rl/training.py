@@ -9,6 +9,9 @@ A run lives in one folder::
     checkpoints/epNNNNNN/  network and optimiser tensors (params.pt, rng.pt), counters and
                            generator states (state.json), the replay memory (memory.npz)
     checkpoints/latest.json  which checkpoint is the newest (replaced atomically)
+    validation.csv         with ``validation_tasks`` > 0: the deterministic policy's result on
+                           the validation tasks at every periodic checkpoint (:mod:`rl.validation`)
+    best/params.pt, best/best.json  the best of those iterates (replaced atomically)
     policy.pt, policy.json the exported actor (see :mod:`rl.policy`)
 
 Checkpoints are written into a temporary folder and renamed into place, every
@@ -50,6 +53,7 @@ class TrainConfig:
     seed: int = 0
     noise: str = "ou"
     checkpoint_every: int = 50
+    validation_tasks: int = 0
     hp: Hyperparameters = field(default_factory=Hyperparameters)
     command: str = ""
 
@@ -159,6 +163,56 @@ class TrainingRun:
         path = self.ckpt_dir / json.loads(pointer.read_text())["checkpoint"]
         return path if path.is_dir() else None
 
+    # ------------------------------------------------------------------ validation
+
+    @property
+    def best_dir(self) -> Path:
+        return self.out / "best"
+
+    def best(self) -> dict | None:
+        """The best validated iterate so far (episode, success rate, ...), or None."""
+        path = self.best_dir / "best.json"
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def validate(self, model, validator) -> dict:
+        """Validate the model now; log it to ``validation.csv``; keep it in ``best/`` if best."""
+        import torch
+
+        from rl.validation import better
+
+        row = {"episode": self.episodes_done, **validator(model).as_dict()}
+        new = not (self.out / "validation.csv").is_file()
+        with (self.out / "validation.csv").open("a", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(row))
+            if new:
+                w.writeheader()
+            w.writerow(row)
+        if better(row, self.best()):
+            tmp = self.out / ".tmp-best"
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            tmp.mkdir()
+            torch.save(model.get_parameters(), tmp / "params.pt")
+            (tmp / "best.json").write_text(json.dumps(row, indent=1))
+            old = self.out / ".old-best"
+            if self.best_dir.exists():
+                os.replace(self.best_dir, old)
+            os.replace(tmp, self.best_dir)
+            if old.exists():
+                shutil.rmtree(old)
+        return row
+
+    def load_best(self, model) -> dict | None:
+        """Put the best validated parameters into ``model``; returns their record (None: none)."""
+        import torch
+
+        best = self.best()
+        if best is None:
+            return None
+        params = torch.load(self.best_dir / "params.pt", map_location=model.device, weights_only=True)
+        model.set_parameters(params, exact_match=True, device=model.device)
+        return best
+
     def load_checkpoint(self, model, env: TextileCellEnv, path: Path) -> int:
         """Restore a checkpoint into a freshly built model. Returns its timestep count."""
         import torch
@@ -206,7 +260,7 @@ def _set_np_global_state(s: list) -> None:
     np.random.set_state((s[0], np.asarray(s[1], dtype=np.uint32), s[2], s[3], s[4]))
 
 
-def _make_callback(run: TrainingRun, env: TextileCellEnv, progress):
+def _make_callback(run: TrainingRun, env: TextileCellEnv, progress, validator=None):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EpisodeLogger(BaseCallback):
@@ -223,6 +277,11 @@ def _make_callback(run: TrainingRun, env: TextileCellEnv, progress):
             if self.pending_checkpoint:
                 run.save_checkpoint(self.model, env, self.model.num_timesteps - 1)
                 self.pending_checkpoint = False
+                if validator is not None:
+                    row = run.validate(self.model, validator)
+                    if progress is not None:
+                        progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} "
+                                       f"({len(validator.tasks)} tasks)")
             if self.stop:
                 return False
             reward = float(self.locals["rewards"][0])
@@ -284,6 +343,7 @@ def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: boo
                 raise ValueError(f"--resume: {key} is {getattr(config, key)!r} but the run in {out} used {getattr(saved, key)!r}.")
         saved.episodes = config.episodes
         saved.checkpoint_every = config.checkpoint_every
+        saved.validation_tasks = config.validation_tasks
         # The provenance is the whole sequence of commands that produced the run.
         if config.command and config.command not in saved.command.split(" && "):
             saved.command = f"{saved.command} && {config.command}" if saved.command else config.command
@@ -306,7 +366,12 @@ def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: boo
         from tqdm import tqdm
 
         bar = tqdm(total=config.episodes, initial=run.episodes_done, desc=f"{config.algo} segment {config.segment}", unit="ep")
-    callback = _make_callback(run, env, bar)
+    validator = None
+    if config.validation_tasks > 0:
+        from rl.validation import Validator
+
+        validator = Validator(config.segment, config.validation_tasks, config.seed, config.max_steps)
+    callback = _make_callback(run, env, bar, validator)
     t0 = time.perf_counter()
     try:
         model.learn(total_timesteps=10**9, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=False)

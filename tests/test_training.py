@@ -14,7 +14,7 @@ import torch
 
 from rl.algorithms import Hyperparameters
 from rl.policy import PolicyFileError, export_policy, load_policy
-from rl.training import TrainConfig, train
+from rl.training import TrainConfig, TrainingRun, train
 
 
 def _rows(path):
@@ -152,3 +152,37 @@ def test_train_cli_gamma(tmp_path, capsys):
                  "--out", str(out), "--no-progress"]) == 0
     assert json.loads((out / "config.json").read_text())["hp"]["gamma"] == 0.9
     assert json.loads((out / "policy.json").read_text())["provenance"]["hyperparameters"]["gamma"] == 0.9
+
+
+def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
+    plain = train(_config(episodes=4), tmp_path / "plain", progress=False)
+    cfg = _config(episodes=4)
+    cfg.validation_tasks = 2
+    validated = train(cfg, tmp_path / "val", progress=False)
+    # Validation rollouts use their own cell, env and tasks: the training stream is unchanged.
+    assert _rows(tmp_path / "plain" / "episodes.csv") == _rows(tmp_path / "val" / "episodes.csv")
+    val = _rows(tmp_path / "val" / "validation.csv")
+    assert [int(r["episode"]) for r in val] == [2, 4] and all(int(r["episodes"]) == 2 for r in val)
+    run = TrainingRun(tmp_path / "val", cfg)
+    best = run.best()
+    assert best["episode"] in (2, 4)
+    key = (best["success_rate"], -best["steps_mean"])
+    assert all(key >= (float(r["success_rate"]), -float(r["steps_mean"])) for r in val)
+    # load_best restores exactly the saved parameters.
+    saved = torch.load(tmp_path / "val" / "best" / "params.pt", weights_only=True)
+    assert run.load_best(plain.model)["episode"] == best["episode"]
+    for name, tensor in saved["policy"].items():
+        torch.testing.assert_close(plain.model.get_parameters()["policy"][name], tensor)
+    assert not (tmp_path / "plain" / "best").exists() and TrainingRun(tmp_path / "plain", _config()).best() is None
+
+
+def test_validation_tasks_are_not_test_tasks(cell):
+    from planning.tasks import TEST_SET_EXCLUSION_RADIUS, load_test_set
+    from rl.validation import validation_tasks
+
+    tasks = validation_tasks(cell, 2, 20, seed=0)
+    test = np.array([t.spots.reshape(-1) for t in load_test_set(2)])
+    for t in tasks:
+        assert np.min(np.linalg.norm(test - t.spots.reshape(-1), axis=1)) >= TEST_SET_EXCLUSION_RADIUS
+    assert [t.task_id for t in validation_tasks(cell, 2, 3, seed=0)] == [t.task_id for t in tasks[:3]]
+    np.testing.assert_array_equal(validation_tasks(cell, 2, 3, seed=0)[2].goal_q, tasks[2].goal_q)

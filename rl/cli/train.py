@@ -28,6 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
+    p.add_argument("--validation-tasks", type=int, default=50,
+                   help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last)")
     p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
     p.add_argument("--export", type=Path, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
     p.add_argument("--no-progress", action="store_true")
@@ -56,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"unknown noise {args.noise!r}; valid noises: {', '.join(NOISES)}.")
     if args.gamma is not None and not 0.0 < args.gamma <= 1.0:
         return _error(f"--gamma must be in (0, 1], got {args.gamma}.")
+    if args.validation_tasks < 0:
+        return _error(f"--validation-tasks must be 0 or more, got {args.validation_tasks}.")
     for name in ("episodes", "max_steps"):
         if getattr(args, name) < 1:
             return _error(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.")
@@ -65,12 +69,12 @@ def main(argv: list[str] | None = None) -> int:
 
     from rl.evaluation import evaluate
     from rl.policy import command_line, export_policy, load_policy, update_provenance
-    from rl.training import TrainConfig, TrainingInterrupted, train
+    from rl.training import TrainConfig, TrainingInterrupted, TrainingRun, train
 
     out = args.out or Path("runs") / "train" / f"{args.algo}-segment{seg}-seed{args.seed}"
     sat = args.saturation_episode if args.saturation_episode is not None else int(0.75 * args.episodes)
     config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
-                         noise=args.noise, checkpoint_every=args.checkpoint_every,
+                         noise=args.noise, checkpoint_every=args.checkpoint_every, validation_tasks=args.validation_tasks,
                          hp=Hyperparameters(saturation_episode=sat, **({} if args.gamma is None else {"gamma": args.gamma})),
                          command=command_line())
     # Ctrl-C and SIGTERM both stop training with a checkpoint. A shell starts background jobs
@@ -90,10 +94,15 @@ def main(argv: list[str] | None = None) -> int:
     config = result.config  # when resumed: the run's saved config, with every command that made it
     print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
     stem = out / "policy"
+    selected = TrainingRun(out, config).load_best(result.model) if config.validation_tasks > 0 else None
+    if selected is not None:
+        print(f"exporting the best validated iterate: episode {selected['episode']}, "
+              f"validation success {selected['success_rate']:.1%} on {selected['episodes']} tasks")
     export_policy(result.model, stem, {
         "command": config.command, "seed": config.seed, "algo": config.algo, "segment": seg,
         "episodes": result.episodes, "max_steps": config.max_steps, "noise": config.noise,
         "hyperparameters": config.to_dict()["hp"],
+        "selected_iterate": selected if selected is not None else {"episode": result.episodes, "rule": "last"},
     })
     if args.eval_episodes > 0:
         summary = evaluate(load_policy(stem), seg, episodes=args.eval_episodes, seed=args.seed,

@@ -1,0 +1,62 @@
+"""Choosing which iterate of a training run to export: deterministic rollouts on validation tasks.
+
+DDPG's last iterate is not its best: on segment 1 the policy after 1000 episodes succeeded on
+12.8 % of the test set while its noisy training episodes succeeded 95 % of the time, and the
+iterate 50 episodes earlier got within 2 cm of most goals. A run with validation plays the
+deterministic policy on ``n`` validation tasks at every periodic checkpoint and keeps the best
+parameters (as stable-baselines3's ``EvalCallback`` keeps a best model). The validation tasks
+come from the training sampler with their own seed, so they are never test-set tasks (the
+sampler excludes those) and the frozen test set stays untouched until the final evaluation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.tasks import Segment, Task, TaskSampler
+from rl.env import TextileCellEnv
+from rl.evaluation import EvalSummary, run_episode, summarize_episodes
+
+#: Added to the run's seed for the validation sampler (training draws from the env's own sampler).
+VALIDATION_SEED_OFFSET = 7_000_000
+
+
+class ModelActor:
+    """An SB3 model's deterministic action, with the ``act(obs)`` of :class:`rl.policy.PolicyNet`."""
+
+    def __init__(self, model) -> None:
+        self.model = model
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        action, _ = self.model.predict(obs, deterministic=True)
+        return np.asarray(action, dtype=float)
+
+
+def validation_tasks(cell: TextileCell, segment: int | Segment, n: int, seed: int) -> list[Task]:
+    """``n`` tasks of ``segment`` from the training distribution, never test-set tasks."""
+    return TaskSampler(cell, VALIDATION_SEED_OFFSET + int(seed), id_prefix="val").sample_many(segment, n)
+
+
+class Validator:
+    """Plays a model deterministically on fixed validation tasks, on a cell of its own (so the
+    training environment's bobbin state is never touched)."""
+
+    def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int) -> None:
+        if n_tasks < 1:
+            raise ValueError(f"validation needs at least one task, got {n_tasks}.")
+        self.segment = int(Segment.parse(segment))
+        self.cell = TextileCell()
+        self.env = TextileCellEnv(self.segment, cell=self.cell, max_steps=max_steps)
+        self.tasks = validation_tasks(self.cell, self.segment, n_tasks, seed)
+
+    def __call__(self, model) -> EvalSummary:
+        actor = ModelActor(model)
+        return summarize_episodes(self.segment, "none", [run_episode(self.env, actor, t) for t in self.tasks])
+
+
+def better(a: dict, b: dict | None) -> bool:
+    """Whether validation result ``a`` beats ``b``: higher success rate, then fewer mean steps."""
+    if b is None:
+        return True
+    return (a["success_rate"], -a["steps_mean"]) > (b["success_rate"], -b["steps_mean"])
