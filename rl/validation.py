@@ -56,7 +56,11 @@ class Validator:
 
 
 def better(a: dict, b: dict | None) -> bool:
-    """Whether validation result ``a`` beats ``b``: higher success rate, then fewer mean steps."""
-    if b is None:
+    """Whether validation result ``a`` beats ``b``: higher success rate, then fewer mean steps.
+
+    Results on a different number of validation tasks are not comparable: a run resumed with
+    another ``validation_tasks`` starts its choice afresh (``a`` wins).
+    """
+    if b is None or b.get("episodes") != a.get("episodes"):
         return True
     return (a["success_rate"], -a["steps_mean"]) > (b["success_rate"], -b["steps_mean"])

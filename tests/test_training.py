@@ -186,3 +186,14 @@ def test_validation_tasks_are_not_test_tasks(cell):
         assert np.min(np.linalg.norm(test - t.spots.reshape(-1), axis=1)) >= TEST_SET_EXCLUSION_RADIUS
     assert [t.task_id for t in validation_tasks(cell, 2, 3, seed=0)] == [t.task_id for t in tasks[:3]]
     np.testing.assert_array_equal(validation_tasks(cell, 2, 3, seed=0)[2].goal_q, tasks[2].goal_q)
+
+
+def test_validation_results_compare_on_the_same_task_count():
+    from rl.validation import better
+
+    a = {"episodes": 50, "success_rate": 0.9, "steps_mean": 80.0}
+    assert better(a, None)
+    assert not better(a, {"episodes": 50, "success_rate": 0.96, "steps_mean": 90.0})
+    assert better(a, {"episodes": 50, "success_rate": 0.9, "steps_mean": 81.0})
+    assert not better(a, {"episodes": 50, "success_rate": 0.9, "steps_mean": 80.0})
+    assert better(a, {"episodes": 200, "success_rate": 0.96, "steps_mean": 90.0})
