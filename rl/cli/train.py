@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
-    p.add_argument("--validation-tasks", type=int, default=50,
+    p.add_argument("--validation-tasks", type=int, default=100,
                    help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last)")
     p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
     p.add_argument("--export", type=Path, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
