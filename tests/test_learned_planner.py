@@ -1,20 +1,35 @@
 """The learned planners in plan-compare: absent policies are reported, present ones roll out."""
 
 import numpy as np
+import pytest
 
 from planning.compare import run_comparison
 from planning.planners import register_planner
 from rl.algorithms import Hyperparameters
+from rl.planner import policy_path
 from rl.policy import export_policy
 from rl.training import TrainConfig, train
 
 
-def test_absent_policy_is_listed_as_not_run(cell):
-    comparison = run_comparison(cell, ["hm-ddpg", "rrtconnect"], segment=2, trials=2, seed=0, time_limit=0.5,
+def test_absent_policy_is_listed_as_not_run(cell, tmp_path):
+    register_planner("tmp-absent", "rl.planner:PolicyPlanner", policy="hm-ddpg", directory=str(tmp_path))
+    comparison = run_comparison(cell, ["tmp-absent", "rrtconnect"], segment=2, trials=2, seed=0, time_limit=0.5,
                                 simplify=True, progress=False)
-    assert "no trained policy at" in comparison.unavailable["hm-ddpg"]
-    assert "rl-train --segment 2 --algo hm-ddpg" in comparison.unavailable["hm-ddpg"]
+    assert "no trained policy at" in comparison.unavailable["tmp-absent"]
+    assert "rl-train --segment 2 --algo hm-ddpg" in comparison.unavailable["tmp-absent"]
     assert {r.planner for r in comparison.records} == {"rrtconnect"}  # no invented row
+
+
+@pytest.mark.parametrize("planner,segment", [("hm-ddpg", 1), ("hm-ddpg", 2), ("hm-ddpg", 3), ("ddpg", 2)])
+def test_shipped_policies_solve_test_tasks_in_plan_compare(cell, planner, segment):
+    """The shipped files load, and their rollouts pass the harness's timing and dense checks."""
+    assert policy_path(planner, segment).is_file()
+    comparison = run_comparison(cell, [planner], segment=segment, trials=6, seed=0, time_limit=0.5, simplify=True,
+                                progress=False)
+    assert not comparison.unavailable
+    recs = comparison.records
+    assert len(recs) == 6 and all(r.ik_calls == 0 for r in recs)
+    assert sum(r.success for r in recs) >= 5, [r.failure for r in recs]
 
 
 def test_a_policy_file_rolls_out_and_is_measured_like_any_planner(cell, tmp_path):
