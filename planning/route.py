@@ -90,7 +90,8 @@ class JointRoute:
 
     def distance_to_go(self, q: np.ndarray) -> float:
         """Weighted distance (rad) from ``q`` to the route plus the route length left from there."""
-        t = np.clip(np.einsum("ij,ij->i", q - self._a, self._ab) / self._len2, 0.0, 1.0)
-        closest = self._a + t[:, None] * self._ab
-        off = np.linalg.norm(q - closest, axis=1)
-        return float(np.min(self.off_route_weight * off + (1.0 - t) * self._lengths + self._after))
+        d = q - self._a
+        t = np.minimum(np.maximum((d * self._ab).sum(axis=1) / self._len2, 0.0), 1.0)
+        off = d - t[:, None] * self._ab
+        off = np.sqrt((off * off).sum(axis=1))
+        return float((self.off_route_weight * off + (1.0 - t) * self._lengths + self._after).min())
