@@ -204,21 +204,16 @@ class TrainingRun:
 
     def load_best(self, model) -> dict | None:
         """Put the best validated parameters into ``model``; returns their record (None: none)."""
-        import torch
-
         best = self.best()
-        if best is None:
-            return None
-        params = torch.load(self.best_dir / "params.pt", map_location=model.device, weights_only=True)
-        model.set_parameters(params, exact_match=True, device=model.device)
+        if best is not None:
+            _load_parameters(model, self.best_dir / "params.pt")
         return best
 
     def load_checkpoint(self, model, env: TextileCellEnv, path: Path) -> int:
         """Restore a checkpoint into a freshly built model. Returns its timestep count."""
         import torch
 
-        params = torch.load(path / "params.pt", map_location=model.device, weights_only=True)
-        model.set_parameters(params, exact_match=True, device=model.device)
+        _load_parameters(model, path / "params.pt")
         extra = torch.load(path / "rng.pt", weights_only=True)
         torch.set_rng_state(extra["torch_rng"])
         if "log_ent_coef" in extra and hasattr(model, "log_ent_coef"):
@@ -249,6 +244,14 @@ class TrainingRun:
                     getattr(buf, k)[:n] = data[k]
                 buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
         return model.num_timesteps
+
+
+def _load_parameters(model, path: Path) -> None:
+    """Load an SB3 model's parameter tensors saved by ``torch.save(model.get_parameters())``."""
+    import torch
+
+    params = torch.load(path, map_location=model.device, weights_only=True)
+    model.set_parameters(params, exact_match=True, device=model.device)
 
 
 def _np_global_state() -> list:

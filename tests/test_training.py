@@ -158,7 +158,7 @@ def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
     plain = train(_config(episodes=4), tmp_path / "plain", progress=False)
     cfg = _config(episodes=4)
     cfg.validation_tasks = 2
-    validated = train(cfg, tmp_path / "val", progress=False)
+    train(cfg, tmp_path / "val", progress=False)
     # Validation rollouts use their own cell, env and tasks: the training stream is unchanged.
     assert _rows(tmp_path / "plain" / "episodes.csv") == _rows(tmp_path / "val" / "episodes.csv")
     val = _rows(tmp_path / "val" / "validation.csv")
