@@ -11,7 +11,8 @@ A run lives in one folder::
     checkpoints/latest.json  which checkpoint is the newest (replaced atomically)
     validation.csv         with ``validation_tasks`` > 0: the deterministic policy's result on
                            the validation tasks at every periodic checkpoint (:mod:`rl.validation`)
-    best/params.pt, best/best.json  the best of those iterates (replaced atomically)
+    best/params.pt, best/best.json  the best of those iterates (written aside, then renamed into
+                           place; a crash between the two renames leaves it in .old-best/)
     policy.pt, policy.json the exported actor (see :mod:`rl.policy`)
 
 Checkpoints are written into a temporary folder and renamed into place, every
