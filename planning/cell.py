@@ -63,6 +63,45 @@ class Clearance:
     body_b: str | None
 
 
+def _check_joint_limits_xml(path: Path) -> None:
+    """Reject joint limits with lower > upper, or a velocity limit that is not positive, before
+    Drake sees them: Drake's own checks end the interpreter (``SystemExit``) instead of raising
+    an error. URDF ``<limit lower upper velocity>`` and SDF ``<axis><limit>`` are read."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return  # Drake's parser reports malformed files with a catchable error
+    for joint in root.iter("joint"):
+        pairs = []
+        velocities = []
+        for lim in joint.findall("limit"):
+            pairs.append((lim.get("lower"), lim.get("upper")))
+            velocities.append(lim.get("velocity"))
+        for lim in joint.findall("axis/limit"):
+            pairs.append((lim.findtext("lower"), lim.findtext("upper")))
+            velocities.append(lim.findtext("velocity"))
+        for v in velocities:
+            try:
+                bad = v is not None and not float(v) > 0
+            except ValueError:
+                bad = True
+            if bad:
+                raise CellModelError(f"{path}: joint {joint.get('name')!r} has velocity limit {v}; "
+                                     f"every joint needs a positive, finite velocity limit (rad/s).")
+        for lo, hi in pairs:
+            if lo is None or hi is None:
+                continue
+            try:
+                lo_f, hi_f = float(lo), float(hi)
+            except ValueError:
+                raise CellModelError(f"{path}: joint {joint.get('name')!r} has non-numeric limits lower={lo!r} upper={hi!r}.") from None
+            if not lo_f <= hi_f:
+                raise CellModelError(f"{path}: joint {joint.get('name')!r} has lower limit {lo_f} > upper limit {hi_f}; "
+                                     f"swap them (rad).")
+
+
 class TextileCell:
     """The cell: a UR5-kinematics arm with a claw, the table, obstacles, platform, beam and person.
 
@@ -139,20 +178,41 @@ class TextileCell:
         self.acceleration_limits = self.config.acceleration_limits.copy()
         self.tool_down = RotationMatrix(RollPitchYaw(self.config.tool_down_rpy))
         self._bobbin = BobbinState(BobbinMode.ABSENT)
+        self._validate_model()
+
+    def _validate_model(self) -> None:
+        """Limits and home pose that Drake would accept but the toolkit cannot work with."""
+        path = self.config.arm_model
+        for name, lim in (("velocity", self.velocity_limits), ("acceleration", self.acceleration_limits)):
+            bad = np.flatnonzero(~(np.isfinite(lim) & (lim > 0)))
+            if bad.size:
+                j = int(bad[0])
+                where = path if name == "velocity" else self.config.model_dir / "cell.yaml"
+                raise CellModelError(f"{where}: joint {self.joint_names[j]} has {name} limit {float(lim[j])}; "
+                                     f"every joint needs a positive, finite {name} limit.")
+        try:
+            self.check_configuration(self.config.home, name="home_deg")
+        except ConfigurationError as exc:
+            raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose is unusable: {exc}") from None
+        self.plant.SetPositions(self._plant_context, self.config.home)
+        if self._context.GetQueryObject().HasCollisions():
+            raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose home_deg "
+                                 f"{np.degrees(self.config.home).round(2).tolist()} deg is in collision; choose a free one.")
 
     @staticmethod
     def _parse(parser, path: Path) -> list:
+        _check_joint_limits_xml(path)
         try:
             return parser.AddModels(str(path))
-        except RuntimeError as exc:
+        except (RuntimeError, SystemExit) as exc:  # Drake's failed assertions raise SystemExit
             raise CellModelError(f"{path}: Drake could not load this model file: {exc}") from exc
 
     # ------------------------------------------------------------------ properties
 
     @property
     def num_joints(self) -> int:
-        """Number of arm joints (6)."""
-        return 6
+        """Number of arm joints (from the model; 6 for this cell)."""
+        return int(self.plant.num_positions())
 
     @property
     def home(self) -> np.ndarray:
@@ -362,7 +422,10 @@ class TextileCell:
         Only pairs closer than ``influence_distance`` (m) are examined; if none is, the result's
         distance is ``inf``. Collision-filtered pairs (adjacent links) are not counted.
         """
-        pairs = self._pairs(self.check_configuration(q), float(influence_distance))
+        d = float(influence_distance)
+        if not (np.isfinite(d) and d > 0):
+            raise ValueError(f"influence_distance must be a positive distance in m, got {influence_distance!r}.")
+        pairs = self._pairs(self.check_configuration(q), d)
         if not pairs:
             return Clearance(float("inf"), None, None)
         d, a, b = min(pairs)

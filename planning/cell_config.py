@@ -66,6 +66,11 @@ class CellConfig:
     retreat_height_c: float
     teach_points: dict[int, np.ndarray]
 
+    @property
+    def test_set_dir(self) -> Path:
+        """Where this cell's frozen test sets live: ``<model_dir>/test_sets``."""
+        return self.model_dir / "test_sets"
+
 
 def _require(data: dict[str, Any], key: str, path: Path) -> Any:
     if key not in data:

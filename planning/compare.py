@@ -1,25 +1,34 @@
 """The comparison harness: every planner on the same tasks, timed and measured the same way.
 
 Tasks come from the segment's frozen test set (chosen by ``seed``); each trial's planner seed
-is derived from ``(seed, trial)``, so one seed fixes every random choice. A planner that raises
-on a trial is recorded as a failed trial with the error, and the run goes on.
+is derived from ``(seed, trial)``, so one seed fixes every random choice. Nothing a planner does
+stops the run: a planner that cannot be loaded or prepared is listed as not run with the
+reason; one that raises on a trial, returns something that is not a :class:`PlanResult`, or
+returns a path that is not finite, of the wrong shape, outside the joint limits or not
+starting at the task's start is recorded as a failed trial, and the run goes on. Every path is
+validated before it is timed. Ctrl-C stops the run between trials and keeps the finished ones
+(:attr:`Comparison.interrupted`); :class:`ResultWriter` writes each record as it finishes.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import math
+import os
 import platform
 import sqlite3
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.files import to_strict_json, write_atomic
 from planning.paths import check_trajectory, joint_path_length, motion_metrics
 from planning.planners.base import Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, planner_entry
@@ -28,6 +37,17 @@ from planning.timing import TimingError, Trajectory, densify, time_parameterize
 
 #: Straight segments of linear paths are densified to this step (rad) before the spline fit.
 DENSIFY_STEP = 0.1
+#: Most knots a path may hand to timing (after densifying): bounds the memory and time of one
+#: trial whatever a planner returns (a 1000-step rollout has 1001).
+MAX_TIMED_KNOTS = 20_000
+#: Seeds must fit SQLite's signed 64-bit INTEGER (the benchmark database stores them).
+MAX_SEED = 2**63 - 1
+#: How ``PlanResult.path_kind`` may read.
+PATH_KINDS = ("linear", "spline")
+
+
+class PlannerOutputError(ValueError):
+    """A planner returned something the harness cannot time: the message says what."""
 
 
 @dataclass
@@ -57,6 +77,16 @@ class TrialRecord:
     rms_jerk: float = float("nan")
     path: list = field(default_factory=list)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrialRecord":
+        """A record from its JSON form (``null`` read back as NaN in the float fields)."""
+        known = {f.name: f for f in fields(cls)}
+        values = {}
+        for k, v in d.items():
+            if k in known:
+                values[k] = float("nan") if v is None and known[k].type == "float" else v
+        return cls(**values)
+
 
 @dataclass
 class Comparison:
@@ -72,6 +102,7 @@ class Comparison:
     tasks: list[Task]
     trajectories: dict[tuple[str, int], Trajectory]
     wall_time: float = 0.0
+    interrupted: bool = False  # Ctrl-C stopped the run; ``records`` holds the finished trials
 
 
 def trial_seed(seed: int, trial: int) -> int:
@@ -79,38 +110,127 @@ def trial_seed(seed: int, trial: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(trial)]).generate_state(1)[0])
 
 
-def select_tasks(segment: int | Segment, trials: int, seed: int) -> list[Task]:
-    """``trials`` distinct tasks of the frozen test set, chosen by ``seed``."""
-    tasks = load_test_set(segment)
+def check_seed(seed: int) -> int:
+    """``seed`` as an int in [0, 2^63 - 1]. Raises ValueError otherwise."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) <= MAX_SEED:
+        raise ValueError(f"seed must be an integer from 0 to {MAX_SEED} (it is stored in SQLite), got {seed!r}.")
+    return int(seed)
+
+
+def select_tasks(segment: int | Segment, trials: int, seed: int, *, directory: Path | None = None) -> list[Task]:
+    """``trials`` distinct tasks of the frozen test set (in ``directory``, default the shipped
+    ``models/test_sets``), chosen by ``seed``."""
+    tasks = load_test_set(segment, directory=directory)
     if not 1 <= trials <= len(tasks):
         raise ValueError(f"trials must be between 1 and {len(tasks)} (the test set's size), got {trials}.")
     idx = np.random.default_rng(seed).choice(len(tasks), size=trials, replace=False)
     return [tasks[i] for i in idx]
 
 
+def _joint_array(cell: TextileCell, value, name: str) -> np.ndarray:
+    """``value`` as an (n >= 2, joints) array of finite joint angles within the limits (rad)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlannerOutputError(f"{name} is not an array of joint angles ({exc}).") from None
+    joints = cell.num_joints
+    if arr.ndim != 2 or arr.shape[1] != joints:
+        raise PlannerOutputError(f"{name} must have shape (n, {joints}) (joint angles in rad), got {arr.shape}.")
+    if len(arr) < 2:
+        raise PlannerOutputError(f"{name} has {len(arr)} waypoint(s); a path needs at least two (start and goal).")
+    finite = np.all(np.isfinite(arr), axis=1)
+    if not finite.all():
+        raise PlannerOutputError(f"{name} waypoint {int(np.flatnonzero(~finite)[0])} is not finite.")
+    outside = (arr < cell.lower_limits - 1e-9) | (arr > cell.upper_limits + 1e-9)
+    if outside.any():
+        i, j = (int(x[0]) for x in np.nonzero(outside))
+        raise PlannerOutputError(f"{name} waypoint {i}: joint {j} = {arr[i, j]:.4f} rad is outside its limits "
+                                 f"[{cell.lower_limits[j]:.4f}, {cell.upper_limits[j]:.4f}].")
+    return arr
+
+
+def _duration(value, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise PlannerOutputError(f"{name} must be a number of seconds, got {value!r}.") from None
+    if not (math.isfinite(x) and x >= 0):
+        raise PlannerOutputError(f"{name} must be a finite, non-negative number of seconds, got {value!r}.")
+    return x
+
+
+def _count(value, name: str) -> int:
+    try:
+        n = int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise PlannerOutputError(f"{name} must be a whole number, got {value!r}.") from None
+    if n < 0:
+        raise PlannerOutputError(f"{name} must not be negative, got {n}.")
+    return n
+
+
+def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarray, np.ndarray] | None:
+    """Check a planner's answer before anything is done with it.
+
+    Returns ``(path, raw_path)`` as arrays (rad) when a path was found, None when not.
+
+    Raises:
+        PlannerOutputError: ``res`` is not a :class:`PlanResult`; its times are negative or not
+            finite; its path (or raw path) is not an (n >= 2, joints) array of finite angles
+            within the joint limits, does not start at the task's start, has an unknown
+            ``path_kind``, or would need more than :data:`MAX_TIMED_KNOTS` knots to time.
+    """
+    if not isinstance(res, PlanResult):
+        raise PlannerOutputError(f"plan() returned {type(res).__name__}, expected a PlanResult.")
+    _duration(res.planning_time, "planning_time")
+    _duration(res.simplify_time, "simplify_time")
+    _count(res.ik_calls, "ik_calls")
+    _count(res.collision_checks, "collision_checks")
+    if not res.found:
+        return None
+    if res.path_kind not in PATH_KINDS:
+        raise PlannerOutputError(f"path_kind must be one of {', '.join(PATH_KINDS)}, got {res.path_kind!r}.")
+    path = _joint_array(cell, res.path, "path")
+    raw = path if res.raw_path is None else _joint_array(cell, res.raw_path, "raw_path")
+    if np.linalg.norm(path[0] - task.start_q) > 1e-6:
+        raise PlannerOutputError("path does not start at the task's start configuration.")
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    knots = 1 + (int(np.maximum(1, np.ceil(steps / DENSIFY_STEP)).sum()) if res.path_kind == "linear" else len(steps))
+    if knots > MAX_TIMED_KNOTS:
+        raise PlannerOutputError(f"path would need {knots} knots to time (at most {MAX_TIMED_KNOTS}); "
+                                 f"return fewer waypoints.")
+    return path, raw
+
+
+def _where(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    return f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
+
+
 def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool) -> tuple[TrialRecord, Trajectory | None]:
-    """Plan, time and measure one task. Never raises for a planner's failure: it is recorded."""
+    """Plan, validate, time and measure one task. Never raises for a planner's failure (an
+    exception, a bad answer or a bad path): it is recorded. Ctrl-C (KeyboardInterrupt) passes."""
     rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False)
     try:
-        res: PlanResult = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
-    except Exception as exc:  # a planner's bug must not stop the comparison
-        where = traceback.extract_tb(exc.__traceback__)[-1]
-        rec.failure = f"planner raised {type(exc).__name__}: {exc} (at {Path(where.filename).name}:{where.lineno})"
+        res = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
+    except (Exception, SystemExit) as exc:  # a planner's bug must not stop the comparison
+        rec.failure = f"planner raised {type(exc).__name__}: {exc}{_where(exc)}"
         return rec, None
-    rec.planning_time, rec.simplify_time = res.planning_time, res.simplify_time
-    rec.ik_calls, rec.collision_checks = res.ik_calls, res.collision_checks
-    if not res.found:
+    try:
+        checked = validate_plan(cell, task, res)
+    except PlannerOutputError as exc:
+        rec.failure = f"invalid planner output: {exc}"
+        return rec, None
+    rec.planning_time, rec.simplify_time = float(res.planning_time), float(res.simplify_time)
+    rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
+    if checked is None:
         rec.failure = res.message or "no path found"
         return rec, None
-    path = np.asarray(res.path, dtype=float)
-    raw = path if res.raw_path is None else np.asarray(res.raw_path, dtype=float)
+    path, raw = checked
     rec.found_path = True
     rec.waypoints, rec.raw_waypoints = len(path), len(raw)
     rec.raw_joint_length = joint_path_length(raw)
     rec.path = path.tolist()
-    if np.linalg.norm(path[0] - task.start_q) > 1e-6:
-        rec.failure = "path does not start at the task's start configuration"
-        return rec, None
     knots = densify(path, DENSIFY_STEP) if res.path_kind == "linear" else path
     t0 = time.perf_counter()
     try:
@@ -132,6 +252,26 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     return rec, traj
 
 
+def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[list[Planner], dict[str, str]]:
+    """Load and prepare the named planners. One that cannot (its module does not import, its
+    constructor or ``prepare`` raises, it is no :class:`Planner`) is returned in the second
+    value with the reason, and the others still load."""
+    planners: list[Planner] = []
+    unavailable: dict[str, str] = {}
+    for name in names:
+        try:
+            planner = load_planner(name, cell)
+            if not callable(getattr(planner, "plan", None)):
+                raise TypeError(f"{type(planner).__name__} has no plan() method; subclass planning.planners.Planner")
+            planner.prepare(int(segment))
+            planners.append(planner)
+        except PlannerUnavailable as exc:
+            unavailable[name] = str(exc)
+        except (Exception, SystemExit) as exc:  # a plug-in's failure is that planner's only
+            unavailable[name] = f"could not be loaded: {type(exc).__name__}: {exc}{_where(exc)}"
+    return planners, unavailable
+
+
 def run_comparison(
     cell: TextileCell,
     planner_names: list[str],
@@ -142,27 +282,26 @@ def run_comparison(
     time_limit: float,
     simplify: bool,
     progress: bool = True,
+    on_record: Callable[[TrialRecord], None] | None = None,
 ) -> Comparison:
     """Run every named planner on the same ``trials`` tasks of ``segment``.
 
+    ``on_record`` is called with each record as its trial finishes (e.g.
+    :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
+    finished trials kept and :attr:`Comparison.interrupted` set.
+
     Raises:
         KeyError: a planner name is not registered (the message lists the valid ones).
+        ValueError: a bad time limit, seed or trial count.
     """
     seg = Segment.parse(segment)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
     if not (np.isfinite(time_limit) and time_limit > 0):
         raise ValueError(f"time limit must be a positive number of seconds, got {time_limit!r}.")
-    tasks = select_tasks(seg, trials, seed)
-    planners: list[Planner] = []
-    unavailable: dict[str, str] = {}
-    for name in planner_names:
-        try:
-            planner = load_planner(name, cell)
-            planner.prepare(int(seg))
-            planners.append(planner)
-        except (PlannerUnavailable, ImportError) as exc:
-            unavailable[name] = str(exc)
+    check_seed(seed)
+    tasks = select_tasks(seg, trials, seed, directory=cell.config.test_set_dir)
+    planners, unavailable = load_planners(cell, planner_names, int(seg))
     result = Comparison(int(seg), int(seed), float(time_limit), bool(simplify), [], unavailable,
                         {p.name: p.describe() for p in planners}, tasks, {})
     t_start = time.perf_counter()
@@ -171,20 +310,26 @@ def run_comparison(
         from tqdm import tqdm
 
         bar = tqdm(total=len(planners) * len(tasks), desc=f"segment {int(seg)}", unit="trial", leave=False)
-    for planner in planners:
-        for k, task in enumerate(tasks):
-            if bar is not None:
-                bar.set_postfix_str(planner.name)
-            rec, traj = run_trial(cell, planner, task, k, trial_seed(seed, k), time_limit, simplify)
-            result.records.append(rec)
-            if traj is not None:
-                result.trajectories[(planner.name, k)] = traj
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
-    result.wall_time = time.perf_counter() - t_start
-    cell.remove_bobbin()
+    try:
+        for planner in planners:
+            for k, task in enumerate(tasks):
+                if bar is not None:
+                    bar.set_postfix_str(planner.name)
+                rec, traj = run_trial(cell, planner, task, k, trial_seed(seed, k), time_limit, simplify)
+                result.records.append(rec)
+                if traj is not None:
+                    result.trajectories[(planner.name, k)] = traj
+                if on_record is not None:
+                    on_record(rec)
+                if bar is not None:
+                    bar.update(1)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+        result.wall_time = time.perf_counter() - t_start
+        cell.remove_bobbin()
     return result
 
 
@@ -289,36 +434,46 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
 # ---------------------------------------------------------------------- files
 
 
+_CSV_FIELDS = [f for f in TrialRecord.__dataclass_fields__ if f != "path"]
+
+
+def _csv_row(r: TrialRecord) -> dict:
+    d = asdict(r)
+    d.pop("path")
+    return d
+
+
 def write_csv(comparison: Comparison, path: Path) -> None:
-    """Per-trial records as CSV (the path column is left out; it is in the JSON)."""
-    fields = [f for f in TrialRecord.__dataclass_fields__ if f != "path"]
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=fields)
-        w.writeheader()
-        for r in comparison.records:
-            d = asdict(r)
-            d.pop("path")
-            w.writerow(d)
+    """Per-trial records as CSV, atomically (the path column is left out; it is in the JSON)."""
+    import io
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=_CSV_FIELDS)
+    w.writeheader()
+    w.writerows(_csv_row(r) for r in comparison.records)
+    write_atomic(path, buf.getvalue())
 
 
 def _meta(comparison: Comparison) -> dict:
     return {
         "segment": comparison.segment, "seed": comparison.seed, "time_limit_s": comparison.time_limit,
         "simplify": comparison.simplify, "trials": len(comparison.tasks), "wall_time_s": comparison.wall_time,
+        "interrupted": comparison.interrupted, "finished_trials": len(comparison.records),
         "planner_settings": comparison.settings, "unavailable": comparison.unavailable,
         "task_ids": [t.task_id for t in comparison.tasks],
     }
 
 
 def write_json(comparison: Comparison, path: Path) -> None:
-    """Everything: run settings, per-trial records with their joint paths (rad)."""
-    path.write_text(json.dumps({"meta": _meta(comparison), "records": [asdict(r) for r in comparison.records]}, indent=1))
+    """Everything, as strict JSON (NaN written as null), atomically: run settings, per-trial
+    records with their joint paths (rad)."""
+    write_atomic(path, to_strict_json({"meta": _meta(comparison), "records": [asdict(r) for r in comparison.records]}, indent=1))
 
 
 def load_records(path: Path) -> tuple[dict, list[TrialRecord]]:
     """Read a ``trials.json`` written by :func:`write_json` back into records."""
     data = json.loads(Path(path).read_text())
-    return data["meta"], [TrialRecord(**r) for r in data["records"]]
+    return data["meta"], [TrialRecord.from_dict(r) for r in data["records"]]
 
 
 #: Columns of OMPL's benchmark ``runs`` table (names as ompl_benchmark_statistics.py writes them).
@@ -347,10 +502,20 @@ def write_sqlite(comparison: Comparison, path: Path) -> None:
 
     Tables: ``experiments`` (one row for this run), ``plannerConfigs`` (one per planner),
     ``enums`` (empty), ``runs`` (one row per trial) and ``progress`` (empty). NaN is stored as
-    NULL, as OMPL does for missing values.
+    NULL, as OMPL does for missing values. The database is built beside ``path`` and renamed
+    into place, so an old database is replaced only by a complete new one.
     """
-    if path.exists():
-        path.unlink()
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.unlink(missing_ok=True)
+    try:
+        _fill_sqlite(comparison, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _fill_sqlite(comparison: Comparison, path: Path) -> None:
     con = sqlite3.connect(path)
     try:
         c = con.cursor()
@@ -389,11 +554,50 @@ def write_sqlite(comparison: Comparison, path: Path) -> None:
         con.close()
 
 
+RESULT_FILES = {"csv": "trials.csv", "json": "trials.json", "sqlite": "benchmark.db"}
+
+
+def existing_results(out_dir: Path) -> list[Path]:
+    """The result files of a comparison already in ``out_dir``."""
+    return [Path(out_dir) / name for name in RESULT_FILES.values() if (Path(out_dir) / name).exists()]
+
+
 def write_results(comparison: Comparison, out_dir: Path) -> dict[str, Path]:
-    """Write ``trials.csv``, ``trials.json`` and ``benchmark.db`` under ``out_dir``."""
+    """Write ``trials.csv``, ``trials.json`` and ``benchmark.db`` under ``out_dir``, each atomically."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out_dir / "trials.csv", "json": out_dir / "trials.json", "sqlite": out_dir / "benchmark.db"}
+    paths = {k: out_dir / name for k, name in RESULT_FILES.items()}
     write_csv(comparison, paths["csv"])
     write_json(comparison, paths["json"])
     write_sqlite(comparison, paths["sqlite"])
     return paths
+
+
+class ResultWriter:
+    """Keeps a comparison's records on disk while it runs: each finished trial is appended to
+    ``trials.csv`` at once (flushed), so even a killed process leaves the finished trials;
+    :meth:`finish` then replaces all three files atomically with the complete set."""
+
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = Path(out_dir)
+        self._fh = None
+        self._writer = None
+
+    def append(self, record: TrialRecord) -> None:
+        if self._fh is None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            self._fh = (self.out_dir / RESULT_FILES["csv"]).open("w", newline="")
+            self._writer = csv.DictWriter(self._fh, fieldnames=_CSV_FIELDS)
+            self._writer.writeheader()
+        self._writer.writerow(_csv_row(record))
+        self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def finish(self, comparison: Comparison) -> dict[str, Path]:
+        """Close the stream and write the three files of ``comparison`` atomically."""
+        self.close()
+        return write_results(comparison, self.out_dir)

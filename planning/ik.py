@@ -43,6 +43,22 @@ class IkResult:
         return self.q is not None
 
 
+def check_pose(X: RigidTransform, *, name: str = "pose") -> RigidTransform:
+    """Return ``X`` after checking it is a usable pose: a RigidTransform with a finite
+    translation (m) and a finite rotation. (Drake's IK aborts the interpreter on NaN bounds.)
+
+    Raises:
+        ValueError: it is not a RigidTransform, or holds NaN or infinite entries.
+    """
+    if not isinstance(X, RigidTransform):
+        raise ValueError(f"{name} must be a pydrake RigidTransform (W frame, m), got {type(X).__name__}.")
+    if not np.all(np.isfinite(X.GetAsMatrix4())):
+        raise ValueError(f"{name} must be finite, got translation {X.translation().tolist()} m and a rotation "
+                         f"with NaN or infinite entries." if np.all(np.isfinite(X.translation())) else
+                         f"{name} must be finite, got translation {X.translation().tolist()} m.")
+    return X
+
+
 def solve_ik(
     cell: TextileCell,
     X_WT: RigidTransform,
@@ -67,7 +83,13 @@ def solve_ik(
 
     Returns:
         An :class:`IkResult`; ``q`` is the accepted solution closest to ``q_nominal``.
+
+    Raises:
+        ValueError: ``X_WT`` is not a finite pose, or ``num_seeds`` < 1.
     """
+    check_pose(X_WT, name="X_WT")
+    if int(num_seeds) < 1:
+        raise ValueError(f"num_seeds must be at least 1, got {num_seeds!r}.")
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     q_nom = NOMINAL_Q if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
     plant = cell.plant

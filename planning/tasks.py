@@ -50,8 +50,10 @@ class Segment(enum.IntEnum):
     def parse(cls, value: int | str | "Segment") -> "Segment":
         """Segment from 1/2/3 (int or string). Raises UnknownSegmentError listing the valid ones."""
         try:
+            if isinstance(value, bool) or (isinstance(value, float) and not float(value).is_integer()):
+                raise ValueError(value)  # 2.5 is no segment, nor is True
             return cls(int(value))
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise UnknownSegmentError(
                 f"unknown segment {value!r}: valid segments are 1 (A->B), 2 (B->C) and 3 (C->A)."
             ) from None
@@ -185,7 +187,7 @@ class TaskSampler:
         excluded = list(exclude) if exclude is not None else []
         if exclude_test_sets:
             for seg in Segment:
-                path = test_set_path(seg)
+                path = test_set_path(seg, cell.config.test_set_dir)
                 if path.is_file():
                     excluded.extend(load_test_set(seg, path))
         for t in excluded:
@@ -284,16 +286,28 @@ def save_tasks(tasks: list[Task], path: Path, **meta) -> None:
     tmp.replace(path)
 
 
-def load_test_set(segment: int | Segment, path: Path | None = None) -> list[Task]:
-    """The frozen test set of ``segment`` (500 tasks, fixed seed), read from ``models/test_sets``."""
+def load_test_set(segment: int | Segment, path: Path | None = None, *, directory: Path | None = None) -> list[Task]:
+    """The frozen test set of ``segment`` (500 tasks, fixed seed).
+
+    Read from ``path``, else from ``directory/segment_N.json`` (a cell's own test sets are in
+    ``cell.config.test_set_dir``), else from the shipped ``models/test_sets``.
+
+    Raises:
+        FileNotFoundError: no test set there (the message says how to make one).
+        ValueError: the file is damaged or holds tasks of another segment.
+    """
     seg = Segment.parse(segment)
-    path = path or test_set_path(seg)
+    path = Path(path) if path is not None else test_set_path(seg, directory)
     if not path.is_file():
+        models = "" if directory is None else f" --models {Path(directory).parent}"
         raise FileNotFoundError(
-            f"frozen test set for segment {int(seg)} not found at {path}; regenerate it with "
-            f"`python -m planning.tasks --write-test-sets`."
+            f"frozen test set for segment {int(seg)} not found at {path}; generate it with "
+            f"`python -m planning.tasks --write-test-sets{models}`."
         )
-    tasks = [Task.from_dict(d) for d in json.loads(path.read_text())["tasks"]]
+    try:
+        tasks = [Task.from_dict(d) for d in json.loads(path.read_text())["tasks"]]
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: not a readable test set ({type(exc).__name__}: {exc}); regenerate it.") from exc
     if any(t.segment is not seg for t in tasks):
         raise ValueError(f"{path} holds tasks of another segment than {int(seg)}.")
     return tasks
@@ -302,21 +316,22 @@ def load_test_set(segment: int | Segment, path: Path | None = None) -> list[Task
 def _main() -> None:
     import argparse
 
-    parser = argparse.ArgumentParser(description="Regenerate the frozen test sets in models/test_sets.")
+    parser = argparse.ArgumentParser(description="Regenerate the frozen test sets in <models>/test_sets.")
     parser.add_argument("--write-test-sets", action="store_true", help="write all three test sets")
     parser.add_argument("--n", type=int, default=TEST_SET_SIZE, help="tasks per segment")
+    parser.add_argument("--models", type=Path, default=None, help="the cell's model folder (default: the shipped models/)")
     args = parser.parse_args()
     if not args.write_test_sets:
         parser.error("nothing to do: pass --write-test-sets")
     from tqdm import tqdm
 
-    cell = TextileCell()
+    cell = TextileCell(args.models)
     for seg in Segment:
         tasks = []
         sampler = TaskSampler(cell, TEST_SET_SEEDS[int(seg)], exclude_test_sets=False, id_prefix="test")
         for _ in tqdm(range(args.n), desc=f"segment {int(seg)}"):
             tasks.append(sampler.sample(seg))
-        save_tasks(tasks, test_set_path(seg), segment=int(seg), seed=TEST_SET_SEEDS[int(seg)], n=args.n)
+        save_tasks(tasks, test_set_path(seg, cell.config.test_set_dir), segment=int(seg), seed=TEST_SET_SEEDS[int(seg)], n=args.n)
 
 
 if __name__ == "__main__":

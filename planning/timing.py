@@ -158,12 +158,17 @@ def time_parameterize(
             margin is tightened (x0.85) and the grid doubled (up to 4000 intervals).
 
     Raises:
+        ValueError: ``waypoints`` is not an (n, joints) array of finite numbers.
         TimingError: no feasible parameterisation, or none within the limits after
             ``max_attempts``.
     """
-    wp = _dedupe(np.asarray(waypoints, dtype=float))
-    if wp.ndim != 2 or wp.shape[1] != len(velocity_limits):
-        raise ValueError(f"waypoints must be (n, {len(velocity_limits)}) joint angles in rad, got {wp.shape}.")
+    raw = np.asarray(waypoints, dtype=float)
+    if raw.ndim != 2 or raw.shape[1] != len(velocity_limits):
+        raise ValueError(f"waypoints must be (n, {len(velocity_limits)}) joint angles in rad, got {raw.shape}.")
+    if not np.all(np.isfinite(raw)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(raw), axis=1))[0])
+        raise ValueError(f"waypoint {bad} is not finite ({raw[bad].tolist()}): every waypoint must be finite joint angles in rad.")
+    wp = _dedupe(raw)
     if len(wp) < 2:
         raise TimingError("the path has fewer than two distinct waypoints: nothing to time.")
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])

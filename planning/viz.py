@@ -8,12 +8,45 @@ the ones that live outside the model files (they move with the task). Paths are 
 
 from __future__ import annotations
 
+import ipaddress
+import sys
+
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Meshcat, Rgba, Role
+from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Role
 from pydrake.math import RigidTransform, RotationMatrix
 
 from planning.cell import BobbinMode, TextileCell
 from planning.cell_config import Region
+
+#: Meshcat's default bind address here: the loopback interface only. (Drake's own default,
+#: ``"*"``, listens on every interface, and Meshcat has no authentication.)
+DEFAULT_MESHCAT_HOST = "127.0.0.1"
+
+
+def is_loopback(host: str) -> bool:
+    """True if ``host`` names only this machine (127.0.0.0/8, ::1 or localhost)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> Meshcat:
+    """A Meshcat server bound to ``host`` (default loopback only) on ``port`` (default 7000 or
+    the next free one). Binding to any other address (``"*"``, ``0.0.0.0``, a LAN address)
+    lets every machine that can reach it see and drive the viewer, without a password: that
+    prints a warning on stderr."""
+    if not is_loopback(host):
+        print(f"warning: Meshcat will listen on {host!r}, reachable from other machines and without "
+              f"authentication; use the default {DEFAULT_MESHCAT_HOST} unless you mean it.", file=sys.stderr)
+    params = MeshcatParams()
+    params.host = host
+    if port is not None:
+        params.port = int(port)
+    return Meshcat(params)
+
 
 REGION_COLORS = {1: Rgba(0.2, 0.6, 1.0, 0.35), 2: Rgba(0.2, 0.9, 0.3, 0.35)}
 BOBBIN_COLOR = Rgba(0.95, 0.92, 0.75, 1.0)

@@ -90,7 +90,7 @@ def evaluate(
 ) -> EvalSummary:
     """Play the first ``episodes`` tasks of the segment's frozen test set."""
     seg = Segment.parse(segment)
-    tasks = load_test_set(seg)
+    tasks = load_test_set(seg, directory=None if cell is None else cell.config.test_set_dir)
     if not 1 <= episodes <= len(tasks):
         raise ValueError(f"episodes must be between 1 and {len(tasks)}, got {episodes}.")
     env = TextileCellEnv(seg, cell=cell, max_steps=max_steps, task_source="test")

@@ -19,7 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
+from planning.files import write_json_atomic
+
 FORMAT = "textile-cell-policy/1"
+#: Hidden-layer activations and output squashings a policy file may name.
+HIDDEN_ACTIVATIONS = ("relu", "tanh")
+OUTPUTS = ("tanh", "clip")
 
 
 class PolicyFileError(ValueError):
@@ -53,7 +58,7 @@ class PolicyNet:
         for i, (W, b) in enumerate(zip(self.weights, self.biases)):
             x = W @ x + b
             if i < n - 1:
-                x = np.maximum(x, 0.0) if self.hidden_activation == "relu" else np.tanh(x)
+                x = np.maximum(x, 0.0) if self.hidden_activation == "relu" else np.tanh(x)  # checked on load
         return np.tanh(x) if self.output == "tanh" else np.clip(x, -1.0, 1.0)
 
 
@@ -124,9 +129,7 @@ def export_policy(model, stem: Path, provenance: dict) -> tuple[Path, Path]:
     pt, js = stem.with_suffix(".pt"), stem.with_suffix(".json")
     torch.save(tensors, str(pt) + ".tmp")
     os.replace(str(pt) + ".tmp", pt)
-    js_tmp = Path(str(js) + ".tmp")
-    js_tmp.write_text(json.dumps(meta, indent=1))
-    os.replace(js_tmp, js)
+    write_json_atomic(js, meta)
     return pt, js
 
 
@@ -135,9 +138,7 @@ def update_provenance(stem: Path, **fields) -> None:
     js = Path(stem).with_suffix(".json")
     meta = json.loads(js.read_text())
     meta["provenance"].update(fields)
-    tmp = Path(str(js) + ".tmp")
-    tmp.write_text(json.dumps(meta, indent=1))
-    os.replace(tmp, js)
+    write_json_atomic(js, meta)
 
 
 def load_policy(path: str | Path) -> PolicyNet:
@@ -158,8 +159,21 @@ def load_policy(path: str | Path) -> PolicyNet:
         meta = json.loads(js.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise PolicyFileError(f"{js}: not valid JSON ({exc}).") from exc
+    if not isinstance(meta, dict):
+        raise PolicyFileError(f"{js}: expected a JSON object describing the policy, got {type(meta).__name__}.")
     if meta.get("format") != FORMAT:
         raise PolicyFileError(f"{js}: format {meta.get('format')!r}, expected {FORMAT!r}.")
+    missing = [k for k in ("shapes", "hidden_activation", "output", "observation_dim", "action_dim") if k not in meta]
+    if missing:
+        raise PolicyFileError(f"{js}: missing {', '.join(missing)}; export the policy again with rl.policy.export_policy.")
+    shapes = meta["shapes"]
+    if (not isinstance(shapes, list) or not shapes
+            or not all(isinstance(sh, list) and len(sh) == 2 and all(isinstance(n, int) and n > 0 for n in sh) for sh in shapes)):
+        raise PolicyFileError(f"{js}: 'shapes' must be a non-empty list of [out, in] layer sizes, got {shapes!r}.")
+    if meta["hidden_activation"] not in HIDDEN_ACTIVATIONS:
+        raise PolicyFileError(f"{js}: unknown hidden_activation {meta['hidden_activation']!r}; known: {', '.join(HIDDEN_ACTIVATIONS)}.")
+    if meta["output"] not in OUTPUTS:
+        raise PolicyFileError(f"{js}: unknown output {meta['output']!r}; known: {', '.join(OUTPUTS)}.")
     try:
         tensors = torch.load(pt, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for damaged or unsafe files
@@ -167,7 +181,7 @@ def load_policy(path: str | Path) -> PolicyNet:
     if not isinstance(tensors, dict):
         raise PolicyFileError(f"{pt}: expected a mapping of tensors, got {type(tensors).__name__}.")
     weights, biases = [], []
-    for i, shape in enumerate(meta["shapes"]):
+    for i, shape in enumerate(shapes):
         W, b = tensors.get(f"layer{i}.weight"), tensors.get(f"layer{i}.bias")
         if W is None or b is None or list(W.shape) != shape or list(b.shape) != [shape[0]]:
             raise PolicyFileError(f"{pt}: layer {i} does not match {js} (expected weight {shape}, bias [{shape[0]}]).")

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import yaml
 
+from planning.files import write_json_atomic
 from rl.algorithms import ALGORITHMS
 from rl.noise import NOISES
 
@@ -51,6 +52,29 @@ class SweepSpec:
     gamma: float = 0.99
 
     def __post_init__(self) -> None:
+        from planning.tasks import TEST_SET_SIZE
+        from rl.training import MAX_SEED
+
+        def is_int(v) -> bool:
+            return isinstance(v, int) and not isinstance(v, bool)
+
+        for name, kind in (("algos", str), ("segments", int), ("seeds", int), ("noises", str)):
+            v = getattr(self, name)
+            if not isinstance(v, (list, tuple)) or not all(is_int(x) if kind is int else isinstance(x, str) for x in v):
+                what = "whole numbers" if kind is int else "names"
+                raise ValueError(f"{name} must be a list of {what}, e.g. {name}: {[0, 1] if kind is int else ['hm-ddpg']}; got {v!r}.")
+        for name in ("episodes", "max_steps", "checkpoint_every", "eval_episodes", "noise_episodes", "learning_starts"):
+            v = getattr(self, name)
+            if not is_int(v) or v < 0:
+                raise ValueError(f"{name} must be a whole number >= 0, got {v!r}.")
+        if isinstance(self.gamma, bool) or not isinstance(self.gamma, (int, float)):
+            raise ValueError(f"gamma must be a number in (0, 1], got {self.gamma!r}.")
+        for name in ("eval_episodes", "noise_episodes"):
+            if getattr(self, name) > TEST_SET_SIZE:
+                raise ValueError(f"{name} must be at most {TEST_SET_SIZE} (the test set's size), got {getattr(self, name)}.")
+        bad_seeds = [x for x in self.seeds if not 0 <= x <= MAX_SEED]
+        if bad_seeds:
+            raise ValueError(f"seeds must be from 0 to {MAX_SEED}, got {bad_seeds}.")
         bad = [a for a in self.algos if a not in ALGORITHMS]
         if bad:
             raise ValueError(f"unknown algorithm(s) {', '.join(bad)}; valid algorithms: {', '.join(ALGORITHMS)}.")
@@ -97,10 +121,45 @@ class SweepCell:
         return f"{self.algo}-segment{self.segment}-seed{self.seed}-{self.noise}"
 
 
-def _write_atomic(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    os.replace(tmp, path)
+def cell_config(cell: SweepCell, spec: SweepSpec):
+    """The :class:`rl.training.TrainConfig` of one grid cell."""
+    from rl.algorithms import Hyperparameters
+    from rl.training import TrainConfig
+
+    return TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
+                       noise=cell.noise, checkpoint_every=spec.checkpoint_every,
+                       hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma,
+                                          saturation_episode=max(1, int(0.75 * spec.episodes))),
+                       command=f"rl-sweep cell {cell.name}")
+
+
+#: What must agree between a sweep and a run already in its folder (config.json keys).
+_BUDGET_KEYS = ("episodes", "max_steps")
+_HP_KEYS = ("gamma", "learning_starts", "saturation_episode")
+
+
+def conflicting_runs(spec: SweepSpec, root: Path) -> dict[str, str]:
+    """Runs in ``root`` (finished or not) that were made with another budget or discount than
+    ``spec`` asks: ``{run name: what differs}``. Such a run must not count as this sweep's.
+    A run whose ``config.json`` is unreadable is left to fail (and be recorded) on its own."""
+    out = {}
+    for cell in spec.cells():
+        path = Path(root) / cell.name / "config.json"
+        if not path.is_file():
+            continue
+        try:
+            saved = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            saved = None
+        if not isinstance(saved, dict) or not all(k in saved for k in (*_BUDGET_KEYS, "hp")):
+            continue  # a damaged run: resuming it fails, and that run is recorded as failed
+        want = cell_config(cell, spec).to_dict()
+        diffs = [f"{k} {saved.get(k)!r} (asked {want[k]!r})" for k in _BUDGET_KEYS if saved.get(k) != want[k]]
+        diffs += [f"{k} {saved.get('hp', {}).get(k)!r} (asked {want['hp'][k]!r})" for k in _HP_KEYS
+                  if saved.get("hp", {}).get(k) != want["hp"][k]]
+        if diffs:
+            out[cell.name] = ", ".join(diffs)
+    return out
 
 
 def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
@@ -109,22 +168,18 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     Returns the result dict (also written to ``result.json``). Exceptions propagate to the
     caller, which records them.
     """
-    from rl.algorithms import Hyperparameters
     from rl.evaluation import evaluate, noise_robustness
     from rl.policy import export_policy, load_policy
-    from rl.training import TrainConfig, train
+    from rl.training import train
 
     folder = Path(root) / cell.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "error.json").unlink(missing_ok=True)
-    config = TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
-                         noise=cell.noise, checkpoint_every=spec.checkpoint_every,
-                         hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma,
-                                            saturation_episode=int(0.75 * spec.episodes)),
-                         command=f"rl-sweep cell {cell.name}")
+    config = cell_config(cell, spec)
     resume = (folder / "checkpoints" / "latest.json").is_file()
     t0 = time.time()
-    res = train(config, folder, resume=resume, progress=False)
+    # A folder without a checkpoint holds at most a run that never reached one: start afresh.
+    res = train(config, folder, resume=resume, overwrite=not resume, progress=False)
     stem = folder / "policy"
     export_policy(res.model, stem, {"command": config.command, "seed": cell.seed, "algo": cell.algo, "segment": cell.segment,
                                     "episodes": res.episodes, "max_steps": spec.max_steps, "noise": cell.noise})
@@ -135,14 +190,14 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     if spec.noise_episodes > 0 and cell.algo in ROBUSTNESS_ALGOS:
         result["noise_robustness"] = [s.as_dict() for s in noise_robustness(policy, cell.segment, episodes=spec.noise_episodes,
                                                                            seed=cell.seed, max_steps=spec.max_steps)]
-    _write_atomic(folder / "result.json", result)
+    write_json_atomic(folder / "result.json", result)
     return result
 
 
 def _record_failure(root: Path, cell: SweepCell, exc: BaseException, tb: str) -> None:
     folder = root / cell.name
     folder.mkdir(parents=True, exist_ok=True)
-    _write_atomic(folder / "error.json", {"cell": asdict(cell), "error": f"{type(exc).__name__}: {exc}", "traceback": tb})
+    write_json_atomic(folder / "error.json", {"cell": asdict(cell), "error": f"{type(exc).__name__}: {exc}", "traceback": tb})
 
 
 @dataclass
@@ -158,10 +213,20 @@ def _status_line(total: int, done: int, running: int, failed: int, skipped: int)
 
 def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str | None = None,
               num_cpus: int | None = None, progress=print) -> SweepOutcome:
-    """Run every unfinished cell of the grid. Returns what was done, skipped and failed."""
+    """Run every unfinished cell of the grid. Returns what was done, skipped and failed.
+
+    Raises:
+        ValueError: ``root`` holds runs of this grid made with another budget or discount
+            (they would be reported as this sweep's); nothing is run.
+    """
     root = Path(root)
+    conflicts = conflicting_runs(spec, root)
+    if conflicts:
+        listed = "; ".join(f"{k}: {v}" for k, v in list(conflicts.items())[:5])
+        raise ValueError(f"{root} holds {len(conflicts)} run(s) made with other settings ({listed}); "
+                         f"use another --out, or delete those runs.")
     root.mkdir(parents=True, exist_ok=True)
-    _write_atomic(root / "sweep.json", asdict(spec))
+    write_json_atomic(root / "sweep.json", asdict(spec))
     cells = spec.cells()
     todo = [c for c in cells if not (root / c.name / "result.json").is_file()]
     outcome = SweepOutcome([], [c.name for c in cells if c not in todo], {})

@@ -18,8 +18,15 @@ A run lives in one folder::
 Checkpoints are written into a temporary folder and renamed into place, every
 ``checkpoint_every`` episodes, at the end, and on Ctrl-C (``rl-train`` treats SIGTERM the same). Loading them uses
 ``torch.load(weights_only=True)`` and ``numpy.load(allow_pickle=False)``: no code is
-unpickled. ``resume=True`` continues from the newest checkpoint; episodes after it (if the run
-was killed rather than interrupted) are dropped from the CSV and trained again.
+unpickled. ``resume=True`` continues from the newest complete checkpoint (if ``latest.json``
+names one that is gone, the newest one on disk); episodes after it (if the run was killed
+rather than interrupted) are dropped from the CSV and from ``validation.csv`` and trained
+again. A checkpoint file that is missing or damaged is an error that names it, never a silent
+fresh start.
+
+A run owns its folder: while it trains, ``.lock`` holds its pid and a second run into the same
+folder is refused; a folder that already holds a run is refused unless ``resume`` (continue
+it) or ``overwrite`` (delete it first) is given.
 """
 
 from __future__ import annotations
@@ -34,13 +41,21 @@ from pathlib import Path
 
 import numpy as np
 
-from rl.algorithms import Hyperparameters, make_model
+from planning.files import OutputError, RunFolder, write_atomic
+from rl.algorithms import ALGORITHMS, Hyperparameters, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 
 CSV_FIELDS = ["episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
               "final_position_error", "final_orientation_error"]
 KEEP_CHECKPOINTS = 2
+#: Seeds go to numpy's legacy global generator (via SB3), which takes 0 .. 2^32 - 1.
+MAX_SEED = 2**32 - 1
+#: Validation tasks are sampled (with IK) when a run starts: more than this takes many minutes.
+MAX_VALIDATION_TASKS = 1000
+#: What a run folder holds; a folder with any of these holds a run.
+RUN_ENTRIES = ("config.json", "episodes.csv", "validation.csv", "checkpoints", "best", ".old-best", ".tmp-best",
+               "policy.pt", "policy.json", "result.json", "error.json")
 
 
 @dataclass
@@ -58,6 +73,28 @@ class TrainConfig:
     hp: Hyperparameters = field(default_factory=Hyperparameters)
     command: str = ""
 
+    def __post_init__(self) -> None:
+        """Reject a config that would fail (or mislead) only after training has started."""
+        def whole(name: str, low: int, high: int | None = None) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low or (high is not None and v > high):
+                rng = f"from {low} to {high}" if high is not None else f"at least {low}"
+                raise ValueError(f"{name} must be a whole number {rng}, got {v!r}.")
+
+        if self.segment not in (1, 2, 3):
+            raise ValueError(f"segment must be 1, 2 or 3, got {self.segment!r}.")
+        if self.algo not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {self.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
+        whole("episodes", 1)
+        whole("max_steps", 1)
+        whole("seed", 0, MAX_SEED)
+        whole("checkpoint_every", 0)
+        whole("validation_tasks", 0, MAX_VALIDATION_TASKS)
+        if not 0.0 < self.hp.gamma <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {self.hp.gamma}.")
+        if self.hp.saturation_episode < 1:
+            raise ValueError(f"saturation_episode must be at least 1, got {self.hp.saturation_episode}.")
+
     def to_dict(self) -> dict:
         return asdict(self)
 
@@ -72,10 +109,19 @@ class TrainingInterrupted(RuntimeError):
     """Raised by :func:`train` after Ctrl-C, once the checkpoint is written."""
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+class CheckpointError(ValueError):
+    """A checkpoint file is missing or damaged; the message names it."""
+
+
+def _episode_of(path: Path) -> int:
+    try:
+        return int(path.name[2:])
+    except ValueError:
+        return -1
+
+
+def _complete(path: Path) -> bool:
+    return path.is_dir() and all((path / f).is_file() for f in ("params.pt", "rng.pt", "state.json"))
 
 
 class TrainingRun:
@@ -152,17 +198,51 @@ class TrainingRun:
         if final.exists():
             shutil.rmtree(final)
         os.replace(tmp, final)
-        _write_atomic(self.ckpt_dir / "latest.json", json.dumps({"checkpoint": name, "episodes_done": self.episodes_done}))
-        for old in sorted(p for p in self.ckpt_dir.glob("ep*") if p.is_dir())[:-KEEP_CHECKPOINTS]:
+        write_atomic(self.ckpt_dir / "latest.json", json.dumps({"checkpoint": name, "episodes_done": self.episodes_done}))
+        older = sorted((p for p in self.ckpt_dir.glob("ep*") if p.is_dir() and p != final), key=_episode_of)
+        for old in older[: max(0, len(older) - (KEEP_CHECKPOINTS - 1))]:
             shutil.rmtree(old)
         return final
 
     def latest_checkpoint(self) -> Path | None:
+        """The checkpoint ``latest.json`` names; if that one is gone or incomplete (or the
+        pointer is damaged), the newest complete checkpoint on disk; None if there is none."""
         pointer = self.ckpt_dir / "latest.json"
-        if not pointer.is_file():
-            return None
-        path = self.ckpt_dir / json.loads(pointer.read_text())["checkpoint"]
-        return path if path.is_dir() else None
+        if pointer.is_file():
+            try:
+                path = self.ckpt_dir / str(json.loads(pointer.read_text())["checkpoint"])
+            except (json.JSONDecodeError, KeyError, TypeError):
+                path = None
+            if path is not None and _complete(path):
+                return path
+        found = sorted((p for p in self.ckpt_dir.glob("ep*") if _complete(p)), key=_episode_of)
+        return found[-1] if found else None
+
+    def owned_entries(self) -> list[Path]:
+        """What this folder holds of a run (see :data:`RUN_ENTRIES`)."""
+        return [self.out / e for e in RUN_ENTRIES if (self.out / e).exists()]
+
+    def clear(self) -> None:
+        """Delete every entry of a previous run from the folder (``overwrite``)."""
+        for p in self.owned_entries():
+            shutil.rmtree(p) if p.is_dir() else p.unlink()
+
+    def truncate_validation(self, keep_until: int) -> None:
+        """Keep only the ``validation.csv`` rows up to episode ``keep_until`` (resume)."""
+        path = self.out / "validation.csv"
+        if not path.is_file():
+            return
+        with path.open() as fh:
+            reader = csv.DictReader(fh)
+            names = reader.fieldnames or []
+            rows = [r for r in reader if int(r["episode"]) <= keep_until]
+        import io
+
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=names)
+        w.writeheader()
+        w.writerows(rows)
+        write_atomic(path, buf.getvalue())
 
     # ------------------------------------------------------------------ validation
 
@@ -214,13 +294,35 @@ class TrainingRun:
         """Restore a checkpoint into a freshly built model. Returns its timestep count."""
         import torch
 
-        _load_parameters(model, path / "params.pt")
-        extra = torch.load(path / "rng.pt", weights_only=True)
-        torch.set_rng_state(extra["torch_rng"])
-        if "log_ent_coef" in extra and hasattr(model, "log_ent_coef"):
-            with torch.no_grad():
-                model.log_ent_coef.copy_(extra["log_ent_coef"])
-        state = json.loads((path / "state.json").read_text())
+        def read(name: str, loader):
+            f = path / name
+            if not f.is_file():
+                raise CheckpointError(f"{f} is missing: the checkpoint is incomplete. Resume from an older one "
+                                      f"(delete {path}) or start again with --overwrite.")
+            try:
+                return loader(f)
+            except Exception as exc:  # torch, numpy and json raise several types on damaged files
+                raise CheckpointError(f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older "
+                                      f"checkpoint (delete {path}) or start again with --overwrite.") from exc
+
+        state = read("state.json", lambda f: json.loads(f.read_text()))
+        read("params.pt", lambda f: _load_parameters(model, f))
+        extra = read("rng.pt", lambda f: torch.load(f, weights_only=True))
+        try:
+            torch.set_rng_state(extra["torch_rng"])
+            if "log_ent_coef" in extra and hasattr(model, "log_ent_coef"):
+                with torch.no_grad():
+                    model.log_ent_coef.copy_(extra["log_ent_coef"])
+        except (KeyError, TypeError, RuntimeError) as exc:
+            raise CheckpointError(f"{path / 'rng.pt'} is damaged ({type(exc).__name__}: {exc}).") from exc
+        buf = getattr(model, "replay_buffer", None)
+        data = None
+        if buf is not None:
+            def load_arrays(f):
+                with np.load(f, allow_pickle=False) as arrays:
+                    return {k: arrays[k] for k in arrays.files}
+
+            data = read("memory.npz", load_arrays)
         self.episodes_done = int(state["episodes_done"])
         model.num_timesteps = int(state["timesteps"])
         model._n_updates = int(state["n_updates"])
@@ -231,11 +333,7 @@ class TrainingRun:
             noise.rng.bit_generator.state = state["noise_rng"]
             if state.get("noise_prev") is not None and hasattr(noise.base, "noise_prev"):
                 noise.base.noise_prev = np.asarray(state["noise_prev"])
-        buf = getattr(model, "replay_buffer", None)
-        mem = path / "memory.npz"
-        if buf is not None and mem.is_file():
-            with np.load(mem, allow_pickle=False) as arrays:
-                data = {k: arrays[k] for k in arrays.files}
+        if data is not None:
             if isinstance(buf, HierarchicalReplayBuffer):
                 buf.load_state_arrays(data)
                 buf.rng.bit_generator.state = state["memory_rng"]
@@ -333,11 +431,32 @@ class TrainResult:
     config: TrainConfig | None = None
 
 
-def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: bool = True, device: str = "cpu") -> TrainResult:
-    """Train (or resume) a run in ``out``. Raises TrainingInterrupted after Ctrl-C."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+def train(config: TrainConfig, out: Path, *, resume: bool = False, overwrite: bool = False, progress: bool = True,
+          device: str = "cpu") -> TrainResult:
+    """Train (or resume) a run in ``out``, which this process owns meanwhile (``out/.lock``).
+
+    Raises:
+        TrainingInterrupted: after Ctrl-C, once the checkpoint is written.
+        OutputError: ``out`` cannot be written, another process trains in it, or it holds a
+            run and neither ``resume`` nor ``overwrite`` is given.
+        FileNotFoundError: ``resume`` with no run or no checkpoint in ``out``.
+        CheckpointError: the checkpoint to resume from is missing a file or damaged.
+        ValueError: ``resume`` with another segment, algorithm, seed, noise or step limit.
+    """
+    if resume and overwrite:
+        raise ValueError("resume and overwrite exclude each other: continue the run, or replace it.")
+    with RunFolder(out):
+        return _train_owned(config, Path(out), resume=resume, overwrite=overwrite, progress=progress, device=device)
+
+
+def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: bool, progress: bool, device: str) -> TrainResult:
     cfg_path = out / "config.json"
+    if not resume:
+        held = TrainingRun(out, config).owned_entries()
+        if held and not overwrite:
+            raise OutputError(f"{out} already holds a run ({', '.join(p.name for p in held)}): continue it with "
+                              f"--resume, replace it with --overwrite, or choose another --out.")
+        TrainingRun(out, config).clear()
     if resume:
         if not cfg_path.is_file():
             raise FileNotFoundError(f"nothing to resume in {out}: no config.json (start the run without --resume).")
@@ -352,17 +471,20 @@ def train(config: TrainConfig, out: Path, *, resume: bool = False, progress: boo
         if config.command and config.command not in saved.command.split(" && "):
             saved.command = f"{saved.command} && {config.command}" if saved.command else config.command
         config = saved
-    _write_atomic(cfg_path, json.dumps(config.to_dict(), indent=1))
     run = TrainingRun(out, config)
+    ckpt = run.latest_checkpoint() if resume else None
+    if resume and ckpt is None:
+        raise FileNotFoundError(f"nothing to resume in {out}: no complete checkpoint in {run.ckpt_dir} "
+                                f"(start again with --overwrite).")
     env = TextileCellEnv(config.segment, max_steps=config.max_steps)
     model = make_model(config.algo, env, seed=config.seed, noise=config.noise, hp=config.hp, device=device)
     start_steps = 0
-    ckpt = run.latest_checkpoint() if resume else None
-    if resume and ckpt is None:
-        raise FileNotFoundError(f"nothing to resume in {out}: no checkpoint yet.")
     if ckpt is not None:
         start_steps = run.load_checkpoint(model, env, ckpt)
+    # Only a run that could start (or resume) is recorded, with its command in the provenance.
+    write_atomic(cfg_path, json.dumps(config.to_dict(), indent=1))
     run.start_csv(run.episodes_done)
+    run.truncate_validation(run.episodes_done)
     if run.episodes_done >= config.episodes:
         return TrainResult(out, run.episodes_done, model.num_timesteps, 0.0, model, config)
     bar = None

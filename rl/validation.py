@@ -55,12 +55,22 @@ class Validator:
         return summarize_episodes(self.segment, "none", [run_episode(self.env, actor, t) for t in self.tasks])
 
 
+def _rank(r: dict) -> tuple[float, float, float]:
+    success = float(r["success_rate"])
+    # With successes, fewer steps is a shorter motion. Without any, fewer steps only means
+    # the episodes ended sooner, by collision: the return (progress made) decides instead.
+    third = -float(r["steps_mean"]) if success > 0 else float(r.get("return_mean", float("-inf")))
+    return success, -float(r.get("collision_rate", 0.0)), third
+
+
 def better(a: dict, b: dict | None) -> bool:
-    """Whether validation result ``a`` beats ``b``: higher success rate, then fewer mean steps.
+    """Whether validation result ``a`` beats ``b``: higher success rate, then fewer
+    collisions, then fewer mean steps (if any episode succeeded) or a higher mean return (if
+    none did: the iterate that collides soonest must not win for its short episodes).
 
     Results on a different number of validation tasks are not comparable: a run resumed with
     another ``validation_tasks`` starts its choice afresh (``a`` wins).
     """
     if b is None or b.get("episodes") != a.get("episodes"):
         return True
-    return (a["success_rate"], -a["steps_mean"]) > (b["success_rate"], -b["steps_mean"])
+    return _rank(a) > _rank(b)

@@ -1,5 +1,7 @@
 """Planners defined for the tests (registered by import string, as a user's would be)."""
 
+import abc
+
 import numpy as np
 
 from planning.planners.base import Planner, PlanResult
@@ -15,3 +17,75 @@ class FlakyPlanner(Planner):
         if FlakyPlanner.calls == 2:
             raise RuntimeError("deliberate failure on the second trial")
         return PlanResult(path=np.array([task.start_q, task.goal_q]), planning_time=1e-4)
+
+
+class _Answer(Planner):
+    """Returns whatever :meth:`answer` builds for the task, as a plug-in with a bug would."""
+
+    @abc.abstractmethod
+    def answer(self, task):
+        """The planner's (faulty) answer for ``task``."""
+
+    def plan(self, task, *, seed, time_limit, simplify):
+        return self.answer(task)
+
+
+class NanKnotPlanner(_Answer):
+    """A densified straight line with one NaN knot, declared as spline knots."""
+
+    def answer(self, task):
+        path = np.linspace(task.start_q, task.goal_q, 12)
+        path[5, 2] = np.nan
+        return PlanResult(path=path, planning_time=1e-4, path_kind="spline")
+
+
+class HugeJumpPlanner(_Answer):
+    """A path with a 1e6 rad jump in one joint."""
+
+    def answer(self, task):
+        mid = task.start_q.copy()
+        mid[0] += 1e6
+        return PlanResult(path=np.array([task.start_q, mid, task.goal_q]), planning_time=1e-4)
+
+
+class WrongShapePlanner(_Answer):
+    def answer(self, task):
+        return PlanResult(path=np.zeros((4, 5)), planning_time=1e-4)
+
+
+class EmptyPathPlanner(_Answer):
+    def answer(self, task):
+        return PlanResult(path=np.zeros((0, 6)), planning_time=1e-4)
+
+
+class NonePlanner(_Answer):
+    def answer(self, task):
+        return None
+
+
+class NegativeTimePlanner(_Answer):
+    def answer(self, task):
+        return PlanResult(path=np.array([task.start_q, task.goal_q]), planning_time=-0.5)
+
+
+class BrokenInitPlanner(Planner):
+    def __init__(self, cell, **options):
+        raise RuntimeError("deliberate failure in __init__")
+
+    def plan(self, task, *, seed, time_limit, simplify):  # never reached
+        raise AssertionError
+
+
+class BrokenPreparePlanner(Planner):
+    def prepare(self, segment):
+        raise KeyError("deliberate failure in prepare")
+
+    def plan(self, task, *, seed, time_limit, simplify):  # never reached
+        raise AssertionError
+
+
+class ExitingPlanner(_Answer):
+    """Calls sys.exit, as a plug-in (or a Drake assertion) might."""
+
+    def answer(self, task):
+        raise SystemExit(3)

@@ -146,7 +146,7 @@ def test_train_cli_gamma(tmp_path, capsys):
     from rl.cli.train import main
 
     assert main(["--gamma", "1.5", "--out", str(tmp_path / "bad")]) == 2
-    assert "--gamma must be in (0, 1]" in capsys.readouterr().err
+    assert "gamma must be in (0, 1]" in capsys.readouterr().err
     out = tmp_path / "run"
     assert main(["--segment", "3", "--episodes", "1", "--max-steps", "5", "--gamma", "0.9", "--eval-episodes", "0",
                  "--out", str(out), "--no-progress"]) == 0
@@ -166,8 +166,11 @@ def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
     run = TrainingRun(tmp_path / "val", cfg)
     best = run.best()
     assert best["episode"] in (2, 4)
-    key = (best["success_rate"], -best["steps_mean"])
-    assert all(key >= (float(r["success_rate"]), -float(r["steps_mean"])) for r in val)
+    from rl.validation import better
+
+    numeric = ("episodes", "success_rate", "collision_rate", "steps_mean", "return_mean")
+    rows = [{k: float(r[k]) for k in numeric} for r in val]
+    assert not any(better(r, {k: float(best[k]) for k in numeric}) for r in rows)  # no validated iterate beats it
     # load_best restores exactly the saved parameters.
     saved = torch.load(tmp_path / "val" / "best" / "params.pt", weights_only=True)
     assert run.load_best(plain.model)["episode"] == best["episode"]

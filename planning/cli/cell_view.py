@@ -1,7 +1,7 @@
 """``cell-view``: show the cell, its regions and a sampled task in Drake's Meshcat.
 
-Serves the scene on localhost and prints the URL (Ctrl-C ends), or with ``--html FILE``
-writes one self-contained page and exits.
+Serves the scene on 127.0.0.1 (``--host`` to choose another address) and prints the URL
+(Ctrl-C ends), or with ``--html FILE`` writes one self-contained page and exits.
 """
 
 from __future__ import annotations
@@ -21,23 +21,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", type=Path, default=None, help="write a self-contained HTML page here instead of serving")
     p.add_argument("--models", type=Path, default=None, help="folder with cell.yaml and the model files (default: shipped)")
     p.add_argument("--at", choices=["start", "goal"], default="start", help="draw the arm at the task's start or goal")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)")
+    p.add_argument("--port", type=int, default=None, help="Meshcat port (default 7000 or the next free one)")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        from pydrake.geometry import Meshcat
-
         from planning.cell import TextileCell
+        from planning.files import OutputError, check_writable_file
         from planning.tasks import Segment, TaskSampler
-        from planning.viz import draw_bobbin_state, draw_cell_data, draw_frame, set_overview_camera
+        from planning.viz import draw_bobbin_state, draw_cell_data, draw_frame, set_overview_camera, start_meshcat
 
         segment = Segment.parse(args.segment)
-        meshcat = Meshcat()
+        if args.html is not None:
+            check_writable_file(args.html, what="--html file")
+        meshcat = start_meshcat(args.host, args.port)
         cell = TextileCell(args.models, meshcat=meshcat)
         task = TaskSampler(cell, args.seed).sample(segment)
-    except (CellModelError, UnknownSegmentError) as exc:
+    except (CellModelError, UnknownSegmentError, OutputError, ValueError, RuntimeError) as exc:
         print(f"cell-view: error: {exc}", file=sys.stderr)
         return 2
     q = task.start_q if args.at == "start" else task.goal_q

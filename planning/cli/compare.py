@@ -7,6 +7,7 @@ in OMPL's benchmark layout) under ``--out``, and optionally a Meshcat replay (``
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -26,9 +27,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help=f"seconds per plan (default {DEFAULT_TIME_LIMIT})")
     p.add_argument("--simplify", action=argparse.BooleanOptionalAction, default=True,
                    help="shortcut OMPL paths before timing (default on); the raw path's length is recorded too")
-    p.add_argument("--out", type=Path, default=None, help="folder for trials.csv, trials.json, benchmark.db (default runs/plan-compare/segment-N-seed-S)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="folder for trials.csv, trials.json, benchmark.db (default: a new runs/plan-compare/segment-N-seed-S/<date-time>)")
+    p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")
     p.add_argument("--html", type=Path, default=None, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")
     p.add_argument("--meshcat", action="store_true", help="serve the replay live in Meshcat (prints the URL; Ctrl-C ends)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)")
+    p.add_argument("--port", type=int, default=None, help="Meshcat port (default 7000 or the next free one)")
     p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
                    help="register a planner of your own for this run (repeatable)")
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")
@@ -71,28 +77,77 @@ def main(argv: list[str] | None = None) -> int:
     if not args.time_limit > 0:
         return _error(f"--time-limit must be a positive number of seconds, got {args.time_limit}.")
 
-    from planning.cell import TextileCell
-    from planning.compare import format_table, run_comparison, summarize, write_results
+    import signal
 
-    meshcat = None
-    if args.html is not None or args.meshcat:
-        from pydrake.geometry import Meshcat
+    from planning.compare import ResultWriter, check_seed, existing_results, format_table, run_comparison, summarize
+    from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
 
-        meshcat = Meshcat()
     try:
+        check_seed(args.seed)
+    except ValueError as exc:
+        return _error(f"--seed: {exc}")
+    # Outputs are checked before any work, so nothing is computed that cannot be written.
+    out = args.out or default_out(int(segment), args.seed)
+    try:
+        check_writable_dir(out, what="--out folder")
+        if args.html is not None:
+            check_writable_file(args.html, what="--html file")
+        old = existing_results(out)
+        if old and not args.overwrite:
+            return _error(f"{out} already holds results ({', '.join(p.name for p in old)}); "
+                          f"give another --out, or --overwrite to replace them.")
+        lock = RunFolder(out).acquire()
+    except OutputError as exc:
+        return _error(str(exc))
+
+    from planning.cell import TextileCell
+
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    writer = ResultWriter(out)
+    try:
+        meshcat = None
+        if args.html is not None or args.meshcat:
+            from planning.viz import start_meshcat
+
+            meshcat = start_meshcat(args.host, args.port)
         cell = TextileCell(meshcat=meshcat)
         comparison = run_comparison(cell, names, segment=segment, trials=args.trials, seed=args.seed,
-                                    time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress)
-    except (CellModelError, ValueError, FileNotFoundError) as exc:
+                                    time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress,
+                                    on_record=writer.append)
+        rows = summarize(comparison)
+        if not comparison.records:
+            writer.close()
+            if comparison.interrupted:
+                print("plan-compare: interrupted before any trial finished; nothing written.", file=sys.stderr)
+                return 130
+            return _error("no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items()))
+        paths = writer.finish(comparison)
+    except KeyboardInterrupt:
+        writer.close()
+        print("plan-compare: interrupted before the comparison started; nothing written.", file=sys.stderr)
+        return 130
+    except (CellModelError, ValueError, FileNotFoundError, RuntimeError) as exc:
+        writer.close()
         return _error(str(exc))
-    rows = summarize(comparison)
+    finally:
+        lock.release()
+        if args.out is None and not existing_results(out):
+            with contextlib.suppress(OSError):
+                out.rmdir()  # the run's own new folder, left empty: nothing to keep
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    done = len(comparison.records)
     print(f"segment {int(segment)}: {len(comparison.tasks)} frozen test tasks, seed {args.seed}, "
           f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, "
           f"{comparison.wall_time:.1f} s in all")
     print(format_table(rows, comparison.unavailable))
-    out = args.out or Path("runs") / "plan-compare" / f"segment-{int(segment)}-seed-{args.seed}"
-    paths = write_results(comparison, out)
     print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
+    if comparison.interrupted:
+        print(f"plan-compare: interrupted after {done} of {len(comparison.tasks) * len(comparison.settings)} trials; "
+              f"the records of the {done} finished trials are written above.", file=sys.stderr)
+        return 130
     if meshcat is not None:
         from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
 
@@ -102,17 +157,33 @@ def main(argv: list[str] | None = None) -> int:
             record_replay(cell, items)
             what = f"replay of {items[0][1].task_id} ({', '.join(i[0] for i in items)})"
             if args.html is not None:
-                args.html.parent.mkdir(parents=True, exist_ok=True)
-                args.html.write_text(meshcat.StaticHtml())
+                from planning.files import write_atomic
+
+                write_atomic(args.html, meshcat.StaticHtml())
                 print(f"{what}: {args.html}")
             if args.meshcat:
                 print(f"{what} served at {meshcat.web_url()}  (open Controls > Animation to play; Ctrl-C to stop)")
                 _serve_until_interrupted()
         else:
             print("no successful trajectory to replay")
-    if not rows:
-        return _error("no planner could run: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items()))
     return 0
+
+
+def default_out(segment: int, seed: int) -> Path:
+    """A new folder for one run's records: ``runs/plan-compare/segment-N-seed-S/<YYYYmmdd-HHMMSS>``
+    (with ``-2``, ``-3``, ... if that exists), so a run never replaces another's results."""
+    from datetime import datetime
+
+    base = Path("runs") / "plan-compare" / f"segment-{segment}-seed-{seed}" / datetime.now().strftime("%Y%m%d-%H%M%S")
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{base.name}-{k}")
+    return out
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _serve_until_interrupted() -> None:

@@ -8,7 +8,6 @@ episodes per segment and noise).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -34,10 +33,23 @@ def main(argv: list[str] | None = None) -> int:
     from rl.evaluation import evaluate, noise_robustness
     from rl.policy import PolicyFileError, load_policy
 
+    from planning.files import OutputError, check_writable_file, write_json_atomic
+    from planning.tasks import TEST_SET_SIZE
+
+    for name in ("episodes", "noise_episodes"):
+        if not 1 <= getattr(args, name) <= TEST_SET_SIZE:
+            print(f"rl-eval: error: --{name.replace('_', '-')} must be from 1 to {TEST_SET_SIZE} (the test set's size), "
+                  f"got {getattr(args, name)}.", file=sys.stderr)
+            return 2
+    if args.max_steps < 1:
+        print(f"rl-eval: error: --max-steps must be at least 1, got {args.max_steps}.", file=sys.stderr)
+        return 2
     try:
+        if args.json is not None:
+            check_writable_file(args.json, what="--json file")
         policy = load_policy(args.policy)
         seg = int(Segment.parse(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)))
-    except (PolicyFileError, UnknownSegmentError) as exc:
+    except (PolicyFileError, UnknownSegmentError, OutputError) as exc:
         print(f"rl-eval: error: {exc}", file=sys.stderr)
         return 2
     try:
@@ -53,8 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r.noise:10s} {r.episodes:8d} {r.success_rate:8.1%} {r.collision_rate:8.1%} {r.steps_mean:10.1f} "
               f"{r.steps_sd:9.1f} {r.return_mean:11.2f} {r.return_sd:9.2f}")
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"policy": str(args.policy), "segment": seg, "results": [r.as_dict() for r in rows]}, indent=1))
+        write_json_atomic(args.json, {"policy": str(args.policy), "segment": seg, "results": [r.as_dict() for r in rows]})
         print(f"wrote {args.json}")
     return 0
 

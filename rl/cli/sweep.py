@@ -54,11 +54,15 @@ def main(argv: list[str] | None = None) -> int:
             if value is not None:
                 setattr(spec, field, value)
         spec.__post_init__()
+    except (ValueError, TypeError) as exc:
+        print(f"rl-sweep: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        outcome = run_sweep(spec, args.out, use_ray=not args.no_ray, address=args.address, num_cpus=args.num_cpus,
+                            progress=lambda line: print(line, flush=True))
     except ValueError as exc:
         print(f"rl-sweep: error: {exc}", file=sys.stderr)
         return 2
-    outcome = run_sweep(spec, args.out, use_ray=not args.no_ray, address=args.address, num_cpus=args.num_cpus,
-                        progress=lambda line: print(line, flush=True))
     for name, err in outcome.failed.items():
         print(f"rl-sweep: FAILED {name}: {err} (traceback in {args.out / name / 'error.json'})", file=sys.stderr)
     print(f"rl-sweep: {len(outcome.done)} run(s) done, {len(outcome.skipped)} skipped (already finished), {len(outcome.failed)} failed")

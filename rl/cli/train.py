@@ -8,6 +8,7 @@ provenance and test-set result.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -26,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
     p.add_argument("--checkpoint-every", type=int, default=50, help="episodes between checkpoints (default 50)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
+    p.add_argument("--overwrite", action="store_true", help="delete the run already in --out and start afresh")
     p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
     p.add_argument("--validation-tasks", type=int, default=100,
@@ -56,27 +58,34 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"unknown algorithm {args.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
     if args.noise not in NOISES:
         return _error(f"unknown noise {args.noise!r}; valid noises: {', '.join(NOISES)}.")
-    if args.gamma is not None and not 0.0 < args.gamma <= 1.0:
-        return _error(f"--gamma must be in (0, 1], got {args.gamma}.")
-    if args.validation_tasks < 0:
-        return _error(f"--validation-tasks must be 0 or more, got {args.validation_tasks}.")
-    for name in ("episodes", "max_steps"):
-        if getattr(args, name) < 1:
-            return _error(f"--{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.")
+    if args.resume and args.overwrite:
+        return _error("--resume and --overwrite exclude each other: continue the run in --out, or replace it.")
+    from planning.tasks import TEST_SET_SIZE
+
+    if not 0 <= args.eval_episodes <= TEST_SET_SIZE:
+        return _error(f"--eval-episodes must be from 0 to {TEST_SET_SIZE} (the test set's size), got {args.eval_episodes}.")
 
     import shutil
     import signal
 
+    from planning.files import OutputError, check_writable_dir
     from rl.evaluation import evaluate
     from rl.policy import command_line, export_policy, load_policy, update_provenance
-    from rl.training import TrainConfig, TrainingInterrupted, TrainingRun, train
+    from rl.training import CheckpointError, TrainConfig, TrainingInterrupted, TrainingRun, train
 
     out = args.out or Path("runs") / "train" / f"{args.algo}-segment{seg}-seed{args.seed}"
-    sat = args.saturation_episode if args.saturation_episode is not None else int(0.75 * args.episodes)
-    config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
-                         noise=args.noise, checkpoint_every=args.checkpoint_every, validation_tasks=args.validation_tasks,
-                         hp=Hyperparameters(saturation_episode=sat, **({} if args.gamma is None else {"gamma": args.gamma})),
-                         command=command_line())
+    sat = args.saturation_episode if args.saturation_episode is not None else max(1, int(0.75 * args.episodes))
+    try:
+        config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
+                             noise=args.noise, checkpoint_every=args.checkpoint_every, validation_tasks=args.validation_tasks,
+                             hp=Hyperparameters(saturation_episode=sat, **({} if args.gamma is None else {"gamma": args.gamma})),
+                             command=command_line())
+        if args.export is not None:
+            check_writable_dir(args.export.parent, what="folder of --export")
+    except ValueError as exc:
+        return _error(f"{exc} (see rl-train --help)")
+    except OutputError as exc:
+        return _error(str(exc))
     # Ctrl-C and SIGTERM both stop training with a checkpoint. A shell starts background jobs
     # with SIGINT ignored, and Python then never raises KeyboardInterrupt: restore it.
     def _interrupt(signum, frame):
@@ -85,11 +94,11 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
-        result = train(config, out, resume=args.resume, progress=not args.no_progress)
+        result = train(config, out, resume=args.resume, overwrite=args.overwrite, progress=not args.no_progress)
     except TrainingInterrupted as exc:
         print(f"rl-train: {exc}", file=sys.stderr)
         return 130
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, ValueError, OutputError, CheckpointError) as exc:
         return _error(str(exc))
     config = result.config  # when resumed: the run's saved config, with every command that made it
     print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
@@ -114,7 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.export is not None:
         args.export.parent.mkdir(parents=True, exist_ok=True)
         for suffix in (".pt", ".json"):
-            shutil.copyfile(stem.with_suffix(suffix), args.export.with_suffix(suffix))
+            target = args.export.with_suffix(suffix)
+            tmp = target.with_name(f".{target.name}.tmp")
+            shutil.copyfile(stem.with_suffix(suffix), tmp)
+            os.replace(tmp, target)
         print(f"exported to {args.export}.pt/.json")
     return 0
 
