@@ -1,7 +1,9 @@
 """The learners by name: HM-DDPG, its fixed-share variants, plain DDPG, PPO and SAC.
 
 All are stable-baselines3 algorithms; HM-DDPG is SB3's DDPG with the
-:class:`~rl.memory.HierarchicalReplayBuffer` as its replay buffer class, not a second DDPG.
+:class:`~rl.memory.HierarchicalReplayBuffer` as its replay buffer class, not a second DDPG
+(the DDPG family runs as :class:`~rl.fast_ddpg.FastDDPG`: SB3's DDPG update with less
+overhead per gradient step).
 Hyperparameters default to the paper's Table 3: learning rate 0.001, discount 0.99, soft
 update 0.005, batch 64, OU exploration (mu 0, theta 0.2).
 """
@@ -12,7 +14,7 @@ from dataclasses import dataclass, field
 
 import gymnasium as gym
 
-from rl.memory import BiasFreeSchedule, FixedShareSchedule, HierarchicalReplayBuffer, RoutingRule
+from rl.memory import BiasFreeSchedule, FixedShareSchedule, HierarchicalReplayBuffer, make_routing
 from rl.noise import make_noise
 
 #: Share of each batch drawn from B_Pri for the fixed-share variants (paper Sec. VI-C).
@@ -31,7 +33,9 @@ class Hyperparameters:
     exploration: float = 0.9
     learning_starts: int = 1000
     net_arch: list[int] = field(default_factory=lambda: [256, 256])
-    routing_threshold: float = 0.0
+    routing: str = "episode-success"  # rl.memory.ROUTINGS; see EpisodeSuccessRouting for why
+    routing_threshold: float = 0.0  # the "reward" rule's threshold
+    routing_quantile: float = 0.2  # the "return-quantile" rule's top share
     saturation_episode: int = 750
 
 
@@ -42,7 +46,9 @@ def uses_replay_memory(algo: str) -> bool:
 
 def make_model(algo: str, env: gym.Env, *, seed: int, noise: str = "ou", hp: Hyperparameters | None = None, device: str = "cpu"):
     """A fresh SB3 model for ``algo``. Raises ValueError listing the valid names."""
-    from stable_baselines3 import DDPG, PPO, SAC
+    from stable_baselines3 import PPO, SAC
+
+    from rl.fast_ddpg import FastDDPG
 
     hp = hp or Hyperparameters()
     if algo not in ALGORITHMS:
@@ -60,9 +66,10 @@ def make_model(algo: str, env: gym.Env, *, seed: int, noise: str = "ou", hp: Hyp
         schedule = BiasFreeSchedule(hp.saturation_episode) if algo == "hm-ddpg" else FixedShareSchedule(FIXED_SHARES[algo])
         kwargs = {
             "replay_buffer_class": HierarchicalReplayBuffer,
-            "replay_buffer_kwargs": {"routing": RoutingRule(hp.routing_threshold), "schedule": schedule, "seed": seed},
+            "replay_buffer_kwargs": {"routing": make_routing(hp.routing, threshold=hp.routing_threshold, quantile=hp.routing_quantile),
+                                     "schedule": schedule, "seed": seed},
         }
-    return DDPG(
+    return FastDDPG(
         "MlpPolicy", env, learning_rate=hp.learning_rate, gamma=hp.gamma, tau=hp.tau, batch_size=hp.batch_size,
         learning_starts=hp.learning_starts, buffer_size=1_000_000, train_freq=1, gradient_steps=1,
         action_noise=make_noise(noise, env.action_space.shape[0], exploration=hp.exploration, seed=seed),

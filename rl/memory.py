@@ -2,7 +2,9 @@
 
 Two pools keep every transition ever added (nothing is overwritten; storage grows by
 doubling): B_Pri for high-reward transitions and B_Inf for the rest. A :class:`RoutingRule`
-decides which pool a transition goes to. Each training batch of N transitions draws N1 from
+decides which pool a transition goes to: per step (:class:`RewardRouting`) or per episode
+(:class:`EpisodeSuccessRouting`, the default, and :class:`ReturnQuantileRouting`), whose
+transitions wait in a staging area until the episode ends. Each training batch of N transitions draws N1 from
 B_Inf and N - N1 from B_Pri, with N1 set once per episode by a schedule:
 
 - :class:`BiasFreeSchedule` (HM-DDPG, Algorithm 2): N1 grows logarithmically with the episode
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import abc
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,18 +35,116 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 PRI, INF = 0, 1
 
 
-@dataclass(frozen=True)
-class RoutingRule:
-    """Routes a transition to B_Pri when its reward is at least ``threshold``, else to B_Inf.
+class RoutingRule(abc.ABC):
+    """Decides which pool, B_Pri or B_Inf, a transition goes to.
 
-    With the environment's shaped reward, a positive reward means the step brought the TCP
-    closer to the goal (or reached it), so the default threshold 0 puts progress in B_Pri.
+    A step-level rule routes each transition when it is added (:meth:`route_step`); an
+    episode-level rule (``episode_level = True``) routes all of an episode's transitions
+    together when the episode ends (:meth:`route_episode`), until then they wait in the
+    buffer's staging area.
+    """
+
+    #: Name on the command line (``--routing``).
+    name: str = ""
+    episode_level: bool = False
+
+    def route_step(self, reward: float) -> int:
+        """PRI or INF for one transition (step-level rules)."""
+        raise TypeError(f"{type(self).__name__} routes whole episodes, not steps.")
+
+    def route_episode(self, episode_return: float, success: bool) -> int:
+        """PRI or INF for all transitions of an episode that just ended (episode-level rules)."""
+        raise TypeError(f"{type(self).__name__} routes single steps, not episodes.")
+
+    def state(self) -> np.ndarray:
+        """What the rule has learnt from past episodes, as an array (checkpoints)."""
+        return np.zeros(0)
+
+    def load_state(self, arr: np.ndarray) -> None:
+        """Inverse of :meth:`state`."""
+
+
+@dataclass
+class RewardRouting(RoutingRule):
+    """``reward``: a transition goes to B_Pri when its reward is at least ``threshold``.
+
+    With the environment's dense shaped reward and threshold 0 this is "a step that made
+    progress", about half of all transitions (35-54 % over the first 100 episodes on segment 2,
+    65 % by episode 1000): not the paper's rare high-reward experience, and every collision
+    lands in B_Inf. Kept for the ablation and for the runs made with it.
     """
 
     threshold: float = 0.0
+    name: str = "reward"
 
-    def is_priority(self, reward: float) -> bool:
-        return reward >= self.threshold
+    def route_step(self, reward: float) -> int:
+        return PRI if reward >= self.threshold else INF
+
+
+@dataclass
+class EpisodeSuccessRouting(RoutingRule):
+    """``episode-success`` (the default): an episode's transitions go to B_Pri if it reached
+    the goal, to B_Inf otherwise, written when the episode ends.
+
+    Why the default: the paper motivates B_Pri as the memory of "previous successes", from
+    which "a well-trained model is always updated", and the Bias-Free schedule as the way to
+    "increase the experience of success" early without overfitting to it (Sec. V-B, V-C).
+    With a dense shaped reward, whole successful episodes are the experience whose return is
+    high; a per-step reward threshold cannot tell a step of a successful approach from a step
+    of an episode that later collides. Until the first success B_Pri is empty and every batch
+    comes from B_Inf (plain uniform replay), which is what a memory of successes implies.
+    """
+
+    name: str = "episode-success"
+    episode_level: bool = True
+
+    def route_episode(self, episode_return: float, success: bool) -> int:
+        return PRI if success else INF
+
+
+@dataclass
+class ReturnQuantileRouting(RoutingRule):
+    """``return-quantile``: an episode's transitions go to B_Pri when its return is in the top
+    ``quantile`` of the returns of all episodes that ended so far (this one included).
+
+    Relative to the run's own history, so it needs no reward scale: early, when nothing
+    succeeds, the episodes that made the most progress are the high-reward experience.
+    """
+
+    quantile: float = 0.2
+    name: str = "return-quantile"
+    episode_level: bool = True
+    returns: list[float] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.quantile <= 1.0:
+            raise ValueError(f"quantile must be in (0, 1], got {self.quantile}.")
+
+    def route_episode(self, episode_return: float, success: bool) -> int:
+        self.returns.append(float(episode_return))
+        cut = float(np.quantile(self.returns, 1.0 - self.quantile))
+        return PRI if episode_return >= cut else INF
+
+    def state(self) -> np.ndarray:
+        return np.asarray(self.returns, dtype=np.float64)
+
+    def load_state(self, arr: np.ndarray) -> None:
+        self.returns = [float(x) for x in np.asarray(arr).reshape(-1)]
+
+
+#: The routing rules by name (``rl-train --routing``).
+ROUTINGS = ("episode-success", "return-quantile", "reward")
+
+
+def make_routing(name: str, *, threshold: float = 0.0, quantile: float = 0.2) -> RoutingRule:
+    """The routing rule called ``name``. Raises ValueError listing the valid names."""
+    if name == "reward":
+        return RewardRouting(threshold)
+    if name == "episode-success":
+        return EpisodeSuccessRouting()
+    if name == "return-quantile":
+        return ReturnQuantileRouting(quantile)
+    raise ValueError(f"unknown routing rule {name!r}; valid rules: {', '.join(ROUTINGS)}.")
 
 
 class SamplingSchedule(abc.ABC):
@@ -129,6 +229,14 @@ class _Pool:
         self.rewards[i], self.dones[i], self.timeouts[i] = reward, done, timeout
         self.n += 1
 
+    def extend(self, other: "_Pool") -> None:
+        """Append all of ``other``'s transitions."""
+        while self.n + other.n > len(self.rewards):
+            self._grow()
+        for f in self.FIELDS:
+            getattr(self, f)[self.n : self.n + other.n] = getattr(other, f)[: other.n]
+        self.n += other.n
+
     def state(self, prefix: str) -> dict[str, np.ndarray]:
         return {f"{prefix}_{f}": getattr(self, f)[: self.n] for f in self.FIELDS}
 
@@ -172,11 +280,13 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         # The parent's own arrays are not used: keep them minimal.
         super().__init__(1, observation_space, action_space, device, n_envs=1,
                          optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
-        self.routing = routing or RoutingRule()
+        self.routing = routing or EpisodeSuccessRouting()
         self.schedule = schedule or BiasFreeSchedule()
         self.rng = np.random.default_rng(seed)
         obs_dim = int(np.prod(self.obs_shape))
         self.pools = (_Pool(obs_dim, self.action_dim), _Pool(obs_dim, self.action_dim))
+        self.staging = _Pool(obs_dim, self.action_dim)  # the running episode's transitions (episode-level rules)
+        self._episode_return = 0.0
         self.episode = 0
         self.batch_size_hint = 64
         self.n1 = 0
@@ -199,7 +309,8 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         if hasattr(self, "pools"):
             obs_dim, act_dim = self.pools[0].obs.shape[1], self.pools[0].actions.shape[1]
             self.pools = (_Pool(obs_dim, act_dim), _Pool(obs_dim, act_dim))
-            self.episode, self.n1 = 0, 0
+            self.staging = _Pool(obs_dim, act_dim)
+            self.episode, self.n1, self._episode_return = 0, 0, 0.0
 
     # ------------------------------------------------------------------ add / sample
 
@@ -207,11 +318,23 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         r = float(np.asarray(reward).reshape(-1)[0])
         d = bool(np.asarray(done).reshape(-1)[0])
         timeout = bool(infos[0].get("TimeLimit.truncated", False)) if self.handle_timeout_termination else False
-        pool = self.pools[PRI if self.routing.is_priority(r) else INF]
-        pool.add(np.asarray(obs).reshape(-1), np.asarray(next_obs).reshape(-1), np.asarray(action).reshape(-1), r, d, timeout)
+        row = (np.asarray(obs).reshape(-1), np.asarray(next_obs).reshape(-1), np.asarray(action).reshape(-1), r, d, timeout)
+        if self.routing.episode_level:
+            self.staging.add(*row)
+            self._episode_return += r
+        else:
+            self.pools[self.routing.route_step(r)].add(*row)
         if d:
+            if self.routing.episode_level:
+                self._flush_staging(self.routing.route_episode(self._episode_return, bool(infos[0].get("success", False))))
             self.episode += 1
             self.update_schedule()
+
+    def _flush_staging(self, pool: int) -> None:
+        """Move the staged episode into ``pool`` and start a new one."""
+        self.pools[pool].extend(self.staging)
+        self.staging.n = 0
+        self._episode_return = 0.0
 
     def update_schedule(self, batch_size: int | None = None) -> int:
         """Recompute N1 for the current episode (Algorithm 2, lines 3-7)."""
@@ -240,8 +363,13 @@ class HierarchicalReplayBuffer(ReplayBuffer):
                 self.rng.integers(0, self.n_inf, size=k_inf) if k_inf else np.zeros(0, int))
 
     def sample(self, batch_size: int, env=None) -> ReplayBufferSamples:
-        i_pri, i_inf = self.sample_indices(batch_size)
         p, f = self.pools
+        if self.size() == 0 and self.staging.n > 0:
+            # No episode has ended yet under an episode-level rule: draw from the running one.
+            p, f = self.staging, self.staging
+            i_pri, i_inf = self.rng.integers(0, self.staging.n, size=batch_size), np.zeros(0, int)
+        else:
+            i_pri, i_inf = self.sample_indices(batch_size)
 
         def take(field: str) -> np.ndarray:
             return np.concatenate([getattr(p, field)[i_pri], getattr(f, field)[i_inf]])
@@ -260,8 +388,9 @@ class HierarchicalReplayBuffer(ReplayBuffer):
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Everything needed to restore the memory, as plain arrays (for ``np.savez``)."""
-        arrays = {**self.pools[PRI].state("pri"), **self.pools[INF].state("inf")}
+        arrays = {**self.pools[PRI].state("pri"), **self.pools[INF].state("inf"), **self.staging.state("stage")}
         arrays["counters"] = np.array([self.episode, self.n1, self.batch_size_hint], dtype=np.int64)
+        arrays["routing_state"] = self.routing.state()
         return arrays
 
     def load_state_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -269,3 +398,8 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         self.pools[PRI].load("pri", arrays)
         self.pools[INF].load("inf", arrays)
         self.episode, self.n1, self.batch_size_hint = (int(x) for x in arrays["counters"])
+        self.routing.load_state(arrays.get("routing_state", np.zeros(0)))
+        if "stage_rewards" in arrays and len(arrays["stage_rewards"]):
+            # An episode cut by an interruption never ended, so it did not succeed: B_Inf.
+            self.staging.load("stage", arrays)
+            self._flush_staging(INF)

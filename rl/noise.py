@@ -1,54 +1,139 @@
 """Exploration noise of the paper's experiments, in normalised action units (1 = 1.5 degrees).
 
-- ``ou``: Ornstein-Uhlenbeck (mu 0, theta 0.2, sigma 0.15) clipped to +-0.5
-- ``ou-large``: the same process with sigma 0.3, clipped to +-1
-- ``gaussian``: zero-mean Gaussian with variance 0.5 (sigma = sqrt(0.5))
+- ``ou``: Ornstein-Uhlenbeck (mu 0, theta 0.2, sigma 0.18) clipped to +-0.5
+- ``ou-large``: the same process with sigma 0.36, clipped to +-1
+- ``gaussian``: zero-mean Gaussian with variance 0.5 (sigma = sqrt(0.5)), independent per step
 
-The paper gives OU's mu and theta and the clip ranges; sigma is our choice (documented here).
+The OU process is Eq. (10) discretised with one environment step as its time unit (dt = 1):
+``x[k+1] = x[k] + theta (mu - x[k]) dt + sigma sqrt(dt) eps[k]``, ``eps ~ N(0, I)``. Its
+stationary standard deviation is ``sigma / sqrt(theta (2 - theta))`` = sigma / 0.6, i.e. 0.30
+for ``ou`` and 0.60 for ``ou-large``, so the paper's clip ranges (+-0.5, +-1) bind on about one
+step in ten (|x| > 1.67 SD), and the correlation time is 1 / theta = 5 steps. The paper gives
+mu, theta and the clip ranges; sigma and dt are our choice, made so that the clip means
+something. (stable-baselines3's OU noise uses dt = 0.01: with sigma 0.15 its SD is 0.024, far
+inside a +-0.5 clip, so the clip never binds and the "ou" noise was ~30 times weaker than the
+Gaussian one.)
+
 ``exploration`` (the paper's exploring factor epsilon = 0.9, Table 3) is read as the
 probability that a step's action is perturbed at all; with probability 1 - epsilon the
 deterministic action is taken.
+
+Pairing: every draw (the process's normals, then the epsilon draw, in that order, once per
+environment step) comes from one ``numpy.random.Generator`` of the run, and at the start of
+episode k (each :meth:`ClippedEpsilonNoise.reset`) that generator is re-seeded from
+``(run seed, k)``. Nothing else draws from it (the replay memories and SB3 have generators of
+their own), so HM-DDPG, its variants and plain DDPG see exactly the same noise at step j of
+episode k for the same seed, however long their earlier episodes were.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.noise import ActionNoise
 
 NOISES = ("ou", "ou-large", "gaussian")
+#: Mean-reversion rate of the OU process (per environment step), paper Table 3.
+OU_THETA = 0.2
+#: Time step of the OU process, in environment steps.
+OU_DT = 1.0
+#: (process, sigma, clip) of each named noise; see the module docstring.
+NOISE_SPECS: dict[str, tuple[str, float, float]] = {
+    "ou": ("ou", 0.18, 0.5),
+    "ou-large": ("ou", 0.36, 1.0),
+    "gaussian": ("gaussian", float(np.sqrt(0.5)), float("inf")),
+}
+#: Added to the run's seed for the noise generator, so it is not the stream of another
+#: generator seeded with the same number.
+NOISE_SEED_OFFSET = 3_000_017
+
+
+class OrnsteinUhlenbeckNoise:
+    """The discretised OU process of the module docstring, drawing from ``rng``."""
+
+    def __init__(self, dim: int, sigma: float, rng: np.random.Generator, *, theta: float = OU_THETA, dt: float = OU_DT,
+                 mu: float = 0.0) -> None:
+        self.dim, self.sigma, self.theta, self.dt, self.mu = int(dim), float(sigma), float(theta), float(dt), float(mu)
+        self.rng = rng
+        self.x = np.full(self.dim, self.mu)
+
+    @property
+    def stationary_sd(self) -> float:
+        """Standard deviation of the process once it has forgotten its start."""
+        a = self.theta * self.dt
+        return self.sigma * float(np.sqrt(self.dt / (a * (2.0 - a))))
+
+    def __call__(self) -> np.ndarray:
+        eps = self.rng.standard_normal(self.dim)
+        self.x = self.x + self.theta * (self.mu - self.x) * self.dt + self.sigma * np.sqrt(self.dt) * eps
+        return self.x.copy()
+
+    def reset(self) -> None:
+        self.x = np.full(self.dim, self.mu)
+
+
+class GaussianNoise:
+    """Independent zero-mean normal draws of standard deviation ``sigma``, from ``rng``."""
+
+    def __init__(self, dim: int, sigma: float, rng: np.random.Generator) -> None:
+        self.dim, self.sigma, self.rng = int(dim), float(sigma), rng
+
+    def __call__(self) -> np.ndarray:
+        return self.sigma * self.rng.standard_normal(self.dim)
+
+    def reset(self) -> None:
+        """Nothing to reset: draws are independent."""
+
+
+def _episode_rng(seed: int | None, episode: int) -> np.random.Generator:
+    if seed is None:
+        return np.random.default_rng()
+    return np.random.default_rng([NOISE_SEED_OFFSET, int(seed), int(episode)])
 
 
 class ClippedEpsilonNoise(ActionNoise):
-    """Wraps a noise process: clips each sample to +-``clip`` and applies it with probability
-    ``exploration`` (the process advances every step either way). Seeded by ``seed``."""
+    """A noise process clipped to +-``clip``, applied with probability ``exploration`` (the
+    process advances every step either way). One generator feeds both; :meth:`reset` (an
+    episode's start) re-seeds it from ``(seed, episode)`` (see the module docstring)."""
 
-    def __init__(self, base: ActionNoise, clip: float, exploration: float, seed: int | None = None) -> None:
+    def __init__(self, base: OrnsteinUhlenbeckNoise | GaussianNoise, clip: float, exploration: float,
+                 seed: int | None = None, name: str = "") -> None:
         super().__init__()
         if not 0.0 <= exploration <= 1.0:
             raise ValueError(f"exploration must be a probability in [0, 1], got {exploration}.")
-        self.base, self.clip, self.exploration = base, float(clip), float(exploration)
-        self.rng = np.random.default_rng(seed)
+        self.base, self.clip, self.exploration, self.seed, self.name = base, float(clip), float(exploration), seed, name
+        self.episode = 0
+        self.rng = base.rng = _episode_rng(seed, 0)
 
     def __call__(self) -> np.ndarray:
         n = np.clip(self.base(), -self.clip, self.clip)
         return n if self.rng.random() < self.exploration else np.zeros_like(n)
 
     def reset(self) -> None:
+        """Start the next episode's noise: the process back at mu, the generator at (seed, episode)."""
+        self.episode += 1
+        self.rng = self.base.rng = _episode_rng(self.seed, self.episode)
         self.base.reset()
+
+    def get_state(self) -> dict:
+        """Episode count, generator state and the OU value, as JSON-able data (checkpoints)."""
+        x = getattr(self.base, "x", None)
+        return {"episode": self.episode, "rng": self.rng.bit_generator.state, "x": None if x is None else np.asarray(x).tolist()}
+
+    def set_state(self, state: dict) -> None:
+        """Inverse of :meth:`get_state`."""
+        self.episode = int(state["episode"])
+        self.rng = self.base.rng = _episode_rng(self.seed, self.episode)
+        self.rng.bit_generator.state = state["rng"]
+        if state.get("x") is not None and hasattr(self.base, "x"):
+            self.base.x = np.asarray(state["x"], dtype=float)
 
 
 def make_noise(name: str, action_dim: int = 6, *, exploration: float = 0.9, seed: int | None = None) -> ClippedEpsilonNoise:
-    """The named exploration noise. Raises ValueError listing the valid names."""
-    zeros = np.zeros(action_dim)
-    if name == "ou":
-        base, clip = OrnsteinUhlenbeckActionNoise(zeros, 0.15 * np.ones(action_dim), theta=0.2), 0.5
-    elif name == "ou-large":
-        base, clip = OrnsteinUhlenbeckActionNoise(zeros, 0.3 * np.ones(action_dim), theta=0.2), 1.0
-    elif name == "gaussian":
-        base, clip = NormalActionNoise(zeros, np.sqrt(0.5) * np.ones(action_dim)), np.inf
-    else:
+    """The named exploration noise with its own generator, seeded from ``seed`` (and
+    :data:`NOISE_SEED_OFFSET`) per episode. Raises ValueError listing the valid names."""
+    if name not in NOISE_SPECS:
         raise ValueError(f"unknown noise {name!r}; valid noises: {', '.join(NOISES)}.")
-    if seed is not None:
-        # SB3's noises draw from numpy's global generator: seed it for this process's run.
-        np.random.seed(seed % 2**32)
-    return ClippedEpsilonNoise(base, clip, exploration, seed)
+    kind, sigma, clip = NOISE_SPECS[name]
+    rng = _episode_rng(seed, 0)
+    base = OrnsteinUhlenbeckNoise(action_dim, sigma, rng) if kind == "ou" else GaussianNoise(action_dim, sigma, rng)
+    return ClippedEpsilonNoise(base, clip, exploration, seed, name)

@@ -1,15 +1,29 @@
-"""Tables and curves from a sweep's folders, in the layout of the paper's Tables 4 and 5.
+"""Tables, statistics and curves from a sweep's folders, in the layout of the paper's Tables 4 and 5.
 
-Table 4: training success per window of episodes (paper: 250 of 1000) and test-set success,
-one row per method, mean and standard deviation over seeds. Table 5: average episode steps
-and their SD under each noise on the test set, DDPG against HM-DDPG per segment. Both as
-Markdown and CSV; curves as Fig. 6 / Fig. 7 (seed-averaged per method).
+- Table 4: training success per window of episodes (paper: 250 of 1000) and test-set success,
+  one row per method, mean and standard deviation over seeds.
+- Table 5: average episode steps and their SD under each noise on the test set, DDPG against
+  HM-DDPG per segment.
+- Statistics that need no normality and few seeds (Agarwal et al., *Deep RL at the edge of
+  the statistical precipice*, with their ``rliable`` package): the interquartile mean (IQM)
+  over seeds of the test-set success and of the last window's training success, with 95 %
+  stratified-bootstrap intervals; episodes until the windowed training success first reaches
+  90 % (IQM and interval; a run that never does counts as the budget plus one, and the count
+  is given); and the probability of improvement P(HM > ORI) of the test-set success, with
+  its interval.
+- Curves as Fig. 6: per method, the seed mean of the windowed success and of the episode
+  reward, with a band from the lowest to the highest seed.
+
+Runs are grouped by segment, by training noise and by routing rule (the HM family's), never
+pooled: a sweep with two noises gets one table per noise. Markdown and CSV files.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +31,11 @@ import numpy as np
 
 #: Method names of the paper for our algorithm names, in the paper's row order.
 METHOD_NAMES = {"ddpg": "ORI", "ppo": "PPO", "sac": "SAC", "hm1": "HM1", "hm2": "HM2", "hm3": "HM3", "hm4": "HM4", "hm5": "HM5", "hm-ddpg": "HM"}
+#: Windowed training success that counts as learnt, and the window (episodes) it is taken over.
+LEARNT_SUCCESS = 0.9
+LEARNT_WINDOW = 100
+#: Bootstrap resamples for the intervals (fixed generator seed: the report is reproducible).
+BOOTSTRAP_REPS = 5000
 
 
 @dataclass
@@ -27,18 +46,44 @@ class RunData:
     noise: str
     episodes: list[dict]
     result: dict | None
+    routing: str = ""  # the HM family's routing rule ("" for other algorithms)
+
+    @property
+    def method(self) -> tuple[str, str]:
+        return self.algo, self.routing
 
 
 def load_sweep(root: Path) -> list[RunData]:
     """Every run folder of a sweep that has an ``episodes.csv`` (finished or not)."""
+    from rl.algorithms import uses_replay_memory
+    from rl.training import TrainConfig
+
     runs = []
     for folder in sorted(p for p in Path(root).iterdir() if p.is_dir() and (p / "episodes.csv").is_file()):
-        cfg = json.loads((folder / "config.json").read_text())
+        cfg = TrainConfig.from_dict(json.loads((folder / "config.json").read_text()))
         with (folder / "episodes.csv").open() as fh:
             rows = list(csv.DictReader(fh))
         result = json.loads((folder / "result.json").read_text()) if (folder / "result.json").is_file() else None
-        runs.append(RunData(cfg["algo"], int(cfg["segment"]), int(cfg["seed"]), cfg["noise"], rows, result))
+        routing = cfg.hp.routing if uses_replay_memory(cfg.algo) else ""
+        runs.append(RunData(cfg.algo, int(cfg.segment), int(cfg.seed), cfg.noise, rows, result, routing))
     return runs
+
+
+def method_label(method: tuple[str, str], runs: list[RunData]) -> str:
+    """The paper's name of a method, with its routing rule when the runs use several."""
+    algo, routing = method
+    several = len({r.routing for r in runs if r.routing}) > 1
+    return METHOD_NAMES[algo] + (f" ({routing})" if routing and several else "")
+
+
+def _methods(runs: list[RunData]) -> list[tuple[str, str]]:
+    order = list(METHOD_NAMES)
+    return sorted({r.method for r in runs}, key=lambda m: (order.index(m[0]), m[1]))
+
+
+def groups(runs: list[RunData]) -> list[tuple[int, str]]:
+    """The (segment, training noise) pairs the runs cover, each reported on its own."""
+    return sorted({(r.segment, r.noise) for r in runs})
 
 
 def _fmt(values: list[float]) -> str:
@@ -50,36 +95,49 @@ def _fmt(values: list[float]) -> str:
     return f"{m:.1f} ± {100 * float(np.std(values, ddof=1)):.1f}%"
 
 
-def table4(runs: list[RunData], segment: int, window: int, episodes: int | None = None) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the Table 4 layout for one segment (training noise as recorded)."""
-    runs = [r for r in runs if r.segment == segment]
+def _test_success(r: RunData) -> float | None:
+    return r.result["test_set"]["success_rate"] if r.result and "test_set" in r.result else None
+
+
+def table4(runs: list[RunData], segment: int, window: int, episodes: int | None = None,
+           noise: str | None = None) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the Table 4 layout for one segment and training noise (default: the
+    runs' only noise; several raise ValueError rather than being pooled)."""
+    runs = _select(runs, segment, noise)
     n_ep = episodes or max((len(r.episodes) for r in runs), default=0)
     windows = [(a, min(a + window, n_ep)) for a in range(0, n_ep, window)]
     header = ["Method", *[f"{a + 1}-{b}" for a, b in windows], "Test set", "seeds"]
     rows = []
-    for algo, name in METHOD_NAMES.items():
-        mine = [r for r in runs if r.algo == algo]
-        if not mine:
-            continue
-        cols = [name]
+    for method in _methods(runs):
+        mine = [r for r in runs if r.method == method]
+        cols = [method_label(method, runs)]
         for a, b in windows:
             vals = [np.mean([float(e["success"]) for e in r.episodes[a:b]]) for r in mine if len(r.episodes) >= b]
             cols.append(_fmt(vals))
-        tests = [r.result["test_set"]["success_rate"] for r in mine if r.result and "test_set" in r.result]
-        cols.append(_fmt(tests))
+        cols.append(_fmt([t for r in mine if (t := _test_success(r)) is not None]))
         cols.append(str(len({r.seed for r in mine})))
         rows.append(cols)
     return header, rows
 
 
+def _select(runs: list[RunData], segment: int, noise: str | None) -> list[RunData]:
+    runs = [r for r in runs if r.segment == segment]
+    noises = sorted({r.noise for r in runs})
+    if noise is None and len(noises) > 1:
+        raise ValueError(f"segment {segment} has runs with training noises {noises}: name one (they are not pooled).")
+    return [r for r in runs if noise is None or r.noise == noise]
+
+
 def table5(runs: list[RunData]) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the Table 5 layout: steps mean (SD) per noise, DDPG vs HM-DDPG per segment."""
+    """Header and rows of the Table 5 layout: steps mean (SD) per test noise, DDPG vs HM-DDPG
+    per segment and training noise."""
     noises = ["none", "ou", "ou-large", "gaussian"]
-    header = ["Segment", "Method", *[f"{n}: steps (SD)" for n in noises], *[f"{n}: success" for n in noises]]
+    header = ["Segment", "Trained with", "Method", *[f"{n}: steps (SD)" for n in noises], *[f"{n}: success" for n in noises]]
     rows = []
-    for seg in sorted({r.segment for r in runs}):
-        for algo in ("ddpg", "hm-ddpg"):
-            mine = [r for r in runs if r.segment == seg and r.algo == algo and r.result and "noise_robustness" in r.result]
+    for seg, train_noise in groups(runs):
+        for method in _methods([r for r in runs if r.algo in ("ddpg", "hm-ddpg")]):
+            mine = [r for r in runs if r.segment == seg and r.noise == train_noise and r.method == method
+                    and r.result and "noise_robustness" in r.result]
             if not mine:
                 continue
             steps, succ = [], []
@@ -87,8 +145,90 @@ def table5(runs: list[RunData]) -> tuple[list[str], list[list[str]]]:
                 entries = [e for r in mine for e in r.result["noise_robustness"] if e["noise"] == n]
                 steps.append(f"{np.mean([e['steps_mean'] for e in entries]):.1f} ({np.mean([e['steps_sd'] for e in entries]):.1f})" if entries else "-")
                 succ.append(_fmt([e["success_rate"] for e in entries]))
-            rows.append([str(seg), METHOD_NAMES[algo], *steps, *succ])
+            rows.append([str(seg), train_noise, method_label(method, runs), *steps, *succ])
     return header, rows
+
+
+# ---------------------------------------------------------------------- statistics
+
+
+def episodes_to_learn(run: RunData, threshold: float = LEARNT_SUCCESS, window: int = LEARNT_WINDOW) -> int | None:
+    """First episode at which the success over the last ``window`` episodes reaches
+    ``threshold``; None if it never does."""
+    succ = np.array([float(e["success"]) for e in run.episodes])
+    if len(succ) < window:
+        return None
+    rate = np.convolve(succ, np.ones(window) / window, mode="valid")
+    hit = np.flatnonzero(rate >= threshold)
+    return int(hit[0] + window) if hit.size else None
+
+
+def _last_window_success(run: RunData, window: int) -> float:
+    return float(np.mean([float(e["success"]) for e in run.episodes[-window:]]))
+
+
+def _iqm_interval(scores: np.ndarray, rng_seed: int = 0) -> tuple[float, float, float]:
+    """IQM of ``scores`` (one per seed) and its 95 % stratified-bootstrap interval (rliable)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    with _quiet():
+        point, ci = rly.get_interval_estimates({"m": scores.reshape(-1, 1)}, lambda x: np.array([metrics.aggregate_iqm(x)]),
+                                               reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(rng_seed))
+    return float(point["m"][0]), float(ci["m"][0, 0]), float(ci["m"][1, 0])
+
+
+@contextlib.contextmanager
+def _quiet():
+    """rliable hands arch a RandomState, which arch 7 warns about; the results are the same."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        yield
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0) -> tuple[float, float, float]:
+    """P(X > Y) (ties count half) of per-seed scores ``x`` and ``y``, with its 95 %
+    stratified-bootstrap interval (rliable)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    with _quiet():
+        point, ci = rly.get_interval_estimates({"p": (x.reshape(-1, 1), y.reshape(-1, 1))}, metrics.probability_of_improvement,
+                                               reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(rng_seed))
+    lo, hi = np.asarray(ci["p"]).reshape(-1)[:2]
+    return float(point["p"]), float(lo), float(hi)
+
+
+def _pct(t: tuple[float, float, float]) -> str:
+    return f"{100 * t[0]:.1f}% [{100 * t[1]:.1f}, {100 * t[2]:.1f}]"
+
+
+def stats_table(runs: list[RunData], segment: int, noise: str, window: int) -> tuple[list[str], list[list[str]]]:
+    """IQM and 95 % intervals per method (see the module docstring), and P(method > ORI)."""
+    runs = _select(runs, segment, noise)
+    header = ["Method", "seeds", "test success IQM [95% CI]", f"last {window} ep. training success IQM [95% CI]",
+              f"episodes to {LEARNT_SUCCESS:.0%} ({LEARNT_WINDOW}-ep. window) IQM [95% CI]", "P(> ORI) on test success [95% CI]"]
+    finished = [r for r in runs if _test_success(r) is not None]
+    ori = np.array([_test_success(r) for r in finished if r.algo == "ddpg"])
+    rows = []
+    for method in _methods(finished):
+        mine = [r for r in finished if r.method == method]
+        test = np.array([_test_success(r) for r in mine])
+        train = np.array([_last_window_success(r, window) for r in mine])
+        learnt = [episodes_to_learn(r) for r in mine]
+        budget = max(len(r.episodes) for r in mine)
+        to_learn = np.array([n if n is not None else budget + 1 for n in learnt], dtype=float)
+        never = sum(n is None for n in learnt)
+        t = _iqm_interval(to_learn)
+        learn_txt = f"{t[0]:.0f} [{t[1]:.0f}, {t[2]:.0f}]" + (f" ({never} never)" if never else "")
+        poi = "-"
+        if method[0] != "ddpg" and len(ori) > 0:
+            poi = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(test, ori))
+        rows.append([method_label(method, runs), str(len(mine)), _pct(_iqm_interval(test)), _pct(_iqm_interval(train)), learn_txt, poi])
+    return header, rows
+
+
+# ---------------------------------------------------------------------- files and figures
 
 
 def markdown(header: list[str], rows: list[list[str]]) -> str:
@@ -104,29 +244,66 @@ def write_csv(header: list[str], rows: list[list[str]], path: Path) -> None:
         w.writerows(rows)
 
 
-def mean_curves(runs: list[RunData], segment: int, out_dir: Path) -> dict[str, Path]:
+def mean_curves(runs: list[RunData], segment: int, out_dir: Path, noise: str | None = None) -> dict[str, Path]:
     """Seed-averaged ``episodes.csv`` per method (episode-wise mean over the seeds that have it)."""
+    runs = _select(runs, segment, noise)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for algo, name in METHOD_NAMES.items():
-        mine = [r for r in runs if r.segment == segment and r.algo == algo and r.episodes]
+    for method in _methods(runs):
+        mine = [r for r in runs if r.method == method and r.episodes]
         if not mine:
             continue
         n = min(len(r.episodes) for r in mine)
-        path = out_dir / f"mean-{algo}-segment{segment}.csv"
+        tag = "-".join(x for x in (method[0], method[1], f"segment{segment}", noise) if x)
+        path = out_dir / f"mean-{tag}.csv"
         with path.open("w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=["episode", "steps", "return", "success"])
             w.writeheader()
             for i in range(n):
                 w.writerow({"episode": i + 1, **{k: float(np.mean([float(r.episodes[i][k]) for r in mine])) for k in ("steps", "return", "success")}})
-        paths[name] = path
+        paths[method_label(method, runs)] = path
     return paths
 
 
-def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]:
-    """Write table4_segment<N>.{md,csv}, table5.{md,csv} and curves_segment<N>.png under ``out``."""
-    from planning.plots import plot_learning_curves
+def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, *, window: int = 50) -> Path:
+    """Fig. 6 with bands: per method, windowed success and episode reward (means of ``window``
+    episodes), seed mean as a line and lowest-to-highest seed as a band."""
+    import matplotlib.pyplot as plt
 
+    runs = _select(runs, segment, noise)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+    for method in _methods(runs):
+        mine = [r for r in runs if r.method == method and len(r.episodes) >= window]
+        if not mine:
+            continue
+        n = min(len(r.episodes) for r in mine)
+        kernel = np.ones(window) / window
+        x = np.arange(window, n + 1)
+        for ax, key, scale in ((axes[0], "success", 100.0), (axes[1], "return", 1.0)):
+            ys = np.array([scale * np.convolve([float(e[key]) for e in r.episodes[:n]], kernel, mode="valid") for r in mine])
+            line = ax.plot(x, ys.mean(axis=0), label=f"{method_label(method, runs)} ({len(mine)} seeds)")[0]
+            ax.fill_between(x, ys.min(axis=0), ys.max(axis=0), color=line.get_color(), alpha=0.2)
+    axes[0].set_ylabel(f"training success, last {window} episodes (%)")
+    axes[1].set_ylabel(f"episode reward, mean of {window}")
+    for ax in axes:
+        ax.set_xlabel("episode")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"segment {segment}, trained with {noise} noise: seed mean, band = lowest to highest seed")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]:
+    """Write, per segment and training noise, ``table4_segment<N>[_<noise>].{md,csv}``,
+    ``stats_...`` and ``curves_...png``, plus ``table5.{md,csv}`` and ``report.md`` under ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only; the caller's interactive backend is left alone otherwise
     runs = load_sweep(root)
     if not runs:
         raise FileNotFoundError(f"no run folders with an episodes.csv under {root}.")
@@ -134,15 +311,23 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
     out.mkdir(parents=True, exist_ok=True)
     written = {}
     md = []
-    for seg in sorted({r.segment for r in runs}):
-        h, rows = table4(runs, seg, window)
-        write_csv(h, rows, out / f"table4_segment{seg}.csv")
-        (out / f"table4_segment{seg}.md").write_text(markdown(h, rows) + "\n")
-        md.append(f"### Table 4 layout, segment {seg} (training success per {window}-episode window, test-set success; mean ± SD over seeds)\n\n" + markdown(h, rows))
-        curves = mean_curves(runs, seg, out / "curves")
-        written[f"curves_segment{seg}"] = plot_learning_curves(curves, out / f"curves_segment{seg}.png", window=max(1, window // 5),
-                                                                title=f"segment {seg}, mean over seeds")
-        written[f"table4_segment{seg}"] = out / f"table4_segment{seg}.md"
+    several_noises = len({r.noise for r in runs}) > 1
+    for seg, noise in groups(runs):
+        tag = f"segment{seg}" + (f"_{noise}" if several_noises else "")
+        what = f"segment {seg}, trained with {noise} noise"
+        h, rows = table4(runs, seg, window, noise=noise)
+        write_csv(h, rows, out / f"table4_{tag}.csv")
+        (out / f"table4_{tag}.md").write_text(markdown(h, rows) + "\n")
+        md.append(f"### Table 4 layout, {what} (training success per {window}-episode window, test-set success; mean ± SD over seeds)\n\n"
+                  + markdown(h, rows))
+        h, rows = stats_table(runs, seg, noise, window)
+        if rows:
+            write_csv(h, rows, out / f"stats_{tag}.csv")
+            (out / f"stats_{tag}.md").write_text(markdown(h, rows) + "\n")
+            md.append(f"### Statistics, {what} (IQM over seeds, 95 % stratified-bootstrap intervals, rliable)\n\n" + markdown(h, rows))
+            written[f"stats_{tag}"] = out / f"stats_{tag}.md"
+        written[f"curves_{tag}"] = plot_band_curves(runs, seg, noise, out / f"curves_{tag}.png", window=max(1, window // 5))
+        written[f"table4_{tag}"] = out / f"table4_{tag}.md"
     h, rows = table5(runs)
     if rows:
         write_csv(h, rows, out / "table5.csv")

@@ -50,6 +50,8 @@ class SweepSpec:
     noise_episodes: int = 100
     learning_starts: int = 1000
     gamma: float = 0.99
+    routings: list[str] = field(default_factory=lambda: ["episode-success"])
+    saturation_episode: int | None = None  # Bias-Free N1 reaches N1max here; None: 0.75 x episodes
 
     def __post_init__(self) -> None:
         from planning.tasks import TEST_SET_SIZE
@@ -58,7 +60,9 @@ class SweepSpec:
         def is_int(v) -> bool:
             return isinstance(v, int) and not isinstance(v, bool)
 
-        for name, kind in (("algos", str), ("segments", int), ("seeds", int), ("noises", str)):
+        from rl.memory import ROUTINGS
+
+        for name, kind in (("algos", str), ("segments", int), ("seeds", int), ("noises", str), ("routings", str)):
             v = getattr(self, name)
             if not isinstance(v, (list, tuple)) or not all(is_int(x) if kind is int else isinstance(x, str) for x in v):
                 what = "whole numbers" if kind is int else "names"
@@ -75,6 +79,11 @@ class SweepSpec:
         bad_seeds = [x for x in self.seeds if not 0 <= x <= MAX_SEED]
         if bad_seeds:
             raise ValueError(f"seeds must be from 0 to {MAX_SEED}, got {bad_seeds}.")
+        bad = [r for r in self.routings if r not in ROUTINGS]
+        if bad or not self.routings:
+            raise ValueError(f"unknown routing rule(s) {', '.join(bad) or '(none given)'}; valid rules: {', '.join(ROUTINGS)}.")
+        if self.saturation_episode is not None and (not is_int(self.saturation_episode) or self.saturation_episode < 1):
+            raise ValueError(f"saturation_episode must be a whole number >= 1 (or absent), got {self.saturation_episode!r}.")
         bad = [a for a in self.algos if a not in ALGORITHMS]
         if bad:
             raise ValueError(f"unknown algorithm(s) {', '.join(bad)}; valid algorithms: {', '.join(ALGORITHMS)}.")
@@ -106,7 +115,19 @@ class SweepSpec:
         return cls(**data)
 
     def cells(self) -> list["SweepCell"]:
-        return [SweepCell(a, s, seed, n) for a, s, seed, n in itertools.product(self.algos, self.segments, self.seeds, self.noises)]
+        """Every run of the grid. The routing rules apply to the HM family only: other
+        algorithms get one cell per (segment, seed, noise)."""
+        from rl.algorithms import uses_replay_memory
+
+        out = []
+        for a, s, seed, n in itertools.product(self.algos, self.segments, self.seeds, self.noises):
+            for r in (self.routings if uses_replay_memory(a) else [DEFAULT_ROUTING]):
+                out.append(SweepCell(a, s, seed, n, r))
+        return out
+
+
+#: The routing rule of a run whose folder name names none.
+DEFAULT_ROUTING = "episode-success"
 
 
 @dataclass(frozen=True)
@@ -115,10 +136,13 @@ class SweepCell:
     segment: int
     seed: int
     noise: str
+    routing: str = DEFAULT_ROUTING
 
     @property
     def name(self) -> str:
-        return f"{self.algo}-segment{self.segment}-seed{self.seed}-{self.noise}"
+        """``<algo>-segment<N>-seed<S>-<noise>``, plus ``-route-<rule>`` for a non-default routing."""
+        tail = "" if self.routing == DEFAULT_ROUTING else f"-route-{self.routing}"
+        return f"{self.algo}-segment{self.segment}-seed{self.seed}-{self.noise}{tail}"
 
 
 def cell_config(cell: SweepCell, spec: SweepSpec):
@@ -128,20 +152,22 @@ def cell_config(cell: SweepCell, spec: SweepSpec):
 
     return TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
                        noise=cell.noise, checkpoint_every=spec.checkpoint_every,
-                       hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma,
-                                          saturation_episode=max(1, int(0.75 * spec.episodes))),
+                       hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma, routing=cell.routing,
+                                          saturation_episode=spec.saturation_episode or max(1, int(0.75 * spec.episodes))),
                        command=f"rl-sweep cell {cell.name}")
 
 
 #: What must agree between a sweep and a run already in its folder (config.json keys).
 _BUDGET_KEYS = ("episodes", "max_steps")
-_HP_KEYS = ("gamma", "learning_starts", "saturation_episode")
+_HP_KEYS = ("gamma", "learning_starts", "saturation_episode", "routing")
 
 
 def conflicting_runs(spec: SweepSpec, root: Path) -> dict[str, str]:
     """Runs in ``root`` (finished or not) that were made with another budget or discount than
     ``spec`` asks: ``{run name: what differs}``. Such a run must not count as this sweep's.
     A run whose ``config.json`` is unreadable is left to fail (and be recorded) on its own."""
+    from rl.algorithms import uses_replay_memory
+
     out = {}
     for cell in spec.cells():
         path = Path(root) / cell.name / "config.json"
@@ -154,9 +180,10 @@ def conflicting_runs(spec: SweepSpec, root: Path) -> dict[str, str]:
         if not isinstance(saved, dict) or not all(k in saved for k in (*_BUDGET_KEYS, "hp")):
             continue  # a damaged run: resuming it fails, and that run is recorded as failed
         want = cell_config(cell, spec).to_dict()
+        saved_hp = {"routing": "reward", **saved.get("hp", {})}  # runs from before named rules routed by reward
+        hp_keys = [k for k in _HP_KEYS if k != "routing" or uses_replay_memory(cell.algo)]
         diffs = [f"{k} {saved.get(k)!r} (asked {want[k]!r})" for k in _BUDGET_KEYS if saved.get(k) != want[k]]
-        diffs += [f"{k} {saved.get('hp', {}).get(k)!r} (asked {want['hp'][k]!r})" for k in _HP_KEYS
-                  if saved.get("hp", {}).get(k) != want["hp"][k]]
+        diffs += [f"{k} {saved_hp.get(k)!r} (asked {want['hp'][k]!r})" for k in hp_keys if saved_hp.get(k) != want["hp"][k]]
         if diffs:
             out[cell.name] = ", ".join(diffs)
     return out
@@ -172,6 +199,9 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     from rl.policy import export_policy, load_policy
     from rl.training import train
 
+    import torch
+
+    torch.set_num_threads(1)  # one thread per run, runs side by side (rl.fast_ddpg)
     folder = Path(root) / cell.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "error.json").unlink(missing_ok=True)
@@ -282,9 +312,6 @@ def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str
 
 def _ray_cell(cell: SweepCell, spec: SweepSpec, root: str) -> tuple[str, str]:
     """A Ray task: run one cell; a failure is written to its error.json and returned, not raised."""
-    import torch
-
-    torch.set_num_threads(1)
     try:
         run_cell(cell, spec, root)
         return "ok", ""

@@ -92,6 +92,12 @@ class TrainConfig:
         whole("validation_tasks", 0, MAX_VALIDATION_TASKS)
         if not 0.0 < self.hp.gamma <= 1.0:
             raise ValueError(f"gamma must be in (0, 1], got {self.hp.gamma}.")
+        from rl.memory import ROUTINGS
+
+        if self.hp.routing not in ROUTINGS:
+            raise ValueError(f"unknown routing rule {self.hp.routing!r}; valid rules: {', '.join(ROUTINGS)}.")
+        if not 0.0 < self.hp.routing_quantile <= 1.0:
+            raise ValueError(f"routing_quantile must be in (0, 1], got {self.hp.routing_quantile}.")
         if self.hp.saturation_episode < 1:
             raise ValueError(f"saturation_episode must be at least 1, got {self.hp.saturation_episode}.")
 
@@ -101,7 +107,10 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
         d = dict(d)
-        d["hp"] = Hyperparameters(**d.get("hp", {}))
+        hp = dict(d.get("hp", {}))
+        # Runs saved before the routing rules had a name routed by reward (threshold 0).
+        hp.setdefault("routing", "reward")
+        d["hp"] = Hyperparameters(**hp)
         return cls(**d)
 
 
@@ -182,9 +191,7 @@ class TrainingRun:
         }
         noise = getattr(model, "action_noise", None)
         if noise is not None:
-            state["noise_rng"] = noise.rng.bit_generator.state
-            prev = getattr(noise.base, "noise_prev", None)
-            state["noise_prev"] = None if prev is None else np.asarray(prev).tolist()
+            state["noise"] = noise.get_state()
         buf = getattr(model, "replay_buffer", None)
         if isinstance(buf, HierarchicalReplayBuffer):
             np.savez(tmp / "memory.npz", **buf.state_arrays())
@@ -329,10 +336,8 @@ class TrainingRun:
         _set_np_global_state(state["numpy_global"])
         env.set_sampler_state(state.get("env_sampler"))
         noise = getattr(model, "action_noise", None)
-        if noise is not None and "noise_rng" in state:
-            noise.rng.bit_generator.state = state["noise_rng"]
-            if state.get("noise_prev") is not None and hasattr(noise.base, "noise_prev"):
-                noise.base.noise_prev = np.asarray(state["noise_prev"])
+        if noise is not None and "noise" in state:
+            noise.set_state(state["noise"])
         if data is not None:
             if isinstance(buf, HierarchicalReplayBuffer):
                 buf.load_state_arrays(data)

@@ -6,19 +6,75 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from rl.memory import BiasFreeSchedule, FixedShareSchedule, HierarchicalReplayBuffer, RoutingRule
+from rl.memory import (INF, PRI, BiasFreeSchedule, EpisodeSuccessRouting, FixedShareSchedule, HierarchicalReplayBuffer,
+                       ReturnQuantileRouting, RewardRouting, make_routing)
 
 OBS = spaces.Box(-10, 10, (16,), np.float32)
 ACT = spaces.Box(-1, 1, (6,), np.float32)
 
 
-def make(schedule=None, threshold=0.0, seed=0):
-    return HierarchicalReplayBuffer(10, OBS, ACT, device="cpu", routing=RoutingRule(threshold), schedule=schedule, seed=seed)
+def make(schedule=None, threshold=0.0, seed=0, routing=None):
+    return HierarchicalReplayBuffer(10, OBS, ACT, device="cpu", routing=routing or RewardRouting(threshold),
+                                    schedule=schedule, seed=seed)
 
 
-def add(buf, reward, done=False, tag=0.0):
+def add(buf, reward, done=False, tag=0.0, success=False):
     obs = np.full((1, 16), tag, np.float32)
-    buf.add(obs, obs + 1, np.zeros((1, 6)), np.array([reward]), np.array([done]), [{}])
+    buf.add(obs, obs + 1, np.zeros((1, 6)), np.array([reward]), np.array([done]), [{"success": success} if done else {}])
+
+
+def play(buf, rewards, success, tag):
+    """A hand-made episode: these rewards, ending (done) on the last, with this outcome."""
+    for i, r in enumerate(rewards):
+        add(buf, r, done=i == len(rewards) - 1, tag=tag, success=success)
+
+
+def tags(buf, pool):
+    return sorted(set(buf.pools[pool].obs[: buf.pools[pool].n, 0].tolist()))
+
+
+def test_episode_success_routes_whole_episodes_when_they_end():
+    buf = make(routing=EpisodeSuccessRouting())
+    add(buf, 5.0, tag=1.0)
+    add(buf, 5.0, tag=1.0)
+    assert (buf.n_pri, buf.n_inf, buf.staging.n) == (0, 0, 2)  # nothing routed before the episode ends
+    sample = buf.sample(4)  # before any episode ended: drawn from the running one
+    assert sample.observations.shape == (4, 16) and float(sample.observations[:, 0].min()) == 1.0
+    add(buf, -50.0, done=True, tag=1.0, success=False)  # high rewards, then a collision: a failure
+    play(buf, [-0.1, -0.2, 10.0], success=True, tag=2.0)  # low rewards, but it reached the goal
+    play(buf, [1.0] * 4, success=False, tag=3.0)  # truncated at the step limit
+    assert tags(buf, PRI) == [2.0] and tags(buf, INF) == [1.0, 3.0]
+    assert (buf.n_pri, buf.n_inf, buf.staging.n, buf.episode) == (3, 7, 0, 3)
+
+
+def test_return_quantile_routes_the_top_share_of_returns_seen_so_far():
+    buf = make(routing=ReturnQuantileRouting(quantile=0.5))
+    play(buf, [1.0, 1.0], success=False, tag=1.0)  # return 2, the only one: in its own top half
+    play(buf, [0.5], success=False, tag=2.0)  # 0.5 < median(2, 0.5) = 1.25
+    play(buf, [3.0, 3.0, 3.0], success=False, tag=3.0)  # 9 >= median(2, 0.5, 9) = 2
+    play(buf, [1.0, 0.5], success=True, tag=4.0)  # 1.5 < median(2, 0.5, 9, 1.5) = 1.75, success or not
+    assert tags(buf, PRI) == [1.0, 3.0] and tags(buf, INF) == [2.0, 4.0]
+    arrays = buf.state_arrays()
+    again = make(routing=ReturnQuantileRouting(quantile=0.5))
+    again.load_state_arrays(arrays)
+    assert again.routing.returns == [2.0, 0.5, 9.0, 1.5]
+
+
+def test_an_interrupted_episode_is_kept_in_b_inf_on_resume():
+    buf = make(routing=EpisodeSuccessRouting())
+    play(buf, [1.0], success=True, tag=1.0)
+    add(buf, 2.0, tag=2.0)  # the run is interrupted here, mid-episode
+    again = make(routing=EpisodeSuccessRouting())
+    again.load_state_arrays(buf.state_arrays())
+    assert tags(again, PRI) == [1.0] and tags(again, INF) == [2.0] and again.staging.n == 0
+
+
+def test_routing_rules_by_name():
+    assert isinstance(make_routing("episode-success"), EpisodeSuccessRouting)
+    assert make_routing("reward", threshold=0.3).threshold == 0.3
+    assert make_routing("return-quantile", quantile=0.1).quantile == 0.1
+    with pytest.raises(ValueError, match="valid rules: episode-success, return-quantile, reward"):
+        make_routing("best-guess")
 
 
 def test_routing_by_reward_threshold():
@@ -115,3 +171,19 @@ def test_state_round_trip():
     other.load_state_arrays(arrays)
     assert (other.n_pri, other.n_inf, other.episode, other.n1) == (buf.n_pri, buf.n_inf, buf.episode, buf.n1)
     np.testing.assert_array_equal(other.pools[1].obs[: other.n_inf], buf.pools[1].obs[: buf.n_inf])
+
+
+def test_noise_is_as_documented_and_seeded_alone():
+    from rl.noise import NOISE_SPECS, make_noise
+
+    a, b = make_noise("ou", seed=7), make_noise("ou", seed=7)
+    xs = np.array([a() for _ in range(20000)])
+    np.testing.assert_array_equal(xs[:50], np.array([b() for _ in range(50)]))
+    raw = np.array([a.base() for _ in range(20000)])  # the process itself, before the clip
+    assert abs(raw.std() / a.base.stationary_sd - 1) < 0.05 and abs(a.base.stationary_sd - 0.30) < 0.01
+    assert 0.05 < np.mean(np.abs(raw) > 0.5) < 0.15  # the +-0.5 clip binds on about one step in ten
+    assert np.abs(xs).max() <= NOISE_SPECS["ou"][2]
+    assert abs(np.mean(np.all(xs == 0, axis=1)) - 0.1) < 0.02  # epsilon 0.9: one step in ten unperturbed
+    state = np.random.get_state()
+    make_noise("gaussian", seed=1)()
+    assert np.array_equal(np.random.get_state()[1], state[1])  # numpy's global generator is not touched

@@ -68,9 +68,28 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     header, rows = table4(runs, 3, window=2)
     assert header[:3] == ["Method", "1-2", "3-3"] and [r[0] for r in rows] == ["ORI", "HM"]
     header5, rows5 = table5(runs)
-    assert [r[1] for r in rows5] == ["ORI", "HM"] and "ou: steps (SD)" in header5
+    assert [r[2] for r in rows5] == ["ORI", "HM"] and "ou: steps (SD)" in header5
+    res = subprocess.run([sys.executable, "-m", "rl.cli.report", str(out), "--window", "2", "--out", str(tmp_path / "report")],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "Table 4" in res.stdout and "IQM" in res.stdout and "P(> ORI)" in res.stdout
+    stats = (tmp_path / "report" / "stats_segment3.md").read_text()
+    hm = next(line for line in stats.splitlines() if line.startswith("| HM "))
+    assert hm.count("[") == 4  # three IQM intervals and the probability of improvement's
+    assert (tmp_path / "report" / "curves_segment3.png").is_file()
+
+
+def test_a_two_noise_sweep_is_reported_noise_by_noise(tmp_path):
+    spec = SweepSpec(**{**TINY, "algos": ["ddpg"], "seeds": [0], "noises": ["ou", "gaussian"], "noise_episodes": 0})
+    out = tmp_path / "sweep"
+    assert len(run_sweep(spec, out, use_ray=False, progress=lambda line: None).done) == 2
+    runs = load_sweep(out)
+    with pytest.raises(ValueError, match="not pooled"):
+        table4(runs, 3, window=2)
     written = write_report(out, tmp_path / "report", window=2)
-    assert "Table 4" in written["report"].read_text() and written["curves_segment3"].is_file()
+    assert {"table4_segment3_ou", "table4_segment3_gaussian", "stats_segment3_ou", "stats_segment3_gaussian"} <= set(written)
+    report = written["report"].read_text()
+    assert "segment 3, trained with ou noise" in report and "segment 3, trained with gaussian noise" in report
 
 
 def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):

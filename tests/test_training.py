@@ -200,3 +200,68 @@ def test_validation_results_compare_on_the_same_task_count():
     assert better(a, {"episodes": 50, "success_rate": 0.9, "steps_mean": 81.0})
     assert not better(a, {"episodes": 50, "success_rate": 0.9, "steps_mean": 80.0})
     assert better(a, {"episodes": 200, "success_rate": 0.96, "steps_mean": 90.0})
+
+
+def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
+    """Step j of episode k gets the same exploration noise under every method of the DDPG
+    family for one seed, whatever their replay memories draw and however long their earlier
+    episodes were."""
+    from rl.algorithms import make_model
+    from rl.env import TextileCellEnv
+
+    episodes = {}
+    for algo in ("hm-ddpg", "ddpg", "hm1"):
+        env = TextileCellEnv(2, max_steps=30)
+        model = make_model(algo, env, seed=11, hp=Hyperparameters(learning_starts=40, net_arch=[16, 16]))
+        noise, seen = model.action_noise, [[]]
+
+        class Recorded:
+            def __call__(self):
+                seen[-1].append(noise())
+                return seen[-1][-1]
+
+            def reset(self):
+                noise.reset()
+                seen.append([])
+
+        model.action_noise = Recorded()
+        model.learn(total_timesteps=200)  # past learning_starts: the memories sample batches meanwhile
+        episodes[algo] = [np.array(e) for e in seen if e]
+    n_episodes = min(len(e) for e in episodes.values())
+    assert n_episodes >= 3
+    for k in range(n_episodes):
+        n = min(len(e[k]) for e in episodes.values())
+        for algo in ("hm-ddpg", "hm1"):
+            np.testing.assert_array_equal(episodes[algo][k][:n], episodes["ddpg"][k][:n])
+    assert not np.array_equal(episodes["ddpg"][0][:5], episodes["ddpg"][1][:5])  # episodes differ from each other
+
+
+def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
+    """rl.fast_ddpg removes overhead, not maths: from the same parameters and the same batches,
+    three gradient steps give the same actor, critic and targets as stable-baselines3's DDPG."""
+    from stable_baselines3 import DDPG
+    from stable_baselines3.common.logger import configure
+
+    from rl.env import TextileCellEnv
+    from rl.fast_ddpg import FastDDPG
+
+    env = TextileCellEnv(2, max_steps=30)
+    kw = dict(learning_rate=1e-3, gamma=0.9, tau=0.05, batch_size=16, learning_starts=0, buffer_size=1000,
+              policy_kwargs={"net_arch": [32, 32]}, seed=0, verbose=0)
+    ref, fast = DDPG("MlpPolicy", env, **kw), FastDDPG("MlpPolicy", env, **kw)
+    fast.set_parameters(ref.get_parameters(), exact_match=False)
+    rng = np.random.default_rng(0)
+    for _ in range(64):
+        obs, nxt = rng.uniform(-1, 1, (2, 1, 16)).astype(np.float32)
+        act, rew = rng.uniform(-1, 1, (1, 6)).astype(np.float32), rng.normal(size=1)
+        for m in (ref, fast):
+            m.replay_buffer.add(obs, nxt, act, rew, np.array([False]), [{}])
+    for m in (ref, fast):
+        m.set_logger(configure(None, [""]))
+        np.random.seed(5)  # SB3's ReplayBuffer draws its batches from numpy's global generator
+        m.train(gradient_steps=3, batch_size=16)
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        for a, b in zip(getattr(ref, name).parameters(), getattr(fast, name).parameters()):
+            np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), rtol=1e-5, atol=1e-6, err_msg=name)
+    assert any(not np.allclose(a.detach().numpy(), b.detach().numpy())
+               for a, b in zip(ref.actor.parameters(), DDPG("MlpPolicy", env, **kw).actor.parameters()))  # it did learn

@@ -29,6 +29,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None)
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
+    p.add_argument("--routings", type=_names, default=None,
+                   help="routing rules of the HM family, comma-separated (default episode-success)")
+    p.add_argument("--saturation-episode", type=int, default=None,
+                   help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--eval-episodes", type=int, default=None, help="test-set episodes per run (default 500)")
     p.add_argument("--noise-episodes", type=int, default=None, help="robustness-test episodes per noise for ddpg/hm-ddpg (default 100)")
     p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
@@ -49,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
             spec = SweepSpec(algos=args.algos, segments=args.segments, seeds=args.seeds)
         else:
             raise ValueError("give --spec FILE, or --algos, --segments and --seeds.")
-        for field in ("noises", "episodes", "max_steps", "gamma", "eval_episodes", "noise_episodes"):
+        for field in ("noises", "episodes", "max_steps", "gamma", "eval_episodes", "noise_episodes", "routings", "saturation_episode"):
             value = getattr(args, field)
             if value is not None:
                 setattr(spec, field, value)

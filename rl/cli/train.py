@@ -30,10 +30,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="delete the run already in --out and start afresh")
     p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
+    p.add_argument("--routing", default="episode-success",
+                   help="which transitions go to B_Pri (HM family): episode-success (default), return-quantile or reward")
+    p.add_argument("--routing-threshold", type=float, default=0.0, help="the reward rule's threshold (default 0)")
+    p.add_argument("--routing-quantile", type=float, default=0.2, help="the return-quantile rule's top share (default 0.2)")
     p.add_argument("--validation-tasks", type=int, default=100,
                    help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last)")
     p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
     p.add_argument("--export", type=Path, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch threads (default 1: on small CPUs one thread per run, runs side by side, is fastest)")
     p.add_argument("--no-progress", action="store_true")
     return p
 
@@ -58,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"unknown algorithm {args.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
     if args.noise not in NOISES:
         return _error(f"unknown noise {args.noise!r}; valid noises: {', '.join(NOISES)}.")
+    if args.threads < 1:
+        return _error(f"--threads must be at least 1, got {args.threads}.")
     if args.resume and args.overwrite:
         return _error("--resume and --overwrite exclude each other: continue the run in --out, or replace it.")
     from planning.tasks import TEST_SET_SIZE
@@ -78,7 +86,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
                              noise=args.noise, checkpoint_every=args.checkpoint_every, validation_tasks=args.validation_tasks,
-                             hp=Hyperparameters(saturation_episode=sat, **({} if args.gamma is None else {"gamma": args.gamma})),
+                             hp=Hyperparameters(saturation_episode=sat, routing=args.routing, routing_threshold=args.routing_threshold,
+                                                routing_quantile=args.routing_quantile,
+                                                **({} if args.gamma is None else {"gamma": args.gamma})),
                              command=command_line())
         if args.export is not None:
             check_writable_dir(args.export.parent, what="folder of --export")
@@ -91,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     def _interrupt(signum, frame):
         raise KeyboardInterrupt
 
+    import torch
+
+    torch.set_num_threads(args.threads)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
