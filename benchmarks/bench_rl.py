@@ -6,7 +6,7 @@ Targets (issue 11): ddpg at least 2x the env steps/s of unmodified SB3 DDPG per 
 run them (two side by side on two cores); hm-ddpg within 5 % of ddpg. One run on a shared
 machine: compare ratios inside it, not absolutes across machines.
 
-    python benchmarks/bench_rl.py [--steps 3000] [--train-steps 2000]
+    python benchmarks/bench_rl.py [--steps 3000] [--train-steps 600]
 """
 
 from __future__ import annotations
@@ -111,7 +111,7 @@ def side_by_side(name: str, steps: int, processes: int = 2) -> list[float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--train-steps", type=int, default=2000)
+    parser.add_argument("--train-steps", type=int, default=600)
     parser.add_argument("--worker", choices=LEARNERS, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker is not None:
@@ -124,11 +124,12 @@ def main() -> None:
     print(f"hierarchical replay sampling, batch 64 from 100k transitions: {sampling_us(2000):.1f} us per batch")
     alone: dict[str, list[float]] = {}
     pairs: dict[str, list[float]] = {}
+    print("training on segment 2, env steps/s per run (each run a fresh process):", flush=True)
     for _ in range(2):  # interleaved, twice, to even out machine noise
         for name in LEARNERS:
             alone.setdefault(name, []).extend(side_by_side(name, args.train_steps, processes=1))
             pairs.setdefault(name, []).extend(side_by_side(name, args.train_steps, processes=2))
-    print("training on segment 2, env steps/s per run (each run a fresh process):")
+            print(f"  ... {name}: alone {alone[name][-1]:.0f}, side by side {', '.join(f'{x:.0f}' for x in pairs[name][-2:])}", flush=True)
     for name in LEARNERS:
         print(f"  {name:9s} alone: {np.median(alone[name]):6.0f}   two side by side: {np.median(pairs[name]):6.0f} each "
               f"(runs: {', '.join(f'{x:.0f}' for x in pairs[name])})")
