@@ -28,15 +28,20 @@ from typing import Callable
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.failures import FailureKind
 from planning.files import to_strict_json, write_atomic
-from planning.paths import check_trajectory, joint_path_length, motion_metrics
+from planning.paths import check_trajectory, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, planner_entry
+from planning.shortcut import shortcut_path
 from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimingError, Trajectory, densify, time_parameterize
 
 #: Straight segments of linear paths are densified to this step (rad) before the spline fit.
 DENSIFY_STEP = 0.1
+#: Finer densifications tried, in order, when a valid path's timed trajectory collides or
+#: breaks a limit: the spline then hugs the piecewise-linear path ever closer.
+REFINE_STEPS = (0.03, 0.01)
 #: Most knots a path may hand to timing (after densifying): bounds the memory and time of one
 #: trial whatever a planner returns (a 1000-step rollout has 1001).
 MAX_TIMED_KNOTS = 20_000
@@ -61,12 +66,15 @@ class TrialRecord:
     seed: int
     success: bool
     failure: str = ""
+    failure_kind: str = ""  # a planning.failures.FailureKind value; "" on success
     found_path: bool = False
+    stopped_by: str = ""  # what ended the search: solution, budget or time
     planning_time: float = float("nan")
     simplify_time: float = 0.0
     timing_time: float = float("nan")
     ik_calls: int = 0
     collision_checks: int = 0
+    timing_refinements: int = 0  # re-fits of the timed path after a dense-check failure
     waypoints: int = 0
     raw_waypoints: int = 0
     raw_joint_length: float = float("nan")
@@ -208,43 +216,83 @@ def _where(exc: BaseException) -> str:
 
 
 def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool) -> tuple[TrialRecord, Trajectory | None]:
-    """Plan, validate, time and measure one task. Never raises for a planner's failure (an
-    exception, a bad answer or a bad path): it is recorded. Ctrl-C (KeyboardInterrupt) passes."""
+    """One task through the pipeline every planner shares, stage by stage:
+
+    1. plan, and validate the answer (:func:`validate_plan`);
+    2. check the raw path as the planner meant it (:func:`planning.paths.path_collision_free`);
+    3. with ``simplify``, shortcut it (:func:`planning.shortcut.shortcut_path`; a spline's
+       knots too, kept as a polyline only if that polyline is collision-free);
+    4. time it (TOPP-RA) and re-check the trajectory densely; if a valid linear path's
+       trajectory collides or breaks a limit, fit it closer (:data:`REFINE_STEPS`) and time
+       again;
+    5. measure.
+
+    Never raises for a planner's failure: it is recorded with its :class:`FailureKind`.
+    Ctrl-C (KeyboardInterrupt) passes.
+    """
     rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False)
+
+    def fail(kind: FailureKind, message: str, traj: Trajectory | None = None):
+        rec.failure_kind, rec.failure = kind.value, message
+        return rec, traj
+
     try:
         res = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
     except (Exception, SystemExit) as exc:  # a planner's bug must not stop the comparison
-        rec.failure = f"planner raised {type(exc).__name__}: {exc}{_where(exc)}"
-        return rec, None
+        return fail(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}")
     try:
         checked = validate_plan(cell, task, res)
     except PlannerOutputError as exc:
-        rec.failure = f"invalid planner output: {exc}"
-        return rec, None
+        return fail(FailureKind.INVALID_OUTPUT, f"invalid planner output: {exc}")
     rec.planning_time, rec.simplify_time = float(res.planning_time), float(res.simplify_time)
     rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
+    rec.stopped_by = str(res.stopped_by or "")
     if checked is None:
-        rec.failure = res.message or "no path found"
-        return rec, None
+        try:
+            kind = FailureKind(res.failure_kind) if res.failure_kind else FailureKind.NO_PATH
+        except ValueError:
+            kind = FailureKind.NO_PATH
+        return fail(kind, res.message or "no path found")
     path, raw = checked
     rec.found_path = True
-    rec.waypoints, rec.raw_waypoints = len(path), len(raw)
+    rec.raw_waypoints = len(raw)
     rec.raw_joint_length = joint_path_length(raw)
+    ok, where = path_collision_free(cell, path, res.path_kind, task)
+    if not ok:
+        rec.waypoints, rec.path = len(path), path.tolist()
+        return fail(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
+    kind = res.path_kind
+    if simplify:
+        t0 = time.perf_counter()
+        short = shortcut_path(cell, path)
+        if kind == "spline" and not cell.path_collision_free(short.path):
+            short = None  # the knots' polyline is not free: the spline stays as it is
+        if short is not None:
+            path, kind = short.path, "linear"
+        rec.simplify_time += time.perf_counter() - t0
+    rec.waypoints = len(path)
     rec.path = path.tolist()
-    knots = densify(path, DENSIFY_STEP) if res.path_kind == "linear" else path
-    t0 = time.perf_counter()
-    try:
-        traj = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
-    except TimingError as exc:
-        rec.timing_time = time.perf_counter() - t0
-        rec.failure = f"timing: {exc}"
-        return rec, None
+    steps = (DENSIFY_STEP, *REFINE_STEPS) if kind == "linear" else (None,)
+    traj, check, t0 = None, None, time.perf_counter()
+    for attempt, step in enumerate(steps):
+        knots = densify(path, step) if step is not None else path
+        try:
+            traj = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
+        except TimingError as exc:
+            rec.timing_time = time.perf_counter() - t0
+            return fail(FailureKind.TIMING_FAILED, f"timing: {exc}")
+        check = check_trajectory(cell, traj, task)
+        rec.timing_refinements = attempt
+        if not (check.collides or check.exceeds_limits):
+            break
     rec.timing_time = time.perf_counter() - t0
-    check = check_trajectory(cell, traj, task)
     rec.duration = traj.duration
-    if not check.ok:
-        rec.failure = f"trajectory {check.reason}"
-        return rec, traj
+    if check.collides:
+        return fail(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
+    if check.exceeds_limits:
+        return fail(FailureKind.TIMING_FAILED, f"trajectory {check.reason}", traj)
+    if check.misses_goal:
+        return fail(FailureKind.GOAL_MISS, f"trajectory {check.reason}", traj)
     m = motion_metrics(cell, traj, check)
     rec.joint_path_length, rec.tcp_path_length = m.joint_path_length, m.tcp_path_length
     rec.min_clearance, rec.rms_jerk = m.min_clearance, m.rms_jerk
@@ -353,7 +401,8 @@ class PlannerSummary:
     rms_jerk: float
     ik_calls: float
     collision_checks: float
-    failures: dict[str, int]
+    failures: dict[str, int]  # FailureKind value -> count
+    failure_examples: dict[str, str] = field(default_factory=dict)  # FailureKind value -> first message
 
     @property
     def success_rate(self) -> float:
@@ -373,10 +422,11 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
         ok = [r for r in recs if r.success]
         times = [r.planning_time for r in recs if np.isfinite(r.planning_time)]
         failures: dict[str, int] = {}
+        examples: dict[str, str] = {}
         for r in recs:
             if not r.success:
-                key = r.failure.split(" at t=")[0].split(" (")[0][:70]
-                failures[key] = failures.get(key, 0) + 1
+                failures[r.failure_kind] = failures.get(r.failure_kind, 0) + 1
+                examples.setdefault(r.failure_kind, r.failure)
         rows.append(PlannerSummary(
             planner=name, trials=len(recs), successes=len(ok),
             plan_time_median=_median(times), plan_time_p95=float(np.percentile(times, 95)) if times else float("nan"),
@@ -388,6 +438,7 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
             ik_calls=_median([float(r.ik_calls) for r in recs]),
             collision_checks=_median([float(r.collision_checks) for r in recs]),
             failures=failures,
+            failure_examples=examples,
         ))
     return rows
 
@@ -424,8 +475,9 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
     for b in body:
         lines.append("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(b, widths))))
     for r in rows:
-        for reason, n in sorted(r.failures.items(), key=lambda kv: -kv[1]):
-            lines.append(f"  {r.planner}: {n} failed: {reason}")
+        for kind, n in sorted(r.failures.items(), key=lambda kv: -kv[1]):
+            example = r.failure_examples.get(kind, "")
+            lines.append(f"  {r.planner}: {n} failed: {kind}" + (f" (e.g. {example[:90]})" if example else ""))
     for name, reason in (unavailable or {}).items():
         lines.append(f"  {name}: not run: {reason}")
     return "\n".join(lines)
@@ -492,7 +544,10 @@ _RUN_COLUMNS = [
     ("timing_time", "REAL", lambda r: r.timing_time),
     ("ik_calls", "INTEGER", lambda r: r.ik_calls),
     ("collision_checks", "INTEGER", lambda r: r.collision_checks),
+    ("timing_refinements", "INTEGER", lambda r: r.timing_refinements),
+    ("stopped_by", "VARCHAR(16)", lambda r: r.stopped_by),
     ("task_id", "VARCHAR(128)", lambda r: r.task_id),
+    ("failure_kind", "VARCHAR(32)", lambda r: r.failure_kind),
     ("failure", "TEXT", lambda r: r.failure),
 ]
 
@@ -501,7 +556,7 @@ def write_sqlite(comparison: Comparison, path: Path) -> None:
     """An SQLite database in the layout of OMPL's benchmark databases (Planner Arena).
 
     Tables: ``experiments`` (one row for this run), ``plannerConfigs`` (one per planner),
-    ``enums`` (empty), ``runs`` (one row per trial) and ``progress`` (empty). NaN is stored as
+    ``enums`` (the failure kinds), ``runs`` (one row per trial, ``failure_kind`` among them) and ``progress`` (empty). NaN is stored as
     NULL, as OMPL does for missing values. The database is built beside ``path`` and renamed
     into place, so an old database is replaced only by a complete new one.
     """
@@ -525,6 +580,8 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
                   "cpuinfo TEXT, date DATETIME, seed INTEGER, setup TEXT)")
         c.execute("CREATE TABLE plannerConfigs (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512) NOT NULL, settings TEXT)")
         c.execute("CREATE TABLE enums (name VARCHAR(512), value INTEGER, description TEXT, PRIMARY KEY (name, value))")
+        c.executemany("INSERT INTO enums (name, value, description) VALUES (?, ?, ?)",
+                      [("failure_kind", i, k.value) for i, k in enumerate(FailureKind)])
         cols = ", ".join(f"{n} {t}" for n, t, _ in _RUN_COLUMNS)
         c.execute(f"CREATE TABLE runs (id INTEGER PRIMARY KEY AUTOINCREMENT, experimentid INTEGER, plannerid INTEGER, {cols}, "
                   "FOREIGN KEY(experimentid) REFERENCES experiments(id) ON DELETE CASCADE, "

@@ -42,6 +42,9 @@ class TrajectoryCheck:
     ok: bool
     reason: str
     samples: np.ndarray  # configurations checked (rad)
+    collides: bool  # a sample is in collision or outside the position limits
+    exceeds_limits: bool  # velocity or acceleration above the limits
+    misses_goal: bool  # the final TCP pose is outside the goal tolerances
     velocity_ratio: float  # peak |qd| / limit
     acceleration_ratio: float  # peak |qdd| / limit
     final_position_error: float  # m
@@ -79,12 +82,15 @@ def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolut
     rv, ra = limit_ratios(traj, cell.velocity_limits, cell.acceleration_limits)
     dp, dr = pose_error(cell.tcp_pose(qs[-1]), task.goal_pose)
     reasons = []
+    exceeds = rv > 1.0 + 1e-3 or ra > 1.0 + 1e-3
     if rv > 1.0 + 1e-3:
         reasons.append(f"velocity {rv:.3f}x the limit")
     if ra > 1.0 + 1e-3:
         reasons.append(f"acceleration {ra:.3f}x the limit")
+    collides = False
     if not cell.within_limits(qs.min(axis=0)) or not cell.within_limits(qs.max(axis=0)):
         reasons.append("leaves the joint position limits")
+        collides = True
     else:
         hits = np.flatnonzero(cell.in_collision_batch(qs))
         if hits.size:
@@ -92,9 +98,33 @@ def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolut
             pairs = cell.colliding_pairs(qs[k])
             what = ", ".join(f"{a}-{b}" for a, b in pairs[:2]) or "contact"
             reasons.append(f"collides at t={t[k]:.3f} s ({what})")
-    if dp > POSITION_TOLERANCE or dr > ORIENTATION_TOLERANCE:
+            collides = True
+    misses = dp > POSITION_TOLERANCE or dr > ORIENTATION_TOLERANCE
+    if misses:
         reasons.append(f"ends {dp * 1000:.1f} mm / {np.degrees(dr):.2f} deg from the goal pose")
-    return TrajectoryCheck(not reasons, "; ".join(reasons), qs, rv, ra, dp, dr)
+    return TrajectoryCheck(not reasons, "; ".join(reasons), qs, collides, exceeds, misses, rv, ra, dp, dr)
+
+
+def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Task) -> tuple[bool, str]:
+    """Whether a planner's path is collision-free as the planner meant it, in the task's
+    bobbin state: a ``"linear"`` path edge by edge at the cell's edge step; a ``"spline"`` path
+    (knots of a natural cubic spline in arc length, as :func:`planning.timing.time_parameterize`
+    fits it) sampled at the edge step. Returns (ok, where it collides)."""
+    cell.set_bobbin(task.bobbin)
+    path = np.asarray(path, dtype=float)
+    if kind == "linear":
+        free = cell.edges_collision_free(list(zip(path[:-1], path[1:])))
+        bad = np.flatnonzero(~free)
+        return (True, "") if bad.size == 0 else (False, f"edge {int(bad[0])} of {len(path) - 1} collides")
+    from planning.timing import spline_through
+
+    spline, length = spline_through(path)
+    qs = spline(np.linspace(0.0, length, max(2, int(np.ceil(length / cell.edge_step)) + 1)))
+    outside = ~((qs >= cell.lower_limits - 1e-9) & (qs <= cell.upper_limits + 1e-9)).all(axis=1)
+    if outside.any():
+        return False, "the spline through the knots leaves the joint limits"
+    hits = np.flatnonzero(cell.in_collision_batch(qs))
+    return (True, "") if hits.size == 0 else (False, f"the spline through the knots collides at s={int(hits[0]) * cell.edge_step:.2f} rad")
 
 
 def joint_path_length(qs: np.ndarray) -> float:

@@ -49,7 +49,9 @@ def taught_route(cell: TextileCell, task: Task, *, seed: int = 0) -> TaughtRoute
         res = solve_ik(cell, RigidTransform(cell.tool_down, p), rng=seed + k, q_nominal=knots[-1])
         calls += res.solver_calls
         if not res.success:
-            return TaughtRoute(None, calls, f"no collision-free IK for teach point {k} at {np.round(p, 3).tolist()} m")
+            why = (f"all {res.rejected_in_collision} IK solutions collide" if res.rejected_in_collision
+                   else "no IK solution (tool down): out of reach")
+            return TaughtRoute(None, calls, f"teach point {k} at {np.round(p, 3).tolist()} m: {why}")
         knots.append(res.q)
     knots.append(task.goal_q)
     return TaughtRoute(np.array(knots), calls)

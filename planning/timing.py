@@ -134,6 +134,15 @@ def _dedupe(waypoints: np.ndarray, eps: float = 1e-9) -> np.ndarray:
     return waypoints[keep]
 
 
+def spline_through(waypoints: np.ndarray) -> tuple[toppra.SplineInterpolator, float]:
+    """The natural cubic spline q(s) through distinct ``waypoints`` (rad), parameterised by
+    cumulative joint-space chord length s (rad), and its total s: the geometric path that
+    :func:`time_parameterize` times."""
+    wp = _dedupe(np.asarray(waypoints, dtype=float))
+    ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
+    return toppra.SplineInterpolator(ss, wp, bc_type="natural"), float(ss[-1])
+
+
 def time_parameterize(
     waypoints: np.ndarray,
     velocity_limits: np.ndarray,
@@ -171,8 +180,7 @@ def time_parameterize(
     wp = _dedupe(raw)
     if len(wp) < 2:
         raise TimingError("the path has fewer than two distinct waypoints: nothing to time.")
-    ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(wp, axis=0), axis=1))])
-    path = toppra.SplineInterpolator(ss, wp, bc_type="natural")
+    path, length = spline_through(wp)
     n_grid = gridpoints if gridpoints is not None else int(np.clip(4 * (len(wp) - 1), 100, 1000))
     v = np.asarray(velocity_limits, dtype=float)
     a = np.asarray(acceleration_limits, dtype=float)
@@ -183,7 +191,7 @@ def time_parameterize(
             toppra.constraint.JointVelocityConstraint(np.c_[-v, v]),
             toppra.constraint.JointAccelerationConstraint(np.c_[-a * scale, a * scale]),
         ]
-        grid = np.linspace(0.0, ss[-1], n_grid + 1)
+        grid = np.linspace(0.0, length, n_grid + 1)
         algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
         algo.compute_parameterization(0.0, 0.0)
         data = algo.problem_data

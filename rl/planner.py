@@ -70,6 +70,7 @@ class PolicyPlanner(Planner):
         if not ep.success:
             what = "collided" if ep.collision else "did not reach the goal"
             result.message = f"policy rollout {what} after {ep.steps} steps"
+            result.failure_kind = "rollout_collision" if ep.collision else "rollout_stalled"
             return result
         import numpy as np
 

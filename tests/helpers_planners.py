@@ -89,3 +89,24 @@ class ExitingPlanner(_Answer):
 
     def answer(self, task):
         raise SystemExit(3)
+
+
+class StraightPlanner(_Answer):
+    """The straight joint move start -> goal, whatever is in the way."""
+
+    def answer(self, task):
+        return PlanResult(path=np.array([task.start_q, task.goal_q]), planning_time=1e-4)
+
+
+class StandStillPlanner(_Answer):
+    """A 'path' that never moves: nothing to time."""
+
+    def answer(self, task):
+        return PlanResult(path=np.array([task.start_q, task.start_q]), planning_time=1e-4)
+
+
+class ShortMovePlanner(_Answer):
+    """A free, tiny move that ends far from the goal."""
+
+    def answer(self, task):
+        return PlanResult(path=np.array([task.start_q, task.start_q + 0.01]), planning_time=1e-4)

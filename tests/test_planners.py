@@ -82,7 +82,7 @@ def test_spline_failures_are_reported_as_failures(cell_with_bad_teach_point):
     for k, task in enumerate(tasks):
         rec, _ = run_trial(cell, planner, task, k, trial_seed(0, k), 0.5, True)
         assert not rec.success
-        assert rec.failure.startswith("trajectory collides") or "IK" in rec.failure
+        assert rec.failure_kind in ("raw_path_invalid", "no_path"), rec.failure
 
 
 def test_a_raising_planner_is_a_recorded_failure(cell):

@@ -14,8 +14,10 @@ from pathlib import Path
 from planning.errors import CellModelError, UnknownSegmentError
 
 #: Shipped defaults: sized so that the whole default run takes well under 2 minutes on 2 cores.
+#: Planners stop on their collision-check budgets (machine-independent); the time limit is a
+#: safety net that should never bind.
 DEFAULT_TRIALS = 20
-DEFAULT_TIME_LIMIT = 0.5
+DEFAULT_TIME_LIMIT = 5.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,9 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planners", default=None, help="comma-separated planner names (default: all registered; see --list-planners)")
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"tasks from the frozen test set (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0, help="fixes the tasks chosen and every planner's randomness (default 0)")
-    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help=f"seconds per plan (default {DEFAULT_TIME_LIMIT})")
+    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help=f"wall-clock safety net per plan, s (default {DEFAULT_TIME_LIMIT}; planners stop on their check budgets first)")
     p.add_argument("--simplify", action=argparse.BooleanOptionalAction, default=True,
-                   help="shortcut OMPL paths before timing (default on); the raw path's length is recorded too")
+                   help="shortcut every planner's path with the same shortcutter before timing (default on); raw and shortcut lengths are both recorded")
     p.add_argument("--out", type=Path, default=None,
                    help="folder for trials.csv, trials.json, benchmark.db (default: a new runs/plan-compare/segment-N-seed-S/<date-time>)")
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")

@@ -30,6 +30,11 @@ class PlanResult:
         raw_path: the path before simplification, when it was simplified.
         simplify_time: seconds spent simplifying (0 if not simplified).
         message: why no path was found, or other notes.
+        failure_kind: when no path was found, why, as a :class:`planning.failures.FailureKind`
+            value (``no_path`` if not given): e.g. ``budget_exhausted``, ``time_limit``,
+            ``rollout_collision``, ``rollout_stalled``.
+        stopped_by: what ended the search: ``"solution"``, ``"budget"`` (the collision-check
+            budget) or ``"time"`` (the wall clock, a safety net); empty if not applicable.
     """
 
     path: np.ndarray | None
@@ -40,6 +45,8 @@ class PlanResult:
     raw_path: np.ndarray | None = None
     simplify_time: float = 0.0
     message: str = ""
+    failure_kind: str = ""
+    stopped_by: str = ""
     extra: dict = field(default_factory=dict)
 
     @property
@@ -67,7 +74,11 @@ class Planner(abc.ABC):
 
     @abc.abstractmethod
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        """Plan ``task`` within ``time_limit`` seconds, seeded by ``seed``."""
+        """Plan ``task`` within ``time_limit`` seconds, seeded by ``seed``.
+
+        ``simplify`` says whether the harness will shortcut the result: it applies one
+        shortcutter to every planner's path (:mod:`planning.shortcut`), so a planner need not
+        simplify its own, and one that does is compared on its raw path's length too."""
 
     def describe(self) -> str:
         """Settings, for the records (the SQLite plannerConfigs table among them)."""

@@ -6,10 +6,12 @@ are checked by OMPL's discrete motion validator at the cell's edge step (rad, L2
 joints; OMPL takes it as a fraction of the space's extent). Each plan reseeds OMPL's
 generator before any of its samplers are made, so a seed fixes the plan.
 
-Anytime planners (RRT*, AORRTC) keep improving until they are stopped. Stopped by the clock
-their result would depend on the machine's speed, so they also stop after ``max_checks``
-collision checks: as long as that budget binds before the time limit, a seed fixes their plan
-too. Planners that stop at their first solution need no such budget.
+Every planner stops after ``max_checks`` collision checks (the registry sets a budget for
+each), or at the time limit, a safety net: stopped by the clock a result would depend on the
+machine's speed, so the budgets bind well before it and a seed fixes the plan; the result
+says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) always use their
+whole budget. Paths are returned raw: the harness shortcuts every planner's path the same way
+(:mod:`planning.shortcut`).
 
 PRM is the exception to seed-determinism: OMPL's PRM grows its roadmap in one thread while
 another looks for a solution, so the roadmap it stops with depends on thread timing.
@@ -107,21 +109,44 @@ class OmplPlanner(Planner):
         status = setup.solve(stop)
         planning_time = time.perf_counter() - t0
         exact = bool(status) and setup.haveExactSolutionPath()
-        result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls)
-        if not exact:
+        by_budget = self.max_checks is not None and checks[0] >= int(self.max_checks)
+        stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
+        result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls,
+                            stopped_by=stopped_by)
+        path = _states(setup.getSolutionPath()) if exact else None
+        if path is not None and len(path) < 2:
+            path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)
+        if path is None:
+            path = _direct_path(cell, task)
+            if path is not None:
+                result.message = "the straight start-goal edge is free: OMPL reported no path for it"
+        if path is None:
             budget = f" or {self.max_checks} checks" if self.max_checks is not None else ""
             result.message = f"OMPL {self.algorithm or self.name}: no exact solution in {time_limit:g} s{budget} (OMPL status: {status})"
+            result.failure_kind = {"budget": "budget_exhausted", "time": "time_limit"}.get(stopped_by, "no_path")
             return result
-        raw = _states(setup.getSolutionPath())
-        result.path = raw
-        result.collision_checks = checks[0]  # planning only; simplification's checks are not counted
-        if simplify:
-            t1 = time.perf_counter()
-            setup.simplifySolution(float(time_limit))
-            result.simplify_time = time.perf_counter() - t1
-            result.raw_path = raw
-            result.path = _states(setup.getSolutionPath())
+        result.path = path
         return result
+
+
+def _direct_path(cell, task: Task) -> np.ndarray | None:
+    """[start, goal] if the straight edge between them is collision-free, else None.
+
+    OMPL 2.0.1's AORRTC returns no solution when the straight start-goal edge is free: its
+    bidirectional trees meet at once, it logs "Zero-length path found" and ``solve`` reports
+    no exact solution. Reproducer (segment 3, whose straight move C -> A is free)::
+
+        p = OmplPlanner(TextileCell(), "aorrtc", max_checks=10000)
+        t = load_test_set(3)[0]
+        ... p.plan(t, seed=0, time_limit=1, simplify=False) without this fallback: no path
+
+    The straight edge is then the shortest path there is (what an optimising planner should
+    return), so every OMPL planner falls back to it when OMPL reports no path and the edge is
+    free; the record's message says so.
+    """
+    if cell.edge_collision_free(task.start_q, task.goal_q):
+        return np.array([task.start_q, task.goal_q])
+    return None
 
 
 def _states(path) -> np.ndarray:

@@ -29,11 +29,15 @@ class PlannerEntry:
 
 
 _REGISTRY: dict[str, PlannerEntry] = {
-    "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect"}, "OMPL RRT-Connect"),
-    "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt"}, "OMPL RRT"),
-    "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 10000}, "OMPL RRT* (anytime: 10k checks or the time limit)"),
-    "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"}, "OMPL PRM (not seed-deterministic: OMPL grows its roadmap in a thread)"),
-    "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks or the time limit)"),
+    "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 20000},
+                               "OMPL RRT-Connect (20k checks)"),
+    "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
+    "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 10000}, "OMPL RRT* (anytime: 10k checks)"),
+    # No check budget for PRM: OMPL grows its roadmap in a second thread, and a Python stop
+    # condition called from it hung a run here; it stops at its first solution (or the clock).
+    "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"},
+                        "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)"),
+    "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks)"),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
     "hm-ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "hm-ddpg"}, "HM-DDPG policy rollout"),
     "ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "ddpg"}, "plain DDPG policy rollout"),

@@ -1,0 +1,39 @@
+"""Why a trial failed: one enum, the same in every record, table and file.
+
+Each value names the stage of the pipeline that failed (``planning.compare``):
+
+- planning: ``no_path`` (the planner found none), ``budget_exhausted`` (it stopped on its
+  collision-check budget), ``time_limit`` (it stopped on the wall clock, the safety net),
+  ``rollout_collision`` / ``rollout_stalled`` (a policy rollout collided, or ran out of steps
+  short of the goal), ``planner_error`` (it raised), ``invalid_output`` (it returned something
+  that is not a finite path of the right shape within the limits from the task's start);
+- ``raw_path_invalid``: the planner's own path collides when its edges are checked at the
+  cell's edge step (a planner bug, never blamed on the harness);
+- ``timing_failed``: TOPP-RA found no parameterisation within the limits;
+- ``timing_collision``: the path was valid but its timed trajectory still collides (or leaves
+  the limits) after the harness's bounded refinements;
+- ``goal_miss``: the timed trajectory ends outside the goal tolerances.
+"""
+
+from __future__ import annotations
+
+import enum
+
+
+class FailureKind(str, enum.Enum):
+    """Why a trial failed (the value is what the CSV, JSON and SQLite files hold)."""
+
+    NO_PATH = "no_path"
+    BUDGET_EXHAUSTED = "budget_exhausted"
+    TIME_LIMIT = "time_limit"
+    ROLLOUT_COLLISION = "rollout_collision"
+    ROLLOUT_STALLED = "rollout_stalled"
+    PLANNER_ERROR = "planner_error"
+    INVALID_OUTPUT = "invalid_output"
+    RAW_PATH_INVALID = "raw_path_invalid"
+    TIMING_FAILED = "timing_failed"
+    TIMING_COLLISION = "timing_collision"
+    GOAL_MISS = "goal_miss"
+
+    def __str__(self) -> str:
+        return self.value

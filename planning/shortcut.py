@@ -1,0 +1,54 @@
+"""One path shortcutter for every planner: greedy line-of-sight over the cell's edge checks.
+
+From each kept waypoint the shortcutter jumps to the farthest later waypoint that a straight,
+collision-free joint-space edge reaches, trying the path's end first and then halving the gap.
+New edges are checked at a quarter of the cell's edge step (:data:`SHORTCUT_RESOLUTION_FACTOR`),
+with the task's bobbin state: a long new edge that only grazes an obstacle can pass a check at
+the edge step whose samples straddle the contact (seen on segment 2: the held bobbin and the
+tall obstacle, free at 0.02 rad, in contact at 0.005 rad), and the timed trajectory's dense
+re-check, sampled at other points, then finds it. No random choice and no
+clock: the same path gives the same shortcut on any machine. The result never has more
+waypoints than the input, keeps its start and goal, and every edge of it is collision-free.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.cell import TextileCell
+
+#: New edges are checked at this fraction of the cell's edge step.
+SHORTCUT_RESOLUTION_FACTOR = 0.25
+
+
+@dataclass
+class Shortcut:
+    """A shortcut path (rad) and the edge checks it took."""
+
+    path: np.ndarray
+    edge_checks: int
+
+
+def shortcut_path(cell: TextileCell, path: np.ndarray) -> Shortcut:
+    """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints), in the
+    cell's current bobbin state (the caller applies the task's)."""
+    path = np.asarray(path, dtype=float)
+    n = len(path)
+    if n <= 2:
+        return Shortcut(path.copy(), 0)
+    keep, checks, i = [0], 0, 0
+    while i < n - 1:
+        gap = n - 1 - i
+        nxt = i + 1
+        while gap > 1:
+            j = i + gap
+            checks += 1
+            if cell.edge_collision_free(path[i], path[j], resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR):
+                nxt = j
+                break
+            gap //= 2
+        keep.append(nxt)
+        i = nxt
+    return Shortcut(path[keep], checks)

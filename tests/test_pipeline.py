@@ -1,0 +1,138 @@
+"""The pipeline every planner's output goes through: failure kinds, raw-path check, one
+shortcutter for everyone, timing refinement, and the planners' own fixes (AORRTC, spline)."""
+
+import json
+import shutil
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from planning.cell import TextileCell
+from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.compare import run_comparison, run_trial, select_tasks, write_results
+from planning.failures import FailureKind
+from planning.planners import registry
+from planning.planners.ompl import OmplPlanner
+from planning.planners.spline import SplinePlanner
+from planning.shortcut import SHORTCUT_RESOLUTION_FACTOR, shortcut_path
+from planning.tasks import load_test_set
+from rl.planner import PolicyPlanner
+
+TESTS = Path(__file__).resolve().parent
+
+
+def _named(planner, name):
+    planner.name = name
+    return planner
+
+
+def _helper(cell, cls_name):
+    import helpers_planners
+
+    return _named(getattr(helpers_planners, cls_name)(cell), cls_name)
+
+
+@pytest.fixture()
+def constant_policy(tmp_path):
+    """A real policy file whose actor always drives joint 1 (shoulder lift) up: it collides."""
+    src = DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment1"
+    meta = json.loads(Path(f"{src}.json").read_text())
+    tensors = torch.load(f"{src}.pt", weights_only=True)
+    last = meta["layers"] - 1
+    tensors[f"layer{last}.weight"] = torch.zeros_like(tensors[f"layer{last}.weight"])
+    tensors[f"layer{last}.bias"] = torch.tensor([0.0, 5.0, 0.0, 0.0, 0.0, 0.0])
+    torch.save(tensors, tmp_path / "lift-segment1.pt")
+    (tmp_path / "lift-segment1.json").write_text(json.dumps(meta))
+    return tmp_path
+
+
+def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch):
+    monkeypatch.syspath_prepend(str(TESTS))
+    seg1, seg2, seg3 = load_test_set(1)[0], load_test_set(2), load_test_set(3)[0]
+    models = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies"))
+    yaml_path = models / "cell.yaml"
+    yaml_path.write_text(yaml_path.read_text().replace("[-0.30, 0.10, 0.65]]", "[-0.10, 0.30, 0.70]]"))  # out of reach
+    far_cell = TextileCell(models)
+    stall = _named(PolicyPlanner(cell, policy="hm-ddpg", max_steps=3), "stall")
+    crash = _named(PolicyPlanner(cell, policy="lift", directory=str(constant_policy), max_steps=400), "crash")
+    grazing = next(t for t in seg2 if t.task_id == "test-s2-0449")  # its straight move grazes the tall obstacle
+    cases = {
+        FailureKind.NO_PATH: (far_cell, _named(SplinePlanner(far_cell), "spline"), seg3, 0.5),
+        FailureKind.BUDGET_EXHAUSTED: (cell, _named(OmplPlanner(cell, "rrt", max_checks=1), "rrt"), seg1, 5.0),
+        FailureKind.TIME_LIMIT: (cell, _named(OmplPlanner(cell, "rrtconnect"), "rrtconnect"), seg1, 1e-4),
+        FailureKind.ROLLOUT_STALLED: (cell, stall, seg1, 0.5),
+        FailureKind.ROLLOUT_COLLISION: (cell, crash, seg1, 0.5),
+        FailureKind.PLANNER_ERROR: (cell, _helper(cell, "ExitingPlanner"), seg1, 0.5),
+        FailureKind.INVALID_OUTPUT: (cell, _helper(cell, "NonePlanner"), seg1, 0.5),
+        FailureKind.RAW_PATH_INVALID: (cell, _helper(cell, "StraightPlanner"), seg1, 0.5),  # through the beam
+        FailureKind.TIMING_FAILED: (cell, _helper(cell, "StandStillPlanner"), seg1, 0.5),
+        FailureKind.TIMING_COLLISION: (cell, _helper(cell, "StraightPlanner"), grazing, 0.5),
+        FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
+    }
+    assert set(cases) == set(FailureKind)
+    for kind, (c, planner, task, limit) in cases.items():
+        if hasattr(planner, "prepare") and isinstance(planner, PolicyPlanner):
+            planner.prepare(int(task.segment))
+        rec, _ = run_trial(c, planner, task, 0, 0, limit, simplify=False)
+        assert not rec.success and rec.failure_kind == kind.value, (kind, rec.failure_kind, rec.failure)
+    cell.remove_bobbin()
+
+
+def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(TESTS))
+    saved = dict(registry._REGISTRY)
+    try:
+        registry.register_planner("straight", "helpers_planners:StraightPlanner")
+        cmp = run_comparison(cell, ["straight", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=True,
+                             progress=False)
+    finally:
+        registry._REGISTRY.clear()
+        registry._REGISTRY.update(saved)
+    paths = write_results(cmp, tmp_path)
+    assert "failure_kind" in paths["csv"].read_text().splitlines()[0]
+    kinds = {r["planner"]: r["failure_kind"] for r in json.loads(paths["json"].read_text())["records"]}
+    assert kinds == {"straight": "raw_path_invalid", "rrtconnect": ""}
+    con = sqlite3.connect(paths["sqlite"])
+    try:
+        assert {v for (v,) in con.execute("SELECT failure_kind FROM runs")} == {"raw_path_invalid", ""}
+        assert {d for (d,) in con.execute("SELECT description FROM enums WHERE name = 'failure_kind'")} == {k.value for k in FailureKind}
+    finally:
+        con.close()
+
+
+def test_one_shortcutter_for_everyone_learned_rollouts_included(cell):
+    cmp = run_comparison(cell, ["hm-ddpg", "rrtconnect"], segment=2, trials=3, seed=2, time_limit=5.0, simplify=True, progress=False)
+    raw = run_comparison(cell, ["hm-ddpg"], segment=2, trials=3, seed=2, time_limit=5.0, simplify=False, progress=False)
+    for r in cmp.records:
+        assert r.success, r.failure
+        assert r.waypoints <= r.raw_waypoints
+        task = cmp.tasks[r.trial]
+        cell.set_bobbin(task.bobbin)
+        p = np.array(r.path)
+        assert cell.path_collision_free(p, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+    rollouts = [r for r in cmp.records if r.planner == "hm-ddpg"]
+    assert all(r.waypoints < r.raw_waypoints / 5 for r in rollouts)  # a rollout of ~60 steps becomes a few edges
+    slow = np.median([r.duration for r in raw.records])
+    fast = np.median([r.duration for r in rollouts])
+    assert fast < 0.5 * slow  # the same planner, its path shortcut: the table compares planners, not post-processing
+    again = shortcut_path(cell, np.array(raw.records[0].path))
+    cell.set_bobbin(raw.tasks[0].bobbin)
+    assert np.array_equal(shortcut_path(cell, np.array(raw.records[0].path)).path, again.path)  # deterministic
+    cell.remove_bobbin()
+
+
+def test_aorrtc_and_the_spline_solve_segment_3(cell):
+    cmp = run_comparison(cell, ["aorrtc", "spline"], segment=3, trials=6, seed=4, time_limit=5.0, simplify=True, progress=False)
+    assert all(r.success for r in cmp.records), [(r.planner, r.failure) for r in cmp.records if not r.success]
+    cell.remove_bobbin()
+
+
+def test_planners_stop_on_their_budget(cell):
+    cmp = run_comparison(cell, ["rrtstar", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=False, progress=False)
+    assert {r.stopped_by for r in cmp.records if r.planner == "rrtstar"} == {"budget"}
+    assert {r.stopped_by for r in cmp.records if r.planner == "rrtconnect"} == {"solution"}
+    cell.remove_bobbin()
