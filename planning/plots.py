@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 from planning.compare import TrialRecord  # noqa: E402
 
 
-def _save(fig, path: Path, title: str = "") -> Path:
+def save_figure(fig, path: Path, title: str = "") -> Path:
     """Title, lay out, write the PNG (folders created) and free the figure."""
     if title:
         fig.suptitle(title)
@@ -56,7 +56,7 @@ def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") 
     for ax in axes:
         ax.tick_params(axis="x", rotation=35)
         ax.grid(axis="y", alpha=0.3)
-    return _save(fig, path, title)
+    return save_figure(fig, path, title)
 
 
 def _windows(values: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
@@ -101,7 +101,7 @@ def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25,
         ax.set_xlabel("episode")
         ax.grid(alpha=0.3)
     axes[0].legend()
-    return _save(fig, path, title)
+    return save_figure(fig, path, title)
 
 
 def plot_tcp_paths(cell, paths: dict[str, np.ndarray], path: Path, *, goal=None, title: str = "") -> Path:
@@ -124,4 +124,4 @@ def plot_tcp_paths(cell, paths: dict[str, np.ndarray], path: Path, *, goal=None,
     ax.legend(loc="upper left", fontsize="small")
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save_figure(fig, path)

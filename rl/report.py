@@ -270,6 +270,8 @@ def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, 
     episodes), seed mean as a line and lowest-to-highest seed as a band."""
     import matplotlib.pyplot as plt
 
+    from planning.plots import save_figure
+
     runs = _select(runs, segment, noise)
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
     for method in _methods(runs):
@@ -289,13 +291,7 @@ def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, 
         ax.set_xlabel("episode")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"segment {segment}, trained with {noise} noise: seed mean, band = lowest to highest seed")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, f"segment {segment}, trained with {noise} noise: seed mean, band = lowest to highest seed")
 
 
 def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]:
