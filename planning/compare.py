@@ -408,6 +408,49 @@ class PlannerSummary:
     def success_rate(self) -> float:
         return self.successes / self.trials if self.trials else 0.0
 
+    @property
+    def success_interval(self) -> tuple[float, float]:
+        """95 % Wilson score interval of the success rate."""
+        return wilson_interval(self.successes, self.trials)
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (default 95 %) of a success rate ``successes / trials``: unlike the
+    normal approximation it stays inside [0, 1] and is sensible at 0 % and 100 %."""
+    if trials <= 0:
+        return 0.0, 1.0
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * np.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclass
+class CommonMedians:
+    """Medians of one planner over the tasks that every planner of the run solved."""
+
+    planner: str
+    tasks: int
+    plan_time: float
+    duration: float
+    joint_path_length: float
+    tcp_path_length: float
+
+
+def common_task_medians(comparison: Comparison) -> list[CommonMedians]:
+    """Per planner, medians over the trials every planner that ran solved: the like-for-like
+    comparison (per-planner medians each cover a different, easier or harder, set of tasks)."""
+    names = list(dict.fromkeys(r.planner for r in comparison.records))
+    solved = {n: {r.trial for r in comparison.records if r.planner == n and r.success} for n in names}
+    common = set.intersection(*solved.values()) if solved else set()
+    out = []
+    for n in names:
+        recs = [r for r in comparison.records if r.planner == n and r.trial in common]
+        out.append(CommonMedians(n, len(common), _median([r.planning_time for r in recs]), _median([r.duration for r in recs]),
+                                 _median([r.joint_path_length for r in recs]), _median([r.tcp_path_length for r in recs])))
+    return out
+
 
 def _median(values: list[float]) -> float:
     return float(np.median(values)) if values else float("nan")
@@ -445,7 +488,7 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
 
 TABLE_COLUMNS = [
     ("planner", "planner"),
-    ("success", "success rate (successes/trials)"),
+    ("success", "success rate (successes/trials) [95 % Wilson interval, %]"),
     ("plan ms med", "planning time, median over all trials (ms)"),
     ("plan ms p95", "planning time, 95th percentile (ms)"),
     ("joint rad", "joint-space path length, median of successes (rad)"),
@@ -465,7 +508,7 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
 
     header = [c[0] for c in TABLE_COLUMNS]
     body = [[
-        r.planner, f"{100 * r.success_rate:.0f}% ({r.successes}/{r.trials})",
+        r.planner, f"{100 * r.success_rate:.0f}% ({r.successes}/{r.trials}) [{100 * r.success_interval[0]:.0f}-{100 * r.success_interval[1]:.0f}]",
         f(r.plan_time_median, 1e3, 1), f(r.plan_time_p95, 1e3, 1), f(r.joint_path_length), f(r.tcp_path_length),
         f(r.duration), f(r.min_clearance, 1e3, 0), f(r.rms_jerk, 1.0, 1), f(r.ik_calls, 1.0, 0), f(r.collision_checks, 1.0, 0),
     ] for r in rows]
@@ -480,6 +523,17 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
             lines.append(f"  {r.planner}: {n} failed: {kind}" + (f" (e.g. {example[:90]})" if example else ""))
     for name, reason in (unavailable or {}).items():
         lines.append(f"  {name}: not run: {reason}")
+    return "\n".join(lines)
+
+
+def format_common_medians(rows: list[CommonMedians]) -> str:
+    """One line per planner: medians over the tasks every planner solved."""
+    if not rows or rows[0].tasks == 0:
+        return "no task was solved by every planner"
+    lines = [f"medians over the {rows[0].tasks} tasks every planner solved: plan ms, dur s, joint rad, TCP m"]
+    w = max(len(r.planner) for r in rows)
+    for r in rows:
+        lines.append(f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  {r.tcp_path_length:5.2f}")
     return "\n".join(lines)
 
 

@@ -136,3 +136,28 @@ def test_planners_stop_on_their_budget(cell):
     assert {r.stopped_by for r in cmp.records if r.planner == "rrtstar"} == {"budget"}
     assert {r.stopped_by for r in cmp.records if r.planner == "rrtconnect"} == {"solution"}
     cell.remove_bobbin()
+
+
+def test_wilson_interval():
+    from planning.compare import wilson_interval
+
+    lo, hi = wilson_interval(20, 20)
+    assert hi == 1.0 and lo == pytest.approx(0.8389, abs=1e-3)
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-3)
+    lo, hi = wilson_interval(95, 100)
+    assert lo == pytest.approx(0.8882, abs=1e-3) and hi == pytest.approx(0.9785, abs=1e-3)
+
+
+def test_segment_all_writes_one_report(tmp_path, capsys):
+    from planning.cli.compare import main
+
+    out = tmp_path / "all"
+    assert main(["--segment", "all", "--planners", "rrtconnect,spline", "--trials", "2", "--no-progress", "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    for seg in (1, 2, 3):
+        assert f"## Segment {seg}" in report and (out / f"segment-{seg}" / "trials.json").is_file()
+        assert (out / f"segment-{seg}.png").is_file()
+    assert "tasks every planner solved" in report and "[" in report  # common-task medians, Wilson intervals
+    assert main(["--segment", "all", "--html", str(tmp_path / "r.html"), "--no-progress"]) == 2
+    assert "replay one segment" in capsys.readouterr().err

@@ -22,7 +22,7 @@ DEFAULT_TIME_LIMIT = 5.0
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="plan-compare", description=__doc__.splitlines()[0])
-    p.add_argument("--segment", default="2", help="1 (A->B), 2 (B->C, bobbin held) or 3 (C->A); default 2")
+    p.add_argument("--segment", default="2", help="1 (A->B), 2 (B->C, bobbin held), 3 (C->A) or all (the three, one report); default 2")
     p.add_argument("--planners", default=None, help="comma-separated planner names (default: all registered; see --list-planners)")
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"tasks from the frozen test set (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0, help="fixes the tasks chosen and every planner's randomness (default 0)")
@@ -66,10 +66,13 @@ def main(argv: list[str] | None = None) -> int:
         for name in available_planners():
             print(f"{name:12s} {planner_entry(name).description}")
         return 0
+    every = str(args.segment).strip().lower() == "all"
     try:
-        segment = Segment.parse(args.segment)
+        segment = Segment.B_TO_C if every else Segment.parse(args.segment)
     except UnknownSegmentError as exc:
-        return _error(str(exc))
+        return _error(f"{exc} Or 'all' for the three in one run.")
+    if every and (args.html is not None or args.meshcat):
+        return _error("--html and --meshcat replay one segment: give --segment 1, 2 or 3 with them.")
     names = [n.strip() for n in args.planners.split(",") if n.strip()] if args.planners else available_planners()
     unknown = [n for n in names if n not in available_planners()]
     if unknown:
@@ -79,17 +82,60 @@ def main(argv: list[str] | None = None) -> int:
     if not args.time_limit > 0:
         return _error(f"--time-limit must be a positive number of seconds, got {args.time_limit}.")
 
-    import signal
-
-    from planning.compare import ResultWriter, check_seed, existing_results, format_table, run_comparison, summarize
-    from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
+    from planning.compare import check_seed
 
     try:
         check_seed(args.seed)
     except ValueError as exc:
         return _error(f"--seed: {exc}")
+    if every:
+        return _compare_all_segments(args, names)
+    return _compare_segment(args, names, segment, args.out or default_out(int(segment), args.seed))[0]
+
+
+def _compare_all_segments(args, names: list[str]) -> int:
+    """Segments 1, 2 and 3 in one run: ``OUT/segment-N/`` each, and ``OUT/report.md`` with the
+    three tables, the common-task medians and a plot per segment."""
+    from planning.compare import common_task_medians, format_common_medians, format_table, summarize
+    from planning.files import OutputError, check_writable_dir, write_atomic
+    from planning.tasks import Segment
+
+    root = args.out or default_out("all", args.seed)
+    try:
+        check_writable_dir(root, what="--out folder")
+    except OutputError as exc:
+        return _error(str(exc))
+    sections, code = [f"# plan-compare --segment all: {args.trials} tasks per segment, seed {args.seed}\n"], 0
+    for seg in Segment:
+        rc, comparison = _compare_segment(args, names, seg, root / f"segment-{int(seg)}")
+        code = code or rc
+        if comparison is None or not comparison.records:
+            sections.append(f"## Segment {int(seg)}\n\nnot run (exit status {rc}).\n")
+            if rc == 130:
+                break
+            continue
+        from planning.plots import plot_comparison
+
+        png = plot_comparison(comparison.records, root / f"segment-{int(seg)}.png", title=f"segment {int(seg)}")
+        table = format_table(summarize(comparison), comparison.unavailable)
+        sections.append(f"## Segment {int(seg)}\n\n```\n{table}\n\n{format_common_medians(common_task_medians(comparison))}\n```\n\n"
+                        f"![segment {int(seg)}]({png.name})\n")
+        if rc == 130:
+            break
+    write_atomic(root / "report.md", "\n".join(sections))
+    print(f"report: {root / 'report.md'}")
+    return code
+
+
+def _compare_segment(args, names: list[str], segment, out: Path):
+    """One segment's comparison into ``out``: (exit status, the comparison or None)."""
+    import signal
+
+    from planning.compare import (ResultWriter, common_task_medians, existing_results, format_common_medians, format_table,
+                                  run_comparison, summarize)
+    from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
+
     # Outputs are checked before any work, so nothing is computed that cannot be written.
-    out = args.out or default_out(int(segment), args.seed)
     try:
         check_writable_dir(out, what="--out folder")
         if args.html is not None:
@@ -97,10 +143,10 @@ def main(argv: list[str] | None = None) -> int:
         old = existing_results(out)
         if old and not args.overwrite:
             return _error(f"{out} already holds results ({', '.join(p.name for p in old)}); "
-                          f"give another --out, or --overwrite to replace them.")
+                          f"give another --out, or --overwrite to replace them."), None
         lock = RunFolder(out).acquire()
     except OutputError as exc:
-        return _error(str(exc))
+        return _error(str(exc)), None
 
     from planning.cell import TextileCell
 
@@ -123,19 +169,19 @@ def main(argv: list[str] | None = None) -> int:
             writer.close()
             if comparison.interrupted:
                 print("plan-compare: interrupted before any trial finished; nothing written.", file=sys.stderr)
-                return 130
-            return _error("no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items()))
+                return 130, None
+            return _error("no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items())), None
         paths = writer.finish(comparison)
     except KeyboardInterrupt:
         writer.close()
         print("plan-compare: interrupted before the comparison started; nothing written.", file=sys.stderr)
-        return 130
+        return 130, None
     except (CellModelError, ValueError, FileNotFoundError, RuntimeError) as exc:
         writer.close()
-        return _error(str(exc))
+        return _error(str(exc)), None
     finally:
         lock.release()
-        if args.out is None and not existing_results(out):
+        if out != args.out and not existing_results(out):
             with contextlib.suppress(OSError):
                 out.rmdir()  # the run's own new folder, left empty: nothing to keep
         for sig, handler in previous.items():
@@ -145,11 +191,12 @@ def main(argv: list[str] | None = None) -> int:
           f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, "
           f"{comparison.wall_time:.1f} s in all")
     print(format_table(rows, comparison.unavailable))
+    print(format_common_medians(common_task_medians(comparison)))
     print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
     if comparison.interrupted:
         print(f"plan-compare: interrupted after {done} of {len(comparison.tasks) * len(comparison.settings)} trials; "
               f"the records of the {done} finished trials are written above.", file=sys.stderr)
-        return 130
+        return 130, comparison
     if meshcat is not None:
         from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
 
@@ -168,12 +215,13 @@ def main(argv: list[str] | None = None) -> int:
                 _serve_until_interrupted()
         else:
             print("no successful trajectory to replay")
-    return 0
+    return 0, comparison
 
 
-def default_out(segment: int, seed: int) -> Path:
+def default_out(segment: int | str, seed: int) -> Path:
     """A new folder for one run's records: ``runs/plan-compare/segment-N-seed-S/<YYYYmmdd-HHMMSS>``
-    (with ``-2``, ``-3``, ... if that exists), so a run never replaces another's results."""
+    (``segment-all-...`` for ``--segment all``; with ``-2``, ``-3``, ... if that exists), so a
+    run never replaces another's results."""
     from datetime import datetime
 
     base = Path("runs") / "plan-compare" / f"segment-{segment}-seed-{seed}" / datetime.now().strftime("%Y%m%d-%H%M%S")
