@@ -2,8 +2,8 @@
 
 - Table 4: training success per window of episodes (paper: 250 of 1000) and test-set success,
   one row per method, mean and standard deviation over seeds.
-- Table 5: average episode steps and their SD under each noise on the test set, DDPG against
-  HM-DDPG per segment.
+- Table 5: average episode steps and their SD under each noise on the test set, per segment
+  and method (the paper shows DDPG against HM-DDPG; every method with the test is listed).
 - Statistics that need no normality and few seeds (Agarwal et al., *Deep RL at the edge of
   the statistical precipice*, with their ``rliable`` package): the interquartile mean (IQM)
   over seeds of the test-set success and of the last window's training success, with 95 %
@@ -129,13 +129,13 @@ def _select(runs: list[RunData], segment: int, noise: str | None) -> list[RunDat
 
 
 def table5(runs: list[RunData]) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the Table 5 layout: steps mean (SD) per test noise, DDPG vs HM-DDPG
-    per segment and training noise."""
+    """Header and rows of the Table 5 layout: steps mean (SD) per test noise, per segment,
+    training noise and method (those whose runs have the robustness test)."""
     noises = ["none", "ou", "ou-large", "gaussian"]
     header = ["Segment", "Trained with", "Method", *[f"{n}: steps (SD)" for n in noises], *[f"{n}: success" for n in noises]]
     rows = []
     for seg, train_noise in groups(runs):
-        for method in _methods([r for r in runs if r.algo in ("ddpg", "hm-ddpg")]):
+        for method in _methods(runs):
             mine = [r for r in runs if r.segment == seg and r.noise == train_noise and r.method == method
                     and r.result and "noise_robustness" in r.result]
             if not mine:

@@ -4,7 +4,7 @@ Each cell of the grid is one run folder under the sweep's folder, named
 ``<algo>-segment<N>-seed<S>-<noise>``, holding what ``rl-train`` writes plus:
 
 - ``result.json``: written atomically when the run is finished (training, export, test-set
-  evaluation, and for ddpg / hm-ddpg the noise-robustness test). A run with it is skipped when
+  evaluation, and the noise-robustness test of the exported policy). A run with it is skipped when
   the sweep is started again.
 - ``error.json``: the exception and traceback of a run that failed; the sweep goes on, reports
   it, and retries it the next time.
@@ -31,8 +31,6 @@ from planning.files import write_json_atomic
 from rl.algorithms import ALGORITHMS
 from rl.noise import NOISES
 
-#: Algorithms whose noise robustness is measured (the paper's Table 5 compares these two).
-ROBUSTNESS_ALGOS = ("ddpg", "hm-ddpg")
 
 
 @dataclass
@@ -217,7 +215,7 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     result = {"cell": asdict(cell), "episodes": res.episodes, "resumed": resume, "seconds": time.time() - t0}
     if spec.eval_episodes > 0:
         result["test_set"] = evaluate(policy, cell.segment, episodes=spec.eval_episodes, seed=cell.seed, max_steps=spec.max_steps).as_dict()
-    if spec.noise_episodes > 0 and cell.algo in ROBUSTNESS_ALGOS:
+    if spec.noise_episodes > 0:  # Table 5 for every exported policy (the paper shows DDPG and HM-DDPG)
         result["noise_robustness"] = [s.as_dict() for s in noise_robustness(policy, cell.segment, episodes=spec.noise_episodes,
                                                                            seed=cell.seed, max_steps=spec.max_steps)]
     write_json_atomic(folder / "result.json", result)
