@@ -426,9 +426,16 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+#: The planner the paired tests compare every other planner with.
+REFERENCE_PLANNER = "rrtconnect"
+
+
 @dataclass
 class CommonMedians:
-    """Medians of one planner over the tasks that every planner of the run solved."""
+    """Medians of one planner over the tasks that every planner of the run solved, and the
+    p-values of Wilcoxon signed-rank tests of its planning time and duration against
+    :data:`REFERENCE_PLANNER` on those tasks (NaN for the reference itself, or when the test
+    cannot be made: fewer than 2 tasks, or all differences zero)."""
 
     planner: str
     tasks: int
@@ -436,6 +443,17 @@ class CommonMedians:
     duration: float
     joint_path_length: float
     tcp_path_length: float
+    plan_time_p: float = float("nan")
+    duration_p: float = float("nan")
+
+
+def _wilcoxon_p(x: list[float], y: list[float]) -> float:
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(x) - np.asarray(y)
+    if len(d) < 2 or not np.any(np.abs(d) > 1e-12):
+        return float("nan")
+    return float(wilcoxon(x, y).pvalue)
 
 
 def common_task_medians(comparison: Comparison) -> list[CommonMedians]:
@@ -444,11 +462,16 @@ def common_task_medians(comparison: Comparison) -> list[CommonMedians]:
     names = list(dict.fromkeys(r.planner for r in comparison.records))
     solved = {n: {r.trial for r in comparison.records if r.planner == n and r.success} for n in names}
     common = set.intersection(*solved.values()) if solved else set()
+    by = {n: sorted((r for r in comparison.records if r.planner == n and r.trial in common), key=lambda r: r.trial) for n in names}
+    ref = by.get(REFERENCE_PLANNER)
     out = []
-    for n in names:
-        recs = [r for r in comparison.records if r.planner == n and r.trial in common]
-        out.append(CommonMedians(n, len(common), _median([r.planning_time for r in recs]), _median([r.duration for r in recs]),
-                                 _median([r.joint_path_length for r in recs]), _median([r.tcp_path_length for r in recs])))
+    for n, recs in by.items():
+        row = CommonMedians(n, len(common), _median([r.planning_time for r in recs]), _median([r.duration for r in recs]),
+                            _median([r.joint_path_length for r in recs]), _median([r.tcp_path_length for r in recs]))
+        if ref is not None and n != REFERENCE_PLANNER:
+            row.plan_time_p = _wilcoxon_p([r.planning_time for r in recs], [r.planning_time for r in ref])
+            row.duration_p = _wilcoxon_p([r.duration for r in recs], [r.duration for r in ref])
+        out.append(row)
     return out
 
 
@@ -530,10 +553,16 @@ def format_common_medians(rows: list[CommonMedians]) -> str:
     """One line per planner: medians over the tasks every planner solved."""
     if not rows or rows[0].tasks == 0:
         return "no task was solved by every planner"
-    lines = [f"medians over the {rows[0].tasks} tasks every planner solved: plan ms, dur s, joint rad, TCP m"]
+    lines = [f"medians over the {rows[0].tasks} tasks every planner solved: plan ms, dur s, joint rad, TCP m; "
+             f"Wilcoxon p against {REFERENCE_PLANNER} (plan time, duration)"]
     w = max(len(r.planner) for r in rows)
+
+    def p(x: float) -> str:
+        return "-" if not np.isfinite(x) else f"{x:.3g}"
+
     for r in rows:
-        lines.append(f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  {r.tcp_path_length:5.2f}")
+        lines.append(f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  "
+                     f"{r.tcp_path_length:5.2f}   p {p(r.plan_time_p):>7s}  {p(r.duration_p):>7s}")
     return "\n".join(lines)
 
 

@@ -161,3 +161,21 @@ def test_segment_all_writes_one_report(tmp_path, capsys):
     assert "tasks every planner solved" in report and "[" in report  # common-task medians, Wilson intervals
     assert main(["--segment", "all", "--html", str(tmp_path / "r.html"), "--no-progress"]) == 2
     assert "replay one segment" in capsys.readouterr().err
+
+
+def test_common_task_medians_and_paired_tests():
+    from scipy.stats import wilcoxon
+
+    from planning.compare import Comparison, TrialRecord, common_task_medians
+
+    recs = []
+    for k in range(8):
+        recs.append(TrialRecord("rrtconnect", 2, k, f"t{k}", 0, True, planning_time=0.01 * (k + 1), duration=1.0 + 0.1 * k))
+        recs.append(TrialRecord("slow", 2, k, f"t{k}", 0, k != 3, planning_time=0.05 * (k + 1) + 0.001 * k, duration=1.0 + 0.1 * k))
+    rows = {r.planner: r for r in common_task_medians(Comparison(2, 0, 5.0, True, recs, {}, {}, [], {}))}
+    assert rows["slow"].tasks == 7  # trial 3 is not solved by every planner
+    common = [k for k in range(8) if k != 3]
+    expected = wilcoxon([0.05 * (k + 1) + 0.001 * k for k in common], [0.01 * (k + 1) for k in common]).pvalue
+    assert rows["slow"].plan_time_p == pytest.approx(expected)
+    assert np.isnan(rows["slow"].duration_p) and np.isnan(rows["rrtconnect"].plan_time_p)  # equal durations; the reference
+    assert rows["slow"].plan_time == pytest.approx(np.median([0.05 * (k + 1) + 0.001 * k for k in common]))
