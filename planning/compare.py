@@ -75,6 +75,7 @@ class TrialRecord:
     ik_calls: int = 0
     collision_checks: int = 0
     timing_refinements: int = 0  # re-fits of the timed path after a dense-check failure
+    refinement_time: float = 0.0  # s spent on those re-fits (part of timing_time)
     waypoints: int = 0
     raw_waypoints: int = 0
     raw_joint_length: float = float("nan")
@@ -275,6 +276,8 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     steps = (DENSIFY_STEP, *REFINE_STEPS) if kind == "linear" else (None,)
     traj, check, t0 = None, None, time.perf_counter()
     for attempt, step in enumerate(steps):
+        if attempt == 1:
+            t_first = time.perf_counter()
         knots = densify(path, step) if step is not None else path
         try:
             traj = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
@@ -286,6 +289,8 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
         if not (check.collides or check.exceeds_limits):
             break
     rec.timing_time = time.perf_counter() - t0
+    if rec.timing_refinements:
+        rec.refinement_time = time.perf_counter() - t_first
     rec.duration = traj.duration
     if check.collides:
         return fail(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
