@@ -32,7 +32,7 @@ from planning.failures import FailureKind
 from planning.files import to_strict_json, write_atomic
 from planning.paths import check_trajectory, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import Planner, PlannerUnavailable, PlanResult
-from planning.planners.registry import load_planner, planner_entry
+from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
 from planning.shortcut import shortcut_path
 from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimingError, Trajectory, densify, time_parameterize
@@ -336,12 +336,18 @@ def run_comparison(
     simplify: bool,
     progress: bool = True,
     on_record: Callable[[TrialRecord], None] | None = None,
+    workers: int = 1,
 ) -> Comparison:
     """Run every named planner on the same ``trials`` tasks of ``segment``.
 
     ``on_record`` is called with each record as its trial finishes (e.g.
     :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
     finished trials kept and :attr:`Comparison.interrupted` set.
+
+    ``workers`` > 1 runs the trials in that many worker processes, each with a
+    :class:`TextileCell` of its own from the same model folder and the same registry; every
+    trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
+    (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
 
     Raises:
         KeyError: a planner name is not registered (the message lists the valid ones).
@@ -363,27 +369,68 @@ def run_comparison(
         from tqdm import tqdm
 
         bar = tqdm(total=len(planners) * len(tasks), desc=f"segment {int(seg)}", unit="trial", leave=False)
+    jobs = [(p.name, k) for p in planners for k in range(len(tasks))]
+    pool = None
     try:
-        for planner in planners:
-            for k, task in enumerate(tasks):
-                if bar is not None:
-                    bar.set_postfix_str(planner.name)
-                rec, traj = run_trial(cell, planner, task, k, trial_seed(seed, k), time_limit, simplify)
-                result.records.append(rec)
-                if traj is not None:
-                    result.trajectories[(planner.name, k)] = traj
-                if on_record is not None:
-                    on_record(rec)
-                if bar is not None:
-                    bar.update(1)
+        if workers > 1 and jobs:
+            import multiprocessing as mp
+
+            pool = mp.get_context("spawn").Pool(
+                min(int(workers), len(jobs)), initializer=_worker_init,
+                initargs=(str(cell.config.model_dir), dict(registry_snapshot()), [p.name for p in planners], int(seg),
+                          trials, int(seed), float(time_limit), bool(simplify)))
+            outcomes = pool.imap(_worker_trial, jobs)
+        else:
+            by_name = {p.name: p for p in planners}
+            outcomes = (run_trial(cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify) for name, k in jobs)
+        for (name, k), (rec, traj) in zip(jobs, outcomes):
+            result.records.append(rec)
+            if traj is not None:
+                result.trajectories[(name, k)] = traj
+            if on_record is not None:
+                on_record(rec)
+            if bar is not None:
+                bar.set_postfix_str(name)
+                bar.update(1)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
         if bar is not None:
             bar.close()
         result.wall_time = time.perf_counter() - t_start
         cell.remove_bobbin()
     return result
+
+
+_WORKER: dict = {}
+
+
+def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, trials: int, seed: int,
+                 time_limit: float, simplify: bool) -> None:
+    """A worker process: its own cell, the parent's registry, the same tasks; Ctrl-C is the
+    parent's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    restore_registry(entries)
+    cell = TextileCell(model_dir)
+    planners, _ = load_planners(cell, names, segment)
+    _WORKER.update(cell=cell, planners={p.name: p for p in planners}, tasks=select_tasks(segment, trials, seed, directory=cell.config.test_set_dir),
+                   seed=seed, time_limit=time_limit, simplify=simplify)
+
+
+def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, Trajectory | None]:
+    name, k = job
+    w = _WORKER
+    planner = w["planners"].get(name)
+    if planner is None:  # it loaded in the parent but not here
+        rec = TrialRecord(name, int(w["tasks"][k].segment), k, w["tasks"][k].task_id, trial_seed(w["seed"], k), success=False,
+                          failure_kind=FailureKind.PLANNER_ERROR.value, failure="the planner could not be loaded in a worker process")
+        return rec, None
+    return run_trial(w["cell"], planner, w["tasks"][k], k, trial_seed(w["seed"], k), w["time_limit"], w["simplify"])
 
 
 # ---------------------------------------------------------------------- summary

@@ -179,3 +179,20 @@ def test_common_task_medians_and_paired_tests():
     assert rows["slow"].plan_time_p == pytest.approx(expected)
     assert np.isnan(rows["slow"].duration_p) and np.isnan(rows["rrtconnect"].plan_time_p)  # equal durations; the reference
     assert rows["slow"].plan_time == pytest.approx(np.median([0.05 * (k + 1) + 0.001 * k for k in common]))
+
+
+def test_two_workers_give_the_records_of_a_serial_run(cell):
+    from dataclasses import asdict
+
+    names = ["rrtconnect", "rrt", "aorrtc", "spline", "hm-ddpg"]  # PRM is not seed-deterministic
+    serial = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False)
+    parallel = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False, workers=2)
+    timing = {"planning_time", "simplify_time", "timing_time", "refinement_time"}
+
+    def comparable(r):
+        return {k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in asdict(r).items() if k not in timing}
+
+    assert len(serial.records) == len(parallel.records) == 20
+    assert [comparable(r) for r in serial.records] == [comparable(r) for r in parallel.records]
+    assert set(serial.trajectories) == set(parallel.trajectories)
+    cell.remove_bobbin()

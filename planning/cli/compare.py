@@ -40,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
                    help="register a planner of your own for this run (repeatable)")
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")
+    p.add_argument("--workers", type=int, default=1,
+                   help="worker processes for the trials, each with its own cell (default 1); records equal a serial run's")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -81,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"--trials must be at least 1, got {args.trials}.")
     if not args.time_limit > 0:
         return _error(f"--time-limit must be a positive number of seconds, got {args.time_limit}.")
+    if args.workers < 1:
+        return _error(f"--workers must be at least 1, got {args.workers}.")
 
     from planning.compare import check_seed
 
@@ -163,7 +167,7 @@ def _compare_segment(args, names: list[str], segment, out: Path):
         cell = TextileCell(meshcat=meshcat)
         comparison = run_comparison(cell, names, segment=segment, trials=args.trials, seed=args.seed,
                                     time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress,
-                                    on_record=writer.append)
+                                    on_record=writer.append, workers=args.workers)
         rows = summarize(comparison)
         if not comparison.records:
             writer.close()

@@ -51,6 +51,17 @@ def register_planner(name: str, target: str, *, description: str = "", **options
     _REGISTRY[name] = PlannerEntry(target, dict(options), description)
 
 
+def registry_snapshot() -> dict[str, PlannerEntry]:
+    """A copy of the registry (to hand to worker processes, or to restore after a test)."""
+    return dict(_REGISTRY)
+
+
+def restore_registry(entries: dict[str, PlannerEntry]) -> None:
+    """Make the registry exactly ``entries`` (see :func:`registry_snapshot`)."""
+    _REGISTRY.clear()
+    _REGISTRY.update(entries)
+
+
 def available_planners() -> list[str]:
     """Registered planner names, in registration order."""
     return list(_REGISTRY)
