@@ -1,4 +1,5 @@
-"""Microseconds per cell query: FK, collision check, clearance, edge check (single and batch).
+"""Microseconds per cell query: FK, collision check, clearance, edge check (single and batch),
+and inverse kinematics of a goal pose, closed-form (UR5) against Drake's numeric IK.
 
 Targets (issue 2): collision check <= 30 us median on a free configuration, FK <= 10 us.
 Prints medians over repeated timings; the machine is shared and noisy, so read them as orders
@@ -14,8 +15,10 @@ import time
 
 import numpy as np
 
+from planning.analytic_ik import ur5_ik_branches
 from planning.cell import TextileCell
-from planning.tasks import Segment, TaskSampler
+from planning.ik import NOMINAL_Q, solve_ik
+from planning.tasks import Segment, TaskSampler, load_test_set
 
 
 def median_us(fn, repeats: int, inner: int = 1) -> float:
@@ -65,6 +68,11 @@ def main() -> None:
     short = [(p, np.clip(e, cell.lower_limits, cell.upper_limits)) for p, e in short]
     rows.append(("edge check 0.5 rad, free start", median_us(lambda: cell.edge_collision_free(*short[next(it) % 100]), n // 4)))
     rows.append(("edges_collision_free batch, per edge (100 x 0.5 rad)", median_us(lambda: cell.edges_collision_free(short), 20, len(short))))
+    poses = [t.goal_pose for t in load_test_set(1)[:20]]
+    pose = iter(range(10**9))
+    rows.append(("IK closed form, all branches (ur-analytic-ik, no checks)", median_us(lambda: ur5_ik_branches(cell, poses[next(pose) % 20], NOMINAL_Q), n // 4)))
+    rows.append(("solve_ik analytic (branches + pose and collision checks)", median_us(lambda: solve_ik(cell, poses[next(pose) % 20], method="analytic"), n // 10)))
+    rows.append(("solve_ik numeric (Drake InverseKinematics, 8 guesses max)", median_us(lambda: solve_ik(cell, poses[next(pose) % 20], rng=0, method="numeric"), 40)))
     width = max(len(r[0]) for r in rows)
     print(f"{'query':<{width}}  median us")
     for name, us in rows:

@@ -1,15 +1,16 @@
 """Per planner and stage of the pipeline: median milliseconds for the goal's IK, planning,
-shortcutting, timing (TOPP-RA and the dense re-check) and timing refinement, with success and
-collision checks per plan.
+shortcutting, timing (TOPP-RA and the dense re-check), timing refinement and their total, with
+success and collision checks per plan; then the wall time of one 20-trial comparison run
+serially and on two worker processes, and their ratio.
 
 Targets (issue 4, segment 2): RRT-Connect planning median <= 10 ms, timing <= 5 ms per path.
-The goal IK is what the classical planners get for free from the task (its configuration was
-solved when the test set was made): it is measured here by solving each goal pose again with
-the same solver, in the task's bobbin state. Refinement is the time spent re-fitting paths
+The goal IK is what the classical planners get from the task (its configuration was solved
+when the test set was made): the harness measures it by solving each goal pose again with the
+same solver (``planning.compare.goal_ik_time``) and charges it to the planners that plan to it. Refinement is the time spent re-fitting paths
 whose first timed trajectory failed the dense check (median over the trials that needed it).
 Figures are from one run on a shared machine: compare planners within the run.
 
-    python benchmarks/bench_planning.py [--segment 2] [--trials 40] [--planners a,b]
+    python benchmarks/bench_planning.py [--segment 2] [--trials 40] [--planners a,b] [--workers 2]
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.compare import run_comparison
-from planning.ik import solve_ik
 
 
 def _ms(values) -> str:
@@ -34,23 +34,17 @@ def main() -> None:
     parser.add_argument("--segment", type=int, default=2)
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--time-limit", type=float, default=5.0)
-    parser.add_argument("--planners", default="rrtconnect,rrt,prm,rrtstar,aorrtc,spline")
+    parser.add_argument("--planners", default="rrtconnect,rrt,prm,rrtstar,aorrtc,spline,hm-ddpg")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes of the parallel run")
+    parser.add_argument("--parallel-trials", type=int, default=20, help="tasks of the serial / parallel run (all planners)")
     args = parser.parse_args()
     cell = TextileCell()
     names = args.planners.split(",")
     comparison = run_comparison(cell, names, segment=args.segment, trials=args.trials, seed=0,
                                 time_limit=args.time_limit, simplify=True, progress=False)
-    ik_times = []
-    for task in comparison.tasks:
-        cell.set_bobbin(task.bobbin)
-        t0 = time.perf_counter()
-        solve_ik(cell, task.goal_pose, rng=0)
-        ik_times.append(time.perf_counter() - t0)
-    cell.remove_bobbin()
     print(f"segment {args.segment}, {args.trials} frozen test tasks, seed 0, shortcut on; median ms per trial")
-    print(f"goal IK (numeric, once per task): {_ms(ik_times).strip()} ms")
-    print(f"{'planner':12s} {'success':>8s} {'planning':>9s} {'p95':>9s} {'shortcut':>9s} {'timing':>9s} {'refine':>9s} "
-          f"{'refined':>8s} {'checks':>8s}")
+    print(f"{'planner':12s} {'success':>8s} {'goal IK':>9s} {'planning':>9s} {'p95':>9s} {'shortcut':>9s} {'timing':>9s} "
+          f"{'refine':>9s} {'refined':>8s} {'total':>9s} {'checks':>8s}")
     for name in names:
         recs = [r for r in comparison.records if r.planner == name]
         if not recs:
@@ -58,9 +52,19 @@ def main() -> None:
             continue
         pt = np.array([r.planning_time for r in recs]) * 1e3
         refined = [r for r in recs if r.timing_refinements]
-        print(f"{name:12s} {np.mean([r.success for r in recs]):8.0%} {np.median(pt):9.2f} {np.percentile(pt, 95):9.2f} "
-              f"{_ms([r.simplify_time for r in recs if r.found_path])} {_ms([r.timing_time for r in recs])} "
-              f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {np.median([r.collision_checks for r in recs]):8.0f}")
+        print(f"{name:12s} {np.mean([r.success for r in recs]):8.0%} {_ms([r.ik_time for r in recs])} {np.median(pt):9.2f} "
+              f"{np.percentile(pt, 95):9.2f} {_ms([r.simplify_time for r in recs if r.found_path])} {_ms([r.timing_time for r in recs])} "
+              f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {_ms([r.total_time for r in recs if r.success])} "
+              f"{np.median([r.collision_checks for r in recs]):8.0f}")
+
+    walls = {}
+    for workers in (1, args.workers):
+        t0 = time.perf_counter()
+        run_comparison(cell, names, segment=args.segment, trials=args.parallel_trials, seed=0, time_limit=args.time_limit,
+                       simplify=True, progress=False, workers=workers)
+        walls[workers] = time.perf_counter() - t0
+    print(f"\n{args.parallel_trials}-trial run, all planners above: serial {walls[1]:.1f} s, {args.workers} workers "
+          f"{walls[args.workers]:.1f} s (worker start-up included): parallel / serial = {walls[args.workers] / walls[1]:.2f}")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,11 @@ home_deg: [150.0, -100.0, 35.0, -100.0, -90.0, 0.0]
 # conservative choice: about 0.5 g at the TCP for the big joints, snappier wrists.
 acceleration_limits: [4.0, 4.0, 4.0, 8.0, 8.0, 8.0]
 
+# Joint jerk limits (rad/s^3) for jerk-limited timing (`plan-compare --timing ruckig`): the
+# acceleration limit is reached from zero in 0.04 s. (With 40/80, a 0.1 s ramp, the smoothed
+# segment-2 motions took 2.2x TOPP-RA's time; with these, 1.5x, 2 mrad off the path.)
+jerk_limits: [100.0, 100.0, 100.0, 200.0, 200.0, 200.0]
+
 # Tool pointing down: roll-pitch-yaw (extrinsic X-Y-Z) of the TCP frame in W. With yaw 90 deg
 # the claw's fingers lie along W's y axis and the wrist is in its natural UR pose.
 tool_down_rpy_deg: [180.0, 0.0, 90.0]
@@ -33,6 +38,15 @@ approach_height_b: 0.05
 approach_height_c: 0.05
 # Segment 3 starts after the release, with the TCP this far above the placed bobbin's top.
 retreat_height_c: 0.05
+
+# Searching planners (OMPL's) treat the arm and a held bobbin as touching the environment when
+# closer than this (m); the harness's shortcutter, which checks its edges four times as finely,
+# keeps a quarter of it. Edges are checked at sampled configurations: one that only keeps clear
+# at the samples can graze an obstacle between them (AORRTC's shortest paths around the beam
+# did, 3 mm median clearance). Between samples 0.02 rad apart no point of the arm moves more
+# than about 10 mm. Every task's start and goal keep at least 28 mm. The trajectory's final
+# re-check uses no margin.
+planning_margin: 0.01
 
 # Teach points: Cartesian via positions (W, m) a cell engineer would teach for a spline move,
 # tool down. The spline baseline goes start -> IK(teach points) -> goal.

@@ -10,9 +10,10 @@ the claw tip with z pointing out of the tool. Units: metres, radians, seconds.
 from __future__ import annotations
 
 import enum
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import numpy as np
 from pydrake.geometry import Cylinder, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
@@ -159,6 +160,7 @@ class TextileCell:
             env_collision_padding=0.0,
             self_collision_padding=0.0,
         )
+        self._margin = 0.0
         # The checker owns the diagram from here on: use its plant.
         self.plant = self._checker.plant()
         self._context = self._checker.MakeStandaloneModelContext()
@@ -176,6 +178,7 @@ class TextileCell:
         self._lower_tol = self.lower_limits - 1e-9
         self._upper_tol = self.upper_limits + 1e-9
         self.acceleration_limits = self.config.acceleration_limits.copy()
+        self.jerk_limits = self.config.jerk_limits.copy()
         self.tool_down = RotationMatrix(RollPitchYaw(self.config.tool_down_rpy))
         self._bobbin = BobbinState(BobbinMode.ABSENT)
         self._validate_model()
@@ -183,7 +186,7 @@ class TextileCell:
     def _validate_model(self) -> None:
         """Limits and home pose that Drake would accept but the toolkit cannot work with."""
         path = self.config.arm_model
-        for name, lim in (("velocity", self.velocity_limits), ("acceleration", self.acceleration_limits)):
+        for name, lim in (("velocity", self.velocity_limits), ("acceleration", self.acceleration_limits), ("jerk", self.jerk_limits)):
             bad = np.flatnonzero(~(np.isfinite(lim) & (lim > 0)))
             if bad.size:
                 j = int(bad[0])
@@ -342,15 +345,47 @@ class TextileCell:
     # ------------------------------------------------------------------ collision
 
     def in_collision(self, q: Sequence[float]) -> bool:
-        """True if configuration ``q`` (rad) touches or penetrates anything (self or environment).
+        """True if configuration ``q`` (rad) touches or penetrates anything (self or environment),
+        or, inside :meth:`margin`, comes closer to the environment than the margin.
 
-        Uses SceneGraph's ``HasCollisions`` on this cell's own context, which carries the same
-        geometry (bobbin included) and filters as the collision checker; it is ~1.7x faster
-        than the checker's distance-based test for one configuration. Batches and edges go
-        through the checker.
+        Without a margin it uses SceneGraph's ``HasCollisions`` on this cell's own context, which
+        carries the same geometry (bobbin included) and filters as the collision checker; it is
+        ~1.7x faster than the checker's distance-based test for one configuration. Batches,
+        edges and queries with a margin go through the checker.
         """
-        self.plant.SetPositions(self._plant_context, self.check_configuration(q))
+        q = self.check_configuration(q)
+        if self._margin > 0.0:
+            return not self._checker.CheckConfigCollisionFree(q)
+        self.plant.SetPositions(self._plant_context, q)
         return bool(self._context.GetQueryObject().HasCollisions())
+
+    @property
+    def current_margin(self) -> float:
+        """The clearance (m) the collision queries demand from the environment now (0 outside
+        :meth:`margin`)."""
+        return self._margin
+
+    @contextmanager
+    def margin(self, distance: float) -> Iterator[None]:
+        """Within the block, the arm (and a held bobbin) collides with the environment (table,
+        obstacles, platform, beam, person, a resting bobbin) when closer than ``distance`` (m);
+        self-collision is unchanged. Every query of this cell uses it (:meth:`in_collision`,
+        batches, edges, paths); the previous margin is restored on exit, also on an exception.
+
+        Raises:
+            ValueError: ``distance`` is negative or not finite.
+        """
+        d = float(distance)
+        if not (np.isfinite(d) and d >= 0.0):
+            raise ValueError(f"margin must be a non-negative distance in m, got {distance!r}.")
+        old = self._margin
+        self._checker.SetPaddingAllRobotEnvironmentPairs(d)
+        self._margin = d
+        try:
+            yield
+        finally:
+            self._checker.SetPaddingAllRobotEnvironmentPairs(old)
+            self._margin = old
 
     def in_collision_batch(self, qs: Iterable[Sequence[float]], *, parallelize: bool = True) -> np.ndarray:
         """Collision flags (bool array) for many configurations; uses both cores when allowed."""

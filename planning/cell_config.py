@@ -15,6 +15,11 @@ import yaml
 
 from planning.errors import CellModelError
 
+#: Jerk limits (rad/s^3) = this x the acceleration limits when ``cell.yaml`` names none.
+DEFAULT_JERK_FACTOR = 10.0
+#: Clearance (m) the searching planners keep from the environment when ``cell.yaml`` names none.
+DEFAULT_PLANNING_MARGIN = 0.01
+
 #: The folder that ships the cell's models.
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
 
@@ -57,6 +62,7 @@ class CellConfig:
     base_frame: str
     home: np.ndarray
     acceleration_limits: np.ndarray
+    jerk_limits: np.ndarray
     tool_down_rpy: np.ndarray
     bobbin: BobbinSpec
     region_1: Region
@@ -65,6 +71,7 @@ class CellConfig:
     approach_height_c: float
     retreat_height_c: float
     teach_points: dict[int, np.ndarray]
+    planning_margin: float = DEFAULT_PLANNING_MARGIN
 
     @property
     def test_set_dir(self) -> Path:
@@ -159,6 +166,8 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         base_frame=str(_require(data, "base_frame", path)),
         home=np.radians(_vector(_require(data, "home_deg", path), 6, "home_deg", path)),
         acceleration_limits=_vector(_require(data, "acceleration_limits", path), 6, "acceleration_limits", path),
+        jerk_limits=(_vector(data["jerk_limits"], 6, "jerk_limits", path) if "jerk_limits" in data
+                     else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), 6, "acceleration_limits", path)),
         tool_down_rpy=np.radians(_vector(_require(data, "tool_down_rpy_deg", path), 3, "tool_down_rpy_deg", path)),
         bobbin=bobbin,
         region_1=_region(_require(data, "region_1", path), "region_1", path),
@@ -167,4 +176,15 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         approach_height_c=_positive(_require(data, "approach_height_c", path), "approach_height_c", path),
         retreat_height_c=_positive(_require(data, "retreat_height_c", path), "retreat_height_c", path),
         teach_points=teach,
+        planning_margin=_margin(data.get("planning_margin", DEFAULT_PLANNING_MARGIN), path),
     )
+
+
+def _margin(value: Any, path: Path) -> float:
+    try:
+        m = float(value)
+    except (TypeError, ValueError):
+        m = float("nan")
+    if not (np.isfinite(m) and 0.0 <= m <= 0.1):
+        raise CellModelError(f"{path}: 'planning_margin' must be a distance from 0 to 0.1 m, got {value!r}.")
+    return m

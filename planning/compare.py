@@ -30,10 +30,11 @@ import numpy as np
 from planning.cell import TextileCell
 from planning.failures import FailureKind
 from planning.files import to_strict_json, write_atomic
-from planning.paths import check_trajectory, joint_path_length, motion_metrics, path_collision_free
+from planning.jerk_timing import smooth_with_ruckig
+from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
-from planning.shortcut import shortcut_path
+from planning.shortcut import polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimingError, Trajectory, densify, time_parameterize
 
@@ -69,9 +70,11 @@ class TrialRecord:
     failure_kind: str = ""  # a planning.failures.FailureKind value; "" on success
     found_path: bool = False
     stopped_by: str = ""  # what ended the search: solution, budget or time
+    ik_time: float = 0.0  # the goal IK's time, for planners that plan to the task's goal_q
     planning_time: float = float("nan")
     simplify_time: float = 0.0
     timing_time: float = float("nan")
+    total_time: float = float("nan")  # IK + planning + shortcutting + timing: to a timed trajectory
     ik_calls: int = 0
     collision_checks: int = 0
     timing_refinements: int = 0  # re-fits of the timed path after a dense-check failure
@@ -82,9 +85,13 @@ class TrialRecord:
     joint_path_length: float = float("nan")
     tcp_path_length: float = float("nan")
     duration: float = float("nan")
+    timing: str = "toppra"  # which timing made the trajectory: toppra, or ruckig (jerk-limited smoothing of it)
+    toppra_duration: float = float("nan")  # the TOPP-RA trajectory's duration (s), the time-optimal one
     min_clearance: float = float("nan")
     rms_jerk: float = float("nan")
+    peak_jerk_ratio: float = float("nan")  # largest |jerk| / cell.yaml's jerk limit, sampled at 200 Hz (TOPP-RA's jumps: >> 1)
     path: list = field(default_factory=list)
+    progress: list = field(default_factory=list)  # [time s, best cost rad] of an anytime planner
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrialRecord":
@@ -111,6 +118,7 @@ class Comparison:
     tasks: list[Task]
     trajectories: dict[tuple[str, int], Trajectory]
     wall_time: float = 0.0
+    timing: str = "toppra"
     interrupted: bool = False  # Ctrl-C stopped the run; ``records`` holds the finished trials
 
 
@@ -216,7 +224,31 @@ def _where(exc: BaseException) -> str:
     return f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
 
 
-def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool) -> tuple[TrialRecord, Trajectory | None]:
+def goal_ik_time(cell: TextileCell, task: Task) -> float:
+    """Seconds the cell's IK (:func:`planning.ik.solve_ik`) takes to solve ``task``'s goal pose
+    on this machine now, in the task's bobbin state; 0 when the goal is a joint configuration
+    (``goal_ik_calls`` 0: segment 3's home A). The test set stores the goal configuration that
+    IK found when the set was made; this re-solve (seeded by the task, its answer unused) puts
+    that IK's cost into the totals of the planners that plan to it."""
+    if task.goal_ik_calls <= 0:
+        return 0.0
+    import zlib
+
+    from planning.ik import solve_ik
+
+    cell.set_bobbin(task.bobbin)
+    t0 = time.perf_counter()
+    solve_ik(cell, task.goal_pose, rng=zlib.crc32(task.task_id.encode()))
+    return time.perf_counter() - t0
+
+
+#: The timings ``run_trial`` can apply: TOPP-RA (time-optimal), or TOPP-RA then Ruckig's
+#: jerk-limited smoothing of it (:mod:`planning.jerk_timing`).
+TIMINGS = ("toppra", "ruckig")
+
+
+def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool,
+              *, ik_time: float = 0.0, timing: str = "toppra") -> tuple[TrialRecord, Trajectory | None]:
     """One task through the pipeline every planner shares, stage by stage:
 
     1. plan, and validate the answer (:func:`validate_plan`);
@@ -225,16 +257,25 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
        knots too, kept as a polyline only if that polyline is collision-free);
     4. time it (TOPP-RA) and re-check the trajectory densely; if a valid linear path's
        trajectory collides or breaks a limit, fit it closer (:data:`REFINE_STEPS`) and time
-       again;
+       again; with ``timing="ruckig"``, smooth the trajectory with jerk limits
+       (:func:`planning.jerk_timing.smooth_with_ruckig`) and re-check that one densely too,
+       jerk included;
     5. measure.
+
+    ``ik_time`` (s, :func:`goal_ik_time`) is charged to a planner that plans to the task's goal
+    configuration (:attr:`Planner.uses_task_goal`); ``total_time`` adds it to the planning,
+    shortcutting and timing times.
 
     Never raises for a planner's failure: it is recorded with its :class:`FailureKind`.
     Ctrl-C (KeyboardInterrupt) passes.
     """
-    rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False)
+    rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False, timing=timing)
+    if getattr(planner, "uses_task_goal", True):
+        rec.ik_time = float(ik_time)
 
     def fail(kind: FailureKind, message: str, traj: Trajectory | None = None):
         rec.failure_kind, rec.failure = kind.value, message
+        _total(rec)
         return rec, traj
 
     try:
@@ -248,6 +289,7 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     rec.planning_time, rec.simplify_time = float(res.planning_time), float(res.simplify_time)
     rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
     rec.stopped_by = str(res.stopped_by or "")
+    rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
     if checked is None:
         try:
             kind = FailureKind(res.failure_kind) if res.failure_kind else FailureKind.NO_PATH
@@ -266,7 +308,7 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     if simplify:
         t0 = time.perf_counter()
         short = shortcut_path(cell, path)
-        if kind == "spline" and not cell.path_collision_free(short.path):
+        if kind == "spline" and not polyline_free(cell, short.path):
             short = None  # the knots' polyline is not free: the spline stays as it is
         if short is not None:
             path, kind = short.path, "linear"
@@ -288,10 +330,18 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
         rec.timing_refinements = attempt
         if not (check.collides or check.exceeds_limits):
             break
-    rec.timing_time = time.perf_counter() - t0
     if rec.timing_refinements:
         rec.refinement_time = time.perf_counter() - t_first
-    rec.duration = traj.duration
+    rec.duration = rec.toppra_duration = traj.duration
+    if timing == "ruckig" and not (check.collides or check.exceeds_limits):
+        try:
+            traj = smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
+        except TimingError as exc:
+            rec.timing_time = time.perf_counter() - t0
+            return fail(FailureKind.TIMING_FAILED, f"jerk-limited timing: {exc}")
+        check = check_trajectory(cell, traj, task, jerk_limits=cell.jerk_limits)
+        rec.duration = traj.duration
+    rec.timing_time = time.perf_counter() - t0
     if check.collides:
         return fail(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
     if check.exceeds_limits:
@@ -301,8 +351,15 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     m = motion_metrics(cell, traj, check)
     rec.joint_path_length, rec.tcp_path_length = m.joint_path_length, m.tcp_path_length
     rec.min_clearance, rec.rms_jerk = m.min_clearance, m.rms_jerk
+    rec.peak_jerk_ratio = jerk_ratio(traj, cell.jerk_limits)
     rec.success = True
+    _total(rec)
     return rec, traj
+
+
+def _total(rec: TrialRecord) -> None:
+    parts = [rec.ik_time, rec.planning_time, rec.simplify_time, 0.0 if np.isnan(rec.timing_time) else rec.timing_time]
+    rec.total_time = float(sum(parts)) if np.isfinite(rec.planning_time) else float("nan")
 
 
 def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[list[Planner], dict[str, str]]:
@@ -337,12 +394,15 @@ def run_comparison(
     progress: bool = True,
     on_record: Callable[[TrialRecord], None] | None = None,
     workers: int = 1,
+    timing: str = "toppra",
 ) -> Comparison:
     """Run every named planner on the same ``trials`` tasks of ``segment``.
 
     ``on_record`` is called with each record as its trial finishes (e.g.
     :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
     finished trials kept and :attr:`Comparison.interrupted` set.
+
+    ``timing`` is ``"toppra"`` or ``"ruckig"`` (:data:`TIMINGS`, see :func:`run_trial`).
 
     ``workers`` > 1 runs the trials in that many worker processes, each with a
     :class:`TextileCell` of its own from the same model folder and the same registry; every
@@ -359,10 +419,12 @@ def run_comparison(
     if not (np.isfinite(time_limit) and time_limit > 0):
         raise ValueError(f"time limit must be a positive number of seconds, got {time_limit!r}.")
     check_seed(seed)
+    if timing not in TIMINGS:
+        raise ValueError(f"unknown timing {timing!r}; use one of {', '.join(TIMINGS)}.")
     tasks = select_tasks(seg, trials, seed, directory=cell.config.test_set_dir)
     planners, unavailable = load_planners(cell, planner_names, int(seg))
     result = Comparison(int(seg), int(seed), float(time_limit), bool(simplify), [], unavailable,
-                        {p.name: p.describe() for p in planners}, tasks, {})
+                        {p.name: p.describe() for p in planners}, tasks, {}, timing=timing)
     t_start = time.perf_counter()
     bar = None
     if progress:
@@ -378,11 +440,19 @@ def run_comparison(
             pool = mp.get_context("spawn").Pool(
                 min(int(workers), len(jobs)), initializer=_worker_init,
                 initargs=(str(cell.config.model_dir), dict(registry_snapshot()), [p.name for p in planners], int(seg),
-                          trials, int(seed), float(time_limit), bool(simplify)))
+                          trials, int(seed), float(time_limit), bool(simplify), timing))
             outcomes = pool.imap(_worker_trial, jobs)
         else:
             by_name = {p.name: p for p in planners}
-            outcomes = (run_trial(cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify) for name, k in jobs)
+            ik_times: dict[int, float] = {}
+
+            def serial(name: str, k: int):
+                if k not in ik_times:
+                    ik_times[k] = goal_ik_time(cell, tasks[k])
+                return run_trial(cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify,
+                                 ik_time=ik_times[k], timing=timing)
+
+            outcomes = (serial(name, k) for name, k in jobs)
         for (name, k), (rec, traj) in zip(jobs, outcomes):
             result.records.append(rec)
             if traj is not None:
@@ -409,7 +479,7 @@ _WORKER: dict = {}
 
 
 def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, trials: int, seed: int,
-                 time_limit: float, simplify: bool) -> None:
+                 time_limit: float, simplify: bool, timing: str) -> None:
     """A worker process: its own cell, the parent's registry, the same tasks; Ctrl-C is the
     parent's to handle."""
     import signal
@@ -419,7 +489,7 @@ def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, 
     cell = TextileCell(model_dir)
     planners, _ = load_planners(cell, names, segment)
     _WORKER.update(cell=cell, planners={p.name: p for p in planners}, tasks=select_tasks(segment, trials, seed, directory=cell.config.test_set_dir),
-                   seed=seed, time_limit=time_limit, simplify=simplify)
+                   seed=seed, time_limit=time_limit, simplify=simplify, ik_times={}, timing=timing)
 
 
 def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, Trajectory | None]:
@@ -430,7 +500,10 @@ def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, Trajectory | None]
         rec = TrialRecord(name, int(w["tasks"][k].segment), k, w["tasks"][k].task_id, trial_seed(w["seed"], k), success=False,
                           failure_kind=FailureKind.PLANNER_ERROR.value, failure="the planner could not be loaded in a worker process")
         return rec, None
-    return run_trial(w["cell"], planner, w["tasks"][k], k, trial_seed(w["seed"], k), w["time_limit"], w["simplify"])
+    if k not in w["ik_times"]:
+        w["ik_times"][k] = goal_ik_time(w["cell"], w["tasks"][k])
+    return run_trial(w["cell"], planner, w["tasks"][k], k, trial_seed(w["seed"], k), w["time_limit"], w["simplify"],
+                     ik_time=w["ik_times"][k], timing=w["timing"])
 
 
 # ---------------------------------------------------------------------- summary
@@ -454,6 +527,7 @@ class PlannerSummary:
     ik_calls: float
     collision_checks: float
     failures: dict[str, int]  # FailureKind value -> count
+    total_time_median: float = float("nan")  # IK + planning + shortcut + timing, median of successes (s)
     failure_examples: dict[str, str] = field(default_factory=dict)  # FailureKind value -> first message
 
     @property
@@ -556,6 +630,7 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
             ik_calls=_median([float(r.ik_calls) for r in recs]),
             collision_checks=_median([float(r.collision_checks) for r in recs]),
             failures=failures,
+            total_time_median=_median([r.total_time for r in ok]),
             failure_examples=examples,
         ))
     return rows
@@ -566,6 +641,7 @@ TABLE_COLUMNS = [
     ("success", "success rate (successes/trials) [95 % Wilson interval, %]"),
     ("plan ms med", "planning time, median over all trials (ms)"),
     ("plan ms p95", "planning time, 95th percentile (ms)"),
+    ("total ms", "time to a timed trajectory: goal IK + planning + shortcutting + timing, median of successes (ms)"),
     ("joint rad", "joint-space path length, median of successes (rad)"),
     ("TCP m", "TCP path length, median (m)"),
     ("dur s", "trajectory duration under TOPP-RA, median (s)"),
@@ -584,7 +660,7 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
     header = [c[0] for c in TABLE_COLUMNS]
     body = [[
         r.planner, f"{100 * r.success_rate:.0f}% ({r.successes}/{r.trials}) [{100 * r.success_interval[0]:.0f}-{100 * r.success_interval[1]:.0f}]",
-        f(r.plan_time_median, 1e3, 1), f(r.plan_time_p95, 1e3, 1), f(r.joint_path_length), f(r.tcp_path_length),
+        f(r.plan_time_median, 1e3, 1), f(r.plan_time_p95, 1e3, 1), f(r.total_time_median, 1e3, 1), f(r.joint_path_length), f(r.tcp_path_length),
         f(r.duration), f(r.min_clearance, 1e3, 0), f(r.rms_jerk, 1.0, 1), f(r.ik_calls, 1.0, 0), f(r.collision_checks, 1.0, 0),
     ] for r in rows]
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(header)]
@@ -621,17 +697,20 @@ def format_common_medians(rows: list[CommonMedians]) -> str:
 # ---------------------------------------------------------------------- files
 
 
-_CSV_FIELDS = [f for f in TrialRecord.__dataclass_fields__ if f != "path"]
+#: Record fields that hold lists: in the JSON, not in the CSV.
+_LIST_FIELDS = ("path", "progress")
+_CSV_FIELDS = [f for f in TrialRecord.__dataclass_fields__ if f not in _LIST_FIELDS]
 
 
 def _csv_row(r: TrialRecord) -> dict:
     d = asdict(r)
-    d.pop("path")
+    for name in _LIST_FIELDS:
+        d.pop(name)
     return d
 
 
 def write_csv(comparison: Comparison, path: Path) -> None:
-    """Per-trial records as CSV, atomically (the path column is left out; it is in the JSON)."""
+    """Per-trial records as CSV, atomically (paths and progress are left out; they are in the JSON)."""
     import io
 
     buf = io.StringIO()
@@ -644,7 +723,7 @@ def write_csv(comparison: Comparison, path: Path) -> None:
 def _meta(comparison: Comparison) -> dict:
     return {
         "segment": comparison.segment, "seed": comparison.seed, "time_limit_s": comparison.time_limit,
-        "simplify": comparison.simplify, "trials": len(comparison.tasks), "wall_time_s": comparison.wall_time,
+        "simplify": comparison.simplify, "timing": comparison.timing, "trials": len(comparison.tasks), "wall_time_s": comparison.wall_time,
         "interrupted": comparison.interrupted, "finished_trials": len(comparison.records),
         "planner_settings": comparison.settings, "unavailable": comparison.unavailable,
         "task_ids": [t.task_id for t in comparison.tasks],
@@ -674,9 +753,14 @@ _RUN_COLUMNS = [
     ("simplified_solution_length", "REAL", lambda r: r.joint_path_length),
     ("solution_clearance", "REAL", lambda r: r.min_clearance),
     ("solution_smoothness", "REAL", lambda r: r.rms_jerk),
+    ("peak_jerk_ratio", "REAL", lambda r: r.peak_jerk_ratio),
     ("trajectory_duration", "REAL", lambda r: r.duration),
+    ("toppra_duration", "REAL", lambda r: r.toppra_duration),
+    ("timing", "VARCHAR(16)", lambda r: r.timing),
     ("tcp_path_length", "REAL", lambda r: r.tcp_path_length),
     ("timing_time", "REAL", lambda r: r.timing_time),
+    ("ik_time", "REAL", lambda r: r.ik_time),
+    ("total_time", "REAL", lambda r: r.total_time),
     ("ik_calls", "INTEGER", lambda r: r.ik_calls),
     ("collision_checks", "INTEGER", lambda r: r.collision_checks),
     ("timing_refinements", "INTEGER", lambda r: r.timing_refinements),
@@ -687,12 +771,18 @@ _RUN_COLUMNS = [
 ]
 
 
+def _finite_or_none(x) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
 def write_sqlite(comparison: Comparison, path: Path) -> None:
     """An SQLite database in the layout of OMPL's benchmark databases (Planner Arena).
 
     Tables: ``experiments`` (one row for this run), ``plannerConfigs`` (one per planner),
-    ``enums`` (the failure kinds), ``runs`` (one row per trial, ``failure_kind`` among them) and ``progress`` (empty). NaN is stored as
-    NULL, as OMPL does for missing values. The database is built beside ``path`` and renamed
+    ``enums`` (the failure kinds), ``runs`` (one row per trial, ``failure_kind`` among them) and
+    ``progress`` (the anytime planners' ``best_cost`` over ``time``, s, per run, for Planner
+    Arena's progress plots). NaN is stored as NULL, as OMPL does for missing values; OMPL's
+    ``ompl_benchmark_statistics -d benchmark.db -v`` adds its views to it. The database is built beside ``path`` and renamed
     into place, so an old database is replaced only by a complete new one.
     """
     path = Path(path)
@@ -721,7 +811,7 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
         c.execute(f"CREATE TABLE runs (id INTEGER PRIMARY KEY AUTOINCREMENT, experimentid INTEGER, plannerid INTEGER, {cols}, "
                   "FOREIGN KEY(experimentid) REFERENCES experiments(id) ON DELETE CASCADE, "
                   "FOREIGN KEY(plannerid) REFERENCES plannerConfigs(id) ON DELETE CASCADE)")
-        c.execute("CREATE TABLE progress (runid INTEGER, time REAL, PRIMARY KEY (runid, time), "
+        c.execute("CREATE TABLE progress (runid INTEGER, time REAL, best_cost REAL, PRIMARY KEY (runid, time), "
                   "FOREIGN KEY (runid) REFERENCES runs(id) ON DELETE CASCADE)")
         c.execute("INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname, cpuinfo, date, seed, setup) "
                   "VALUES (?,?,?,?,?,?,?,?,?,?,?)",
@@ -741,6 +831,9 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
                 v = get(r)
                 values.append(None if isinstance(v, float) and not np.isfinite(v) else v)
             c.execute(f"INSERT INTO runs (experimentid, plannerid, {names}) VALUES ({marks})", [exp_id, planner_ids[r.planner], *values])
+            run_id = c.lastrowid
+            c.executemany("INSERT OR IGNORE INTO progress (runid, time, best_cost) VALUES (?, ?, ?)",
+                          [(run_id, float(t), _finite_or_none(cost)) for t, cost in r.progress])
         con.commit()
     finally:
         con.close()

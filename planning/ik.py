@@ -1,9 +1,15 @@
-"""Collision-free inverse kinematics for TCP goal poses, with Drake's ``InverseKinematics``.
+"""Collision-free inverse kinematics for TCP goal poses.
 
-Each call tries several initial guesses drawn from a seeded generator (the first is the
-nominal configuration), so the same seed gives the same solutions. A solution is kept only if
-it reaches the pose within the tolerances below, lies within the joint limits and is
-collision-free in the cell's current bobbin state.
+Two solvers behind one call, :func:`solve_ik`:
+
+- ``analytic`` (the default for a UR5 arm, as the shipped cell's is): the closed form of
+  :mod:`planning.analytic_ik`, every branch at once in microseconds; deterministic.
+- ``numeric`` (any arm): Drake's ``InverseKinematics`` from several initial guesses drawn from
+  a seeded generator (the first is the nominal configuration), so the same seed gives the same
+  solutions; about 9 ms per guess here.
+
+A solution is kept only if it reaches the pose within the tolerances below, lies within the
+joint limits and is collision-free in the cell's current bobbin state.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 
+from planning.analytic_ik import ur5_ik_branches, ur5_tcp_offset
 from planning.cell import TextileCell
 from planning.poses import pose_error
 
@@ -25,6 +32,10 @@ IK_ORIENTATION_TOLERANCE = 1e-4
 
 #: Nominal "elbow up, wrist down" posture the solver is pulled towards (rad).
 NOMINAL_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+
+
+#: The solvers :func:`solve_ik` can use.
+IK_METHODS = ("auto", "analytic", "numeric")
 
 
 @dataclass
@@ -68,6 +79,7 @@ def solve_ik(
     q_nominal: np.ndarray | None = None,
     seed_spread: float = 0.6,
     stop_at_first: bool = True,
+    method: str = "auto",
 ) -> IkResult:
     """Collision-free joint configurations that put the TCP at pose ``X_WT`` (W frame).
 
@@ -79,17 +91,28 @@ def solve_ik(
         q_nominal: posture (rad) the solver is pulled towards and the first guess; default
             :data:`NOMINAL_Q`.
         seed_spread: standard deviation (rad) of the later guesses around ``q_nominal``.
-        stop_at_first: return after the first accepted solution.
+        stop_at_first: return after the first accepted solution (numeric; the closed form
+            returns every collision-free branch).
+        method: ``"analytic"`` (UR5 arms only), ``"numeric"``, or ``"auto"``: analytic when the
+            arm is a UR5 (:func:`planning.analytic_ik.ur5_tcp_offset`), else numeric. The
+            closed form ignores ``rng``, ``num_seeds`` and ``seed_spread``; it counts as one
+            solver call.
 
     Returns:
-        An :class:`IkResult`; ``q`` is the accepted solution closest to ``q_nominal``.
+        An :class:`IkResult`; ``q`` is the accepted solution closest to ``q_nominal`` (L2, rad).
 
     Raises:
-        ValueError: ``X_WT`` is not a finite pose, or ``num_seeds`` < 1.
+        ValueError: ``X_WT`` is not a finite pose, ``num_seeds`` < 1, an unknown ``method``,
+            or ``"analytic"`` for an arm that is not a UR5.
     """
     check_pose(X_WT, name="X_WT")
     if int(num_seeds) < 1:
         raise ValueError(f"num_seeds must be at least 1, got {num_seeds!r}.")
+    if method not in IK_METHODS:
+        raise ValueError(f"unknown IK method {method!r}; use one of {', '.join(IK_METHODS)}.")
+    if method == "analytic" or (method == "auto" and ur5_tcp_offset(cell) is not None):
+        q_nom = NOMINAL_Q if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
+        return _solve_analytic(cell, X_WT, q_nom)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     q_nom = NOMINAL_Q if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
     plant = cell.plant
@@ -123,4 +146,21 @@ def solve_ik(
         best = min(result.solutions, key=lambda s: float(np.linalg.norm(s - q_nom)))
         result.q = best
         result.position_error, result.orientation_error = pose_error(cell.tcp_pose(best), X_WT)
+    return result
+
+
+def _solve_analytic(cell: TextileCell, X_WT: RigidTransform, q_nom: np.ndarray) -> IkResult:
+    result = IkResult(q=None, solver_calls=1)
+    for q in ur5_ik_branches(cell, X_WT, q_nom):
+        dp, dr = pose_error(cell.tcp_pose(q), X_WT)
+        if dp > IK_POSITION_TOLERANCE or dr > IK_ORIENTATION_TOLERANCE:
+            continue
+        if cell.in_collision(q):
+            result.rejected_in_collision += 1
+            continue
+        result.solutions.append(q)
+    if result.solutions:
+        result.solutions.sort(key=lambda s: float(np.linalg.norm(s - q_nom)))
+        result.q = result.solutions[0]
+        result.position_error, result.orientation_error = pose_error(cell.tcp_pose(result.q), X_WT)
     return result

@@ -75,18 +75,33 @@ def dense_samples(cell: TextileCell, traj: Trajectory, resolution: float | None 
     return t, traj.positions(t)
 
 
-def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolution: float | None = None) -> TrajectoryCheck:
-    """Re-check a trajectory densely: limits, collisions (task's bobbin state) and the goal."""
+def jerk_ratio(traj: Trajectory, jerk_limits: np.ndarray, rate: float = JERK_RATE) -> float:
+    """Largest |d3q/dt3| / j_max, by finite differences of accelerations sampled at ``rate`` Hz
+    (exact for a piecewise-constant jerk, as Ruckig's)."""
+    t = traj.sample_times(rate)
+    if len(t) < 2:
+        return 0.0
+    jerk = np.diff(traj.accelerations(t), axis=0) / np.diff(t)[:, None]
+    return float(np.max(np.abs(jerk) / np.asarray(jerk_limits, dtype=float)))
+
+
+def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolution: float | None = None,
+                     jerk_limits: np.ndarray | None = None) -> TrajectoryCheck:
+    """Re-check a trajectory densely: limits (velocity, acceleration, and jerk when
+    ``jerk_limits``, rad/s^3, are given), collisions (task's bobbin state) and the goal."""
     cell.set_bobbin(task.bobbin)
     t, qs = dense_samples(cell, traj, resolution)
     rv, ra = limit_ratios(traj, cell.velocity_limits, cell.acceleration_limits)
+    rj = jerk_ratio(traj, jerk_limits) if jerk_limits is not None else 0.0
     dp, dr = pose_error(cell.tcp_pose(qs[-1]), task.goal_pose)
     reasons = []
-    exceeds = rv > 1.0 + 1e-3 or ra > 1.0 + 1e-3
+    exceeds = rv > 1.0 + 1e-3 or ra > 1.0 + 1e-3 or rj > 1.0 + 1e-3
     if rv > 1.0 + 1e-3:
         reasons.append(f"velocity {rv:.3f}x the limit")
     if ra > 1.0 + 1e-3:
         reasons.append(f"acceleration {ra:.3f}x the limit")
+    if rj > 1.0 + 1e-3:
+        reasons.append(f"jerk {rj:.3f}x the limit")
     collides = False
     if not cell.within_limits(qs.min(axis=0)) or not cell.within_limits(qs.max(axis=0)):
         reasons.append("leaves the joint position limits")

@@ -110,6 +110,12 @@ class Trajectory:
         frac = np.arange(per_interval)[None, :] / per_interval
         return np.concatenate([(t0 + (t1 - t0) * frac).ravel(), [self.duration]])
 
+    def limit_check_times(self) -> np.ndarray:
+        """Where the velocity and acceleration peaks can be (s): inside every grid interval, at
+        1 kHz, and at the spline's knots (where d3q/ds3 jumps)."""
+        knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1))])
+        return np.unique(np.concatenate([self.grid_sample_times(), self.sample_times(), self.times_at(knots)]))
+
     def sample_times(self, rate: float = CHECK_RATE) -> np.ndarray:
         """Evenly spaced times (s) covering [0, duration] at ``rate`` Hz, both ends included."""
         n = max(2, int(np.ceil(self.duration * rate)) + 1)
@@ -208,11 +214,11 @@ def time_parameterize(
 
 
 def limit_ratios(traj: Trajectory, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
-    """Largest |qd|/v_max and |qdd|/a_max: sampled inside every grid interval, at 1 kHz, at the
-    spline's knots (where d3q/ds3 jumps) and at both sides of every grid point (where the
-    acceleration jumps)."""
-    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(traj.waypoints, axis=0), axis=1))])
-    t = np.unique(np.concatenate([traj.grid_sample_times(), traj.sample_times(), traj.times_at(knots)]))
+    """Largest |qd|/v_max and |qdd|/a_max of any timed trajectory (TOPP-RA's :class:`Trajectory`
+    or :class:`planning.jerk_timing.JerkLimitedTrajectory`), at its
+    :meth:`~Trajectory.limit_check_times` and, where the acceleration jumps, at the left limits
+    (:meth:`~Trajectory.interval_end_accelerations`)."""
+    t = traj.limit_check_times()
     qd = np.abs(traj.velocities(t)) / velocity_limits
     qdd = np.abs(np.vstack([traj.accelerations(t), traj.interval_end_accelerations()])) / acceleration_limits
     return float(qd.max()), float(qdd.max())

@@ -30,6 +30,8 @@ class PolicyPlanner(Planner):
     ``models/policies``), ``max_steps`` (rollout limit, default 1000).
     """
 
+    uses_task_goal = False  # the rollout steers to the goal pose; it needs no IK
+
     def __init__(self, cell: TextileCell, policy: str = "hm-ddpg", directory: str | None = None, max_steps: int = 1000) -> None:
         super().__init__(cell, policy=policy, max_steps=max_steps)
         self.policy_name = policy

@@ -17,7 +17,7 @@ from planning.failures import FailureKind
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
 from planning.planners.spline import SplinePlanner
-from planning.shortcut import SHORTCUT_RESOLUTION_FACTOR, shortcut_path
+from planning.shortcut import SHORTCUT_RESOLUTION_FACTOR, shortcut_margin, shortcut_path
 from planning.tasks import load_test_set
 from rl.planner import PolicyPlanner
 
@@ -187,7 +187,7 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     names = ["rrtconnect", "rrt", "aorrtc", "spline", "hm-ddpg"]  # PRM is not seed-deterministic
     serial = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False)
     parallel = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False, workers=2)
-    timing = {"planning_time", "simplify_time", "timing_time", "refinement_time"}
+    timing = {"planning_time", "simplify_time", "timing_time", "refinement_time", "ik_time", "total_time", "progress"}
 
     def comparable(r):
         return {k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in asdict(r).items() if k not in timing}
@@ -195,4 +195,114 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     assert len(serial.records) == len(parallel.records) == 20
     assert [comparable(r) for r in serial.records] == [comparable(r) for r in parallel.records]
     assert set(serial.trajectories) == set(parallel.trajectories)
+    cell.remove_bobbin()
+
+
+def test_margin_is_explicit_and_restored(cell):
+    task = load_test_set(3)[0]  # the claw 50 mm above the placed bobbin
+    cell.set_bobbin(task.bobbin)
+    d = cell.clearance(task.start_q).distance
+    assert not cell.in_collision(task.start_q) and cell.current_margin == 0.0
+    with cell.margin(d + 0.005):
+        assert cell.in_collision(task.start_q) and cell.current_margin == pytest.approx(d + 0.005)
+        assert not cell.edge_collision_free(task.start_q, task.goal_q)
+        with cell.margin(0.0):
+            assert not cell.in_collision(task.start_q)
+        assert cell.in_collision(task.start_q)
+    with pytest.raises(RuntimeError):
+        with cell.margin(1.0):
+            raise RuntimeError("inside")
+    assert cell.current_margin == 0.0 and not cell.in_collision(task.start_q)
+    with pytest.raises(ValueError, match="non-negative"):
+        with cell.margin(-0.01):
+            pass
+    cell.remove_bobbin()
+
+
+def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
+    """AORRTC's shortest paths hugged the beam on segment 1 (its timed trajectories collided on
+    a third of the tasks, e.g. these three): with the margin they are valid and their
+    trajectories pass the dense re-check. Every edge of the timed path keeps a margin: a
+    planner's edge the planning margin at the edge step, one the shortcutter made its quarter
+    at its finer step."""
+    tasks = {t.task_id: t for t in load_test_set(1)}
+    planner = _named(OmplPlanner(cell, "aorrtc", max_checks=10000), "aorrtc")
+    margin = cell.config.planning_margin
+    assert margin > 0 and planner.margin == margin and "margin=0.01" in planner.describe()
+    for task_id in ("test-s1-0275", "test-s1-0439", "test-s1-0252"):
+        task = tasks[task_id]
+        raw = planner.plan(task, seed=1, time_limit=5.0, simplify=True)
+        cell.set_bobbin(task.bobbin)
+        with cell.margin(margin):
+            assert cell.path_collision_free(raw.path)
+        rec, _ = run_trial(cell, planner, task, 0, 1, 5.0, simplify=True)
+        assert rec.success, rec.failure
+        cell.set_bobbin(task.bobbin)
+        raw_edges = {(tuple(a), tuple(b)) for a, b in zip(raw.path[:-1], raw.path[1:])}
+        short = np.array(rec.path)
+        for a, b in zip(short[:-1], short[1:]):
+            if (tuple(a), tuple(b)) in raw_edges:
+                with cell.margin(margin):
+                    assert cell.edge_collision_free(a, b)
+            else:
+                with cell.margin(shortcut_margin(cell)):
+                    assert cell.edge_collision_free(a, b, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+    assert cell.current_margin == 0.0
+    cell.remove_bobbin()
+
+
+def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, tmp_path):
+    import subprocess
+    import sys
+
+    saved = dict(registry._REGISTRY)
+    try:
+        registry.register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)
+        cmp = run_comparison(cell, ["rrtstar", "aorrtc", "rrtconnect"], segment=1, trials=2, seed=5, time_limit=5.0,
+                             simplify=True, progress=False)
+    finally:
+        registry._REGISTRY.clear()
+        registry._REGISTRY.update(saved)
+    db = write_results(cmp, tmp_path)["sqlite"]
+    con = sqlite3.connect(db)
+    try:
+        rows = con.execute("SELECT plannerConfigs.name, runs.id, progress.time, progress.best_cost FROM progress "
+                           "JOIN runs ON runs.id = progress.runid JOIN plannerConfigs ON plannerConfigs.id = runs.plannerid "
+                           "ORDER BY runs.id, progress.time").fetchall()
+    finally:
+        con.close()
+    by_run: dict[int, list] = {}
+    for name, run_id, t, cost in rows:
+        by_run.setdefault(run_id, []).append((name, t, cost))
+    names = [series[0][0] for series in by_run.values()]
+    assert sorted(names) == ["geometric_aorrtc"] * 2 + ["geometric_rrtstar"] * 2  # none for RRT-Connect
+    for series in by_run.values():
+        costs = [c for _, _, c in series if c is not None]
+        assert len(series) >= 3 and costs, series
+        assert all(b <= a + 1e-9 for a, b in zip(costs, costs[1:]))  # the best cost never rises
+    exe = Path(sys.executable).with_name("ompl_benchmark_statistics")
+    done = subprocess.run([str(exe), "-d", str(db), "-v"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    con = sqlite3.connect(db)
+    try:
+        best = con.execute("SELECT * FROM bestPlannerConfigs").fetchall()
+    finally:
+        con.close()
+    assert len(best) == 3
+    task = load_test_set(3)[0]  # its straight edge is free: OMPL 2.0.1's AORRTC reports a zero-length path
+    res = _named(OmplPlanner(cell, "aorrtc", max_checks=2000), "aorrtc").plan(task, seed=0, time_limit=5.0, simplify=True)
+    assert res.found and res.progress[-1][1] == pytest.approx(float(np.linalg.norm(task.goal_q - task.start_q)))
+    assert all(c != 0.0 for _, c in res.progress)
+    cell.remove_bobbin()
+
+
+def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
+    cmp = run_comparison(cell, ["rrtconnect", "spline", "hm-ddpg"], segment=1, trials=2, seed=6, time_limit=5.0,
+                         simplify=True, progress=False)
+    for r in cmp.records:
+        assert r.success, r.failure
+        assert r.total_time == pytest.approx(r.ik_time + r.planning_time + r.simplify_time + r.timing_time)
+        assert (r.ik_time > 0) == (r.planner != "hm-ddpg")  # the rollout needs no IK
+    home = run_comparison(cell, ["rrtconnect"], segment=3, trials=1, seed=6, time_limit=5.0, simplify=True, progress=False)
+    assert home.records[0].ik_time == 0.0  # segment 3's goal is the home configuration
     cell.remove_bobbin()

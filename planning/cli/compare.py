@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 from pathlib import Path
 
 from planning.errors import CellModelError, UnknownSegmentError
+
+#: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).
+DEFAULT_WORKERS = max(1, min(4, os.cpu_count() or 1))
 
 #: Shipped defaults: sized so that the whole default run takes well under 2 minutes on 2 cores.
 #: Planners stop on their collision-check budgets (machine-independent); the time limit is a
@@ -29,6 +33,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help=f"wall-clock safety net per plan, s (default {DEFAULT_TIME_LIMIT}; planners stop on their check budgets first)")
     p.add_argument("--simplify", action=argparse.BooleanOptionalAction, default=True,
                    help="shortcut every planner's path with the same shortcutter before timing (default on); raw and shortcut lengths are both recorded")
+    p.add_argument("--timing", choices=("toppra", "ruckig"), default="toppra",
+                   help="toppra: time-optimal (default); ruckig: TOPP-RA, then jerk-limited smoothing with Ruckig within "
+                        "cell.yaml's jerk_limits, re-checked the same way")
     p.add_argument("--out", type=Path, default=None,
                    help="folder for trials.csv, trials.json, benchmark.db (default: a new runs/plan-compare/segment-N-seed-S/<date-time>)")
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")
@@ -40,8 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
                    help="register a planner of your own for this run (repeatable)")
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")
-    p.add_argument("--workers", type=int, default=1,
-                   help="worker processes for the trials, each with its own cell (default 1); records equal a serial run's")
+    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
+                   help=f"worker processes for the trials, each with its own cell (default {DEFAULT_WORKERS}: this machine's "
+                        "cores, at most 4; 1 runs them in this process); records equal a serial run's")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -109,7 +117,7 @@ def _compare_all_segments(args, names: list[str]) -> int:
         check_writable_dir(root, what="--out folder")
     except OutputError as exc:
         return _error(str(exc))
-    sections, code = [f"# plan-compare --segment all: {args.trials} tasks per segment, seed {args.seed}\n"], 0
+    sections, code = [f"# plan-compare --segment all: {args.trials} tasks per segment, seed {args.seed}, timing {args.timing}\n"], 0
     for seg in Segment:
         rc, comparison = _compare_segment(args, names, seg, root / f"segment-{int(seg)}")
         code = code or rc
@@ -167,7 +175,7 @@ def _compare_segment(args, names: list[str], segment, out: Path):
         cell = TextileCell(meshcat=meshcat)
         comparison = run_comparison(cell, names, segment=segment, trials=args.trials, seed=args.seed,
                                     time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress,
-                                    on_record=writer.append, workers=args.workers)
+                                    on_record=writer.append, workers=args.workers, timing=args.timing)
         rows = summarize(comparison)
         if not comparison.records:
             writer.close()
@@ -192,7 +200,7 @@ def _compare_segment(args, names: list[str], segment, out: Path):
             signal.signal(sig, handler)
     done = len(comparison.records)
     print(f"segment {int(segment)}: {len(comparison.tasks)} frozen test tasks, seed {args.seed}, "
-          f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, "
+          f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, timing {args.timing}, "
           f"{comparison.wall_time:.1f} s in all")
     print(format_table(rows, comparison.unavailable))
     print(format_common_medians(common_task_medians(comparison)))

@@ -35,6 +35,9 @@ class PlanResult:
             ``rollout_collision``, ``rollout_stalled``.
         stopped_by: what ended the search: ``"solution"``, ``"budget"`` (the collision-check
             budget) or ``"time"`` (the wall clock, a safety net); empty if not applicable.
+        progress: an anytime planner's best solution cost over the search, as (time s since
+            the search started, cost: joint path length in rad, NaN before a first solution),
+            for OMPL's benchmark ``progress`` table; empty for the others.
     """
 
     path: np.ndarray | None
@@ -47,6 +50,7 @@ class PlanResult:
     message: str = ""
     failure_kind: str = ""
     stopped_by: str = ""
+    progress: list[tuple[float, float]] = field(default_factory=list)
     extra: dict = field(default_factory=dict)
 
     @property
@@ -63,6 +67,10 @@ class Planner(abc.ABC):
 
     #: Registry name, set by the registry when the planner is loaded.
     name: str = ""
+    #: Whether the planner plans to the task's goal configuration (``Task.goal_q``, which IK
+    #: found from the goal pose): the harness then charges that IK's time to it
+    #: (``TrialRecord.ik_time``). A planner that needs no IK (a policy rollout) sets False.
+    uses_task_goal: bool = True
 
     def __init__(self, cell: TextileCell, **options) -> None:
         self.cell = cell

@@ -1,9 +1,13 @@
 """OMPL planners (RRT, RRT-Connect, RRT*, PRM, AORRTC) over the cell's Drake collision model.
 
 The state space is the six joint angles within the model's limits. A state is valid when
-:meth:`TextileCell.in_collision` says it is free, with the task's bobbin state applied. Motions
-are checked by OMPL's discrete motion validator at the cell's edge step (rad, L2 over the
-joints; OMPL takes it as a fraction of the space's extent). Each plan reseeds OMPL's
+:meth:`TextileCell.in_collision` says it is free, with the task's bobbin state applied and the
+cell's planning margin kept from the environment (``planning_margin`` in ``cell.yaml``, 10 mm
+shipped; option ``margin``). Motions are checked by OMPL's discrete motion validator at the
+cell's edge step (rad, L2 over the joints; OMPL takes it as a fraction of the space's extent):
+without the margin, a path that is free at every sample can still graze an obstacle between
+two of them, which the harness's dense re-check of the timed trajectory then finds (AORRTC's
+shortest paths around the beam did, on a third of segment 1's tasks). Each plan reseeds OMPL's
 generator before any of its samplers are made, so a seed fixes the plan.
 
 Every planner stops after ``max_checks`` collision checks (the registry sets a budget for
@@ -31,6 +35,9 @@ from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
 
+#: Seconds between two samples of an anytime planner's best cost (the benchmark's progress).
+PROGRESS_INTERVAL = 0.02
+
 #: Registry name -> OMPL planner class.
 ALGORITHMS = {
     "rrt": og.RRT,
@@ -50,6 +57,8 @@ class OmplPlanner(Planner):
         resolution: motion-check step (rad); default the cell's edge step.
         max_checks: stop after this many collision checks (or the time limit, whichever
             comes first); None for no such budget.
+        margin: clearance (m) kept from the environment while planning; default the cell's
+            ``planning_margin``.
     """
 
     def __init__(
@@ -59,10 +68,15 @@ class OmplPlanner(Planner):
         range: float | None = None,
         resolution: float | None = None,
         max_checks: int | None = None,
+        margin: float | None = None,
     ) -> None:
-        super().__init__(cell, algorithm=algorithm, range=range, resolution=resolution, max_checks=max_checks)
+        m = cell.config.planning_margin if margin is None else float(margin)
+        if not (np.isfinite(m) and m >= 0.0):
+            raise ValueError(f"margin must be a non-negative distance in m, got {margin!r}.")
+        super().__init__(cell, algorithm=algorithm, range=range, resolution=resolution, max_checks=max_checks, margin=m)
         self.algorithm = algorithm
         self.max_checks = max_checks
+        self.margin = m
 
     def _make(self, si):
         algo = self.algorithm or self.name
@@ -74,8 +88,12 @@ class OmplPlanner(Planner):
         return planner
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        self.cell.set_bobbin(task.bobbin)
+        with self.cell.margin(self.margin):
+            return self._plan(task, seed, time_limit)
+
+    def _plan(self, task: Task, seed: int, time_limit: float) -> PlanResult:
         cell = self.cell
-        cell.set_bobbin(task.bobbin)
         # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
         ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
         space = ob.RealVectorStateSpace(6)
@@ -99,20 +117,41 @@ class OmplPlanner(Planner):
         start[0:6] = task.start_q.tolist()
         goal[0:6] = task.goal_q.tolist()
         setup.setStartAndGoalStates(start, goal)
-        setup.setPlanner(self._make(si))
+        planner = self._make(si)
+        setup.setPlanner(planner)
+
+        budget = int(self.max_checks) if self.max_checks is not None else None
+        progress: list[tuple[float, float]] = []
+        sample_cost = hasattr(planner, "bestCost")
+        next_sample = [0.0]
+
+        def out_of_budget() -> bool:
+            # OMPL asks this once per iteration: sample the anytime planners' best cost here,
+            # which changes nothing the planner does.
+            if sample_cost:
+                now = time.perf_counter() - t0
+                if now >= next_sample[0]:
+                    cost = float(planner.bestCost().value())
+                    progress.append((now, cost if np.isfinite(cost) else float("nan")))
+                    next_sample[0] = now + PROGRESS_INTERVAL
+            return budget is not None and checks[0] >= budget
 
         stop = ob.timedPlannerTerminationCondition(float(time_limit))
-        if self.max_checks is not None:
-            budget = int(self.max_checks)
-            stop = ob.plannerOrTerminationCondition(stop, ob.PlannerTerminationCondition(lambda: checks[0] >= budget))
+        if budget is not None or sample_cost:
+            # Not for PRM (no budget, no cost): it asks its condition from a second thread,
+            # and a Python condition there deadlocks on the interpreter lock.
+            stop = ob.plannerOrTerminationCondition(stop, ob.PlannerTerminationCondition(out_of_budget))
         t0 = time.perf_counter()
         status = setup.solve(stop)
         planning_time = time.perf_counter() - t0
+        if sample_cost:
+            cost = float(planner.bestCost().value())
+            progress.append((planning_time, cost if np.isfinite(cost) else float("nan")))
         exact = bool(status) and setup.haveExactSolutionPath()
         by_budget = self.max_checks is not None and checks[0] >= int(self.max_checks)
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
         result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls,
-                            stopped_by=stopped_by)
+                            stopped_by=stopped_by, progress=progress)
         path = _states(setup.getSolutionPath()) if exact else None
         if path is not None and len(path) < 2:
             path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)
@@ -120,6 +159,9 @@ class OmplPlanner(Planner):
             path = _direct_path(cell, task)
             if path is not None:
                 result.message = "the straight start-goal edge is free: OMPL reported no path for it"
+                # AORRTC's best cost of the zero-length path reads 0: the path taken is the edge.
+                result.progress = [(t, c) for t, c in progress if not c == 0.0]
+                result.progress.append((planning_time, float(np.linalg.norm(task.goal_q - task.start_q))))
         if path is None:
             budget = f" or {self.max_checks} checks" if self.max_checks is not None else ""
             result.message = f"OMPL {self.algorithm or self.name}: no exact solution in {time_limit:g} s{budget} (OMPL status: {status})"

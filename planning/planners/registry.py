@@ -32,7 +32,7 @@ _REGISTRY: dict[str, PlannerEntry] = {
     "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 20000},
                                "OMPL RRT-Connect (20k checks)"),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
-    "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 10000}, "OMPL RRT* (anytime: 10k checks)"),
+    "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"),
     # No check budget for PRM: OMPL grows its roadmap in a second thread, and a Python stop
     # condition called from it hung a run here; it stops at its first solution (or the clock).
     "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"},
