@@ -92,6 +92,7 @@ class TrialRecord:
     peak_jerk_ratio: float = float("nan")  # largest |jerk| / cell.yaml's jerk limit, sampled at 200 Hz (TOPP-RA's jumps: >> 1)
     path: list = field(default_factory=list)
     progress: list = field(default_factory=list)  # [time s, best cost rad] of an anytime planner
+    extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra), e.g. {"fallback": true}
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrialRecord":
@@ -290,6 +291,7 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
     rec.stopped_by = str(res.stopped_by or "")
     rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
+    rec.extra = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
     if checked is None:
         try:
             kind = FailureKind(res.failure_kind) if res.failure_kind else FailureKind.NO_PATH
@@ -528,6 +530,7 @@ class PlannerSummary:
     collision_checks: float
     failures: dict[str, int]  # FailureKind value -> count
     total_time_median: float = float("nan")  # IK + planning + shortcut + timing, median of successes (s)
+    fallbacks: int = 0  # trials in which a hybrid planner's classical fallback ran
     failure_examples: dict[str, str] = field(default_factory=dict)  # FailureKind value -> first message
 
     @property
@@ -631,6 +634,7 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
             collision_checks=_median([float(r.collision_checks) for r in recs]),
             failures=failures,
             total_time_median=_median([r.total_time for r in ok]),
+            fallbacks=sum(1 for r in recs if r.extra.get("fallback") is True),
             failure_examples=examples,
         ))
     return rows
@@ -669,6 +673,8 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
     for b in body:
         lines.append("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(b, widths))))
     for r in rows:
+        if r.fallbacks:
+            lines.append(f"  {r.planner}: its fallback ran in {r.fallbacks} of {r.trials} trials")
         for kind, n in sorted(r.failures.items(), key=lambda kv: -kv[1]):
             example = r.failure_examples.get(kind, "")
             lines.append(f"  {r.planner}: {n} failed: {kind}" + (f" (e.g. {example[:90]})" if example else ""))
@@ -698,7 +704,7 @@ def format_common_medians(rows: list[CommonMedians]) -> str:
 
 
 #: Record fields that hold lists: in the JSON, not in the CSV.
-_LIST_FIELDS = ("path", "progress")
+_LIST_FIELDS = ("path", "progress", "extra")
 _CSV_FIELDS = [f for f in TrialRecord.__dataclass_fields__ if f not in _LIST_FIELDS]
 
 

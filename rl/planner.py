@@ -59,7 +59,10 @@ class PolicyPlanner(Planner):
         # as planning time of a planner that uses no IK.
         self._envs[seg] = TextileCellEnv(seg, cell=self.cell, max_steps=self.max_steps, route="straight")
 
-    def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+    def rollout(self, task: Task):
+        """The policy's deterministic rollout from ``task``'s start: an
+        :class:`rl.evaluation.EpisodeResult` with its configurations (rad) in ``path`` (the
+        last one is where it collided or stopped), and the seconds it took."""
         from rl.evaluation import run_episode
 
         seg = int(task.segment)
@@ -67,7 +70,10 @@ class PolicyPlanner(Planner):
             self.prepare(seg)
         t0 = time.perf_counter()
         ep = run_episode(self._envs[seg], self._nets[seg], task, keep_path=True)
-        elapsed = time.perf_counter() - t0
+        return ep, time.perf_counter() - t0
+
+    def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        ep, elapsed = self.rollout(task)
         result = PlanResult(path=None, planning_time=elapsed, ik_calls=0, collision_checks=ep.steps)
         if not ep.success:
             what = "collided" if ep.collision else "did not reach the goal"

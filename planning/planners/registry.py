@@ -39,8 +39,13 @@ _REGISTRY: dict[str, PlannerEntry] = {
                         "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)"),
     "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks)"),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
+    "kto": PlannerEntry("planning.planners.kto:KtoPlanner", {}, "Drake KinematicTrajectoryOptimization from the taught route (SNOPT)"),
     "hm-ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "hm-ddpg"}, "HM-DDPG policy rollout"),
     "ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "ddpg"}, "plain DDPG policy rollout"),
+    "hm-ddpg+rrtconnect": PlannerEntry("rl.hybrid:PolicyThenPlanner", {"policy": "hm-ddpg", "fallback": "rrtconnect"},
+                                       "HM-DDPG rollout; RRT-Connect from its last safe configuration where it fails"),
+    "kto@hm-ddpg": PlannerEntry("rl.hybrid:KtoFromPolicy", {"policy": "hm-ddpg"},
+                                "Drake KinematicTrajectoryOptimization from the HM-DDPG rollout (SNOPT)"),
 }
 
 

@@ -1,0 +1,112 @@
+"""Learned planners combined with classical ones: ``hm-ddpg+rrtconnect`` and ``kto@hm-ddpg``.
+
+``hm-ddpg+rrtconnect`` (:class:`PolicyThenPlanner`):
+The policy's rollout is tried first. Where it collides or stalls, the last configuration of
+the rollout that keeps the fallback planner's margin from the environment becomes the start of
+a classical plan (RRT-Connect by default) to the task's goal configuration, and the two are
+joined: the rollout up to there, then the classical path. The result says whether the
+fallback ran (``extra["fallback"]``; the comparison table counts it). The joined path goes
+through the same pipeline as every other planner's (raw check, shortcut, timing).
+
+``kto@hm-ddpg`` (:class:`KtoFromPolicy`): the rollout's path as the initial guess of Drake's
+kinematic trajectory optimisation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.planners.base import Planner, PlanResult
+from planning.planners.kto import KtoPlanner
+from planning.planners.ompl import OmplPlanner
+from planning.tasks import Task
+from rl.planner import PolicyPlanner
+
+
+class PolicyThenPlanner(Planner):
+    """Rollout of ``policy``; on failure, OMPL's ``fallback`` from the rollout's last safe
+    configuration.
+
+    Options: ``policy`` (file prefix, default "hm-ddpg"), ``directory`` (policy folder),
+    ``max_steps`` (rollout limit), ``fallback`` (an OMPL algorithm, default "rrtconnect"),
+    ``max_checks`` (the fallback's collision-check budget, default 20,000).
+    """
+
+    def __init__(self, cell: TextileCell, policy: str = "hm-ddpg", directory: str | None = None, max_steps: int = 1000,
+                 fallback: str = "rrtconnect", max_checks: int = 20000) -> None:
+        super().__init__(cell, policy=policy, fallback=fallback, max_steps=max_steps, max_checks=max_checks)
+        self.policy = PolicyPlanner(cell, policy=policy, directory=directory, max_steps=max_steps)
+        self.fallback = OmplPlanner(cell, algorithm=fallback, max_checks=max_checks)
+        self.fallback.name = fallback
+
+    def prepare(self, segment: int) -> None:
+        self.policy.prepare(segment)
+
+    def _last_safe(self, task: Task, path: np.ndarray) -> int:
+        """Index of the last configuration of the rollout from which the rollout so far is
+        collision-free and that keeps the fallback's margin (the start is always usable)."""
+        cell = self.cell
+        cell.set_bobbin(task.bobbin)
+        free = np.concatenate([[True], cell.edges_collision_free(list(zip(path[:-1], path[1:])))])
+        first_bad = int(np.argmin(free)) if not free.all() else len(path)
+        with cell.margin(self.fallback.margin):
+            for k in range(first_bad - 1, 0, -1):
+                if not cell.in_collision(path[k]):
+                    return k
+        return 0
+
+    def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        ep, rollout_time = self.policy.rollout(task)
+        path = np.array(ep.path)
+        if ep.success:
+            return PlanResult(path=path, planning_time=rollout_time, collision_checks=ep.steps, extra={"fallback": False})
+        t0 = time.perf_counter()
+        k = self._last_safe(task, path)
+        rest = self.fallback.plan(dataclasses.replace(task, start_q=path[k].copy()), seed=seed,
+                                  time_limit=max(time_limit - rollout_time, 1e-3), simplify=simplify)
+        planning_time = rollout_time + (time.perf_counter() - t0)
+        what = "collided" if ep.collision else "stalled"
+        result = PlanResult(path=None, planning_time=planning_time, ik_calls=rest.ik_calls,
+                            collision_checks=ep.steps + rest.collision_checks, stopped_by=rest.stopped_by,
+                            extra={"fallback": True, "rollout_steps_kept": k})
+        if not rest.found:
+            result.message = f"policy rollout {what} after {ep.steps} steps; {self.fallback.name} from step {k}: {rest.message}"
+            result.failure_kind = rest.failure_kind or "no_path"
+            return result
+        result.path = np.vstack([path[: k + 1], rest.path[1:]])
+        result.message = f"policy rollout {what} after {ep.steps} steps; {self.fallback.name} from step {k}"
+        return result
+
+
+class KtoFromPolicy(KtoPlanner):
+    """``kto@hm-ddpg``: Drake's kinematic trajectory optimisation (:mod:`planning.planners.kto`)
+    started from the policy's rollout instead of the taught route: the whole rollout when it
+    reached the goal, else its collision-free part followed by the straight joint path to the
+    goal. The rollout's time is part of the planning time.
+
+    Options: ``policy``, ``directory``, ``max_steps`` as for the rollout; the others as for
+    :class:`planning.planners.kto.KtoPlanner`.
+    """
+
+    def __init__(self, cell: TextileCell, policy: str = "hm-ddpg", directory: str | None = None, max_steps: int = 1000,
+                 **kto_options) -> None:
+        super().__init__(cell, **kto_options)
+        self.options.update(policy=policy, max_steps=max_steps)
+        self.policy = PolicyPlanner(cell, policy=policy, directory=directory, max_steps=max_steps)
+
+    def prepare(self, segment: int) -> None:
+        self.policy.prepare(segment)
+
+    def initial_path(self, task: Task, seed: int) -> tuple[np.ndarray, dict]:
+        ep, _ = self.policy.rollout(task)
+        path = np.array(ep.path)
+        if ep.success:
+            return path, {"initial_guess": "rollout"}
+        self.cell.set_bobbin(task.bobbin)
+        free = np.concatenate([[True], self.cell.edges_collision_free(list(zip(path[:-1], path[1:])))])
+        k = int(np.argmin(free)) - 1 if not free.all() else len(path) - 1
+        return np.vstack([path[: max(k, 0) + 1], task.goal_q]), {"initial_guess": "rollout (collided) + straight"}

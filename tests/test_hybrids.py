@@ -1,0 +1,37 @@
+"""Learned-plus-classical planners: the rollout, and a classical planner where it fails."""
+
+import numpy as np
+
+from planning.compare import Comparison, format_table, run_trial, summarize
+from planning.planners.registry import load_planner
+from planning.tasks import load_test_set
+
+
+def test_rrtconnect_takes_over_where_the_rollout_collides(cell):
+    tasks = {t.task_id: t for t in load_test_set(1)}
+    hybrid = load_planner("hm-ddpg+rrtconnect", cell)
+    hybrid.prepare(1)
+    policy = load_planner("hm-ddpg", cell)
+    policy.prepare(1)
+    records = []
+    for task_id in ("test-s1-0118", "test-s1-0094"):  # the shipped policy collides on these
+        task = tasks[task_id]
+        alone, _ = run_trial(cell, policy, task, 0, 0, 5.0, simplify=True)
+        assert alone.failure_kind == "rollout_collision"
+        res = hybrid.plan(task, seed=0, time_limit=5.0, simplify=True)
+        assert res.found and res.extra["fallback"] is True
+        kept = res.extra["rollout_steps_kept"]
+        ep, _ = hybrid.policy.rollout(task)
+        assert kept >= 1 and np.allclose(res.path[: kept + 1], np.array(ep.path)[: kept + 1])  # the rollout's safe prefix
+        assert np.allclose(res.path[-1], task.goal_q)
+        rec, _ = run_trial(cell, hybrid, task, 0, 0, 5.0, simplify=True)
+        assert rec.success and rec.extra["fallback"] is True, rec.failure
+        records.append(rec)
+    ok = hybrid.plan(tasks["test-s1-0001"], seed=0, time_limit=5.0, simplify=True)
+    assert ok.found and ok.extra == {"fallback": False}
+    records.append(run_trial(cell, hybrid, tasks["test-s1-0001"], 2, 0, 5.0, simplify=True)[0])
+    cmp = Comparison(1, 0, 5.0, True, records, {}, {}, [], {})
+    rows = summarize(cmp)
+    assert rows[0].fallbacks == 2 and rows[0].successes == 3
+    assert "hm-ddpg+rrtconnect: its fallback ran in 2 of 3 trials" in format_table(rows)
+    cell.remove_bobbin()
