@@ -226,11 +226,11 @@ def _where(exc: BaseException) -> str:
 
 
 def goal_ik_time(cell: TextileCell, task: Task) -> float:
-    """Seconds the cell's IK (:func:`planning.ik.solve_ik`) takes to solve ``task``'s goal pose
-    on this machine now, in the task's bobbin state; 0 when the goal is a joint configuration
-    (``goal_ik_calls`` 0: segment 3's home A). The test set stores the goal configuration that
-    IK found when the set was made; this re-solve (seeded by the task, its answer unused) puts
-    that IK's cost into the totals of the planners that plan to it."""
+    """Seconds the cell's IK (:func:`planning.ik.solve_ik`, the closed form for a UR5) takes to
+    solve ``task``'s goal pose on this machine now, in the task's bobbin state; 0 when the goal
+    is a joint configuration (``goal_ik_calls`` 0: segment 3's home A). The test set stores the
+    goal configuration that IK found when the set was made; this re-solve (seeded by the task,
+    its answer unused) puts an IK's cost into the totals of the planners that plan to it."""
     if task.goal_ik_calls <= 0:
         return 0.0
     import zlib

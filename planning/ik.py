@@ -132,33 +132,33 @@ def solve_ik(
         result.solver_calls += 1
         if not sol.is_success():
             continue
-        qs = np.clip(sol.GetSolution(q), lo, hi)
-        dp, dr = pose_error(cell.tcp_pose(qs), X_WT)
-        if dp > IK_POSITION_TOLERANCE or dr > IK_ORIENTATION_TOLERANCE:
-            continue
-        if cell.in_collision(qs):
-            result.rejected_in_collision += 1
-            continue
-        result.solutions.append(qs)
-        if stop_at_first:
+        if _accept(cell, result, np.clip(sol.GetSolution(q), lo, hi), X_WT) and stop_at_first:
             break
-    if result.solutions:
-        best = min(result.solutions, key=lambda s: float(np.linalg.norm(s - q_nom)))
-        result.q = best
-        result.position_error, result.orientation_error = pose_error(cell.tcp_pose(best), X_WT)
-    return result
+    return _choose(cell, result, X_WT, q_nom)
 
 
 def _solve_analytic(cell: TextileCell, X_WT: RigidTransform, q_nom: np.ndarray) -> IkResult:
     result = IkResult(q=None, solver_calls=1)
     for q in ur5_ik_branches(cell, X_WT, q_nom):
-        dp, dr = pose_error(cell.tcp_pose(q), X_WT)
-        if dp > IK_POSITION_TOLERANCE or dr > IK_ORIENTATION_TOLERANCE:
-            continue
-        if cell.in_collision(q):
-            result.rejected_in_collision += 1
-            continue
-        result.solutions.append(q)
+        _accept(cell, result, q, X_WT)
+    return _choose(cell, result, X_WT, q_nom)
+
+
+def _accept(cell: TextileCell, result: IkResult, q: np.ndarray, X_WT: RigidTransform) -> bool:
+    """Add ``q`` to ``result.solutions`` if it reaches ``X_WT`` within the tolerances and is
+    collision-free (counting it as rejected if it collides); whether it was added."""
+    dp, dr = pose_error(cell.tcp_pose(q), X_WT)
+    if dp > IK_POSITION_TOLERANCE or dr > IK_ORIENTATION_TOLERANCE:
+        return False
+    if cell.in_collision(q):
+        result.rejected_in_collision += 1
+        return False
+    result.solutions.append(q)
+    return True
+
+
+def _choose(cell: TextileCell, result: IkResult, X_WT: RigidTransform, q_nom: np.ndarray) -> IkResult:
+    """Sort the accepted solutions by distance to ``q_nom`` and take the closest as ``q``."""
     if result.solutions:
         result.solutions.sort(key=lambda s: float(np.linalg.norm(s - q_nom)))
         result.q = result.solutions[0]

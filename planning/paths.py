@@ -31,6 +31,8 @@ from planning.timing import Trajectory, limit_ratios
 CLEARANCE_INFLUENCE = 0.25
 #: Sampling rate (Hz) of the acceleration used for the jerk estimate.
 JERK_RATE = 200.0
+#: The raw-path check samples edges this much finer than the cell's edge step.
+RAW_CHECK_FACTOR = 0.25
 #: At most this many configurations are used for the clearance of one trajectory.
 CLEARANCE_SAMPLES = 150
 
@@ -122,24 +124,30 @@ def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolut
 
 def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Task) -> tuple[bool, str]:
     """Whether a planner's path is collision-free as the planner meant it, in the task's
-    bobbin state: a ``"linear"`` path edge by edge at the cell's edge step; a ``"spline"`` path
-    (knots of a natural cubic spline in arc length, as :func:`planning.timing.time_parameterize`
-    fits it) sampled at the edge step. Returns (ok, where it collides)."""
+    bobbin state, with no margin: a ``"linear"`` path edge by edge, a ``"spline"`` path (knots
+    of a natural cubic spline in arc length, as :func:`planning.timing.time_parameterize` fits
+    it) sampled along the spline, both at :data:`RAW_CHECK_FACTOR` x the cell's edge step.
+
+    Finer than the edge step the planners check with: an edge free at its 0.02 rad samples can
+    touch an obstacle between them (the learned rollouts' did, with the held bobbin and the tall
+    obstacle), and the timed trajectory's re-check, sampled elsewhere, would then report a
+    collision that the timing never made. Returns (ok, where it collides)."""
     cell.set_bobbin(task.bobbin)
     path = np.asarray(path, dtype=float)
+    step = cell.edge_step * RAW_CHECK_FACTOR
     if kind == "linear":
-        free = cell.edges_collision_free(list(zip(path[:-1], path[1:])))
+        free = cell.edges_collision_free(list(zip(path[:-1], path[1:])), resolution=step)
         bad = np.flatnonzero(~free)
         return (True, "") if bad.size == 0 else (False, f"edge {int(bad[0])} of {len(path) - 1} collides")
     from planning.timing import spline_through
 
     spline, length = spline_through(path)
-    qs = spline(np.linspace(0.0, length, max(2, int(np.ceil(length / cell.edge_step)) + 1)))
+    qs = spline(np.linspace(0.0, length, max(2, int(np.ceil(length / step)) + 1)))
     outside = ~((qs >= cell.lower_limits - 1e-9) & (qs <= cell.upper_limits + 1e-9)).all(axis=1)
     if outside.any():
         return False, "the spline through the knots leaves the joint limits"
     hits = np.flatnonzero(cell.in_collision_batch(qs))
-    return (True, "") if hits.size == 0 else (False, f"the spline through the knots collides at s={int(hits[0]) * cell.edge_step:.2f} rad")
+    return (True, "") if hits.size == 0 else (False, f"the spline through the knots collides at s={int(hits[0]) * step:.3f} rad")
 
 
 def joint_path_length(qs: np.ndarray) -> float:

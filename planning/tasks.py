@@ -165,6 +165,11 @@ class TaskSampler:
             draw whose spots lie within :data:`TEST_SET_EXCLUSION_RADIUS` of one is redrawn.
         max_attempts: draws per task before giving up with an error.
         id_prefix: prefix of the generated task ids.
+        ik_method: the IK of the start and goal poses (:func:`planning.ik.solve_ik`):
+            ``"numeric"`` by default, the IK that made the frozen test sets and the training
+            tasks of the shipped policies, so both regenerate bit-for-bit; ``"auto"`` takes the
+            closed form on a UR5 (a few of its goal configurations may then lie on another
+            branch).
     """
 
     def __init__(
@@ -176,8 +181,10 @@ class TaskSampler:
         exclude_test_sets: bool = True,
         max_attempts: int = 200,
         id_prefix: str | None = None,
+        ik_method: str = "numeric",
     ) -> None:
         self.cell = cell
+        self.ik_method = ik_method
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         self.max_attempts = max_attempts
@@ -203,7 +210,7 @@ class TaskSampler:
 
     def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> tuple[np.ndarray | None, int]:
         self.cell.set_bobbin(bobbin)
-        res = solve_ik(self.cell, pose, rng=self.rng)
+        res = solve_ik(self.cell, pose, rng=self.rng, method=self.ik_method)
         return res.q, res.solver_calls
 
     def sample(self, segment: int | Segment) -> Task:

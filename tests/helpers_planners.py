@@ -110,3 +110,16 @@ class ShortMovePlanner(_Answer):
 
     def answer(self, task):
         return PlanResult(path=np.array([task.start_q, task.start_q + 0.01]), planning_time=1e-4)
+
+
+class CornerAtLimitPlanner(Planner):
+    """Turns the wrist (joint 6) up to its upper position limit, then moves joint 5 with it held
+    there: a valid path with a right-angled corner on the limit, which the cubic spline that
+    timing fits through it overshoots, at every refinement."""
+
+    def plan(self, task, *, seed, time_limit, simplify):
+        at_limit = task.start_q.copy()
+        at_limit[5] = self.cell.upper_limits[5]
+        turned = at_limit.copy()
+        turned[4] += 0.3
+        return PlanResult(path=np.array([task.start_q, at_limit, turned]), planning_time=1e-4)

@@ -51,7 +51,7 @@ def constant_policy(tmp_path):
 
 def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch):
     monkeypatch.syspath_prepend(str(TESTS))
-    seg1, seg2, seg3 = load_test_set(1)[0], load_test_set(2), load_test_set(3)[0]
+    seg1, seg3 = load_test_set(1)[0], load_test_set(3)[0]
     models = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies"))
     yaml_path = models / "cell.yaml"
@@ -59,7 +59,6 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
     far_cell = TextileCell(models)
     stall = _named(PolicyPlanner(cell, policy="hm-ddpg", max_steps=3), "stall")
     crash = _named(PolicyPlanner(cell, policy="lift", directory=str(constant_policy), max_steps=400), "crash")
-    grazing = next(t for t in seg2 if t.task_id == "test-s2-0449")  # its straight move grazes the tall obstacle
     cases = {
         FailureKind.NO_PATH: (far_cell, _named(SplinePlanner(far_cell), "spline"), seg3, 0.5),
         FailureKind.BUDGET_EXHAUSTED: (cell, _named(OmplPlanner(cell, "rrt", max_checks=1), "rrt"), seg1, 5.0),
@@ -70,7 +69,7 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
         FailureKind.INVALID_OUTPUT: (cell, _helper(cell, "NonePlanner"), seg1, 0.5),
         FailureKind.RAW_PATH_INVALID: (cell, _helper(cell, "StraightPlanner"), seg1, 0.5),  # through the beam
         FailureKind.TIMING_FAILED: (cell, _helper(cell, "StandStillPlanner"), seg1, 0.5),
-        FailureKind.TIMING_COLLISION: (cell, _helper(cell, "StraightPlanner"), grazing, 0.5),
+        FailureKind.TIMING_COLLISION: (cell, _helper(cell, "CornerAtLimitPlanner"), seg1, 0.5),  # the fit leaves the limits
         FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
     }
     assert set(cases) == set(FailureKind)

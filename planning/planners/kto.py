@@ -10,7 +10,8 @@ filters and bobbin state as every other query). Cost: duration plus joint path l
 Initial guess: the segment's taught route (start, IK of the teach points, goal: what the
 spline baseline follows), the straight joint path where the route has no IK, or a path handed
 in (:meth:`KtoPlanner.initial_path`, e.g. a policy rollout: ``kto@hm-ddpg``). Solved with
-SNOPT, again with more control points where that fails, then with IPOPT. The distance constraint holds at its samples only: where the
+SNOPT, again with more control points where that fails, then from the straight joint path,
+then with IPOPT. The distance constraint holds at its samples only: where the
 solution's path, checked at the cell's edge step with the margin, comes closer between them,
 samples are added there and the problem solved again from that solution, up to
 ``refinements`` times; a path that still does not keep the margin is reported as no path.
@@ -101,13 +102,18 @@ class KtoPlanner(Planner):
         guess, notes = self.initial_path(task, seed)
         self.cell.set_bobbin(task.bobbin)
         path, kto_duration, why = None, float("nan"), ""
-        attempts = [(self.control_points, SnoptSolver), (self.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),
-                    (self.control_points, IpoptSolver)]
-        for control_points, solver in attempts:
+        straight = np.array([task.start_q, task.goal_q])
+        attempts = [(guess, self.control_points, SnoptSolver), (guess, self.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),
+                    (straight, self.control_points, SnoptSolver), (guess, self.control_points, IpoptSolver)]
+        for start_path, control_points, solver in attempts:
             if not (solver().available() and solver().enabled()):
                 continue
-            path, kto_duration, why = self._optimise(task, guess, control_points, solver, t0 + time_limit, notes)
-            if path is not None or time.perf_counter() - t0 >= time_limit:
+            path, kto_duration, why = self._optimise(task, start_path, control_points, solver, t0 + time_limit, notes)
+            if path is not None:
+                if start_path is straight:
+                    notes["initial_guess"] = "straight"
+                break
+            if time.perf_counter() - t0 >= time_limit:
                 break
         planning_time = time.perf_counter() - t0
         stopped_by = "time" if planning_time >= time_limit else "solution"

@@ -39,6 +39,7 @@ _REGISTRY: dict[str, PlannerEntry] = {
                         "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)"),
     "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks)"),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
+    "gcs": PlannerEntry("planning.planners.gcs:GcsPlanner", {}, "Drake GcsTrajectoryOptimization over the shipped IrisZo regions (Clarabel)"),
     "kto": PlannerEntry("planning.planners.kto:KtoPlanner", {}, "Drake KinematicTrajectoryOptimization from the taught route (SNOPT)"),
     "hm-ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "hm-ddpg"}, "HM-DDPG policy rollout"),
     "ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "ddpg"}, "plain DDPG policy rollout"),

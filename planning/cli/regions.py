@@ -1,0 +1,55 @@
+"""``cell-regions``: grow the collision-free convex regions the ``gcs`` planner reads.
+
+Writes ``models/regions/segment_N.yaml`` (or under ``--models``) and prints each segment's
+regions, the time they took and their coverage of the frozen test set (starts and goals
+inside their union). ``plan-compare`` never computes regions; run this after changing the
+cell's models.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from planning.errors import CellModelError, UnknownSegmentError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cell-regions", description=__doc__.splitlines()[0])
+    p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
+    p.add_argument("--models", type=Path, default=None, help="a folder with cell.yaml and the model files (default: the shipped models/)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from planning.cell import TextileCell
+    from planning.regions import frozen_set_coverage, grow_regions, regions_path, save_regions
+    from planning.tasks import Segment
+
+    try:
+        segments = list(Segment) if str(args.segment).lower() == "all" else [Segment.parse(args.segment)]
+    except (UnknownSegmentError, ValueError) as exc:
+        print(f"cell-regions: {exc}", file=sys.stderr)
+        return 2
+    try:
+        cell = TextileCell(args.models)
+    except (CellModelError, FileNotFoundError) as exc:
+        print(f"cell-regions: {exc}", file=sys.stderr)
+        return 2
+    for seg in segments:
+        def progress(done: int, total: int) -> None:
+            print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
+
+        found = grow_regions(cell, seg, progress=progress)
+        path = regions_path(seg, cell.config.model_dir)
+        save_regions(found.regions, path)
+        starts, goals = frozen_set_coverage(cell, seg, found.regions)
+        print(f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
+              f"covered or in collision); test set inside them: {100 * starts:.1f} % of starts, {100 * goals:.1f} % of goals; {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,200 @@
+"""Collision-free convex regions of the cell's configuration space, for the ``gcs`` planner.
+
+Each segment has its own set (``models/regions/segment_N.yaml``, Drake's IRIS-regions YAML),
+grown with Drake's ``IrisZo`` around seed configurations: the segment's taught route (start,
+IK of the teach points, goal) of a few tasks drawn from a fixed seed, sampled every
+:data:`ROUTE_SEED_STEP` rad, so that neighbouring regions overlap along the route. A seed that
+an earlier region already contains is skipped.
+
+The bobbin state a region must be free in: segment 2 holds the bobbin; on segments 1 and 3 it
+stands somewhere in Region 1 or 2, so the regions are grown, and checked, with a box that
+encloses every placement there (:func:`bobbin_envelope`): they hold for any task of the segment.
+
+``cell-regions --segment N`` computes and writes them (about 10-30 s a region here) and prints
+their coverage: the fraction of the frozen test set's starts and goals inside their union.
+``plan-compare`` only reads them.
+"""
+
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.geometry import Box
+from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisRegionsYamlFile, SaveIrisRegionsYamlFile
+from pydrake.math import RigidTransform
+from pydrake.planning import IrisZo, IrisZoOptions
+
+from planning.cell import TextileCell
+from planning.route import taught_route
+from planning.tasks import Segment, Task, TaskSampler, load_test_set
+
+#: Joint-space distance (rad) between seeds along a taught route.
+ROUTE_SEED_STEP = 0.35
+#: Tasks whose routes seed the regions, and tasks whose starts and goals do too (the segment's
+#: varying ends: B above a bobbin in Region 1, C above a spot in Region 2), drawn from this seed.
+SEED_TASKS, END_SEED_TASKS, SEED = 12, 60, 20261214
+#: Points sampled uniformly in a new region that must all be collision-free: IrisZo's regions
+#: are free up to a fraction (its default 1 %; 2 of 1000 points collided in one), so a region is
+#: shrunk about its Chebyshev centre (volume x :data:`SHRINK`) until none of them collides.
+CERTIFY_SAMPLES, SHRINK, MAX_SHRINKS = 3000, 0.5, 12
+#: Collision group of the bobbin envelope while regions are grown or checked.
+_ENVELOPE_GROUP = "bobbin-envelope"
+
+
+def regions_path(segment: int | Segment, model_dir: Path) -> Path:
+    """Where segment ``segment``'s regions live: ``<model_dir>/regions/segment_N.yaml``."""
+    return Path(model_dir) / "regions" / f"segment_{int(Segment.parse(segment))}.yaml"
+
+
+@contextmanager
+def bobbin_envelope(cell: TextileCell, segment: int | Segment) -> Iterator[None]:
+    """Within the block, the cell's collision model holds the bobbin as the segment's regions
+    must avoid it: held (segment 2), or a box around every placement in Region 1 (segment 1) or
+    Region 2 (segment 3), from the region's floor to the bobbin's height. Restores no bobbin
+    on exit."""
+    seg = Segment.parse(segment)
+    cell.remove_bobbin()
+    if seg is Segment.B_TO_C:
+        cell.hold_bobbin()
+        try:
+            yield
+        finally:
+            cell.remove_bobbin()
+        return
+    region = cell.config.region_1 if seg is Segment.A_TO_B else cell.config.region_2
+    spec = cell.config.bobbin
+    low = np.asarray(region.low, dtype=float) - [spec.radius, spec.radius, 0.0]
+    high = np.asarray(region.high, dtype=float) + [spec.radius, spec.radius, spec.height]
+    size = high - low
+    cell.checker.AddCollisionShapeToBody(_ENVELOPE_GROUP, cell.plant.world_body(), Box(*size), RigidTransform((low + high) / 2))
+    try:
+        yield
+    finally:
+        cell.checker.RemoveAllAddedCollisionShapes(_ENVELOPE_GROUP)
+
+
+def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.ndarray]:
+    """Seeds (rad) along the taught routes of :data:`SEED_TASKS` tasks of the segment, then the
+    starts and goals of :data:`END_SEED_TASKS` more."""
+    seg = Segment.parse(segment)
+    sampler = TaskSampler(cell, SEED, id_prefix="regions")
+    seeds = []
+    for k in range(SEED_TASKS):
+        task = sampler.sample(seg)
+        route = taught_route(cell, task, seed=k)
+        knots = route.knots if route.knots is not None else np.array([task.start_q, task.goal_q])
+        for a, b in zip(knots[:-1], knots[1:]):
+            n = max(1, int(np.ceil(np.linalg.norm(b - a) / ROUTE_SEED_STEP)))
+            seeds.extend(a + (b - a) * (i / n) for i in range(n))
+        seeds.append(knots[-1])
+    for _ in range(END_SEED_TASKS):
+        task = sampler.sample(seg)
+        seeds.extend([task.goal_q, task.start_q])
+    return seeds
+
+
+@dataclass
+class RegionSet:
+    """A segment's regions and what growing them took."""
+
+    segment: int
+    regions: dict[str, HPolyhedron]
+    seconds: float
+    skipped_seeds: int
+
+
+def grow_regions(cell: TextileCell, segment: int | Segment, *, progress=None) -> RegionSet:
+    """Grow the segment's regions with ``IrisZo`` (seeded, so the same cell gives the same
+    regions); ``progress`` is called with (done, seeds) after each seed."""
+    seg = Segment.parse(segment)
+    seeds = seed_configurations(cell, seg)
+    domain = HPolyhedron.MakeBox(cell.lower_limits, cell.upper_limits)
+    options = IrisZoOptions()
+    sampled = options.sampled_iris_options
+    sampled.random_seed = SEED
+    regions: dict[str, HPolyhedron] = {}
+    skipped, t0 = 0, time.perf_counter()
+    with bobbin_envelope(cell, seg):
+        for i, q in enumerate(seeds):
+            if cell.in_collision(q) or any(r.PointInSet(q) for r in regions.values()):
+                skipped += 1
+            else:
+                region = IrisZo(cell.checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
+                region = certify_region(cell, region, seed=len(regions))
+                if region is not None:
+                    regions[f"segment{int(seg)}_{len(regions):02d}"] = region
+                else:
+                    skipped += 1
+            if progress is not None:
+                progress(i + 1, len(seeds))
+    return RegionSet(int(seg), regions, time.perf_counter() - t0, skipped)
+
+
+def sample_region(region: HPolyhedron, n: int, seed: int) -> np.ndarray:
+    """``n`` points (rad) from ``region`` by hit-and-run from its Chebyshev centre (seeded)."""
+    generator = RandomGenerator(int(seed))
+    q = region.ChebyshevCenter()
+    points = np.empty((n, region.ambient_dimension()))
+    for i in range(n):
+        q = region.UniformSample(generator, q, 10)
+        points[i] = q
+    return points
+
+
+def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int) -> HPolyhedron | None:
+    """``region``, shrunk about its Chebyshev centre until :data:`CERTIFY_SAMPLES` points
+    sampled in it are collision-free in the cell's current collision model; None if that
+    takes more than :data:`MAX_SHRINKS` halvings of its volume."""
+    centre = region.ChebyshevCenter()
+    for _ in range(MAX_SHRINKS + 1):
+        if not np.any(cell.in_collision_batch(sample_region(region, CERTIFY_SAMPLES, 1000 + seed))):
+            return region
+        region = region.Scale(SHRINK, centre)
+    return None
+
+
+def save_regions(regions: dict[str, HPolyhedron], path: Path) -> None:
+    """Write ``regions`` as Drake's IRIS-regions YAML (via a temporary file, then renamed)."""
+    import os
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        SaveIrisRegionsYamlFile(tmp, regions)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def load_regions(segment: int | Segment, model_dir: Path) -> dict[str, HPolyhedron]:
+    """The shipped regions of ``segment``.
+
+    Raises:
+        FileNotFoundError: none are shipped; the message says how to make them.
+    """
+    path = regions_path(segment, model_dir)
+    if not path.is_file():
+        raise FileNotFoundError(f"no regions at {path}; compute them with `cell-regions --segment {int(Segment.parse(segment))}`.")
+    return dict(LoadIrisRegionsYamlFile(path))
+
+
+def coverage(regions: dict[str, HPolyhedron], tasks: list[Task]) -> tuple[float, float]:
+    """Fractions of the tasks' starts and of their goals inside the union of ``regions``."""
+    def inside(q: np.ndarray) -> bool:
+        return any(r.PointInSet(q) for r in regions.values())
+
+    if not tasks:
+        return float("nan"), float("nan")
+    return (float(np.mean([inside(t.start_q) for t in tasks])), float(np.mean([inside(t.goal_q) for t in tasks])))
+
+
+def frozen_set_coverage(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron]) -> tuple[float, float]:
+    """:func:`coverage` over the segment's frozen test set."""
+    return coverage(regions, load_test_set(segment, directory=cell.config.test_set_dir))
