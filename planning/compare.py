@@ -424,7 +424,21 @@ def run_comparison(
     if timing not in TIMINGS:
         raise ValueError(f"unknown timing {timing!r}; use one of {', '.join(TIMINGS)}.")
     tasks = select_tasks(seg, trials, seed, directory=cell.config.test_set_dir)
-    planners, unavailable = load_planners(cell, planner_names, int(seg))
+    pool = None
+    if workers > 1 and trials > 0 and planner_names:
+        import multiprocessing as mp
+
+        # Started first: the workers load their cells and planners while this process loads its own.
+        pool = mp.get_context("spawn").Pool(
+            min(int(workers), len(planner_names) * len(tasks)), initializer=_worker_init,
+            initargs=(str(cell.config.model_dir), dict(registry_snapshot()), list(planner_names), int(seg),
+                      trials, int(seed), float(time_limit), bool(simplify), timing))
+    try:
+        planners, unavailable = load_planners(cell, planner_names, int(seg))
+    except BaseException:  # Ctrl-C while loading: the workers go too
+        if pool is not None:
+            pool.terminate()
+        raise
     result = Comparison(int(seg), int(seed), float(time_limit), bool(simplify), [], unavailable,
                         {p.name: p.describe() for p in planners}, tasks, {}, timing=timing)
     t_start = time.perf_counter()
@@ -434,16 +448,12 @@ def run_comparison(
 
         bar = tqdm(total=len(planners) * len(tasks), desc=f"segment {int(seg)}", unit="trial", leave=False)
     jobs = [(p.name, k) for p in planners for k in range(len(tasks))]
-    pool = None
     try:
-        if workers > 1 and jobs:
-            import multiprocessing as mp
-
-            pool = mp.get_context("spawn").Pool(
-                min(int(workers), len(jobs)), initializer=_worker_init,
-                initargs=(str(cell.config.model_dir), dict(registry_snapshot()), [p.name for p in planners], int(seg),
-                          trials, int(seed), float(time_limit), bool(simplify), timing))
-            outcomes = pool.imap(_worker_trial, jobs)
+        if pool is not None and jobs:
+            # Task by task, so the slow planners' trials spread over the workers; the records are
+            # put back in the serial order at the end.
+            by_task = [(name, k) for k in range(len(tasks)) for name in [p.name for p in planners]]
+            outcomes = ((job, out) for job, out in zip(by_task, pool.imap(_worker_trial, by_task)))
         else:
             by_name = {p.name: p for p in planners}
             ik_times: dict[int, float] = {}
@@ -454,8 +464,8 @@ def run_comparison(
                 return run_trial(cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify,
                                  ik_time=ik_times[k], timing=timing)
 
-            outcomes = (serial(name, k) for name, k in jobs)
-        for (name, k), (rec, traj) in zip(jobs, outcomes):
+            outcomes = (((name, k), serial(name, k)) for name, k in jobs)
+        for (name, k), (rec, traj) in outcomes:
             result.records.append(rec)
             if traj is not None:
                 result.trajectories[(name, k)] = traj
@@ -473,6 +483,8 @@ def run_comparison(
         if bar is not None:
             bar.close()
         result.wall_time = time.perf_counter() - t_start
+        order = {p.name: i for i, p in enumerate(planners)}
+        result.records.sort(key=lambda r: (order.get(r.planner, len(order)), r.trial))
         cell.remove_bobbin()
     return result
 

@@ -37,7 +37,7 @@ def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") 
     """
     names = list(dict.fromkeys(r.planner for r in records))
     by = {n: [r for r in records if r.planner == n] for n in names}
-    fig, axes = plt.subplots(1, 5, figsize=(18, 3.8))
+    fig, axes = plt.subplots(1, 5, figsize=(max(18, 1.7 * len(names)), 4.6))
     rate = [100 * np.mean([r.success for r in by[n]]) for n in names]
     axes[0].bar(names, rate, color="tab:green")
     axes[0].set_ylabel("success (%)")
@@ -54,7 +54,10 @@ def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") 
         if log:
             ax.set_yscale("log")
     for ax in axes:
-        ax.tick_params(axis="x", rotation=35)
+        ax.tick_params(axis="x", labelrotation=60, labelsize=8)
+        for label in ax.get_xticklabels():
+            label.set_horizontalalignment("right")
+            label.set_rotation_mode("anchor")
         ax.grid(axis="y", alpha=0.3)
     return save_figure(fig, path, title)
 

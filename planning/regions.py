@@ -38,11 +38,16 @@ from planning.tasks import Segment, Task, TaskSampler, load_test_set
 ROUTE_SEED_STEP = 0.35
 #: Tasks whose routes seed the regions, and tasks whose starts and goals do too (the segment's
 #: varying ends: B above a bobbin in Region 1, C above a spot in Region 2), drawn from this seed.
-SEED_TASKS, END_SEED_TASKS, SEED = 12, 60, 20261214
-#: Points sampled uniformly in a new region that must all be collision-free: IrisZo's regions
-#: are free up to a fraction (its default 1 %; 2 of 1000 points collided in one), so a region is
-#: shrunk about its Chebyshev centre (volume x :data:`SHRINK`) until none of them collides.
-CERTIFY_SAMPLES, SHRINK, MAX_SHRINKS = 3000, 0.5, 12
+SEED_TASKS, END_SEED_TASKS, SEED = 12, 250, 20261214
+#: Points sampled uniformly in a new region that must all be collision-free, and straight edges
+#: between random pairs of them (checked at the cell's edge step) that must be too: IrisZo's
+#: regions are free up to a fraction (its default 1 %; 2 of 1000 points collided in one, and
+#: one held a thin slab where the held bobbin met the tall obstacle, which points missed and
+#: gcs's straight pieces crossed), so the colliding parts are cut off (:func:`certify_region`)
+#: until none collides, or the region dropped.
+CERTIFY_SAMPLES, CERTIFY_EDGES, MAX_CUTS = 10000, 1500, 20
+#: A cut lies this far (rad) inside the colliding configuration it removes.
+CUT_BACKOFF = 0.02
 #: Collision group of the bobbin envelope while regions are grown or checked.
 _ENVELOPE_GROUP = "bobbin-envelope"
 
@@ -147,15 +152,51 @@ def sample_region(region: HPolyhedron, n: int, seed: int) -> np.ndarray:
     return points
 
 
+def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *,
+                    seed: int = 0) -> dict[str, HPolyhedron]:
+    """:func:`certify_region` every region of ``segment`` again (in its bobbin envelope) with
+    sample seeds offset by ``seed``; the regions that could not be certified are left out."""
+    out = {}
+    with bobbin_envelope(cell, segment):
+        for k, (name, region) in enumerate(regions.items()):
+            certified = certify_region(cell, region, seed=seed + k)
+            if certified is not None:
+                out[name] = certified
+    return out
+
+
 def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int) -> HPolyhedron | None:
-    """``region``, shrunk about its Chebyshev centre until :data:`CERTIFY_SAMPLES` points
-    sampled in it are collision-free in the cell's current collision model; None if that
-    takes more than :data:`MAX_SHRINKS` halvings of its volume."""
+    """``region`` with the parts cut off where :data:`CERTIFY_SAMPLES` points sampled in it, or
+    :data:`CERTIFY_EDGES` straight edges between them, collide in the cell's current collision
+    model: each colliding configuration x is cut off by the plane through it facing away from
+    the region's Chebyshev centre c, ``(x - c) . q <= (x - c) . x``, and the region sampled
+    again, at most :data:`MAX_CUTS` rounds; None if it is still not free or the centre collides."""
     centre = region.ChebyshevCenter()
-    for _ in range(MAX_SHRINKS + 1):
-        if not np.any(cell.in_collision_batch(sample_region(region, CERTIFY_SAMPLES, 1000 + seed))):
+    if cell.in_collision(centre):
+        return None
+    pairs = np.random.default_rng(seed).permutation(CERTIFY_SAMPLES)[: 2 * CERTIFY_EDGES].reshape(-1, 2)
+    for _ in range(MAX_CUTS + 1):
+        points = sample_region(region, CERTIFY_SAMPLES, 1000 + seed)
+        bad = list(points[cell.in_collision_batch(points)])
+        for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
+            qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))
+            hits = np.flatnonzero(cell.in_collision_batch(qs))
+            if hits.size:
+                bad.append(qs[hits[0]])
+        if not bad:
             return region
-        region = region.Scale(SHRINK, centre)
+        A, b = region.A(), region.b()
+        rows, rhs = [], []
+        for x in bad:
+            a = x - centre
+            n = float(np.linalg.norm(a))
+            if n < 1e-9:
+                return None
+            rows.append(a / n)
+            rhs.append(float(a @ x) / n - CUT_BACKOFF)
+        region = HPolyhedron(np.vstack([A, rows]), np.concatenate([b, rhs]))
+        if region.IsEmpty() or not region.PointInSet(centre):
+            return None
     return None
 
 

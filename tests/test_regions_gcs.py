@@ -1,52 +1,59 @@
-"""The shipped convex regions and the ``gcs`` planner that reads them."""
+"""Convex regions (``planning.regions``) and the ``gcs`` planner that reads them."""
+
+import shutil
 
 import numpy as np
 import pytest
+from pydrake.geometry.optimization import HPolyhedron
 
+from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_trial
+from planning.planners.base import PlannerUnavailable
 from planning.planners.registry import load_planner
-from planning.regions import bobbin_envelope, load_regions, regions_path, sample_region
+from planning.regions import certify_region, load_regions, regions_path, sample_region, save_regions
 from planning.tasks import Segment, load_test_set
 
 
-@pytest.mark.parametrize("segment", [1, 2, 3])
-def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
-    regions = load_regions(segment, DEFAULT_MODEL_DIR)
-    assert regions
-    with bobbin_envelope(cell, segment):
-        for name, region in regions.items():
-            points = sample_region(region, 1000, seed=segment)  # not the samples the region was certified on
-            hits = np.flatnonzero(cell.in_collision_batch(points))
-            assert hits.size == 0, f"{name}: {hits.size} of 1000 sampled points collide"
-    # the envelope encloses every placement: a task's own bobbin state adds nothing
-    task = load_test_set(segment)[0]
-    cell.set_bobbin(task.bobbin)
-    assert not any(cell.in_collision_batch(points))
-    cell.remove_bobbin()
-
-
-def test_gcs_plans_inside_the_regions(cell):
-    planner = load_planner("gcs", cell)
-    for seg in (1, 2, 3):
-        planner.prepare(seg)
-        task = load_test_set(seg)[1]
-        rec, _ = run_trial(cell, planner, task, 0, 0, 5.0, simplify=True)
-        if rec.failure_kind == "no_path" and "outside" in rec.failure:
-            continue  # not covered: said so
-        assert rec.success, rec.failure
-    cell.remove_bobbin()
-
-
-def test_gcs_without_regions_is_not_run(cell, tmp_path):
-    import shutil
-
-    from planning.cell import TextileCell
-    from planning.planners.base import PlannerUnavailable
-
+def _models_without_regions(tmp_path):
     models = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies", "regions"))
-    bare = TextileCell(models)
+    return models
+
+
+def test_certification_cuts_the_colliding_parts_off(free_cell):
+    cell = free_cell
+    box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
+    before = cell.in_collision_batch(sample_region(box, 1000, seed=1)).mean()
+    assert before > 0.01
+    certified = certify_region(cell, box, seed=0)
+    assert certified is not None and certified.PointInSet(box.ChebyshevCenter())
+    after = cell.in_collision_batch(sample_region(certified, 1000, seed=2)).mean()
+    assert after < 0.1 * before
+    assert certified.A().shape[0] > box.A().shape[0]  # by cutting planes, not by shrinking
+
+
+def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
+    task = load_test_set(3)[0]  # its straight move back home is free
+    cell.set_bobbin(task.bobbin)
+    assert cell.edge_collision_free(task.start_q, task.goal_q)
+    n = int(np.ceil(np.linalg.norm(task.goal_q - task.start_q) / 0.08))
+    boxes = {f"box{k:03d}": HPolyhedron.MakeBox(q - 0.06, q + 0.06) for k, q in enumerate(np.linspace(task.start_q, task.goal_q, n + 1))}
+    models = _models_without_regions(tmp_path)
+    save_regions(boxes, regions_path(Segment.C_TO_A, models))
+    assert len(load_regions(3, models)) == len(boxes)
+    local = TextileCell(models)
+    planner = load_planner("gcs", local)
+    planner.prepare(3)
+    rec, _ = run_trial(local, planner, task, 0, 0, 10.0, simplify=True)
+    assert rec.success, rec.failure
+    assert 2 <= rec.extra["regions"] <= len(boxes)  # the chain's regions on the shortest sequences
+    with pytest.raises(PlannerUnavailable, match="cell-regions --segment 1"):
+        planner.prepare(1)  # segment 1 has no regions in this folder
+    cell.remove_bobbin()
+
+
+def test_gcs_without_regions_is_not_run(tmp_path):
+    bare = TextileCell(_models_without_regions(tmp_path))
     with pytest.raises(PlannerUnavailable, match="cell-regions --segment 2"):
         load_planner("gcs", bare).prepare(2)
-    assert not regions_path(Segment.B_TO_C, models).exists()

@@ -73,8 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             return _error(str(exc))
     if args.list_planners:
-        for name in available_planners():
-            print(f"{name:12s} {planner_entry(name).description}")
+        names = available_planners()
+        width = max(len(n) for n in names)
+        for name in names:
+            print(f"{name:{width}s}  {planner_entry(name).description}")
         return 0
     every = str(args.segment).strip().lower() == "all"
     try:

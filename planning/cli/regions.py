@@ -18,6 +18,8 @@ from planning.errors import CellModelError, UnknownSegmentError
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-regions", description=__doc__.splitlines()[0])
     p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
+    p.add_argument("--certify-only", action="store_true",
+                   help="do not grow regions: certify the ones in the folder again (fresh samples; a region is shrunk until they are free)")
     p.add_argument("--models", type=Path, default=None, help="a folder with cell.yaml and the model files (default: the shipped models/)")
     return p
 
@@ -25,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from planning.cell import TextileCell
-    from planning.regions import frozen_set_coverage, grow_regions, regions_path, save_regions
+    from planning.regions import certify_regions, frozen_set_coverage, grow_regions, load_regions, regions_path, save_regions
     from planning.tasks import Segment
 
     try:
@@ -39,6 +41,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
     for seg in segments:
+        if args.certify_only:
+            path = regions_path(seg, cell.config.model_dir)
+            regions = certify_regions(cell, seg, load_regions(seg, cell.config.model_dir), seed=10_000)
+            save_regions(regions, path)
+            starts, goals = frozen_set_coverage(cell, seg, regions)
+            print(f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
+                  f"starts, {100 * goals:.1f} % of goals; {path}")
+            continue
+
         def progress(done: int, total: int) -> None:
             print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
 
