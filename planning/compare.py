@@ -20,6 +20,7 @@ import platform
 import sqlite3
 import time
 import traceback
+import zlib
 from dataclasses import asdict, dataclass, field, fields
 from datetime import datetime, timezone
 from pathlib import Path
@@ -30,6 +31,7 @@ import numpy as np
 from planning.cell import TextileCell
 from planning.failures import FailureKind
 from planning.files import to_strict_json, write_atomic
+from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import Planner, PlannerUnavailable, PlanResult
@@ -233,10 +235,6 @@ def goal_ik_time(cell: TextileCell, task: Task) -> float:
     its answer unused) puts an IK's cost into the totals of the planners that plan to it."""
     if task.goal_ik_calls <= 0:
         return 0.0
-    import zlib
-
-    from planning.ik import solve_ik
-
     cell.set_bobbin(task.bobbin)
     t0 = time.perf_counter()
     solve_ik(cell, task.goal_pose, rng=zlib.crc32(task.task_id.encode()))

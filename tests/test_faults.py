@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR

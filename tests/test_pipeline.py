@@ -12,7 +12,7 @@ import torch
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.compare import run_comparison, run_trial, select_tasks, write_results
+from planning.compare import run_comparison, run_trial, write_results
 from planning.failures import FailureKind
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
