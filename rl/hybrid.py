@@ -27,6 +27,14 @@ from planning.tasks import Task
 from rl.planner import PolicyPlanner
 
 
+def free_prefix(cell: TextileCell, task: Task, path: np.ndarray) -> int:
+    """How many configurations of ``path`` (rad), from its start, the rollout reaches along
+    collision-free edges (cell's edge step, the task's bobbin state): ``len(path)`` if all."""
+    cell.set_bobbin(task.bobbin)
+    free = np.concatenate([[True], cell.edges_collision_free(list(zip(path[:-1], path[1:])))])
+    return len(path) if free.all() else int(np.argmin(free))
+
+
 class PolicyThenPlanner(Planner):
     """Rollout of ``policy``; on failure, OMPL's ``fallback`` from the rollout's last safe
     configuration.
@@ -50,9 +58,7 @@ class PolicyThenPlanner(Planner):
         """Index of the last configuration of the rollout from which the rollout so far is
         collision-free and that keeps the fallback's margin (the start is always usable)."""
         cell = self.cell
-        cell.set_bobbin(task.bobbin)
-        free = np.concatenate([[True], cell.edges_collision_free(list(zip(path[:-1], path[1:])))])
-        first_bad = int(np.argmin(free)) if not free.all() else len(path)
+        first_bad = free_prefix(cell, task, path)
         with cell.margin(self.fallback.margin):
             for k in range(first_bad - 1, 0, -1):
                 if not cell.in_collision(path[k]):
@@ -106,7 +112,5 @@ class KtoFromPolicy(KtoPlanner):
         path = np.array(ep.path)
         if ep.success:
             return path, {"initial_guess": "rollout"}
-        self.cell.set_bobbin(task.bobbin)
-        free = np.concatenate([[True], self.cell.edges_collision_free(list(zip(path[:-1], path[1:])))])
-        k = int(np.argmin(free)) - 1 if not free.all() else len(path) - 1
-        return np.vstack([path[: max(k, 0) + 1], task.goal_q]), {"initial_guess": "rollout (collided) + straight"}
+        kept = path[: free_prefix(self.cell, task, path)]
+        return np.vstack([kept, task.goal_q]), {"initial_guess": "rollout (collided) + straight"}
