@@ -43,7 +43,6 @@ def main() -> None:
         if not cell.in_collision(q):
             free.append(q)
     task = TaskSampler(cell, 0).sample(Segment.B_TO_C)
-    cell.remove_bobbin()
     it = iter(range(10**9))
 
     def pick():
@@ -61,9 +60,8 @@ def main() -> None:
     rows.append(("in_collision_batch, per q (100, 2 threads)", median_us(lambda: cell.in_collision_batch(batch), 50, len(batch))))
     rows.append(("in_collision_batch, per q (100, serial)", median_us(lambda: cell.in_collision_batch(batch, parallelize=False), 50, len(batch))))
     a, b = task.start_q, task.goal_q
-    cell.hold_bobbin()
-    rows.append((f"edge check B->C held bobbin ({np.linalg.norm(b - a):.2f} rad at {cell.edge_step} rad)", median_us(lambda: cell.edge_collision_free(a, b), n // 10)))
-    cell.remove_bobbin()
+    with cell.holding(task.bobbin):
+        rows.append((f"edge check B->C held bobbin ({np.linalg.norm(b - a):.2f} rad at {cell.edge_step} rad)", median_us(lambda: cell.edge_collision_free(a, b), n // 10)))
     short = [(q, q + 0.5 * (free[(i + 1) % 100] - q) / max(np.linalg.norm(free[(i + 1) % 100] - q), 1e-9)) for i, q in enumerate(batch)]
     short = [(p, np.clip(e, cell.lower_limits, cell.upper_limits)) for p, e in short]
     rows.append(("edge check 0.5 rad, free start", median_us(lambda: cell.edge_collision_free(*short[next(it) % 100]), n // 4)))

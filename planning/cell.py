@@ -51,6 +51,14 @@ class BobbinState:
     base_center: np.ndarray | None = None
 
 
+def _same_bobbin(a: BobbinState, b: BobbinState) -> bool:
+    if a.mode is not b.mode:
+        return False
+    if a.mode is not BobbinMode.RESTING:
+        return True
+    return bool(np.array_equal(np.asarray(a.base_center, dtype=float), np.asarray(b.base_center, dtype=float)))
+
+
 @dataclass(frozen=True)
 class Clearance:
     """Minimum signed distance (m, negative = penetration) and the pair of bodies that realise it.
@@ -107,8 +115,9 @@ class TextileCell:
     """The cell: a UR5-kinematics arm with a claw, the table, obstacles, platform, beam and person.
 
     Loads ``models/`` once. Collision queries use Drake's ``SceneGraphCollisionChecker`` over the
-    whole plant; the bobbin is added to (or removed from) its collision model at run time with
-    :meth:`place_bobbin`, :meth:`hold_bobbin` and :meth:`remove_bobbin`.
+    whole plant. Its two pieces of query state are explicit and scoped: the bobbin
+    (:meth:`holding`, absent outside it) and the environment margin (:meth:`margin`, 0 outside
+    it); both restore the previous value on exit.
 
     Args:
         model_dir: folder with ``cell.yaml`` and the model files it names (default: shipped).
@@ -180,7 +189,7 @@ class TextileCell:
         self.acceleration_limits = self.config.acceleration_limits.copy()
         self.jerk_limits = self.config.jerk_limits.copy()
         self.tool_down = RotationMatrix(RollPitchYaw(self.config.tool_down_rpy))
-        self._bobbin = BobbinState(BobbinMode.ABSENT)
+        self._bobbin = self._bobbin_applied = BobbinState(BobbinMode.ABSENT)
         self._validate_model()
 
     def _validate_model(self) -> None:
@@ -224,7 +233,10 @@ class TextileCell:
 
     @property
     def checker(self) -> SceneGraphCollisionChecker:
-        """The Drake collision checker (for planners that talk to it directly)."""
+        """The Drake collision checker (for planners that talk to it directly), its collision
+        model carrying the bobbin of :attr:`bobbin` and the padding of :meth:`margin`: use it
+        inside the :meth:`holding` block of the task it plans."""
+        self._sync_bobbin()
         return self._checker
 
     @property
@@ -292,50 +304,56 @@ class TextileCell:
 
     @property
     def bobbin(self) -> BobbinState:
-        """Current bobbin placement used by the collision queries."""
+        """The bobbin placement the collision queries use now: ABSENT outside :meth:`holding`."""
         return self._bobbin
 
-    def remove_bobbin(self) -> None:
-        """Take the bobbin out of the collision model."""
-        self._checker.RemoveAllAddedCollisionShapes(_BOBBIN_GROUP)
-        self._bobbin = BobbinState(BobbinMode.ABSENT)
+    @contextmanager
+    def holding(self, state: BobbinState) -> Iterator[None]:
+        """Within the block, every collision and clearance query of this cell (and the checker
+        :attr:`checker` returns) sees the bobbin as ``state`` says (a task's ``task.bobbin``):
+        absent, resting at its base centre (an obstacle), or held in the claw. The previous
+        state is restored on exit, also on an exception; blocks nest. This is the only way to
+        change the bobbin, so no query depends on a state another caller left behind::
 
-    def place_bobbin(self, base_center: Sequence[float]) -> None:
-        """Stand the bobbin upright with its base centre at ``base_center`` (W, m): an obstacle."""
-        c = np.asarray(base_center, dtype=float)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
-            raise ValueError(f"base_center must be 3 finite coordinates in W (m), got {base_center!r}.")
-        spec = self.config.bobbin
-        self.remove_bobbin()
-        self._checker.AddCollisionShapeToBody(
-            _BOBBIN_GROUP,
-            self.plant.world_body(),
-            Cylinder(spec.radius, spec.height),
-            RigidTransform(c + [0.0, 0.0, spec.height / 2]),
-        )
-        self._bobbin = BobbinState(BobbinMode.RESTING, c.copy())
+            with cell.holding(task.bobbin):
+                free = cell.edge_collision_free(task.start_q, task.goal_q)
 
-    def hold_bobbin(self) -> None:
-        """Put the bobbin in the claw (segment 2): the claw tip sits ``grip_depth`` into its bore.
-
-        The held bobbin moves with the TCP and is checked against the environment and the arm;
-        only the claw, whose fingers grip the bore, is exempt.
+        Raises:
+            ValueError: a RESTING state without 3 finite base-centre coordinates (W, m).
         """
-        spec = self.config.bobbin
-        self.remove_bobbin()
-        # T's z points out of the tool; the bobbin's top is grip_depth behind the tip.
-        X_TG = RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
-        self._checker.AddCollisionShapeToFrame(_BOBBIN_GROUP, self._tcp, Cylinder(spec.radius, spec.height), X_TG)
-        self._bobbin = BobbinState(BobbinMode.HELD)
+        if not isinstance(state, BobbinState):
+            raise TypeError(f"holding() takes a BobbinState (e.g. task.bobbin), got {type(state).__name__}.")
+        if state.mode is BobbinMode.RESTING:
+            c = np.asarray(state.base_center, dtype=float) if state.base_center is not None else None
+            if c is None or c.shape != (3,) or not np.all(np.isfinite(c)):
+                raise ValueError(f"a resting bobbin needs base_center = 3 finite coordinates in W (m), got {state.base_center!r}.")
+        old = self._bobbin
+        self._bobbin = state
+        try:
+            yield
+        finally:
+            self._bobbin = old
 
-    def set_bobbin(self, state: BobbinState) -> None:
-        """Apply a :class:`BobbinState` (as stored on a task)."""
-        if state.mode is BobbinMode.ABSENT:
-            self.remove_bobbin()
-        elif state.mode is BobbinMode.HELD:
-            self.hold_bobbin()
-        else:
-            self.place_bobbin(state.base_center)
+    def _sync_bobbin(self) -> None:
+        """Make the checker's collision model carry the bobbin of :attr:`bobbin` (lazily: its
+        geometry changes only when a query needs another state than the one it holds)."""
+        want, have = self._bobbin, self._bobbin_applied
+        if want is have or _same_bobbin(want, have):
+            self._bobbin_applied = want
+            return
+        self._checker.RemoveAllAddedCollisionShapes(_BOBBIN_GROUP)
+        spec = self.config.bobbin
+        if want.mode is BobbinMode.RESTING:
+            c = np.asarray(want.base_center, dtype=float)
+            self._checker.AddCollisionShapeToBody(_BOBBIN_GROUP, self.plant.world_body(), Cylinder(spec.radius, spec.height),
+                                                  RigidTransform(c + [0.0, 0.0, spec.height / 2]))
+        elif want.mode is BobbinMode.HELD:
+            # In the claw: T's z points out of the tool, the bobbin's top is grip_depth behind
+            # the tip; it moves with the TCP and is checked against the environment and the
+            # arm, only the claw (whose fingers grip the bore) exempt.
+            X_TG = RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
+            self._checker.AddCollisionShapeToFrame(_BOBBIN_GROUP, self._tcp, Cylinder(spec.radius, spec.height), X_TG)
+        self._bobbin_applied = want
 
     def held_bobbin_pose(self, q: Sequence[float]) -> RigidTransform:
         """Pose of the held bobbin's centre (W) for configuration ``q``."""
@@ -354,6 +372,7 @@ class TextileCell:
         edges and queries with a margin go through the checker.
         """
         q = self.check_configuration(q)
+        self._sync_bobbin()
         if self._margin > 0.0:
             return not self._checker.CheckConfigCollisionFree(q)
         self.plant.SetPositions(self._plant_context, q)
@@ -390,15 +409,25 @@ class TextileCell:
     def in_collision_batch(self, qs: Iterable[Sequence[float]], *, parallelize: bool = True) -> np.ndarray:
         """Collision flags (bool array) for many configurations; uses both cores when allowed."""
         configs = [self.check_configuration(q, name=f"qs[{i}]") for i, q in enumerate(qs)]
+        self._sync_bobbin()
         free = self._checker.CheckConfigsCollisionFree(configs, parallelize=parallelize)
         return ~np.asarray(free, dtype=bool)
 
-    def _set_step(self, resolution: float | None) -> None:
+    @contextmanager
+    def _edge_step(self, resolution: float | None) -> Iterator[None]:
+        """The checker's edge step is ``resolution`` (rad) within the block (unchanged for None),
+        restored on exit: the one place that changes it."""
         if resolution is None:
+            yield
             return
         if not (np.isfinite(resolution) and resolution > 0):
             raise ValueError(f"resolution must be a positive joint-space step in rad, got {resolution!r}.")
+        old = self._checker.edge_step_size()
         self._checker.set_edge_step_size(float(resolution))
+        try:
+            yield
+        finally:
+            self._checker.set_edge_step_size(old)
 
     def edge_collision_free(self, q1: Sequence[float], q2: Sequence[float], *, resolution: float | None = None) -> bool:
         """True if the straight joint-space edge q1 -> q2 is collision-free.
@@ -408,24 +437,18 @@ class TextileCell:
         """
         a = self.check_configuration(q1, name="q1")
         b = self.check_configuration(q2, name="q2")
-        old = self.edge_step
-        self._set_step(resolution)
-        try:
+        self._sync_bobbin()
+        with self._edge_step(resolution):
             return bool(self._checker.CheckEdgeCollisionFree(a, b))
-        finally:
-            self._checker.set_edge_step_size(old)
 
     def edges_collision_free(
         self, edges: Iterable[tuple[Sequence[float], Sequence[float]]], *, resolution: float | None = None, parallelize: bool = True
     ) -> np.ndarray:
         """Batch of :meth:`edge_collision_free` (bool array), parallel over edges when allowed."""
         pairs = [(self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]")) for i, (a, b) in enumerate(edges)]
-        old = self.edge_step
-        self._set_step(resolution)
-        try:
+        self._sync_bobbin()
+        with self._edge_step(resolution):
             free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
-        finally:
-            self._checker.set_edge_step_size(old)
         return np.asarray(free, dtype=bool)
 
     def path_collision_free(self, path: Sequence[Sequence[float]], *, resolution: float | None = None) -> bool:
@@ -438,13 +461,14 @@ class TextileCell:
     # ------------------------------------------------------------------ distances
 
     def _body_name(self, index, *, robot_side: bool) -> str:
-        if robot_side and index == self._tcp_body_index and self._bobbin.mode is BobbinMode.HELD:
+        if robot_side and index == self._tcp_body_index and self._bobbin_applied.mode is BobbinMode.HELD:
             return BOBBIN_HELD
         if index == self._world_body_index:
             return BOBBIN_RESTING
         return self.plant.get_body(index).name()
 
     def _pairs(self, q: np.ndarray, influence_distance: float) -> list[tuple[float, str, str]]:
+        self._sync_bobbin()
         clearance = self._checker.CalcRobotClearance(q, influence_distance)
         return [
             (float(d), self._body_name(r, robot_side=True), self._body_name(o, robot_side=False))

@@ -91,7 +91,6 @@ def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolut
                      jerk_limits: np.ndarray | None = None) -> TrajectoryCheck:
     """Re-check a trajectory densely: limits (velocity, acceleration, and jerk when
     ``jerk_limits``, rad/s^3, are given), collisions (task's bobbin state) and the goal."""
-    cell.set_bobbin(task.bobbin)
     t, qs = dense_samples(cell, traj, resolution)
     rv, ra = limit_ratios(traj, cell.velocity_limits, cell.acceleration_limits)
     rj = jerk_ratio(traj, jerk_limits) if jerk_limits is not None else 0.0
@@ -109,10 +108,11 @@ def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolut
         reasons.append("leaves the joint position limits")
         collides = True
     else:
-        hits = np.flatnonzero(cell.in_collision_batch(qs))
+        with cell.holding(task.bobbin):
+            hits = np.flatnonzero(cell.in_collision_batch(qs))
+            pairs = cell.colliding_pairs(qs[int(hits[0])]) if hits.size else []
         if hits.size:
             k = int(hits[0])
-            pairs = cell.colliding_pairs(qs[k])
             what = ", ".join(f"{a}-{b}" for a, b in pairs[:2]) or "contact"
             reasons.append(f"collides at t={t[k]:.3f} s ({what})")
             collides = True
@@ -132,11 +132,11 @@ def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Ta
     touch an obstacle between them (the learned rollouts' did, with the held bobbin and the tall
     obstacle), and the timed trajectory's re-check, sampled elsewhere, would then report a
     collision that the timing never made. Returns (ok, where it collides)."""
-    cell.set_bobbin(task.bobbin)
     path = np.asarray(path, dtype=float)
     step = cell.edge_step * RAW_CHECK_FACTOR
     if kind == "linear":
-        free = cell.edges_collision_free(list(zip(path[:-1], path[1:])), resolution=step)
+        with cell.holding(task.bobbin):
+            free = cell.edges_collision_free(list(zip(path[:-1], path[1:])), resolution=step)
         bad = np.flatnonzero(~free)
         return (True, "") if bad.size == 0 else (False, f"edge {int(bad[0])} of {len(path) - 1} collides")
     from planning.timing import spline_through
@@ -146,7 +146,8 @@ def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Ta
     outside = ~((qs >= cell.lower_limits - 1e-9) & (qs <= cell.upper_limits + 1e-9)).all(axis=1)
     if outside.any():
         return False, "the spline through the knots leaves the joint limits"
-    hits = np.flatnonzero(cell.in_collision_batch(qs))
+    with cell.holding(task.bobbin):
+        hits = np.flatnonzero(cell.in_collision_batch(qs))
     return (True, "") if hits.size == 0 else (False, f"the spline through the knots collides at s={int(hits[0]) * step:.3f} rad")
 
 
@@ -171,19 +172,22 @@ def rms_jerk(traj: Trajectory, rate: float = JERK_RATE) -> float:
 
 
 def min_clearance(cell: TextileCell, qs: np.ndarray, max_samples: int = CLEARANCE_SAMPLES) -> float:
-    """Smallest signed distance (m) over (a uniform subset of) the sampled configurations."""
+    """Smallest signed distance (m) over (a uniform subset of) the sampled configurations, in
+    the cell's bobbin state (call it inside ``cell.holding(task.bobbin)``)."""
     idx = np.unique(np.linspace(0, len(qs) - 1, min(len(qs), max_samples)).round().astype(int))
     d = min(cell.clearance(qs[i], influence_distance=CLEARANCE_INFLUENCE).distance for i in idx)
     return float(min(d, CLEARANCE_INFLUENCE))
 
 
-def motion_metrics(cell: TextileCell, traj: Trajectory, check: TrajectoryCheck) -> MotionMetrics:
-    """All metrics of a checked trajectory (the task's bobbin state must be applied)."""
+def motion_metrics(cell: TextileCell, traj: Trajectory, check: TrajectoryCheck, task: Task) -> MotionMetrics:
+    """All metrics of ``task``'s checked trajectory; the clearance in the task's bobbin state."""
     qs = check.samples
+    with cell.holding(task.bobbin):
+        clearance = min_clearance(cell, qs)
     return MotionMetrics(
         joint_path_length=joint_path_length(qs),
         tcp_path_length=tcp_path_length(cell, qs),
         duration=traj.duration,
-        min_clearance=min_clearance(cell, qs),
+        min_clearance=clearance,
         rms_jerk=rms_jerk(traj),
     )

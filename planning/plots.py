@@ -1,31 +1,29 @@
-"""Matplotlib figures of comparison results (PNG files; inline in notebooks).
+"""Matplotlib figures of planning results, written as PNG files.
 
-Every function takes plain records (as written by ``plan-compare``) and a path, draws with the
-non-interactive Agg backend and returns the path written.
+Every function takes plain data (records as ``plan-compare`` writes them, joint paths) and a
+path, and returns the path written. Figures are made with ``matplotlib.figure.Figure``, not
+pyplot: no backend is chosen or changed, so importing this module leaves a notebook's inline
+backend alone, and nothing is left open in pyplot's figure manager.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from planning.compare import TrialRecord  # noqa: E402
+from planning.compare.records import TrialRecord
 
 
-def save_figure(fig, path: Path, title: str = "") -> Path:
-    """Title, lay out, write the PNG (folders created) and free the figure."""
+def save_figure(fig: Figure, path: Path, title: str = "") -> Path:
+    """Title, lay out and write the PNG (folders created)."""
     if title:
         fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
@@ -37,7 +35,8 @@ def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") 
     """
     names = list(dict.fromkeys(r.planner for r in records))
     by = {n: [r for r in records if r.planner == n] for n in names}
-    fig, axes = plt.subplots(1, 5, figsize=(max(18, 1.7 * len(names)), 4.6))
+    fig = Figure(figsize=(max(18, 1.7 * len(names)), 4.6))
+    axes = fig.subplots(1, 5)
     rate = [100 * np.mean([r.success for r in by[n]]) for n in names]
     axes[0].bar(names, rate, color="tab:green")
     axes[0].set_ylabel("success (%)")
@@ -62,57 +61,12 @@ def plot_comparison(records: list[TrialRecord], path: Path, *, title: str = "") 
     return save_figure(fig, path, title)
 
 
-def _windows(values: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
-    """Episode index at each window's end and the window means."""
-    n = len(values) // window
-    if n == 0:
-        return np.array([len(values)]), np.array([values.mean()]) if len(values) else np.array([np.nan])
-    v = values[: n * window].reshape(n, window).mean(axis=1)
-    return (np.arange(1, n + 1) * window), v
-
-
-def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25, smooth: int | None = None, title: str = "") -> Path:
-    """Learning curves like the paper's Fig. 6 and 7 for training CSVs (``episodes.csv``).
-
-    Panels: episode reward and episode steps (moving average over ``smooth`` episodes, default
-    ``window``) and the success rate per window of ``window`` episodes (the paper's Table 4
-    uses 250). ``runs`` maps a label to a CSV path.
-    """
-    import csv
-
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
-    for label, csv_path in runs.items():
-        with Path(csv_path).open() as fh:
-            rows = list(csv.DictReader(fh))
-        if not rows:
-            continue
-        ep = np.array([float(r["episode"]) for r in rows])
-        ret = np.array([float(r["return"]) for r in rows])
-        steps = np.array([float(r["steps"]) for r in rows])
-        succ = np.array([float(r["success"]) for r in rows])
-        k = max(1, min(smooth or window, len(rows)))
-        kernel = np.ones(k) / k
-        axes[0].plot(ep[k - 1:], np.convolve(ret, kernel, mode="valid"), label=label)
-        axes[1].plot(ep[k - 1:], np.convolve(steps, kernel, mode="valid"), label=label)
-        x, y = _windows(succ, window)
-        axes[2].plot(x, 100 * y, marker="o", label=label)
-    axes[0].set_ylabel(f"episode reward (mean of {smooth or window})")
-    axes[1].set_ylabel(f"episode steps (mean of {smooth or window})")
-    axes[2].set_ylabel(f"success per {window}-episode window (%)")
-    axes[2].set_ylim(-2, 102)
-    for ax in axes:
-        ax.set_xlabel("episode")
-        ax.grid(alpha=0.3)
-    axes[0].legend()
-    return save_figure(fig, path, title)
-
-
 def plot_tcp_paths(cell, paths: dict[str, np.ndarray], path: Path, *, goal=None, title: str = "") -> Path:
     """The TCP's path in W (m) for each labelled joint path (n, 6), in one 3-D axes.
 
     ``goal`` (a RigidTransform) marks the goal position.
     """
-    fig = plt.figure(figsize=(6.5, 5.5))
+    fig = Figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
     for label, qs in paths.items():
         p = np.array([cell.tcp_position(q) for q in np.asarray(qs)])

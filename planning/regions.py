@@ -30,7 +30,7 @@ from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisR
 from pydrake.math import RigidTransform
 from pydrake.planning import IrisZo, IrisZoOptions
 
-from planning.cell import TextileCell
+from planning.cell import BobbinMode, BobbinState, TextileCell
 from planning.route import taught_route
 from planning.tasks import Segment, Task, TaskSampler, load_test_set
 
@@ -61,27 +61,24 @@ def regions_path(segment: int | Segment, model_dir: Path) -> Path:
 def bobbin_envelope(cell: TextileCell, segment: int | Segment) -> Iterator[None]:
     """Within the block, the cell's collision model holds the bobbin as the segment's regions
     must avoid it: held (segment 2), or a box around every placement in Region 1 (segment 1) or
-    Region 2 (segment 3), from the region's floor to the bobbin's height. Restores no bobbin
-    on exit."""
+    Region 2 (segment 3), from the region's floor to the bobbin's height. The cell's bobbin
+    state is restored on exit."""
     seg = Segment.parse(segment)
-    cell.remove_bobbin()
     if seg is Segment.B_TO_C:
-        cell.hold_bobbin()
-        try:
+        with cell.holding(BobbinState(BobbinMode.HELD)):
             yield
-        finally:
-            cell.remove_bobbin()
         return
     region = cell.config.region_1 if seg is Segment.A_TO_B else cell.config.region_2
     spec = cell.config.bobbin
     low = np.asarray(region.low, dtype=float) - [spec.radius, spec.radius, 0.0]
     high = np.asarray(region.high, dtype=float) + [spec.radius, spec.radius, spec.height]
     size = high - low
-    cell.checker.AddCollisionShapeToBody(_ENVELOPE_GROUP, cell.plant.world_body(), Box(*size), RigidTransform((low + high) / 2))
-    try:
-        yield
-    finally:
-        cell.checker.RemoveAllAddedCollisionShapes(_ENVELOPE_GROUP)
+    with cell.holding(BobbinState(BobbinMode.ABSENT)):
+        cell.checker.AddCollisionShapeToBody(_ENVELOPE_GROUP, cell.plant.world_body(), Box(*size), RigidTransform((low + high) / 2))
+        try:
+            yield
+        finally:
+            cell.checker.RemoveAllAddedCollisionShapes(_ENVELOPE_GROUP)
 
 
 def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.ndarray]:

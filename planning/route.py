@@ -42,11 +42,11 @@ def taught_route(cell: TextileCell, task: Task, *, seed: int = 0) -> TaughtRoute
     ``seed`` seeds the IK's initial guesses (teach point k uses ``seed + k``), so a seed gives
     the same knots.
     """
-    cell.set_bobbin(task.bobbin)
     knots = [task.start_q]
     calls = 0
     for k, p in enumerate(cell.config.teach_points[int(task.segment)]):
-        res = solve_ik(cell, RigidTransform(cell.tool_down, p), rng=seed + k, q_nominal=knots[-1])
+        with cell.holding(task.bobbin):
+            res = solve_ik(cell, RigidTransform(cell.tool_down, p), rng=seed + k, q_nominal=knots[-1])
         calls += res.solver_calls
         if not res.success:
             why = (f"all {res.rejected_in_collision} IK solutions collide" if res.rejected_in_collision

@@ -209,8 +209,8 @@ class TaskSampler:
         return bool(np.min(np.linalg.norm(rows - spots.reshape(1, -1), axis=1)) < TEST_SET_EXCLUSION_RADIUS)
 
     def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> tuple[np.ndarray | None, int]:
-        self.cell.set_bobbin(bobbin)
-        res = solve_ik(self.cell, pose, rng=self.rng, method=self.ik_method)
+        with self.cell.holding(bobbin):
+            res = solve_ik(self.cell, pose, rng=self.rng, method=self.ik_method)
         return res.q, res.solver_calls
 
     def sample(self, segment: int | Segment) -> Task:
@@ -252,9 +252,9 @@ class TaskSampler:
                     continue
                 goal_q, calls = self.cell.home, 0
                 goal = self.cell.tcp_pose(goal_q)
-                self.cell.set_bobbin(bobbin)
-                if self.cell.in_collision(goal_q):
-                    continue
+                with self.cell.holding(bobbin):
+                    if self.cell.in_collision(goal_q):
+                        continue
             task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self.drawn:04d}", start_q, goal, goal_q, bobbin, spots, calls)
             self.drawn += 1
             return task

@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Role
 from pydrake.math import RigidTransform, RotationMatrix
 
-from planning.cell import BobbinMode, TextileCell
+from planning.cell import BobbinMode, BobbinState, TextileCell
 from planning.cell_config import Region
 
 #: Meshcat's default bind address here: the loopback interface only. (Drake's own default,
@@ -100,18 +100,20 @@ def draw_cell_data(cell: TextileCell, meshcat: Meshcat) -> None:
     draw_region(meshcat, "/cell/region_2", cell.config.region_2, REGION_COLORS[2])
 
 
-def draw_bobbin_state(cell: TextileCell, meshcat: Meshcat, q: np.ndarray) -> None:
-    """The bobbin as the cell's collision model has it (resting, or in the claw at ``q``)."""
-    state = cell.bobbin
+def bobbin_pose(cell: TextileCell, state: BobbinState, q: np.ndarray) -> RigidTransform:
+    """Pose X_WG (W, m) of the bobbin's centre in ``state``: in the claw at ``q`` (rad) when
+    held, on its base centre when resting; its axis is G's z (Drake's Cylinder is along z)."""
+    if state.mode is BobbinMode.HELD:
+        return cell.held_bobbin_pose(q)
+    return RigidTransform(np.asarray(state.base_center, dtype=float) + [0.0, 0.0, cell.config.bobbin.height / 2])
+
+
+def draw_bobbin_state(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, state: BobbinState) -> None:
+    """The bobbin in ``state`` (a task's ``task.bobbin``): resting, or in the claw at ``q`` (rad)."""
     if state.mode is BobbinMode.ABSENT:
         meshcat.Delete("/cell/bobbin")
         return
-    if state.mode is BobbinMode.HELD:
-        X = cell.held_bobbin_pose(q)
-    else:
-        X = RigidTransform(state.base_center + [0.0, 0.0, cell.config.bobbin.height / 2])
-    # Drake's Cylinder is along z; the bobbin stands along z of X.
-    draw_bobbin(meshcat, "/cell/bobbin", cell, X)
+    draw_bobbin(meshcat, "/cell/bobbin", cell, bobbin_pose(cell, state, q))
 
 
 #: Colours of the planners' TCP traces, in order.
@@ -163,7 +165,6 @@ def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: f
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     t0 = 0.0
     for k, (label, task, traj) in enumerate(items):
-        cell.set_bobbin(task.bobbin)
         ts = np.arange(0.0, traj.duration + 1.0 / fps, 1.0 / fps)
         qs = traj.positions(ts)
         color = TRACE_COLORS[k % len(TRACE_COLORS)]
@@ -174,19 +175,16 @@ def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: f
         draw_frame(meshcat, "/cell/goal", task.goal_pose)
         for t, q in zip(ts, qs):
             cell.publish(q, time=t0 + t)
-            _record_bobbin(cell, meshcat, q, t0 + t)
+            _record_bobbin(cell, meshcat, q, t0 + t, task.bobbin)
         t0 += traj.duration + pause
     meshcat.StopRecording()
     meshcat.PublishRecording()
-    cell.remove_bobbin()
     return t0
 
 
-def _record_bobbin(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, t: float) -> None:
-    state = cell.bobbin
+def _record_bobbin(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, t: float, state: BobbinState) -> None:
     if state.mode is BobbinMode.ABSENT:
         return
     if not meshcat.HasPath("/cell/bobbin/body"):
         draw_bobbin(meshcat, "/cell/bobbin", cell, RigidTransform())
-    X = cell.held_bobbin_pose(q) if state.mode is BobbinMode.HELD else RigidTransform(state.base_center + [0.0, 0.0, cell.config.bobbin.height / 2])
-    meshcat.SetTransform("/cell/bobbin", X, time_in_recording=t)
+    meshcat.SetTransform("/cell/bobbin", bobbin_pose(cell, state, q), time_in_recording=t)

@@ -205,7 +205,6 @@ class TextileCellEnv(gym.Env):
         if self.task.segment is not self.segment:
             raise ValueError(f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}.")
         self.route = self._route_of(self.task)
-        self.cell.set_bobbin(self.task.bobbin)
         self.q = self.task.start_q.copy()
         self._steps = 0
         self._update_pose()
@@ -226,7 +225,8 @@ class TextileCellEnv(gym.Env):
             raise ValueError(f"action must be finite, got {a.tolist()}.")
         q_next = np.clip(self.q + np.clip(a, -1.0, 1.0) * self.max_step, self.cell.lower_limits, self.cell.upper_limits)
         self._steps += 1
-        collision = self.cell.in_collision(q_next)
+        with self.cell.holding(self.task.bobbin):
+            collision = self.cell.in_collision(q_next)
         d_prev, a_prev, g_prev = self._d, self._a, self._g
         if not collision:
             self.q = q_next

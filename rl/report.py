@@ -56,13 +56,12 @@ class RunData:
 def load_sweep(root: Path) -> list[RunData]:
     """Every run folder of a sweep that has an ``episodes.csv`` (finished or not)."""
     from rl.algorithms import uses_replay_memory
-    from rl.training import TrainConfig
+    from rl.training import TrainConfig, read_episodes
 
     runs = []
     for folder in sorted(p for p in Path(root).iterdir() if p.is_dir() and (p / "episodes.csv").is_file()):
         cfg = TrainConfig.from_dict(json.loads((folder / "config.json").read_text()))
-        with (folder / "episodes.csv").open() as fh:
-            rows = list(csv.DictReader(fh))
+        rows = read_episodes(folder / "episodes.csv")
         result = json.loads((folder / "result.json").read_text()) if (folder / "result.json").is_file() else None
         routing = cfg.hp.routing if uses_replay_memory(cfg.algo) else ""
         runs.append(RunData(cfg.algo, int(cfg.segment), int(cfg.seed), cfg.noise, rows, result, routing))
@@ -268,12 +267,13 @@ def mean_curves(runs: list[RunData], segment: int, out_dir: Path, noise: str | N
 def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, *, window: int = 50) -> Path:
     """Fig. 6 with bands: per method, windowed success and episode reward (means of ``window``
     episodes), seed mean as a line and lowest-to-highest seed as a band."""
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from planning.plots import save_figure
 
     runs = _select(runs, segment, noise)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+    fig = Figure(figsize=(12, 3.8))
+    axes = fig.subplots(1, 2)
     for method in _methods(runs):
         mine = [r for r in runs if r.method == method and len(r.episodes) >= window]
         if not mine:
@@ -297,9 +297,6 @@ def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, 
 def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]:
     """Write, per segment and training noise, ``table4_segment<N>[_<noise>].{md,csv}``,
     ``stats_...`` and ``curves_...png``, plus ``table5.{md,csv}`` and ``report.md`` under ``out``."""
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only; the caller's interactive backend is left alone otherwise
     runs = load_sweep(root)
     if not runs:
         raise FileNotFoundError(f"no run folders with an episodes.csv under {root}.")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planning.cell import TextileCell
+from planning.cell import BobbinMode, TextileCell
 
 
 @pytest.fixture(scope="session")
@@ -13,8 +13,8 @@ def cell() -> TextileCell:
 
 @pytest.fixture()
 def free_cell(cell: TextileCell) -> TextileCell:
-    """The shared cell with no bobbin in its collision model."""
-    cell.remove_bobbin()
+    """The shared cell outside any ``holding`` block: no bobbin in its collision model."""
+    assert cell.bobbin.mode is BobbinMode.ABSENT
     return cell
 
 

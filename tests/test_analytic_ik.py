@@ -49,7 +49,6 @@ def test_analytic_and_numeric_ik_agree_on_200_poses(free_cell):
 
 def test_solve_ik_picks_the_closed_form_for_a_ur5_and_numeric_otherwise(cell, tmp_path):
     X = cell.tcp_pose([0.3, -1.2, 1.4, -1.6, -1.5, 0.2])
-    cell.remove_bobbin()
     assert solve_ik(cell, X).solver_calls == 1  # auto: the closed form
     models = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies", "test_sets"))

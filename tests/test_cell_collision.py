@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from planning.cell import BOBBIN_HELD
+from planning.cell import BOBBIN_HELD, BobbinMode, BobbinState
 from planning.ik import solve_ik
 from planning.tasks import Segment, TaskSampler
 
@@ -45,12 +45,11 @@ def test_self_collision_is_between_arm_bodies(free_cell):
 def test_single_and_batch_checks_agree(cell, rng):
     """in_collision (SceneGraph) and the checker's batch agree, with and without the bobbin."""
     qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(400)]
-    for setup in (cell.remove_bobbin, cell.hold_bobbin):
-        setup()
-        single = np.array([cell.in_collision(q) for q in qs])
-        assert 0 < single.sum() < len(qs)
-        np.testing.assert_array_equal(single, cell.in_collision_batch(qs))
-    cell.remove_bobbin()
+    for state in (BobbinState(BobbinMode.ABSENT), BobbinState(BobbinMode.HELD)):
+        with cell.holding(state):
+            single = np.array([cell.in_collision(q) for q in qs])
+            assert 0 < single.sum() < len(qs)
+            np.testing.assert_array_equal(single, cell.in_collision_batch(qs))
 
 
 def test_edge_check_finds_the_obstacle_between_free_ends(free_cell):
@@ -74,22 +73,21 @@ def test_straight_move_from_a_to_b_mostly_hits_the_beam(cell):
     tasks = TaskSampler(cell, seed=2024).sample_many(Segment.A_TO_B, 50)
     collided, beam_hits = 0, 0
     for t in tasks:
-        cell.set_bobbin(t.bobbin)
-        if cell.edge_collision_free(t.start_q, t.goal_q):
-            continue
-        collided += 1
-        # First configuration along the straight move that collides, and what it hits.
-        for s in np.linspace(0.0, 1.0, 201):
-            q = t.start_q + s * (t.goal_q - t.start_q)
-            if cell.in_collision(q):
-                beam_hits += any("beam" in pair for pair in cell.colliding_pairs(q))
-                break
+        with cell.holding(t.bobbin):
+            if cell.edge_collision_free(t.start_q, t.goal_q):
+                continue
+            collided += 1
+            # First configuration along the straight move that collides, and what it hits.
+            for s in np.linspace(0.0, 1.0, 201):
+                q = t.start_q + s * (t.goal_q - t.start_q)
+                if cell.in_collision(q):
+                    beam_hits += any("beam" in pair for pair in cell.colliding_pairs(q))
+                    break
     assert collided >= 30, f"only {collided}/50 straight A->B moves collide"
     assert beam_hits >= 30, f"the beam is the first obstacle in only {beam_hits}/50 straight moves"
 
 
 def test_ik_goals_reach_their_pose_tool_down_and_free(cell, rng):
-    cell.remove_bobbin()
     for _ in range(10):
         spot = cell.config.region_1.sample(rng)
         X = RigidTransform(cell.tool_down, spot + [0, 0, 0.17])
@@ -108,11 +106,10 @@ def test_held_bobbin_alone_touching_the_platform_collides(cell):
     # TCP so that the held bobbin's base is 5 mm inside the platform while the claw tip is 75 mm above it.
     tip_z = platform_top + (b.height - b.grip_depth) - 0.005
     X = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z])
-    cell.remove_bobbin()
     res = solve_ik(cell, X, rng=0)
     assert res.success and not cell.in_collision(res.q)
-    cell.hold_bobbin()
-    try:
+    with cell.holding(BobbinState(BobbinMode.HELD)):
+        assert cell.bobbin.mode is BobbinMode.HELD
         assert cell.in_collision(res.q)
         assert cell.colliding_pairs(res.q) == [(BOBBIN_HELD, "platform")]
         assert cell.clearance(res.q).body_a == BOBBIN_HELD
@@ -120,22 +117,24 @@ def test_held_bobbin_alone_touching_the_platform_collides(cell):
         X_up = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z + 0.01])
         res_up = solve_ik(cell, X_up, rng=0)
         assert res_up.success and not cell.in_collision(res_up.q)
-    finally:
-        cell.remove_bobbin()
+    assert cell.bobbin.mode is BobbinMode.ABSENT and not cell.in_collision(res.q)  # restored on exit
 
 
 def test_resting_bobbin_is_an_obstacle(cell):
-    cell.remove_bobbin()
     spot = (cell.config.region_1.low + cell.config.region_1.high) / 2
     # The claw tip 2 cm inside where the bobbin's top will be.
     X = RigidTransform(cell.tool_down, spot + [0, 0, cell.config.bobbin.height - 0.02])
     res = solve_ik(cell, X, rng=0)
     assert res.success and not cell.in_collision(res.q)
-    cell.place_bobbin(spot)
-    try:
+    with cell.holding(BobbinState(BobbinMode.RESTING, spot)):
         assert ("claw", "bobbin") in cell.colliding_pairs(res.q)
-    finally:
-        cell.remove_bobbin()
+    with pytest.raises(RuntimeError, match="inside"):
+        with cell.holding(BobbinState(BobbinMode.RESTING, spot)):
+            raise RuntimeError("inside")
+    assert not cell.colliding_pairs(res.q)  # restored, also after an exception
+    with pytest.raises(ValueError, match="base_center"):
+        with cell.holding(BobbinState(BobbinMode.RESTING, np.array([np.nan, 0.0, 0.0]))):
+            pass
 
 
 def test_batch_clearance_and_paths(free_cell):

@@ -88,7 +88,7 @@ def test_collision_terminates_with_the_penalty(cell):
 
 def test_success_terminates(cell):
     """Walking the straight joint path to the goal configuration reaches the goal pose."""
-    task = next(t for t in load_test_set(2) if cell.set_bobbin(t.bobbin) or cell.edge_collision_free(t.start_q, t.goal_q))
+    task = next(t for t in load_test_set(2) if _straight_is_free(cell, t))
     e = TextileCellEnv(2, cell=cell, max_steps=1000)
     e.reset(options={"task": task})
     for _ in range(1000):
@@ -168,3 +168,8 @@ def test_test_set_mode_plays_tasks_in_order(cell):
     second = e.task.task_id
     tasks = load_test_set(1)
     assert (first, second) == (tasks[0].task_id, tasks[1].task_id)
+
+
+def _straight_is_free(cell, task) -> bool:
+    with cell.holding(task.bobbin):
+        return cell.edge_collision_free(task.start_q, task.goal_q)

@@ -34,4 +34,3 @@ def test_rrtconnect_takes_over_where_the_rollout_collides(cell):
     rows = summarize(cmp)
     assert rows[0].fallbacks == 2 and rows[0].successes == 3
     assert "hm-ddpg+rrtconnect: its fallback ran in 2 of 3 trials" in format_table(rows)
-    cell.remove_bobbin()

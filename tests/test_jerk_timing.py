@@ -24,7 +24,6 @@ def test_smoothing_keeps_the_limits_the_path_and_the_ends(cell):
         ref = traj.positions(np.linspace(0.0, traj.duration, 2000))
         for q in smooth.positions(np.linspace(0.0, smooth.duration, 200)):
             assert np.min(np.linalg.norm(ref - q, axis=1)) < 0.01
-    cell.remove_bobbin()
 
 
 def test_ruckig_timing_in_the_harness(cell):
@@ -39,7 +38,6 @@ def test_ruckig_timing_in_the_harness(cell):
     with pytest.raises(ValueError, match="unknown timing"):
         run_comparison(cell, ["rrtconnect"], segment=1, trials=1, seed=4, time_limit=5.0, simplify=True, progress=False,
                        timing="spline")
-    cell.remove_bobbin()
 
 
 def test_bad_limits_are_refused(cell):

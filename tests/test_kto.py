@@ -15,14 +15,12 @@ def test_kto_solves_and_its_path_keeps_the_margin(cell):
         assert res.found, res.message
         assert np.allclose(res.path[0], task.start_q) and np.allclose(res.path[-1], task.goal_q)
         assert res.extra["initial_guess"] == "taught route" and res.extra["kto_duration"] > 0
-        cell.set_bobbin(task.bobbin)
-        with cell.margin(planner.margin):
+        with cell.holding(task.bobbin), cell.margin(planner.margin):
             assert cell.path_collision_free(res.path)
         again = planner.plan(task, seed=0, time_limit=10.0, simplify=True)
         assert np.array_equal(again.path, res.path)  # no random choice
         rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)
         assert rec.success and rec.extra["solver"] == "SNOPT", rec.failure
-    cell.remove_bobbin()
 
 
 def test_kto_from_the_rollout(cell):
@@ -31,10 +29,8 @@ def test_kto_from_the_rollout(cell):
     task = load_test_set(1)[0]
     rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)
     assert rec.success and rec.extra["initial_guess"].startswith("rollout"), rec.failure
-    cell.remove_bobbin()
 
 
 def test_kto_reports_no_path_when_out_of_time(cell):
     res = KtoPlanner(cell).plan(load_test_set(2)[0], seed=0, time_limit=1e-6, simplify=True)
     assert not res.found and res.failure_kind == "time_limit"
-    cell.remove_bobbin()

@@ -78,7 +78,6 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
             planner.prepare(int(task.segment))
         rec, _ = run_trial(c, planner, task, 0, 0, limit, simplify=False)
         assert not rec.success and rec.failure_kind == kind.value, (kind, rec.failure_kind, rec.failure)
-    cell.remove_bobbin()
 
 
 def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):
@@ -110,31 +109,28 @@ def test_one_shortcutter_for_everyone_learned_rollouts_included(cell):
         assert r.success, r.failure
         assert r.waypoints <= r.raw_waypoints
         task = cmp.tasks[r.trial]
-        cell.set_bobbin(task.bobbin)
         p = np.array(r.path)
-        assert cell.path_collision_free(p, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+        with cell.holding(task.bobbin):
+            assert cell.path_collision_free(p, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
     rollouts = [r for r in cmp.records if r.planner == "hm-ddpg"]
     assert all(r.waypoints < r.raw_waypoints / 5 for r in rollouts)  # a rollout of ~60 steps becomes a few edges
     slow = np.median([r.duration for r in raw.records])
     fast = np.median([r.duration for r in rollouts])
     assert fast < 0.5 * slow  # the same planner, its path shortcut: the table compares planners, not post-processing
-    again = shortcut_path(cell, np.array(raw.records[0].path))
-    cell.set_bobbin(raw.tasks[0].bobbin)
-    assert np.array_equal(shortcut_path(cell, np.array(raw.records[0].path)).path, again.path)  # deterministic
-    cell.remove_bobbin()
+    with cell.holding(raw.tasks[0].bobbin):
+        again = shortcut_path(cell, np.array(raw.records[0].path))
+        assert np.array_equal(shortcut_path(cell, np.array(raw.records[0].path)).path, again.path)  # deterministic
 
 
 def test_aorrtc_and_the_spline_solve_segment_3(cell):
     cmp = run_comparison(cell, ["aorrtc", "spline"], segment=3, trials=6, seed=4, time_limit=5.0, simplify=True, progress=False)
     assert all(r.success for r in cmp.records), [(r.planner, r.failure) for r in cmp.records if not r.success]
-    cell.remove_bobbin()
 
 
 def test_planners_stop_on_their_budget(cell):
     cmp = run_comparison(cell, ["rrtstar", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=False, progress=False)
     assert {r.stopped_by for r in cmp.records if r.planner == "rrtstar"} == {"budget"}
     assert {r.stopped_by for r in cmp.records if r.planner == "rrtconnect"} == {"solution"}
-    cell.remove_bobbin()
 
 
 def test_wilson_interval():
@@ -194,12 +190,15 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     assert len(serial.records) == len(parallel.records) == 20
     assert [comparable(r) for r in serial.records] == [comparable(r) for r in parallel.records]
     assert set(serial.trajectories) == set(parallel.trajectories)
-    cell.remove_bobbin()
 
 
 def test_margin_is_explicit_and_restored(cell):
     task = load_test_set(3)[0]  # the claw 50 mm above the placed bobbin
-    cell.set_bobbin(task.bobbin)
+    with cell.holding(task.bobbin):
+        _margin_checks(cell, task)
+
+
+def _margin_checks(cell, task):
     d = cell.clearance(task.start_q).distance
     assert not cell.in_collision(task.start_q) and cell.current_margin == 0.0
     with cell.margin(d + 0.005):
@@ -215,7 +214,6 @@ def test_margin_is_explicit_and_restored(cell):
     with pytest.raises(ValueError, match="non-negative"):
         with cell.margin(-0.01):
             pass
-    cell.remove_bobbin()
 
 
 def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
@@ -231,23 +229,21 @@ def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
     for task_id in ("test-s1-0275", "test-s1-0439", "test-s1-0252"):
         task = tasks[task_id]
         raw = planner.plan(task, seed=1, time_limit=5.0, simplify=True)
-        cell.set_bobbin(task.bobbin)
-        with cell.margin(margin):
+        with cell.holding(task.bobbin), cell.margin(margin):
             assert cell.path_collision_free(raw.path)
         rec, _ = run_trial(cell, planner, task, 0, 1, 5.0, simplify=True)
         assert rec.success, rec.failure
-        cell.set_bobbin(task.bobbin)
         raw_edges = {(tuple(a), tuple(b)) for a, b in zip(raw.path[:-1], raw.path[1:])}
         short = np.array(rec.path)
         for a, b in zip(short[:-1], short[1:]):
-            if (tuple(a), tuple(b)) in raw_edges:
-                with cell.margin(margin):
-                    assert cell.edge_collision_free(a, b)
-            else:
-                with cell.margin(shortcut_margin(cell)):
-                    assert cell.edge_collision_free(a, b, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+            with cell.holding(task.bobbin):
+                if (tuple(a), tuple(b)) in raw_edges:
+                    with cell.margin(margin):
+                        assert cell.edge_collision_free(a, b)
+                else:
+                    with cell.margin(shortcut_margin(cell)):
+                        assert cell.edge_collision_free(a, b, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
     assert cell.current_margin == 0.0
-    cell.remove_bobbin()
 
 
 def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, tmp_path):
@@ -292,7 +288,6 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
     res = _named(OmplPlanner(cell, "aorrtc", max_checks=2000), "aorrtc").plan(task, seed=0, time_limit=5.0, simplify=True)
     assert res.found and res.progress[-1][1] == pytest.approx(float(np.linalg.norm(task.goal_q - task.start_q)))
     assert all(c != 0.0 for _, c in res.progress)
-    cell.remove_bobbin()
 
 
 def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
@@ -304,4 +299,3 @@ def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
         assert (r.ik_time > 0) == (r.planner != "hm-ddpg")  # the rollout needs no IK
     home = run_comparison(cell, ["rrtconnect"], segment=3, trials=1, seed=6, time_limit=5.0, simplify=True, progress=False)
     assert home.records[0].ik_time == 0.0  # segment 3's goal is the home configuration
-    cell.remove_bobbin()

@@ -38,7 +38,6 @@ def test_every_successful_trajectory_is_free_and_within_limits(cell):
         t = traj.sample_times(5000.0)
         assert np.all(np.abs(traj.velocities(t)) <= cell.velocity_limits * (1 + 1e-3))
         assert np.all(np.abs(traj.accelerations(t)) <= cell.acceleration_limits * (1 + 1e-3))
-    cell.remove_bobbin()
 
 
 def test_same_seed_identical_classical_results(cell):

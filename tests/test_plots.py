@@ -4,7 +4,8 @@ import numpy as np
 from PIL import Image
 
 from planning.compare import load_records
-from planning.plots import plot_comparison, plot_learning_curves, plot_tcp_paths
+from planning.plots import plot_comparison, plot_tcp_paths
+from rl.plots import plot_learning_curves
 from rl.algorithms import Hyperparameters
 from rl.training import TrainConfig, train
 

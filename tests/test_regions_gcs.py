@@ -35,8 +35,8 @@ def test_certification_cuts_the_colliding_parts_off(free_cell):
 
 def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     task = load_test_set(3)[0]  # its straight move back home is free
-    cell.set_bobbin(task.bobbin)
-    assert cell.edge_collision_free(task.start_q, task.goal_q)
+    with cell.holding(task.bobbin):
+        assert cell.edge_collision_free(task.start_q, task.goal_q)
     n = int(np.ceil(np.linalg.norm(task.goal_q - task.start_q) / 0.08))
     boxes = {f"box{k:03d}": HPolyhedron.MakeBox(q - 0.06, q + 0.06) for k, q in enumerate(np.linspace(task.start_q, task.goal_q, n + 1))}
     models = _models_without_regions(tmp_path)
@@ -50,7 +50,6 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     assert 2 <= rec.extra["regions"] <= len(boxes)  # the chain's regions on the shortest sequences
     with pytest.raises(PlannerUnavailable, match="cell-regions --segment 1"):
         planner.prepare(1)  # segment 1 has no regions in this folder
-    cell.remove_bobbin()
 
 
 def test_gcs_without_regions_is_not_run(tmp_path):

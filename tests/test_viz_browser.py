@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 from planning.cli.compare import main as plan_compare
-from planning.screenshot import find_chromium, screenshot
+from screenshot import find_chromium, screenshot
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "build" / "test-artifacts"
 

@@ -45,10 +45,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"cell-view: error: {exc}", file=sys.stderr)
         return 2
     q = task.start_q if args.at == "start" else task.goal_q
-    cell.set_bobbin(task.bobbin)
     set_overview_camera(meshcat)
     draw_cell_data(cell, meshcat)
-    draw_bobbin_state(cell, meshcat, q)
+    draw_bobbin_state(cell, meshcat, q, task.bobbin)
     draw_frame(meshcat, "/cell/goal", task.goal_pose)
     cell.publish(q)
     spots = ", ".join(f"({s[0]:+.3f}, {s[1]:+.3f}, {s[2]:+.3f})" for s in task.spots)

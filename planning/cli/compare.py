@@ -146,7 +146,7 @@ def _compare_segment(args, names: list[str], segment, out: Path):
     import signal
 
     from planning.compare import (ResultWriter, common_task_medians, existing_results, format_common_medians, format_table,
-                                  run_comparison, summarize)
+                                  replay_items, run_comparison, summarize)
     from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
 
     # Outputs are checked before any work, so nothing is computed that cannot be written.
@@ -258,19 +258,6 @@ def _serve_until_interrupted() -> None:
             time.sleep(1.0)
     except KeyboardInterrupt:
         pass
-
-
-def replay_items(comparison) -> list:
-    """``(planner, task, trajectory)`` for the trial most planners solved, one per planner."""
-    ok = [r for r in comparison.records if r.success]
-    if not ok:
-        return []
-    counts: dict[int, int] = {}
-    for r in ok:
-        counts[r.trial] = counts.get(r.trial, 0) + 1
-    trial = min(counts, key=lambda k: (-counts[k], k))
-    task = comparison.tasks[trial]
-    return [(r.planner, task, comparison.trajectories[(r.planner, trial)]) for r in ok if r.trial == trial]
 
 
 if __name__ == "__main__":

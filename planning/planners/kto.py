@@ -100,7 +100,10 @@ class KtoPlanner(Planner):
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         t0 = time.perf_counter()
         guess, notes = self.initial_path(task, seed)
-        self.cell.set_bobbin(task.bobbin)
+        with self.cell.holding(task.bobbin):
+            return self._plan(task, guess, notes, t0, time_limit)
+
+    def _plan(self, task: Task, guess: np.ndarray, notes: dict, t0: float, time_limit: float) -> PlanResult:
         path, kto_duration, why = None, float("nan"), ""
         straight = np.array([task.start_q, task.goal_q])
         attempts = [(guess, self.control_points, SnoptSolver), (guess, self.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),

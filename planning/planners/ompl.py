@@ -1,7 +1,7 @@
 """OMPL planners (RRT, RRT-Connect, RRT*, PRM, AORRTC) over the cell's Drake collision model.
 
 The state space is the six joint angles within the model's limits. A state is valid when
-:meth:`TextileCell.in_collision` says it is free, with the task's bobbin state applied and the
+:meth:`TextileCell.in_collision` says it is free, in the task's bobbin state (``cell.holding``) and with the
 cell's planning margin kept from the environment (``planning_margin`` in ``cell.yaml``, 10 mm
 shipped; option ``margin``). Motions are checked by OMPL's discrete motion validator at the
 cell's edge step (rad, L2 over the joints; OMPL takes it as a fraction of the space's extent):
@@ -88,8 +88,7 @@ class OmplPlanner(Planner):
         return planner
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        self.cell.set_bobbin(task.bobbin)
-        with self.cell.margin(self.margin):
+        with self.cell.holding(task.bobbin), self.cell.margin(self.margin):
             return self._plan(task, seed, time_limit)
 
     def _plan(self, task: Task, seed: int, time_limit: float) -> PlanResult:

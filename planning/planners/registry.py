@@ -6,17 +6,30 @@ planner without editing the harness::
     from planning.planners import register_planner
     register_planner("my-planner", "my_package.my_module:MyPlanner", some_option=3)
 
-A planner class takes ``(cell, **options)`` and implements
-:class:`planning.planners.base.Planner`.
+or, for every run, from an installed package's entry point in the group
+:data:`ENTRY_POINT_GROUP`, as Gymnasium loads plug-in environments (the learned planners of
+this project's ``rl`` package register that way, so ``planning`` never names ``rl``)::
+
+    [project.entry-points."textile_cell.planners"]
+    my_package = "my_package.plugin:register"   # a function that calls register_planner(...)
+
+The registry holds the built-in planners, then those of the entry points (in the order of
+their names), then any registered at run time. A planner class takes ``(cell, **options)`` and
+implements :class:`planning.planners.base.Planner`.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
+import warnings
 from dataclasses import dataclass, field
 
 from planning.cell import TextileCell
 from planning.planners.base import Planner
+
+#: The entry-point group whose functions register planners (each is called once, with no arguments).
+ENTRY_POINT_GROUP = "textile_cell.planners"
 
 
 @dataclass(frozen=True)
@@ -41,40 +54,57 @@ _REGISTRY: dict[str, PlannerEntry] = {
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
     "gcs": PlannerEntry("planning.planners.gcs:GcsPlanner", {}, "Drake GcsTrajectoryOptimization over the shipped IrisZo regions (Clarabel)"),
     "kto": PlannerEntry("planning.planners.kto:KtoPlanner", {}, "Drake KinematicTrajectoryOptimization from the taught route (SNOPT)"),
-    "hm-ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "hm-ddpg"}, "HM-DDPG policy rollout"),
-    "ddpg": PlannerEntry("rl.planner:PolicyPlanner", {"policy": "ddpg"}, "plain DDPG policy rollout"),
-    "hm-ddpg+rrtconnect": PlannerEntry("rl.hybrid:PolicyThenPlanner", {"policy": "hm-ddpg", "fallback": "rrtconnect"},
-                                       "HM-DDPG rollout; RRT-Connect from its last safe configuration where it fails"),
-    "kto@hm-ddpg": PlannerEntry("rl.hybrid:KtoFromPolicy", {"policy": "hm-ddpg"},
-                                "Drake KinematicTrajectoryOptimization from the HM-DDPG rollout (SNOPT)"),
 }
+_PLUGINS_LOADED = False
+
+
+def _load_plugins() -> None:
+    """Call every :data:`ENTRY_POINT_GROUP` entry point's function once (a failing one is
+    skipped with a warning that names it: one broken plug-in must not take the others down)."""
+    global _PLUGINS_LOADED
+    if _PLUGINS_LOADED:
+        return
+    _PLUGINS_LOADED = True
+    for ep in sorted(importlib.metadata.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
+        try:
+            ep.load()()
+        except Exception as exc:  # noqa: BLE001 - reported, and the other plug-ins still load
+            warnings.warn(f"planner plug-in {ep.name!r} ({ep.value}) failed to register: {type(exc).__name__}: {exc}",
+                          RuntimeWarning, stacklevel=2)
 
 
 def register_planner(name: str, target: str, *, description: str = "", **options) -> None:
     """Add (or replace) a planner under ``name``; ``target`` is ``"module:Class"``."""
     if ":" not in target:
         raise ValueError(f"planner target must look like 'package.module:ClassName', got {target!r}.")
+    _load_plugins()  # first, so a plug-in's entry never replaces this one
     _REGISTRY[name] = PlannerEntry(target, dict(options), description)
 
 
 def registry_snapshot() -> dict[str, PlannerEntry]:
     """A copy of the registry (to hand to worker processes, or to restore after a test)."""
+    _load_plugins()
     return dict(_REGISTRY)
 
 
 def restore_registry(entries: dict[str, PlannerEntry]) -> None:
-    """Make the registry exactly ``entries`` (see :func:`registry_snapshot`)."""
+    """Make the registry exactly ``entries`` (see :func:`registry_snapshot`); the plug-ins are
+    not loaded again."""
+    global _PLUGINS_LOADED
+    _PLUGINS_LOADED = True
     _REGISTRY.clear()
     _REGISTRY.update(entries)
 
 
 def available_planners() -> list[str]:
     """Registered planner names, in registration order."""
+    _load_plugins()
     return list(_REGISTRY)
 
 
 def planner_entry(name: str) -> PlannerEntry:
     """The registry entry of ``name``. Raises KeyError listing the valid names."""
+    _load_plugins()
     if name not in _REGISTRY:
         raise KeyError(f"unknown planner {name!r}; valid planners: {', '.join(_REGISTRY)}.")
     return _REGISTRY[name]

@@ -1,6 +1,6 @@
 """Render an HTML page (e.g. a Meshcat replay) to PNG with Debian's headless Chromium.
 
-Used by the tests and to make the README's pictures from the project's own output. The page
+Test tooling (not part of the library), also used to make the README's pictures from the project's own output. The page
 is opened from a file with the network switched off; the console log is returned so callers
 can check for failed requests and errors.
 """

@@ -1,0 +1,446 @@
+"""The comparison harness: every planner on the same tasks, through the same stages, timed and
+measured the same way.
+
+Tasks come from the segment's frozen test set (chosen by ``seed``); each trial's planner seed
+is derived from ``(seed, trial)``, so one seed fixes every random choice. Nothing a planner does
+stops the run: a planner that cannot be loaded or prepared is listed as not run with the
+reason; one that raises on a trial, returns something that is not a :class:`PlanResult`, or
+returns a path that is not finite, of the wrong shape, outside the joint limits or not
+starting at the task's start is recorded as a failed trial, and the run goes on. Every path is
+validated before it is timed. Ctrl-C stops the run between trials and keeps the finished ones
+(:attr:`Comparison.interrupted`); :class:`ResultWriter` writes each record as it finishes.
+"""
+
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+import zlib
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.compare.records import Comparison, TrialRecord
+from planning.failures import FailureKind
+from planning.ik import solve_ik
+from planning.jerk_timing import smooth_with_ruckig
+from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
+from planning.planners.base import Planner, PlannerUnavailable, PlanResult
+from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
+from planning.shortcut import polyline_free, shortcut_path
+from planning.tasks import Segment, Task, load_test_set
+from planning.timing import TimingError, Trajectory, densify, time_parameterize
+
+#: Straight segments of linear paths are densified to this step (rad) before the spline fit.
+DENSIFY_STEP = 0.1
+#: Finer densifications tried, in order, when a valid path's timed trajectory collides or
+#: breaks a limit: the spline then hugs the piecewise-linear path ever closer.
+REFINE_STEPS = (0.03, 0.01)
+#: Most knots a path may hand to timing (after densifying): bounds the memory and time of one
+#: trial whatever a planner returns (a 1000-step rollout has 1001).
+MAX_TIMED_KNOTS = 20_000
+#: Seeds must fit SQLite's signed 64-bit INTEGER (the benchmark database stores them).
+MAX_SEED = 2**63 - 1
+#: How ``PlanResult.path_kind`` may read.
+PATH_KINDS = ("linear", "spline")
+
+class PlannerOutputError(ValueError):
+    """A planner returned something the harness cannot time: the message says what."""
+
+
+
+def trial_seed(seed: int, trial: int) -> int:
+    """The planner seed of trial ``trial`` in a run seeded with ``seed``."""
+    return int(np.random.SeedSequence([int(seed), int(trial)]).generate_state(1)[0])
+
+
+def check_seed(seed: int) -> int:
+    """``seed`` as an int in [0, 2^63 - 1]. Raises ValueError otherwise."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) <= MAX_SEED:
+        raise ValueError(f"seed must be an integer from 0 to {MAX_SEED} (it is stored in SQLite), got {seed!r}.")
+    return int(seed)
+
+
+def select_tasks(segment: int | Segment, trials: int, seed: int, *, directory: Path | None = None) -> list[Task]:
+    """``trials`` distinct tasks of the frozen test set (in ``directory``, default the shipped
+    ``models/test_sets``), chosen by ``seed``."""
+    tasks = load_test_set(segment, directory=directory)
+    if not 1 <= trials <= len(tasks):
+        raise ValueError(f"trials must be between 1 and {len(tasks)} (the test set's size), got {trials}.")
+    idx = np.random.default_rng(seed).choice(len(tasks), size=trials, replace=False)
+    return [tasks[i] for i in idx]
+
+
+def _joint_array(cell: TextileCell, value, name: str) -> np.ndarray:
+    """``value`` as an (n >= 2, joints) array of finite joint angles within the limits (rad)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlannerOutputError(f"{name} is not an array of joint angles ({exc}).") from None
+    joints = cell.num_joints
+    if arr.ndim != 2 or arr.shape[1] != joints:
+        raise PlannerOutputError(f"{name} must have shape (n, {joints}) (joint angles in rad), got {arr.shape}.")
+    if len(arr) < 2:
+        raise PlannerOutputError(f"{name} has {len(arr)} waypoint(s); a path needs at least two (start and goal).")
+    finite = np.all(np.isfinite(arr), axis=1)
+    if not finite.all():
+        raise PlannerOutputError(f"{name} waypoint {int(np.flatnonzero(~finite)[0])} is not finite.")
+    outside = (arr < cell.lower_limits - 1e-9) | (arr > cell.upper_limits + 1e-9)
+    if outside.any():
+        i, j = (int(x[0]) for x in np.nonzero(outside))
+        raise PlannerOutputError(f"{name} waypoint {i}: joint {j} = {arr[i, j]:.4f} rad is outside its limits "
+                                 f"[{cell.lower_limits[j]:.4f}, {cell.upper_limits[j]:.4f}].")
+    return arr
+
+
+def _duration(value, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise PlannerOutputError(f"{name} must be a number of seconds, got {value!r}.") from None
+    if not (math.isfinite(x) and x >= 0):
+        raise PlannerOutputError(f"{name} must be a finite, non-negative number of seconds, got {value!r}.")
+    return x
+
+
+def _count(value, name: str) -> int:
+    try:
+        n = int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise PlannerOutputError(f"{name} must be a whole number, got {value!r}.") from None
+    if n < 0:
+        raise PlannerOutputError(f"{name} must not be negative, got {n}.")
+    return n
+
+
+def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarray, np.ndarray] | None:
+    """Check a planner's answer before anything is done with it.
+
+    Returns ``(path, raw_path)`` as arrays (rad) when a path was found, None when not.
+
+    Raises:
+        PlannerOutputError: ``res`` is not a :class:`PlanResult`; its times are negative or not
+            finite; its path (or raw path) is not an (n >= 2, joints) array of finite angles
+            within the joint limits, does not start at the task's start, has an unknown
+            ``path_kind``, or would need more than :data:`MAX_TIMED_KNOTS` knots to time.
+    """
+    if not isinstance(res, PlanResult):
+        raise PlannerOutputError(f"plan() returned {type(res).__name__}, expected a PlanResult.")
+    _duration(res.planning_time, "planning_time")
+    _duration(res.simplify_time, "simplify_time")
+    _count(res.ik_calls, "ik_calls")
+    _count(res.collision_checks, "collision_checks")
+    if not res.found:
+        return None
+    if res.path_kind not in PATH_KINDS:
+        raise PlannerOutputError(f"path_kind must be one of {', '.join(PATH_KINDS)}, got {res.path_kind!r}.")
+    path = _joint_array(cell, res.path, "path")
+    raw = path if res.raw_path is None else _joint_array(cell, res.raw_path, "raw_path")
+    if np.linalg.norm(path[0] - task.start_q) > 1e-6:
+        raise PlannerOutputError("path does not start at the task's start configuration.")
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    knots = 1 + (int(np.maximum(1, np.ceil(steps / DENSIFY_STEP)).sum()) if res.path_kind == "linear" else len(steps))
+    if knots > MAX_TIMED_KNOTS:
+        raise PlannerOutputError(f"path would need {knots} knots to time (at most {MAX_TIMED_KNOTS}); "
+                                 f"return fewer waypoints.")
+    return path, raw
+
+
+def _where(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    return f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
+
+
+def goal_ik_time(cell: TextileCell, task: Task) -> float:
+    """Seconds the cell's IK (:func:`planning.ik.solve_ik`, the closed form for a UR5) takes to
+    solve ``task``'s goal pose on this machine now, in the task's bobbin state; 0 when the goal
+    is a joint configuration (``goal_ik_calls`` 0: segment 3's home A). The test set stores the
+    goal configuration that IK found when the set was made; this re-solve (seeded by the task,
+    its answer unused) puts an IK's cost into the totals of the planners that plan to it."""
+    if task.goal_ik_calls <= 0:
+        return 0.0
+    with cell.holding(task.bobbin):
+        t0 = time.perf_counter()
+        solve_ik(cell, task.goal_pose, rng=zlib.crc32(task.task_id.encode()))
+        return time.perf_counter() - t0
+
+
+#: The timings ``run_trial`` can apply: TOPP-RA (time-optimal), or TOPP-RA then Ruckig's
+#: jerk-limited smoothing of it (:mod:`planning.jerk_timing`).
+TIMINGS = ("toppra", "ruckig")
+
+
+def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool,
+              *, ik_time: float = 0.0, timing: str = "toppra") -> tuple[TrialRecord, Trajectory | None]:
+    """One task through the pipeline every planner shares, stage by stage:
+
+    1. plan, and validate the answer (:func:`validate_plan`);
+    2. check the raw path as the planner meant it (:func:`planning.paths.path_collision_free`);
+    3. with ``simplify``, shortcut it (:func:`planning.shortcut.shortcut_path`; a spline's
+       knots too, kept as a polyline only if that polyline is collision-free);
+    4. time it (TOPP-RA) and re-check the trajectory densely; if a valid linear path's
+       trajectory collides or breaks a limit, fit it closer (:data:`REFINE_STEPS`) and time
+       again; with ``timing="ruckig"``, smooth the trajectory with jerk limits
+       (:func:`planning.jerk_timing.smooth_with_ruckig`) and re-check that one densely too,
+       jerk included;
+    5. measure.
+
+    ``ik_time`` (s, :func:`goal_ik_time`) is charged to a planner that plans to the task's goal
+    configuration (:attr:`Planner.uses_task_goal`); ``total_time`` adds it to the planning,
+    shortcutting and timing times.
+
+    Never raises for a planner's failure: it is recorded with its :class:`FailureKind`.
+    Ctrl-C (KeyboardInterrupt) passes.
+    """
+    rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False, timing=timing)
+    if getattr(planner, "uses_task_goal", True):
+        rec.ik_time = float(ik_time)
+
+    def fail(kind: FailureKind, message: str, traj: Trajectory | None = None):
+        rec.failure_kind, rec.failure = kind.value, message
+        _total(rec)
+        return rec, traj
+
+    try:
+        res = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
+    except (Exception, SystemExit) as exc:  # a planner's bug must not stop the comparison
+        return fail(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}")
+    try:
+        checked = validate_plan(cell, task, res)
+    except PlannerOutputError as exc:
+        return fail(FailureKind.INVALID_OUTPUT, f"invalid planner output: {exc}")
+    rec.planning_time, rec.simplify_time = float(res.planning_time), float(res.simplify_time)
+    rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
+    rec.stopped_by = str(res.stopped_by or "")
+    rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
+    rec.extra = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
+    if checked is None:
+        try:
+            kind = FailureKind(res.failure_kind) if res.failure_kind else FailureKind.NO_PATH
+        except ValueError:
+            kind = FailureKind.NO_PATH
+        return fail(kind, res.message or "no path found")
+    path, raw = checked
+    rec.found_path = True
+    rec.raw_waypoints = len(raw)
+    rec.raw_joint_length = joint_path_length(raw)
+    ok, where = path_collision_free(cell, path, res.path_kind, task)
+    if not ok:
+        rec.waypoints, rec.path = len(path), path.tolist()
+        return fail(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
+    kind = res.path_kind
+    if simplify:
+        t0 = time.perf_counter()
+        with cell.holding(task.bobbin):
+            short = shortcut_path(cell, path)
+            if kind == "spline" and not polyline_free(cell, short.path):
+                short = None  # the knots' polyline is not free: the spline stays as it is
+        if short is not None:
+            path, kind = short.path, "linear"
+        rec.simplify_time += time.perf_counter() - t0
+    rec.waypoints = len(path)
+    rec.path = path.tolist()
+    steps = (DENSIFY_STEP, *REFINE_STEPS) if kind == "linear" else (None,)
+    traj, check, t0 = None, None, time.perf_counter()
+    for attempt, step in enumerate(steps):
+        if attempt == 1:
+            t_first = time.perf_counter()
+        knots = densify(path, step) if step is not None else path
+        try:
+            traj = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
+        except TimingError as exc:
+            rec.timing_time = time.perf_counter() - t0
+            return fail(FailureKind.TIMING_FAILED, f"timing: {exc}")
+        check = check_trajectory(cell, traj, task)
+        rec.timing_refinements = attempt
+        if not (check.collides or check.exceeds_limits):
+            break
+    if rec.timing_refinements:
+        rec.refinement_time = time.perf_counter() - t_first
+    rec.duration = rec.toppra_duration = traj.duration
+    if timing == "ruckig" and not (check.collides or check.exceeds_limits):
+        try:
+            traj = smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
+        except TimingError as exc:
+            rec.timing_time = time.perf_counter() - t0
+            return fail(FailureKind.TIMING_FAILED, f"jerk-limited timing: {exc}")
+        check = check_trajectory(cell, traj, task, jerk_limits=cell.jerk_limits)
+        rec.duration = traj.duration
+    rec.timing_time = time.perf_counter() - t0
+    if check.collides:
+        return fail(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
+    if check.exceeds_limits:
+        return fail(FailureKind.TIMING_FAILED, f"trajectory {check.reason}", traj)
+    if check.misses_goal:
+        return fail(FailureKind.GOAL_MISS, f"trajectory {check.reason}", traj)
+    m = motion_metrics(cell, traj, check, task)
+    rec.joint_path_length, rec.tcp_path_length = m.joint_path_length, m.tcp_path_length
+    rec.min_clearance, rec.rms_jerk = m.min_clearance, m.rms_jerk
+    rec.peak_jerk_ratio = jerk_ratio(traj, cell.jerk_limits)
+    rec.success = True
+    _total(rec)
+    return rec, traj
+
+
+def _total(rec: TrialRecord) -> None:
+    parts = [rec.ik_time, rec.planning_time, rec.simplify_time, 0.0 if np.isnan(rec.timing_time) else rec.timing_time]
+    rec.total_time = float(sum(parts)) if np.isfinite(rec.planning_time) else float("nan")
+
+
+def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[list[Planner], dict[str, str]]:
+    """Load and prepare the named planners. One that cannot (its module does not import, its
+    constructor or ``prepare`` raises, it is no :class:`Planner`) is returned in the second
+    value with the reason, and the others still load."""
+    planners: list[Planner] = []
+    unavailable: dict[str, str] = {}
+    for name in names:
+        try:
+            planner = load_planner(name, cell)
+            if not callable(getattr(planner, "plan", None)):
+                raise TypeError(f"{type(planner).__name__} has no plan() method; subclass planning.planners.Planner")
+            planner.prepare(int(segment))
+            planners.append(planner)
+        except PlannerUnavailable as exc:
+            unavailable[name] = str(exc)
+        except (Exception, SystemExit) as exc:  # a plug-in's failure is that planner's only
+            unavailable[name] = f"could not be loaded: {type(exc).__name__}: {exc}{_where(exc)}"
+    return planners, unavailable
+
+
+def run_comparison(
+    cell: TextileCell,
+    planner_names: list[str],
+    *,
+    segment: int | Segment,
+    trials: int,
+    seed: int,
+    time_limit: float,
+    simplify: bool,
+    progress: bool = True,
+    on_record: Callable[[TrialRecord], None] | None = None,
+    workers: int = 1,
+    timing: str = "toppra",
+) -> Comparison:
+    """Run every named planner on the same ``trials`` tasks of ``segment``.
+
+    ``on_record`` is called with each record as its trial finishes (e.g.
+    :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
+    finished trials kept and :attr:`Comparison.interrupted` set.
+
+    ``timing`` is ``"toppra"`` or ``"ruckig"`` (:data:`TIMINGS`, see :func:`run_trial`).
+
+    ``workers`` > 1 runs the trials in that many worker processes, each with a
+    :class:`TextileCell` of its own from the same model folder and the same registry; every
+    trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
+    (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
+
+    Raises:
+        KeyError: a planner name is not registered (the message lists the valid ones).
+        ValueError: a bad time limit, seed or trial count.
+    """
+    seg = Segment.parse(segment)
+    for name in planner_names:
+        planner_entry(name)  # fail fast on unknown names, before any work
+    if not (np.isfinite(time_limit) and time_limit > 0):
+        raise ValueError(f"time limit must be a positive number of seconds, got {time_limit!r}.")
+    check_seed(seed)
+    if timing not in TIMINGS:
+        raise ValueError(f"unknown timing {timing!r}; use one of {', '.join(TIMINGS)}.")
+    tasks = select_tasks(seg, trials, seed, directory=cell.config.test_set_dir)
+    pool = None
+    if workers > 1 and trials > 0 and planner_names:
+        import multiprocessing as mp
+
+        # Started first: the workers load their cells and planners while this process loads its own.
+        pool = mp.get_context("spawn").Pool(
+            min(int(workers), len(planner_names) * len(tasks)), initializer=_worker_init,
+            initargs=(str(cell.config.model_dir), dict(registry_snapshot()), list(planner_names), int(seg),
+                      trials, int(seed), float(time_limit), bool(simplify), timing))
+    try:
+        planners, unavailable = load_planners(cell, planner_names, int(seg))
+    except BaseException:  # Ctrl-C while loading: the workers go too
+        if pool is not None:
+            pool.terminate()
+        raise
+    result = Comparison(int(seg), int(seed), float(time_limit), bool(simplify), [], unavailable,
+                        {p.name: p.describe() for p in planners}, tasks, {}, timing=timing)
+    t_start = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(planners) * len(tasks), desc=f"segment {int(seg)}", unit="trial", leave=False)
+    jobs = [(p.name, k) for p in planners for k in range(len(tasks))]
+    try:
+        if pool is not None and jobs:
+            # Task by task, so the slow planners' trials spread over the workers; the records are
+            # put back in the serial order at the end.
+            by_task = [(name, k) for k in range(len(tasks)) for name in [p.name for p in planners]]
+            outcomes = ((job, out) for job, out in zip(by_task, pool.imap(_worker_trial, by_task)))
+        else:
+            by_name = {p.name: p for p in planners}
+            ik_times: dict[int, float] = {}
+
+            def serial(name: str, k: int):
+                if k not in ik_times:
+                    ik_times[k] = goal_ik_time(cell, tasks[k])
+                return run_trial(cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify,
+                                 ik_time=ik_times[k], timing=timing)
+
+            outcomes = (((name, k), serial(name, k)) for name, k in jobs)
+        for (name, k), (rec, traj) in outcomes:
+            result.records.append(rec)
+            if traj is not None:
+                result.trajectories[(name, k)] = traj
+            if on_record is not None:
+                on_record(rec)
+            if bar is not None:
+                bar.set_postfix_str(name)
+                bar.update(1)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+        if bar is not None:
+            bar.close()
+        result.wall_time = time.perf_counter() - t_start
+        order = {p.name: i for i, p in enumerate(planners)}
+        result.records.sort(key=lambda r: (order.get(r.planner, len(order)), r.trial))
+    return result
+
+
+_WORKER: dict = {}
+
+
+def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, trials: int, seed: int,
+                 time_limit: float, simplify: bool, timing: str) -> None:
+    """A worker process: its own cell, the parent's registry, the same tasks; Ctrl-C is the
+    parent's to handle."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    restore_registry(entries)
+    cell = TextileCell(model_dir)
+    planners, _ = load_planners(cell, names, segment)
+    _WORKER.update(cell=cell, planners={p.name: p for p in planners}, tasks=select_tasks(segment, trials, seed, directory=cell.config.test_set_dir),
+                   seed=seed, time_limit=time_limit, simplify=simplify, ik_times={}, timing=timing)
+
+
+def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, Trajectory | None]:
+    name, k = job
+    w = _WORKER
+    planner = w["planners"].get(name)
+    if planner is None:  # it loaded in the parent but not here
+        rec = TrialRecord(name, int(w["tasks"][k].segment), k, w["tasks"][k].task_id, trial_seed(w["seed"], k), success=False,
+                          failure_kind=FailureKind.PLANNER_ERROR.value, failure="the planner could not be loaded in a worker process")
+        return rec, None
+    if k not in w["ik_times"]:
+        w["ik_times"][k] = goal_ik_time(w["cell"], w["tasks"][k])
+    return run_trial(w["cell"], planner, w["tasks"][k], k, trial_seed(w["seed"], k), w["time_limit"], w["simplify"],
+                     ik_time=w["ik_times"][k], timing=w["timing"])

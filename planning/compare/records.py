@@ -1,0 +1,93 @@
+"""The records of a comparison: one :class:`TrialRecord` per planner and task, and the
+:class:`Comparison` that holds a run's records, settings, tasks and trajectories.
+
+Plain data: times in s, lengths in rad (joint space) and m (TCP), clearance in m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+from planning.tasks import Task
+from planning.timing import Trajectory
+
+
+@dataclass
+class TrialRecord:
+    """One planner on one task. Lengths in rad / m, times in s, clearance in m."""
+
+    planner: str
+    segment: int
+    trial: int
+    task_id: str
+    seed: int
+    success: bool
+    failure: str = ""
+    failure_kind: str = ""  # a planning.failures.FailureKind value; "" on success
+    found_path: bool = False
+    stopped_by: str = ""  # what ended the search: solution, budget or time
+    ik_time: float = 0.0  # the goal IK's time, for planners that plan to the task's goal_q
+    planning_time: float = float("nan")
+    simplify_time: float = 0.0
+    timing_time: float = float("nan")
+    total_time: float = float("nan")  # IK + planning + shortcutting + timing: to a timed trajectory
+    ik_calls: int = 0
+    collision_checks: int = 0
+    timing_refinements: int = 0  # re-fits of the timed path after a dense-check failure
+    refinement_time: float = 0.0  # s spent on those re-fits (part of timing_time)
+    waypoints: int = 0
+    raw_waypoints: int = 0
+    raw_joint_length: float = float("nan")
+    joint_path_length: float = float("nan")
+    tcp_path_length: float = float("nan")
+    duration: float = float("nan")
+    timing: str = "toppra"  # which timing made the trajectory: toppra, or ruckig (jerk-limited smoothing of it)
+    toppra_duration: float = float("nan")  # the TOPP-RA trajectory's duration (s), the time-optimal one
+    min_clearance: float = float("nan")
+    rms_jerk: float = float("nan")
+    peak_jerk_ratio: float = float("nan")  # largest |jerk| / cell.yaml's jerk limit, sampled at 200 Hz (TOPP-RA's jumps: >> 1)
+    path: list = field(default_factory=list)
+    progress: list = field(default_factory=list)  # [time s, best cost rad] of an anytime planner
+    extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra), e.g. {"fallback": true}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrialRecord":
+        """A record from its JSON form (``null`` read back as NaN in the float fields)."""
+        known = {f.name: f for f in fields(cls)}
+        values = {}
+        for k, v in d.items():
+            if k in known:
+                values[k] = float("nan") if v is None and known[k].type == "float" else v
+        return cls(**values)
+
+
+@dataclass
+class Comparison:
+    """All trial records of one run, the planners that could not run, and the trajectories."""
+
+    segment: int
+    seed: int
+    time_limit: float
+    simplify: bool
+    records: list[TrialRecord]
+    unavailable: dict[str, str]
+    settings: dict[str, str]
+    tasks: list[Task]
+    trajectories: dict[tuple[str, int], Trajectory]
+    wall_time: float = 0.0
+    timing: str = "toppra"
+    interrupted: bool = False  # Ctrl-C stopped the run; ``records`` holds the finished trials
+
+
+def replay_items(comparison: Comparison) -> list[tuple[str, Task, Trajectory]]:
+    """``(planner, task, trajectory)`` for the trial most planners solved, one per planner that
+    solved it (the earliest such trial on a tie): what a replay shows side by side."""
+    ok = [r for r in comparison.records if r.success]
+    if not ok:
+        return []
+    counts: dict[int, int] = {}
+    for r in ok:
+        counts[r.trial] = counts.get(r.trial, 0) + 1
+    trial = min(counts, key=lambda k: (-counts[k], k))
+    task = comparison.tasks[trial]
+    return [(r.planner, task, comparison.trajectories[(r.planner, trial)]) for r in ok if r.trial == trial]
