@@ -1,7 +1,8 @@
 """Files that are never half-written and folders that one run owns.
 
-- :func:`write_atomic` / :func:`write_json_atomic`: write beside the target, then rename into
-  place, so a reader (or a crash) sees the old file or the new one, never a mix.
+- :func:`atomic_path`: the one way files and folders are replaced: made at a temporary path
+  beside the target, then renamed into place, so a reader (or a crash) sees the old one or the
+  new one, never a mix; :func:`write_atomic` / :func:`write_json_atomic` write text that way.
 - :func:`to_strict_json`: JSON that every strict reader accepts: NaN and infinities are
   written as ``null`` (Python's ``json`` would write the non-standard tokens ``NaN`` and
   ``Infinity``).
@@ -17,9 +18,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 #: Name of the lock file inside an owned folder.
 LOCK_NAME = ".lock"
@@ -29,19 +32,58 @@ class OutputError(RuntimeError):
     """An output folder or file cannot be used; the message says which and what to do."""
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink(missing_ok=True)
+
+
+@contextmanager
+def atomic_path(path: Path, *, directory: bool = False) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write a file at (or, with ``directory``, to make and
+    fill a folder at); on a normal exit it is renamed to ``path``, on an exception removed, and
+    ``path`` keeps what it held. The parent folder is created.
+
+    A file is replaced in one rename. A folder cannot be renamed over a non-empty one, so the
+    old folder is first moved aside to ``.<name>.old`` and removed after the new one is in
+    place; a crash between the two renames leaves ``.<name>.old``, which the next call puts back
+    before it starts, so the folder is never lost.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if directory:
+        tmp, old = path.with_name(f".{path.name}.tmp"), path.with_name(f".{path.name}.old")
+        if old.exists():
+            if path.exists():
+                _remove(old)
+            else:
+                os.replace(old, path)  # an earlier swap was cut between its renames
+    else:
+        tmp, old = path.with_name(f".{path.name}.{os.getpid()}.tmp"), None
+    if tmp.exists():
+        _remove(tmp)
     try:
-        with os.fdopen(fd, "w") as fh:
+        yield tmp
+        if old is not None and path.exists():
+            os.replace(path, old)
+            os.replace(tmp, path)
+            _remove(old)
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        if tmp.exists():
+            _remove(tmp)
+        raise
+
+
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``text`` (or bytes) to ``path`` through :func:`atomic_path`, synced to disk first."""
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb" if isinstance(text, bytes) else "w") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _finite_or_none(obj: Any) -> Any:

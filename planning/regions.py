@@ -198,17 +198,11 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int) -> HPol
 
 
 def save_regions(regions: dict[str, HPolyhedron], path: Path) -> None:
-    """Write ``regions`` as Drake's IRIS-regions YAML (via a temporary file, then renamed)."""
-    import os
+    """Write ``regions`` as Drake's IRIS-regions YAML, atomically (:func:`planning.files.atomic_path`)."""
+    from planning.files import atomic_path
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         SaveIrisRegionsYamlFile(tmp, regions)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def load_regions(segment: int | Segment, model_dir: Path) -> dict[str, HPolyhedron]:

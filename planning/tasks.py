@@ -286,11 +286,11 @@ def generate_test_set(cell: TextileCell, segment: int | Segment, n: int = TEST_S
 
 
 def save_tasks(tasks: list[Task], path: Path, **meta) -> None:
-    """Write tasks as JSON (atomically: a temporary file renamed into place)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps({"meta": meta, "tasks": [t.to_dict() for t in tasks]}, indent=1))
-    tmp.replace(path)
+    """Write tasks as JSON, atomically (:func:`planning.files.atomic_path`)."""
+    from planning.files import write_atomic
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, json.dumps({"meta": meta, "tasks": [t.to_dict() for t in tasks]}, indent=1))
 
 
 def load_test_set(segment: int | Segment, path: Path | None = None, *, directory: Path | None = None) -> list[Task]:

@@ -10,7 +10,6 @@ numpy MLP, so a loaded policy needs no stable-baselines3 class.
 from __future__ import annotations
 
 import json
-import os
 import platform
 import subprocess
 import sys
@@ -19,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.files import write_json_atomic
+from planning.files import atomic_path, write_json_atomic
 
 FORMAT = "textile-cell-policy/1"
 #: Hidden-layer activations and output squashings a policy file may name.
@@ -127,8 +126,8 @@ def export_policy(model, stem: Path, provenance: dict) -> tuple[Path, Path]:
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     pt, js = stem.with_suffix(".pt"), stem.with_suffix(".json")
-    torch.save(tensors, str(pt) + ".tmp")
-    os.replace(str(pt) + ".tmp", pt)
+    with atomic_path(pt) as tmp:
+        torch.save(tensors, tmp)
     write_json_atomic(js, meta)
     return pt, js
 

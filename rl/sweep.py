@@ -193,9 +193,7 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     Returns the result dict (also written to ``result.json``). Exceptions propagate to the
     caller, which records them.
     """
-    from rl.evaluation import evaluate, noise_robustness
-    from rl.policy import export_policy, load_policy
-    from rl.training import train
+    from rl.pipeline import train_and_export
 
     import torch
 
@@ -207,17 +205,14 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     resume = (folder / "checkpoints" / "latest.json").is_file()
     t0 = time.time()
     # A folder without a checkpoint holds at most a run that never reached one: start afresh.
-    res = train(config, folder, resume=resume, overwrite=not resume, progress=False)
-    stem = folder / "policy"
-    export_policy(res.model, stem, {"command": config.command, "seed": cell.seed, "algo": cell.algo, "segment": cell.segment,
-                                    "episodes": res.episodes, "max_steps": spec.max_steps, "noise": cell.noise})
-    policy = load_policy(stem)
-    result = {"cell": asdict(cell), "episodes": res.episodes, "resumed": resume, "seconds": time.time() - t0}
-    if spec.eval_episodes > 0:
-        result["test_set"] = evaluate(policy, cell.segment, episodes=spec.eval_episodes, seed=cell.seed, max_steps=spec.max_steps).as_dict()
-    if spec.noise_episodes > 0:  # Table 5 for every exported policy (the paper shows DDPG and HM-DDPG)
-        result["noise_robustness"] = [s.as_dict() for s in noise_robustness(policy, cell.segment, episodes=spec.noise_episodes,
-                                                                           seed=cell.seed, max_steps=spec.max_steps)]
+    # The last iterate (a sweep's runs have no validation); Table 5 for every exported policy.
+    job = train_and_export(config, folder, selection="last", resume=resume, overwrite=not resume, progress=False,
+                           eval_episodes=spec.eval_episodes, noise_episodes=spec.noise_episodes)
+    result = {"cell": asdict(cell), "episodes": job.training.episodes, "resumed": resume, "seconds": time.time() - t0}
+    if job.test_set is not None:
+        result["test_set"] = job.test_set.as_dict()
+    if job.noise_robustness:
+        result["noise_robustness"] = [s.as_dict() for s in job.noise_robustness]
     write_json_atomic(folder / "result.json", result)
     return result
 

@@ -32,8 +32,8 @@ it) or ``overwrite`` (delete it first) is given.
 from __future__ import annotations
 
 import csv
+import io
 import json
-import os
 import shutil
 import time
 from dataclasses import asdict, dataclass, field
@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.files import OutputError, RunFolder, write_atomic
+from planning.files import OutputError, RunFolder, atomic_path, write_atomic
 from rl.algorithms import ALGORITHMS, Hyperparameters, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
@@ -54,7 +54,7 @@ MAX_SEED = 2**32 - 1
 #: Validation tasks are sampled (with IK) when a run starts: more than this takes many minutes.
 MAX_VALIDATION_TASKS = 1000
 #: What a run folder holds; a folder with any of these holds a run.
-RUN_ENTRIES = ("config.json", "episodes.csv", "validation.csv", "checkpoints", "best", ".old-best", ".tmp-best",
+RUN_ENTRIES = ("config.json", "episodes.csv", "validation.csv", "checkpoints", "best", ".best.old", ".best.tmp",
                "policy.pt", "policy.json", "result.json", "error.json")
 
 
@@ -149,16 +149,7 @@ class TrainingRun:
 
     def start_csv(self, keep_until: int) -> None:
         """Create the CSV, or keep only its rows up to episode ``keep_until`` (resume)."""
-        rows = []
-        if keep_until > 0 and self.csv_path.is_file():
-            with self.csv_path.open() as fh:
-                rows = [r for r in csv.DictReader(fh) if int(r["episode"]) <= keep_until]
-        tmp = self.csv_path.with_name("episodes.csv.tmp")
-        with tmp.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
-            w.writeheader()
-            w.writerows(rows)
-        os.replace(tmp, self.csv_path)
+        rows = _truncate_csv(self.csv_path, keep_until if self.csv_path.is_file() else 0, CSV_FIELDS)
         self.recent = [r["success"] == "1" for r in rows][-50:]
 
     def log_episode(self, row: dict) -> None:
@@ -169,14 +160,24 @@ class TrainingRun:
     # ------------------------------------------------------------------ checkpoints
 
     def save_checkpoint(self, model, env: TextileCellEnv, timesteps: int) -> Path:
-        import torch
-
+        """Write checkpoint ``ep<episodes done>`` atomically, point ``latest.json`` at it and
+        keep the newest :data:`KEEP_CHECKPOINTS`. Returns its folder."""
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         name = f"ep{self.episodes_done:06d}"
-        tmp = self.ckpt_dir / f".tmp-{name}"
-        if tmp.exists():
-            shutil.rmtree(tmp)
-        tmp.mkdir()
+        final = self.ckpt_dir / name
+        with atomic_path(final, directory=True) as tmp:
+            tmp.mkdir()
+            self._write_checkpoint(tmp, model, env, timesteps)
+        write_atomic(self.ckpt_dir / "latest.json", json.dumps({"checkpoint": name, "episodes_done": self.episodes_done}))
+        older = sorted((p for p in self.ckpt_dir.glob("ep*") if p.is_dir() and p != final), key=_episode_of)
+        for old in older[: max(0, len(older) - (KEEP_CHECKPOINTS - 1))]:
+            shutil.rmtree(old)
+        return final
+
+    def _write_checkpoint(self, tmp: Path, model, env: TextileCellEnv, timesteps: int) -> None:
+        """The files of one checkpoint into the (new, empty) folder ``tmp``."""
+        import torch
+
         torch.save(model.get_parameters(), tmp / "params.pt")
         extra = {"torch_rng": torch.get_rng_state()}
         if hasattr(model, "log_ent_coef"):
@@ -201,15 +202,6 @@ class TrainingRun:
             np.savez(tmp / "memory.npz", observations=buf.observations[:n], next_observations=buf.next_observations[:n],
                      actions=buf.actions[:n], rewards=buf.rewards[:n], dones=buf.dones[:n], timeouts=buf.timeouts[:n])
         (tmp / "state.json").write_text(json.dumps(state))
-        final = self.ckpt_dir / name
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-        write_atomic(self.ckpt_dir / "latest.json", json.dumps({"checkpoint": name, "episodes_done": self.episodes_done}))
-        older = sorted((p for p in self.ckpt_dir.glob("ep*") if p.is_dir() and p != final), key=_episode_of)
-        for old in older[: max(0, len(older) - (KEEP_CHECKPOINTS - 1))]:
-            shutil.rmtree(old)
-        return final
 
     def latest_checkpoint(self) -> Path | None:
         """The checkpoint ``latest.json`` names; if that one is gone or incomplete (or the
@@ -237,19 +229,8 @@ class TrainingRun:
     def truncate_validation(self, keep_until: int) -> None:
         """Keep only the ``validation.csv`` rows up to episode ``keep_until`` (resume)."""
         path = self.out / "validation.csv"
-        if not path.is_file():
-            return
-        with path.open() as fh:
-            reader = csv.DictReader(fh)
-            names = reader.fieldnames or []
-            rows = [r for r in reader if int(r["episode"]) <= keep_until]
-        import io
-
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=names)
-        w.writeheader()
-        w.writerows(rows)
-        write_atomic(path, buf.getvalue())
+        if path.is_file():
+            _truncate_csv(path, keep_until)
 
     # ------------------------------------------------------------------ validation
 
@@ -276,18 +257,10 @@ class TrainingRun:
                 w.writeheader()
             w.writerow(row)
         if better(row, self.best()):
-            tmp = self.out / ".tmp-best"
-            if tmp.exists():
-                shutil.rmtree(tmp)
-            tmp.mkdir()
-            torch.save(model.get_parameters(), tmp / "params.pt")
-            (tmp / "best.json").write_text(json.dumps(row, indent=1))
-            old = self.out / ".old-best"
-            if self.best_dir.exists():
-                os.replace(self.best_dir, old)
-            os.replace(tmp, self.best_dir)
-            if old.exists():
-                shutil.rmtree(old)
+            with atomic_path(self.best_dir, directory=True) as tmp:
+                tmp.mkdir()
+                torch.save(model.get_parameters(), tmp / "params.pt")
+                (tmp / "best.json").write_text(json.dumps(row, indent=1))
         return row
 
     def load_best(self, model) -> dict | None:
@@ -501,7 +474,7 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     if config.validation_tasks > 0:
         from rl.validation import Validator
 
-        validator = Validator(config.segment, config.validation_tasks, config.seed, config.max_steps)
+        validator = Validator(config.segment, config.validation_tasks, config.seed, config.max_steps, cell=env.cell)
     callback = _make_callback(run, env, bar, validator)
     t0 = time.perf_counter()
     try:
@@ -515,8 +488,28 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     return TrainResult(out, run.episodes_done, model.num_timesteps - start_steps, time.perf_counter() - t0, model, config)
 
 
+def _truncate_csv(path: Path, keep_until: int, fieldnames: list[str] | None = None) -> list[dict[str, str]]:
+    """Keep the rows of the CSV at ``path`` up to episode ``keep_until`` (all dropped for 0), as
+    written, and return them; the file is rewritten atomically (with ``fieldnames`` as its
+    header, or its own)."""
+    rows: list[dict[str, str]] = []
+    names = fieldnames
+    if Path(path).is_file():
+        with Path(path).open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            names = names or list(reader.fieldnames or [])
+            rows = [r for r in reader if keep_until > 0 and int(r["episode"]) <= keep_until]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=names or [])
+    w.writeheader()
+    w.writerows(rows)
+    write_atomic(path, buf.getvalue())
+    return rows
+
+
 def read_episodes(path: Path) -> list[dict]:
-    """The rows of an ``episodes.csv`` with numeric fields converted."""
+    """The rows of an ``episodes.csv`` (or ``validation.csv``) with numeric fields converted
+    (empty fields None): the one reader of training logs."""
     with Path(path).open() as fh:
         rows = list(csv.DictReader(fh))
     out = []

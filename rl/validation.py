@@ -39,14 +39,15 @@ def validation_tasks(cell: TextileCell, segment: int | Segment, n: int, seed: in
 
 
 class Validator:
-    """Plays a model deterministically on fixed validation tasks, on a cell of its own (so the
-    training environment's bobbin state is never touched)."""
+    """Plays a model deterministically on fixed validation tasks, with an environment of its
+    own over ``cell`` (the training env's cell can serve: every query states its bobbin)."""
 
-    def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int) -> None:
+    def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int, *,
+                 cell: TextileCell | None = None) -> None:
         if n_tasks < 1:
             raise ValueError(f"validation needs at least one task, got {n_tasks}.")
         self.segment = int(Segment.parse(segment))
-        self.cell = TextileCell()
+        self.cell = cell if cell is not None else TextileCell()
         self.env = TextileCellEnv(self.segment, cell=self.cell, max_steps=max_steps)
         self.tasks = validation_tasks(self.cell, self.segment, n_tasks, seed)
 

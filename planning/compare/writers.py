@@ -8,7 +8,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import platform
 import sqlite3
 from dataclasses import asdict
@@ -19,7 +18,7 @@ import numpy as np
 
 from planning.compare.records import Comparison, TrialRecord
 from planning.failures import FailureKind
-from planning.files import to_strict_json, write_atomic
+from planning.files import atomic_path, to_strict_json, write_atomic
 
 
 #: Record fields that hold lists: in the JSON, not in the CSV.
@@ -108,14 +107,8 @@ def write_sqlite(comparison: Comparison, path: Path) -> None:
     ``ompl_benchmark_statistics -d benchmark.db -v`` adds its views to it. The database is built beside ``path`` and renamed
     into place, so an old database is replaced only by a complete new one.
     """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.unlink(missing_ok=True)
-    try:
+    with atomic_path(path) as tmp:
         _fill_sqlite(comparison, tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def _fill_sqlite(comparison: Comparison, path: Path) -> None:

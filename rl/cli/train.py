@@ -8,7 +8,6 @@ provenance and test-set result.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -76,10 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     import shutil
     import signal
 
-    from planning.files import OutputError, check_writable_dir
-    from rl.evaluation import evaluate
-    from rl.policy import command_line, export_policy, load_policy, update_provenance
-    from rl.training import CheckpointError, TrainConfig, TrainingInterrupted, TrainingRun, train
+    from planning.files import OutputError, atomic_path, check_writable_dir
+    from rl.pipeline import train_and_export
+    from rl.policy import command_line
+    from rl.training import CheckpointError, TrainConfig, TrainingInterrupted
 
     out = args.out or Path("runs") / "train" / f"{args.algo}-segment{seg}-seed{args.seed}"
     sat = args.saturation_episode if args.saturation_episode is not None else max(1, int(0.75 * args.episodes))
@@ -107,39 +106,27 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
-        result = train(config, out, resume=args.resume, overwrite=args.overwrite, progress=not args.no_progress)
+        job = train_and_export(config, out, selection="best", resume=args.resume, overwrite=args.overwrite,
+                               progress=not args.no_progress, eval_episodes=args.eval_episodes)
     except TrainingInterrupted as exc:
         print(f"rl-train: {exc}", file=sys.stderr)
         return 130
     except (FileNotFoundError, ValueError, OutputError, CheckpointError) as exc:
         return _error(str(exc))
-    config = result.config  # when resumed: the run's saved config, with every command that made it
+    result, selected, stem = job.training, job.selected_iterate, job.policy_stem
     print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
-    stem = out / "policy"
-    selected = TrainingRun(out, config).load_best(result.model) if config.validation_tasks > 0 else None
-    if selected is not None:
-        print(f"exporting the best validated iterate: episode {selected['episode']}, "
+    if selected.get("rule") != "last":
+        print(f"exported the best validated iterate: episode {selected['episode']}, "
               f"validation success {selected['success_rate']:.1%} on {selected['episodes']} tasks")
-    export_policy(result.model, stem, {
-        "command": config.command, "seed": config.seed, "algo": config.algo, "segment": seg,
-        "episodes": result.episodes, "max_steps": config.max_steps, "noise": config.noise,
-        "hyperparameters": config.to_dict()["hp"],
-        "selected_iterate": selected if selected is not None else {"episode": result.episodes, "rule": "last"},
-    })
-    if args.eval_episodes > 0:
-        summary = evaluate(load_policy(stem), seg, episodes=args.eval_episodes, seed=args.seed,
-                           max_steps=config.max_steps, progress=not args.no_progress)
-        update_provenance(stem, test_set=summary.as_dict())
+    if job.test_set is not None:
+        summary = job.test_set
         print(f"test set (segment {seg}, {summary.episodes} tasks): success {summary.success_rate:.1%}, "
               f"steps {summary.steps_mean:.1f} +- {summary.steps_sd:.1f}")
     print(f"policy: {stem}.pt, {stem}.json")
     if args.export is not None:
-        args.export.parent.mkdir(parents=True, exist_ok=True)
         for suffix in (".pt", ".json"):
-            target = args.export.with_suffix(suffix)
-            tmp = target.with_name(f".{target.name}.tmp")
-            shutil.copyfile(stem.with_suffix(suffix), tmp)
-            os.replace(tmp, target)
+            with atomic_path(args.export.with_suffix(suffix)) as tmp:
+                shutil.copyfile(stem.with_suffix(suffix), tmp)
         print(f"exported to {args.export}.pt/.json")
     return 0
 

@@ -1,0 +1,69 @@
+"""One training job end to end: train (or resume), select the iterate, export it, evaluate it.
+
+``rl-train`` and every cell of ``rl-sweep`` run this one function; they differ only in which
+iterate they export (``selection``) and how much they evaluate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rl.evaluation import EvalSummary, evaluate, noise_robustness
+from rl.policy import export_policy, load_policy, update_provenance
+from rl.training import TrainConfig, TrainingRun, TrainResult, train
+
+#: Which iterate a job exports: ``best``, the best validated one (the last where the run has
+#: no validation or none was recorded); ``last``, the final one.
+SELECTIONS = ("best", "last")
+
+
+@dataclass
+class JobResult:
+    """What :func:`train_and_export` made: the training, the exported policy's file stem
+    (``<stem>.pt`` and ``<stem>.json``), the iterate it holds, and its evaluations."""
+
+    training: TrainResult
+    policy_stem: Path
+    selected_iterate: dict
+    test_set: EvalSummary | None = None
+    noise_robustness: list[EvalSummary] = field(default_factory=list)
+
+
+def train_and_export(config: TrainConfig, out: Path, *, selection: str = "best", resume: bool = False,
+                     overwrite: bool = False, progress: bool = True, eval_episodes: int = 0,
+                     noise_episodes: int = 0) -> JobResult:
+    """Train ``config`` in ``out`` (see :func:`rl.training.train`), export the ``selection``
+    iterate to ``out/policy.{pt,json}`` with its provenance, then play it deterministically on
+    ``eval_episodes`` test-set tasks (recorded in the policy's JSON) and on ``noise_episodes``
+    tasks under each exploration noise (the paper's Table 5), all with the run's seed and step
+    limit.
+
+    Raises what :func:`rl.training.train` raises, and ValueError for an unknown ``selection``.
+    """
+    if selection not in SELECTIONS:
+        raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {selection!r}.")
+    res = train(config, out, resume=resume, overwrite=overwrite, progress=progress)
+    config = res.config or config  # when resumed: the run's saved config, with every command that made it
+    selected = None
+    if selection == "best" and config.validation_tasks > 0:
+        selected = TrainingRun(Path(out), config).load_best(res.model)
+    if selected is None:
+        selected = {"episode": res.episodes, "rule": "last"}
+    stem = Path(out) / "policy"
+    export_policy(res.model, stem, {
+        "command": config.command, "seed": config.seed, "algo": config.algo, "segment": config.segment,
+        "episodes": res.episodes, "max_steps": config.max_steps, "noise": config.noise,
+        "hyperparameters": config.to_dict()["hp"], "selected_iterate": selected,
+    })
+    job = JobResult(res, stem, selected)
+    if eval_episodes > 0 or noise_episodes > 0:
+        policy = load_policy(stem)
+        if eval_episodes > 0:
+            job.test_set = evaluate(policy, config.segment, episodes=eval_episodes, seed=config.seed,
+                                    max_steps=config.max_steps, progress=progress)
+            update_provenance(stem, test_set=job.test_set.as_dict())
+        if noise_episodes > 0:
+            job.noise_robustness = noise_robustness(policy, config.segment, episodes=noise_episodes, seed=config.seed,
+                                                    max_steps=config.max_steps)
+    return job
