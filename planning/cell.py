@@ -151,10 +151,12 @@ class TextileCell:
             ) from exc
         plant.WeldFrames(plant.world_frame(), base)
         plant.Finalize()
-        if plant.num_positions() != 6:
-            raise CellModelError(
-                f"{self.config.arm_model}: expected an arm with 6 joints, the model has {plant.num_positions()} positions."
-            )
+        n = plant.num_positions()
+        for key, values in (("home_deg", self.config.home), ("acceleration_limits", self.config.acceleration_limits),
+                            ("jerk_limits", self.config.jerk_limits)):
+            if len(values) != n:
+                raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
+                                     f"joint of {self.config.arm_model.name} ({n} joints), got {len(values)}.")
         self._meshcat = meshcat
         self._visualizer = None
         if meshcat is not None:
@@ -264,8 +266,8 @@ class TextileCell:
                 position limits (rad).
         """
         arr = np.asarray(q, dtype=float)
-        if arr.shape != (6,):
-            raise ConfigurationError(f"{name} must hold 6 joint angles (rad), got shape {arr.shape}.")
+        if arr.shape != self._lower_tol.shape:
+            raise ConfigurationError(f"{name} must hold {len(self._lower_tol)} joint angles (rad), got shape {arr.shape}.")
         # One comparison pass on the hot path (NaN fails it too); diagnose only on failure.
         if (arr >= self._lower_tol).all() and (arr <= self._upper_tol).all():
             return arr

@@ -85,13 +85,16 @@ def _require(data: dict[str, Any], key: str, path: Path) -> Any:
     return data[key]
 
 
-def _vector(value: Any, n: int, key: str, path: Path) -> np.ndarray:
+def _vector(value: Any, n: int | None, key: str, path: Path) -> np.ndarray:
+    """``value`` as a float vector of ``n`` finite numbers (``n`` None: one per joint, any
+    number; the cell checks it against its model's joints)."""
+    what = f"{n}" if n is not None else "one per joint, that is a list of"
     try:
         v = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise CellModelError(f"{path}: '{key}' must be a list of {n} numbers, got {value!r}.") from exc
-    if v.shape != (n,) or not np.all(np.isfinite(v)):
-        raise CellModelError(f"{path}: '{key}' must be a list of {n} finite numbers, got {value!r}.")
+        raise CellModelError(f"{path}: '{key}' must be {what} numbers, got {value!r}.") from exc
+    if v.ndim != 1 or len(v) == 0 or (n is not None and len(v) != n) or not np.all(np.isfinite(v)):
+        raise CellModelError(f"{path}: '{key}' must be {'a list of ' if n is not None else ''}{what} finite numbers, got {value!r}.")
     return v
 
 
@@ -164,10 +167,10 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         environment_model=model_file("environment_model"),
         tcp_frame=str(_require(data, "tcp_frame", path)),
         base_frame=str(_require(data, "base_frame", path)),
-        home=np.radians(_vector(_require(data, "home_deg", path), 6, "home_deg", path)),
-        acceleration_limits=_vector(_require(data, "acceleration_limits", path), 6, "acceleration_limits", path),
-        jerk_limits=(_vector(data["jerk_limits"], 6, "jerk_limits", path) if "jerk_limits" in data
-                     else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), 6, "acceleration_limits", path)),
+        home=np.radians(_vector(_require(data, "home_deg", path), None, "home_deg", path)),
+        acceleration_limits=_vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path),
+        jerk_limits=(_vector(data["jerk_limits"], None, "jerk_limits", path) if "jerk_limits" in data
+                     else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path)),
         tool_down_rpy=np.radians(_vector(_require(data, "tool_down_rpy_deg", path), 3, "tool_down_rpy_deg", path)),
         bobbin=bobbin,
         region_1=_region(_require(data, "region_1", path), "region_1", path),

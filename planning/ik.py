@@ -30,8 +30,15 @@ IK_POSITION_TOLERANCE = 1e-5
 #: Accepted TCP orientation error of an IK solution (rad).
 IK_ORIENTATION_TOLERANCE = 1e-4
 
-#: Nominal "elbow up, wrist down" posture the solver is pulled towards (rad).
+#: Nominal "elbow up, wrist down" posture of a UR5 the solver is pulled towards (rad).
 NOMINAL_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+
+
+def nominal_configuration(cell: TextileCell) -> np.ndarray:
+    """:data:`NOMINAL_Q` for a six-joint arm; the middle of the joint limits (rad) for another."""
+    if cell.num_joints == len(NOMINAL_Q):
+        return NOMINAL_Q
+    return (cell.lower_limits + cell.upper_limits) / 2
 
 
 #: The solvers :func:`solve_ik` can use.
@@ -111,14 +118,14 @@ def solve_ik(
     if method not in IK_METHODS:
         raise ValueError(f"unknown IK method {method!r}; use one of {', '.join(IK_METHODS)}.")
     if method == "analytic" or (method == "auto" and ur5_tcp_offset(cell) is not None):
-        q_nom = NOMINAL_Q if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
+        q_nom = nominal_configuration(cell) if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
         return _solve_analytic(cell, X_WT, q_nom)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-    q_nom = NOMINAL_Q if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
+    q_nom = nominal_configuration(cell) if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
     plant = cell.plant
     result = IkResult(q=None)
     lo, hi = cell.lower_limits, cell.upper_limits
-    guesses = [q_nom] + [np.clip(q_nom + seed_spread * gen.standard_normal(6), lo, hi) for _ in range(num_seeds - 1)]
+    guesses = [q_nom] + [np.clip(q_nom + seed_spread * gen.standard_normal(len(q_nom)), lo, hi) for _ in range(num_seeds - 1)]
     for guess in guesses:
         ik = InverseKinematics(plant, plant.CreateDefaultContext(), with_joint_limits=True)
         tcp = plant.GetFrameByName(cell.config.tcp_frame)
@@ -126,7 +133,7 @@ def solve_ik(
         ik.AddPositionConstraint(tcp, np.zeros(3), plant.world_frame(), p, p)
         ik.AddOrientationConstraint(tcp, RotationMatrix(), plant.world_frame(), X_WT.rotation(), 1e-6)
         q = ik.q()
-        ik.prog().AddQuadraticErrorCost(0.05 * np.eye(6), q_nom, q)
+        ik.prog().AddQuadraticErrorCost(0.05 * np.eye(len(q_nom)), q_nom, q)
         ik.prog().SetInitialGuess(q, guess)
         sol = Solve(ik.prog())
         result.solver_calls += 1

@@ -43,6 +43,7 @@ Phi(start)), so a policy that finds a shorter free way than the route collects a
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -60,7 +61,21 @@ MAX_STEP = float(np.radians(1.5))
 MAX_STEPS = 1000
 OBS_DIM = 16
 #: Route the reward's progress term follows, per segment (see the module docstring).
-DEFAULT_ROUTES = {Segment.A_TO_B: "taught", Segment.B_TO_C: "taught", Segment.C_TO_A: "straight"}
+class TaskSource(str, enum.Enum):
+    """Where an env's episodes take their tasks from (a ``str``: ``TaskSource.TEST == "test"``)."""
+
+    SAMPLER = "sampler"  # the seeded training sampler, which never draws test-set tasks
+    TEST = "test"  # the segment's frozen test set, in order, wrapping around
+
+
+class RouteKind(str, enum.Enum):
+    """The joint route of the reward's route term."""
+
+    TAUGHT = "taught"  # start, IK of the segment's teach points, goal
+    STRAIGHT = "straight"  # start, goal
+
+
+DEFAULT_ROUTES = {Segment.A_TO_B: RouteKind.TAUGHT, Segment.B_TO_C: RouteKind.TAUGHT, Segment.C_TO_A: RouteKind.STRAIGHT}
 
 
 @dataclass(frozen=True)
@@ -101,11 +116,10 @@ class TextileCellEnv(gym.Env):
         cell: the shared cell (one is made if omitted).
         max_steps: truncation limit.
         max_step: largest joint increment per step (rad).
-        task_source: "sampler" (seeded training sampler, never draws test tasks) or "test"
-            (the segment's frozen test set, in order, wrapping around).
+        task_source: a :class:`TaskSource` (or its value): "sampler" or "test".
         reward: reward weights.
-        route: "taught" (start, IK of the teach points, goal) or "straight" (start, goal) for
-            the reward's route term; default :data:`DEFAULT_ROUTES`. A taught route whose teach
+        route: a :class:`RouteKind` (or its value), "taught" or "straight", for the reward's
+            route term; default :data:`DEFAULT_ROUTES`. A taught route whose teach
             point has no IK solution in a task falls back to the straight one.
     """
 
@@ -118,26 +132,28 @@ class TextileCellEnv(gym.Env):
         cell: TextileCell | None = None,
         max_steps: int = MAX_STEPS,
         max_step: float = MAX_STEP,
-        task_source: str = "sampler",
+        task_source: TaskSource | str = TaskSource.SAMPLER,
         reward: RewardWeights | None = None,
-        route: str | None = None,
+        route: RouteKind | str | None = None,
     ) -> None:
         super().__init__()
         self.segment = Segment.parse(segment)
-        if task_source not in ("sampler", "test"):
-            raise ValueError(f"task_source must be 'sampler' or 'test', got {task_source!r}.")
+        try:
+            source = TaskSource(task_source)
+            route_kind = DEFAULT_ROUTES[self.segment] if route is None else RouteKind(route)
+        except ValueError as exc:
+            raise ValueError(f"{exc}: task_source must be one of {', '.join(k.value for k in TaskSource)}, "
+                             f"route one of {', '.join(k.value for k in RouteKind)}.") from None
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}.")
         self.cell = cell if cell is not None else TextileCell()
         self.max_steps = int(max_steps)
         self.max_step = float(max_step)
-        self.task_source = task_source
+        self.task_source = source
         self.weights = reward or RewardWeights()
-        self.route_kind = DEFAULT_ROUTES[self.segment] if route is None else route
-        if self.route_kind not in ("taught", "straight"):
-            raise ValueError(f"route must be 'taught' or 'straight', got {route!r}.")
+        self.route_kind = route_kind
         self.route: JointRoute | None = None
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.cell.num_joints,), dtype=np.float32)
         # TCP within 2 m of the base, joints within their limits, offsets within 4 m and pi rad.
         low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0]])
         high = np.concatenate([[2.0] * 3, self.cell.upper_limits, [4.0] * 3, [np.pi] * 3, [1.0]])
@@ -146,7 +162,7 @@ class TextileCellEnv(gym.Env):
         self._test_tasks: list[Task] | None = None
         self._test_index = 0
         self.task: Task | None = None
-        self.q = np.zeros(6)
+        self.q = np.zeros(self.cell.num_joints)
         self._steps = 0
 
     # ------------------------------------------------------------------ helpers
@@ -158,7 +174,7 @@ class TextileCellEnv(gym.Env):
         self._g = self.route.distance_to_go(self.q)
 
     def _route_of(self, task: Task) -> JointRoute:
-        if self.route_kind == "taught":
+        if self.route_kind is RouteKind.TAUGHT:
             knots = taught_route(self.cell, task).knots
             if knots is not None:
                 return JointRoute(knots)
@@ -169,7 +185,7 @@ class TextileCellEnv(gym.Env):
         return np.concatenate([X.translation(), self.q, pose_offset(X, self.task.goal_pose), [1.0 if done else 0.0]]).astype(np.float32)
 
     def _next_task(self) -> Task:
-        if self.task_source == "test":
+        if self.task_source is TaskSource.TEST:
             if self._test_tasks is None:
                 self._test_tasks = load_test_set(self.segment, directory=self.cell.config.test_set_dir)
             task = self._test_tasks[self._test_index % len(self._test_tasks)]
@@ -219,8 +235,8 @@ class TextileCellEnv(gym.Env):
 
     def step(self, action):
         a = np.asarray(action, dtype=float)
-        if a.shape != (6,):
-            raise ValueError(f"action must hold 6 joint increments in [-1, 1], got shape {a.shape}.")
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must hold {self.cell.num_joints} joint increments in [-1, 1], got shape {a.shape}.")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()}.")
         q_next = np.clip(self.q + np.clip(a, -1.0, 1.0) * self.max_step, self.cell.lower_limits, self.cell.upper_limits)

@@ -16,15 +16,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from planning.cell import TextileCell
 from planning.planners.base import Planner, PlanResult
-from planning.planners.kto import KtoPlanner
-from planning.planners.ompl import OmplPlanner
+from planning.planners.kto import KtoOptions, KtoPlanner
+from planning.planners.ompl import OmplOptions, OmplPlanner
 from planning.tasks import Task
-from rl.planner import PolicyPlanner
+from rl.planner import PolicyOptions, PolicyPlanner
 
 
 def free_prefix(cell: TextileCell, task: Task, path: np.ndarray) -> int:
@@ -35,21 +36,32 @@ def free_prefix(cell: TextileCell, task: Task, path: np.ndarray) -> int:
     return len(path) if free.all() else int(np.argmin(free))
 
 
+@dataclass(frozen=True)
+class PolicyThenPlannerOptions(PolicyOptions):
+    """Options of :class:`PolicyThenPlanner`: the rollout's (:class:`rl.planner.PolicyOptions`),
+    and the fallback's: ``fallback``, an OMPL algorithm; ``max_checks``, its collision-check
+    budget. The fallback keeps the cell's planning margin."""
+
+    fallback: str = "rrtconnect"
+    max_checks: int = 20000
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        OmplOptions(algorithm=self.fallback, max_checks=self.max_checks)  # the fallback's checks
+
+
 class PolicyThenPlanner(Planner):
     """Rollout of ``policy``; on failure, OMPL's ``fallback`` from the rollout's last safe
-    configuration.
+    configuration (options :class:`PolicyThenPlannerOptions`)."""
 
-    Options: ``policy`` (file prefix, default "hm-ddpg"), ``directory`` (policy folder),
-    ``max_steps`` (rollout limit), ``fallback`` (an OMPL algorithm, default "rrtconnect"),
-    ``max_checks`` (the fallback's collision-check budget, default 20,000).
-    """
+    options_class = PolicyThenPlannerOptions
 
-    def __init__(self, cell: TextileCell, policy: str = "hm-ddpg", directory: str | None = None, max_steps: int = 1000,
-                 fallback: str = "rrtconnect", max_checks: int = 20000) -> None:
-        super().__init__(cell, policy=policy, fallback=fallback, max_steps=max_steps, max_checks=max_checks)
-        self.policy = PolicyPlanner(cell, policy=policy, directory=directory, max_steps=max_steps)
-        self.fallback = OmplPlanner(cell, algorithm=fallback, max_checks=max_checks)
-        self.fallback.name = fallback
+    def __init__(self, cell: TextileCell, **options) -> None:
+        super().__init__(cell, **options)
+        o = self.options
+        self.policy = PolicyPlanner(cell, policy=o.policy, directory=o.directory, max_steps=o.max_steps)
+        self.fallback = OmplPlanner(cell, algorithm=o.fallback, max_checks=o.max_checks)
+        self.fallback.name = o.fallback
 
     def prepare(self, segment: int) -> None:
         self.policy.prepare(segment)
@@ -59,7 +71,7 @@ class PolicyThenPlanner(Planner):
         collision-free and that keeps the fallback's margin (the start is always usable)."""
         cell = self.cell
         first_bad = free_prefix(cell, task, path)
-        with cell.holding(task.bobbin), cell.margin(self.fallback.margin):
+        with cell.holding(task.bobbin), cell.margin(self.fallback.options.margin):
             for k in range(first_bad - 1, 0, -1):
                 if not cell.in_collision(path[k]):
                     return k
@@ -88,21 +100,35 @@ class PolicyThenPlanner(Planner):
         return result
 
 
+@dataclass(frozen=True)
+class KtoFromPolicyOptions(KtoOptions):
+    """Options of :class:`KtoFromPolicy`: :class:`planning.planners.kto.KtoOptions` and the
+    rollout's ``policy``, ``directory`` and ``max_steps`` (:class:`rl.planner.PolicyOptions`)."""
+
+    policy: str = "hm-ddpg"
+    directory: str | None = None
+    max_steps: int = 1000
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        PolicyOptions(self.policy, self.directory, self.max_steps)  # the same checks
+
+
 class KtoFromPolicy(KtoPlanner):
     """``kto@hm-ddpg``: Drake's kinematic trajectory optimisation (:mod:`planning.planners.kto`)
     started from the policy's rollout instead of the taught route: the whole rollout when it
     reached the goal, else its collision-free part followed by the straight joint path to the
     goal. The rollout's time is part of the planning time.
 
-    Options: ``policy``, ``directory``, ``max_steps`` as for the rollout; the others as for
-    :class:`planning.planners.kto.KtoPlanner`.
+    Options (:class:`KtoFromPolicyOptions`): the optimisation's, and the rollout's.
     """
 
-    def __init__(self, cell: TextileCell, policy: str = "hm-ddpg", directory: str | None = None, max_steps: int = 1000,
-                 **kto_options) -> None:
-        super().__init__(cell, **kto_options)
-        self.options.update(policy=policy, max_steps=max_steps)
-        self.policy = PolicyPlanner(cell, policy=policy, directory=directory, max_steps=max_steps)
+    options_class = KtoFromPolicyOptions
+
+    def __init__(self, cell: TextileCell, **options) -> None:
+        super().__init__(cell, **options)
+        o = self.options
+        self.policy = PolicyPlanner(cell, policy=o.policy, directory=o.directory, max_steps=o.max_steps)
 
     def prepare(self, segment: int) -> None:
         self.policy.prepare(segment)

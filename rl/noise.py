@@ -28,19 +28,30 @@ episode k for the same seed, however long their earlier episodes were.
 
 from __future__ import annotations
 
+import enum
+
 import numpy as np
 from stable_baselines3.common.noise import ActionNoise
 
-NOISES = ("ou", "ou-large", "gaussian")
+class NoiseKind(str, enum.Enum):
+    """The named exploration noises (a ``str``: ``NoiseKind.OU == "ou"``)."""
+
+    OU = "ou"  # the paper's OU, clipped to +-0.5
+    OU_LARGE = "ou-large"  # twice its sigma, clipped to +-1
+    GAUSSIAN = "gaussian"  # variance 0.5, unclipped
+
+
+#: The noise names, in :class:`NoiseKind`'s order (for CLI choices and messages).
+NOISES = tuple(k.value for k in NoiseKind)
 #: Mean-reversion rate of the OU process (per environment step), paper Table 3.
 OU_THETA = 0.2
 #: Time step of the OU process, in environment steps.
 OU_DT = 1.0
 #: (process, sigma, clip) of each named noise; see the module docstring.
-NOISE_SPECS: dict[str, tuple[str, float, float]] = {
-    "ou": ("ou", 0.18, 0.5),
-    "ou-large": ("ou", 0.36, 1.0),
-    "gaussian": ("gaussian", float(np.sqrt(0.5)), float("inf")),
+NOISE_SPECS: dict[NoiseKind, tuple[str, float, float]] = {
+    NoiseKind.OU: ("ou", 0.18, 0.5),
+    NoiseKind.OU_LARGE: ("ou", 0.36, 1.0),
+    NoiseKind.GAUSSIAN: ("gaussian", float(np.sqrt(0.5)), float("inf")),
 }
 #: Added to the run's seed for the noise generator, so it is not the stream of another
 #: generator seeded with the same number.
@@ -131,9 +142,11 @@ class ClippedEpsilonNoise(ActionNoise):
 def make_noise(name: str, action_dim: int = 6, *, exploration: float = 0.9, seed: int | None = None) -> ClippedEpsilonNoise:
     """The named exploration noise with its own generator, seeded from ``seed`` (and
     :data:`NOISE_SEED_OFFSET`) per episode. Raises ValueError listing the valid names."""
-    if name not in NOISE_SPECS:
-        raise ValueError(f"unknown noise {name!r}; valid noises: {', '.join(NOISES)}.")
-    kind, sigma, clip = NOISE_SPECS[name]
+    try:
+        noise = NoiseKind(name)
+    except ValueError:
+        raise ValueError(f"unknown noise {name!r}; valid noises: {', '.join(NOISES)}.") from None
+    kind, sigma, clip = NOISE_SPECS[noise]
     rng = _episode_rng(seed, 0)
     base = OrnsteinUhlenbeckNoise(action_dim, sigma, rng) if kind == "ou" else GaussianNoise(action_dim, sigma, rng)
-    return ClippedEpsilonNoise(base, clip, exploration, seed, name)
+    return ClippedEpsilonNoise(base, clip, exploration, seed, noise.value)

@@ -8,11 +8,14 @@ than producing a row.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.planners.base import Planner, PlannerUnavailable, PlanResult
+from planning.planners.base import Planner, PlannerUnavailable, PlanResult, check_count
 from planning.tasks import Segment, Task
 
 POLICY_DIR = DEFAULT_MODEL_DIR / "policies"
@@ -23,20 +26,35 @@ def policy_path(policy: str, segment: int | Segment, directory: Path | None = No
     return (directory or POLICY_DIR) / f"{policy}-segment{int(Segment.parse(segment))}.pt"
 
 
-class PolicyPlanner(Planner):
-    """Plans by rolling out a trained policy from the task's start (no search, no IK).
+@dataclass(frozen=True)
+class PolicyOptions:
+    """Options of a policy rollout.
 
-    Options: ``policy`` (file prefix, e.g. "hm-ddpg"), ``directory`` (default
-    ``models/policies``), ``max_steps`` (rollout limit, default 1000).
+    Attributes:
+        policy: the policy file's prefix (``<policy>-segment<N>.pt``), e.g. "hm-ddpg".
+        directory: the folder of the policy files; ``models/policies`` when None.
+        max_steps: the rollout's step limit.
     """
 
-    uses_task_goal = False  # the rollout steers to the goal pose; it needs no IK
+    policy: str = "hm-ddpg"
+    directory: str | None = None
+    max_steps: int = 1000
 
-    def __init__(self, cell: TextileCell, policy: str = "hm-ddpg", directory: str | None = None, max_steps: int = 1000) -> None:
-        super().__init__(cell, policy=policy, max_steps=max_steps)
-        self.policy_name = policy
-        self.directory = Path(directory) if directory else None
-        self.max_steps = max_steps
+    def __post_init__(self) -> None:
+        if not isinstance(self.policy, str) or not self.policy:
+            raise ValueError(f"policy must be a policy file prefix such as 'hm-ddpg', got {self.policy!r}.")
+        check_count("max_steps", self.max_steps, 1)
+
+
+class PolicyPlanner(Planner):
+    """Plans by rolling out a trained policy from the task's start (no search, no IK; options
+    :class:`PolicyOptions`)."""
+
+    uses_task_goal = False  # the rollout steers to the goal pose; it needs no IK
+    options_class = PolicyOptions
+
+    def __init__(self, cell: TextileCell, **options) -> None:
+        super().__init__(cell, **options)
         self._nets: dict[int, object] = {}
         self._envs: dict[int, object] = {}
 
@@ -45,10 +63,11 @@ class PolicyPlanner(Planner):
         from rl.policy import PolicyFileError, load_policy
 
         seg = int(Segment.parse(segment))
-        path = policy_path(self.policy_name, seg, self.directory)
+        o = self.options
+        path = policy_path(o.policy, seg, Path(o.directory) if o.directory else None)
         if not path.is_file():
             raise PlannerUnavailable(
-                f"no trained policy at {path}; train one with `rl-train --segment {seg} --algo {self.policy_name}` "
+                f"no trained policy at {path}; train one with `rl-train --segment {seg} --algo {o.policy}` "
                 f"and export it there"
             )
         try:
@@ -57,7 +76,7 @@ class PolicyPlanner(Planner):
             raise PlannerUnavailable(str(exc)) from exc
         # The straight route: the rollout needs no reward, and a taught route's IK would count
         # as planning time of a planner that uses no IK.
-        self._envs[seg] = TextileCellEnv(seg, cell=self.cell, max_steps=self.max_steps, route="straight")
+        self._envs[seg] = TextileCellEnv(seg, cell=self.cell, max_steps=o.max_steps, route="straight")
 
     def rollout(self, task: Task):
         """The policy's deterministic rollout from ``task``'s start: an
@@ -80,7 +99,5 @@ class PolicyPlanner(Planner):
             result.message = f"policy rollout {what} after {ep.steps} steps"
             result.failure_kind = "rollout_collision" if ep.collision else "rollout_stalled"
             return result
-        import numpy as np
-
         result.path = np.array(ep.path)
         return result

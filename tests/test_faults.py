@@ -33,15 +33,6 @@ from rl.training import CheckpointError, TrainConfig, TrainingRun, train
 TESTS = Path(__file__).resolve().parent
 
 
-@pytest.fixture()
-def registrations():
-    """Registrations a test makes are undone after it."""
-    saved = dict(registry._REGISTRY)
-    yield registry.register_planner
-    registry._REGISTRY.clear()
-    registry._REGISTRY.update(saved)
-
-
 def _strict_json(path: Path):
     def no_constant(token):
         raise ValueError(f"non-standard JSON token {token}")
@@ -137,7 +128,7 @@ def test_timing_rejects_nan_waypoints_instead_of_dropping_them(cell):
         time_parameterize(np.array([h, h + 0.2, np.full(6, np.nan), h + 0.5]), cell.velocity_limits, cell.acceleration_limits)
 
 
-def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, registrations, monkeypatch, capsys):
+def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monkeypatch, capsys):
     from planning.cli.compare import main
 
     monkeypatch.syspath_prepend(str(TESTS))
@@ -223,7 +214,7 @@ def test_start_meshcat_warns_when_exposed(capsys):
 # --------------------------------------------------------------------------- 4. plug-ins
 
 
-def test_broken_plugins_and_policy_files_cost_only_their_own_rows(tmp_path, registrations, monkeypatch, capsys):
+def test_broken_plugins_and_policy_files_cost_only_their_own_rows(tmp_path, monkeypatch, capsys):
     monkeypatch.syspath_prepend(str(TESTS))
     (tmp_path / "plugin_that_does_not_import.py").write_text("import a_module_that_is_not_there\n")
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -233,11 +224,11 @@ def test_broken_plugins_and_policy_files_cost_only_their_own_rows(tmp_path, regi
     meta = json.loads((DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment2.json").read_text())
     del meta["shapes"]
     (policies / "damaged-segment2.json").write_text(json.dumps(meta))
-    registrations("no-import", "plugin_that_does_not_import:Planner")
-    registrations("no-class", "helpers_planners:NoSuchPlanner")
-    registrations("bad-init", "helpers_planners:BrokenInitPlanner")
-    registrations("bad-prepare", "helpers_planners:BrokenPreparePlanner")
-    registrations("damaged-policy", "rl.planner:PolicyPlanner", policy="damaged", directory=str(policies))
+    registry.register_planner("no-import", "plugin_that_does_not_import:Planner")
+    registry.register_planner("no-class", "helpers_planners:NoSuchPlanner")
+    registry.register_planner("bad-init", "helpers_planners:BrokenInitPlanner")
+    registry.register_planner("bad-prepare", "helpers_planners:BrokenPreparePlanner")
+    registry.register_planner("damaged-policy", "rl.planner:PolicyPlanner", policy="damaged", directory=str(policies))
     names = ["no-import", "rrtconnect", "no-class", "bad-init", "bad-prepare", "damaged-policy"]
     cmp = run_comparison(TextileCell(), names, segment=2, trials=2, seed=0, time_limit=0.5, simplify=True, progress=False)
     assert [r.planner for r in cmp.records] == ["rrtconnect", "rrtconnect"]
@@ -269,13 +260,13 @@ def test_plan_compare_never_replaces_results_silently(tmp_path, monkeypatch, cap
     assert load_records(out / "trials.json")[1][0].planner == "spline"
 
 
-def test_a_run_where_no_planner_could_run_writes_nothing(tmp_path, registrations, capsys):
+def test_a_run_where_no_planner_could_run_writes_nothing(tmp_path, capsys):
     from planning.cli.compare import main
 
     out = tmp_path / "run"
     assert main(["--planners", "spline", "--trials", "1", "--out", str(out), "--no-progress"]) == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    registrations("gone", "no_such_module_anywhere:Planner")
+    registry.register_planner("gone", "no_such_module_anywhere:Planner")
     assert main(["--planners", "gone", "--trials", "1", "--out", str(out), "--overwrite", "--no-progress"]) == 2
     assert "no planner could run, nothing written" in capsys.readouterr().err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before

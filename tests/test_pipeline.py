@@ -61,8 +61,8 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
     crash = _named(PolicyPlanner(cell, policy="lift", directory=str(constant_policy), max_steps=400), "crash")
     cases = {
         FailureKind.NO_PATH: (far_cell, _named(SplinePlanner(far_cell), "spline"), seg3, 0.5),
-        FailureKind.BUDGET_EXHAUSTED: (cell, _named(OmplPlanner(cell, "rrt", max_checks=1), "rrt"), seg1, 5.0),
-        FailureKind.TIME_LIMIT: (cell, _named(OmplPlanner(cell, "rrtconnect"), "rrtconnect"), seg1, 1e-4),
+        FailureKind.BUDGET_EXHAUSTED: (cell, _named(OmplPlanner(cell, algorithm="rrt", max_checks=1), "rrt"), seg1, 5.0),
+        FailureKind.TIME_LIMIT: (cell, _named(OmplPlanner(cell, algorithm="rrtconnect"), "rrtconnect"), seg1, 1e-4),
         FailureKind.ROLLOUT_STALLED: (cell, stall, seg1, 0.5),
         FailureKind.ROLLOUT_COLLISION: (cell, crash, seg1, 0.5),
         FailureKind.PLANNER_ERROR: (cell, _helper(cell, "ExitingPlanner"), seg1, 0.5),
@@ -82,14 +82,9 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
 
 def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(TESTS))
-    saved = dict(registry._REGISTRY)
-    try:
-        registry.register_planner("straight", "helpers_planners:StraightPlanner")
-        cmp = run_comparison(cell, ["straight", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=True,
-                             progress=False)
-    finally:
-        registry._REGISTRY.clear()
-        registry._REGISTRY.update(saved)
+    registry.register_planner("straight", "helpers_planners:StraightPlanner")  # undone by conftest
+    cmp = run_comparison(cell, ["straight", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=True,
+                         progress=False)
     paths = write_results(cmp, tmp_path)
     assert "failure_kind" in paths["csv"].read_text().splitlines()[0]
     kinds = {r["planner"]: r["failure_kind"] for r in json.loads(paths["json"].read_text())["records"]}
@@ -223,9 +218,9 @@ def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
     planner's edge the planning margin at the edge step, one the shortcutter made its quarter
     at its finer step."""
     tasks = {t.task_id: t for t in load_test_set(1)}
-    planner = _named(OmplPlanner(cell, "aorrtc", max_checks=10000), "aorrtc")
+    planner = _named(OmplPlanner(cell, algorithm="aorrtc", max_checks=10000), "aorrtc")
     margin = cell.config.planning_margin
-    assert margin > 0 and planner.margin == margin and "margin=0.01" in planner.describe()
+    assert margin > 0 and planner.options.margin == margin and "margin=0.01" in planner.describe()
     for task_id in ("test-s1-0275", "test-s1-0439", "test-s1-0252"):
         task = tasks[task_id]
         raw = planner.plan(task, seed=1, time_limit=5.0, simplify=True)
@@ -250,14 +245,9 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
     import subprocess
     import sys
 
-    saved = dict(registry._REGISTRY)
-    try:
-        registry.register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)
-        cmp = run_comparison(cell, ["rrtstar", "aorrtc", "rrtconnect"], segment=1, trials=2, seed=5, time_limit=5.0,
-                             simplify=True, progress=False)
-    finally:
-        registry._REGISTRY.clear()
-        registry._REGISTRY.update(saved)
+    registry.register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)
+    cmp = run_comparison(cell, ["rrtstar", "aorrtc", "rrtconnect"], segment=1, trials=2, seed=5, time_limit=5.0,
+                         simplify=True, progress=False)
     db = write_results(cmp, tmp_path)["sqlite"]
     con = sqlite3.connect(db)
     try:
@@ -285,7 +275,7 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
         con.close()
     assert len(best) == 3
     task = load_test_set(3)[0]  # its straight edge is free: OMPL 2.0.1's AORRTC reports a zero-length path
-    res = _named(OmplPlanner(cell, "aorrtc", max_checks=2000), "aorrtc").plan(task, seed=0, time_limit=5.0, simplify=True)
+    res = _named(OmplPlanner(cell, algorithm="aorrtc", max_checks=2000), "aorrtc").plan(task, seed=0, time_limit=5.0, simplify=True)
     assert res.found and res.progress[-1][1] == pytest.approx(float(np.linalg.norm(task.goal_q - task.start_q)))
     assert all(c != 0.0 for _, c in res.progress)
 

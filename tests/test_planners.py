@@ -1,6 +1,11 @@
 """Classical planners and the registry, on the real cell, OMPL and TOPP-RA."""
 
+import importlib.metadata
+import re
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +28,38 @@ def test_registry_lists_and_rejects(cell):
         load_planner("rrt-nope", cell)
     with pytest.raises(ValueError, match="module:ClassName"):
         register_planner("bad", "no_colon_here")
+
+
+def test_planning_never_names_rl_and_the_learned_planners_come_from_the_entry_point():
+    """The layers point one way: no import or import string of ``rl`` anywhere in ``planning/``;
+    the learned planners join the registry through the package's entry point, and listing the
+    registry imports neither ``rl``'s planners nor torch."""
+    root = Path(__file__).resolve().parents[1] / "planning"
+    offenders = [f"{p.relative_to(root.parent)}:{i}" for p in sorted(root.rglob("*.py"))
+                 for i, line in enumerate(p.read_text().splitlines(), 1) if re.search(r"\brl\.|\bfrom rl\b|\bimport rl\b", line)]
+    assert offenders == []
+    assert "rl" in {e.name for e in importlib.metadata.entry_points(group="textile_cell.planners")}
+    code = ("import sys; from planning.planners import available_planners; names = available_planners(); "
+            "print(','.join(names)); print('torch' in sys.modules, 'rl.planner' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert {"hm-ddpg", "ddpg", "hm-ddpg+rrtconnect", "kto@hm-ddpg"} <= set(out[0].split(","))
+    assert out[1] == "False False"
+
+
+def test_planner_options_are_typed_and_checked(cell):
+    from planning.planners.ompl import OmplOptions, OmplPlanner
+
+    p = OmplPlanner(cell, algorithm="rrtconnect", max_checks=500)  # built directly, no registry
+    assert isinstance(p.options, OmplOptions) and p.options.margin == cell.config.planning_margin
+    assert p.plan(select_tasks(3, 1, 0)[0], seed=0, time_limit=5.0, simplify=False).found
+    with pytest.raises(ValueError, match="unknown OMPL algorithm 'rrt-nope'"):
+        OmplPlanner(cell, algorithm="rrt-nope")
+    with pytest.raises(ValueError, match="its options: algorithm, extend_range"):
+        OmplPlanner(cell, algorithm="rrt", range=0.1)  # the old name, which shadowed the builtin
+    with pytest.raises(ValueError, match="max_checks must be a whole number >= 1"):
+        OmplPlanner(cell, algorithm="rrt", max_checks=0)
+    with pytest.raises(ValueError, match="margin must be a non-negative"):
+        load_planner("kto", cell).__class__(cell, margin=-1.0)
 
 
 def test_every_successful_trajectory_is_free_and_within_limits(cell):

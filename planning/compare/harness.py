@@ -29,7 +29,7 @@ from planning.failures import FailureKind
 from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
-from planning.planners.base import Planner, PlannerUnavailable, PlanResult
+from planning.planners.base import PathKind, Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
 from planning.shortcut import polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
@@ -45,8 +45,6 @@ REFINE_STEPS = (0.03, 0.01)
 MAX_TIMED_KNOTS = 20_000
 #: Seeds must fit SQLite's signed 64-bit INTEGER (the benchmark database stores them).
 MAX_SEED = 2**63 - 1
-#: How ``PlanResult.path_kind`` may read.
-PATH_KINDS = ("linear", "spline")
 
 class PlannerOutputError(ValueError):
     """A planner returned something the harness cannot time: the message says what."""
@@ -117,10 +115,11 @@ def _count(value, name: str) -> int:
     return n
 
 
-def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarray, np.ndarray] | None:
+def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarray, np.ndarray, PathKind] | None:
     """Check a planner's answer before anything is done with it.
 
-    Returns ``(path, raw_path)`` as arrays (rad) when a path was found, None when not.
+    Returns ``(path, raw_path, path_kind)``, the paths as arrays (rad), when a path was found,
+    None when not.
 
     Raises:
         PlannerOutputError: ``res`` is not a :class:`PlanResult`; its times are negative or not
@@ -136,18 +135,20 @@ def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarra
     _count(res.collision_checks, "collision_checks")
     if not res.found:
         return None
-    if res.path_kind not in PATH_KINDS:
-        raise PlannerOutputError(f"path_kind must be one of {', '.join(PATH_KINDS)}, got {res.path_kind!r}.")
+    try:
+        path_kind = PathKind(res.path_kind)
+    except ValueError:
+        raise PlannerOutputError(f"path_kind must be one of {', '.join(k.value for k in PathKind)}, got {res.path_kind!r}.") from None
     path = _joint_array(cell, res.path, "path")
     raw = path if res.raw_path is None else _joint_array(cell, res.raw_path, "raw_path")
     if np.linalg.norm(path[0] - task.start_q) > 1e-6:
         raise PlannerOutputError("path does not start at the task's start configuration.")
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    knots = 1 + (int(np.maximum(1, np.ceil(steps / DENSIFY_STEP)).sum()) if res.path_kind == "linear" else len(steps))
+    knots = 1 + (int(np.maximum(1, np.ceil(steps / DENSIFY_STEP)).sum()) if path_kind is PathKind.LINEAR else len(steps))
     if knots > MAX_TIMED_KNOTS:
         raise PlannerOutputError(f"path would need {knots} knots to time (at most {MAX_TIMED_KNOTS}); "
                                  f"return fewer waypoints.")
-    return path, raw
+    return path, raw, path_kind
 
 
 def _where(exc: BaseException) -> str:
@@ -224,27 +225,26 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
         except ValueError:
             kind = FailureKind.NO_PATH
         return fail(kind, res.message or "no path found")
-    path, raw = checked
+    path, raw, kind = checked
     rec.found_path = True
     rec.raw_waypoints = len(raw)
     rec.raw_joint_length = joint_path_length(raw)
-    ok, where = path_collision_free(cell, path, res.path_kind, task)
+    ok, where = path_collision_free(cell, path, kind, task)
     if not ok:
         rec.waypoints, rec.path = len(path), path.tolist()
         return fail(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
-    kind = res.path_kind
     if simplify:
         t0 = time.perf_counter()
         with cell.holding(task.bobbin):
             short = shortcut_path(cell, path)
-            if kind == "spline" and not polyline_free(cell, short.path):
+            if kind is PathKind.SPLINE and not polyline_free(cell, short.path):
                 short = None  # the knots' polyline is not free: the spline stays as it is
         if short is not None:
-            path, kind = short.path, "linear"
+            path, kind = short.path, PathKind.LINEAR
         rec.simplify_time += time.perf_counter() - t0
     rec.waypoints = len(path)
     rec.path = path.tolist()
-    steps = (DENSIFY_STEP, *REFINE_STEPS) if kind == "linear" else (None,)
+    steps = (DENSIFY_STEP, *REFINE_STEPS) if kind is PathKind.LINEAR else (None,)
     traj, check, t0 = None, None, time.perf_counter()
     for attempt, step in enumerate(steps):
         if attempt == 1:

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import abc
-from dataclasses import dataclass, field
+import enum
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 
 import numpy as np
 
@@ -15,6 +16,13 @@ class PlannerUnavailable(RuntimeError):
     """The planner cannot run here (e.g. its trained policy file is absent); says why."""
 
 
+class PathKind(str, enum.Enum):
+    """How a :class:`PlanResult`'s waypoints are joined (a ``str``: ``"linear"`` compares equal)."""
+
+    LINEAR = "linear"  # straight joint-space segments, densified before timing
+    SPLINE = "spline"  # knots of a natural cubic spline through them
+
+
 @dataclass
 class PlanResult:
     """A planner's answer to one task.
@@ -24,9 +32,9 @@ class PlanResult:
         planning_time: wall-clock seconds spent planning (simplification excluded).
         ik_calls: inverse-kinematics solver calls the plan needed (the goal's included).
         collision_checks: configuration collision checks made while planning.
-        path_kind: "linear" if consecutive waypoints are joined by straight joint-space
-            segments (to be densified before timing), "spline" if the waypoints are knots of a
-            spline through them.
+        path_kind: a :class:`PathKind`: ``LINEAR`` if consecutive waypoints are joined by
+            straight joint-space segments (to be densified before timing), ``SPLINE`` if the
+            waypoints are knots of a spline through them.
         raw_path: the path before simplification, when it was simplified.
         simplify_time: seconds spent simplifying (0 if not simplified).
         message: why no path was found, or other notes.
@@ -44,7 +52,7 @@ class PlanResult:
     planning_time: float
     ik_calls: int = 0
     collision_checks: int = 0
-    path_kind: str = "linear"
+    path_kind: PathKind | str = PathKind.LINEAR
     raw_path: np.ndarray | None = None
     simplify_time: float = 0.0
     message: str = ""
@@ -62,7 +70,9 @@ class Planner(abc.ABC):
     """A planner turns a :class:`~planning.tasks.Task` into a joint path.
 
     Subclasses are built with the shared cell and keyword options; :meth:`plan` must be
-    deterministic for a given ``seed``.
+    deterministic for a given ``seed``. A subclass that names a frozen dataclass in
+    :attr:`options_class` gets its options as an instance of it (checked, typed, each stored
+    once, an unknown name refused); without one they stay a plain dict.
     """
 
     #: Registry name, set by the registry when the planner is loaded.
@@ -71,10 +81,19 @@ class Planner(abc.ABC):
     #: found from the goal pose): the harness then charges that IK's time to it
     #: (``TrialRecord.ik_time``). A planner that needs no IK (a policy rollout) sets False.
     uses_task_goal: bool = True
+    #: The frozen dataclass of this planner's options, or None (options kept as a dict).
+    options_class: type | None = None
 
     def __init__(self, cell: TextileCell, **options) -> None:
         self.cell = cell
-        self.options = options
+        if self.options_class is None:
+            self.options = dict(options)
+            return
+        try:
+            self.options = self.options_class(**options)
+        except TypeError as exc:
+            known = ", ".join(f.name for f in fields(self.options_class))
+            raise ValueError(f"{type(self).__name__}: {exc} (its options: {known}).") from None
 
     def prepare(self, segment: int) -> None:
         """Called once before a run's trials on ``segment``; raise PlannerUnavailable if the
@@ -90,4 +109,19 @@ class Planner(abc.ABC):
 
     def describe(self) -> str:
         """Settings, for the records (the SQLite plannerConfigs table among them)."""
-        return ", ".join(f"{k}={v}" for k, v in sorted(self.options.items()))
+        items = asdict(self.options) if is_dataclass(self.options) else self.options
+        return ", ".join(f"{k}={v}" for k, v in sorted(items.items()))
+
+
+def check_margin(margin: float | None) -> None:
+    """Raise ValueError unless ``margin`` is None (the cell's default) or a distance >= 0 m."""
+    if margin is not None and not (np.isfinite(float(margin)) and float(margin) >= 0.0):
+        raise ValueError(f"margin must be a non-negative distance in m, got {margin!r}.")
+
+
+def check_count(name: str, value: int | None, least: int, *, optional: bool = False) -> None:
+    """Raise ValueError unless ``value`` is a whole number >= ``least`` (or None, if ``optional``)."""
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}.")

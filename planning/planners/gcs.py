@@ -18,6 +18,7 @@ regions that do not connect them, give no path, said so. Deterministic: the roun
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from itertools import islice
 
 import networkx as nx
@@ -27,23 +28,47 @@ from pydrake.planning import GcsTrajectoryOptimization
 from pydrake.solvers import ClarabelSolver
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlannerUnavailable, PlanResult
+from planning.planners.base import Planner, PlannerUnavailable, PlanResult, check_count
 from planning.regions import load_regions
 from planning.tasks import Segment, Task
 
 
-class GcsPlanner(Planner):
-    """Shortest paths through the segment's convex regions (see the module docstring).
+@dataclass(frozen=True)
+class GcsOptions:
+    """Options of :class:`GcsPlanner`.
 
-    Options: ``order`` (Bezier order of each piece, default 1: straight), ``max_rounded_paths``
-    (default 10), ``region_paths`` (region sequences whose regions form the graph, default 3),
-    ``time_weight`` and ``length_weight`` of the cost (default 1 and 1).
+    Attributes:
+        order: Bezier order of each piece (1: straight).
+        max_rounded_paths: paths the convex relaxation's rounding tries.
+        region_paths: shortest region sequences whose regions form the graph.
+        time_weight: weight of the duration (s) in the cost.
+        length_weight: weight of the joint path length (rad) in the cost.
     """
 
-    def __init__(self, cell: TextileCell, order: int = 1, max_rounded_paths: int = 10, region_paths: int = 3,
-                 time_weight: float = 1.0, length_weight: float = 1.0) -> None:
-        super().__init__(cell, order=int(order), max_rounded_paths=int(max_rounded_paths), region_paths=int(region_paths),
-                         time_weight=float(time_weight), length_weight=float(length_weight))
+    order: int = 1
+    max_rounded_paths: int = 10
+    region_paths: int = 3
+    time_weight: float = 1.0
+    length_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_count("order", self.order, 1)
+        check_count("max_rounded_paths", self.max_rounded_paths, 1)
+        check_count("region_paths", self.region_paths, 1)
+        for name in ("time_weight", "length_weight"):
+            v = getattr(self, name)
+            if not (np.isfinite(float(v)) and float(v) >= 0):
+                raise ValueError(f"{name} must be a non-negative weight, got {v!r}.")
+
+
+class GcsPlanner(Planner):
+    """Shortest paths through the segment's convex regions (see the module docstring; options
+    :class:`GcsOptions`)."""
+
+    options_class = GcsOptions
+
+    def __init__(self, cell: TextileCell, **options) -> None:
+        super().__init__(cell, **options)
         self._regions: dict[int, list] = {}
         self._graphs: dict[int, nx.Graph] = {}
         self._centres: dict[int, list[np.ndarray]] = {}
@@ -75,7 +100,7 @@ class GcsPlanner(Planner):
                 if r.PointInSet(q):
                     graph.add_edge(name, i, weight=float(np.linalg.norm(q - centres[i])))
         try:
-            paths = list(islice(nx.shortest_simple_paths(graph, "start", "goal", weight="weight"), self.options["region_paths"]))
+            paths = list(islice(nx.shortest_simple_paths(graph, "start", "goal", weight="weight"), self.options.region_paths))
         except nx.NetworkXNoPath:
             return None
         return sorted({i for path in paths for i in path[1:-1]})
@@ -97,17 +122,17 @@ class GcsPlanner(Planner):
                               message="gcs: the segment's regions do not connect the start to the goal", failure_kind="no_path")
         cell = self.cell
         gcs = GcsTrajectoryOptimization(cell.num_joints)
-        main = gcs.AddRegions([regions[i] for i in chosen], order=self.options["order"])
+        main = gcs.AddRegions([regions[i] for i in chosen], order=self.options.order)
         source = gcs.AddRegions([Point(task.start_q)], order=0)
         target = gcs.AddRegions([Point(task.goal_q)], order=0)
         gcs.AddEdges(source, main)
         gcs.AddEdges(main, target)
-        gcs.AddTimeCost(self.options["time_weight"])
-        gcs.AddPathLengthCost(self.options["length_weight"])
+        gcs.AddTimeCost(self.options.time_weight)
+        gcs.AddPathLengthCost(self.options.length_weight)
         gcs.AddVelocityBounds(-cell.velocity_limits, cell.velocity_limits)
         options = GraphOfConvexSetsOptions()
         options.convex_relaxation = True
-        options.max_rounded_paths = self.options["max_rounded_paths"]
+        options.max_rounded_paths = self.options.max_rounded_paths
         options.preprocessing = False  # with ~30 regions it solved two programs per edge first: minutes
         options.rounding_seed = int(seed) % (2**31 - 1)
         options.solver = ClarabelSolver()

@@ -25,6 +25,7 @@ shortcut, TOPP-RA, dense re-check); the optimiser's own duration is kept in
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
@@ -33,7 +34,7 @@ from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlanResult
+from planning.planners.base import Planner, PlanResult, check_count, check_margin
 from planning.route import taught_route
 from planning.tasks import Task
 
@@ -62,30 +63,42 @@ def resample(path: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([np.interp(u, s, path[:, j]) for j in range(path.shape[1])])
 
 
-class KtoPlanner(Planner):
-    """Kinematic trajectory optimisation (see the module docstring).
+@dataclass(frozen=True)
+class KtoOptions:
+    """Options of :class:`KtoPlanner`.
 
-    Options:
-        control_points: B-spline control points (default 12; where that fails, 8 more).
-        collision_samples: path parameters with the minimum-distance constraint at first (default 10).
-        margin: that minimum distance (m); default the cell's ``planning_margin``.
-        max_iterations: SNOPT major iterations (default 200).
+    Attributes:
+        control_points: B-spline control points (where that fails, 8 more).
+        collision_samples: path parameters with the minimum-distance constraint at first.
+        margin: that minimum distance (m); the cell's ``planning_margin`` when None.
+        max_iterations: SNOPT major iterations.
         refinements: re-solves with twice the collision samples where the path still
-            collides between them (default 3).
+            collides between them.
     """
 
-    def __init__(self, cell: TextileCell, control_points: int = 12, collision_samples: int = 10,
-                 margin: float | None = None, max_iterations: int = 200, refinements: int = 3) -> None:
-        m = cell.config.planning_margin if margin is None else float(margin)
-        if int(control_points) < 4 or int(collision_samples) < 2 or not (np.isfinite(m) and m >= 0):
-            raise ValueError("kto needs control_points >= 4, collision_samples >= 2 and a margin >= 0 m.")
-        super().__init__(cell, control_points=int(control_points), collision_samples=int(collision_samples), margin=m,
-                         max_iterations=int(max_iterations), refinements=int(refinements))
-        self.refinements = int(refinements)
-        self.control_points = int(control_points)
-        self.collision_samples = int(collision_samples)
-        self.margin = m
-        self.max_iterations = int(max_iterations)
+    control_points: int = 12
+    collision_samples: int = 10
+    margin: float | None = None
+    max_iterations: int = 200
+    refinements: int = 3
+
+    def __post_init__(self) -> None:
+        check_count("control_points", self.control_points, 4)
+        check_count("collision_samples", self.collision_samples, 2)
+        check_count("max_iterations", self.max_iterations, 1)
+        check_count("refinements", self.refinements, 0)
+        check_margin(self.margin)
+
+
+class KtoPlanner(Planner):
+    """Kinematic trajectory optimisation (see the module docstring; options :class:`KtoOptions`)."""
+
+    options_class = KtoOptions
+
+    def __init__(self, cell: TextileCell, **options) -> None:
+        super().__init__(cell, **options)
+        if self.options.margin is None:
+            self.options = replace(self.options, margin=float(cell.config.planning_margin))
         self._checker_context = cell.checker.MakeStandaloneModelContext()
 
     def initial_path(self, task: Task, seed: int) -> tuple[np.ndarray, dict]:
@@ -106,8 +119,8 @@ class KtoPlanner(Planner):
     def _plan(self, task: Task, guess: np.ndarray, notes: dict, t0: float, time_limit: float) -> PlanResult:
         path, kto_duration, why = None, float("nan"), ""
         straight = np.array([task.start_q, task.goal_q])
-        attempts = [(guess, self.control_points, SnoptSolver), (guess, self.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),
-                    (straight, self.control_points, SnoptSolver), (guess, self.control_points, IpoptSolver)]
+        attempts = [(guess, self.options.control_points, SnoptSolver), (guess, self.options.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),
+                    (straight, self.options.control_points, SnoptSolver), (guess, self.options.control_points, IpoptSolver)]
         for start_path, control_points, solver in attempts:
             if not (solver().available() and solver().enabled()):
                 continue
@@ -135,9 +148,9 @@ class KtoPlanner(Planner):
         control = resample(guess, control_points)
         length = float(np.sum(np.linalg.norm(np.diff(guess, axis=0), axis=1)))
         duration = max(DURATION_BOUNDS[0], 2.0 * length / float(np.min(cell.velocity_limits)))
-        samples = list(np.linspace(0.0, 1.0, self.collision_samples)[1:-1])
+        samples = list(np.linspace(0.0, 1.0, self.options.collision_samples)[1:-1])
         why = "out of time"
-        for _ in range(self.refinements + 1):
+        for _ in range(self.options.refinements + 1):
             left = deadline - time.perf_counter()
             if left <= 0:
                 return None, float("nan"), "out of time"
@@ -147,11 +160,11 @@ class KtoPlanner(Planner):
                 status = result.get_solution_result().name if result is not None else "no solver available"
                 return None, float("nan"), f"{solver_name or 'no solver'} found no feasible trajectory ({status})"
             path, s_of = _sampled(traj, task)
-            with cell.margin(self.margin):
+            with cell.margin(self.options.margin):
                 bad = np.flatnonzero(~cell.edges_collision_free(list(zip(path[:-1], path[1:]))))
             if bad.size == 0:
                 return path, float(traj.end_time() - traj.start_time()), ""
-            why = f"its path comes closer than {1e3 * self.margin:.0f} mm between the constraint's samples"
+            why = f"its path comes closer than {1e3 * self.options.margin:.0f} mm between the constraint's samples"
             # warm start from this solution, with samples where it came too close
             control = np.array([np.asarray(c).ravel() for c in traj.control_points()])
             duration = float(traj.end_time() - traj.start_time())
@@ -178,7 +191,7 @@ class KtoPlanner(Planner):
         zero = np.zeros(n)
         kto.AddPathVelocityConstraint(zero, zero, 0.0)
         kto.AddPathVelocityConstraint(zero, zero, 1.0)
-        distance = MinimumDistanceLowerBoundConstraint(cell.checker, self.margin * CONSTRAINT_MARGIN_FACTOR, self._checker_context,
+        distance = MinimumDistanceLowerBoundConstraint(cell.checker, self.options.margin * CONSTRAINT_MARGIN_FACTOR, self._checker_context,
                                                        None, INFLUENCE_OFFSET)
         for s in samples:
             kto.AddPathPositionConstraint(distance, float(s))
@@ -186,7 +199,7 @@ class KtoPlanner(Planner):
         prog.SetInitialGuess(kto.duration(), duration)
         options = SolverOptions()
         if isinstance(solver, SnoptSolver):
-            options.SetOption(solver.solver_id(), "Major iterations limit", self.max_iterations)
+            options.SetOption(solver.solver_id(), "Major iterations limit", self.options.max_iterations)
             options.SetOption(solver.solver_id(), "Time limit", float(time_left))
         else:
             options.SetOption(solver.solver_id(), "max_cpu_time", float(time_left))

@@ -30,7 +30,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from planning.planners.base import Planner, PlanResult
+from dataclasses import dataclass, replace
+
+from planning.planners.base import Planner, PlanResult, check_count, check_margin
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -48,56 +50,66 @@ ALGORITHMS = {
 }
 
 
-class OmplPlanner(Planner):
-    """One OMPL geometric planner, chosen by ``algorithm`` (a key of :data:`ALGORITHMS`).
+@dataclass(frozen=True)
+class OmplOptions:
+    """Options of :class:`OmplPlanner`.
 
-    Options:
-        algorithm: OMPL planner name (defaults to the registry name).
-        range: the tree planners' extension range (rad); OMPL's default when omitted.
-        resolution: motion-check step (rad); default the cell's edge step.
+    Attributes:
+        algorithm: OMPL planner, a key of :data:`ALGORITHMS`.
+        extend_range: the tree planners' extension range (rad); OMPL's default when None.
+        resolution: motion-check step (rad); the cell's edge step when None.
         max_checks: stop after this many collision checks (or the time limit, whichever
             comes first); None for no such budget.
-        margin: clearance (m) kept from the environment while planning; default the cell's
-            ``planning_margin``.
+        margin: clearance (m) kept from the environment while planning; the cell's
+            ``planning_margin`` when None.
     """
 
-    def __init__(
-        self,
-        cell,
-        algorithm: str | None = None,
-        range: float | None = None,
-        resolution: float | None = None,
-        max_checks: int | None = None,
-        margin: float | None = None,
-    ) -> None:
-        m = cell.config.planning_margin if margin is None else float(margin)
-        if not (np.isfinite(m) and m >= 0.0):
-            raise ValueError(f"margin must be a non-negative distance in m, got {margin!r}.")
-        super().__init__(cell, algorithm=algorithm, range=range, resolution=resolution, max_checks=max_checks, margin=m)
-        self.algorithm = algorithm
-        self.max_checks = max_checks
-        self.margin = m
+    algorithm: str = "rrtconnect"
+    extend_range: float | None = None
+    resolution: float | None = None
+    max_checks: int | None = None
+    margin: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown OMPL algorithm {self.algorithm!r}; known: {', '.join(sorted(ALGORITHMS))}.")
+        for name in ("extend_range", "resolution"):
+            v = getattr(self, name)
+            if v is not None and not (np.isfinite(float(v)) and float(v) > 0):
+                raise ValueError(f"{name} must be a positive step in rad, got {v!r}.")
+        check_count("max_checks", self.max_checks, 1, optional=True)
+        check_margin(self.margin)
+
+
+class OmplPlanner(Planner):
+    """One OMPL geometric planner: ``OmplPlanner(cell, algorithm="rrtconnect", max_checks=20000)``
+    (options: :class:`OmplOptions`; the margin resolved to the cell's when not given)."""
+
+    options_class = OmplOptions
+
+    def __init__(self, cell, **options) -> None:
+        super().__init__(cell, **options)
+        if self.options.margin is None:
+            self.options = replace(self.options, margin=float(cell.config.planning_margin))
 
     def _make(self, si):
-        algo = self.algorithm or self.name
-        if algo not in ALGORITHMS:
-            raise ValueError(f"unknown OMPL algorithm {algo!r}; known: {', '.join(sorted(ALGORITHMS))}.")
-        planner = ALGORITHMS[algo](si)
-        if self.options.get("range") is not None and hasattr(planner, "setRange"):
-            planner.setRange(float(self.options["range"]))
+        planner = ALGORITHMS[self.options.algorithm](si)
+        if self.options.extend_range is not None and hasattr(planner, "setRange"):
+            planner.setRange(float(self.options.extend_range))
         return planner
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        with self.cell.holding(task.bobbin), self.cell.margin(self.margin):
+        with self.cell.holding(task.bobbin), self.cell.margin(self.options.margin):
             return self._plan(task, seed, time_limit)
 
     def _plan(self, task: Task, seed: int, time_limit: float) -> PlanResult:
         cell = self.cell
         # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
         ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
-        space = ob.RealVectorStateSpace(6)
-        bounds = ob.RealVectorBounds(6)
-        for i in range(6):
+        n = cell.num_joints
+        space = ob.RealVectorStateSpace(n)
+        bounds = ob.RealVectorBounds(n)
+        for i in range(n):
             bounds.setLow(i, float(cell.lower_limits[i]))
             bounds.setHigh(i, float(cell.upper_limits[i]))
         space.setBounds(bounds)
@@ -106,20 +118,20 @@ class OmplPlanner(Planner):
 
         def is_valid(state) -> bool:
             checks[0] += 1
-            return not cell.in_collision(np.array(state[0:6]))
+            return not cell.in_collision(np.array(state[0:n]))
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
-        step = float(self.options.get("resolution") or cell.edge_step)
+        step = float(self.options.resolution or cell.edge_step)
         si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
         start, goal = space.allocState(), space.allocState()
-        start[0:6] = task.start_q.tolist()
-        goal[0:6] = task.goal_q.tolist()
+        start[0:n] = task.start_q.tolist()
+        goal[0:n] = task.goal_q.tolist()
         setup.setStartAndGoalStates(start, goal)
         planner = self._make(si)
         setup.setPlanner(planner)
 
-        budget = int(self.max_checks) if self.max_checks is not None else None
+        budget = self.options.max_checks
         progress: list[tuple[float, float]] = []
         sample_cost = hasattr(planner, "bestCost")
         next_sample = [0.0]
@@ -147,11 +159,11 @@ class OmplPlanner(Planner):
             cost = float(planner.bestCost().value())
             progress.append((planning_time, cost if np.isfinite(cost) else float("nan")))
         exact = bool(status) and setup.haveExactSolutionPath()
-        by_budget = self.max_checks is not None and checks[0] >= int(self.max_checks)
+        by_budget = budget is not None and checks[0] >= budget
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
         result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls,
                             stopped_by=stopped_by, progress=progress)
-        path = _states(setup.getSolutionPath()) if exact else None
+        path = _states(setup.getSolutionPath(), n) if exact else None
         if path is not None and len(path) < 2:
             path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)
         if path is None:
@@ -162,8 +174,8 @@ class OmplPlanner(Planner):
                 result.progress = [(t, c) for t, c in progress if not c == 0.0]
                 result.progress.append((planning_time, float(np.linalg.norm(task.goal_q - task.start_q))))
         if path is None:
-            budget = f" or {self.max_checks} checks" if self.max_checks is not None else ""
-            result.message = f"OMPL {self.algorithm or self.name}: no exact solution in {time_limit:g} s{budget} (OMPL status: {status})"
+            within = f" or {budget} checks" if budget is not None else ""
+            result.message = f"OMPL {self.options.algorithm}: no exact solution in {time_limit:g} s{within} (OMPL status: {status})"
             result.failure_kind = {"budget": "budget_exhausted", "time": "time_limit"}.get(stopped_by, "no_path")
             return result
         result.path = path
@@ -177,7 +189,7 @@ def _direct_path(cell, task: Task) -> np.ndarray | None:
     bidirectional trees meet at once, it logs "Zero-length path found" and ``solve`` reports
     no exact solution. Reproducer (segment 3, whose straight move C -> A is free)::
 
-        p = OmplPlanner(TextileCell(), "aorrtc", max_checks=10000)
+        p = OmplPlanner(TextileCell(), algorithm="aorrtc", max_checks=10000)
         t = load_test_set(3)[0]
         ... p.plan(t, seed=0, time_limit=1, simplify=False) without this fallback: no path
 
@@ -190,5 +202,5 @@ def _direct_path(cell, task: Task) -> np.ndarray | None:
     return None
 
 
-def _states(path) -> np.ndarray:
-    return np.array([path.getState(i)[0:6] for i in range(path.getStateCount())])
+def _states(path, n: int) -> np.ndarray:
+    return np.array([path.getState(i)[0:n] for i in range(path.getStateCount())])

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 
-from planning.planners.base import Planner, PlanResult
+from planning.planners.base import PathKind, Planner, PlanResult
 from planning.route import taught_route
 from planning.tasks import Task
 
@@ -25,5 +25,5 @@ class SplinePlanner(Planner):
         if route.knots is None:
             return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, message=route.message)
         return PlanResult(
-            path=route.knots, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, path_kind="spline"
+            path=route.knots, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, path_kind=PathKind.SPLINE
         )
