@@ -1,28 +1,25 @@
-"""Training runs: per-episode CSV, atomic checkpoints, resume, policy export.
+"""Training runs: the loop, its per-episode CSV, checkpoints, validation, resume.
 
 A run lives in one folder::
 
     config.json            what was asked for (segment, algorithm, budget, seed, noise, hp)
-    episodes.csv           one row per finished episode: episode, steps, return, success,
-                           collision, N1, N_Pri, N_Inf, timesteps, final position error (m)
-                           and orientation error (rad)
-    checkpoints/epNNNNNN/  network and optimiser tensors (params.pt, rng.pt), counters and
-                           generator states (state.json), the replay memory (memory.npz)
+    episodes.csv           one row per finished episode: episode, steps, return (SB3's Monitor
+                           data), success, collision, N1, N_Pri, N_Inf, timesteps, final
+                           position error (m) and orientation error (rad)
+    checkpoints/epNNNNNN/  a checkpoint (:mod:`rl.checkpoint`, the one adapter to SB3's internals)
     checkpoints/latest.json  which checkpoint is the newest (replaced atomically)
     validation.csv         with ``validation_tasks`` > 0: the deterministic policy's result on
                            the validation tasks at every periodic checkpoint (:mod:`rl.validation`)
-    best/params.pt, best/best.json  the best of those iterates (written aside, then renamed into
-                           place; a crash between the two renames leaves it in .old-best/)
-    policy.pt, policy.json the exported actor (see :mod:`rl.policy`)
+    best/params.pt, best/best.json  the best of those iterates
+    policy.pt, policy.json the exported actor (see :mod:`rl.policy`, :mod:`rl.pipeline`)
 
-Checkpoints are written into a temporary folder and renamed into place, every
-``checkpoint_every`` episodes, at the end, and on Ctrl-C (``rl-train`` treats SIGTERM the same). Loading them uses
-``torch.load(weights_only=True)`` and ``numpy.load(allow_pickle=False)``: no code is
-unpickled. ``resume=True`` continues from the newest complete checkpoint (if ``latest.json``
-names one that is gone, the newest one on disk); episodes after it (if the run was killed
-rather than interrupted) are dropped from the CSV and from ``validation.csv`` and trained
-again. A checkpoint file that is missing or damaged is an error that names it, never a silent
-fresh start.
+Checkpoints and ``best/`` are written at a temporary path and renamed into place
+(:func:`planning.files.atomic_path`), every ``checkpoint_every`` episodes, at the end, and on
+Ctrl-C (``rl-train`` treats SIGTERM the same). ``resume=True`` continues from the newest
+complete checkpoint (if ``latest.json`` names one that is gone, the newest one on disk);
+episodes after it (if the run was killed rather than interrupted) are dropped from the CSV and
+from ``validation.csv`` and trained again. A checkpoint file that is missing or damaged is an
+error that names it, never a silent fresh start.
 
 A run owns its folder: while it trains, ``.lock`` holds its pid and a second run into the same
 folder is refused; a folder that already holds a run is refused unless ``resume`` (continue
@@ -42,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from planning.files import OutputError, RunFolder, atomic_path, write_atomic
+from rl import checkpoint
 from rl.algorithms import ALGORITHMS, Hyperparameters, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
@@ -118,19 +116,12 @@ class TrainingInterrupted(RuntimeError):
     """Raised by :func:`train` after Ctrl-C, once the checkpoint is written."""
 
 
-class CheckpointError(ValueError):
-    """A checkpoint file is missing or damaged; the message names it."""
-
-
 def _episode_of(path: Path) -> int:
     try:
         return int(path.name[2:])
     except ValueError:
         return -1
 
-
-def _complete(path: Path) -> bool:
-    return path.is_dir() and all((path / f).is_file() for f in ("params.pt", "rng.pt", "state.json"))
 
 
 class TrainingRun:
@@ -144,6 +135,8 @@ class TrainingRun:
         self.episodes_done = 0
         self.started = time.perf_counter()
         self.recent: list[bool] = []
+        self.checkpoint_due = False  # a checkpoint is taken at the next step (the callbacks' flags)
+        self.budget_reached = False
 
     # ------------------------------------------------------------------ CSV
 
@@ -167,41 +160,12 @@ class TrainingRun:
         final = self.ckpt_dir / name
         with atomic_path(final, directory=True) as tmp:
             tmp.mkdir()
-            self._write_checkpoint(tmp, model, env, timesteps)
+            checkpoint.write(tmp, model, env, checkpoint.Counters(self.episodes_done, timesteps))
         write_atomic(self.ckpt_dir / "latest.json", json.dumps({"checkpoint": name, "episodes_done": self.episodes_done}))
         older = sorted((p for p in self.ckpt_dir.glob("ep*") if p.is_dir() and p != final), key=_episode_of)
         for old in older[: max(0, len(older) - (KEEP_CHECKPOINTS - 1))]:
             shutil.rmtree(old)
         return final
-
-    def _write_checkpoint(self, tmp: Path, model, env: TextileCellEnv, timesteps: int) -> None:
-        """The files of one checkpoint into the (new, empty) folder ``tmp``."""
-        import torch
-
-        torch.save(model.get_parameters(), tmp / "params.pt")
-        extra = {"torch_rng": torch.get_rng_state()}
-        if hasattr(model, "log_ent_coef"):
-            extra["log_ent_coef"] = model.log_ent_coef.detach().clone()
-        torch.save(extra, tmp / "rng.pt")
-        state = {
-            "episodes_done": self.episodes_done,
-            "timesteps": int(timesteps),
-            "n_updates": int(getattr(model, "_n_updates", 0)),
-            "numpy_global": _np_global_state(),
-            "env_sampler": env.sampler_state(),
-        }
-        noise = getattr(model, "action_noise", None)
-        if noise is not None:
-            state["noise"] = noise.get_state()
-        buf = getattr(model, "replay_buffer", None)
-        if isinstance(buf, HierarchicalReplayBuffer):
-            np.savez(tmp / "memory.npz", **buf.state_arrays())
-            state["memory_rng"] = buf.rng.bit_generator.state
-        elif buf is not None:
-            n = buf.buffer_size if buf.full else buf.pos
-            np.savez(tmp / "memory.npz", observations=buf.observations[:n], next_observations=buf.next_observations[:n],
-                     actions=buf.actions[:n], rewards=buf.rewards[:n], dones=buf.dones[:n], timeouts=buf.timeouts[:n])
-        (tmp / "state.json").write_text(json.dumps(state))
 
     def latest_checkpoint(self) -> Path | None:
         """The checkpoint ``latest.json`` names; if that one is gone or incomplete (or the
@@ -212,9 +176,9 @@ class TrainingRun:
                 path = self.ckpt_dir / str(json.loads(pointer.read_text())["checkpoint"])
             except (json.JSONDecodeError, KeyError, TypeError):
                 path = None
-            if path is not None and _complete(path):
+            if path is not None and checkpoint.is_complete(path):
                 return path
-        found = sorted((p for p in self.ckpt_dir.glob("ep*") if _complete(p)), key=_episode_of)
+        found = sorted((p for p in self.ckpt_dir.glob("ep*") if checkpoint.is_complete(p)), key=_episode_of)
         return found[-1] if found else None
 
     def owned_entries(self) -> list[Path]:
@@ -267,133 +231,74 @@ class TrainingRun:
         """Put the best validated parameters into ``model``; returns their record (None: none)."""
         best = self.best()
         if best is not None:
-            _load_parameters(model, self.best_dir / "params.pt")
+            checkpoint.load_parameters(model, self.best_dir / "params.pt")
         return best
 
     def load_checkpoint(self, model, env: TextileCellEnv, path: Path) -> int:
-        """Restore a checkpoint into a freshly built model. Returns its timestep count."""
-        import torch
-
-        def read(name: str, loader):
-            f = path / name
-            if not f.is_file():
-                raise CheckpointError(f"{f} is missing: the checkpoint is incomplete. Resume from an older one "
-                                      f"(delete {path}) or start again with --overwrite.")
-            try:
-                return loader(f)
-            except Exception as exc:  # torch, numpy and json raise several types on damaged files
-                raise CheckpointError(f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older "
-                                      f"checkpoint (delete {path}) or start again with --overwrite.") from exc
-
-        state = read("state.json", lambda f: json.loads(f.read_text()))
-        read("params.pt", lambda f: _load_parameters(model, f))
-        extra = read("rng.pt", lambda f: torch.load(f, weights_only=True))
-        try:
-            torch.set_rng_state(extra["torch_rng"])
-            if "log_ent_coef" in extra and hasattr(model, "log_ent_coef"):
-                with torch.no_grad():
-                    model.log_ent_coef.copy_(extra["log_ent_coef"])
-        except (KeyError, TypeError, RuntimeError) as exc:
-            raise CheckpointError(f"{path / 'rng.pt'} is damaged ({type(exc).__name__}: {exc}).") from exc
-        buf = getattr(model, "replay_buffer", None)
-        data = None
-        if buf is not None:
-            def load_arrays(f):
-                with np.load(f, allow_pickle=False) as arrays:
-                    return {k: arrays[k] for k in arrays.files}
-
-            data = read("memory.npz", load_arrays)
-        self.episodes_done = int(state["episodes_done"])
-        model.num_timesteps = int(state["timesteps"])
-        model._n_updates = int(state["n_updates"])
-        _set_np_global_state(state["numpy_global"])
-        env.set_sampler_state(state.get("env_sampler"))
-        noise = getattr(model, "action_noise", None)
-        if noise is not None and "noise" in state:
-            noise.set_state(state["noise"])
-        if data is not None:
-            if isinstance(buf, HierarchicalReplayBuffer):
-                buf.load_state_arrays(data)
-                buf.rng.bit_generator.state = state["memory_rng"]
-            else:
-                n = len(data["rewards"])
-                for k in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
-                    getattr(buf, k)[:n] = data[k]
-                buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
-        return model.num_timesteps
+        """Restore a checkpoint into a freshly built model (:func:`rl.checkpoint.read`).
+        Returns its timestep count."""
+        counters = checkpoint.read(path, model, env)
+        self.episodes_done = counters.episodes_done
+        return counters.timesteps
 
 
-def _load_parameters(model, path: Path) -> None:
-    """Load an SB3 model's parameter tensors saved by ``torch.save(model.get_parameters())``."""
-    import torch
+def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=None):
+    """The training loop's callbacks, composed in SB3's ``CallbackList`` in this order: take a
+    due checkpoint (and validation), stop once the budget's episodes are done, log the episode
+    that ended. Episode return and length are SB3's ``Monitor`` data (``info["episode"]``)."""
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 
-    params = torch.load(path, map_location=model.device, weights_only=True)
-    model.set_parameters(params, exact_match=True, device=model.device)
-
-
-def _np_global_state() -> list:
-    name, keys, pos, has_gauss, cached = np.random.get_state()
-    return [name, keys.tolist(), int(pos), int(has_gauss), float(cached)]
-
-
-def _set_np_global_state(s: list) -> None:
-    np.random.set_state((s[0], np.asarray(s[1], dtype=np.uint32), s[2], s[3], s[4]))
-
-
-def _make_callback(run: TrainingRun, env: TextileCellEnv, progress, validator=None):
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class EpisodeLogger(BaseCallback):
-        """Logs each finished episode, checkpoints at episode boundaries, stops at the budget."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.ep_return, self.ep_steps = 0.0, 0
-            self.pending_checkpoint, self.stop = False, False
+    class Checkpoints(BaseCallback):
+        """Checkpoints (and validates) at the first step after every ``checkpoint_every``-th
+        episode and after the last: the transition of the previous step is stored by then, so
+        the checkpoint holds exactly the finished episodes."""
 
         def _on_step(self) -> bool:
-            # The transition of the previous step is stored by now: a checkpoint taken here
-            # holds exactly the finished episodes (this step's transition is the next one's).
-            if self.pending_checkpoint:
+            if run.checkpoint_due:
                 run.save_checkpoint(self.model, env, self.model.num_timesteps - 1)
-                self.pending_checkpoint = False
+                run.checkpoint_due = False
                 if validator is not None:
                     row = run.validate(self.model, validator)
                     if progress is not None:
                         progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} "
                                        f"({len(validator.tasks)} tasks)")
-            if self.stop:
-                return False
-            reward = float(self.locals["rewards"][0])
-            done = bool(self.locals["dones"][0])
-            info = self.locals["infos"][0]
-            self.ep_return += reward
-            self.ep_steps += 1
-            if done:
-                run.episodes_done += 1
-                buf = getattr(self.model, "replay_buffer", None)
-                hm = isinstance(buf, HierarchicalReplayBuffer)
-                run.log_episode({
-                    "episode": run.episodes_done, "steps": self.ep_steps, "return": round(self.ep_return, 6),
-                    "success": int(bool(info.get("success"))), "collision": int(bool(info.get("collision"))),
-                    "n1": buf.n1 if hm else "", "n_pri": buf.n_pri if hm else "",
-                    "n_inf": buf.n_inf if hm else "", "timesteps": self.model.num_timesteps,
-                    "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
-                    "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
-                })
-                self.ep_return, self.ep_steps = 0.0, 0
-                if progress is not None:
-                    progress.update(1)
-                    progress.set_postfix(success_last_50=f"{np.mean(run.recent):.0%}")
-                every = run.config.checkpoint_every
-                if every > 0 and run.episodes_done % every == 0:
-                    self.pending_checkpoint = True
-                if run.episodes_done >= run.config.episodes:
-                    self.pending_checkpoint = True
-                    self.stop = True
             return True
 
-    return EpisodeLogger()
+    class Budget(BaseCallback):
+        """Ends training once ``config.episodes`` episodes are done (and checkpointed)."""
+
+        def _on_step(self) -> bool:
+            return not run.budget_reached
+
+    class EpisodeLog(BaseCallback):
+        """One ``episodes.csv`` row per finished episode, and the progress bar."""
+
+        def _on_step(self) -> bool:
+            info = self.locals["infos"][0]
+            if run.budget_reached or "episode" not in info:
+                return True
+            run.episodes_done += 1
+            buf = getattr(self.model, "replay_buffer", None)
+            hm = isinstance(buf, HierarchicalReplayBuffer)
+            run.log_episode({
+                "episode": run.episodes_done, "steps": int(info["episode"]["l"]), "return": round(float(info["episode"]["r"]), 6),
+                "success": int(bool(info.get("success"))), "collision": int(bool(info.get("collision"))),
+                "n1": buf.n1 if hm else "", "n_pri": buf.n_pri if hm else "",
+                "n_inf": buf.n_inf if hm else "", "timesteps": self.model.num_timesteps,
+                "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
+                "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
+            })
+            if progress is not None:
+                progress.update(1)
+                progress.set_postfix(success_last_50=f"{np.mean(run.recent):.0%}")
+            every = run.config.checkpoint_every
+            if every > 0 and run.episodes_done % every == 0:
+                run.checkpoint_due = True
+            if run.episodes_done >= run.config.episodes:
+                run.checkpoint_due = run.budget_reached = True
+            return True
+
+    return CallbackList([Checkpoints(), Budget(), EpisodeLog()])
 
 
 @dataclass
@@ -475,7 +380,7 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
         from rl.validation import Validator
 
         validator = Validator(config.segment, config.validation_tasks, config.seed, config.max_steps, cell=env.cell)
-    callback = _make_callback(run, env, bar, validator)
+    callback = _make_callbacks(run, env, bar, validator)
     t0 = time.perf_counter()
     try:
         model.learn(total_timesteps=10**9, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=False)

@@ -28,7 +28,8 @@ from planning.tasks import load_test_set
 from planning.timing import time_parameterize
 from rl.algorithms import Hyperparameters
 from rl.policy import PolicyFileError, load_policy
-from rl.training import CheckpointError, TrainConfig, TrainingRun, train
+from rl.checkpoint import CheckpointError
+from rl.training import TrainConfig, TrainingRun, train
 
 TESTS = Path(__file__).resolve().parent
 

@@ -265,3 +265,64 @@ def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
             np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), rtol=1e-5, atol=1e-6, err_msg=name)
     assert any(not np.allclose(a.detach().numpy(), b.detach().numpy())
                for a, b in zip(ref.actor.parameters(), DDPG("MlpPolicy", env, **kw).actor.parameters()))  # it did learn
+
+
+def _same(a, b, where="") -> None:
+    """Nested dicts/lists of tensors and numbers are equal, tensor by tensor."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), where
+        for k in a:
+            _same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _same(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), where
+    else:
+        assert a == b, where
+
+
+@pytest.mark.parametrize("algo", ["hm-ddpg", "sac"])
+def test_checkpoint_adapter_round_trip(tmp_path, algo):
+    """Every piece of SB3 state the adapter keeps comes back exactly into a freshly built model:
+    tensors (policy and optimisers), counters, the replay memory, the noise, the generators."""
+    from rl import checkpoint
+    from rl.algorithms import make_model
+    from rl.env import TextileCellEnv
+
+    config = _config(algo=algo, episodes=3)
+    trained = train(config, tmp_path / "run", progress=False).model
+    env = TextileCellEnv(2, max_steps=40)
+    env.reset(seed=3)
+    folder = tmp_path / "ckpt"
+    folder.mkdir()
+    counters = checkpoint.Counters(3, trained.num_timesteps)
+    checkpoint.write(folder, trained, env, counters)
+    np_state, torch_state = np.random.get_state(), torch.get_rng_state()
+
+    fresh_env = TextileCellEnv(2, max_steps=40)
+    fresh = make_model(algo, fresh_env, seed=99, noise=config.noise, hp=config.hp)
+    np.random.seed(1)
+    torch.manual_seed(1)
+    assert checkpoint.read(folder, fresh, fresh_env) == counters
+    _same(trained.get_parameters(), fresh.get_parameters(), "parameters")
+    assert fresh.num_timesteps == trained.num_timesteps and fresh._n_updates == trained._n_updates > 0
+    assert np.array_equal(np.random.get_state()[1], np_state[1]) and torch.equal(torch.get_rng_state(), torch_state)
+    assert fresh_env.sampler_state() == env.sampler_state()
+    if algo == "hm-ddpg":
+        a, b = trained.replay_buffer.state_arrays(), fresh.replay_buffer.state_arrays()
+        assert set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
+        assert fresh.replay_buffer.rng.bit_generator.state == trained.replay_buffer.rng.bit_generator.state
+        assert fresh.action_noise.get_state() == trained.action_noise.get_state()
+    else:
+        n = trained.replay_buffer.pos
+        assert fresh.replay_buffer.pos == n > 0
+        assert np.array_equal(fresh.replay_buffer.observations[:n], trained.replay_buffer.observations[:n])
+        assert torch.equal(fresh.log_ent_coef, trained.log_ent_coef)
+
+    state = json.loads((folder / "state.json").read_text())
+    assert state["format"] == checkpoint.FORMAT
+    (folder / "state.json").write_text(json.dumps({**state, "format": checkpoint.FORMAT + 1}))
+    with pytest.raises(checkpoint.CheckpointError, match=f"format {checkpoint.FORMAT + 1}"):
+        checkpoint.read(folder, fresh, fresh_env)

@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     from planning.files import OutputError, atomic_path, check_writable_dir
     from rl.pipeline import train_and_export
     from rl.policy import command_line
-    from rl.training import CheckpointError, TrainConfig, TrainingInterrupted
+    from rl.checkpoint import CheckpointError
+    from rl.training import TrainConfig, TrainingInterrupted
 
     out = args.out or Path("runs") / "train" / f"{args.algo}-segment{seg}-seed{args.seed}"
     sat = args.saturation_episode if args.saturation_episode is not None else max(1, int(0.75 * args.episodes))

@@ -1,0 +1,164 @@
+"""The one adapter between a stable-baselines3 model's internals and a checkpoint folder.
+
+A checkpoint folder holds, for an SB3 model (DDPG and its HM variants, SAC, PPO) and its env::
+
+    params.pt    the policy's and optimisers' tensors (``model.get_parameters()``)
+    rng.pt       torch's generator state; SAC's entropy coefficient
+    state.json   format version, episodes done, timesteps, gradient updates, numpy's global
+                 generator, the env's task sampler, the action noise's state, the memory's
+                 generator
+    memory.npz   the replay memory (the hierarchical one's pools, or SB3's buffer)
+
+Everything SB3 keeps outside its documented ``get_parameters``/``set_parameters`` (the update
+counter, the buffer's arrays and position, the entropy coefficient) is read and written here
+only, so an SB3 upgrade that moves one of them breaks one module, which the round-trip test
+(``tests/test_training.py``) checks. :data:`FORMAT` is the layout's version: a checkpoint of
+another version is refused with a message, never half-read. Loading uses
+``torch.load(weights_only=True)`` and ``numpy.load(allow_pickle=False)``: no code is unpickled.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rl.memory import HierarchicalReplayBuffer
+
+#: Version of the checkpoint layout above (checkpoints written before it had a number are 1).
+FORMAT = 1
+#: The files every complete checkpoint has (``memory.npz`` too, for models with a replay memory).
+FILES = ("params.pt", "rng.pt", "state.json")
+_BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is missing, damaged or of another format; the message names it."""
+
+
+@dataclass(frozen=True)
+class Counters:
+    """Where a checkpoint's run stands: finished episodes and environment steps."""
+
+    episodes_done: int
+    timesteps: int
+
+
+def is_complete(path: Path) -> bool:
+    """Whether ``path`` is a checkpoint folder with all of :data:`FILES`."""
+    return path.is_dir() and all((path / f).is_file() for f in FILES)
+
+
+def write(folder: Path, model, env, counters: Counters) -> None:
+    """Write ``model``'s and ``env``'s training state into the (new, empty) ``folder``."""
+    import torch
+
+    folder = Path(folder)
+    torch.save(model.get_parameters(), folder / "params.pt")
+    extra = {"torch_rng": torch.get_rng_state()}
+    if hasattr(model, "log_ent_coef"):
+        extra["log_ent_coef"] = model.log_ent_coef.detach().clone()
+    torch.save(extra, folder / "rng.pt")
+    state = {
+        "format": FORMAT,
+        "episodes_done": int(counters.episodes_done),
+        "timesteps": int(counters.timesteps),
+        "n_updates": int(getattr(model, "_n_updates", 0)),
+        "numpy_global": _np_global_state(),
+        "env_sampler": env.sampler_state(),
+    }
+    noise = getattr(model, "action_noise", None)
+    if noise is not None:
+        state["noise"] = noise.get_state()
+    buf = getattr(model, "replay_buffer", None)
+    if isinstance(buf, HierarchicalReplayBuffer):
+        np.savez(folder / "memory.npz", **buf.state_arrays())
+        state["memory_rng"] = buf.rng.bit_generator.state
+    elif buf is not None:
+        n = buf.buffer_size if buf.full else buf.pos
+        np.savez(folder / "memory.npz", **{k: getattr(buf, k)[:n] for k in _BUFFER_ARRAYS})
+    (folder / "state.json").write_text(json.dumps(state))
+
+
+def read(folder: Path, model, env) -> Counters:
+    """Restore a checkpoint written by :func:`write` into a freshly built ``model`` and ``env``.
+
+    Raises:
+        CheckpointError: a file is missing or damaged, or the checkpoint is of another format.
+    """
+    import torch
+
+    folder = Path(folder)
+
+    def load(name: str, loader):
+        f = folder / name
+        if not f.is_file():
+            raise CheckpointError(f"{f} is missing: the checkpoint is incomplete. Resume from an older one "
+                                  f"(delete {folder}) or start again with --overwrite.")
+        try:
+            return loader(f)
+        except Exception as exc:  # torch, numpy and json raise several types on damaged files
+            raise CheckpointError(f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older "
+                                  f"checkpoint (delete {folder}) or start again with --overwrite.") from exc
+
+    state = load("state.json", lambda f: json.loads(f.read_text()))
+    version = state.get("format", 1) if isinstance(state, dict) else None
+    if version != FORMAT:
+        raise CheckpointError(f"{folder / 'state.json'}: checkpoint format {version!r}, this version reads format {FORMAT}; "
+                              f"resume it with the version that wrote it, or start again with --overwrite.")
+    load("params.pt", lambda f: load_parameters(model, f))
+    extra = load("rng.pt", lambda f: torch.load(f, weights_only=True))
+    try:
+        torch.set_rng_state(extra["torch_rng"])
+        if "log_ent_coef" in extra and hasattr(model, "log_ent_coef"):
+            with torch.no_grad():
+                model.log_ent_coef.copy_(extra["log_ent_coef"])
+    except (KeyError, TypeError, RuntimeError) as exc:
+        raise CheckpointError(f"{folder / 'rng.pt'} is damaged ({type(exc).__name__}: {exc}).") from exc
+    buf = getattr(model, "replay_buffer", None)
+    data = None
+    if buf is not None:
+        def load_arrays(f):
+            with np.load(f, allow_pickle=False) as arrays:
+                return {k: arrays[k] for k in arrays.files}
+
+        data = load("memory.npz", load_arrays)
+    try:
+        model.num_timesteps = int(state["timesteps"])
+        model._n_updates = int(state["n_updates"])
+        _set_np_global_state(state["numpy_global"])
+        env.set_sampler_state(state.get("env_sampler"))
+        noise = getattr(model, "action_noise", None)
+        if noise is not None and "noise" in state:
+            noise.set_state(state["noise"])
+        if data is not None:
+            if isinstance(buf, HierarchicalReplayBuffer):
+                buf.load_state_arrays(data)
+                buf.rng.bit_generator.state = state["memory_rng"]
+            else:
+                n = len(data["rewards"])
+                for k in _BUFFER_ARRAYS:
+                    getattr(buf, k)[:n] = data[k]
+                buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
+        return Counters(int(state["episodes_done"]), model.num_timesteps)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"{folder / 'state.json'} is damaged ({type(exc).__name__}: {exc}).") from exc
+
+
+def load_parameters(model, path: Path) -> None:
+    """Load an SB3 model's parameter tensors saved by ``torch.save(model.get_parameters())``."""
+    import torch
+
+    params = torch.load(path, map_location=model.device, weights_only=True)
+    model.set_parameters(params, exact_match=True, device=model.device)
+
+
+def _np_global_state() -> list:
+    name, keys, pos, has_gauss, cached = np.random.get_state()
+    return [name, keys.tolist(), int(pos), int(has_gauss), float(cached)]
+
+
+def _set_np_global_state(s: list) -> None:
+    np.random.set_state((s[0], np.asarray(s[1], dtype=np.uint32), s[2], s[3], s[4]))
