@@ -30,6 +30,22 @@ class JobResult:
     noise_robustness: list[EvalSummary] = field(default_factory=list)
 
 
+def check_job(*, selection: str = "best", resume: bool = False, overwrite: bool = False, eval_episodes: int = 0,
+              noise_episodes: int = 0) -> None:
+    """Raise ValueError for a job :func:`train_and_export` cannot do, before any work: an
+    unknown ``selection``, ``resume`` with ``overwrite``, or more evaluation episodes than the
+    test set has tasks."""
+    from planning.tasks import TEST_SET_SIZE
+
+    if selection not in SELECTIONS:
+        raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {selection!r}.")
+    if resume and overwrite:
+        raise ValueError("resume and overwrite exclude each other: continue the run in its folder, or replace it.")
+    for name, n in (("eval_episodes", eval_episodes), ("noise_episodes", noise_episodes)):
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= TEST_SET_SIZE:
+            raise ValueError(f"{name} must be from 0 to {TEST_SET_SIZE} (the test set's size), got {n!r}.")
+
+
 def train_and_export(config: TrainConfig, out: Path, *, selection: str = "best", resume: bool = False,
                      overwrite: bool = False, progress: bool = True, eval_episodes: int = 0,
                      noise_episodes: int = 0) -> JobResult:
@@ -39,10 +55,10 @@ def train_and_export(config: TrainConfig, out: Path, *, selection: str = "best",
     tasks under each exploration noise (the paper's Table 5), all with the run's seed and step
     limit.
 
-    Raises what :func:`rl.training.train` raises, and ValueError for an unknown ``selection``.
+    Raises what :func:`rl.training.train` raises, and ValueError from :func:`check_job`.
     """
-    if selection not in SELECTIONS:
-        raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {selection!r}.")
+    check_job(selection=selection, resume=resume, overwrite=overwrite, eval_episodes=eval_episodes,
+              noise_episodes=noise_episodes)
     res = train(config, out, resume=resume, overwrite=overwrite, progress=progress)
     config = res.config or config  # when resumed: the run's saved config, with every command that made it
     selected = None

@@ -52,7 +52,6 @@ class SweepSpec:
     saturation_episode: int | None = None  # Bias-Free N1 reaches N1max here; None: 0.75 x episodes
 
     def __post_init__(self) -> None:
-        from planning.tasks import TEST_SET_SIZE
         from rl.training import MAX_SEED
 
         def is_int(v) -> bool:
@@ -71,9 +70,9 @@ class SweepSpec:
                 raise ValueError(f"{name} must be a whole number >= 0, got {v!r}.")
         if isinstance(self.gamma, bool) or not isinstance(self.gamma, (int, float)):
             raise ValueError(f"gamma must be a number in (0, 1], got {self.gamma!r}.")
-        for name in ("eval_episodes", "noise_episodes"):
-            if getattr(self, name) > TEST_SET_SIZE:
-                raise ValueError(f"{name} must be at most {TEST_SET_SIZE} (the test set's size), got {getattr(self, name)}.")
+        from rl.pipeline import check_job
+
+        check_job(selection="last", eval_episodes=self.eval_episodes, noise_episodes=self.noise_episodes)
         bad_seeds = [x for x in self.seeds if not 0 <= x <= MAX_SEED]
         if bad_seeds:
             raise ValueError(f"seeds must be from 0 to {MAX_SEED}, got {bad_seeds}.")

@@ -43,6 +43,7 @@ from rl import checkpoint
 from rl.algorithms import ALGORITHMS, Hyperparameters, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
+from rl.noise import NOISES
 
 CSV_FIELDS = ["episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
               "final_position_error", "final_orientation_error"]
@@ -83,6 +84,8 @@ class TrainConfig:
             raise ValueError(f"segment must be 1, 2 or 3, got {self.segment!r}.")
         if self.algo not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {self.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
+        if self.noise not in NOISES:
+            raise ValueError(f"unknown noise {self.noise!r}; valid noises: {', '.join(NOISES)}.")
         whole("episodes", 1)
         whole("max_steps", 1)
         whole("seed", 0, MAX_SEED)

@@ -307,7 +307,7 @@ def test_sigint_keeps_every_finished_trial(tmp_path):
     (lambda d: ["--out", str(d / "a-file")], "is a file, not a folder"),
     (lambda d: ["--out", "/proc/no-such-place/run"], "cannot be written"),
     (lambda d: ["--out", str(d / "run"), "--html", str(d / "a-file" / "replay.html")], "is a file, not a folder"),
-    (lambda d: ["--out", str(d / "run"), "--seed", str(2**63)], "--seed: seed must be an integer from 0"),
+    (lambda d: ["--out", str(d / "run"), "--seed", str(2**63)], "--seed must be an integer from 0"),
 ])
 def test_plan_compare_checks_its_outputs_before_working(tmp_path, capsys, make_argv, words):
     from planning.cli.compare import main
@@ -320,7 +320,7 @@ def test_plan_compare_checks_its_outputs_before_working(tmp_path, capsys, make_a
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--eval-episodes", "501"], "--eval-episodes must be from 0 to 500"),
+    (["--eval-episodes", "501"], "eval_episodes must be from 0 to 500"),
     (["--validation-tasks", "100000"], "validation_tasks must be a whole number from 0 to 1000"),
     (["--seed", str(2**32)], "seed must be a whole number from 0 to 4294967295"),
 ])
@@ -338,7 +338,7 @@ def test_sweep_spec_checked_before_any_run(tmp_path):
 
     spec = tmp_path / "spec.yaml"
     spec.write_text("algos: [ddpg]\nsegments: [2]\nseeds: [0]\neval_episodes: 501\n")
-    with pytest.raises(ValueError, match="eval_episodes must be at most 500"):
+    with pytest.raises(ValueError, match="eval_episodes must be from 0 to 500"):
         SweepSpec.from_yaml(spec)
 
 

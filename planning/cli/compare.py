@@ -89,19 +89,12 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in available_planners()]
     if unknown:
         return _error(f"unknown planner(s) {', '.join(unknown)}; valid planners: {', '.join(available_planners())}.")
-    if args.trials < 1:
-        return _error(f"--trials must be at least 1, got {args.trials}.")
-    if not args.time_limit > 0:
-        return _error(f"--time-limit must be a positive number of seconds, got {args.time_limit}.")
-    if args.workers < 1:
-        return _error(f"--workers must be at least 1, got {args.workers}.")
-
-    from planning.compare import check_seed
+    from planning.compare import ComparisonSettings, SettingsError
 
     try:
-        check_seed(args.seed)
-    except ValueError as exc:
-        return _error(f"--seed: {exc}")
+        ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers)
+    except SettingsError as exc:
+        return _error(f"--{exc.field.replace('_', '-')} {exc.requirement}")
     if every:
         return _compare_all_segments(args, names)
     return _compare_segment(args, names, segment, args.out or default_out(int(segment), args.seed))[0]

@@ -11,7 +11,7 @@ The names most callers need are importable from here.
 """
 
 from planning.compare.harness import (
-    TIMINGS, PlannerOutputError, check_seed, goal_ik_time, load_planners, run_comparison, run_trial, select_tasks,
+    TIMINGS, ComparisonSettings, PlannerOutputError, SettingsError, goal_ik_time, load_planners, run_comparison, run_trial, select_tasks,
     trial_seed, validate_plan,
 )
 from planning.compare.records import Comparison, TrialRecord, replay_items
@@ -23,7 +23,7 @@ from planning.compare.writers import RESULT_FILES, ResultWriter, existing_result
 
 __all__ = [
     "RESULT_FILES", "REFERENCE_PLANNER", "TIMINGS", "CommonMedians", "Comparison", "PlannerOutputError", "PlannerSummary",
-    "ResultWriter", "TrialRecord", "check_seed", "common_task_medians", "existing_results", "format_common_medians",
+    "ResultWriter", "SettingsError", "TrialRecord", "ComparisonSettings", "common_task_medians", "existing_results", "format_common_medians",
     "format_table", "goal_ik_time", "load_planners", "load_records", "replay_items", "run_comparison", "run_trial",
     "select_tasks", "summarize", "trial_seed", "validate_plan", "wilson_interval", "write_results",
 ]

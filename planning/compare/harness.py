@@ -18,6 +18,7 @@ import math
 import time
 import traceback
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -56,11 +57,61 @@ def trial_seed(seed: int, trial: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(trial)]).generate_state(1)[0])
 
 
-def check_seed(seed: int) -> int:
-    """``seed`` as an int in [0, 2^63 - 1]. Raises ValueError otherwise."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) <= MAX_SEED:
-        raise ValueError(f"seed must be an integer from 0 to {MAX_SEED} (it is stored in SQLite), got {seed!r}.")
-    return int(seed)
+class SettingsError(ValueError):
+    """A comparison setting is unusable: ``field`` names it, the message says what it must be."""
+
+    def __init__(self, field: str, requirement: str) -> None:
+        super().__init__(f"{field} {requirement}")
+        self.field, self.requirement = field, requirement
+
+
+#: The timings ``run_trial`` can apply: TOPP-RA (time-optimal), or TOPP-RA then Ruckig's
+#: jerk-limited smoothing of it (:mod:`planning.jerk_timing`).
+TIMINGS = ("toppra", "ruckig")
+
+
+@dataclass(frozen=True)
+class ComparisonSettings:
+    """How a comparison runs, checked here once for the library and the CLI alike.
+
+    Attributes:
+        trials: tasks drawn from the frozen test set (at least 1; at most the set's size,
+            which :func:`select_tasks` checks against the set).
+        seed: fixes the tasks and every planner's randomness; 0 .. 2^63 - 1 (SQLite's INTEGER).
+        time_limit: wall-clock safety net per plan (s, > 0).
+        simplify: shortcut every path with the one shortcutter before timing.
+        timing: one of :data:`TIMINGS`.
+        workers: worker processes (1: in this process).
+
+    Raises:
+        SettingsError: a value outside these ranges (its ``field`` names which).
+    """
+
+    trials: int
+    seed: int = 0
+    time_limit: float = 5.0
+    simplify: bool = True
+    timing: str = "toppra"
+    workers: int = 1
+
+    def __post_init__(self) -> None:
+        def whole(v) -> bool:
+            return not isinstance(v, bool) and isinstance(v, (int, np.integer))
+
+        if not whole(self.trials) or self.trials < 1:
+            raise SettingsError("trials", f"must be at least 1, got {self.trials!r}.")
+        if not whole(self.seed) or not 0 <= int(self.seed) <= MAX_SEED:
+            raise SettingsError("seed", f"must be an integer from 0 to {MAX_SEED} (it is stored in SQLite), got {self.seed!r}.")
+        try:
+            limit_ok = math.isfinite(float(self.time_limit)) and float(self.time_limit) > 0
+        except (TypeError, ValueError):
+            limit_ok = False
+        if not limit_ok:
+            raise SettingsError("time_limit", f"must be a positive number of seconds, got {self.time_limit!r}.")
+        if self.timing not in TIMINGS:
+            raise SettingsError("timing", f"must be one of {', '.join(TIMINGS)}, got {self.timing!r} (unknown timing).")
+        if not whole(self.workers) or self.workers < 1:
+            raise SettingsError("workers", f"must be at least 1, got {self.workers!r}.")
 
 
 def select_tasks(segment: int | Segment, trials: int, seed: int, *, directory: Path | None = None) -> list[Task]:
@@ -168,11 +219,6 @@ def goal_ik_time(cell: TextileCell, task: Task) -> float:
         t0 = time.perf_counter()
         solve_ik(cell, task.goal_pose, rng=zlib.crc32(task.task_id.encode()))
         return time.perf_counter() - t0
-
-
-#: The timings ``run_trial`` can apply: TOPP-RA (time-optimal), or TOPP-RA then Ruckig's
-#: jerk-limited smoothing of it (:mod:`planning.jerk_timing`).
-TIMINGS = ("toppra", "ruckig")
 
 
 def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool,
@@ -340,16 +386,13 @@ def run_comparison(
 
     Raises:
         KeyError: a planner name is not registered (the message lists the valid ones).
-        ValueError: a bad time limit, seed or trial count.
+        SettingsError: a setting out of range (:class:`ComparisonSettings`); ValueError: more
+            trials than the test set holds.
     """
     seg = Segment.parse(segment)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
-    if not (np.isfinite(time_limit) and time_limit > 0):
-        raise ValueError(f"time limit must be a positive number of seconds, got {time_limit!r}.")
-    check_seed(seed)
-    if timing not in TIMINGS:
-        raise ValueError(f"unknown timing {timing!r}; use one of {', '.join(TIMINGS)}.")
+    ComparisonSettings(trials, seed, time_limit, simplify, timing, workers)
     tasks = select_tasks(seg, trials, seed, directory=cell.config.test_set_dir)
     pool = None
     if workers > 1 and trials > 0 and planner_names:

@@ -52,31 +52,20 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from planning.errors import UnknownSegmentError
     from planning.tasks import Segment
-    from rl.algorithms import ALGORITHMS, Hyperparameters
-    from rl.noise import NOISES
+    from rl.algorithms import Hyperparameters
 
     try:
         seg = int(Segment.parse(args.segment))
     except UnknownSegmentError as exc:
         return _error(str(exc))
-    if args.algo not in ALGORITHMS:
-        return _error(f"unknown algorithm {args.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
-    if args.noise not in NOISES:
-        return _error(f"unknown noise {args.noise!r}; valid noises: {', '.join(NOISES)}.")
     if args.threads < 1:
         return _error(f"--threads must be at least 1, got {args.threads}.")
-    if args.resume and args.overwrite:
-        return _error("--resume and --overwrite exclude each other: continue the run in --out, or replace it.")
-    from planning.tasks import TEST_SET_SIZE
-
-    if not 0 <= args.eval_episodes <= TEST_SET_SIZE:
-        return _error(f"--eval-episodes must be from 0 to {TEST_SET_SIZE} (the test set's size), got {args.eval_episodes}.")
 
     import shutil
     import signal
 
     from planning.files import OutputError, atomic_path, check_writable_dir
-    from rl.pipeline import train_and_export
+    from rl.pipeline import check_job, train_and_export
     from rl.policy import command_line
     from rl.checkpoint import CheckpointError
     from rl.training import TrainConfig, TrainingInterrupted
@@ -90,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
                                                 routing_quantile=args.routing_quantile,
                                                 **({} if args.gamma is None else {"gamma": args.gamma})),
                              command=command_line())
+        check_job(resume=args.resume, overwrite=args.overwrite, eval_episodes=args.eval_episodes)
         if args.export is not None:
             check_writable_dir(args.export.parent, what="folder of --export")
     except ValueError as exc:
