@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlanResult
+from planning.planners.base import Planner, PlanResult, count
 from planning.planners.kto import KtoOptions, KtoPlanner
 from planning.planners.ompl import OmplOptions, OmplPlanner
 from planning.tasks import Task
@@ -43,7 +43,7 @@ class PolicyThenPlannerOptions(PolicyOptions):
     budget. The fallback keeps the cell's planning margin."""
 
     fallback: str = "rrtconnect"
-    max_checks: int = 20000
+    max_checks: int = count(20000, least=1)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -107,11 +107,11 @@ class KtoFromPolicyOptions(KtoOptions):
 
     policy: str = "hm-ddpg"
     directory: str | None = None
-    max_steps: int = 1000
+    max_steps: int = count(1000, least=1)
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        PolicyOptions(self.policy, self.directory, self.max_steps)  # the same checks
+        PolicyOptions(policy=self.policy, directory=self.directory, max_steps=self.max_steps)  # its policy check
 
 
 class KtoFromPolicy(KtoPlanner):

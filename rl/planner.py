@@ -15,7 +15,7 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.planners.base import Planner, PlannerUnavailable, PlanResult, check_count
+from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count
 from planning.tasks import Segment, Task
 
 POLICY_DIR = DEFAULT_MODEL_DIR / "policies"
@@ -27,7 +27,7 @@ def policy_path(policy: str, segment: int | Segment, directory: Path | None = No
 
 
 @dataclass(frozen=True)
-class PolicyOptions:
+class PolicyOptions(PlannerOptions):
     """Options of a policy rollout.
 
     Attributes:
@@ -38,12 +38,12 @@ class PolicyOptions:
 
     policy: str = "hm-ddpg"
     directory: str | None = None
-    max_steps: int = 1000
+    max_steps: int = count(1000, least=1)
 
     def __post_init__(self) -> None:
         if not isinstance(self.policy, str) or not self.policy:
             raise ValueError(f"policy must be a policy file prefix such as 'hm-ddpg', got {self.policy!r}.")
-        check_count("max_steps", self.max_steps, 1)
+        super().__post_init__()
 
 
 class PolicyPlanner(Planner):

@@ -62,8 +62,16 @@ def test_planner_options_are_typed_and_checked(cell):
         load_planner("kto", cell).__class__(cell, margin=-1.0)
 
 
+def _budget_bound(comparison) -> None:
+    """Every search ended on its solution or its check budget, never on the clock: what it
+    found does not depend on how loaded the machine was."""
+    assert not [r for r in comparison.records if r.stopped_by == "time"]
+
+
 def test_every_successful_trajectory_is_free_and_within_limits(cell):
-    comparison = run_comparison(cell, CLASSICAL, segment=2, trials=4, seed=5, time_limit=0.5, simplify=True, progress=False)
+    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)  # a smaller budget
+    comparison = run_comparison(cell, CLASSICAL, segment=2, trials=4, seed=5, time_limit=60.0, simplify=True, progress=False)
+    _budget_bound(comparison)
     successes = [r for r in comparison.records if r.success]
     assert len(successes) >= 12
     for r in successes:
@@ -79,14 +87,17 @@ def test_every_successful_trajectory_is_free_and_within_limits(cell):
 
 def test_same_seed_identical_classical_results(cell):
     # PRM is left out: OMPL grows its roadmap in a second thread, so when it stops is timing.
+    # The clock (60 s) is a safety net far beyond the check budgets, which end every search.
+    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)
     names = ["rrtconnect", "rrt", "rrtstar", "aorrtc", "spline"]
-    a = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=1.0, simplify=True, progress=False)
-    b = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=1.0, simplify=True, progress=False)
+    a = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=60.0, simplify=True, progress=False)
+    b = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=60.0, simplify=True, progress=False)
+    _budget_bound(a)
     assert [t.task_id for t in a.tasks] == [t.task_id for t in b.tasks]
     for ra, rb in zip(a.records, b.records):
         assert (ra.planner, ra.trial, ra.success) == (rb.planner, rb.trial, rb.success)
         assert ra.path == rb.path
-    c = run_comparison(cell, ["rrt"], segment=2, trials=3, seed=12, time_limit=1.0, simplify=False, progress=False)
+    c = run_comparison(cell, ["rrt"], segment=2, trials=3, seed=12, time_limit=60.0, simplify=False, progress=False)
     assert [t.task_id for t in c.tasks] != [t.task_id for t in a.tasks]
 
 

@@ -1,5 +1,6 @@
 """The exported Meshcat pages render in headless Chromium: no errors, and the scene is drawn."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,14 @@ from PIL import Image
 from planning.cli.compare import main as plan_compare
 from screenshot import find_chromium, screenshot
 
-ARTIFACTS = Path(__file__).resolve().parent.parent / "build" / "test-artifacts"
+#: Screenshots go to $TEST_ARTIFACTS when set (to look at them), else to a temporary folder.
+ARTIFACTS_ENV = "TEST_ARTIFACTS"
+
+
+@pytest.fixture(scope="module")
+def artifacts(tmp_path_factory) -> Path:
+    where = os.environ.get(ARTIFACTS_ENV)
+    return Path(where) if where else tmp_path_factory.mktemp("screenshots")
 
 
 @pytest.fixture(scope="module")
@@ -25,8 +33,8 @@ def test_chromium_is_installed():
     assert find_chromium(), "install Debian's chromium package (make test installs it when run as root)"
 
 
-def test_replay_renders_without_errors(replay_html):
-    shot = screenshot(replay_html, ARTIFACTS / "replay.png")
+def test_replay_renders_without_errors(replay_html, artifacts):
+    shot = screenshot(replay_html, artifacts / "replay.png")
     assert shot.console_errors == [], shot.console_errors
     img = np.asarray(Image.open(shot.png).convert("RGB"))
     colours = len(np.unique(img.reshape(-1, 3), axis=0))
@@ -36,12 +44,12 @@ def test_replay_renders_without_errors(replay_html):
     assert (saturation > 60).mean() > 0.02
 
 
-def test_cell_view_page_renders(tmp_path):
+def test_cell_view_page_renders(tmp_path, artifacts):
     from planning.cli.cell_view import main as cell_view
 
     html = tmp_path / "cell.html"
     assert cell_view(["--html", str(html), "--segment", "1"]) == 0
-    shot = screenshot(html, ARTIFACTS / "cell.png")
+    shot = screenshot(html, artifacts / "cell.png")
     assert shot.console_errors == []
     img = np.asarray(Image.open(shot.png).convert("RGB"))
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 1000

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+from planning.cli.options import add_meshcat_options, add_model_dir_option
 from planning.errors import CellModelError, UnknownSegmentError
 
 
@@ -19,11 +20,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--segment", default="1", help="segment of the sampled task: 1 (A->B), 2 (B->C), 3 (C->A); default 1")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled task (default 0)")
     p.add_argument("--html", type=Path, default=None, help="write a self-contained HTML page here instead of serving")
-    p.add_argument("--models", type=Path, default=None, help="folder with cell.yaml and the model files (default: shipped)")
     p.add_argument("--at", choices=["start", "goal"], default="start", help="draw the arm at the task's start or goal")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)")
-    p.add_argument("--port", type=int, default=None, help="Meshcat port (default 7000 or the next free one)")
+    add_model_dir_option(p)
+    add_meshcat_options(p)
     return p
 
 

@@ -12,6 +12,7 @@ import os
 import sys
 from pathlib import Path
 
+from planning.cli.options import add_meshcat_options
 from planning.errors import CellModelError, UnknownSegmentError
 
 #: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).
@@ -41,9 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")
     p.add_argument("--html", type=Path, default=None, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")
     p.add_argument("--meshcat", action="store_true", help="serve the replay live in Meshcat (prints the URL; Ctrl-C ends)")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)")
-    p.add_argument("--port", type=int, default=None, help="Meshcat port (default 7000 or the next free one)")
+    add_meshcat_options(p)
     p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
                    help="register a planner of your own for this run (repeatable)")
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")

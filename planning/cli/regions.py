@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
+from planning.cli.options import add_model_dir_option
 from planning.errors import CellModelError, UnknownSegmentError
 
 
@@ -20,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
     p.add_argument("--certify-only", action="store_true",
                    help="do not grow regions: certify the ones in the folder again (fresh samples; a region is shrunk until they are free)")
-    p.add_argument("--models", type=Path, default=None, help="a folder with cell.yaml and the model files (default: the shipped models/)")
+    add_model_dir_option(p)
     return p
 
 

@@ -113,15 +113,63 @@ class Planner(abc.ABC):
         return ", ".join(f"{k}={v}" for k, v in sorted(items.items()))
 
 
-def check_margin(margin: float | None) -> None:
-    """Raise ValueError unless ``margin`` is None (the cell's default) or a distance >= 0 m."""
-    if margin is not None and not (np.isfinite(float(margin)) and float(margin) >= 0.0):
-        raise ValueError(f"margin must be a non-negative distance in m, got {margin!r}.")
+def count(default: int | None, *, least: int, optional: bool = False):
+    """A :class:`PlannerOptions` field holding a whole number >= ``least`` (None allowed if
+    ``optional``: no such limit)."""
+    return field(default=default, metadata={"check": ("count", least, optional)})
 
 
-def check_count(name: str, value: int | None, least: int, *, optional: bool = False) -> None:
-    """Raise ValueError unless ``value`` is a whole number >= ``least`` (or None, if ``optional``)."""
-    if value is None and optional:
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-        raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}.")
+def distance(default: float | None = None):
+    """A :class:`PlannerOptions` field holding a distance >= 0 (m); None: the cell's default."""
+    return field(default=default, metadata={"check": ("distance",)})
+
+
+def step(default: float | None = None):
+    """A :class:`PlannerOptions` field holding a positive joint-space step (rad); None: a default."""
+    return field(default=default, metadata={"check": ("step",)})
+
+
+def weight(default: float):
+    """A :class:`PlannerOptions` field holding a non-negative cost weight."""
+    return field(default=default, metadata={"check": ("weight",)})
+
+
+def _number(v) -> float | None:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return None
+    return x if np.isfinite(x) and not isinstance(v, bool) else None
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Base of the planners' frozen options dataclasses: every field declared with
+    :func:`count`, :func:`distance`, :func:`step` or :func:`weight` is checked when the options
+    are made (a subclass that checks more calls ``super().__post_init__()``).
+
+    Raises:
+        ValueError: a field's value is outside its range; the message names the field.
+    """
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check = f.metadata.get("check")
+            if check is None:
+                continue
+            v = getattr(self, f.name)
+            kind = check[0]
+            if kind == "count":
+                least, optional = check[1], check[2]
+                if v is None and optional:
+                    continue
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < least:
+                    raise ValueError(f"{f.name} must be a whole number >= {least}, got {v!r}.")
+            elif v is None and kind in ("distance", "step"):
+                continue
+            elif kind == "distance" and not ((x := _number(v)) is not None and x >= 0.0):
+                raise ValueError(f"{f.name} must be a non-negative distance in m, got {v!r}.")
+            elif kind == "step" and not ((x := _number(v)) is not None and x > 0.0):
+                raise ValueError(f"{f.name} must be a positive step in rad, got {v!r}.")
+            elif kind == "weight" and not ((x := _number(v)) is not None and x >= 0.0):
+                raise ValueError(f"{f.name} must be a non-negative weight, got {v!r}.")

@@ -28,13 +28,13 @@ from pydrake.planning import GcsTrajectoryOptimization
 from pydrake.solvers import ClarabelSolver
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlannerUnavailable, PlanResult, check_count
+from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, weight
 from planning.regions import load_regions
 from planning.tasks import Segment, Task
 
 
 @dataclass(frozen=True)
-class GcsOptions:
+class GcsOptions(PlannerOptions):
     """Options of :class:`GcsPlanner`.
 
     Attributes:
@@ -45,20 +45,11 @@ class GcsOptions:
         length_weight: weight of the joint path length (rad) in the cost.
     """
 
-    order: int = 1
-    max_rounded_paths: int = 10
-    region_paths: int = 3
-    time_weight: float = 1.0
-    length_weight: float = 1.0
-
-    def __post_init__(self) -> None:
-        check_count("order", self.order, 1)
-        check_count("max_rounded_paths", self.max_rounded_paths, 1)
-        check_count("region_paths", self.region_paths, 1)
-        for name in ("time_weight", "length_weight"):
-            v = getattr(self, name)
-            if not (np.isfinite(float(v)) and float(v) >= 0):
-                raise ValueError(f"{name} must be a non-negative weight, got {v!r}.")
+    order: int = count(1, least=1)
+    max_rounded_paths: int = count(10, least=1)
+    region_paths: int = count(3, least=1)
+    time_weight: float = weight(1.0)
+    length_weight: float = weight(1.0)
 
 
 class GcsPlanner(Planner):

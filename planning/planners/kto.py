@@ -34,7 +34,7 @@ from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlanResult, check_count, check_margin
+from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance
 from planning.route import taught_route
 from planning.tasks import Task
 
@@ -64,7 +64,7 @@ def resample(path: np.ndarray, n: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class KtoOptions:
+class KtoOptions(PlannerOptions):
     """Options of :class:`KtoPlanner`.
 
     Attributes:
@@ -76,18 +76,11 @@ class KtoOptions:
             collides between them.
     """
 
-    control_points: int = 12
-    collision_samples: int = 10
-    margin: float | None = None
-    max_iterations: int = 200
-    refinements: int = 3
-
-    def __post_init__(self) -> None:
-        check_count("control_points", self.control_points, 4)
-        check_count("collision_samples", self.collision_samples, 2)
-        check_count("max_iterations", self.max_iterations, 1)
-        check_count("refinements", self.refinements, 0)
-        check_margin(self.margin)
+    control_points: int = count(12, least=4)
+    collision_samples: int = count(10, least=2)
+    margin: float | None = distance()
+    max_iterations: int = count(200, least=1)
+    refinements: int = count(3, least=0)
 
 
 class KtoPlanner(Planner):

@@ -32,7 +32,7 @@ from ompl import util as ou
 
 from dataclasses import dataclass, replace
 
-from planning.planners.base import Planner, PlanResult, check_count, check_margin
+from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, step
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -51,7 +51,7 @@ ALGORITHMS = {
 
 
 @dataclass(frozen=True)
-class OmplOptions:
+class OmplOptions(PlannerOptions):
     """Options of :class:`OmplPlanner`.
 
     Attributes:
@@ -65,20 +65,15 @@ class OmplOptions:
     """
 
     algorithm: str = "rrtconnect"
-    extend_range: float | None = None
-    resolution: float | None = None
-    max_checks: int | None = None
-    margin: float | None = None
+    extend_range: float | None = step()
+    resolution: float | None = step()
+    max_checks: int | None = count(None, least=1, optional=True)
+    margin: float | None = distance()
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f"unknown OMPL algorithm {self.algorithm!r}; known: {', '.join(sorted(ALGORITHMS))}.")
-        for name in ("extend_range", "resolution"):
-            v = getattr(self, name)
-            if v is not None and not (np.isfinite(float(v)) and float(v) > 0):
-                raise ValueError(f"{name} must be a positive step in rad, got {v!r}.")
-        check_count("max_checks", self.max_checks, 1, optional=True)
-        check_margin(self.margin)
+        super().__post_init__()
 
 
 class OmplPlanner(Planner):
