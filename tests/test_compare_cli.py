@@ -49,6 +49,7 @@ def test_bad_arguments_exit_non_zero_with_the_valid_choices(argv, words, capsys)
     assert words in capsys.readouterr().err
 
 
+@pytest.mark.slow  # a fresh interpreter and seconds of planning
 def test_classical_only_run_never_imports_torch(tmp_path):
     code = (
         "import sys\n"

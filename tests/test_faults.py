@@ -55,6 +55,7 @@ def _rows(path):
 # --------------------------------------------------------------------------- 1. run folders
 
 
+@pytest.mark.slow  # trains
 def test_training_into_a_folder_with_a_run_is_refused_and_keeps_it(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=2, validation_tasks=1, checkpoint_every=2, command="first"), out, progress=False)
@@ -65,6 +66,7 @@ def test_training_into_a_folder_with_a_run_is_refused_and_keeps_it(tmp_path):
     assert after == before  # episodes.csv, checkpoints, best/, validation.csv untouched
 
 
+@pytest.mark.slow  # trains
 def test_overwrite_replaces_the_whole_previous_run(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=2, validation_tasks=1, checkpoint_every=2, command="first"), out, progress=False)
@@ -77,6 +79,7 @@ def test_overwrite_replaces_the_whole_previous_run(tmp_path):
     assert run.latest_checkpoint().name == "ep000002"
 
 
+@pytest.mark.slow  # trains
 def test_checkpoints_keep_the_newest_two(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=4), out, progress=False)
@@ -85,6 +88,7 @@ def test_checkpoints_keep_the_newest_two(tmp_path):
     assert json.loads((out / "checkpoints" / "latest.json").read_text())["checkpoint"] == "ep000004"
 
 
+@pytest.mark.slow  # trains
 def test_a_folder_in_use_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
@@ -106,6 +110,7 @@ def test_a_folder_in_use_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
         assert res.returncode != 0 and f"in use by another process (pid {os.getpid()}" in res.stderr
 
 
+@pytest.mark.slow  # trains
 def test_rl_train_cli_refuses_an_existing_run(tmp_path, capsys):
     from rl.cli.train import main
 
@@ -243,6 +248,7 @@ def test_broken_plugins_and_policy_files_cost_only_their_own_rows(tmp_path, monk
 # --------------------------------------------------------------------------- 5. plan-compare results
 
 
+@pytest.mark.slow  # seconds of planning
 def test_plan_compare_never_replaces_results_silently(tmp_path, monkeypatch, capsys):
     from planning.cli.compare import main
 
@@ -273,6 +279,7 @@ def test_a_run_where_no_planner_could_run_writes_nothing(tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
+@pytest.mark.slow  # seconds of planning
 def test_sigint_keeps_every_finished_trial(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--planners", "rrtconnect,spline", "--trials", "300",
@@ -371,6 +378,7 @@ def _trained(tmp_path, episodes=3):
     return out
 
 
+@pytest.mark.slow  # trains
 def test_resume_without_memory_names_the_missing_file(tmp_path):
     out = _trained(tmp_path)
     (out / "checkpoints" / "ep000003" / "memory.npz").unlink()
@@ -380,6 +388,7 @@ def test_resume_without_memory_names_the_missing_file(tmp_path):
     assert (out / "config.json").read_text() == config_before  # the failed resume is not in the provenance
 
 
+@pytest.mark.slow  # trains
 def test_resume_names_a_damaged_file(tmp_path):
     out = _trained(tmp_path)
     (out / "checkpoints" / "ep000003" / "params.pt").write_bytes(b"not a tensor file")
@@ -387,6 +396,7 @@ def test_resume_names_a_damaged_file(tmp_path):
         train(_config(episodes=5), out, resume=True, progress=False)
 
 
+@pytest.mark.slow  # trains
 def test_resume_falls_back_to_the_older_checkpoint(tmp_path):
     out = _trained(tmp_path)
     shutil.rmtree(out / "checkpoints" / "ep000003")  # latest.json now dangles

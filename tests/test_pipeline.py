@@ -122,6 +122,7 @@ def test_aorrtc_and_the_spline_solve_segment_3(cell):
     assert all(r.success for r in cmp.records), [(r.planner, r.failure) for r in cmp.records if not r.success]
 
 
+@pytest.mark.slow  # seconds of planning
 def test_planners_stop_on_their_budget(cell):
     cmp = run_comparison(cell, ["rrtstar", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=False, progress=False)
     assert {r.stopped_by for r in cmp.records if r.planner == "rrtstar"} == {"budget"}
@@ -139,6 +140,7 @@ def test_wilson_interval():
     assert lo == pytest.approx(0.8882, abs=1e-3) and hi == pytest.approx(0.9785, abs=1e-3)
 
 
+@pytest.mark.slow  # seconds of planning
 def test_segment_all_writes_one_report(tmp_path, capsys):
     from planning.cli.compare import main
 
@@ -171,6 +173,7 @@ def test_common_task_medians_and_paired_tests():
     assert rows["slow"].plan_time == pytest.approx(np.median([0.05 * (k + 1) + 0.001 * k for k in common]))
 
 
+@pytest.mark.slow  # seconds of planning
 def test_two_workers_give_the_records_of_a_serial_run(cell):
     from dataclasses import asdict
 

@@ -68,6 +68,7 @@ def _budget_bound(comparison) -> None:
     assert not [r for r in comparison.records if r.stopped_by == "time"]
 
 
+@pytest.mark.slow  # seconds of planning
 def test_every_successful_trajectory_is_free_and_within_limits(cell):
     register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)  # a smaller budget
     comparison = run_comparison(cell, CLASSICAL, segment=2, trials=4, seed=5, time_limit=60.0, simplify=True, progress=False)
@@ -85,6 +86,7 @@ def test_every_successful_trajectory_is_free_and_within_limits(cell):
         assert np.all(np.abs(traj.accelerations(t)) <= cell.acceleration_limits * (1 + 1e-3))
 
 
+@pytest.mark.slow  # seconds of planning
 def test_same_seed_identical_classical_results(cell):
     # PRM is left out: OMPL grows its roadmap in a second thread, so when it stops is timing.
     # The clock (60 s) is a safety net far beyond the check budgets, which end every search.
@@ -101,6 +103,7 @@ def test_same_seed_identical_classical_results(cell):
     assert [t.task_id for t in c.tasks] != [t.task_id for t in a.tasks]
 
 
+@pytest.mark.slow  # seconds of planning
 def test_rrtconnect_solves_segment_2_at_the_default_budget(cell):
     from planning.cli.compare import DEFAULT_TIME_LIMIT
 

@@ -1,12 +1,13 @@
 """Plot functions on real outputs: a short training run's CSVs and a real plan-compare run."""
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from planning.compare import load_records
 from planning.plots import plot_comparison, plot_tcp_paths
-from rl.plots import plot_learning_curves
 from rl.algorithms import Hyperparameters
+from rl.plots import plot_learning_curves
 from rl.training import TrainConfig, train
 
 
@@ -15,6 +16,7 @@ def _is_a_real_figure(path, min_colours=50):
     return img.shape[0] > 200 and img.shape[1] > 300 and len(np.unique(img.reshape(-1, 3), axis=0)) >= min_colours
 
 
+@pytest.mark.slow  # trains
 def test_learning_curves_from_training_csvs(tmp_path):
     runs = {}
     for algo in ("hm-ddpg", "ddpg"):
@@ -26,6 +28,7 @@ def test_learning_curves_from_training_csvs(tmp_path):
     assert _is_a_real_figure(png)
 
 
+@pytest.mark.slow  # seconds of planning
 def test_comparison_and_tcp_plots_from_plan_compare(cell, tmp_path):
     from planning.cli.compare import main
 

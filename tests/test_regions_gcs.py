@@ -21,6 +21,7 @@ def _models_without_regions(tmp_path):
     return models
 
 
+@pytest.mark.slow  # seconds of region certification
 def test_certification_cuts_the_colliding_parts_off(free_cell):
     cell = free_cell
     box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam

@@ -13,6 +13,8 @@ import yaml
 from rl.report import load_sweep, table4, table5, write_report
 from rl.sweep import SweepSpec, run_sweep
 
+pytestmark = pytest.mark.slow  # trains, and runs Ray
+
 TINY = {"algos": ["ddpg", "hm-ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 3, "max_steps": 20,
         "checkpoint_every": 2, "eval_episodes": 2, "noise_episodes": 1, "learning_starts": 30,
         "gamma": 0.9}

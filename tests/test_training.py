@@ -16,6 +16,8 @@ from rl.algorithms import Hyperparameters
 from rl.policy import PolicyFileError, export_policy, load_policy
 from rl.training import TrainConfig, TrainingRun, train
 
+pytestmark = pytest.mark.slow  # trains
+
 
 def _rows(path):
     with open(path) as fh:

@@ -10,6 +10,8 @@ from PIL import Image
 from planning.cli.compare import main as plan_compare
 from screenshot import find_chromium, screenshot
 
+pytestmark = pytest.mark.slow  # drives headless Chromium
+
 #: Screenshots go to $TEST_ARTIFACTS when set (to look at them), else to a temporary folder.
 ARTIFACTS_ENV = "TEST_ARTIFACTS"
 
