@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import json
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from planning.files import write_atomic
 
 #: Method names of the paper for our algorithm names, in the paper's row order.
 METHOD_NAMES = {"ddpg": "ORI", "ppo": "PPO", "sac": "SAC", "hm1": "HM1", "hm2": "HM2", "hm3": "HM3", "hm4": "HM4", "hm5": "HM5", "hm-ddpg": "HM"}
@@ -237,10 +240,12 @@ def markdown(header: list[str], rows: list[list[str]]) -> str:
 
 
 def write_csv(header: list[str], rows: list[list[str]], path: Path) -> None:
-    with Path(path).open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(rows)
+    """A table as CSV, atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    write_atomic(path, buf.getvalue())
 
 
 def mean_curves(runs: list[RunData], segment: int, out_dir: Path, noise: str | None = None) -> dict[str, Path]:
@@ -255,11 +260,12 @@ def mean_curves(runs: list[RunData], segment: int, out_dir: Path, noise: str | N
         n = min(len(r.episodes) for r in mine)
         tag = "-".join(x for x in (method[0], method[1], f"segment{segment}", noise) if x)
         path = out_dir / f"mean-{tag}.csv"
-        with path.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=["episode", "steps", "return", "success"])
-            w.writeheader()
-            for i in range(n):
-                w.writerow({"episode": i + 1, **{k: float(np.mean([float(r.episodes[i][k]) for r in mine])) for k in ("steps", "return", "success")}})
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=["episode", "steps", "return", "success"])
+        w.writeheader()
+        for i in range(n):
+            w.writerow({"episode": i + 1, **{k: float(np.mean([float(r.episodes[i][k]) for r in mine])) for k in ("steps", "return", "success")}})
+        write_atomic(path, buf.getvalue())
         paths[method_label(method, runs)] = path
     return paths
 
@@ -310,13 +316,13 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
         what = f"segment {seg}, trained with {noise} noise"
         h, rows = table4(runs, seg, window, noise=noise)
         write_csv(h, rows, out / f"table4_{tag}.csv")
-        (out / f"table4_{tag}.md").write_text(markdown(h, rows) + "\n")
+        write_atomic(out / f"table4_{tag}.md", markdown(h, rows) + "\n")
         md.append(f"### Table 4 layout, {what} (training success per {window}-episode window, test-set success; mean ± SD over seeds)\n\n"
                   + markdown(h, rows))
         h, rows = stats_table(runs, seg, noise, window)
         if rows:
             write_csv(h, rows, out / f"stats_{tag}.csv")
-            (out / f"stats_{tag}.md").write_text(markdown(h, rows) + "\n")
+            write_atomic(out / f"stats_{tag}.md", markdown(h, rows) + "\n")
             md.append(f"### Statistics, {what} (IQM over seeds, 95 % stratified-bootstrap intervals, rliable)\n\n" + markdown(h, rows))
             written[f"stats_{tag}"] = out / f"stats_{tag}.md"
         written[f"curves_{tag}"] = plot_band_curves(runs, seg, noise, out / f"curves_{tag}.png", window=max(1, window // 5))
@@ -324,9 +330,9 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
     h, rows = table5(runs)
     if rows:
         write_csv(h, rows, out / "table5.csv")
-        (out / "table5.md").write_text(markdown(h, rows) + "\n")
+        write_atomic(out / "table5.md", markdown(h, rows) + "\n")
         md.append("### Table 5 layout (test set: average episode steps and SD under each noise)\n\n" + markdown(h, rows))
         written["table5"] = out / "table5.md"
-    (out / "report.md").write_text("\n\n".join(md) + "\n")
+    write_atomic(out / "report.md", "\n\n".join(md) + "\n")
     written["report"] = out / "report.md"
     return written

@@ -52,8 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     spots = ", ".join(f"({s[0]:+.3f}, {s[1]:+.3f}, {s[2]:+.3f})" for s in task.spots)
     print(f"task {task.task_id}: segment {int(segment)}, bobbin spot(s) {spots} m (W)")
     if args.html is not None:
-        args.html.parent.mkdir(parents=True, exist_ok=True)
-        args.html.write_text(meshcat.StaticHtml())
+        from planning.files import write_atomic
+
+        write_atomic(args.html, meshcat.StaticHtml())
         print(f"wrote {args.html} (open it in a browser; it needs no server)")
         return 0
     print(f"Meshcat is serving the cell at {meshcat.web_url()}  (Ctrl-C to stop)")
