@@ -48,6 +48,11 @@ SEED_TASKS, END_SEED_TASKS, SEED = 12, 250, 20261214
 CERTIFY_SAMPLES, CERTIFY_EDGES, MAX_CUTS = 10000, 1500, 20
 #: A cut lies this far (rad) inside the colliding configuration it removes.
 CUT_BACKOFF = 0.02
+#: Certification counts a sample (or an edge) closer than this to the environment (m) as
+#: colliding: the parts cut off then reach a little beyond the colliding ones, so the thin
+#: colliding corners that 10,000 samples can miss (one in ~10,000 points, wrist_1 at the beam,
+#: was left in one segment-2 region without it) are cut off with the band around them.
+CERTIFY_MARGIN = 0.005
 #: Collision group of the bobbin envelope while regions are grown or checked.
 _ENVELOPE_GROUP = "bobbin-envelope"
 
@@ -165,15 +170,24 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
 def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int) -> HPolyhedron | None:
     """``region`` with the parts cut off where :data:`CERTIFY_SAMPLES` points sampled in it, or
     :data:`CERTIFY_EDGES` straight edges between them, collide in the cell's current collision
-    model: each colliding configuration x is cut off by the plane through it facing away from
+    model, or come closer than :data:`CERTIFY_MARGIN` to the environment: each such
+    configuration x is cut off by the plane through it facing away from
     the region's Chebyshev centre c, ``(x - c) . q <= (x - c) . x``, and the region sampled
-    again, at most :data:`MAX_CUTS` rounds; None if it is still not free or the centre collides."""
+    again with fresh samples (a new seed each round, so no round repeats the last one's points),
+    at most :data:`MAX_CUTS` rounds; None if it is still not free or the centre collides. The
+    region returned passed a whole round: :data:`CERTIFY_SAMPLES` points and
+    :data:`CERTIFY_EDGES` edges, none colliding."""
+    with cell.margin(CERTIFY_MARGIN):
+        return _certify(cell, region, seed)
+
+
+def _certify(cell: TextileCell, region: HPolyhedron, seed: int) -> HPolyhedron | None:
     centre = region.ChebyshevCenter()
     if cell.in_collision(centre):
         return None
     pairs = np.random.default_rng(seed).permutation(CERTIFY_SAMPLES)[: 2 * CERTIFY_EDGES].reshape(-1, 2)
-    for _ in range(MAX_CUTS + 1):
-        points = sample_region(region, CERTIFY_SAMPLES, 1000 + seed)
+    for round_ in range(MAX_CUTS + 1):
+        points = sample_region(region, CERTIFY_SAMPLES, 1000 + 7919 * seed + round_)
         bad = list(points[cell.in_collision_batch(points)])
         for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
             qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))

@@ -49,8 +49,23 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     rec, _ = run_trial(local, planner, task, 0, 0, 10.0, simplify=True)
     assert rec.success, rec.failure
     assert 2 <= rec.extra["regions"] <= len(boxes)  # the chain's regions on the shortest sequences
+    assert rec.extra["joined_ends"] == 0
     with pytest.raises(PlannerUnavailable, match="cell-regions --segment 1"):
         planner.prepare(1)  # segment 1 has no regions in this folder
+
+    # Without the boxes at the two ends, start and goal lie outside every region: each is joined
+    # to the nearest region by a straight edge that keeps the margin.
+    inner = dict(list(boxes.items())[2:-2])
+    save_regions(inner, regions_path(Segment.C_TO_A, models))
+    planner = load_planner("gcs", TextileCell(models))
+    planner.prepare(3)
+    assert not any(r.PointInSet(task.start_q) or r.PointInSet(task.goal_q) for r in inner.values())
+    rec, _ = run_trial(local, planner, task, 0, 0, 10.0, simplify=False)
+    assert rec.success, rec.failure
+    assert rec.extra["joined_ends"] == 2
+    path = np.array(rec.path)
+    assert np.array_equal(path[0], task.start_q) and np.array_equal(path[-1], task.goal_q)
+    assert any(r.PointInSet(path[1]) for r in inner.values()) and any(r.PointInSet(path[-2]) for r in inner.values())
 
 
 def test_gcs_without_regions_is_not_run(tmp_path):

@@ -11,14 +11,21 @@ The graph is not all the regions: the ~30 regions of a segment overlap so much (
 directed edges) that one relaxation took minutes. It holds the regions on the
 ``region_paths`` shortest sequences of intersecting regions from one that contains the start
 to one that contains the goal (by the distances between their Chebyshev centres; networkx's
-``shortest_simple_paths``), typically a handful. A start or goal outside every region, or
-regions that do not connect them, give no path, said so. Deterministic: the rounding is seeded.
+``shortest_simple_paths``), typically a handful.
+
+A start or goal outside every region (the regions cover most ends of the test sets, not all:
+``cell-regions`` prints how many) is joined to the graph by a straight joint-space edge to the
+nearest point of one of the :data:`ENTRY_CANDIDATES` nearest regions (Drake's projection onto
+the polytope, moved :data:`ENTRY_INSET` rad inside), the first whose edge keeps the planning
+margin at the cell's edge step; the record says how many ends were joined so
+(``extra["joined_ends"]``). Regions that do not connect them give no path, said so.
+Deterministic: the rounding is seeded.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import islice
 
 import networkx as nx
@@ -28,9 +35,14 @@ from pydrake.planning import GcsTrajectoryOptimization
 from pydrake.solvers import ClarabelSolver
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, weight
+from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.regions import load_regions
 from planning.tasks import Segment, Task
+
+#: Regions, nearest first, whose nearest point a start or goal outside every region may be joined to.
+ENTRY_CANDIDATES = 6
+#: The entry point lies this far (rad) inside its region, towards the region's Chebyshev centre.
+ENTRY_INSET = 1e-3
 
 
 @dataclass(frozen=True)
@@ -43,6 +55,8 @@ class GcsOptions(PlannerOptions):
         region_paths: shortest region sequences whose regions form the graph.
         time_weight: weight of the duration (s) in the cost.
         length_weight: weight of the joint path length (rad) in the cost.
+        margin: clearance (m) the straight edges that join an end outside every region to a
+            region keep from the environment; the cell's ``planning_margin`` when None.
     """
 
     order: int = count(1, least=1)
@@ -50,6 +64,7 @@ class GcsOptions(PlannerOptions):
     region_paths: int = count(3, least=1)
     time_weight: float = weight(1.0)
     length_weight: float = weight(1.0)
+    margin: float | None = distance()
 
 
 class GcsPlanner(Planner):
@@ -60,6 +75,8 @@ class GcsPlanner(Planner):
 
     def __init__(self, cell: TextileCell, **options) -> None:
         super().__init__(cell, **options)
+        if self.options.margin is None:
+            self.options = replace(self.options, margin=float(cell.config.planning_margin))
         self._regions: dict[int, list] = {}
         self._graphs: dict[int, nx.Graph] = {}
         self._centres: dict[int, list[np.ndarray]] = {}
@@ -96,26 +113,54 @@ class GcsPlanner(Planner):
             return None
         return sorted({i for path in paths for i in path[1:-1]})
 
+    def _entry(self, seg: int, q: np.ndarray) -> np.ndarray | None:
+        """``q`` (rad) if a region of ``seg`` holds it; else the entry point of the nearest
+        region that a straight edge from ``q`` reaches keeping the margin (in the cell's bobbin
+        state); None if none of the :data:`ENTRY_CANDIDATES` nearest does."""
+        regions, centres = self._regions[seg], self._centres[seg]
+        if any(r.PointInSet(q) for r in regions):
+            return q
+        near = np.argsort([np.linalg.norm(c - q) for c in centres])[: 2 * ENTRY_CANDIDATES]
+        projected = []
+        for i in near:
+            dist, points = regions[i].Projection(q.reshape(-1, 1))
+            projected.append((float(dist[0]), int(i), np.asarray(points).ravel()))
+        with self.cell.margin(self.options.margin):
+            for _, i, p in sorted(projected, key=lambda x: (x[0], x[1]))[:ENTRY_CANDIDATES]:
+                inward = centres[i] - p
+                p = p + ENTRY_INSET * inward / max(float(np.linalg.norm(inward)), 1e-12)
+                if regions[i].PointInSet(p) and self.cell.within_limits(p) and self.cell.edge_collision_free(q, p):
+                    return p
+        return None
+
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         seg = int(task.segment)
         if seg not in self._regions:
             self.prepare(seg)
+        with self.cell.holding(task.bobbin):
+            return self._plan(task, seg, seed)
+
+    def _plan(self, task: Task, seg: int, seed: int) -> PlanResult:
         regions = self._regions[seg]
         t0 = time.perf_counter()
-        where = [name for name, q in (("start", task.start_q), ("goal", task.goal_q)) if not any(r.PointInSet(q) for r in regions)]
+        ends = {name: self._entry(seg, q) for name, q in (("start", task.start_q), ("goal", task.goal_q))}
+        where = [name for name, p in ends.items() if p is None]
         if where:
             return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
-                              message=f"gcs: the {' and '.join(where)} {'lie' if len(where) > 1 else 'lies'} outside the segment's {len(regions)} regions",
+                              message=f"gcs: the {' and '.join(where)} {'lie' if len(where) > 1 else 'lies'} outside the segment's "
+                                      f"{len(regions)} regions, none of the {ENTRY_CANDIDATES} nearest in free straight reach",
                               failure_kind="no_path")
-        chosen = self._subgraph(seg, task.start_q, task.goal_q)
+        start, goal = ends["start"], ends["goal"]
+        joined = int(start is not task.start_q) + int(goal is not task.goal_q)
+        chosen = self._subgraph(seg, start, goal)
         if chosen is None:
             return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
                               message="gcs: the segment's regions do not connect the start to the goal", failure_kind="no_path")
         cell = self.cell
         gcs = GcsTrajectoryOptimization(cell.num_joints)
         main = gcs.AddRegions([regions[i] for i in chosen], order=self.options.order)
-        source = gcs.AddRegions([Point(task.start_q)], order=0)
-        target = gcs.AddRegions([Point(task.goal_q)], order=0)
+        source = gcs.AddRegions([Point(start)], order=0)
+        target = gcs.AddRegions([Point(goal)], order=0)
         gcs.AddEdges(source, main)
         gcs.AddEdges(main, target)
         gcs.AddTimeCost(self.options.time_weight)
@@ -137,11 +182,11 @@ class GcsPlanner(Planner):
         for i in range(traj.get_number_of_segments()):
             piece = traj.segment(i)
             points.append(np.asarray(piece.value(piece.end_time())).ravel())
-        path = np.array(points)
+        points[0], points[-1] = start, goal
+        path = np.array([task.start_q, *points, task.goal_q])
         keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
         path = path[keep]
-        path[0], path[-1] = task.start_q, task.goal_q
         if len(path) < 2:
             path = np.array([task.start_q, task.goal_q])
         return PlanResult(path=path, planning_time=planning_time, ik_calls=task.goal_ik_calls, stopped_by="solution",
-                          extra={"regions": len(chosen)})
+                          extra={"regions": len(chosen), "joined_ends": joined})

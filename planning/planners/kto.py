@@ -77,7 +77,7 @@ class KtoOptions(PlannerOptions):
     """
 
     control_points: int = count(12, least=4)
-    collision_samples: int = count(10, least=2)
+    collision_samples: int = count(40, least=2)
     margin: float | None = distance()
     max_iterations: int = count(200, least=1)
     refinements: int = count(3, least=0)
