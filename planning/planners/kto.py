@@ -11,7 +11,10 @@ Initial guess: the segment's taught route (start, IK of the teach points, goal: 
 spline baseline follows), the straight joint path where the route has no IK, or a path handed
 in (:meth:`KtoPlanner.initial_path`, e.g. a policy rollout: ``kto@hm-ddpg``). Solved with
 SNOPT, again with more control points where that fails, then from the straight joint path,
-then with IPOPT. The distance constraint holds at its samples only: where the
+then with IPOPT. A solver that stops short of proving optimality at a point that satisfies
+every constraint (SNOPT's "current point cannot be improved", which the non-smooth distance
+constraint provokes on about one segment-2 task in five) has found a feasible trajectory: it
+is taken, with ``extra["optimal"]`` False. The distance constraint holds at its samples only: where the
 solution's path, checked at the cell's edge step with the margin, comes closer between them,
 samples are added there and the problem solved again from that solution, up to
 ``refinements`` times; a path that still does not keep the margin is reported as no path.
@@ -49,6 +52,8 @@ CONSTRAINT_MARGIN_FACTOR = 1.5
 INFLUENCE_OFFSET = 0.01
 #: Where the optimisation fails with ``control_points``, it is tried again with this many more.
 EXTRA_CONTROL_POINTS = 8
+#: Constraint tolerance of a solver's end point that counts as feasible when it reports no success.
+FEASIBILITY_TOLERANCE = 1e-6
 #: Duration bounds (s) of the optimised trajectory.
 DURATION_BOUNDS = (0.2, 20.0)
 
@@ -148,7 +153,8 @@ class KtoPlanner(Planner):
             if left <= 0:
                 return None, float("nan"), "out of time"
             result, solver_name, traj = self._solve(task, control, duration, samples, solver_class(), left)
-            notes.update(solver=solver_name, control_points=control_points, collision_samples=len(samples) + 2)
+            notes.update(solver=solver_name, control_points=control_points, collision_samples=len(samples) + 2,
+                         optimal=bool(result is not None and result.is_success()))
             if traj is None:
                 status = result.get_solution_result().name if result is not None else "no solver available"
                 return None, float("nan"), f"{solver_name or 'no solver'} found no feasible trajectory ({status})"
@@ -198,7 +204,12 @@ class KtoPlanner(Planner):
             options.SetOption(solver.solver_id(), "max_cpu_time", float(time_left))
         result = solver.Solve(prog, None, options)
         name = solver.solver_id().name()
-        return result, name, (kto.ReconstructTrajectory(result) if result.is_success() else None)
+        # SNOPT often ends with "current point cannot be improved" (info 41) at a point that
+        # satisfies every constraint (the distance constraint is not smooth where pairs enter
+        # it): a feasible trajectory, not proven optimal. It is taken, and the record says so.
+        feasible = result.is_success() or prog.CheckSatisfied(prog.GetAllConstraints(), result.GetSolution(),
+                                                              FEASIBILITY_TOLERANCE)
+        return result, name, (kto.ReconstructTrajectory(result) if feasible else None)
 
 
 def _sampled(traj, task: Task) -> tuple[np.ndarray, np.ndarray]:
