@@ -44,8 +44,11 @@ SEED_TASKS, END_SEED_TASKS, SEED = 12, 250, 20261214
 #: regions are free up to a fraction (its default 1 %; 2 of 1000 points collided in one, and
 #: one held a thin slab where the held bobbin met the tall obstacle, which points missed and
 #: gcs's straight pieces crossed), so the colliding parts are cut off (:func:`certify_region`)
-#: until none collides, or the region dropped.
-CERTIFY_SAMPLES, CERTIFY_EDGES, MAX_CUTS = 10000, 1500, 20
+#: until none collides, or the region dropped. The points come from :data:`CERTIFY_CHAINS`
+#: hit-and-run chains, each started at the region's centre with a seed of its own: one long
+#: chain explores a thin corner rarely (a corner where wrist_1 met the beam held one point in
+#: ten thousand, which one chain of 1000 points in eight found and a chain of 10,000 did not).
+CERTIFY_SAMPLES, CERTIFY_CHAINS, CERTIFY_EDGES, MAX_CUTS = 40000, 40, 1500, 20
 #: A cut lies this far (rad) inside the colliding configuration it removes.
 CUT_BACKOFF = 0.02
 #: Certification counts a sample (or an edge) closer than this to the environment (m) as
@@ -187,7 +190,9 @@ def _certify(cell: TextileCell, region: HPolyhedron, seed: int) -> HPolyhedron |
         return None
     pairs = np.random.default_rng(seed).permutation(CERTIFY_SAMPLES)[: 2 * CERTIFY_EDGES].reshape(-1, 2)
     for round_ in range(MAX_CUTS + 1):
-        points = sample_region(region, CERTIFY_SAMPLES, 1000 + 7919 * seed + round_)
+        chain = CERTIFY_SAMPLES // CERTIFY_CHAINS
+        first = 1000 + (MAX_CUTS + 1) * CERTIFY_CHAINS * seed + CERTIFY_CHAINS * round_
+        points = np.vstack([sample_region(region, chain, first + c) for c in range(CERTIFY_CHAINS)])
         bad = list(points[cell.in_collision_batch(points)])
         for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
             qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))

@@ -143,3 +143,26 @@ def test_a_raising_planner_is_a_recorded_failure(cell):
     assert len(failed) == 1 and "deliberate failure" in failed[0].failure
     # The straight A->B line through the beam is checked, not trusted.
     assert any("collides" in r.failure for r in comparison.records)
+
+
+def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
+    """With ``goal_branches`` RRT-Connect plans to every collision-free IK branch of the goal
+    pose, nearest to the start first: given a task whose goal configuration is the farthest
+    branch, it ends on a nearer one, at the same goal pose."""
+    import dataclasses
+
+    from planning.ik import solve_ik
+
+    task = select_tasks(2, 1, 3)[0]
+    with cell.holding(task.bobbin), cell.margin(cell.config.planning_margin):
+        branches = solve_ik(cell, task.goal_pose, rng=0).solutions
+    assert len(branches) >= 2
+    far = max(branches, key=lambda q: float(np.linalg.norm(q - task.start_q)))
+    near = min(branches, key=lambda q: float(np.linalg.norm(q - task.start_q)))
+    far_task = dataclasses.replace(task, goal_q=far)
+    planner = load_planner("rrtconnect-ik", cell)
+    res = planner.plan(far_task, seed=0, time_limit=60.0, simplify=False)
+    assert res.found and res.extra["goal_states"] == len(branches)
+    assert np.allclose(res.path[-1], near) and not np.allclose(res.path[-1], far)
+    rec, _ = run_trial(cell, planner, far_task, 0, 0, 60.0, simplify=True)
+    assert rec.success, rec.failure  # the harness checks the goal pose, which every branch reaches

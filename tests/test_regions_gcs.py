@@ -72,3 +72,22 @@ def test_gcs_without_regions_is_not_run(tmp_path):
     bare = TextileCell(_models_without_regions(tmp_path))
     with pytest.raises(PlannerUnavailable, match="cell-regions --segment 2"):
         load_planner("gcs", bare).prepare(2)
+
+
+@pytest.mark.slow  # 94,000 collision checks
+@pytest.mark.parametrize("segment", list(Segment))
+def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
+    """The shipped regions hold what gcs assumes: 1000 points drawn in each (a seed that
+    certification never used), in the segment's bobbin envelope, none in collision."""
+    from planning.regions import bobbin_envelope
+
+    regions = load_regions(segment, DEFAULT_MODEL_DIR)
+    assert regions, f"no regions shipped for segment {int(segment)}"
+    colliding = {}
+    with bobbin_envelope(cell, segment):
+        for k, (name, region) in enumerate(regions.items()):
+            points = sample_region(region, 1000, seed=424_242 + k)
+            hits = int(cell.in_collision_batch(points).sum())
+            if hits:
+                colliding[name] = hits
+    assert colliding == {}

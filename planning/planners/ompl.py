@@ -32,6 +32,7 @@ from ompl import util as ou
 
 from dataclasses import dataclass, replace
 
+from planning.ik import solve_ik
 from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, step
 from planning.tasks import Task
 
@@ -62,6 +63,11 @@ class OmplOptions(PlannerOptions):
             comes first); None for no such budget.
         margin: clearance (m) kept from the environment while planning; the cell's
             ``planning_margin`` when None.
+        goal_branches: plan to every collision-free IK solution of the goal pose (all of the
+            UR5's closed-form branches that keep the margin, the task's goal configuration among
+            them) instead of the task's one goal configuration: a goal of several states, the
+            nearest to the start (joint space) first, which RRT-Connect's goal tree grows from
+            first. The IK is part of the planning time.
     """
 
     algorithm: str = "rrtconnect"
@@ -69,6 +75,7 @@ class OmplOptions(PlannerOptions):
     resolution: float | None = step()
     max_checks: int | None = count(None, least=1, optional=True)
     margin: float | None = distance()
+    goal_branches: bool = False
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
@@ -97,6 +104,17 @@ class OmplPlanner(Planner):
         with self.cell.holding(task.bobbin), self.cell.margin(self.options.margin):
             return self._plan(task, seed, time_limit)
 
+    def _goal_configurations(self, task: Task) -> tuple[list[np.ndarray], int]:
+        """The goal configurations to plan to (rad): the task's, and with ``goal_branches`` every
+        other IK solution of its goal pose that keeps the margin, nearest to the start first;
+        and the IK calls that took."""
+        if not self.options.goal_branches or task.goal_ik_calls <= 0:
+            return [task.goal_q], task.goal_ik_calls
+        ik = solve_ik(self.cell, task.goal_pose, rng=0)  # in the task's bobbin state and the margin
+        others = [q for q in ik.solutions if np.linalg.norm(q - task.goal_q) > 1e-6]
+        goals = sorted([task.goal_q, *others], key=lambda q: float(np.linalg.norm(q - task.start_q)))
+        return goals, task.goal_ik_calls + ik.solver_calls
+
     def _plan(self, task: Task, seed: int, time_limit: float) -> PlanResult:
         cell = self.cell
         # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
@@ -119,10 +137,18 @@ class OmplPlanner(Planner):
         si = setup.getSpaceInformation()
         step = float(self.options.resolution or cell.edge_step)
         si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
-        start, goal = space.allocState(), space.allocState()
+        t_ik = time.perf_counter()
+        goals, ik_calls = self._goal_configurations(task)
+        ik_time = time.perf_counter() - t_ik
+        start = space.allocState()
         start[0:n] = task.start_q.tolist()
-        goal[0:n] = task.goal_q.tolist()
-        setup.setStartAndGoalStates(start, goal)
+        setup.setStartState(start)
+        goal_states = ob.GoalStates(si)
+        for q in goals:
+            state = space.allocState()
+            state[0:n] = q.tolist()
+            goal_states.addState(state)
+        setup.setGoal(goal_states)
         planner = self._make(si)
         setup.setPlanner(planner)
 
@@ -149,15 +175,16 @@ class OmplPlanner(Planner):
             stop = ob.plannerOrTerminationCondition(stop, ob.PlannerTerminationCondition(out_of_budget))
         t0 = time.perf_counter()
         status = setup.solve(stop)
-        planning_time = time.perf_counter() - t0
+        planning_time = time.perf_counter() - t0 + ik_time
         if sample_cost:
             cost = float(planner.bestCost().value())
             progress.append((planning_time, cost if np.isfinite(cost) else float("nan")))
         exact = bool(status) and setup.haveExactSolutionPath()
         by_budget = budget is not None and checks[0] >= budget
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
-        result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=task.goal_ik_calls,
-                            stopped_by=stopped_by, progress=progress)
+        result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=ik_calls,
+                            stopped_by=stopped_by, progress=progress,
+                            extra={"goal_states": len(goals)} if self.options.goal_branches else {})
         path = _states(setup.getSolutionPath(), n) if exact else None
         if path is not None and len(path) < 2:
             path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)

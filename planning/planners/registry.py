@@ -44,6 +44,9 @@ class PlannerEntry:
 _REGISTRY: dict[str, PlannerEntry] = {
     "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 20000},
                                "OMPL RRT-Connect (20k checks)"),
+    "rrtconnect-ik": PlannerEntry("planning.planners.ompl:OmplPlanner",
+                                  {"algorithm": "rrtconnect", "max_checks": 20000, "goal_branches": True},
+                                  "OMPL RRT-Connect to every collision-free IK branch of the goal pose (20k checks)"),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
     "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"),
     # No check budget for PRM: OMPL grows its roadmap in a second thread, and a Python stop
