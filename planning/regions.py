@@ -46,9 +46,11 @@ SEED_TASKS, END_SEED_TASKS, SEED = 12, 250, 20261214
 #: gcs's straight pieces crossed), so the colliding parts are cut off (:func:`certify_region`)
 #: until none collides, or the region dropped. The points come from :data:`CERTIFY_CHAINS`
 #: hit-and-run chains, each started at the region's centre with a seed of its own: one long
-#: chain explores a thin corner rarely (a corner where wrist_1 met the beam held one point in
-#: ten thousand, which one chain of 1000 points in eight found and a chain of 10,000 did not).
-CERTIFY_SAMPLES, CERTIFY_CHAINS, CERTIFY_EDGES, MAX_CUTS = 40000, 40, 1500, 20
+#: chain explores a thin corner rarely (a corner where wrist_1 met the beam was found by one
+#: chain of 1000 points in eight, and missed by a chain of 10,000). With 40 chains of 1000 two
+#: segment-2 regions kept corners that one chain in 50-100 found (about 1 point in 10^5):
+#: 200 chains of 1000 find such a corner with probability ~0.9-0.98 in each round.
+CERTIFY_SAMPLES, CERTIFY_CHAINS, CERTIFY_EDGES, MAX_CUTS = 200_000, 200, 1500, 20
 #: A cut lies this far (rad) inside the colliding configuration it removes.
 CUT_BACKOFF = 0.02
 #: Certification counts a sample (or an edge) closer than this to the environment (m) as

@@ -91,3 +91,16 @@ def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
             if hits:
                 colliding[name] = hits
     assert colliding == {}
+
+
+@pytest.mark.slow  # the shipped regions, a few GCS solves
+def test_gcs_leaves_out_a_region_whose_piece_collides(cell):
+    """On this task the shortest path through the shipped segment-2 regions first runs through
+    a thin slab of one region where the held bobbin meets the tall obstacle (the certification's
+    samples slipped past it): gcs finds the colliding piece, leaves that region out and plans
+    again, and the harness finds the path free."""
+    task = next(t for t in load_test_set(2) if t.task_id == "test-s2-0038")
+    planner = load_planner("gcs", cell)
+    rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)
+    assert rec.success, rec.failure
+    assert rec.extra["regions_left_out"] >= 1

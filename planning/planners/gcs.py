@@ -18,7 +18,10 @@ A start or goal outside every region (the regions cover most ends of the test se
 nearest point of one of the :data:`ENTRY_CANDIDATES` nearest regions (Drake's projection onto
 the polytope, moved :data:`ENTRY_INSET` rad inside), the first whose edge keeps the planning
 margin at the cell's edge step; the record says how many ends were joined so
-(``extra["joined_ends"]``). Regions that do not connect them give no path, said so.
+(``extra["joined_ends"]``). The path's pieces are checked at the harness's raw-path step: a
+region whose piece collides (a thin colliding slab the certification's samples slipped past)
+is left out and the problem solved again, up to :data:`MAX_EXCLUDED_REGIONS` times
+(``extra["regions_left_out"]``). Regions that do not connect them give no path, said so.
 Deterministic: the rounding is seeded.
 """
 
@@ -36,6 +39,7 @@ from pydrake.solvers import ClarabelSolver
 
 from planning.cell import TextileCell
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
+from planning.paths import RAW_CHECK_FACTOR
 from planning.regions import load_regions
 from planning.tasks import Segment, Task
 
@@ -43,6 +47,10 @@ from planning.tasks import Segment, Task
 ENTRY_CANDIDATES = 6
 #: The entry point lies this far (rad) inside its region, towards the region's Chebyshev centre.
 ENTRY_INSET = 1e-3
+#: Regions a plan may leave out, one by one, whose piece of the path collided.
+MAX_EXCLUDED_REGIONS = 3
+#: Tolerance (rad) of "a piece's ends lie in the region" when finding the region of a piece.
+PIECE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -98,14 +106,15 @@ class GcsPlanner(Planner):
                     graph.add_edge(i, j, weight=float(np.linalg.norm(centres[i] - centres[j])))
         self._regions[seg], self._graphs[seg], self._centres[seg] = regions, graph, centres
 
-    def _subgraph(self, seg: int, start: np.ndarray, goal: np.ndarray) -> list[int] | None:
-        """Indices of the regions on the shortest region sequences from start to goal; None if
-        the regions do not connect them."""
+    def _subgraph(self, seg: int, start: np.ndarray, goal: np.ndarray, excluded: list[int]) -> list[int] | None:
+        """Indices of the regions on the shortest region sequences from start to goal, the
+        ``excluded`` ones left out; None if the regions do not connect them."""
         regions, centres = self._regions[seg], self._centres[seg]
         graph = self._graphs[seg].copy()
+        graph.remove_nodes_from(excluded)
         for name, q in (("start", start), ("goal", goal)):
             for i, r in enumerate(regions):
-                if r.PointInSet(q):
+                if i not in excluded and r.PointInSet(q):
                     graph.add_edge(name, i, weight=float(np.linalg.norm(q - centres[i])))
         try:
             paths = list(islice(nx.shortest_simple_paths(graph, "start", "goal", weight="weight"), self.options.region_paths))
@@ -152,13 +161,41 @@ class GcsPlanner(Planner):
                               failure_kind="no_path")
         start, goal = ends["start"], ends["goal"]
         joined = int(start is not task.start_q) + int(goal is not task.goal_q)
-        chosen = self._subgraph(seg, start, goal)
-        if chosen is None:
-            return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
-                              message="gcs: the segment's regions do not connect the start to the goal", failure_kind="no_path")
+        excluded: list[int] = []
+        for _ in range(MAX_EXCLUDED_REGIONS + 1):
+            chosen = self._subgraph(seg, start, goal, excluded)
+            if chosen is None:
+                return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
+                                  message="gcs: the segment's regions do not connect the start to the goal"
+                                          + (f" without the {len(excluded)} whose pieces collided" if excluded else ""),
+                                  failure_kind="no_path", extra={"regions_left_out": len(excluded)})
+            points, status = self._solve(chosen, [regions[i] for i in chosen], start, goal, seed)
+            if points is None:
+                return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
+                                  message=f"gcs: no path through the regions ({status})", failure_kind="no_path",
+                                  extra={"regions_left_out": len(excluded)})
+            bad = self._colliding_region(seg, chosen, points)
+            if bad is None:
+                break
+            excluded.append(bad)
+        else:
+            return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
+                              message=f"gcs: pieces through {len(excluded)} regions collided; left out, the others gave no free path",
+                              failure_kind="no_path", extra={"regions_left_out": len(excluded)})
+        path = np.array([task.start_q, *points, task.goal_q])
+        keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
+        path = path[keep]
+        if len(path) < 2:
+            path = np.array([task.start_q, task.goal_q])
+        return PlanResult(path=path, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
+                          extra={"regions": len(chosen), "joined_ends": joined, "regions_left_out": len(excluded)})
+
+    def _solve(self, chosen: list[int], sets: list, start: np.ndarray, goal: np.ndarray, seed: int):
+        """GCS through ``sets`` from ``start`` to ``goal`` (rad): the path's corner points (its
+        straight pieces' ends, ``start`` and ``goal`` included) and the solver's status."""
         cell = self.cell
         gcs = GcsTrajectoryOptimization(cell.num_joints)
-        main = gcs.AddRegions([regions[i] for i in chosen], order=self.options.order)
+        main = gcs.AddRegions(sets, order=self.options.order)
         source = gcs.AddRegions([Point(start)], order=0)
         target = gcs.AddRegions([Point(goal)], order=0)
         gcs.AddEdges(source, main)
@@ -173,20 +210,26 @@ class GcsPlanner(Planner):
         options.rounding_seed = int(seed) % (2**31 - 1)
         options.solver = ClarabelSolver()
         traj, result = gcs.SolvePath(source, target, options)
-        planning_time = time.perf_counter() - t0
         if not result.is_success():
-            return PlanResult(path=None, planning_time=planning_time, ik_calls=task.goal_ik_calls, stopped_by="solution",
-                              message=f"gcs: no path through the regions ({result.get_solution_result().name})",
-                              failure_kind="no_path")
+            return None, result.get_solution_result().name
         points = [np.asarray(traj.value(traj.start_time())).ravel()]
         for i in range(traj.get_number_of_segments()):
             piece = traj.segment(i)
             points.append(np.asarray(piece.value(piece.end_time())).ravel())
         points[0], points[-1] = start, goal
-        path = np.array([task.start_q, *points, task.goal_q])
-        keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
-        path = path[keep]
-        if len(path) < 2:
-            path = np.array([task.start_q, task.goal_q])
-        return PlanResult(path=path, planning_time=planning_time, ik_calls=task.goal_ik_calls, stopped_by="solution",
-                          extra={"regions": len(chosen), "joined_ends": joined})
+        return points, ""
+
+    def _colliding_region(self, seg: int, chosen: list[int], points: list[np.ndarray]) -> int | None:
+        """The first region of ``chosen`` that holds a piece of the path which collides when
+        checked at the harness's raw-path step (the cell's bobbin state, no margin); None if
+        every piece is free. The regions are free on their certification's samples, which a
+        thin colliding slab can slip between."""
+        regions = self._regions[seg]
+        step = self.cell.edge_step * RAW_CHECK_FACTOR
+        free = self.cell.edges_collision_free(list(zip(points[:-1], points[1:])), resolution=step)
+        for k in np.flatnonzero(~free):
+            a, b = points[k], points[k + 1]
+            for i in chosen:
+                if regions[i].PointInSet(a, PIECE_TOLERANCE) and regions[i].PointInSet(b, PIECE_TOLERANCE):
+                    return i
+        return None
