@@ -93,14 +93,32 @@ def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     assert colliding == {}
 
 
-@pytest.mark.slow  # the shipped regions, a few GCS solves
-def test_gcs_leaves_out_a_region_whose_piece_collides(cell):
-    """On this task the shortest path through the shipped segment-2 regions first runs through
-    a thin slab of one region where the held bobbin meets the tall obstacle (the certification's
-    samples slipped past it): gcs finds the colliding piece, leaves that region out and plans
-    again, and the harness finds the path free."""
-    task = next(t for t in load_test_set(2) if t.task_id == "test-s2-0038")
-    planner = load_planner("gcs", cell)
-    rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)
+def _chain(a: np.ndarray, b: np.ndarray, half: float = 0.04, step: float = 0.05) -> list:
+    """Boxes (rad) of half-width ``half`` centred every ``step`` along the joint segment a-b:
+    each overlaps only its neighbours."""
+    n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+    return [HPolyhedron.MakeBox(q - half, q + half) for q in np.linspace(a, b, n + 1)]
+
+
+def test_gcs_leaves_out_a_region_whose_piece_collides(cell, tmp_path):
+    """Two chains of boxes from A to a segment-1 goal: along the straight move, which the beam
+    crosses (its boxes hold colliding configurations), and along the taught route, which is
+    free. GCS first takes the shorter straight chain; its piece through the beam collides, that
+    box is left out, and the plan through the taught route's chain passes the harness."""
+    from planning.route import taught_route
+
+    task = next(t for t in load_test_set(1) if not _straight_free(cell, t))
+    knots = taught_route(cell, task).knots
+    boxes = _chain(task.start_q, task.goal_q) + [box for a, b in zip(knots[:-1], knots[1:]) for box in _chain(a, b)]
+    models = _models_without_regions(tmp_path)
+    save_regions({f"box{k:03d}": box for k, box in enumerate(boxes)}, regions_path(Segment.A_TO_B, models))
+    local = TextileCell(models)
+    planner = load_planner("gcs", local)
+    rec, _ = run_trial(local, planner, task, 0, 0, 30.0, simplify=True)
     assert rec.success, rec.failure
     assert rec.extra["regions_left_out"] >= 1
+
+
+def _straight_free(cell, task) -> bool:
+    with cell.holding(task.bobbin):
+        return cell.edge_collision_free(task.start_q, task.goal_q)
