@@ -74,15 +74,17 @@ def test_gcs_without_regions_is_not_run(tmp_path):
         load_planner("gcs", bare).prepare(2)
 
 
-@pytest.mark.slow  # 94,000 collision checks
+@pytest.mark.slow  # 1000 collision checks a region
 @pytest.mark.parametrize("segment", list(Segment))
 def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     """The shipped regions hold what gcs assumes: 1000 points drawn in each (a seed that
     certification never used), in the segment's bobbin envelope, none in collision."""
     from planning.regions import bobbin_envelope
 
+    if not regions_path(segment, DEFAULT_MODEL_DIR).is_file():
+        pytest.skip(f"no regions shipped for segment {int(segment)} (gcs is listed as not run there)")
     regions = load_regions(segment, DEFAULT_MODEL_DIR)
-    assert regions, f"no regions shipped for segment {int(segment)}"
+    assert regions, f"the regions file of segment {int(segment)} holds no region"
     colliding = {}
     with bobbin_envelope(cell, segment):
         for k, (name, region) in enumerate(regions.items()):
