@@ -41,12 +41,26 @@ class JerkLimitedTrajectory:
     q(t), t in [0, duration] (s), with the interface of :class:`planning.timing.Trajectory`
     that the harness's checks and metrics use."""
 
-    def __init__(self, waypoints: np.ndarray, segments: list[RuckigTrajectory], source_duration: float, slowdown: float) -> None:
+    def __init__(self, waypoints: np.ndarray, segments: list[RuckigTrajectory], source_duration: float, slowdown: float,
+                 inputs: list[tuple], limits: tuple) -> None:
         self.waypoints = waypoints  # the geometric path's knots (rad), as TOPP-RA's trajectory had them
         self.segments = segments
         self.source_duration = float(source_duration)  # the TOPP-RA trajectory's duration (s)
         self.slowdown = float(slowdown)  # how many times slower than TOPP-RA's the reference was
+        self._inputs, self._limits = inputs, limits  # what made the segments: to rebuild them when unpickled
         self._starts = np.concatenate([[0.0], np.cumsum([seg.duration for seg in segments])])
+
+    def __getstate__(self) -> dict:
+        """Ruckig's trajectories do not pickle (worker processes send trajectories back): the
+        inputs that made them do, and Ruckig recomputes the same motions from them."""
+        state = dict(self.__dict__)
+        state.pop("segments")
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        otg, inp = _planner(*self._limits)
+        self.segments = [_motion(otg, inp, *x)[1] for x in self._inputs]
 
     @property
     def duration(self) -> float:
@@ -125,29 +139,45 @@ def smooth_with_ruckig(
             raise ValueError(f"{name} limits must be positive and finite, got {lim.tolist()}.")
     if not (np.isfinite(target_interval) and target_interval > 0):
         raise ValueError(f"target_interval must be a positive number of seconds, got {target_interval!r}.")
-    dofs = len(v_max)
-    otg = Ruckig(dofs)
-    inp = InputParameter(dofs)
-    inp.max_velocity, inp.max_acceleration, inp.max_jerk = v_max.tolist(), a_max.tolist(), j_max.tolist()
+    limits = (v_max.tolist(), a_max.tolist(), j_max.tolist())
+    otg, inp = _planner(*limits)
     scale = 1.0
     for _ in range(max_attempts):
-        segments = _chain(otg, inp, traj, scale, target_interval, v_max, a_max)
-        if segments is not None:
-            return JerkLimitedTrajectory(traj.waypoints, segments, traj.duration, scale)
+        chain = _chain(otg, inp, traj, scale, target_interval, v_max, a_max)
+        if chain is not None:
+            return JerkLimitedTrajectory(traj.waypoints, chain[0], traj.duration, scale, chain[1], limits)
         scale *= SLOWDOWN
     raise TimingError(f"Ruckig could not follow the trajectory within the jerk limits, even {scale / SLOWDOWN:.2f}x slower.")
 
 
+def _planner(v_max: list, a_max: list, j_max: list) -> tuple[Ruckig, InputParameter]:
+    """Ruckig's calculator and an input holding the limits (rad/s, rad/s^2, rad/s^3)."""
+    otg = Ruckig(len(v_max))
+    inp = InputParameter(len(v_max))
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = v_max, a_max, j_max
+    return otg, inp
+
+
+def _motion(otg: Ruckig, inp: InputParameter, current: tuple, target: tuple, dt: float) -> tuple[Result, RuckigTrajectory]:
+    """One state-to-state motion from ``current`` to ``target`` ((q, v, a) lists) in at least
+    ``dt`` s. Raises RuckigError where Ruckig does."""
+    inp.current_position, inp.current_velocity, inp.current_acceleration = current
+    inp.target_position, inp.target_velocity, inp.target_acceleration = target
+    inp.minimum_duration = dt
+    out = RuckigTrajectory(len(current[0]))
+    return otg.calculate(inp, out), out
+
+
 def _chain(otg: Ruckig, inp: InputParameter, traj: Trajectory, scale: float, interval: float,
-           v_max: np.ndarray, a_max: np.ndarray) -> list[RuckigTrajectory] | None:
-    """Ruckig motions through the slowed reference's states, each in its interval; None if one
-    needs longer."""
+           v_max: np.ndarray, a_max: np.ndarray) -> tuple[list[RuckigTrajectory], list[tuple]] | None:
+    """Ruckig motions through the slowed reference's states, each in its interval, and the
+    inputs of each; None if one needs longer."""
     dofs = len(v_max)
     total = traj.duration * scale
     n = max(1, int(np.ceil(total / interval)))
     times = np.linspace(0.0, total, n + 1)
     q, v, a = traj.positions([0.0])[0], np.zeros(dofs), np.zeros(dofs)
-    segments = []
+    segments, inputs = [], []
     for k in range(1, n + 1):
         if k == n:
             tq, tv, ta = traj.positions([traj.duration])[0], np.zeros(dofs), np.zeros(dofs)
@@ -156,16 +186,14 @@ def _chain(otg: Ruckig, inp: InputParameter, traj: Trajectory, scale: float, int
             tv = np.clip(tv, -v_max * _INSIDE, v_max * _INSIDE)
             ta = np.clip(ta, -a_max * _INSIDE, a_max * _INSIDE)
         dt = float(times[k] - times[k - 1])
-        inp.current_position, inp.current_velocity, inp.current_acceleration = q.tolist(), v.tolist(), a.tolist()
-        inp.target_position, inp.target_velocity, inp.target_acceleration = tq.tolist(), tv.tolist(), ta.tolist()
-        inp.minimum_duration = dt
-        out = RuckigTrajectory(dofs)
+        motion = ((q.tolist(), v.tolist(), a.tolist()), (tq.tolist(), tv.tolist(), ta.tolist()), dt)
         try:
-            result = otg.calculate(inp, out)
+            result, out = _motion(otg, inp, *motion)
         except RuckigError:
             return None
         if result not in (Result.Working, Result.Finished) or out.duration > dt * (1.0 + 1e-6) + 1e-9:
             return None
         segments.append(out)
+        inputs.append(motion)
         q, v, a = (np.asarray(x, dtype=float) for x in out.at_time(out.duration))
-    return segments
+    return segments, inputs

@@ -172,7 +172,8 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
     return out
 
 
-def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int) -> HPolyhedron | None:
+def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples: int = CERTIFY_SAMPLES,
+                   chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES) -> HPolyhedron | None:
     """``region`` with the parts cut off where :data:`CERTIFY_SAMPLES` points sampled in it, or
     :data:`CERTIFY_EDGES` straight edges between them, collide in the cell's current collision
     model, or come closer than :data:`CERTIFY_MARGIN` to the environment: each such
@@ -183,18 +184,17 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int) -> HPol
     region returned passed a whole round: :data:`CERTIFY_SAMPLES` points and
     :data:`CERTIFY_EDGES` edges, none colliding."""
     with cell.margin(CERTIFY_MARGIN):
-        return _certify(cell, region, seed)
+        return _certify(cell, region, seed, samples, chains, edges)
 
 
-def _certify(cell: TextileCell, region: HPolyhedron, seed: int) -> HPolyhedron | None:
+def _certify(cell: TextileCell, region: HPolyhedron, seed: int, samples: int, chains: int, edges: int) -> HPolyhedron | None:
     centre = region.ChebyshevCenter()
     if cell.in_collision(centre):
         return None
-    pairs = np.random.default_rng(seed).permutation(CERTIFY_SAMPLES)[: 2 * CERTIFY_EDGES].reshape(-1, 2)
+    pairs = np.random.default_rng(seed).permutation(samples)[: 2 * edges].reshape(-1, 2)
     for round_ in range(MAX_CUTS + 1):
-        chain = CERTIFY_SAMPLES // CERTIFY_CHAINS
-        first = 1000 + (MAX_CUTS + 1) * CERTIFY_CHAINS * seed + CERTIFY_CHAINS * round_
-        points = np.vstack([sample_region(region, chain, first + c) for c in range(CERTIFY_CHAINS)])
+        first = 1000 + (MAX_CUTS + 1) * chains * seed + chains * round_
+        points = np.vstack([sample_region(region, samples // chains, first + c) for c in range(chains)])
         bad = list(points[cell.in_collision_batch(points)])
         for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
             qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))

@@ -46,3 +46,21 @@ def test_bad_limits_are_refused(cell):
         smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, np.zeros(6))
     with pytest.raises(ValueError, match="target_interval"):
         smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits, target_interval=0.0)
+
+
+@pytest.mark.slow  # worker processes
+def test_ruckig_timing_with_two_workers_gives_the_serial_records(cell):
+    """A jerk-limited trajectory travels back from a worker process (Ruckig's own objects do not
+    pickle: the trajectory is rebuilt from the inputs that made it) and is the same motion."""
+    import pickle
+
+    serial = run_comparison(cell, ["rrtconnect", "spline"], segment=2, trials=2, seed=0, time_limit=5.0, simplify=True,
+                            progress=False, timing="ruckig")
+    parallel = run_comparison(cell, ["rrtconnect", "spline"], segment=2, trials=2, seed=0, time_limit=5.0, simplify=True,
+                              progress=False, timing="ruckig", workers=2)
+    assert [(r.planner, r.success, r.duration, r.path) for r in serial.records] == \
+           [(r.planner, r.success, r.duration, r.path) for r in parallel.records]
+    traj = serial.trajectories[("rrtconnect", 0)]
+    again = pickle.loads(pickle.dumps(traj))
+    t = traj.sample_times(200.0)
+    assert np.array_equal(again.positions(t), traj.positions(t)) and again.duration == traj.duration

@@ -27,7 +27,7 @@ def test_certification_cuts_the_colliding_parts_off(free_cell):
     box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
     before = cell.in_collision_batch(sample_region(box, 1000, seed=1)).mean()
     assert before > 0.01
-    certified = certify_region(cell, box, seed=0)
+    certified = certify_region(cell, box, seed=0, samples=10_000, chains=10)  # fewer samples than cell-regions: seconds
     assert certified is not None and certified.PointInSet(box.ChebyshevCenter())
     after = cell.in_collision_batch(sample_region(certified, 1000, seed=2)).mean()
     assert after < 0.1 * before
