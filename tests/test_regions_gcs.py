@@ -81,6 +81,8 @@ def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     certification never used), in the segment's bobbin envelope, none in collision."""
     from planning.regions import bobbin_envelope
 
+    # A segment without shipped regions has nothing to check (gcs lists itself as not run there);
+    # issue 12 ships regions once candidates pass this check, and from then on it runs.
     if not regions_path(segment, DEFAULT_MODEL_DIR).is_file():
         pytest.skip(f"no regions shipped for segment {int(segment)} (gcs is listed as not run there)")
     regions = load_regions(segment, DEFAULT_MODEL_DIR)
