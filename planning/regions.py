@@ -58,6 +58,21 @@ CUT_BACKOFF = 0.02
 #: colliding corners that 10,000 samples can miss (one in ~10,000 points, wrist_1 at the beam,
 #: was left in one segment-2 region without it) are cut off with the band around them.
 CERTIFY_MARGIN = 0.005
+#: A grown region is scaled by this factor about its Chebyshev centre before it is certified
+#: (:func:`scaled_about_centre`). Certified regions still held colliding corners that sampling
+#: reaches about once in 3 * 10^5 points (11 of 5.6 million fresh points in 94 candidate regions
+#: of the three segments, 2026-12-15), and every one lay in the outer 1.1 % of its region: the
+#: point was outside the region scaled by 0.989-0.9997. Scaling by 0.98 removes most of that
+#: shell (11 % of a 6-D region's volume); fresh samples then found 2 in 3.8 million.
+CERTIFY_SHRINK = 0.98
+#: Points of the second stage of a certification round, checked without a margin (a margin-free
+#: batch check is ~5x faster than the margin's distance queries, so many more points fit), in
+#: chains of :data:`AUDIT_CHAIN_POINTS`: the corners left after the first stage are reached about
+#: once in 10^6 points.
+CERTIFY_DENSE_SAMPLES = 500_000
+#: Certification's sample seeds start here (``RandomGenerator`` takes 32-bit seeds): audits and
+#: tests that use smaller seeds never repeat its points.
+CERTIFY_SEED_BASE = 1_000_000_000
 #: Collision group of the bobbin envelope while regions are grown or checked.
 _ENVELOPE_GROUP = "bobbin-envelope"
 
@@ -123,7 +138,8 @@ class RegionSet:
 
 def grow_regions(cell: TextileCell, segment: int | Segment, *, progress=None) -> RegionSet:
     """Grow the segment's regions with ``IrisZo`` (seeded, so the same cell gives the same
-    regions); ``progress`` is called with (done, seeds) after each seed."""
+    regions), scale each by :data:`CERTIFY_SHRINK` about its centre and certify it
+    (:func:`certify_region`); ``progress`` is called with (done, seeds) after each seed."""
     seg = Segment.parse(segment)
     seeds = seed_configurations(cell, seg)
     domain = HPolyhedron.MakeBox(cell.lower_limits, cell.upper_limits)
@@ -138,7 +154,7 @@ def grow_regions(cell: TextileCell, segment: int | Segment, *, progress=None) ->
                 skipped += 1
             else:
                 region = IrisZo(cell.checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
-                region = certify_region(cell, region, seed=len(regions))
+                region = certify_region(cell, scaled_about_centre(region, CERTIFY_SHRINK), seed=len(regions))
                 if region is not None:
                     regions[f"segment{int(seg)}_{len(regions):02d}"] = region
                 else:
@@ -146,6 +162,17 @@ def grow_regions(cell: TextileCell, segment: int | Segment, *, progress=None) ->
             if progress is not None:
                 progress(i + 1, len(seeds))
     return RegionSet(int(seg), regions, time.perf_counter() - t0, skipped)
+
+
+def scaled_about_centre(region: HPolyhedron, factor: float) -> HPolyhedron:
+    """``region`` scaled by ``factor`` (0 < factor <= 1) about its Chebyshev centre c: the set
+    {c + factor * (q - c) : q in region}, so every face moves towards c by (1 - factor) times its
+    distance from c (rad)."""
+    if not 0.0 < factor <= 1.0:
+        raise ValueError(f"factor must be in (0, 1], got {factor!r}.")
+    c = region.ChebyshevCenter()
+    A, b = region.A(), region.b()
+    return HPolyhedron(A, A @ c + factor * (b - A @ c))
 
 
 def sample_region(region: HPolyhedron, n: int, seed: int) -> np.ndarray:
@@ -157,6 +184,28 @@ def sample_region(region: HPolyhedron, n: int, seed: int) -> np.ndarray:
         q = region.UniformSample(generator, q, 10)
         points[i] = q
     return points
+
+
+#: Points in one chain of :func:`audit_regions`, the length of the shipped-region test's chain.
+AUDIT_CHAIN_POINTS = 1000
+
+
+def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *,
+                  chains: int, seed: int) -> dict[str, int]:
+    """Colliding points (no margin) per region of ``segment``, in its bobbin envelope, among
+    ``chains`` hit-and-run chains of :data:`AUDIT_CHAIN_POINTS` points from each region's centre
+    (chain c of the k-th region seeded ``seed + chains * k + c``); regions with none are left
+    out, so ``{}`` means every sampled point was free."""
+    if chains < 1:
+        raise ValueError(f"chains must be a positive count, got {chains!r}.")
+    colliding = {}
+    with bobbin_envelope(cell, segment):
+        for k, (name, region) in enumerate(regions.items()):
+            points = np.vstack([sample_region(region, AUDIT_CHAIN_POINTS, seed + chains * k + c) for c in range(chains)])
+            hits = int(cell.in_collision_batch(points).sum())
+            if hits:
+                colliding[name] = hits
+    return colliding
 
 
 def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *,
@@ -173,34 +222,35 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
 
 
 def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples: int = CERTIFY_SAMPLES,
-                   chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES) -> HPolyhedron | None:
-    """``region`` with the parts cut off where :data:`CERTIFY_SAMPLES` points sampled in it, or
-    :data:`CERTIFY_EDGES` straight edges between them, collide in the cell's current collision
-    model, or come closer than :data:`CERTIFY_MARGIN` to the environment: each such
-    configuration x is cut off by the plane through it facing away from
-    the region's Chebyshev centre c, ``(x - c) . q <= (x - c) . x``, and the region sampled
-    again with fresh samples (a new seed each round, so no round repeats the last one's points),
-    at most :data:`MAX_CUTS` rounds; None if it is still not free or the centre collides. The
-    region returned passed a whole round: :data:`CERTIFY_SAMPLES` points and
-    :data:`CERTIFY_EDGES` edges, none colliding."""
-    with cell.margin(CERTIFY_MARGIN):
-        return _certify(cell, region, seed, samples, chains, edges)
+                   chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES,
+                   dense_samples: int = CERTIFY_DENSE_SAMPLES) -> HPolyhedron | None:
+    """``region`` with its colliding parts cut off. A round samples it in two stages, each with
+    fresh seeds (no round repeats an earlier one's points):
 
+    1. ``samples`` points (``chains`` hit-and-run chains) and ``edges`` straight edges between
+       them, counted as colliding when they collide in the cell's current collision model or
+       come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
+    2. if none did, ``dense_samples`` more points (chains of :data:`AUDIT_CHAIN_POINTS`) checked
+       for collision without the margin.
 
-def _certify(cell: TextileCell, region: HPolyhedron, seed: int, samples: int, chains: int, edges: int) -> HPolyhedron | None:
+    Each colliding configuration x is cut off by the plane through it facing away from the
+    region's Chebyshev centre c, ``(x - c) . q <= (x - c) . x`` less :data:`CUT_BACKOFF`, and a
+    new round starts, at most :data:`MAX_CUTS` of them; None if the region is still not free or
+    its centre collides. The region returned passed a whole round, both stages, with no point
+    or edge colliding."""
     centre = region.ChebyshevCenter()
-    if cell.in_collision(centre):
-        return None
+    with cell.margin(CERTIFY_MARGIN):
+        if cell.in_collision(centre):
+            return None
     pairs = np.random.default_rng(seed).permutation(samples)[: 2 * edges].reshape(-1, 2)
+    dense_chains = max(1, dense_samples // AUDIT_CHAIN_POINTS) if dense_samples > 0 else 0
     for round_ in range(MAX_CUTS + 1):
-        first = 1000 + (MAX_CUTS + 1) * chains * seed + chains * round_
-        points = np.vstack([sample_region(region, samples // chains, first + c) for c in range(chains)])
-        bad = list(points[cell.in_collision_batch(points)])
-        for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
-            qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))
-            hits = np.flatnonzero(cell.in_collision_batch(qs))
-            if hits.size:
-                bad.append(qs[hits[0]])
+        first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * (chains + dense_chains) * seed + (chains + dense_chains) * round_
+        with cell.margin(CERTIFY_MARGIN):
+            bad = _colliding_samples(cell, region, first, samples, chains, pairs)
+        if not bad and dense_chains:
+            points = np.vstack([sample_region(region, AUDIT_CHAIN_POINTS, first + chains + c) for c in range(dense_chains)])
+            bad = list(points[cell.in_collision_batch(points)])
         if not bad:
             return region
         A, b = region.A(), region.b()
@@ -216,6 +266,21 @@ def _certify(cell: TextileCell, region: HPolyhedron, seed: int, samples: int, ch
         if region.IsEmpty() or not region.PointInSet(centre):
             return None
     return None
+
+
+def _colliding_samples(cell: TextileCell, region: HPolyhedron, first_seed: int, samples: int, chains: int,
+                       pairs: np.ndarray) -> list[np.ndarray]:
+    """Configurations (rad) that collide among ``samples`` points of ``region`` (``chains``
+    chains seeded from ``first_seed``) and, for each colliding edge of ``pairs`` (index pairs
+    into the points), its first colliding configuration at the cell's edge step."""
+    points = np.vstack([sample_region(region, samples // chains, first_seed + c) for c in range(chains)])
+    bad = list(points[cell.in_collision_batch(points)])
+    for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
+        qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))
+        hits = np.flatnonzero(cell.in_collision_batch(qs))
+        if hits.size:
+            bad.append(qs[hits[0]])
+    return bad
 
 
 def save_regions(regions: dict[str, HPolyhedron], path: Path) -> None:

@@ -11,7 +11,7 @@ from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_trial
 from planning.planners.base import PlannerUnavailable
 from planning.planners.registry import load_planner
-from planning.regions import certify_region, load_regions, regions_path, sample_region, save_regions
+from planning.regions import audit_regions, certify_region, load_regions, regions_path, sample_region, save_regions, scaled_about_centre
 from planning.tasks import Segment, load_test_set
 
 
@@ -27,7 +27,7 @@ def test_certification_cuts_the_colliding_parts_off(free_cell):
     box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
     before = cell.in_collision_batch(sample_region(box, 1000, seed=1)).mean()
     assert before > 0.01
-    certified = certify_region(cell, box, seed=0, samples=10_000, chains=10)  # fewer samples than cell-regions: seconds
+    certified = certify_region(cell, box, seed=0, samples=10_000, chains=10, dense_samples=20_000)  # fewer than cell-regions: seconds
     assert certified is not None and certified.PointInSet(box.ChebyshevCenter())
     after = cell.in_collision_batch(sample_region(certified, 1000, seed=2)).mean()
     assert after < 0.1 * before
@@ -126,3 +126,28 @@ def test_gcs_leaves_out_a_region_whose_piece_collides(cell, tmp_path):
 def _straight_free(cell, task) -> bool:
     with cell.holding(task.bobbin):
         return cell.edge_collision_free(task.start_q, task.goal_q)
+
+
+def test_scaling_about_the_centre_moves_every_face_in_by_its_share():
+    box = HPolyhedron.MakeBox(np.zeros(6), np.array([2.0, 2, 2, 2, 2, 4]))
+    scaled = scaled_about_centre(box, 0.9)
+    centre = box.ChebyshevCenter()  # a box's Chebyshev centre: 1 rad from its nearest faces
+    assert scaled.PointInSet(centre) and not scaled.PointInSet(np.array([1.95, 1, 1, 1, 1, 1]))
+    assert scaled.PointInSet(np.array([1.89, 1, 1, 1, 1, 1]))
+    assert np.allclose(scaled_about_centre(box, 1.0).b(), box.b())
+    with pytest.raises(ValueError, match="factor"):
+        scaled_about_centre(box, 0.0)
+
+
+def test_the_audit_reports_colliding_regions_and_exits_1(tmp_path, capsys):
+    from planning.cli.regions import main
+
+    models = _models_without_regions(tmp_path)
+    cell = TextileCell(models)
+    box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
+    save_regions({"segment2_00": box}, regions_path(2, models))
+    assert main(["--segment", "2", "--audit", "1", "--models", str(models)]) == 1
+    assert "colliding: segment2_00:" in capsys.readouterr().out
+    assert audit_regions(cell, 2, {"tiny": HPolyhedron.MakeBox(cell.home - 1e-3, cell.home + 1e-3)}, chains=1, seed=0) == {}
+    assert main(["--segment", "1", "--audit", "1", "--models", str(models)]) == 2  # no regions for segment 1
+    assert "cell-regions --segment 1" in capsys.readouterr().err

@@ -19,15 +19,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-regions", description=__doc__.splitlines()[0])
     p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
     p.add_argument("--certify-only", action="store_true",
-                   help="do not grow regions: certify the ones in the folder again (fresh samples; a region is shrunk until they are free)")
+                   help="do not grow regions: certify the ones in the folder again (fresh samples; a region is cut until they are "
+                        "free, then scaled by 0.98 about its centre, again on every call)")
+    p.add_argument("--audit", type=int, default=None, metavar="CHAINS",
+                   help="do not grow or certify: sample CHAINS chains of 1000 points in every region in the folder and "
+                        "report the colliding ones (exit 1 if any collide)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the --audit samples (default 0)")
     add_model_dir_option(p)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.audit is not None and (args.audit < 1 or args.certify_only):
+        parser.error("--audit takes a positive number of chains and does not go with --certify-only")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
     from planning.cell import TextileCell
-    from planning.regions import certify_regions, frozen_set_coverage, grow_regions, load_regions, regions_path, save_regions
+    from planning.regions import AUDIT_CHAIN_POINTS, audit_regions, certify_regions, frozen_set_coverage, grow_regions, load_regions, regions_path, save_regions
     from planning.tasks import Segment
 
     try:
@@ -40,10 +50,24 @@ def main(argv: list[str] | None = None) -> int:
     except (CellModelError, FileNotFoundError) as exc:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
+    any_colliding = False
     for seg in segments:
+        if args.audit is not None or args.certify_only:
+            try:
+                regions = load_regions(seg, cell.config.model_dir)
+            except FileNotFoundError as exc:
+                print(f"cell-regions: {exc}", file=sys.stderr)
+                return 2
+        if args.audit is not None:
+            colliding = audit_regions(cell, seg, regions, chains=args.audit, seed=args.seed)
+            points = len(regions) * args.audit * AUDIT_CHAIN_POINTS
+            found = ", ".join(f"{name}: {n}" for name, n in colliding.items()) or "none"
+            print(f"segment {int(seg)}: {len(regions)} regions, {points:,} points sampled, colliding: {found}")
+            any_colliding |= bool(colliding)
+            continue
         if args.certify_only:
             path = regions_path(seg, cell.config.model_dir)
-            regions = certify_regions(cell, seg, load_regions(seg, cell.config.model_dir), seed=10_000)
+            regions = certify_regions(cell, seg, regions, seed=10_000)
             save_regions(regions, path)
             starts, goals = frozen_set_coverage(cell, seg, regions)
             print(f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
@@ -59,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         starts, goals = frozen_set_coverage(cell, seg, found.regions)
         print(f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
               f"covered or in collision); test set inside them: {100 * starts:.1f} % of starts, {100 * goals:.1f} % of goals; {path}")
-    return 0
+    return 1 if any_colliding else 0
 
 
 if __name__ == "__main__":
