@@ -26,7 +26,7 @@ from typing import Iterator
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.geometry import Box
-from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisRegionsYamlFile, SaveIrisRegionsYamlFile
+from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisRegionsYamlFile, SaveIrisRegionsYamlFile, VPolytope
 from pydrake.math import RigidTransform
 from pydrake.planning import IrisZo, IrisZoOptions
 
@@ -39,18 +39,18 @@ ROUTE_SEED_STEP = 0.35
 #: Tasks whose routes seed the regions, and tasks whose starts and goals do too (the segment's
 #: varying ends: B above a bobbin in Region 1, C above a spot in Region 2), drawn from this seed.
 SEED_TASKS, END_SEED_TASKS, SEED = 12, 250, 20261214
-#: Points sampled uniformly in a new region that must all be collision-free, and straight edges
-#: between random pairs of them (checked at the cell's edge step) that must be too: IrisZo's
-#: regions are free up to a fraction (its default 1 %; 2 of 1000 points collided in one, and
-#: one held a thin slab where the held bobbin met the tall obstacle, which points missed and
-#: gcs's straight pieces crossed), so the colliding parts are cut off (:func:`certify_region`)
-#: until none collides, or the region dropped. The points come from :data:`CERTIFY_CHAINS`
-#: hit-and-run chains, each started at the region's centre with a seed of its own: one long
-#: chain explores a thin corner rarely (a corner where wrist_1 met the beam was found by one
-#: chain of 1000 points in eight, and missed by a chain of 10,000). With 40 chains of 1000 two
-#: segment-2 regions kept corners that one chain in 50-100 found (about 1 point in 10^5):
-#: 200 chains of 1000 find such a corner with probability ~0.9-0.98 in each round.
-CERTIFY_SAMPLES, CERTIFY_CHAINS, CERTIFY_EDGES, MAX_CUTS = 200_000, 200, 1500, 20
+#: The second stage of a certification round (:func:`certify_region`): points sampled uniformly
+#: in a region, and straight edges between random pairs of them (checked at the cell's edge
+#: step), that must all keep :data:`CERTIFY_MARGIN`. IrisZo's regions are free up to a fraction
+#: (its default 1 %; 2 of 1000 points collided in one, and one held a thin slab where the held
+#: bobbin met the tall obstacle, which points missed and gcs's straight pieces crossed), so the
+#: colliding parts are cut off until none collides, or the region dropped after
+#: :data:`MAX_CUTS` rounds. The points come from :data:`CERTIFY_CHAINS` hit-and-run chains, each
+#: started at the region's centre with a seed of its own (one long chain explores a thin corner
+#: rarely: one found by one chain of 1000 points in eight was missed by a chain of 10,000).
+#: Until the corner stage existed these were 200,000 points in 200 chains, and regions that
+#: passed them still held corners that one point in ~10^5 reached; the corner stage finds those.
+CERTIFY_SAMPLES, CERTIFY_CHAINS, CERTIFY_EDGES, MAX_CUTS = 50_000, 50, 1500, 40
 #: A cut lies this far (rad) inside the colliding configuration it removes.
 CUT_BACKOFF = 0.02
 #: Certification counts a sample (or an edge) closer than this to the environment (m) as
@@ -65,11 +65,21 @@ CERTIFY_MARGIN = 0.005
 #: point was outside the region scaled by 0.989-0.9997. Scaling by 0.98 removes most of that
 #: shell (11 % of a 6-D region's volume); fresh samples then found 2 in 3.8 million.
 CERTIFY_SHRINK = 0.98
-#: Points of the second stage of a certification round, checked without a margin (a margin-free
-#: batch check is ~5x faster than the margin's distance queries, so many more points fit), in
-#: chains of :data:`AUDIT_CHAIN_POINTS`: the corners left after the first stage are reached about
-#: once in 10^6 points.
-CERTIFY_DENSE_SAMPLES = 500_000
+#: Points of the third stage of a certification round, checked without a margin (a margin-free
+#: batch check is ~3x faster than the margin's distance queries, so more points fit), in chains
+#: of :data:`AUDIT_CHAIN_POINTS`.
+CERTIFY_DENSE_SAMPLES = 200_000
+#: The corner stage, the first of a certification round. Hit-and-run chains from the centre seldom reach a
+#: region's far corners, and that is where the colliding parts left after the other stages were:
+#: a region that passed 10^6 uniform points held a corner in which 47 % of the points within
+#: 0.03 rad of a colliding one collided. So every vertex v of the region (all of them, from
+#: qhull through ``VPolytope``; some 1,000-12,000 a region here, at most
+#: :data:`CORNER_MAX_VERTICES` taken, a seeded subset beyond) is checked along the ray from the
+#: centre c at ``c + t (v - c)`` for each t of :data:`CORNER_RAY_FRACTIONS`, and
+#: :data:`CORNER_CHAIN_POINTS` hit-and-run points (one mixing step each) started at t = 0.98
+#: explore the corner around it.
+CORNER_RAY_FRACTIONS = (0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)
+CORNER_CHAIN_POINTS, CORNER_MAX_VERTICES = 8, 20_000
 #: Certification's sample seeds start here (``RandomGenerator`` takes 32-bit seeds): audits and
 #: tests that use smaller seeds never repeat its points.
 CERTIFY_SEED_BASE = 1_000_000_000
@@ -223,15 +233,17 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
 
 def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples: int = CERTIFY_SAMPLES,
                    chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES,
-                   dense_samples: int = CERTIFY_DENSE_SAMPLES) -> HPolyhedron | None:
-    """``region`` with its colliding parts cut off. A round samples it in two stages, each with
-    fresh seeds (no round repeats an earlier one's points):
+                   dense_samples: int = CERTIFY_DENSE_SAMPLES, corners: bool = True) -> HPolyhedron | None:
+    """``region`` with its colliding parts cut off. A round samples it in three stages, each with
+    fresh seeds (no round repeats an earlier one's points), the next only if the last found no
+    collision:
 
-    1. ``samples`` points (``chains`` hit-and-run chains) and ``edges`` straight edges between
+    1. if ``corners``, its corners (:func:`corner_samples`), checked without a margin;
+    2. ``samples`` points (``chains`` hit-and-run chains) and ``edges`` straight edges between
        them, counted as colliding when they collide in the cell's current collision model or
        come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
-    2. if none did, ``dense_samples`` more points (chains of :data:`AUDIT_CHAIN_POINTS`) checked
-       for collision without the margin.
+    3. ``dense_samples`` more points (chains of :data:`AUDIT_CHAIN_POINTS`) checked for
+       collision without the margin.
 
     Each colliding configuration x is cut off by the plane through it facing away from the
     region's Chebyshev centre c, ``(x - c) . q <= (x - c) . x`` less :data:`CUT_BACKOFF`, and a
@@ -244,12 +256,18 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
             return None
     pairs = np.random.default_rng(seed).permutation(samples)[: 2 * edges].reshape(-1, 2)
     dense_chains = max(1, dense_samples // AUDIT_CHAIN_POINTS) if dense_samples > 0 else 0
+    per_round = 1 + chains + dense_chains  # seeds a round uses
     for round_ in range(MAX_CUTS + 1):
-        first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * (chains + dense_chains) * seed + (chains + dense_chains) * round_
-        with cell.margin(CERTIFY_MARGIN):
-            bad = _colliding_samples(cell, region, first, samples, chains, pairs)
+        first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_
+        bad = []
+        if corners:
+            points = corner_samples(region, seed=first)
+            bad = list(points[cell.in_collision_batch(points)])
+        if not bad:
+            with cell.margin(CERTIFY_MARGIN):
+                bad = _colliding_samples(cell, region, first + 1, samples, chains, pairs)
         if not bad and dense_chains:
-            points = np.vstack([sample_region(region, AUDIT_CHAIN_POINTS, first + chains + c) for c in range(dense_chains)])
+            points = np.vstack([sample_region(region, AUDIT_CHAIN_POINTS, first + 1 + chains + c) for c in range(dense_chains)])
             bad = list(points[cell.in_collision_batch(points)])
         if not bad:
             return region
@@ -266,6 +284,28 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
         if region.IsEmpty() or not region.PointInSet(centre):
             return None
     return None
+
+
+def corner_samples(region: HPolyhedron, *, seed: int) -> np.ndarray:
+    """Configurations (rad) in the corners of ``region``: for every vertex v (at most
+    :data:`CORNER_MAX_VERTICES`, a subset drawn with ``seed`` beyond), the points
+    ``c + t (v - c)`` for t in :data:`CORNER_RAY_FRACTIONS` (c its Chebyshev centre) and
+    :data:`CORNER_CHAIN_POINTS` hit-and-run points, one mixing step each, from t = 0.98."""
+    centre = region.ChebyshevCenter()
+    vertices = VPolytope(region).vertices().T
+    rng = np.random.default_rng(seed)
+    if len(vertices) > CORNER_MAX_VERTICES:
+        vertices = vertices[rng.choice(len(vertices), CORNER_MAX_VERTICES, replace=False)]
+    fractions = np.asarray(CORNER_RAY_FRACTIONS)
+    rays = centre + fractions[None, :, None] * (vertices - centre)[:, None, :]
+    generator = RandomGenerator(int(seed))
+    chains = np.empty((len(vertices), CORNER_CHAIN_POINTS, len(centre)))
+    for i, v in enumerate(vertices):
+        q = centre + 0.98 * (v - centre)
+        for j in range(CORNER_CHAIN_POINTS):
+            q = region.UniformSample(generator, q, 1)
+            chains[i, j] = q
+    return np.vstack([rays.reshape(-1, len(centre)), chains.reshape(-1, len(centre))])
 
 
 def _colliding_samples(cell: TextileCell, region: HPolyhedron, first_seed: int, samples: int, chains: int,

@@ -11,7 +11,7 @@ from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_trial
 from planning.planners.base import PlannerUnavailable
 from planning.planners.registry import load_planner
-from planning.regions import audit_regions, certify_region, load_regions, regions_path, sample_region, save_regions, scaled_about_centre
+from planning.regions import CORNER_CHAIN_POINTS, CORNER_RAY_FRACTIONS, audit_regions, certify_region, corner_samples, load_regions, regions_path, sample_region, save_regions, scaled_about_centre
 from planning.tasks import Segment, load_test_set
 
 
@@ -151,3 +151,13 @@ def test_the_audit_reports_colliding_regions_and_exits_1(tmp_path, capsys):
     assert audit_regions(cell, 2, {"tiny": HPolyhedron.MakeBox(cell.home - 1e-3, cell.home + 1e-3)}, chains=1, seed=0) == {}
     assert main(["--segment", "1", "--audit", "1", "--models", str(models)]) == 2  # no regions for segment 1
     assert "cell-regions --segment 1" in capsys.readouterr().err
+
+
+def test_corner_samples_lie_in_the_region_and_reach_every_vertex():
+    box = HPolyhedron.MakeBox(np.zeros(6), np.ones(6))  # 64 vertices, centre 0.5
+    points = corner_samples(box, seed=0)
+    assert points.shape == (64 * (len(CORNER_RAY_FRACTIONS) + CORNER_CHAIN_POINTS), 6)
+    assert all(box.PointInSet(q, 1e-9) for q in points)
+    corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 6)).reshape(6, -1).T
+    nearest = np.min(np.linalg.norm(points[:, None, :] - corners[None], axis=2), axis=0)
+    assert np.all(nearest < 0.002)  # t = 0.999 along each vertex's ray: 0.001 * |v - c| = 0.0012
