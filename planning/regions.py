@@ -245,9 +245,9 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
     3. ``dense_samples`` more points (chains of :data:`AUDIT_CHAIN_POINTS`) checked for
        collision without the margin.
 
-    Each colliding configuration x is cut off by the plane through it facing away from the
-    region's Chebyshev centre c, ``(x - c) . q <= (x - c) . x`` less :data:`CUT_BACKOFF`, and a
-    new round starts, at most :data:`MAX_CUTS` of them; None if the region is still not free or
+    Each colliding configuration x, nearest the Chebyshev centre c first, is cut off by the plane
+    through it facing away from c, ``(x - c) . q <= (x - c) . x`` less :data:`CUT_BACKOFF`
+    (one that an earlier cut of the round removed already adds none), and a new round starts, at most :data:`MAX_CUTS` of them; None if the region is still not free or
     its centre collides. The region returned passed a whole round, both stages, with no point
     or edge colliding."""
     centre = region.ChebyshevCenter()
@@ -273,7 +273,9 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
             return region
         A, b = region.A(), region.b()
         rows, rhs = [], []
-        for x in bad:
+        for x in sorted(bad, key=lambda x: float(np.linalg.norm(x - centre))):
+            if any(row @ x > limit for row, limit in zip(rows, rhs)):
+                continue  # an earlier cut of this round (nearer the centre) removed it already
             a = x - centre
             n = float(np.linalg.norm(a))
             if n < 1e-9:
