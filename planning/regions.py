@@ -219,15 +219,18 @@ def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, 
 
 
 def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *,
-                    seed: int = 0) -> dict[str, HPolyhedron]:
+                    seed: int = 0, progress=None) -> dict[str, HPolyhedron]:
     """:func:`certify_region` every region of ``segment`` again (in its bobbin envelope) with
-    sample seeds offset by ``seed``; the regions that could not be certified are left out."""
+    sample seeds offset by ``seed``; the regions that could not be certified are left out.
+    ``progress`` is called with (done, regions) after each region."""
     out = {}
     with bobbin_envelope(cell, segment):
         for k, (name, region) in enumerate(regions.items()):
             certified = certify_region(cell, region, seed=seed + k)
             if certified is not None:
                 out[name] = certified
+            if progress is not None:
+                progress(k + 1, len(regions))
     return out
 
 

@@ -161,3 +161,18 @@ def test_corner_samples_lie_in_the_region_and_reach_every_vertex():
     corners = np.array(np.meshgrid(*[[0.0, 1.0]] * 6)).reshape(6, -1).T
     nearest = np.min(np.linalg.norm(points[:, None, :] - corners[None], axis=2), axis=0)
     assert np.all(nearest < 0.002)  # t = 0.999 along each vertex's ray: 0.001 * |v - c| = 0.0012
+
+
+@pytest.mark.slow  # 250,000 collision checks
+def test_certify_only_rewrites_the_regions_and_shows_progress(tmp_path, capsys):
+    from planning.cli.regions import main
+
+    models = _models_without_regions(tmp_path)
+    cell = TextileCell(models)
+    tiny = HPolyhedron.MakeBox(cell.home - 0.01, cell.home + 0.01)  # free: home clears everything
+    save_regions({"segment2_00": tiny}, regions_path(2, models))
+    assert main(["--segment", "2", "--certify-only", "--models", str(models)]) == 0
+    captured = capsys.readouterr()
+    assert "region 1/1 certified" in captured.err and "1 regions certified again" in captured.out
+    again = load_regions(2, models)
+    assert list(again) == ["segment2_00"] and np.allclose(again["segment2_00"].b(), tiny.b())

@@ -3,7 +3,8 @@
 Writes ``models/regions/segment_N.yaml`` (or under ``--models``) and prints each segment's
 regions, the time they took and their coverage of the frozen test set (starts and goals
 inside their union). ``plan-compare`` never computes regions; run this after changing the
-cell's models.
+cell's models. ``--certify-only`` certifies the regions in the folder again; ``--audit CHAINS``
+samples them and lists the regions with a colliding point (exit code 1 if any).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-regions", description=__doc__.splitlines()[0])
     p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
     p.add_argument("--certify-only", action="store_true",
-                   help="do not grow regions: certify the ones in the folder again (fresh samples; a region is cut until they are "
-                        "free, then scaled by 0.98 about its centre, again on every call)")
+                   help="do not grow regions: certify the ones in the folder again (corners, then uniform points, fresh "
+                        "samples; a region is cut until a whole round is free)")
     p.add_argument("--audit", type=int, default=None, metavar="CHAINS",
                    help="do not grow or certify: sample CHAINS chains of 1000 points in every region in the folder and "
                         "report the colliding ones (exit 1 if any collide)")
@@ -67,7 +68,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         if args.certify_only:
             path = regions_path(seg, cell.config.model_dir)
-            regions = certify_regions(cell, seg, regions, seed=10_000)
+            def certified(done: int, total: int, seg=seg) -> None:
+                print(f"  segment {int(seg)}: region {done}/{total} certified", file=sys.stderr, flush=True)
+
+            regions = certify_regions(cell, seg, regions, seed=10_000, progress=certified)
             save_regions(regions, path)
             starts, goals = frozen_set_coverage(cell, seg, regions)
             print(f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
