@@ -10,7 +10,7 @@ The bobbin state a region must be free in: segment 2 holds the bobbin; on segmen
 stands somewhere in Region 1 or 2, so the regions are grown, and checked, with a box that
 encloses every placement there (:func:`bobbin_envelope`): they hold for any task of the segment.
 
-``cell-regions --segment N`` computes and writes them (about 10-30 s a region here) and prints
+``cell-regions --segment N`` computes and writes them (minutes a region here, most of it certification) and prints
 their coverage: the fraction of the frozen test set's starts and goals inside their union.
 ``plan-compare`` only reads them.
 """
