@@ -196,6 +196,12 @@ def sample_region(region: HPolyhedron, n: int, seed: int) -> np.ndarray:
     return points
 
 
+def sample_chains(region: HPolyhedron, chains: int, first_seed: int, points: int) -> np.ndarray:
+    """``chains`` :func:`sample_region` chains of ``points`` points each (rad), chain c seeded
+    ``first_seed + c``, stacked."""
+    return np.vstack([sample_region(region, points, first_seed + c) for c in range(chains)])
+
+
 #: Points in one chain of :func:`audit_regions`, the length of the shipped-region test's chain.
 AUDIT_CHAIN_POINTS = 1000
 
@@ -211,7 +217,7 @@ def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, 
     colliding = {}
     with bobbin_envelope(cell, segment):
         for k, (name, region) in enumerate(regions.items()):
-            points = np.vstack([sample_region(region, AUDIT_CHAIN_POINTS, seed + chains * k + c) for c in range(chains)])
+            points = sample_chains(region, chains, seed + chains * k, AUDIT_CHAIN_POINTS)
             hits = int(cell.in_collision_batch(points).sum())
             if hits:
                 colliding[name] = hits
@@ -236,12 +242,12 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
 
 def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples: int = CERTIFY_SAMPLES,
                    chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES,
-                   dense_samples: int = CERTIFY_DENSE_SAMPLES, corners: bool = True) -> HPolyhedron | None:
+                   dense_samples: int = CERTIFY_DENSE_SAMPLES) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
     fresh seeds (no round repeats an earlier one's points), the next only if the last found no
     collision:
 
-    1. if ``corners``, its corners (:func:`corner_samples`), checked without a margin;
+    1. its corners (:func:`corner_samples`), checked without a margin;
     2. ``samples`` points (``chains`` hit-and-run chains) and ``edges`` straight edges between
        them, counted as colliding when they collide in the cell's current collision model or
        come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
@@ -250,9 +256,10 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
 
     Each colliding configuration x, nearest the Chebyshev centre c first, is cut off by the plane
     through it facing away from c, ``(x - c) . q <= (x - c) . x`` less :data:`CUT_BACKOFF`
-    (one that an earlier cut of the round removed already adds none), and a new round starts, at most :data:`MAX_CUTS` of them; None if the region is still not free or
-    its centre collides. The region returned passed a whole round, both stages, with no point
-    or edge colliding."""
+    (one that an earlier cut of the round removed already adds none), and a new round starts,
+    at most :data:`MAX_CUTS` of them; None if the region is still not free or its centre
+    collides. The region returned passed a whole round, all three stages, with no point or edge
+    colliding."""
     centre = region.ChebyshevCenter()
     with cell.margin(CERTIFY_MARGIN):
         if cell.in_collision(centre):
@@ -262,15 +269,13 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
     per_round = 1 + chains + dense_chains  # seeds a round uses
     for round_ in range(MAX_CUTS + 1):
         first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_
-        bad = []
-        if corners:
-            points = corner_samples(region, seed=first)
-            bad = list(points[cell.in_collision_batch(points)])
+        points = corner_samples(region, seed=first)
+        bad = list(points[cell.in_collision_batch(points)])
         if not bad:
             with cell.margin(CERTIFY_MARGIN):
                 bad = _colliding_samples(cell, region, first + 1, samples, chains, pairs)
         if not bad and dense_chains:
-            points = np.vstack([sample_region(region, AUDIT_CHAIN_POINTS, first + 1 + chains + c) for c in range(dense_chains)])
+            points = sample_chains(region, dense_chains, first + 1 + chains, AUDIT_CHAIN_POINTS)
             bad = list(points[cell.in_collision_batch(points)])
         if not bad:
             return region
@@ -318,7 +323,7 @@ def _colliding_samples(cell: TextileCell, region: HPolyhedron, first_seed: int, 
     """Configurations (rad) that collide among ``samples`` points of ``region`` (``chains``
     chains seeded from ``first_seed``) and, for each colliding edge of ``pairs`` (index pairs
     into the points), its first colliding configuration at the cell's edge step."""
-    points = np.vstack([sample_region(region, samples // chains, first_seed + c) for c in range(chains)])
+    points = sample_chains(region, chains, first_seed, samples // chains)
     bad = list(points[cell.in_collision_batch(points)])
     for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
         qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))
