@@ -33,8 +33,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.audit is not None and (args.audit < 1 or args.certify_only):
-        parser.error("--audit takes a positive number of chains and does not go with --certify-only")
+    if args.audit is not None and args.audit < 1:
+        parser.error(f"--audit takes a positive number of chains, got {args.audit}")
+    if args.audit is not None and args.certify_only:
+        parser.error("--audit and --certify-only do not go together: audit the regions after certifying them")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     from planning.cell import TextileCell
