@@ -4,7 +4,7 @@
 # finished run and resumes the unfinished one from its checkpoint. One run per lane; the two
 # lanes share no run, so they can go side by side on the two cores:
 #   bash experiments/grid.sh [OUT] [LANE]   (default runs/grid, all)
-#   LANE a: segment 2 (HM/ORI, then HM1/HM3/HM5); LANE b: segments 1 and 3 (HM/ORI), then the
+#   LANE a: segment 2 (HM/ORI, then HM1/HM3/HM5, then SAC/PPO); LANE b: segments 1 and 3 (HM/ORI), then the
 #   routing rules on segment 2; all: a then b.
 # The grid imports the code it trains with when each sweep starts. To keep that code fixed while
 # the tree is edited, run it from a snapshot with the tree's virtual environment:
@@ -21,6 +21,7 @@ sweep() { "$VENV/bin/rl-sweep" "$@" "${common[@]}" || echo "grid: rl-sweep $* ex
 lane_a() {
   for seed in 0 1 2 3 4; do sweep --algos hm-ddpg,ddpg --segments 2 --seeds "$seed"; done
   for seed in 0 1 2 3 4; do sweep --algos hm1,hm3,hm5 --segments 2 --seeds "$seed"; done
+  for seed in 0 1 2 3 4; do sweep --algos sac,ppo --segments 2 --seeds "$seed"; done
 }
 lane_b() {
   for seed in 0 1 2 3 4; do sweep --algos hm-ddpg,ddpg --segments 1,3 --seeds "$seed"; done
