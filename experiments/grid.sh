@@ -4,8 +4,9 @@
 # finished run and resumes the unfinished one from its checkpoint. One run per lane; the two
 # lanes share no run, so they can go side by side on the two cores:
 #   bash experiments/grid.sh [OUT] [LANE]   (default runs/grid, all)
-#   LANE a: segment 2 (HM/ORI, then HM1/HM3/HM5, then SAC/PPO); LANE b: segments 1 and 3 (HM/ORI), then the
-#   routing rules on segment 2; all: a then b.
+#   LANE a: segment 2 (HM/ORI, HM1/HM3/HM5, SAC/PPO, then HM with the return-quantile rule);
+#   LANE b: segments 1 and 3 (HM/ORI), then HM with the reward rule on segment 2; all: a then b.
+#   (The two lanes take about equal time.)
 # The grid imports the code it trains with when each sweep starts. To keep that code fixed while
 # the tree is edited, run it from a snapshot with the tree's virtual environment:
 #   git archive HEAD | tar -x -C /work/grid-src
@@ -22,10 +23,11 @@ lane_a() {
   for seed in 0 1 2 3 4; do sweep --algos hm-ddpg,ddpg --segments 2 --seeds "$seed"; done
   for seed in 0 1 2 3 4; do sweep --algos hm1,hm3,hm5 --segments 2 --seeds "$seed"; done
   for seed in 0 1 2 3 4; do sweep --algos sac,ppo --segments 2 --seeds "$seed"; done
+  for seed in 0 1 2 3 4; do sweep --algos hm-ddpg --routings return-quantile --segments 2 --seeds "$seed"; done
 }
 lane_b() {
   for seed in 0 1 2 3 4; do sweep --algos hm-ddpg,ddpg --segments 1,3 --seeds "$seed"; done
-  for seed in 0 1 2 3 4; do sweep --algos hm-ddpg --routings return-quantile,reward --segments 2 --seeds "$seed"; done
+  for seed in 0 1 2 3 4; do sweep --algos hm-ddpg --routings reward --segments 2 --seeds "$seed"; done
 }
 case "$LANE" in
   a) lane_a ;;
