@@ -9,8 +9,9 @@
   over seeds of the test-set success and of the last window's training success, with 95 %
   stratified-bootstrap intervals; episodes until the windowed training success first reaches
   90 % (IQM and interval; a run that never does counts as the budget plus one, and the count
-  is given); and the probability of improvement P(HM > ORI) of the test-set success, with
-  its interval.
+  is given); and two probabilities of improvement over ORI with their intervals: of the
+  test-set success, P(method > ORI), and of learning speed, P(method reaches 90 % in fewer
+  episodes than ORI) (the paper claims HM is both better and faster).
 - Curves as Fig. 6: per method, the seed mean of the windowed success and of the episode
   reward, with a band from the lowest to the highest seed.
 
@@ -174,18 +175,29 @@ def _iqm_interval(scores: np.ndarray, rng_seed: int = 0) -> tuple[float, float, 
     from rliable import library as rly
     from rliable import metrics
 
-    with _quiet():
+    with _seeded_bootstrap(rng_seed) as rs:
         point, ci = rly.get_interval_estimates({"m": scores.reshape(-1, 1)}, lambda x: np.array([metrics.aggregate_iqm(x)]),
-                                               reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(rng_seed))
+                                               reps=BOOTSTRAP_REPS, random_state=rs)
     return float(point["m"][0]), float(ci["m"][0, 0]), float(ci["m"][1, 0])
 
 
 @contextlib.contextmanager
-def _quiet():
-    """rliable hands arch a RandomState, which arch 7 warns about; the results are the same."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FutureWarning)
-        yield
+def _seeded_bootstrap(rng_seed: int):
+    """Make rliable's bootstrap reproducible, leaving the caller's generators as they were.
+
+    rliable 1.2 accepts a ``random_state`` but its stratified resampling draws from numpy's
+    global generator (``np.random.choice``), so the intervals changed from one report to the
+    next; the global generator is seeded here and restored afterwards. arch 7 also warns
+    about the RandomState rliable hands it; that warning is silenced.
+    """
+    saved = np.random.get_state()
+    np.random.seed(rng_seed)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            yield np.random.RandomState(rng_seed)
+    finally:
+        np.random.set_state(saved)
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0) -> tuple[float, float, float]:
@@ -194,9 +206,9 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0) 
     from rliable import library as rly
     from rliable import metrics
 
-    with _quiet():
+    with _seeded_bootstrap(rng_seed) as rs:
         point, ci = rly.get_interval_estimates({"p": (x.reshape(-1, 1), y.reshape(-1, 1))}, metrics.probability_of_improvement,
-                                               reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(rng_seed))
+                                               reps=BOOTSTRAP_REPS, random_state=rs)
     lo, hi = np.asarray(ci["p"]).reshape(-1)[:2]
     return float(point["p"]), float(lo), float(hi)
 
@@ -206,28 +218,40 @@ def _pct(t: tuple[float, float, float]) -> str:
 
 
 def stats_table(runs: list[RunData], segment: int, noise: str, window: int) -> tuple[list[str], list[list[str]]]:
-    """IQM and 95 % intervals per method (see the module docstring), and P(method > ORI)."""
+    """IQM and 95 % intervals per method (see the module docstring), P(method > ORI) on test
+    success and P(method learns faster than ORI)."""
     runs = _select(runs, segment, noise)
     header = ["Method", "seeds", "test success IQM [95% CI]", f"last {window} ep. training success IQM [95% CI]",
-              f"episodes to {LEARNT_SUCCESS:.0%} ({LEARNT_WINDOW}-ep. window) IQM [95% CI]", "P(> ORI) on test success [95% CI]"]
+              f"episodes to {LEARNT_SUCCESS:.0%} ({LEARNT_WINDOW}-ep. window) IQM [95% CI]", "P(> ORI) on test success [95% CI]",
+              f"P(faster than ORI to {LEARNT_SUCCESS:.0%}) [95% CI]"]
     finished = [r for r in runs if _test_success(r) is not None]
-    ori = np.array([_test_success(r) for r in finished if r.algo == "ddpg"])
+    budget = max((len(r.episodes) for r in finished), default=0)
+    ori_runs = [r for r in finished if r.algo == "ddpg"]
+    ori_test = np.array([_test_success(r) for r in ori_runs])
+    ori_learn = episodes_to_learn_scores(ori_runs, budget)
     rows = []
     for method in _methods(finished):
         mine = [r for r in finished if r.method == method]
         test = np.array([_test_success(r) for r in mine])
         train = np.array([_last_window_success(r, window) for r in mine])
-        learnt = [episodes_to_learn(r) for r in mine]
-        budget = max(len(r.episodes) for r in mine)
-        to_learn = np.array([n if n is not None else budget + 1 for n in learnt], dtype=float)
-        never = sum(n is None for n in learnt)
+        to_learn = episodes_to_learn_scores(mine, budget)
+        never = int(np.sum(to_learn > budget))
         t = _iqm_interval(to_learn)
         learn_txt = f"{t[0]:.0f} [{t[1]:.0f}, {t[2]:.0f}]" + (f" ({never} never)" if never else "")
-        poi = "-"
-        if method[0] != "ddpg" and len(ori) > 0:
-            poi = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(test, ori))
-        rows.append([method_label(method, runs), str(len(mine)), _pct(_iqm_interval(test)), _pct(_iqm_interval(train)), learn_txt, poi])
+        better, faster = "-", "-"
+        if method[0] != "ddpg" and len(ori_runs) > 0:
+            better = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(test, ori_test))
+            faster = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(-to_learn, -ori_learn))
+        rows.append([method_label(method, runs), str(len(mine)), _pct(_iqm_interval(test)), _pct(_iqm_interval(train)),
+                     learn_txt, better, faster])
     return header, rows
+
+
+def episodes_to_learn_scores(runs: list[RunData], budget: int) -> np.ndarray:
+    """:func:`episodes_to_learn` of each run, a run that never learnt counting as ``budget`` + 1
+    (so it ranks behind every run that did)."""
+    learnt = [episodes_to_learn(r) for r in runs]
+    return np.array([n if n is not None else budget + 1 for n in learnt], dtype=float)
 
 
 # ---------------------------------------------------------------------- files and figures

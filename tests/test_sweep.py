@@ -77,7 +77,7 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     assert "Table 4" in res.stdout and "IQM" in res.stdout and "P(> ORI)" in res.stdout
     stats = (tmp_path / "report" / "stats_segment3.md").read_text()
     hm = next(line for line in stats.splitlines() if line.startswith("| HM "))
-    assert hm.count("[") == 4  # three IQM intervals and the probability of improvement's
+    assert hm.count("[") == 5  # three IQM intervals and the two probabilities of improvement's
     assert (tmp_path / "report" / "curves_segment3.png").is_file()
 
 

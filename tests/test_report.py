@@ -1,0 +1,60 @@
+"""rl.report's statistics on hand-made runs (no training): episodes to learn, the two
+probabilities of improvement, and how a method that never learns is ranked."""
+
+import numpy as np
+import pytest
+
+from rl.report import RunData, episodes_to_learn, episodes_to_learn_scores, probability_of_improvement, stats_table
+
+
+def _run(algo: str, seed: int, learnt_at: int | None, test_success: float, episodes: int = 300) -> RunData:
+    """A run whose training episodes all fail until ``learnt_at`` and all succeed after it."""
+    first = episodes if learnt_at is None else learnt_at
+    rows = [{"episode": i + 1, "success": int(i >= first)} for i in range(episodes)]
+    result = {"test_set": {"success_rate": test_success}}
+    return RunData(algo, 2, seed, "ou", rows, result, "episode-success" if algo.startswith("hm") else "")
+
+
+def test_episodes_to_learn_is_the_end_of_the_first_window_at_90_percent():
+    run = _run("ddpg", 0, learnt_at=50, test_success=1.0)
+    # Episodes 51.. succeed: the 100-episode window ending at episode 140 holds 90 successes.
+    assert episodes_to_learn(run) == 140
+    assert episodes_to_learn(_run("ddpg", 0, learnt_at=None, test_success=0.0)) is None
+    scores = episodes_to_learn_scores([run, _run("ddpg", 1, None, 0.0)], budget=300)
+    assert scores.tolist() == [140.0, 301.0]  # never learnt: behind every run that did
+
+
+def test_probability_of_improvement_counts_ties_half():
+    assert probability_of_improvement(np.array([0.9, 0.8]), np.array([0.5, 0.6]))[0] == pytest.approx(1.0)
+    assert probability_of_improvement(np.array([0.5, 0.6]), np.array([0.9, 0.8]))[0] == pytest.approx(0.0)
+    assert probability_of_improvement(np.array([0.7, 0.7]), np.array([0.7, 0.7]))[0] == pytest.approx(0.5)
+    p, lo, hi = probability_of_improvement(np.array([0.9, 0.4, 0.8]), np.array([0.5, 0.6, 0.7]))
+    assert p == pytest.approx(6 / 9) and 0.0 <= lo <= p <= hi <= 1.0
+
+
+def test_stats_table_says_which_method_learns_faster_and_which_tests_better():
+    # HM learns sooner on every seed but tests worse on every seed than ORI.
+    runs = [_run("ddpg", s, learnt_at=150 + 10 * s, test_success=0.95) for s in range(3)]
+    runs += [_run("hm-ddpg", s, learnt_at=60 + 10 * s, test_success=0.5) for s in range(3)]
+    runs += [_run("hm1", s, learnt_at=None, test_success=0.0) for s in range(2)]
+    header, rows = stats_table(runs, 2, "ou", window=100)
+    assert header[-2].startswith("P(> ORI) on test success") and header[-1].startswith("P(faster than ORI")
+    by = {r[0]: r for r in rows}
+    assert by["ORI"][-2:] == ["-", "-"]
+    assert by["HM"][-2].startswith("0.00") and by["HM"][-1].startswith("1.00")
+    assert by["HM1"][4].endswith("(2 never)") and by["HM1"][-1].startswith("0.00")
+
+
+def test_intervals_do_not_depend_on_or_change_numpys_global_generator():
+    # rliable 1.2 resamples with np.random.choice whatever random_state it is given (before the
+    # fix these scores gave two different P(x > y) intervals over the six global seeds).
+    from rl.report import _iqm_interval
+
+    x, y = np.array([0.93, 0.842, 0.71, 0.962, 0.55, 0.88]), np.array([0.6, 0.95, 0.8, 0.99, 0.7, 0.52])
+    seen = set()
+    for seed in range(6):
+        np.random.seed(seed)
+        before = np.random.get_state()[1].copy()
+        seen.add((_iqm_interval(x), probability_of_improvement(x, y), probability_of_improvement(-x, -y)))
+        assert np.array_equal(np.random.get_state()[1], before), "the caller's global generator was moved"
+    assert len(seen) == 1
