@@ -326,7 +326,9 @@ def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, 
 
 def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]:
     """Write, per segment and training noise, ``table4_segment<N>[_<noise>].{md,csv}``,
-    ``stats_...`` and ``curves_...png``, plus ``table5.{md,csv}`` and ``report.md`` under ``out``."""
+    ``stats_...`` and ``curves_...png``, plus ``summary.{md,csv}`` (every statistics row, with
+    its segment and training noise: the README's table), ``table5.{md,csv}`` and ``report.md``
+    under ``out``."""
     runs = load_sweep(root)
     if not runs:
         raise FileNotFoundError(f"no run folders with an episodes.csv under {root}.")
@@ -334,6 +336,7 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
     out.mkdir(parents=True, exist_ok=True)
     written = {}
     md = []
+    summary_header, summary_rows = None, []
     several_noises = len({r.noise for r in runs}) > 1
     for seg, noise in groups(runs):
         tag = f"segment{seg}" + (f"_{noise}" if several_noises else "")
@@ -349,8 +352,16 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
             write_atomic(out / f"stats_{tag}.md", markdown(h, rows) + "\n")
             md.append(f"### Statistics, {what} (IQM over seeds, 95 % stratified-bootstrap intervals, rliable)\n\n" + markdown(h, rows))
             written[f"stats_{tag}"] = out / f"stats_{tag}.md"
+            summary_header = ["Segment", "Trained with", *h]
+            summary_rows += [[str(seg), noise, *row] for row in rows]
         written[f"curves_{tag}"] = plot_band_curves(runs, seg, noise, out / f"curves_{tag}.png", window=max(1, window // 5))
         written[f"table4_{tag}"] = out / f"table4_{tag}.md"
+    if summary_rows:
+        write_csv(summary_header, summary_rows, out / "summary.csv")
+        write_atomic(out / "summary.md", markdown(summary_header, summary_rows) + "\n")
+        md.insert(0, "### Summary: the statistics of every segment (IQM over seeds, 95 % stratified-bootstrap intervals)\n\n"
+                  + markdown(summary_header, summary_rows))
+        written["summary"] = out / "summary.md"
     h, rows = table5(runs)
     if rows:
         write_csv(h, rows, out / "table5.csv")

@@ -78,6 +78,8 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     stats = (tmp_path / "report" / "stats_segment3.md").read_text()
     hm = next(line for line in stats.splitlines() if line.startswith("| HM "))
     assert hm.count("[") == 5  # three IQM intervals and the two probabilities of improvement's
+    summary = (tmp_path / "report" / "summary.md").read_text()
+    assert hm in summary.replace("| 3 | ou | HM ", "| HM ")  # the same row, with its segment and noise
     assert (tmp_path / "report" / "curves_segment3.png").is_file()
 
 
@@ -92,6 +94,8 @@ def test_a_two_noise_sweep_is_reported_noise_by_noise(tmp_path):
     assert {"table4_segment3_ou", "table4_segment3_gaussian", "stats_segment3_ou", "stats_segment3_gaussian"} <= set(written)
     report = written["report"].read_text()
     assert "segment 3, trained with ou noise" in report and "segment 3, trained with gaussian noise" in report
+    summary = written["summary"].read_text()
+    assert "| 3 | ou | ORI |" in summary and "| 3 | gaussian | ORI |" in summary
 
 
 def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):
