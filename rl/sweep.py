@@ -5,7 +5,8 @@ Each cell of the grid is one run folder under the sweep's folder, named
 
 - ``result.json``: written atomically when the run is finished (training, export, test-set
   evaluation, and the noise-robustness test of the exported policy). A run with it is skipped when
-  the sweep is started again.
+  the sweep is started again. ``seconds_this_session`` is the wall time of the last session only
+  (training, export and tests): a resumed run (``resumed`` true) took longer in all.
 - ``error.json``: the exception and traceback of a run that failed; the sweep goes on, reports
   it, and retries it the next time.
 
@@ -207,7 +208,8 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     # The last iterate (a sweep's runs have no validation); Table 5 for every exported policy.
     job = train_and_export(config, folder, selection="last", resume=resume, overwrite=not resume, progress=False,
                            eval_episodes=spec.eval_episodes, noise_episodes=spec.noise_episodes)
-    result = {"cell": asdict(cell), "episodes": job.training.episodes, "resumed": resume, "seconds": time.time() - t0}
+    result = {"cell": asdict(cell), "episodes": job.training.episodes, "resumed": resume,
+              "seconds_this_session": time.time() - t0}
     if job.test_set is not None:
         result["test_set"] = job.test_set.as_dict()
     if job.noise_robustness:
