@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from planning.cell import TextileCell
-from planning.tasks import Segment, Task, load_test_set
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, load_test_set
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.noise import NOISES, make_noise
 from rl.policy import PolicyNet
@@ -20,7 +20,13 @@ from rl.policy import PolicyNet
 
 @dataclass
 class EpisodeResult:
-    """One rollout. ``path`` holds the visited configurations (rad), start first."""
+    """One rollout. ``path`` holds the visited configurations (rad), start first.
+
+    ``closest_position_error`` (m) is the smallest TCP position error to the goal at a pose
+    that met the orientation tolerance, before any collision (``inf`` if none did): the
+    tightest position tolerance this episode would have succeeded under (see
+    :func:`success_rate_within`).
+    """
 
     task_id: str
     success: bool
@@ -28,6 +34,7 @@ class EpisodeResult:
     steps: int
     episode_return: float
     path: list = field(default_factory=list, repr=False)
+    closest_position_error: float = float("inf")
 
 
 def run_episode(env: TextileCellEnv, policy: PolicyNet, task: Task, *, noise=None, keep_path: bool = False) -> EpisodeResult:
@@ -37,15 +44,43 @@ def run_episode(env: TextileCellEnv, policy: PolicyNet, task: Task, *, noise=Non
         noise.reset()
     path = [env.q.copy()] if keep_path else []
     total, terminated, truncated = 0.0, info["success"], False
+    closest = _position_error_if_oriented(info)
     while not (terminated or truncated):
         action = policy.act(obs)
         if noise is not None:
             action = np.clip(action + noise(), -1.0, 1.0)
         obs, reward, terminated, truncated, info = env.step(action)
         total += reward
+        if not info["collision"]:
+            closest = min(closest, _position_error_if_oriented(info))
         if keep_path:
             path.append(env.q.copy())
-    return EpisodeResult(task.task_id, bool(info["success"]), bool(info["collision"]), int(info["steps"]), float(total), path)
+    return EpisodeResult(task.task_id, bool(info["success"]), bool(info["collision"]), int(info["steps"]), float(total), path,
+                         closest_position_error=float(closest))
+
+
+def _position_error_if_oriented(info: dict) -> float:
+    return float(info["position_error"]) if info["orientation_error"] <= ORIENTATION_TOLERANCE else float("inf")
+
+
+def success_rate_within(results: list[EpisodeResult], position_tolerance: float) -> float:
+    """The share of ``results`` that would have succeeded with a looser position tolerance (m).
+
+    Exact for ``position_tolerance`` >= :data:`POSITION_TOLERANCE` with the same orientation
+    tolerance: an episode that succeeds under the looser tolerance ends at its first pose
+    within it, and every step before that is the same as in the episode played, so it succeeds
+    iff some pose of the played episode, before any collision, was within it. A tighter
+    tolerance would need episodes that go on past the toolkit's goal, so it is refused.
+
+    Raises:
+        ValueError: ``position_tolerance`` below :data:`POSITION_TOLERANCE` or ``results`` empty.
+    """
+    if not position_tolerance >= POSITION_TOLERANCE:
+        raise ValueError(f"position tolerance must be at least the toolkit's {POSITION_TOLERANCE * 1000:g} mm "
+                         f"(episodes end there), got {position_tolerance * 1000:g} mm.")
+    if not results:
+        raise ValueError("no episodes to count.")
+    return float(np.mean([r.closest_position_error <= position_tolerance for r in results]))
 
 
 @dataclass
@@ -77,7 +112,7 @@ def summarize_episodes(segment: int, noise: str, results: list[EpisodeResult]) -
     )
 
 
-def evaluate(
+def play_test_set(
     policy: PolicyNet,
     segment: int | Segment,
     *,
@@ -87,8 +122,11 @@ def evaluate(
     max_steps: int = MAX_STEPS,
     cell: TextileCell | None = None,
     progress: bool = False,
-) -> EvalSummary:
-    """Play the first ``episodes`` tasks of the segment's frozen test set."""
+) -> list[EpisodeResult]:
+    """Play the first ``episodes`` tasks of the segment's frozen test set, one result each.
+
+    ``noise`` (a name of :mod:`rl.noise`, or "none") is added to every action, seeded by ``seed``.
+    """
     seg = Segment.parse(segment)
     tasks = load_test_set(seg, directory=None if cell is None else cell.config.test_set_dir)
     if not 1 <= episodes <= len(tasks):
@@ -101,8 +139,24 @@ def evaluate(
         from tqdm import tqdm
 
         it = tqdm(it, desc=f"eval segment {int(seg)} noise {noise}", unit="ep", leave=False)
-    results = [run_episode(env, policy, t, noise=act_noise) for t in it]
-    return summarize_episodes(int(seg), noise, results)
+    return [run_episode(env, policy, t, noise=act_noise) for t in it]
+
+
+def evaluate(
+    policy: PolicyNet,
+    segment: int | Segment,
+    *,
+    episodes: int = 500,
+    noise: str = "none",
+    seed: int = 0,
+    max_steps: int = MAX_STEPS,
+    cell: TextileCell | None = None,
+    progress: bool = False,
+) -> EvalSummary:
+    """Play the first ``episodes`` tasks of the segment's frozen test set and summarise them."""
+    results = play_test_set(policy, segment, episodes=episodes, noise=noise, seed=seed, max_steps=max_steps, cell=cell,
+                            progress=progress)
+    return summarize_episodes(int(Segment.parse(segment)), noise, results)
 
 
 def noise_robustness(policy: PolicyNet, segment: int | Segment, *, episodes: int = 100, seed: int = 0,

@@ -2,7 +2,9 @@
 
 Prints a table and writes JSON: success rate, mean and SD of episode steps and return, for
 the plain policy and (with ``--noise-test``) under each exploration noise (Table 5: 100
-episodes per segment and noise).
+episodes per segment and noise). ``--tolerances-mm`` adds the plain policy's success rate had
+the goal's position tolerance been looser (same episodes, exact: see
+:func:`rl.evaluation.success_rate_within`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500)")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
     p.add_argument("--noise-episodes", type=int, default=100, help="episodes per noise in the robustness test (default 100)")
+    p.add_argument("--tolerances-mm", default=None,
+                   help="comma-separated looser position tolerances (mm, each at least the toolkit's 10 mm) at which to "
+                        "count the plain policy's success too, e.g. 15,20,30")
     p.add_argument("--max-steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, help="write the results here")
@@ -30,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from planning.errors import UnknownSegmentError
     from planning.tasks import Segment
-    from rl.evaluation import evaluate, noise_robustness
+    from rl.evaluation import noise_robustness, play_test_set, success_rate_within, summarize_episodes
     from rl.policy import PolicyFileError, load_policy
 
     from planning.files import OutputError, check_writable_file, write_json_atomic
@@ -41,6 +46,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"rl-eval: error: --{name.replace('_', '-')} must be from 1 to {TEST_SET_SIZE} (the test set's size), "
                   f"got {getattr(args, name)}.", file=sys.stderr)
             return 2
+    try:
+        tolerances_mm = _parse_tolerances_mm(args.tolerances_mm)
+    except ValueError as exc:
+        print(f"rl-eval: error: --tolerances-mm: {exc}", file=sys.stderr)
+        return 2
     if args.max_steps < 1:
         print(f"rl-eval: error: --max-steps must be at least 1, got {args.max_steps}.", file=sys.stderr)
         return 2
@@ -53,7 +63,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rl-eval: error: {exc}", file=sys.stderr)
         return 2
     try:
-        rows = [evaluate(policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps, progress=not args.no_progress)]
+        episodes = play_test_set(policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps,
+                                 progress=not args.no_progress)
+        rows = [summarize_episodes(seg, "none", episodes)]
+        within = {f"{t:g}": success_rate_within(episodes, t / 1000.0) for t in tolerances_mm}
         if args.noise_test:
             rows += noise_robustness(policy, seg, episodes=args.noise_episodes, seed=args.seed, max_steps=args.max_steps,
                                      progress=not args.no_progress)[1:]
@@ -64,10 +77,33 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         print(f"{r.noise:10s} {r.episodes:8d} {r.success_rate:8.1%} {r.collision_rate:8.1%} {r.steps_mean:10.1f} "
               f"{r.steps_sd:9.1f} {r.return_mean:11.2f} {r.return_sd:9.2f}")
+    for t, rate in within.items():
+        print(f"success within {t} mm (no noise, same episodes): {rate:.1%}")
     if args.json is not None:
-        write_json_atomic(args.json, {"policy": str(args.policy), "segment": seg, "results": [r.as_dict() for r in rows]})
+        doc = {"policy": str(args.policy), "segment": seg, "results": [r.as_dict() for r in rows]}
+        if within:
+            doc["success_within_mm"] = within
+        write_json_atomic(args.json, doc)
         print(f"wrote {args.json}")
     return 0
+
+
+def _parse_tolerances_mm(text: str | None) -> list[float]:
+    """``"15,20"`` -> [15.0, 20.0] (mm); each at least the toolkit's position tolerance."""
+    from planning.tasks import POSITION_TOLERANCE
+
+    if text is None:
+        return []
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ValueError(f"expected comma-separated numbers of millimetres, got {text!r}.") from None
+    floor_mm = POSITION_TOLERANCE * 1000.0
+    bad = [v for v in values if not (v >= floor_mm and v < float("inf"))]
+    if bad:
+        raise ValueError(f"each tolerance must be at least the toolkit's {floor_mm:g} mm (episodes end there) and finite, "
+                         f"got {', '.join(f'{v:g}' for v in bad)}.")
+    return values
 
 
 if __name__ == "__main__":
