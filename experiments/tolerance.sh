@@ -5,7 +5,8 @@
 # result.json's test), and rl-eval counts the success the same episodes would have had with a
 # looser position tolerance (rl.evaluation.success_rate_within; orientation stays 5 degrees).
 #   bash experiments/tolerance.sh [SWEEP] [SEGMENTS]   (default runs/grid, "1 2 3")
-# Writes docs/results/grid-tolerance/<run>.json (skips runs done before) and prints the table.
+# Writes docs/results/grid-tolerance/<run>.json (skips runs done before) and the table of all
+# of them, summary.md, which it prints.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SRC=${1:-runs/grid}
@@ -23,7 +24,7 @@ for seg in $SEGMENTS; do
     echo "tested $run" >&2
   done
 done
-"$VENV/bin/python" - "$DST" <<'EOF'
+"$VENV/bin/python" - "$DST" <<'EOF' | tee "$DST/summary.md"
 import json, sys
 from pathlib import Path
 
