@@ -25,16 +25,30 @@ for seg in $SEGMENTS; do
   done
 done
 "$VENV/bin/python" - "$DST" <<'EOF' | tee "$DST/summary.md"
-import json, sys
+import json, re, sys
+from collections import defaultdict
 from pathlib import Path
 
-rows = []
+runs = []  # (segment, method, seed, run, {tolerance mm: success})
 for f in sorted(Path(sys.argv[1]).glob("*.json")):
     doc = json.loads(f.read_text())
-    rows.append((doc["segment"], f.stem, doc["success_within_mm"]))
-tols = list(rows[0][2]) if rows else []
+    m = re.fullmatch(r"(.+)-segment\d+-seed(\d+)-[^-]+(?:-route-(.+))?", f.stem)
+    method = m.group(1) + (f" ({m.group(3)} routing)" if m.group(3) else "")
+    runs.append((doc["segment"], method, int(m.group(2)), f.stem, doc["success_within_mm"]))
+runs.sort()
+tols = list(runs[0][4]) if runs else []
+print("Test success of each seed (%, in seed order) had the goal's position tolerance been looser:\n")
+print("| segment | method | seeds | within 10 mm | within 15 mm | within 20 mm |")
+print("| --- | --- | --- | --- | --- | --- |")
+groups = defaultdict(list)
+for seg, method, seed, _, within in runs:
+    groups[(seg, method)].append((seed, within))
+for (seg, method), seeds in groups.items():
+    cells = [", ".join(f"{100 * w[t]:.0f}" for _, w in seeds) for t in ("10", "15", "20")]
+    print(f"| {seg} | {method} | {', '.join(str(s) for s, _ in seeds)} | " + " | ".join(cells) + " |")
+print("\nEach run:\n")
 print("| segment | run | " + " | ".join(f"within {t} mm" for t in tols) + " |")
 print("| --- | --- | " + " | ".join("---" for _ in tols) + " |")
-for seg, run, within in sorted(rows):
+for seg, _, _, run, within in runs:
     print(f"| {seg} | {run} | " + " | ".join(f"{100 * within[t]:.1f}%" for t in tols) + " |")
 EOF
