@@ -51,16 +51,29 @@ def is_complete(path: Path) -> bool:
     return path.is_dir() and all((path / f).is_file() for f in FILES)
 
 
+def save_tensors(obj, path: Path) -> None:
+    """``torch.save`` of ``obj`` to ``path``, serialised in memory first and written with plain
+    file I/O, so a full disk raises ``OSError`` (ENOSPC, naming the file) rather than the
+    obscure ``RuntimeError`` of torch's own writer."""
+    import io
+
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    Path(path).write_bytes(buf.getvalue())
+
+
 def write(folder: Path, model, env, counters: Counters) -> None:
     """Write ``model``'s and ``env``'s training state into the (new, empty) ``folder``."""
     import torch
 
     folder = Path(folder)
-    torch.save(model.get_parameters(), folder / "params.pt")
+    save_tensors(model.get_parameters(), folder / "params.pt")
     extra = {"torch_rng": torch.get_rng_state()}
     if hasattr(model, "log_ent_coef"):
         extra["log_ent_coef"] = model.log_ent_coef.detach().clone()
-    torch.save(extra, folder / "rng.pt")
+    save_tensors(extra, folder / "rng.pt")
     state = {
         "format": FORMAT,
         "episodes_done": int(counters.episodes_done),
@@ -74,12 +87,17 @@ def write(folder: Path, model, env, counters: Counters) -> None:
         state["noise"] = noise.get_state()
     buf = getattr(model, "replay_buffer", None)
     if isinstance(buf, HierarchicalReplayBuffer):
-        np.savez(folder / "memory.npz", **buf.state_arrays())
+        _savez(folder / "memory.npz", buf.state_arrays())
         state["memory_rng"] = buf.rng.bit_generator.state
     elif buf is not None:
         n = buf.buffer_size if buf.full else buf.pos
-        np.savez(folder / "memory.npz", **{k: getattr(buf, k)[:n] for k in _BUFFER_ARRAYS})
+        _savez(folder / "memory.npz", {k: getattr(buf, k)[:n] for k in _BUFFER_ARRAYS})
     (folder / "state.json").write_text(json.dumps(state))
+
+
+def _savez(path: Path, arrays: dict) -> None:
+    with Path(path).open("wb") as fh:
+        np.savez(fh, **arrays)
 
 
 def read(folder: Path, model, env) -> Counters:

@@ -123,18 +123,28 @@ def export_policy(model, stem: Path, provenance: dict) -> tuple[Path, Path]:
         "action_scale_rad": float(np.radians(1.5)),
         "provenance": {"commit": git_commit(), "libraries": library_versions(), **provenance},
     }
-    stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    pt, js = stem.with_suffix(".pt"), stem.with_suffix(".json")
+    pt, js = policy_files(stem)
+    pt.parent.mkdir(parents=True, exist_ok=True)
+    from rl.checkpoint import save_tensors
+
     with atomic_path(pt) as tmp:
-        torch.save(tensors, tmp)
+        save_tensors(tensors, tmp)
     write_json_atomic(js, meta)
     return pt, js
 
 
+def policy_files(stem: str | Path) -> tuple[Path, Path]:
+    """The ``.pt`` and ``.json`` of a policy, the stem's name taken literally: ``mypol.v2`` is
+    ``mypol.v2.pt`` and ``mypol.v2.json``; a name given with ``.pt`` or ``.json`` names the pair."""
+    stem = Path(stem)
+    if stem.suffix in (".pt", ".json"):
+        stem = stem.with_suffix("")
+    return stem.with_name(stem.name + ".pt"), stem.with_name(stem.name + ".json")
+
+
 def update_provenance(stem: Path, **fields) -> None:
     """Add fields (e.g. the test-set result) to a policy's JSON, atomically."""
-    js = Path(stem).with_suffix(".json")
+    js = policy_files(stem)[1]
     meta = json.loads(js.read_text())
     meta["provenance"].update(fields)
     write_json_atomic(js, meta)
@@ -148,9 +158,9 @@ def load_policy(path: str | Path) -> PolicyNet:
     """
     import torch
 
-    stem = Path(path)
-    stem = stem.with_suffix("") if stem.suffix in (".pt", ".json") else stem
-    pt, js = stem.with_suffix(".pt"), stem.with_suffix(".json")
+    if not str(path).strip():
+        raise PolicyFileError("no policy file given (an empty name): give a policy stem or its .pt file.")
+    pt, js = policy_files(path)
     for f in (pt, js):
         if not f.is_file():
             raise PolicyFileError(f"policy file {f} not found (a policy is a .pt of tensors plus a .json beside it).")
@@ -162,9 +172,12 @@ def load_policy(path: str | Path) -> PolicyNet:
         raise PolicyFileError(f"{js}: expected a JSON object describing the policy, got {type(meta).__name__}.")
     if meta.get("format") != FORMAT:
         raise PolicyFileError(f"{js}: format {meta.get('format')!r}, expected {FORMAT!r}.")
-    missing = [k for k in ("shapes", "hidden_activation", "output", "observation_dim", "action_dim") if k not in meta]
+    missing = [k for k in ("shapes", "hidden_activation", "output", "observation_dim", "action_dim", "provenance") if k not in meta]
     if missing:
         raise PolicyFileError(f"{js}: missing {', '.join(missing)}; export the policy again with rl.policy.export_policy.")
+    if not isinstance(meta["provenance"], dict):
+        raise PolicyFileError(f"{js}: 'provenance' must be a JSON object (command, seed, commit, ...), got "
+                              f"{type(meta['provenance']).__name__}; export the policy again.")
     shapes = meta["shapes"]
     if (not isinstance(shapes, list) or not shapes
             or not all(isinstance(sh, list) and len(sh) == 2 and all(isinstance(n, int) and n > 0 for n in sh) for sh in shapes)):

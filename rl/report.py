@@ -57,16 +57,45 @@ class RunData:
         return self.algo, self.routing
 
 
+class ReportInputError(ValueError):
+    """A file of a sweep cannot be read; the message names it."""
+
+
+def _mapping(value):
+    if not isinstance(value, dict):
+        raise ValueError(f"expected a JSON object, got {type(value).__name__}")
+    return value
+
+
 def load_sweep(root: Path) -> list[RunData]:
-    """Every run folder of a sweep that has an ``episodes.csv`` (finished or not)."""
+    """Every run folder of a sweep that has an ``episodes.csv`` (finished or not).
+
+    Raises:
+        FileNotFoundError: ``root`` is not a folder.
+        ReportInputError: a run's ``config.json``, ``episodes.csv`` or ``result.json`` cannot be
+            read; the message names the file.
+    """
     from rl.algorithms import uses_replay_memory
     from rl.training import TrainConfig, read_episodes
 
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root} is not a folder: give the sweep folder (rl-sweep --out).")
+
+    def read(path: Path, reader):
+        try:
+            return reader(path)
+        except (OSError, ValueError, TypeError, KeyError) as exc:
+            raise ReportInputError(f"{path} cannot be read ({type(exc).__name__}: {exc}); repair or delete that run "
+                                   f"folder (rl-sweep reruns it), then report again.") from exc
+
     runs = []
-    for folder in sorted(p for p in Path(root).iterdir() if p.is_dir() and (p / "episodes.csv").is_file()):
-        cfg = TrainConfig.from_dict(json.loads((folder / "config.json").read_text()))
-        rows = read_episodes(folder / "episodes.csv")
-        result = json.loads((folder / "result.json").read_text()) if (folder / "result.json").is_file() else None
+    for folder in sorted(p for p in root.iterdir() if p.is_dir() and (p / "episodes.csv").is_file()):
+        cfg = read(folder / "config.json", lambda f: TrainConfig.from_dict(json.loads(f.read_text())))
+        rows = read(folder / "episodes.csv", read_episodes)
+        result = None
+        if (folder / "result.json").is_file():
+            result = read(folder / "result.json", lambda f: _mapping(json.loads(f.read_text())))
         routing = cfg.hp.routing if uses_replay_memory(cfg.algo) else ""
         runs.append(RunData(cfg.algo, int(cfg.segment), int(cfg.seed), cfg.noise, rows, result, routing))
     return runs

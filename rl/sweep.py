@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
@@ -31,7 +30,6 @@ import yaml
 from planning.files import write_json_atomic
 from rl.algorithms import ALGORITHMS
 from rl.noise import NOISES
-
 
 
 @dataclass
@@ -91,6 +89,12 @@ class SweepSpec:
         bad = [s for s in self.segments if s not in (1, 2, 3)]
         if bad:
             raise ValueError(f"unknown segment(s) {bad}; valid segments are 1, 2 and 3.")
+        for name in ("algos", "segments", "seeds", "noises", "routings"):
+            values = getattr(self, name)
+            twice = sorted({v for v in values if values.count(v) > 1}, key=str)
+            if twice:
+                raise ValueError(f"{name} lists {', '.join(map(str, twice))} more than once; each run of the grid is "
+                                 f"one folder, so each value may appear once.")
         if not (self.algos and self.segments and self.seeds and self.noises):
             raise ValueError("a sweep needs at least one algorithm, segment, seed and noise.")
         if self.episodes < 1 or self.max_steps < 1:
@@ -254,61 +258,97 @@ def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str
     cells = spec.cells()
     todo = [c for c in cells if not (root / c.name / "result.json").is_file()]
     outcome = SweepOutcome([], [c.name for c in cells if c not in todo], {})
-    ray = None
     if use_ray:
         try:
-            import ray  # noqa: F811
+            import ray  # noqa: F401
         except ImportError:
-            ray = None
+            use_ray = False
             progress("rl-sweep: Ray is not installed (pip install .[cluster]); running the grid sequentially")
-    if ray is None:
-        for cell in todo:
-            progress(_status_line(len(cells), len(outcome.done), 1, len(outcome.failed), len(outcome.skipped)) + f" - {cell.name}")
-            try:
-                run_cell(cell, spec, str(root))
-                outcome.done.append(cell.name)
-            except Exception as exc:  # recorded, and the sweep goes on
-                _record_failure(root, cell, exc, traceback.format_exc())
-                outcome.failed[cell.name] = f"{type(exc).__name__}: {exc}"
-        progress(_status_line(len(cells), len(outcome.done), 0, len(outcome.failed), len(outcome.skipped)))
-        return outcome
-
-    os.environ.setdefault("RAY_AUTH_MODE", "disabled")
-    started_here = not ray.is_initialized()
-    if started_here:
-        if address:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        else:
-            import tempfile
-
-            # A short private temp folder: Ray's socket paths must stay under ~100 characters.
-            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                     _temp_dir=tempfile.mkdtemp(prefix="tcray-"))
     try:
+        if use_ray:
+            _run_on_ray(spec, root, todo, cells, outcome, address=address, num_cpus=num_cpus, progress=progress)
+        else:
+            _run_in_process(spec, root, todo, cells, outcome, progress=progress)
+    except KeyboardInterrupt:
+        raise SweepInterrupted(outcome) from None
+    return outcome
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM in ``rl-sweep``) stopped the sweep. The runs that were training wrote
+    a checkpoint at their last finished episode; starting the same sweep again skips the
+    finished runs and resumes the others. ``outcome`` is what had finished by then."""
+
+    def __init__(self, outcome: SweepOutcome) -> None:
+        super().__init__("sweep interrupted")
+        self.outcome = outcome
+
+
+def _run_in_process(spec: SweepSpec, root: Path, todo: list[SweepCell], cells: list[SweepCell], outcome: SweepOutcome,
+                    *, progress) -> None:
+    from rl.training import TrainingInterrupted
+
+    for cell in todo:
+        progress(_status_line(len(cells), len(outcome.done), 1, len(outcome.failed), len(outcome.skipped)) + f" - {cell.name}")
+        try:
+            run_cell(cell, spec, str(root))
+            outcome.done.append(cell.name)
+        except TrainingInterrupted:
+            raise KeyboardInterrupt from None  # the run checkpointed itself: stop the sweep, not the run alone
+        except Exception as exc:  # recorded, and the sweep goes on
+            _record_failure(root, cell, exc, traceback.format_exc())
+            outcome.failed[cell.name] = f"{type(exc).__name__}: {exc}"
+    progress(_status_line(len(cells), len(outcome.done), 0, len(outcome.failed), len(outcome.skipped)))
+
+
+def _run_on_ray(spec: SweepSpec, root: Path, todo: list[SweepCell], cells: list[SweepCell], outcome: SweepOutcome,
+                *, address: str | None, num_cpus: int | None, progress) -> None:
+    """Every unfinished cell as a Ray task on a local loopback-only Ray, or on the cluster at
+    ``address`` (:func:`planning.local_ray.ray_session`). On Ctrl-C the tasks are cancelled with
+    a KeyboardInterrupt inside them, so each running training checkpoints before it ends."""
+    from planning.local_ray import ray_session
+
+    with ray_session(address=address, num_cpus=num_cpus, notice=lambda line: progress(f"rl-sweep: {line}")) as ray:
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_cell)
         pending = {remote.remote(c, spec, str(root.resolve())): c for c in todo}
         progress(_status_line(len(cells), 0, len(pending), 0, len(outcome.skipped)))
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                cell = pending.pop(ref)
-                status, message = ray.get(ref)
+        try:
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1)
+                for ref in ready:
+                    cell = pending.pop(ref)
+                    status, message = ray.get(ref)
+                    if status == "ok":
+                        outcome.done.append(cell.name)
+                    elif status == "failed":
+                        outcome.failed[cell.name] = message
+                progress(_status_line(len(cells), len(outcome.done), len(pending), len(outcome.failed), len(outcome.skipped)))
+        except KeyboardInterrupt:
+            for ref in pending:
+                ray.cancel(ref, force=False)  # KeyboardInterrupt in the task: it checkpoints and returns
+            for ref, cell in pending.items():
+                try:
+                    status, _ = ray.get(ref, timeout=_CANCEL_GRACE_S)
+                except Exception:  # cancelled before it started, or did not end in time
+                    continue
                 if status == "ok":
                     outcome.done.append(cell.name)
-                else:
-                    outcome.failed[cell.name] = message
-            progress(_status_line(len(cells), len(outcome.done), len(pending), len(outcome.failed), len(outcome.skipped)))
-    finally:
-        if started_here:
-            ray.shutdown()  # a local Ray we started is not left running
-    return outcome
+            raise
+
+
+#: Seconds a cancelled Ray task gets to write its checkpoint.
+_CANCEL_GRACE_S = 60.0
 
 
 def _ray_cell(cell: SweepCell, spec: SweepSpec, root: str) -> tuple[str, str]:
     """A Ray task: run one cell; a failure is written to its error.json and returned, not raised."""
+    from rl.training import TrainingInterrupted
+
     try:
         run_cell(cell, spec, root)
         return "ok", ""
+    except (TrainingInterrupted, KeyboardInterrupt):
+        return "interrupted", ""  # cancelled: the run checkpointed itself and resumes next time
     except Exception as exc:
         _record_failure(Path(root), cell, exc, traceback.format_exc())
         return "failed", f"{type(exc).__name__}: {exc}"

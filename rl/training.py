@@ -226,7 +226,7 @@ class TrainingRun:
         if better(row, self.best()):
             with atomic_path(self.best_dir, directory=True) as tmp:
                 tmp.mkdir()
-                torch.save(model.get_parameters(), tmp / "params.pt")
+                checkpoint.save_tensors(model.get_parameters(), tmp / "params.pt")
                 (tmp / "best.json").write_text(json.dumps(row, indent=1))
         return row
 

@@ -248,7 +248,7 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
     import subprocess
     import sys
 
-    registry.register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)
+    registry.register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000, replace=True)
     cmp = run_comparison(cell, ["rrtstar", "aorrtc", "rrtconnect"], segment=1, trials=2, seed=5, time_limit=5.0,
                          simplify=True, progress=False)
     db = write_results(cmp, tmp_path)["sqlite"]

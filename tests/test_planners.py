@@ -70,7 +70,7 @@ def _budget_bound(comparison) -> None:
 
 @pytest.mark.slow  # seconds of planning
 def test_every_successful_trajectory_is_free_and_within_limits(cell):
-    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)  # a smaller budget
+    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000, replace=True)  # a smaller budget
     comparison = run_comparison(cell, CLASSICAL, segment=2, trials=4, seed=5, time_limit=60.0, simplify=True, progress=False)
     _budget_bound(comparison)
     successes = [r for r in comparison.records if r.success]
@@ -90,7 +90,7 @@ def test_every_successful_trajectory_is_free_and_within_limits(cell):
 def test_same_seed_identical_classical_results(cell):
     # PRM is left out: OMPL grows its roadmap in a second thread, so when it stops is timing.
     # The clock (60 s) is a safety net far beyond the check budgets, which end every search.
-    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000)
+    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000, replace=True)
     names = ["rrtconnect", "rrt", "rrtstar", "aorrtc", "spline"]
     a = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=60.0, simplify=True, progress=False)
     b = run_comparison(cell, names, segment=2, trials=3, seed=11, time_limit=60.0, simplify=True, progress=False)

@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from planning.cli.options import add_meshcat_options
+from planning.cli.options import add_meshcat_options, path_arg
 from planning.errors import CellModelError, UnknownSegmentError
 
 #: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).
@@ -37,10 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timing", choices=("toppra", "ruckig"), default="toppra",
                    help="toppra: time-optimal (default); ruckig: TOPP-RA, then jerk-limited smoothing with Ruckig within "
                         "cell.yaml's jerk_limits, re-checked the same way")
-    p.add_argument("--out", type=Path, default=None,
+    p.add_argument("--out", type=path_arg, default=None,
                    help="folder for trials.csv, trials.json, benchmark.db (default: a new runs/plan-compare/segment-N-seed-S/<date-time>)")
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")
-    p.add_argument("--html", type=Path, default=None, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")
+    p.add_argument("--html", type=path_arg, default=None, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")
     p.add_argument("--meshcat", action="store_true", help="serve the replay live in Meshcat (prints the URL; Ctrl-C ends)")
     add_meshcat_options(p)
     p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
@@ -84,10 +84,20 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"{exc} Or 'all' for the three in one run.")
     if every and (args.html is not None or args.meshcat):
         return _error("--html and --meshcat replay one segment: give --segment 1, 2 or 3 with them.")
-    names = [n.strip() for n in args.planners.split(",") if n.strip()] if args.planners else available_planners()
+    names = [n.strip() for n in args.planners.split(",") if n.strip()] if args.planners is not None else available_planners()
+    if not names:
+        return _error(f"--planners {args.planners!r} names no planner; give comma-separated names, e.g. rrtconnect,spline "
+                      f"(or leave --planners out for all).")
     unknown = [n for n in names if n not in available_planners()]
     if unknown:
         return _error(f"unknown planner(s) {', '.join(unknown)}; valid planners: {', '.join(available_planners())}.")
+    from planning.compare.harness import check_planner_names
+
+    try:
+        check_planner_names(names)
+    except ValueError as exc:
+        return _error(f"--planners: {exc}")
+
     from planning.compare import ComparisonSettings, SettingsError
 
     try:
@@ -101,9 +111,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def _compare_all_segments(args, names: list[str]) -> int:
     """Segments 1, 2 and 3 in one run: ``OUT/segment-N/`` each, and ``OUT/report.md`` with the
-    three tables, the common-task medians and a plot per segment."""
+    three tables, the common-task medians and a plot per segment. An interrupted run's report
+    says which segment was cut short and which were not run."""
     from planning.compare import common_task_medians, format_common_medians, format_table, summarize
     from planning.files import OutputError, check_writable_dir, write_atomic
+    from planning.interrupts import EXIT_INTERRUPTED
     from planning.tasks import Segment
 
     root = args.out or default_out("all", args.seed)
@@ -111,35 +123,48 @@ def _compare_all_segments(args, names: list[str]) -> int:
         check_writable_dir(root, what="--out folder")
     except OutputError as exc:
         return _error(str(exc))
-    sections, code = [f"# plan-compare --segment all: {args.trials} tasks per segment, seed {args.seed}, timing {args.timing}\n"], 0
-    for seg in Segment:
+    sections, code = [], 0
+    segments = list(Segment)
+    status = "complete"
+    for i, seg in enumerate(segments):
         rc, comparison = _compare_segment(args, names, seg, root / f"segment-{int(seg)}")
         code = code or rc
         if comparison is None or not comparison.records:
             sections.append(f"## Segment {int(seg)}\n\nnot run (exit status {rc}).\n")
-            if rc == 130:
-                break
-            continue
-        from planning.plots import plot_comparison
+        else:
+            from planning.plots import plot_comparison
 
-        png = plot_comparison(comparison.records, root / f"segment-{int(seg)}.png", title=f"segment {int(seg)}")
-        table = format_table(summarize(comparison), comparison.unavailable)
-        sections.append(f"## Segment {int(seg)}\n\n```\n{table}\n\n{format_common_medians(common_task_medians(comparison))}\n```\n\n"
-                        f"![segment {int(seg)}]({png.name})\n")
-        if rc == 130:
+            png = plot_comparison(comparison.records, root / f"segment-{int(seg)}.png", title=f"segment {int(seg)}")
+            table = format_table(summarize(comparison), comparison.unavailable)
+            cut = ""
+            if comparison.interrupted:
+                total = len(comparison.tasks) * len(comparison.settings)
+                cut = (f"**Cut short**: interrupted after {len(comparison.records)} of {total} trials; the table covers "
+                       f"the finished trials only.\n\n")
+            sections.append(f"## Segment {int(seg)}\n\n{cut}```\n{table}\n\n{format_common_medians(common_task_medians(comparison))}\n```\n\n"
+                            f"![segment {int(seg)}]({png.name})\n")
+        if rc == EXIT_INTERRUPTED:
+            rest = [int(s) for s in segments[i + 1:]]
+            status = "interrupted"
+            if rest:
+                sections.append(f"## Not run\n\nSegment(s) {', '.join(map(str, rest))}: the run was interrupted before them.\n")
             break
-    write_atomic(root / "report.md", "\n".join(sections))
-    print(f"report: {root / 'report.md'}")
+    head = f"# plan-compare --segment all: {args.trials} tasks per segment, seed {args.seed}, timing {args.timing}\n"
+    if status == "interrupted":
+        head += "\n**This run was interrupted**: the report is incomplete (see the marked sections).\n"
+    write_atomic(root / "report.md", "\n".join([head, *sections]))
+    print(f"report: {root / 'report.md'}" + (" (incomplete: interrupted)" if status == "interrupted" else ""))
     return code
 
 
 def _compare_segment(args, names: list[str], segment, out: Path):
     """One segment's comparison into ``out``: (exit status, the comparison or None)."""
-    import signal
+    import sqlite3
 
     from planning.compare import (ResultWriter, common_task_medians, existing_results, format_common_medians, format_table,
                                   replay_items, run_comparison, summarize)
     from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
+    from planning.interrupts import EXIT_INTERRUPTED, interruptible
 
     # Outputs are checked before any work, so nothing is computed that cannot be written.
     try:
@@ -156,53 +181,58 @@ def _compare_segment(args, names: list[str], segment, out: Path):
 
     from planning.cell import TextileCell
 
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
     writer = ResultWriter(out)
+    write_error = None
     try:
-        meshcat = None
-        if args.html is not None or args.meshcat:
-            from planning.viz import start_meshcat
+        with interruptible():
+            meshcat = None
+            if args.html is not None or args.meshcat:
+                from planning.viz import start_meshcat
 
-            meshcat = start_meshcat(args.host, args.port)
-        cell = TextileCell(meshcat=meshcat)
-        comparison = run_comparison(cell, names, segment=segment, trials=args.trials, seed=args.seed,
-                                    time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress,
-                                    on_record=writer.append, workers=args.workers, timing=args.timing)
-        rows = summarize(comparison)
-        if not comparison.records:
-            writer.close()
-            if comparison.interrupted:
-                print("plan-compare: interrupted before any trial finished; nothing written.", file=sys.stderr)
-                return 130, None
-            return _error("no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items())), None
-        paths = writer.finish(comparison)
+                meshcat = start_meshcat(args.host, args.port)
+            cell = TextileCell(meshcat=meshcat)
+            comparison = run_comparison(cell, names, segment=segment, trials=args.trials, seed=args.seed,
+                                        time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress,
+                                        on_record=writer.append, workers=args.workers, timing=args.timing)
+            rows = summarize(comparison)
+            if not comparison.records:
+                writer.discard()
+                if comparison.interrupted:
+                    print("plan-compare: interrupted before any trial finished; nothing written.", file=sys.stderr)
+                    return EXIT_INTERRUPTED, None
+                return _error("no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items())), None
+            try:
+                paths = writer.finish(comparison)
+            except (OSError, sqlite3.Error) as exc:
+                write_error = exc
     except KeyboardInterrupt:
-        writer.close()
+        writer.discard()
         print("plan-compare: interrupted before the comparison started; nothing written.", file=sys.stderr)
-        return 130, None
+        return EXIT_INTERRUPTED, None
     except (CellModelError, ValueError, FileNotFoundError, RuntimeError) as exc:
-        writer.close()
+        writer.discard()
         return _error(str(exc)), None
     finally:
         lock.release()
         if out != args.out and not existing_results(out):
             with contextlib.suppress(OSError):
                 out.rmdir()  # the run's own new folder, left empty: nothing to keep
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     done = len(comparison.records)
     print(f"segment {int(segment)}: {len(comparison.tasks)} frozen test tasks, seed {args.seed}, "
           f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, timing {args.timing}, "
           f"{comparison.wall_time:.1f} s in all")
     print(format_table(rows, comparison.unavailable))
     print(format_common_medians(common_task_medians(comparison)))
+    if write_error is not None:
+        print(f"plan-compare: error: the records could not be written to {out} ({type(write_error).__name__}: {write_error}); "
+              f"the table above is complete, and the files that were in {out} before are as they were. Free space "
+              f"(or choose another --out) and run again.", file=sys.stderr)
+        return 1, comparison
     print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
     if comparison.interrupted:
         print(f"plan-compare: interrupted after {done} of {len(comparison.tasks) * len(comparison.settings)} trials; "
               f"the records of the {done} finished trials are written above.", file=sys.stderr)
-        return 130, comparison
+        return EXIT_INTERRUPTED, comparison
     if meshcat is not None:
         from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
 
@@ -238,16 +268,15 @@ def default_out(segment: int | str, seed: int) -> Path:
     return out
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def _serve_until_interrupted() -> None:
     import time
 
+    from planning.interrupts import interruptible
+
     try:
-        while True:
-            time.sleep(1.0)
+        with interruptible():
+            while True:
+                time.sleep(1.0)
     except KeyboardInterrupt:
         pass
 

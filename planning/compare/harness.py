@@ -30,7 +30,7 @@ from planning.failures import FailureKind
 from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
-from planning.planners.base import PathKind, Planner, PlannerUnavailable, PlanResult
+from planning.planners.base import MAX_TIME_LIMIT, PathKind, Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
 from planning.shortcut import polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
@@ -78,7 +78,8 @@ class ComparisonSettings:
         trials: tasks drawn from the frozen test set (at least 1; at most the set's size,
             which :func:`select_tasks` checks against the set).
         seed: fixes the tasks and every planner's randomness; 0 .. 2^63 - 1 (SQLite's INTEGER).
-        time_limit: wall-clock safety net per plan (s, > 0).
+        time_limit: wall-clock safety net per plan (s, > 0 and at most :data:`MAX_TIME_LIMIT`:
+            OMPL's timed termination overflows near 1e10 s and then ends a plan at once).
         simplify: shortcut every path with the one shortcutter before timing.
         timing: one of :data:`TIMINGS`.
         workers: worker processes (1: in this process).
@@ -108,6 +109,9 @@ class ComparisonSettings:
             limit_ok = False
         if not limit_ok:
             raise SettingsError("time_limit", f"must be a positive number of seconds, got {self.time_limit!r}.")
+        if float(self.time_limit) > MAX_TIME_LIMIT:
+            raise SettingsError("time_limit", f"must be at most {MAX_TIME_LIMIT:g} s (one day), got {self.time_limit!r}: "
+                                              f"it is a safety net, the planners stop on their check budgets.")
         if self.timing not in TIMINGS:
             raise SettingsError("timing", f"must be one of {', '.join(TIMINGS)}, got {self.timing!r} (unknown timing).")
         if not whole(self.workers) or self.workers < 1:
@@ -357,6 +361,15 @@ def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[li
     return planners, unavailable
 
 
+def check_planner_names(names: list[str]) -> None:
+    """Raise ValueError if ``names`` is empty or names a planner twice."""
+    if not names:
+        raise ValueError("no planner named: give at least one planner name (see --list-planners).")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"planner(s) named more than once: {', '.join(twice)}; each planner runs once per task.")
+
+
 def run_comparison(
     cell: TextileCell,
     planner_names: list[str],
@@ -387,9 +400,11 @@ def run_comparison(
     Raises:
         KeyError: a planner name is not registered (the message lists the valid ones).
         SettingsError: a setting out of range (:class:`ComparisonSettings`); ValueError: more
-            trials than the test set holds.
+            trials than the test set holds, no planner named, or a name given twice (its
+            trials would count twice).
     """
     seg = Segment.parse(segment)
+    check_planner_names(planner_names)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
     ComparisonSettings(trials, seed, time_limit, simplify, timing, workers)

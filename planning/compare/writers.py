@@ -1,6 +1,13 @@
 """The files of a comparison: ``trials.csv`` (one row per trial), ``trials.json`` (everything,
 joint paths included) and ``benchmark.db`` (SQLite in OMPL's benchmark layout), each written
-atomically; :class:`ResultWriter` appends each record to the CSV as its trial finishes.
+atomically; :class:`ResultWriter` appends each record to ``trials.partial.csv`` as its trial
+finishes, and replaces the three files as one set when the run ends.
+
+A folder therefore holds a complete set (``trials.json`` is written last and is the set's
+mark: ``interrupted`` in it says whether the run was cut short), possibly beside the marked
+partial records of a run that was killed before it could finish (``trials.partial.csv``), never
+the files of two runs mixed. Every file is replaced by a rename, so a symbolic link at a result
+path is replaced, never followed.
 """
 
 from __future__ import annotations
@@ -8,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import platform
 import sqlite3
 from dataclasses import asdict
@@ -156,49 +164,100 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
 
 
 RESULT_FILES = {"csv": "trials.csv", "json": "trials.json", "sqlite": "benchmark.db"}
+#: The records of a run still going (or killed), one CSV row per finished trial.
+PARTIAL_CSV = "trials.partial.csv"
 
 
 def existing_results(out_dir: Path) -> list[Path]:
-    """The result files of a comparison already in ``out_dir``."""
-    return [Path(out_dir) / name for name in RESULT_FILES.values() if (Path(out_dir) / name).exists()]
+    """The result files of a comparison already in ``out_dir`` (a killed run's partial records
+    among them)."""
+    names = [*RESULT_FILES.values(), PARTIAL_CSV]
+    return [Path(out_dir) / name for name in names if (Path(out_dir) / name).exists() or (Path(out_dir) / name).is_symlink()]
 
 
 def write_results(comparison: Comparison, out_dir: Path) -> dict[str, Path]:
-    """Write ``trials.csv``, ``trials.json`` and ``benchmark.db`` under ``out_dir``, each atomically."""
+    """Replace ``trials.csv``, ``trials.json`` and ``benchmark.db`` under ``out_dir`` as one set.
+
+    All three are written in full beside their targets first (so a full disk fails here, with
+    the old set untouched); then the old ``trials.json``, the set's mark, is removed, the CSV
+    and the database are renamed into place and the new ``trials.json`` last.
+
+    Raises:
+        OSError, sqlite3.Error: a file could not be written; the old set is as it was.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {k: out_dir / name for k, name in RESULT_FILES.items()}
-    write_csv(comparison, paths["csv"])
-    write_json(comparison, paths["json"])
-    write_sqlite(comparison, paths["sqlite"])
+    staged = {k: out_dir / f".{p.name}.new" for k, p in paths.items()}
+    try:
+        for k in staged:
+            staged[k].unlink(missing_ok=True)
+        write_csv(comparison, staged["csv"])
+        write_sqlite(comparison, staged["sqlite"])
+        write_json(comparison, staged["json"])
+    except BaseException:
+        for p in staged.values():
+            p.unlink(missing_ok=True)
+        raise
+    paths["json"].unlink(missing_ok=True)
+    for k in ("csv", "sqlite", "json"):
+        os.replace(staged[k], paths[k])
     return paths
 
 
 class ResultWriter:
     """Keeps a comparison's records on disk while it runs: each finished trial is appended to
-    ``trials.csv`` at once (flushed), so even a killed process leaves the finished trials;
-    :meth:`finish` then replaces all three files atomically with the complete set."""
+    ``trials.partial.csv`` at once (flushed), so even a killed process leaves the finished
+    trials, marked partial, beside the folder's previous set; :meth:`finish` then replaces the
+    three files with the complete set (:func:`write_results`) and removes the partial file.
+
+    A write that fails while streaming (a full disk) stops the streaming, not the run: the error
+    is kept in :attr:`stream_error` and the records are still written at :meth:`finish`.
+    """
 
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = Path(out_dir)
         self._fh = None
         self._writer = None
+        self.stream_error: OSError | None = None
+
+    @property
+    def partial_path(self) -> Path:
+        return self.out_dir / PARTIAL_CSV
 
     def append(self, record: TrialRecord) -> None:
-        if self._fh is None:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
-            self._fh = (self.out_dir / RESULT_FILES["csv"]).open("w", newline="")
-            self._writer = csv.DictWriter(self._fh, fieldnames=_CSV_FIELDS)
-            self._writer.writeheader()
-        self._writer.writerow(_csv_row(record))
-        self._fh.flush()
+        if self.stream_error is not None:
+            return
+        try:
+            if self._fh is None:
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+                self.partial_path.unlink(missing_ok=True)  # a link is removed, its target left alone
+                self._fh = self.partial_path.open("x", newline="")
+                self._writer = csv.DictWriter(self._fh, fieldnames=_CSV_FIELDS)
+                self._writer.writeheader()
+            self._writer.writerow(_csv_row(record))
+            self._fh.flush()
+        except OSError as exc:
+            self.stream_error = exc
+            self.close()
 
     def close(self) -> None:
         if self._fh is not None:
-            self._fh.close()
+            try:
+                self._fh.close()
+            except OSError as exc:
+                self.stream_error = self.stream_error or exc
             self._fh = None
 
-    def finish(self, comparison: Comparison) -> dict[str, Path]:
-        """Close the stream and write the three files of ``comparison`` atomically."""
+    def discard(self) -> None:
+        """Close the stream and remove the partial records (a run that wrote no trial)."""
         self.close()
-        return write_results(comparison, self.out_dir)
+        self.partial_path.unlink(missing_ok=True)
+
+    def finish(self, comparison: Comparison) -> dict[str, Path]:
+        """Close the stream, replace the three files with ``comparison``'s and remove the
+        partial records. Raises what :func:`write_results` raises (the partial file is kept)."""
+        self.close()
+        paths = write_results(comparison, self.out_dir)
+        self.partial_path.unlink(missing_ok=True)
+        return paths

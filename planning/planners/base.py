@@ -12,6 +12,12 @@ from planning.cell import TextileCell
 from planning.tasks import Task
 
 
+#: The longest wall-clock safety net per plan (s): one day. OMPL's timed termination overflows
+#: from about 1e10 s and then stops a planner after one check, which reads as ``no_path``; the
+#: harness refuses longer limits and the OMPL planners clamp them.
+MAX_TIME_LIMIT = 86_400.0
+
+
 class PlannerUnavailable(RuntimeError):
     """The planner cannot run here (e.g. its trained policy file is absent); says why."""
 

@@ -33,7 +33,7 @@ from ompl import util as ou
 from dataclasses import dataclass, replace
 
 from planning.ik import solve_ik
-from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, step
+from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -168,7 +168,7 @@ class OmplPlanner(Planner):
                     next_sample[0] = now + PROGRESS_INTERVAL
             return budget is not None and checks[0] >= budget
 
-        stop = ob.timedPlannerTerminationCondition(float(time_limit))
+        stop = ob.timedPlannerTerminationCondition(min(float(time_limit), MAX_TIME_LIMIT))  # no overflow
         if budget is not None or sample_cost:
             # Not for PRM (no budget, no cost): it asks its condition from a second thread,
             # and a Python condition there deadlocks on the interpreter lock.

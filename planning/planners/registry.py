@@ -76,11 +76,22 @@ def _load_plugins() -> None:
                           RuntimeWarning, stacklevel=2)
 
 
-def register_planner(name: str, target: str, *, description: str = "", **options) -> None:
-    """Add (or replace) a planner under ``name``; ``target`` is ``"module:Class"``."""
+def register_planner(name: str, target: str, *, description: str = "", replace: bool = False, **options) -> None:
+    """Add a planner under ``name``; ``target`` is ``"module:Class"``.
+
+    Raises:
+        ValueError: ``target`` is not ``module:Class``, ``name`` is empty or has a comma (it
+            could not be named in ``--planners``), or ``name`` is taken and ``replace`` is not
+            given (a built-in or earlier row is never replaced by accident).
+    """
     if ":" not in target:
         raise ValueError(f"planner target must look like 'package.module:ClassName', got {target!r}.")
+    if not name.strip() or "," in name or name != name.strip():
+        raise ValueError(f"planner name must be non-empty, without commas or surrounding spaces, got {name!r}.")
     _load_plugins()  # first, so a plug-in's entry never replaces this one
+    if name in _REGISTRY and not replace:
+        raise ValueError(f"planner name {name!r} is taken ({_REGISTRY[name].target}); choose another name "
+                         f"(see --list-planners).")
     _REGISTRY[name] = PlannerEntry(target, dict(options), description)
 
 

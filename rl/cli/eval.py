@@ -13,10 +13,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from planning.cli.options import path_arg
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-eval", description=__doc__.splitlines()[0])
-    p.add_argument("--policy", type=Path, required=True, help="policy stem or .pt file (its .json must be beside it)")
+    p.add_argument("--policy", type=path_arg, required=True, help="policy stem or .pt file (its .json must be beside it)")
     p.add_argument("--segment", default=None, help="segment to test on (default: the policy's own)")
     p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500)")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
@@ -26,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "count the plain policy's success too, e.g. 15,20,30")
     p.add_argument("--max-steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", type=Path, default=None, help="write the results here")
+    p.add_argument("--json", type=path_arg, default=None, help="write the results here")
     p.add_argument("--no-progress", action="store_true")
     return p
 

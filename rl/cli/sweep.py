@@ -10,6 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from planning.cli.options import path_arg
+
 
 def _ints(text: str) -> list[int]:
     return [int(x) for x in text.split(",") if x.strip()]
@@ -21,7 +23,7 @@ def _names(text: str) -> list[str]:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-sweep", description=__doc__.splitlines()[0])
-    p.add_argument("--spec", type=Path, default=None, help="YAML with algos, segments, seeds, noises, episodes, max_steps, ...")
+    p.add_argument("--spec", type=path_arg, default=None, help="YAML with algos, segments, seeds, noises, episodes, max_steps, ...")
     p.add_argument("--algos", type=_names, default=None, help="comma-separated, e.g. ddpg,hm1,hm5,hm-ddpg")
     p.add_argument("--segments", type=_ints, default=None, help="comma-separated, e.g. 2")
     p.add_argument("--seeds", type=_ints, default=None, help="comma-separated, e.g. 0,1,2")
@@ -35,8 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--eval-episodes", type=int, default=None, help="test-set episodes per run (default 500)")
     p.add_argument("--noise-episodes", type=int, default=None, help="robustness-test episodes per noise for ddpg/hm-ddpg (default 100)")
-    p.add_argument("--out", type=Path, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
-    p.add_argument("--address", default=None, help="join an existing Ray cluster at this address")
+    p.add_argument("--out", type=path_arg, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
+    p.add_argument("--address", default=None,
+                   help="join an existing Ray cluster at this address (or set RAY_ADDRESS); its own security applies. "
+                        "Without it a local Ray is started that listens on loopback only, with token authentication")
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
     p.add_argument("--no-ray", action="store_true", help="run the grid sequentially in this process")
     return p
@@ -61,12 +65,27 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError) as exc:
         print(f"rl-sweep: error: {exc}", file=sys.stderr)
         return 2
+    if args.num_cpus is not None and args.num_cpus < 1:
+        print(f"rl-sweep: error: --num-cpus must be at least 1, got {args.num_cpus}.", file=sys.stderr)
+        return 2
+    from planning.files import OutputError, check_writable_dir
+    from planning.interrupts import EXIT_INTERRUPTED, interruptible
+    from rl.sweep import SweepInterrupted
+
     try:
-        outcome = run_sweep(spec, args.out, use_ray=not args.no_ray, address=args.address, num_cpus=args.num_cpus,
-                            progress=lambda line: print(line, flush=True))
-    except ValueError as exc:
+        check_writable_dir(args.out, what="--out folder")
+        with interruptible():
+            outcome = run_sweep(spec, args.out, use_ray=not args.no_ray, address=args.address, num_cpus=args.num_cpus,
+                                progress=lambda line: print(line, flush=True))
+    except (ValueError, OutputError) as exc:
         print(f"rl-sweep: error: {exc}", file=sys.stderr)
         return 2
+    except SweepInterrupted as exc:
+        done = exc.outcome
+        print(f"rl-sweep: interrupted; {len(done.done)} run(s) finished this time, {len(done.skipped)} earlier. Runs that "
+              f"were training wrote a checkpoint at their last finished episode: run the same command again to resume.",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     for name, err in outcome.failed.items():
         print(f"rl-sweep: FAILED {name}: {err} (traceback in {args.out / name / 'error.json'})", file=sys.stderr)
     print(f"rl-sweep: {len(outcome.done)} run(s) done, {len(outcome.skipped)} skipped (already finished), {len(outcome.failed)} failed")

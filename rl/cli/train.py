@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from planning.cli.options import path_arg
+
 
 def build_parser() -> argparse.ArgumentParser:
     from rl.algorithms import ALGORITHMS
@@ -23,7 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=1000, help="step limit per episode (paper: 1000)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", default="ou", help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
-    p.add_argument("--out", type=Path, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
+    p.add_argument("--out", type=path_arg, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
     p.add_argument("--checkpoint-every", type=int, default=50, help="episodes between checkpoints (default 50)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
     p.add_argument("--overwrite", action="store_true", help="delete the run already in --out and start afresh")
@@ -36,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--validation-tasks", type=int, default=100,
                    help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last)")
     p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
-    p.add_argument("--export", type=Path, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
+    p.add_argument("--export", type=path_arg, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch threads (default 1: on small CPUs one thread per run, runs side by side, is fastest)")
     p.add_argument("--no-progress", action="store_true")
@@ -62,11 +64,10 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"--threads must be at least 1, got {args.threads}.")
 
     import shutil
-    import signal
 
     from planning.files import OutputError, atomic_path, check_writable_dir
     from rl.pipeline import check_job, train_and_export
-    from rl.policy import command_line
+    from rl.policy import command_line, policy_files
     from rl.checkpoint import CheckpointError
     from rl.training import TrainConfig, TrainingInterrupted
 
@@ -86,24 +87,24 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"{exc} (see rl-train --help)")
     except OutputError as exc:
         return _error(str(exc))
-    # Ctrl-C and SIGTERM both stop training with a checkpoint. A shell starts background jobs
-    # with SIGINT ignored, and Python then never raises KeyboardInterrupt: restore it.
-    def _interrupt(signum, frame):
-        raise KeyboardInterrupt
-
     import torch
 
+    from planning.interrupts import EXIT_INTERRUPTED, interruptible
+
     torch.set_num_threads(args.threads)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _interrupt)
     try:
-        job = train_and_export(config, out, selection="best", resume=args.resume, overwrite=args.overwrite,
-                               progress=not args.no_progress, eval_episodes=args.eval_episodes)
+        with interruptible():  # Ctrl-C and SIGTERM both stop training with a checkpoint
+            job = train_and_export(config, out, selection="best", resume=args.resume, overwrite=args.overwrite,
+                                   progress=not args.no_progress, eval_episodes=args.eval_episodes)
     except TrainingInterrupted as exc:
         print(f"rl-train: {exc}", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except (FileNotFoundError, ValueError, OutputError, CheckpointError) as exc:
         return _error(str(exc))
+    except OSError as exc:  # a full disk, or a folder that became unwritable
+        print(f"rl-train: error: could not write to {out} ({exc.strerror or exc}{': ' + str(exc.filename) if exc.filename else ''}); "
+              f"the checkpoints written before are intact: free space, then continue with --resume.", file=sys.stderr)
+        return 1
     result, selected, stem = job.training, job.selected_iterate, job.policy_stem
     print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
     if selected.get("rule") != "last":
@@ -115,10 +116,11 @@ def main(argv: list[str] | None = None) -> int:
               f"steps {summary.steps_mean:.1f} +- {summary.steps_sd:.1f}")
     print(f"policy: {stem}.pt, {stem}.json")
     if args.export is not None:
-        for suffix in (".pt", ".json"):
-            with atomic_path(args.export.with_suffix(suffix)) as tmp:
-                shutil.copyfile(stem.with_suffix(suffix), tmp)
-        print(f"exported to {args.export}.pt/.json")
+        written = policy_files(args.export)
+        for source, target in zip(policy_files(stem), written):
+            with atomic_path(target) as tmp:
+                shutil.copyfile(source, tmp)
+        print(f"exported to {written[0]} and {written[1]}")
     return 0
 
 

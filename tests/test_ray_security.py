@@ -1,0 +1,73 @@
+"""Nobody in through Ray: a local Ray that a command starts listens on loopback only and
+refuses a client without its session's token (fault round 2, item 1)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from planning.sockets import listening_sockets, process_tree
+from planning.local_ray import LOOPBACK_ADDRESSES
+
+pytestmark = pytest.mark.slow  # runs Ray and trains
+
+SPEC = {"algos": ["ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 2000, "max_steps": 40,
+        "checkpoint_every": 2, "eval_episodes": 1, "noise_episodes": 0, "learning_starts": 30}
+
+
+def test_a_sweeps_local_ray_listens_on_loopback_only_and_needs_its_token(tmp_path):
+    """While the sweep trains: every listener of its process tree on loopback, a client without
+    the token refused; then Ctrl-C stops the sweep (exit 130) with checkpoints to resume from."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(yaml.safe_dump(SPEC))
+    proc = subprocess.Popen([sys.executable, "-m", "rl.cli.sweep", "--spec", str(spec), "--out", str(tmp_path / "sweep"),
+                             "--num-cpus", "2"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seen: dict[tuple[str, int], str] = {}
+    workers_seen = False
+    try:
+        deadline = time.time() + 240
+        while proc.poll() is None and time.time() < deadline:
+            for addr, port, _, name in listening_sockets(process_tree(proc.pid)):
+                seen[(addr, port)] = name
+            workers_seen = workers_seen or any("ray::" in n or n.startswith("ray::") for n in seen.values())
+            if workers_seen and any(n == "gcs_server" for n in seen.values()) and len(seen) >= 5:
+                break
+            time.sleep(0.3)
+        assert seen, "the sweep's Ray never listened on anything: the probe saw no Ray"
+        exposed = {k: v for k, v in seen.items() if k[0] not in LOOPBACK_ADDRESSES}
+        assert not exposed, f"Ray processes listen beyond loopback: {exposed}"
+        gcs_ports = [port for (addr, port), name in seen.items() if name == "gcs_server"]
+        assert gcs_ports, f"no GCS among the listeners: {seen}"
+        # A client without the session's token is refused, even on loopback.
+        # (Ray would rewrite 127.0.0.1 to the external address, where nothing listens; the
+        # switch makes the intruder knock on loopback itself.)
+        env = {**{k: v for k, v in os.environ.items() if not k.startswith("RAY_")}, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
+        code = ("import ray, sys\n"
+                f"ray.init(address='127.0.0.1:{gcs_ports[0]}', log_to_driver=False)\n"
+                "print('CONNECTED'); sys.exit(0)\n")
+        try:  # Ray's client retries a refused connection for minutes; 40 s of refusals is enough
+            intruder = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=40)
+            said, refused = intruder.stdout + intruder.stderr, intruder.returncode != 0
+        except subprocess.TimeoutExpired as exc:
+            said, refused = _text(exc.stdout) + _text(exc.stderr), True
+        assert refused and "CONNECTED" not in said, said[-2000:]
+        assert "Authentication token is missing or incorrect" in said, said[-2000:]
+        assert proc.poll() is None, "the sweep ended before the checks were done: give it more episodes"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 130, out[-3000:]
+    assert "interrupted" in out and "run the same command again to resume" in out
+    assert "Traceback" not in out, out[-3000:]
+    for seed in (0, 1):
+        latest = tmp_path / "sweep" / f"ddpg-segment3-seed{seed}-ou" / "checkpoints" / "latest.json"
+        assert latest.is_file(), f"seed {seed} left no checkpoint to resume from"
+        assert not (latest.parent.parent / "error.json").exists()  # an interruption is not a failure
+
+
+def _text(b) -> str:
+    return b.decode(errors="replace") if isinstance(b, bytes) else (b or "")
