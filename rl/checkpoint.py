@@ -81,6 +81,7 @@ def write(folder: Path, model, env, counters: Counters) -> None:
         "n_updates": int(getattr(model, "_n_updates", 0)),
         "numpy_global": _np_global_state(),
         "env_sampler": env.sampler_state(),
+        "action_space_rng": model.action_space.np_random.bit_generator.state,
     }
     noise = getattr(model, "action_noise", None)
     if noise is not None:
@@ -148,21 +149,33 @@ def read(folder: Path, model, env) -> Counters:
         model._n_updates = int(state["n_updates"])
         _set_np_global_state(state["numpy_global"])
         env.set_sampler_state(state.get("env_sampler"))
+        if "action_space_rng" in state:
+            model.action_space.np_random.bit_generator.state = state["action_space_rng"]
         noise = getattr(model, "action_noise", None)
-        if noise is not None and "noise" in state:
-            noise.set_state(state["noise"])
-        if data is not None:
+        if noise is not None:  # a model with exploration noise has it in every checkpoint
+            # SB3's learn() resets the noise as it starts: that reset restores this state.
+            noise.resume_at_next_reset(state["noise"])
+        if data is not None and isinstance(buf, HierarchicalReplayBuffer):
+            buf.rng.bit_generator.state = state["memory_rng"]
+        counters = Counters(int(state["episodes_done"]), model.num_timesteps)
+    except (KeyError, TypeError, ValueError) as exc:
+        what = f"no {exc.args[0]!r} entry" if isinstance(exc, KeyError) else f"{type(exc).__name__}: {exc}"
+        raise CheckpointError(f"{folder / 'state.json'} is damaged ({what}). Resume from an older checkpoint "
+                              f"(delete {folder}) or start again with --overwrite.") from exc
+    if data is not None:
+        try:
             if isinstance(buf, HierarchicalReplayBuffer):
                 buf.load_state_arrays(data)
-                buf.rng.bit_generator.state = state["memory_rng"]
             else:
                 n = len(data["rewards"])
                 for k in _BUFFER_ARRAYS:
                     getattr(buf, k)[:n] = data[k]
                 buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
-        return Counters(int(state["episodes_done"]), model.num_timesteps)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"{folder / 'state.json'} is damaged ({type(exc).__name__}: {exc}).") from exc
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise CheckpointError(f"{folder / 'memory.npz'} does not fit this run's replay memory ({type(exc).__name__}: "
+                                  f"{exc}). Resume from an older checkpoint (delete {folder}) or start again with "
+                                  f"--overwrite.") from exc
+    return counters
 
 
 def load_parameters(model, path: Path) -> None:

@@ -161,6 +161,8 @@ class TextileCellEnv(gym.Env):
         self._sampler: TaskSampler | None = None
         self._test_tasks: list[Task] | None = None
         self._test_index = 0
+        self._episode_draw_state: dict | None = None
+        self._pending_draw_state: dict | None = None
         self.task: Task | None = None
         self.q = np.zeros(self.cell.num_joints)
         self._steps = 0
@@ -193,20 +195,29 @@ class TextileCellEnv(gym.Env):
             return task
         return self._sampler.sample(self.segment)
 
-    def sampler_state(self) -> dict | None:
-        """The training task sampler's generator state (JSON-friendly), for checkpoints."""
+    def _draw_state(self) -> dict | None:
         if self._sampler is None:
             return None
-        return {"rng": self._sampler.rng.bit_generator.state, "count": self._sampler.drawn}
+        return {"rng": self._sampler.rng.bit_generator.state, "count": self._sampler.drawn, "test_index": self._test_index}
+
+    def sampler_state(self) -> dict | None:
+        """Where the task source stood when the current episode's task was drawn (the sampler's
+        generator state, JSON-friendly, and the test-set position), for checkpoints: restored
+        with :meth:`set_sampler_state`, the next :meth:`reset` draws that same task again."""
+        return self._episode_draw_state
 
     def set_sampler_state(self, state: dict | None) -> None:
-        """Restore :meth:`sampler_state` (creates the sampler first if needed)."""
+        """Restore :meth:`sampler_state`: the next :meth:`reset` (which may reseed) draws the
+        task that was current when it was saved."""
+        self._pending_draw_state = state
+
+    def _restore_draw_state(self) -> None:
+        state, self._pending_draw_state = self._pending_draw_state, None
         if state is None:
             return
-        if self._sampler is None:
-            self.reset()
         self._sampler.rng.bit_generator.state = state["rng"]
         self._sampler.drawn = int(state["count"])
+        self._test_index = int(state.get("test_index", self._test_index))
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -217,6 +228,8 @@ class TextileCellEnv(gym.Env):
             self._sampler = TaskSampler(self.cell, int(self.np_random.integers(2**31)))
             if seed is not None:
                 self._test_index = 0
+        self._restore_draw_state()
+        self._episode_draw_state = self._draw_state()
         self.task = options["task"] if options and "task" in options else self._next_task()
         if self.task.segment is not self.segment:
             raise ValueError(f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}.")

@@ -245,6 +245,9 @@ class _Pool:
         cap = max(1024, 1 << max(n - 1, 1).bit_length())
         for f in self.FIELDS:
             src = arrays[f"{prefix}_{f}"]
+            want = getattr(self, f).shape[1:]
+            if src.shape[1:] != want or len(src) != n:
+                raise ValueError(f"{prefix}_{f} has shape {src.shape}, this memory holds ({n}, {', '.join(map(str, want))})")
             dst = np.zeros((cap, *src.shape[1:]), getattr(self, f).dtype)
             dst[:n] = src
             setattr(self, f, dst)

@@ -114,13 +114,19 @@ class ClippedEpsilonNoise(ActionNoise):
         self.base, self.clip, self.exploration, self.seed, self.name = base, float(clip), float(exploration), seed, name
         self.episode = 0
         self.rng = base.rng = _episode_rng(seed, 0)
+        self._resume_state: dict | None = None
 
     def __call__(self) -> np.ndarray:
         n = np.clip(self.base(), -self.clip, self.clip)
         return n if self.rng.random() < self.exploration else np.zeros_like(n)
 
     def reset(self) -> None:
-        """Start the next episode's noise: the process back at mu, the generator at (seed, episode)."""
+        """Start the next episode's noise: the process back at mu, the generator at (seed, episode).
+        After :meth:`resume_at_next_reset`, this reset restores that state instead."""
+        if self._resume_state is not None:
+            state, self._resume_state = self._resume_state, None
+            self.set_state(state)
+            return
         self.episode += 1
         self.rng = self.base.rng = _episode_rng(self.seed, self.episode)
         self.base.reset()
@@ -129,6 +135,13 @@ class ClippedEpsilonNoise(ActionNoise):
         """Episode count, generator state and the OU value, as JSON-able data (checkpoints)."""
         x = getattr(self.base, "x", None)
         return {"episode": self.episode, "rng": self.rng.bit_generator.state, "x": None if x is None else np.asarray(x).tolist()}
+
+    def resume_at_next_reset(self, state: dict) -> None:
+        """Restore ``state`` (:meth:`get_state`) at the next :meth:`reset`: stable-baselines3's
+        ``learn()`` resets the action noise when it starts, which on a resumed run must put
+        the noise back where the checkpoint left it, not start another episode's noise."""
+        self.set_state(state)  # a malformed state fails here, at once
+        self._resume_state = state
 
     def set_state(self, state: dict) -> None:
         """Inverse of :meth:`get_state`."""

@@ -31,6 +31,10 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
+import signal
+import sys
+import threading
 import shutil
 import time
 from dataclasses import asdict, dataclass, field
@@ -71,6 +75,8 @@ class TrainConfig:
     validation_tasks: int = 0
     hp: Hyperparameters = field(default_factory=Hyperparameters)
     command: str = ""
+    #: Each resume that raised the episode budget: ``{"from_episodes": a, "to_episodes": b}``.
+    extensions: list[dict] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         """Reject a config that would fail (or mislead) only after training has started."""
@@ -97,6 +103,8 @@ class TrainConfig:
 
         if self.hp.routing not in ROUTINGS:
             raise ValueError(f"unknown routing rule {self.hp.routing!r}; valid rules: {', '.join(ROUTINGS)}.")
+        if not math.isfinite(self.hp.routing_threshold):
+            raise ValueError(f"routing_threshold must be a finite number, got {self.hp.routing_threshold}.")
         if not 0.0 < self.hp.routing_quantile <= 1.0:
             raise ValueError(f"routing_quantile must be in (0, 1], got {self.hp.routing_quantile}.")
         if self.hp.saturation_episode < 1:
@@ -113,6 +121,40 @@ class TrainConfig:
         hp.setdefault("routing", "reward")
         d["hp"] = Hyperparameters(**hp)
         return cls(**d)
+
+
+def load_config(path: Path) -> TrainConfig:
+    """The :class:`TrainConfig` saved in a run's ``config.json``.
+
+    Raises:
+        FileNotFoundError: there is no such file.
+        ValueError: it is damaged or not a training config; the message names it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"nothing to resume in {path.parent}: no config.json (start the run without --resume).")
+    try:
+        return TrainConfig.from_dict(json.loads(path.read_text()))
+    except (OSError, json.JSONDecodeError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc}); the run cannot be resumed: restore the "
+                         f"file, or start again with --overwrite.") from None
+
+
+def config_differences(saved: TrainConfig, asked: TrainConfig) -> list[str]:
+    """What ``asked`` changes in the run ``saved`` describes, as ``name: saved -> asked``,
+    leaving out the two things a resume may change: a larger episode budget and the command."""
+    a, b = saved.to_dict(), asked.to_dict()
+    out = []
+    for key in a:
+        if key in ("episodes", "command", "extensions"):
+            continue
+        if key == "hp":
+            out += [f"hp.{k}: {a['hp'][k]!r} -> {b['hp'].get(k)!r}" for k in a["hp"] if a["hp"][k] != b["hp"].get(k)]
+        elif a[key] != b[key]:
+            out.append(f"{key}: {a[key]!r} -> {b[key]!r}")
+    if asked.episodes < saved.episodes:
+        out.append(f"episodes: {saved.episodes} -> {asked.episodes} (a resume may only extend the budget)")
+    return out
 
 
 class TrainingInterrupted(RuntimeError):
@@ -138,8 +180,9 @@ class TrainingRun:
         self.episodes_done = 0
         self.started = time.perf_counter()
         self.recent: list[bool] = []
-        self.checkpoint_due = False  # a checkpoint is taken at the next step (the callbacks' flags)
-        self.budget_reached = False
+        self.checkpoint_due = False  # a checkpoint is taken at the next boundary (the callbacks' flags)
+        self.budget_reached = False  # no more episodes: the last one ended (budget, or a stop asked for)
+        self.stop_requested = False  # Ctrl-C / SIGTERM: stop at the end of the current episode
 
     # ------------------------------------------------------------------ CSV
 
@@ -247,31 +290,48 @@ class TrainingRun:
 
 def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=None):
     """The training loop's callbacks, composed in SB3's ``CallbackList`` in this order: take a
-    due checkpoint (and validation), stop once the budget's episodes are done, log the episode
-    that ended. Episode return and length are SB3's ``Monitor`` data (``info["episode"]``)."""
+    due checkpoint (and validation), stop once the budget's episodes are done (or a stop was
+    asked for), log the episode that ended. Episode return and length are SB3's ``Monitor``
+    data (``info["episode"]``)."""
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
     class Checkpoints(BaseCallback):
-        """Checkpoints (and validates) at the first step after every ``checkpoint_every``-th
-        episode and after the last: the transition of the previous step is stored by then, so
-        the checkpoint holds exactly the finished episodes."""
+        """Checkpoints (and validates) at an episode boundary, after every ``checkpoint_every``-th
+        episode, after the last and when a stop was asked for.
+
+        Off-policy learners (the DDPG family, SAC) are checkpointed when their next step's
+        rollout starts: the ended episode's last transition is stored, its gradient step done,
+        the env reset for the next episode and no action drawn yet. That is a state the run
+        passes through whether or not it is interrupted, so a run resumed from any checkpoint
+        continues exactly as the uninterrupted run does (:func:`rl.checkpoint.write` saves the
+        rest). PPO collects rollouts of many steps and is checkpointed at the first step after
+        the episode instead; its partial rollout is not saved, so its resume is not exact."""
+
+        def _take(self, timesteps: int) -> None:
+            run.save_checkpoint(self.model, env, timesteps)
+            run.checkpoint_due = False
+            if validator is not None:
+                row = run.validate(self.model, validator)
+                if progress is not None:
+                    progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} "
+                                   f"({len(validator.tasks)} tasks)")
+
+        def _on_rollout_start(self) -> None:
+            if run.checkpoint_due and isinstance(self.model, OffPolicyAlgorithm):
+                self._take(self.model.num_timesteps)
 
         def _on_step(self) -> bool:
-            if run.checkpoint_due:
-                run.save_checkpoint(self.model, env, self.model.num_timesteps - 1)
-                run.checkpoint_due = False
-                if validator is not None:
-                    row = run.validate(self.model, validator)
-                    if progress is not None:
-                        progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} "
-                                       f"({len(validator.tasks)} tasks)")
+            if run.checkpoint_due and not isinstance(self.model, OffPolicyAlgorithm):
+                self._take(self.model.num_timesteps - 1)
             return True
 
     class Budget(BaseCallback):
-        """Ends training once ``config.episodes`` episodes are done (and checkpointed)."""
+        """Ends training at the first step after the checkpoint of the last episode (the
+        budget's, or the one that ended after a stop was asked for)."""
 
         def _on_step(self) -> bool:
-            return not run.budget_reached
+            return not (run.budget_reached and not run.checkpoint_due)
 
     class EpisodeLog(BaseCallback):
         """One ``episodes.csv`` row per finished episode, and the progress bar."""
@@ -297,11 +357,40 @@ def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=N
             every = run.config.checkpoint_every
             if every > 0 and run.episodes_done % every == 0:
                 run.checkpoint_due = True
-            if run.episodes_done >= run.config.episodes:
+            if run.episodes_done >= run.config.episodes or run.stop_requested:
                 run.checkpoint_due = run.budget_reached = True
             return True
 
     return CallbackList([Checkpoints(), Budget(), EpisodeLog()])
+
+
+class _GracefulStop:
+    """While training runs in the main thread: the first Ctrl-C or SIGTERM asks the run to stop
+    at the end of the current episode (checkpointed there, so the resume is exact); a second
+    one stops it at once (the newest checkpoint stays; the episodes after it are trained
+    again on resume). Elsewhere (a worker thread, a Ray task) signals are left as they are."""
+
+    def __init__(self, run: TrainingRun) -> None:
+        self.run = run
+        self.previous: dict = {}
+
+    def _handler(self, signum, frame) -> None:
+        if self.run.stop_requested:
+            raise KeyboardInterrupt
+        self.run.stop_requested = True
+        print(f"\nrl-train: stopping after episode {self.run.episodes_done + 1} (it is checkpointed); "
+              f"press Ctrl-C again to stop at once", file=sys.stderr, flush=True)
+
+    def __enter__(self) -> "_GracefulStop":
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.previous[sig] = signal.getsignal(sig)
+                signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
 
 
 @dataclass
@@ -344,15 +433,15 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
                               f"--resume, replace it with --overwrite, or choose another --out.")
         TrainingRun(out, config).clear()
     if resume:
-        if not cfg_path.is_file():
-            raise FileNotFoundError(f"nothing to resume in {out}: no config.json (start the run without --resume).")
-        saved = TrainConfig.from_dict(json.loads(cfg_path.read_text()))
-        for key in ("segment", "algo", "seed", "noise", "max_steps"):
-            if getattr(saved, key) != getattr(config, key):
-                raise ValueError(f"--resume: {key} is {getattr(config, key)!r} but the run in {out} used {getattr(saved, key)!r}.")
+        saved = load_config(cfg_path)
+        diffs = config_differences(saved, config)
+        if diffs:
+            raise ValueError(f"--resume continues the run in {out} as it was made; these settings differ from it: "
+                             f"{'; '.join(diffs)}. Resume without them (only a larger --episodes may be given), or "
+                             f"start a new run in another --out.")
+        if config.episodes > saved.episodes:
+            saved.extensions = [*saved.extensions, {"from_episodes": saved.episodes, "to_episodes": config.episodes}]
         saved.episodes = config.episodes
-        saved.checkpoint_every = config.checkpoint_every
-        saved.validation_tasks = config.validation_tasks
         # The provenance is the whole sequence of commands that produced the run.
         if config.command and config.command not in saved.command.split(" && "):
             saved.command = f"{saved.command} && {config.command}" if saved.command else config.command
@@ -386,13 +475,19 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     callback = _make_callbacks(run, env, bar, validator)
     t0 = time.perf_counter()
     try:
-        model.learn(total_timesteps=10**9, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=False)
+        with _GracefulStop(run):
+            model.learn(total_timesteps=10**9, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=False)
     except KeyboardInterrupt:
-        run.save_checkpoint(model, env, model.num_timesteps)
-        raise TrainingInterrupted(f"interrupted after {run.episodes_done} episodes; checkpoint written, continue with --resume") from None
+        newest = run.latest_checkpoint()
+        kept = f"the newest checkpoint ({newest.name}) is kept" if newest is not None else "no checkpoint was written yet"
+        raise TrainingInterrupted(f"stopped at once during episode {run.episodes_done + 1}; {kept}: continue with "
+                                  f"--resume (episodes after the checkpoint are trained again)") from None
     finally:
         if bar is not None:
             bar.close()
+    if run.stop_requested and run.episodes_done < config.episodes:
+        raise TrainingInterrupted(f"interrupted after {run.episodes_done} episodes; checkpoint written at episode "
+                                  f"{run.episodes_done}, continue with --resume")
     return TrainResult(out, run.episodes_done, model.num_timesteps - start_steps, time.perf_counter() - t0, model, config)
 
 
