@@ -182,8 +182,13 @@ class RunFolder:
                     ) from None
                 self.lock.unlink(missing_ok=True)  # a stale lock of a process that is gone
                 continue
-            with os.fdopen(fd, "w") as fh:
-                fh.write(str(os.getpid()))
+            try:
+                with os.fdopen(fd, "w") as fh:
+                    fh.write(str(os.getpid()))
+            except OSError as exc:  # a full disk
+                self.lock.unlink(missing_ok=True)
+                raise OutputError(f"cannot write the lock {self.lock} ({exc.strerror or exc}): free space in "
+                                  f"{self.path} or choose another folder.") from None
             self._held = True
             return self
         raise OutputError(f"could not take the lock {self.lock}: remove it if no process uses {self.path}.")

@@ -341,16 +341,30 @@ def save_regions(regions: dict[str, HPolyhedron], path: Path) -> None:
         SaveIrisRegionsYamlFile(tmp, regions)
 
 
+class RegionFileError(ValueError):
+    """A region file cannot be used; the message names it and says how to remake it."""
+
+
 def load_regions(segment: int | Segment, model_dir: Path) -> dict[str, HPolyhedron]:
     """The shipped regions of ``segment``.
 
     Raises:
         FileNotFoundError: none are shipped; the message says how to make them.
+        RegionFileError: the file is damaged or its regions do not fit the cell's joints.
     """
     path = regions_path(segment, model_dir)
+    seg = int(Segment.parse(segment))
     if not path.is_file():
-        raise FileNotFoundError(f"no regions at {path}; compute them with `cell-regions --segment {int(Segment.parse(segment))}`.")
-    return dict(LoadIrisRegionsYamlFile(path))
+        raise FileNotFoundError(f"no regions at {path}; compute them with `cell-regions --segment {seg}`.")
+    remake = f"restore the file, or grow the regions again with `cell-regions --segment {seg}`"
+    try:
+        regions = dict(LoadIrisRegionsYamlFile(path))
+    except Exception as exc:  # Drake's YAML reader raises RuntimeError or its own types
+        raise RegionFileError(f"{path} cannot be read as IRIS regions ({type(exc).__name__}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else ''}); {remake}.") from None
+    if not regions:
+        raise RegionFileError(f"{path} holds no regions; {remake}.")
+    return regions
 
 
 def coverage(regions: dict[str, HPolyhedron], tasks: list[Task]) -> tuple[float, float]:

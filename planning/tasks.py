@@ -64,6 +64,11 @@ class Segment(enum.IntEnum):
         return BobbinMode.HELD if self is Segment.B_TO_C else BobbinMode.RESTING
 
 
+#: Joint angles closer than this (rad) are the same configuration: a task from one to the
+#: other is refused.
+SAME_CONFIGURATION_TOLERANCE = 1e-9
+
+
 @dataclass(frozen=True)
 class Task:
     """One planning query.
@@ -89,6 +94,14 @@ class Task:
     bobbin: BobbinState
     spots: np.ndarray
     goal_ik_calls: int = 0
+
+    def __post_init__(self) -> None:
+        """Refuse a task whose start is its goal: there is no motion to plan, and a zero-length
+        path cannot be timed, so every planner would be recorded as failing it."""
+        start, goal = np.asarray(self.start_q, dtype=float), np.asarray(self.goal_q, dtype=float)
+        if start.shape == goal.shape and np.all(np.abs(start - goal) <= SAME_CONFIGURATION_TOLERANCE):
+            raise ValueError(f"task {self.task_id}: its start configuration equals its goal configuration (within "
+                             f"{SAME_CONFIGURATION_TOLERANCE:g} rad): there is nothing to plan; give a goal elsewhere.")
 
     def to_dict(self) -> dict:
         """JSON-friendly form; floats round-trip exactly."""

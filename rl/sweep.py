@@ -191,6 +191,30 @@ def conflicting_runs(spec: SweepSpec, root: Path) -> dict[str, str]:
     return out
 
 
+#: The fields of a sweep spec that name the grid; a rerun may change these (to grow the grid).
+GRID_FIELDS = ("algos", "segments", "seeds", "noises", "routings")
+
+
+def changed_settings(spec: SweepSpec, root: Path) -> list[str]:
+    """The per-run settings (every field but :data:`GRID_FIELDS`) in which ``spec`` differs from
+    the ``sweep.json`` already in ``root``, as ``name: saved -> asked``; empty for a new folder.
+
+    Raises:
+        ValueError: ``root/sweep.json`` is damaged (named).
+    """
+    path = Path(root) / "sweep.json"
+    if not path.is_file():
+        return []
+    try:
+        saved = json.loads(path.read_text())
+        if not isinstance(saved, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path} is damaged ({exc}); repair or delete it (the runs' own config.json files are checked too).") from None
+    asked = asdict(spec)
+    return [f"{k}: {saved[k]!r} -> {v!r}" for k, v in asked.items() if k not in GRID_FIELDS and k in saved and saved[k] != v]
+
+
 def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     """Train, export and evaluate one grid cell in ``root/<cell.name>``; resumes if it can.
 
@@ -253,6 +277,10 @@ def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str
         listed = "; ".join(f"{k}: {v}" for k, v in list(conflicts.items())[:5])
         raise ValueError(f"{root} holds {len(conflicts)} run(s) made with other settings ({listed}); "
                          f"use another --out, or delete those runs.")
+    changed = changed_settings(spec, root)
+    if changed:
+        raise ValueError(f"{root} is a sweep made with other per-run settings ({'; '.join(changed)}); its runs would "
+                         f"not be comparable. Rerun it with the same settings (the grid may grow), or use another --out.")
     root.mkdir(parents=True, exist_ok=True)
     write_json_atomic(root / "sweep.json", asdict(spec))
     cells = spec.cells()

@@ -13,9 +13,45 @@ def add_model_dir_option(p: argparse.ArgumentParser) -> None:
 
 def add_meshcat_options(p: argparse.ArgumentParser) -> None:
     """``--host`` and ``--port`` of the Meshcat server (loopback unless asked otherwise)."""
-    p.add_argument("--host", default="127.0.0.1",
+    p.add_argument("--host", type=host_arg, default="127.0.0.1",
                    help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)")
-    p.add_argument("--port", type=int, default=None, help="Meshcat port (default 7000 or the next free one)")
+    p.add_argument("--port", type=port_arg, default=None, help="Meshcat port, 1-65535 (default 7000 or the next free one)")
+
+
+def port_arg(text: str) -> int:
+    """An argparse ``type`` for a TCP port: a whole number from 1 to 65535."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (1-65535)") from None
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{port} is not a port number: give one from 1 to 65535")
+    return port
+
+
+def host_arg(text: str) -> str:
+    """An argparse ``type`` for an address to listen on: ``*``, or a name or IP address this
+    machine resolves at once (checked here, so a bad one fails before the server starts)."""
+    import ipaddress
+    import socket
+
+    text = text.strip()
+    if text in ("*", ""):
+        if not text:
+            raise argparse.ArgumentTypeError("an empty host; give an address such as 127.0.0.1")
+        return text
+    try:
+        ipaddress.ip_address(text)
+        return text
+    except ValueError:
+        pass
+    if any(c.isdigit() for c in text.split(".")[-1]) and all(part.isdigit() for part in text.split(".")):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a valid IP address")
+    try:
+        socket.getaddrinfo(text, None)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise argparse.ArgumentTypeError(f"cannot resolve host {text!r} ({exc}); give an address such as 127.0.0.1") from None
+    return text
 
 
 def path_arg(text: str) -> Path:

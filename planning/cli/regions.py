@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     from planning.cell import TextileCell
-    from planning.regions import AUDIT_CHAIN_POINTS, audit_regions, certify_regions, frozen_set_coverage, grow_regions, load_regions, regions_path, save_regions
+    from planning.regions import (AUDIT_CHAIN_POINTS, RegionFileError, audit_regions, certify_regions, frozen_set_coverage,
+                                  grow_regions, load_regions, regions_path, save_regions)
     from planning.tasks import Segment
 
     try:
@@ -58,8 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.audit is not None or args.certify_only:
             try:
                 regions = load_regions(seg, cell.config.model_dir)
-            except FileNotFoundError as exc:
-                print(f"cell-regions: {exc}", file=sys.stderr)
+            except (FileNotFoundError, RegionFileError) as exc:
+                print(f"cell-regions: error: {exc}", file=sys.stderr)
                 return 2
         if args.audit is not None:
             colliding = audit_regions(cell, seg, regions, chains=args.audit, seed=args.seed)

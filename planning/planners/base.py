@@ -135,6 +135,11 @@ def step(default: float | None = None):
     return field(default=default, metadata={"check": ("step",)})
 
 
+def seconds(default: float):
+    """A :class:`PlannerOptions` field holding a positive, finite duration (s)."""
+    return field(default=default, metadata={"check": ("seconds",)})
+
+
 def weight(default: float):
     """A :class:`PlannerOptions` field holding a non-negative cost weight."""
     return field(default=default, metadata={"check": ("weight",)})
@@ -177,5 +182,7 @@ class PlannerOptions:
                 raise ValueError(f"{f.name} must be a non-negative distance in m, got {v!r}.")
             elif kind == "step" and not ((x := _number(v)) is not None and x > 0.0):
                 raise ValueError(f"{f.name} must be a positive step in rad, got {v!r}.")
+            elif kind == "seconds" and not ((x := _number(v)) is not None and 0.0 < x < float("inf")):
+                raise ValueError(f"{f.name} must be a positive, finite number of seconds, got {v!r}.")
             elif kind == "weight" and not ((x := _number(v)) is not None and x >= 0.0):
                 raise ValueError(f"{f.name} must be a non-negative weight, got {v!r}.")

@@ -37,7 +37,7 @@ from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance
+from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, seconds
 from planning.route import taught_route
 from planning.tasks import Task
 
@@ -68,6 +68,11 @@ def resample(path: np.ndarray, n: int) -> np.ndarray:
     return np.column_stack([np.interp(u, s, path[:, j]) for j in range(path.shape[1])])
 
 
+#: IPOPT's iterations are cheaper than SNOPT's major iterations: its limit per solve is this
+#: multiple of :attr:`KtoOptions.max_iterations`.
+IPOPT_ITERATIONS_PER_MAJOR = 5
+
+
 @dataclass(frozen=True)
 class KtoOptions(PlannerOptions):
     """Options of :class:`KtoPlanner`.
@@ -76,9 +81,13 @@ class KtoOptions(PlannerOptions):
         control_points: B-spline control points (where that fails, 8 more).
         collision_samples: path parameters with the minimum-distance constraint at first.
         margin: that minimum distance (m); the cell's ``planning_margin`` when None.
-        max_iterations: SNOPT major iterations.
+        max_iterations: SNOPT major iterations (IPOPT: iterations) per solve.
         refinements: re-solves with twice the collision samples where the path still
             collides between them.
+        safety_net: the wall clock (s) after which a plan is abandoned, whatever the
+            harness's time limit: the iterations and the cascade of attempts decide the
+            outcome, so that it is the same on a slow or busy machine; this only stops a solver
+            that hangs. The longest plan measured here took about 10 s.
     """
 
     control_points: int = count(12, least=4)
@@ -86,6 +95,7 @@ class KtoOptions(PlannerOptions):
     margin: float | None = distance()
     max_iterations: int = count(200, least=1)
     refinements: int = count(3, least=0)
+    safety_net: float = seconds(120.0)
 
 
 class KtoPlanner(Planner):
@@ -109,10 +119,13 @@ class KtoPlanner(Planner):
         return np.array([task.start_q, task.goal_q]), {"initial_guess": "straight"}
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        """Plan ``task``. ``time_limit`` does not decide the outcome: the iteration budget and
+        the cascade do, and the wall clock only stops a plan after the larger of ``time_limit``
+        and :attr:`KtoOptions.safety_net` (recorded as ``stopped_by="time"``)."""
         t0 = time.perf_counter()
         guess, notes = self.initial_path(task, seed)
         with self.cell.holding(task.bobbin):
-            return self._plan(task, guess, notes, t0, time_limit)
+            return self._plan(task, guess, notes, t0, max(float(time_limit), float(self.options.safety_net)))
 
     def _plan(self, task: Task, guess: np.ndarray, notes: dict, t0: float, time_limit: float) -> PlanResult:
         path, kto_duration, why = None, float("nan"), ""
@@ -130,7 +143,7 @@ class KtoPlanner(Planner):
             if time.perf_counter() - t0 >= time_limit:
                 break
         planning_time = time.perf_counter() - t0
-        stopped_by = "time" if planning_time >= time_limit else "solution"
+        stopped_by = "time" if planning_time >= time_limit else ("solution" if path is not None else "budget")
         if path is None:
             return PlanResult(path=None, planning_time=planning_time, ik_calls=task.goal_ik_calls, stopped_by=stopped_by,
                               message=f"kto: {why or 'out of time'}",
@@ -201,6 +214,7 @@ class KtoPlanner(Planner):
             options.SetOption(solver.solver_id(), "Major iterations limit", self.options.max_iterations)
             options.SetOption(solver.solver_id(), "Time limit", float(time_left))
         else:
+            options.SetOption(solver.solver_id(), "max_iter", int(IPOPT_ITERATIONS_PER_MAJOR * self.options.max_iterations))
             options.SetOption(solver.solver_id(), "max_cpu_time", float(time_left))
         result = solver.Solve(prog, None, options)
         name = solver.solver_id().name()

@@ -56,6 +56,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_steps < 1:
         print(f"rl-eval: error: --max-steps must be at least 1, got {args.max_steps}.", file=sys.stderr)
         return 2
+    from rl.training import MAX_SEED
+
+    if not 0 <= args.seed <= MAX_SEED:
+        print(f"rl-eval: error: --seed must be from 0 to {MAX_SEED}, got {args.seed}.", file=sys.stderr)
+        return 2
     try:
         if args.json is not None:
             check_writable_file(args.json, what="--json file")

@@ -19,30 +19,59 @@ def build_parser() -> argparse.ArgumentParser:
     from rl.noise import NOISES
 
     p = argparse.ArgumentParser(prog="rl-train", description=__doc__.splitlines()[0])
-    p.add_argument("--segment", default="2", help="1, 2 or 3 (default 2)")
-    p.add_argument("--algo", default="hm-ddpg", help=f"one of {', '.join(ALGORITHMS)} (default hm-ddpg)")
-    p.add_argument("--episodes", type=int, default=1000, help="training episodes (paper: 1000)")
-    p.add_argument("--max-steps", type=int, default=1000, help="step limit per episode (paper: 1000)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--noise", default="ou", help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
+    p.add_argument("--segment", default=None, help="1, 2 or 3 (default 2)")
+    p.add_argument("--algo", default=None, help=f"one of {', '.join(ALGORITHMS)} (default hm-ddpg)")
+    p.add_argument("--episodes", type=int, default=None, help="training episodes (default: the paper's 1000); with --resume a larger budget extends the run")
+    p.add_argument("--max-steps", type=int, default=None, help="step limit per episode (default: the paper's 1000)")
+    p.add_argument("--seed", type=int, default=None, help="default 0")
+    p.add_argument("--noise", default=None, help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
     p.add_argument("--out", type=path_arg, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
-    p.add_argument("--checkpoint-every", type=int, default=50, help="episodes between checkpoints (default 50)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint")
+    p.add_argument("--checkpoint-every", type=int, default=None, help="episodes between checkpoints (default 50)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint, with its own settings "
+                   "(a setting given that differs from the run's is refused; only a larger --episodes is allowed)")
     p.add_argument("--overwrite", action="store_true", help="delete the run already in --out and start afresh")
     p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
-    p.add_argument("--routing", default="episode-success",
+    p.add_argument("--routing", default=None,
                    help="which transitions go to B_Pri (HM family): episode-success (default), return-quantile or reward")
-    p.add_argument("--routing-threshold", type=float, default=0.0, help="the reward rule's threshold (default 0)")
-    p.add_argument("--routing-quantile", type=float, default=0.2, help="the return-quantile rule's top share (default 0.2)")
-    p.add_argument("--validation-tasks", type=int, default=100,
-                   help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last)")
+    p.add_argument("--routing-threshold", type=float, default=None, help="the reward rule's threshold (default 0)")
+    p.add_argument("--routing-quantile", type=float, default=None, help="the return-quantile rule's top share (default 0.2)")
+    p.add_argument("--validation-tasks", type=int, default=None,
+                   help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last; default 100)")
     p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
     p.add_argument("--export", type=path_arg, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch threads (default 1: on small CPUs one thread per run, runs side by side, is fastest)")
     p.add_argument("--no-progress", action="store_true")
     return p
+
+
+#: The options that define a run (saved in its config.json), and their defaults.
+DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "max_steps": 1000, "seed": 0, "noise": "ou",
+            "checkpoint_every": 50, "validation_tasks": 100, "saturation_episode": None, "gamma": 0.99,
+            "routing": "episode-success", "routing_threshold": 0.0, "routing_quantile": 0.2}
+RUN_OPTIONS = tuple(k for k in DEFAULTS if k != "segment")
+_HP_OPTIONS = ("saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
+
+
+def run_config(saved, given: dict, command: str):
+    """The :class:`rl.training.TrainConfig` a command line asks for: ``saved`` (a resumed
+    run's) or the defaults, with the ``given`` options applied. A new run's Bias-Free saturation
+    episode defaults to 0.75 x its episodes."""
+    from dataclasses import replace
+
+    from rl.algorithms import Hyperparameters
+    from rl.training import TrainConfig
+
+    top = {k: v for k, v in given.items() if k not in _HP_OPTIONS}
+    hp = {k: v for k, v in given.items() if k in _HP_OPTIONS}
+    if saved is not None:
+        return replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
+    values = {**{k: v for k, v in DEFAULTS.items() if k not in _HP_OPTIONS}, **top}
+    hp_values = {**{k: DEFAULTS[k] for k in _HP_OPTIONS}, **hp}
+    if hp_values["saturation_episode"] is None:
+        hp_values["saturation_episode"] = max(1, int(0.75 * values["episodes"]))
+    return TrainConfig(**values, hp=Hyperparameters(**hp_values), command=command)
 
 
 def _error(msg: str) -> int:
@@ -54,35 +83,39 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from planning.errors import UnknownSegmentError
     from planning.tasks import Segment
-    from rl.algorithms import Hyperparameters
 
-    try:
-        seg = int(Segment.parse(args.segment))
-    except UnknownSegmentError as exc:
-        return _error(str(exc))
     if args.threads < 1:
         return _error(f"--threads must be at least 1, got {args.threads}.")
 
     import shutil
 
     from planning.files import OutputError, atomic_path, check_writable_dir
+    from rl.checkpoint import CheckpointError
     from rl.pipeline import check_job, train_and_export
     from rl.policy import command_line, policy_files
-    from rl.checkpoint import CheckpointError
-    from rl.training import TrainConfig, TrainingInterrupted
+    from rl.training import TrainingInterrupted, load_config
 
-    out = args.out or Path("runs") / "train" / f"{args.algo}-segment{seg}-seed{args.seed}"
-    sat = args.saturation_episode if args.saturation_episode is not None else max(1, int(0.75 * args.episodes))
     try:
-        config = TrainConfig(segment=seg, algo=args.algo, episodes=args.episodes, max_steps=args.max_steps, seed=args.seed,
-                             noise=args.noise, checkpoint_every=args.checkpoint_every, validation_tasks=args.validation_tasks,
-                             hp=Hyperparameters(saturation_episode=sat, routing=args.routing, routing_threshold=args.routing_threshold,
-                                                routing_quantile=args.routing_quantile,
-                                                **({} if args.gamma is None else {"gamma": args.gamma})),
-                             command=command_line())
+        seg = int(Segment.parse(args.segment)) if args.segment is not None else None
+    except UnknownSegmentError as exc:
+        return _error(str(exc))
+    given = {k: getattr(args, k) for k in RUN_OPTIONS if getattr(args, k) is not None}
+    if seg is not None:
+        given["segment"] = seg
+    out = args.out or Path("runs") / "train" / (f"{given.get('algo', DEFAULTS['algo'])}-segment{given.get('segment', DEFAULTS['segment'])}"
+                                               f"-seed{given.get('seed', DEFAULTS['seed'])}")
+    try:
         check_job(resume=args.resume, overwrite=args.overwrite, eval_episodes=args.eval_episodes)
+        if args.resume:
+            # The run's own settings; what was given on this command line must agree with them
+            # (train() names any difference), except a larger episode budget.
+            config = run_config(load_config(out / "config.json"), given, command_line())
+        else:
+            config = run_config(None, given, command_line())
         if args.export is not None:
             check_writable_dir(args.export.parent, what="folder of --export")
+    except FileNotFoundError as exc:
+        return _error(str(exc))
     except ValueError as exc:
         return _error(f"{exc} (see rl-train --help)")
     except OutputError as exc:
@@ -112,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
               f"validation success {selected['success_rate']:.1%} on {selected['episodes']} tasks")
     if job.test_set is not None:
         summary = job.test_set
-        print(f"test set (segment {seg}, {summary.episodes} tasks): success {summary.success_rate:.1%}, "
+        print(f"test set (segment {config.segment}, {summary.episodes} tasks): success {summary.success_rate:.1%}, "
               f"steps {summary.steps_mean:.1f} +- {summary.steps_sd:.1f}")
     print(f"policy: {stem}.pt, {stem}.json")
     if args.export is not None:
