@@ -198,7 +198,8 @@ class TextileCellEnv(gym.Env):
     def _draw_state(self) -> dict | None:
         if self._sampler is None:
             return None
-        return {"rng": self._sampler.rng.bit_generator.state, "count": self._sampler.drawn, "test_index": self._test_index}
+        return {"rng": self._sampler.rng.bit_generator.state, "count": self._sampler.drawn, "test_index": self._test_index,
+                "id_prefix": self._sampler.id_prefix}
 
     def sampler_state(self) -> dict | None:
         """Where the task source stood when the current episode's task was drawn (the sampler's
@@ -217,6 +218,7 @@ class TextileCellEnv(gym.Env):
             return
         self._sampler.rng.bit_generator.state = state["rng"]
         self._sampler.drawn = int(state["count"])
+        self._sampler.id_prefix = str(state.get("id_prefix", self._sampler.id_prefix))
         self._test_index = int(state.get("test_index", self._test_index))
 
     # ------------------------------------------------------------------ gymnasium API

@@ -287,7 +287,7 @@ def test_sigint_keeps_every_finished_trial(tmp_path):
     try:
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline:
-            csv_path = out / "trials.csv"
+            csv_path = out / "trials.partial.csv"  # the finished trials, streamed as they finish
             if csv_path.is_file() and len(csv_path.read_text().splitlines()) >= 6:
                 break
             time.sleep(0.2)

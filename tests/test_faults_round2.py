@@ -227,6 +227,48 @@ def test_an_interrupted_segment_all_report_says_so(tmp_path):
     assert "(incomplete: interrupted)" in stdout
 
 
+# --------------------------------------------------------------------------- 9 (sweeps), 10. rl-sweep
+
+
+def test_a_sweep_rerun_with_other_per_run_settings_is_refused(tmp_path, capsys):
+    from dataclasses import asdict
+
+    from rl.cli.sweep import main
+    from rl.sweep import SweepSpec
+
+    out = tmp_path / "s"
+    out.mkdir()
+    spec = SweepSpec(algos=["ddpg"], segments=[2], seeds=[0], eval_episodes=500)
+    (out / "sweep.json").write_text(json.dumps(asdict(spec)))
+    before = (out / "sweep.json").read_text()
+    assert main(["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--eval-episodes", "20", "--out", str(out), "--no-ray"]) == 2
+    err = capsys.readouterr().err
+    assert "eval_episodes: 500 -> 20" in err and "Traceback" not in err
+    assert (out / "sweep.json").read_text() == before
+
+
+@pytest.mark.slow  # trains
+def test_ctrl_c_stops_an_in_process_sweep_with_checkpoints(tmp_path):
+    out = tmp_path / "s"
+    proc = subprocess.Popen([sys.executable, "-m", "rl.cli.sweep", "--algos", "ddpg", "--segments", "3", "--seeds", "0,1",
+                             "--episodes", "3000", "--max-steps", "20", "--eval-episodes", "1", "--noise-episodes", "0",
+                             "--out", str(out), "--no-ray"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    csv_path = out / "ddpg-segment3-seed0-ou" / "episodes.csv"
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and not (csv_path.is_file() and len(csv_path.read_text().splitlines()) >= 4):
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        said, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, said[-2000:]
+    assert "run the same command again to resume" in said and "Traceback" not in said
+    run = out / "ddpg-segment3-seed0-ou"
+    assert (run / "checkpoints" / "latest.json").is_file() and not (run / "error.json").exists()
+    assert not (out / "ddpg-segment3-seed1-ou").exists()  # the sweep stopped, it did not go on to the next run
+
+
 # --------------------------------------------------------------------------- 11. full disk
 
 

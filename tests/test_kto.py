@@ -32,5 +32,9 @@ def test_kto_from_the_rollout(cell):
 
 
 def test_kto_reports_no_path_when_out_of_time(cell):
+    """Only its own safety net stops kto on the wall clock: the harness's time limit does not
+    decide its outcome (fault round 2, item 13)."""
+    res = KtoPlanner(cell, safety_net=1e-6).plan(load_test_set(2)[0], seed=0, time_limit=1e-6, simplify=True)
+    assert not res.found and res.failure_kind == "time_limit" and res.stopped_by == "time"
     res = KtoPlanner(cell).plan(load_test_set(2)[0], seed=0, time_limit=1e-6, simplify=True)
-    assert not res.found and res.failure_kind == "time_limit"
+    assert res.found and res.stopped_by == "solution"

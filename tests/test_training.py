@@ -90,7 +90,7 @@ def test_resume_refuses_a_different_run(tmp_path):
 
 def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "rl.cli.train", "--segment", "1", "--algo", "hm-ddpg", "--episodes", "500",
+    cmd = [sys.executable, "-m", "rl.cli.train", "--segment", "1", "--algo", "hm-ddpg", "--episodes", "40",
            "--max-steps", "30", "--seed", "2", "--out", str(out), "--checkpoint-every", "1000", "--eval-episodes", "0", "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
@@ -104,11 +104,10 @@ def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     assert "--resume" in err
     latest = json.loads((out / "checkpoints" / "latest.json").read_text())
     done = latest["episodes_done"]
-    assert done >= 3 and len(_rows(out / "episodes.csv")) == done
-    cmd[cmd.index("--episodes") + 1] = str(done + 2)
+    assert 3 <= done < 40 and len(_rows(out / "episodes.csv")) == done
     res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
-    assert [int(r["episode"]) for r in _rows(out / "episodes.csv")] == list(range(1, done + 3))
+    assert [int(r["episode"]) for r in _rows(out / "episodes.csv")] == list(range(1, 41))
     assert (out / "policy.pt").is_file() and (out / "policy.json").is_file()
 
 
@@ -311,11 +310,15 @@ def test_checkpoint_adapter_round_trip(tmp_path, algo):
     _same(trained.get_parameters(), fresh.get_parameters(), "parameters")
     assert fresh.num_timesteps == trained.num_timesteps and fresh._n_updates == trained._n_updates > 0
     assert np.array_equal(np.random.get_state()[1], np_state[1]) and torch.equal(torch.get_rng_state(), torch_state)
-    assert fresh_env.sampler_state() == env.sampler_state()
+    assert fresh.action_space.np_random.bit_generator.state == trained.action_space.np_random.bit_generator.state
+    fresh_env.reset(seed=99)  # as SB3's learn() does when it starts: the saved episode's task again
+    assert fresh_env.sampler_state() == env.sampler_state() and fresh_env.task.task_id == env.task.task_id
     if algo == "hm-ddpg":
         a, b = trained.replay_buffer.state_arrays(), fresh.replay_buffer.state_arrays()
         assert set(a) == set(b) and all(np.array_equal(a[k], b[k]) for k in a)
         assert fresh.replay_buffer.rng.bit_generator.state == trained.replay_buffer.rng.bit_generator.state
+        assert fresh.action_noise.get_state() == trained.action_noise.get_state()
+        fresh.action_noise.reset()  # learn() resets the noise as it starts: that reset restores the state
         assert fresh.action_noise.get_state() == trained.action_noise.get_state()
     else:
         n = trained.replay_buffer.pos

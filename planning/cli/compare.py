@@ -60,6 +60,17 @@ def _error(msg: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from planning.interrupts import EXIT_INTERRUPTED, interruptible
+
+    try:
+        with interruptible():
+            return _main(args)
+    except KeyboardInterrupt:  # after the records were written (printing, the replay): they stay
+        print("plan-compare: interrupted; the records already written are kept.", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(args) -> int:
     from planning.planners.registry import available_planners, planner_entry, register_planner
     from planning.tasks import Segment
 

@@ -40,7 +40,7 @@ from pydrake.solvers import ClarabelSolver
 from planning.cell import TextileCell
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.paths import RAW_CHECK_FACTOR
-from planning.regions import load_regions
+from planning.regions import RegionFileError, load_regions
 from planning.tasks import Segment, Task
 
 #: Regions, nearest first, whose nearest point a start or goal outside every region may be joined to.
@@ -95,7 +95,7 @@ class GcsPlanner(Planner):
             return
         try:
             regions = list(load_regions(seg, self.cell.config.model_dir).values())
-        except FileNotFoundError as exc:
+        except (FileNotFoundError, RegionFileError) as exc:
             raise PlannerUnavailable(str(exc)) from exc
         centres = [r.ChebyshevCenter() for r in regions]
         graph = nx.Graph()
