@@ -37,3 +37,31 @@ class FailureKind(str, enum.Enum):
 
     def __str__(self) -> str:
         return self.value
+
+
+class StopReason(str, enum.Enum):
+    """What ended a planner's search (the value is what the files hold)."""
+
+    SOLUTION = "solution"  # it found a path, or proved it has none (an optimiser's verdict)
+    BUDGET = "budget"  # its deterministic budget: collision checks, iterations, cascade stages
+    TIME = "time"  # the wall clock, a safety net
+
+    def __str__(self) -> str:
+        return self.value
+
+
+def parse_enum(kind: type[enum.Enum], value, what: str):
+    """``value`` as a member of ``kind`` (a member, or its string value); None for None or "".
+
+    Raises:
+        ValueError: an unknown value, named, with the known ones.
+    """
+    if value is None or value == "":
+        return None
+    if isinstance(value, kind):
+        return value
+    try:
+        return kind(value)
+    except ValueError:
+        known = ", ".join(m.value for m in kind)
+        raise ValueError(f"unknown {what} {value!r}; known: {known}.") from None

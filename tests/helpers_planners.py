@@ -123,3 +123,12 @@ class CornerAtLimitPlanner(Planner):
         turned = at_limit.copy()
         turned[4] += 0.3
         return PlanResult(path=np.array([task.start_q, at_limit, turned]), planning_time=1e-4)
+
+
+class UnknownKindPlanner(_Answer):
+    """Reports no path with a failure kind the toolkit does not know (set after construction)."""
+
+    def answer(self, task):
+        res = PlanResult(path=None, planning_time=1e-4)
+        res.failure_kind = "gave_up_early"
+        return res

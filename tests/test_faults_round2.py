@@ -450,3 +450,19 @@ def test_a_task_whose_start_is_its_goal_is_refused_at_creation(tmp_path):
     (tmp_path / src.name).write_text(json.dumps(doc))
     with pytest.raises(ValueError, match=f"{src.name}.*start configuration equals its goal"):
         load_test_set(2, directory=tmp_path)
+
+
+# --------------------------------------------------------------------------- typed planner contract
+
+
+def test_unknown_failure_kinds_and_stop_reasons_are_refused_by_name(cell):
+    from planning.planners.base import PlanResult
+
+    with pytest.raises(ValueError, match="unknown failure kind 'gave_up'; known: no_path"):
+        PlanResult(path=None, planning_time=0.0, failure_kind="gave_up")
+    with pytest.raises(ValueError, match="unknown stop reason 'tired'; known: solution, budget, time"):
+        PlanResult(path=None, planning_time=0.0, stopped_by="tired")
+    registry.register_planner("unknown-kind", "helpers_planners:UnknownKindPlanner")
+    c = run_comparison(cell, ["unknown-kind"], segment=2, trials=1, seed=0, time_limit=5.0, simplify=True, progress=False)
+    (rec,) = c.records
+    assert rec.failure_kind == "invalid_output" and "unknown failure kind 'gave_up_early'" in rec.failure

@@ -26,7 +26,7 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.compare.records import Comparison, TrialRecord
-from planning.failures import FailureKind
+from planning.failures import FailureKind, StopReason, parse_enum
 from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
@@ -262,19 +262,18 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
         return fail(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}")
     try:
         checked = validate_plan(cell, task, res)
-    except PlannerOutputError as exc:
+        # Set after construction, a field may hold anything: an unknown value is refused by name.
+        failure_kind = parse_enum(FailureKind, res.failure_kind, "failure kind")
+        stopped_by = parse_enum(StopReason, res.stopped_by, "stop reason")
+    except (PlannerOutputError, ValueError) as exc:
         return fail(FailureKind.INVALID_OUTPUT, f"invalid planner output: {exc}")
     rec.planning_time, rec.simplify_time = float(res.planning_time), float(res.simplify_time)
     rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
-    rec.stopped_by = str(res.stopped_by or "")
+    rec.stopped_by = stopped_by.value if stopped_by is not None else ""
     rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
     rec.extra = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
     if checked is None:
-        try:
-            kind = FailureKind(res.failure_kind) if res.failure_kind else FailureKind.NO_PATH
-        except ValueError:
-            kind = FailureKind.NO_PATH
-        return fail(kind, res.message or "no path found")
+        return fail(failure_kind or FailureKind.NO_PATH, res.message or "no path found")
     path, raw, kind = checked
     rec.found_path = True
     rec.raw_waypoints = len(raw)

@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass, field, fields, is_dataclass
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.failures import FailureKind, StopReason, parse_enum
 from planning.tasks import Task
 
 
@@ -44,11 +45,13 @@ class PlanResult:
         raw_path: the path before simplification, when it was simplified.
         simplify_time: seconds spent simplifying (0 if not simplified).
         message: why no path was found, or other notes.
-        failure_kind: when no path was found, why, as a :class:`planning.failures.FailureKind`
-            value (``no_path`` if not given): e.g. ``budget_exhausted``, ``time_limit``,
-            ``rollout_collision``, ``rollout_stalled``.
-        stopped_by: what ended the search: ``"solution"``, ``"budget"`` (the collision-check
-            budget) or ``"time"`` (the wall clock, a safety net); empty if not applicable.
+        failure_kind: when no path was found, why: a :class:`planning.failures.FailureKind` (or
+            its string value; ``no_path`` if not given): e.g. ``budget_exhausted``,
+            ``time_limit``, ``rollout_collision``, ``rollout_stalled``. An unknown value is
+            refused here (ValueError naming it), never read as ``no_path``.
+        stopped_by: what ended the search, a :class:`planning.failures.StopReason` (or its
+            value): ``solution``, ``budget`` (a deterministic budget) or ``time`` (the wall
+            clock, a safety net); None if not applicable. Unknown values are refused.
         progress: an anytime planner's best solution cost over the search, as (time s since
             the search started, cost: joint path length in rad, NaN before a first solution),
             for OMPL's benchmark ``progress`` table; empty for the others.
@@ -62,10 +65,14 @@ class PlanResult:
     raw_path: np.ndarray | None = None
     simplify_time: float = 0.0
     message: str = ""
-    failure_kind: str = ""
-    stopped_by: str = ""
+    failure_kind: FailureKind | str | None = None
+    stopped_by: StopReason | str | None = None
     progress: list[tuple[float, float]] = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.failure_kind = parse_enum(FailureKind, self.failure_kind, "failure kind")
+        self.stopped_by = parse_enum(StopReason, self.stopped_by, "stop reason")
 
     @property
     def found(self) -> bool:
