@@ -199,14 +199,15 @@ def _last_window_success(run: RunData, window: int) -> float:
     return float(np.mean([float(e["success"]) for e in run.episodes[-window:]]))
 
 
-def _iqm_interval(scores: np.ndarray, rng_seed: int = 0) -> tuple[float, float, float]:
-    """IQM of ``scores`` (one per seed) and its 95 % stratified-bootstrap interval (rliable)."""
+def _iqm_interval(scores: np.ndarray, rng_seed: int = 0, reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
+    """IQM of ``scores`` (one per seed) and its 95 % stratified-bootstrap interval (rliable,
+    ``reps`` resamples)."""
     from rliable import library as rly
     from rliable import metrics
 
     with _seeded_bootstrap(rng_seed) as rs:
         point, ci = rly.get_interval_estimates({"m": scores.reshape(-1, 1)}, lambda x: np.array([metrics.aggregate_iqm(x)]),
-                                               reps=BOOTSTRAP_REPS, random_state=rs)
+                                               reps=reps, random_state=rs)
     return float(point["m"][0]), float(ci["m"][0, 0]), float(ci["m"][1, 0])
 
 
@@ -229,15 +230,16 @@ def _seeded_bootstrap(rng_seed: int):
         np.random.set_state(saved)
 
 
-def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0) -> tuple[float, float, float]:
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0,
+                               reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
     """P(X > Y) (ties count half) of per-seed scores ``x`` and ``y``, with its 95 %
-    stratified-bootstrap interval (rliable)."""
+    stratified-bootstrap interval (rliable, ``reps`` resamples)."""
     from rliable import library as rly
     from rliable import metrics
 
     with _seeded_bootstrap(rng_seed) as rs:
         point, ci = rly.get_interval_estimates({"p": (x.reshape(-1, 1), y.reshape(-1, 1))}, metrics.probability_of_improvement,
-                                               reps=BOOTSTRAP_REPS, random_state=rs)
+                                               reps=reps, random_state=rs)
     lo, hi = np.asarray(ci["p"]).reshape(-1)[:2]
     return float(point["p"]), float(lo), float(hi)
 
@@ -246,9 +248,10 @@ def _pct(t: tuple[float, float, float]) -> str:
     return f"{100 * t[0]:.1f}% [{100 * t[1]:.1f}, {100 * t[2]:.1f}]"
 
 
-def stats_table(runs: list[RunData], segment: int, noise: str, window: int) -> tuple[list[str], list[list[str]]]:
+def stats_table(runs: list[RunData], segment: int, noise: str, window: int,
+                reps: int = BOOTSTRAP_REPS) -> tuple[list[str], list[list[str]]]:
     """IQM and 95 % intervals per method (see the module docstring), P(method > ORI) on test
-    success and P(method learns faster than ORI)."""
+    success and P(method learns faster than ORI); ``reps`` bootstrap resamples per interval."""
     runs = _select(runs, segment, noise)
     header = ["Method", "seeds", "test success IQM [95% CI]", f"last {window} ep. training success IQM [95% CI]",
               f"episodes to {LEARNT_SUCCESS:.0%} ({LEARNT_WINDOW}-ep. window) IQM [95% CI]", "P(> ORI) on test success [95% CI]",
@@ -265,13 +268,13 @@ def stats_table(runs: list[RunData], segment: int, noise: str, window: int) -> t
         train = np.array([_last_window_success(r, window) for r in mine])
         to_learn = episodes_to_learn_scores(mine, budget)
         never = int(np.sum(to_learn > budget))
-        t = _iqm_interval(to_learn)
+        t = _iqm_interval(to_learn, reps=reps)
         learn_txt = f"{t[0]:.0f} [{t[1]:.0f}, {t[2]:.0f}]" + (f" ({never} never)" if never else "")
         better, faster = "-", "-"
         if method[0] != "ddpg" and len(ori_runs) > 0:
-            better = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(test, ori_test))
-            faster = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(-to_learn, -ori_learn))
-        rows.append([method_label(method, runs), str(len(mine)), _pct(_iqm_interval(test)), _pct(_iqm_interval(train)),
+            better = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(test, ori_test, reps=reps))
+            faster = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(-to_learn, -ori_learn, reps=reps))
+        rows.append([method_label(method, runs), str(len(mine)), _pct(_iqm_interval(test, reps=reps)), _pct(_iqm_interval(train, reps=reps)),
                      learn_txt, better, faster])
     return header, rows
 

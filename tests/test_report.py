@@ -4,7 +4,11 @@ probabilities of improvement, and how a method that never learns is ranked."""
 import numpy as np
 import pytest
 
-from rl.report import RunData, episodes_to_learn, episodes_to_learn_scores, probability_of_improvement, stats_table
+from rl.report import BOOTSTRAP_REPS, RunData, episodes_to_learn, episodes_to_learn_scores, probability_of_improvement, stats_table
+
+#: Bootstrap resamples: fewer in the fast layer (the point estimates do not depend on them, the
+#: intervals' properties tested here hold at any count); the report's full count in the slow one.
+REPS = [500, pytest.param(BOOTSTRAP_REPS, marks=pytest.mark.slow, id="full")]
 
 
 def _run(algo: str, seed: int, learnt_at: int | None, test_success: float, episodes: int = 300) -> RunData:
@@ -24,20 +28,22 @@ def test_episodes_to_learn_is_the_end_of_the_first_window_at_90_percent():
     assert scores.tolist() == [140.0, 301.0]  # never learnt: behind every run that did
 
 
-def test_probability_of_improvement_counts_ties_half():
-    assert probability_of_improvement(np.array([0.9, 0.8]), np.array([0.5, 0.6]))[0] == pytest.approx(1.0)
-    assert probability_of_improvement(np.array([0.5, 0.6]), np.array([0.9, 0.8]))[0] == pytest.approx(0.0)
-    assert probability_of_improvement(np.array([0.7, 0.7]), np.array([0.7, 0.7]))[0] == pytest.approx(0.5)
-    p, lo, hi = probability_of_improvement(np.array([0.9, 0.4, 0.8]), np.array([0.5, 0.6, 0.7]))
+@pytest.mark.parametrize("reps", REPS)
+def test_probability_of_improvement_counts_ties_half(reps):
+    assert probability_of_improvement(np.array([0.9, 0.8]), np.array([0.5, 0.6]), reps=reps)[0] == pytest.approx(1.0)
+    assert probability_of_improvement(np.array([0.5, 0.6]), np.array([0.9, 0.8]), reps=reps)[0] == pytest.approx(0.0)
+    assert probability_of_improvement(np.array([0.7, 0.7]), np.array([0.7, 0.7]), reps=reps)[0] == pytest.approx(0.5)
+    p, lo, hi = probability_of_improvement(np.array([0.9, 0.4, 0.8]), np.array([0.5, 0.6, 0.7]), reps=reps)
     assert p == pytest.approx(6 / 9) and 0.0 <= lo <= p <= hi <= 1.0
 
 
-def test_stats_table_says_which_method_learns_faster_and_which_tests_better():
+@pytest.mark.parametrize("reps", REPS)
+def test_stats_table_says_which_method_learns_faster_and_which_tests_better(reps):
     # HM learns sooner on every seed but tests worse on every seed than ORI.
     runs = [_run("ddpg", s, learnt_at=150 + 10 * s, test_success=0.95) for s in range(3)]
     runs += [_run("hm-ddpg", s, learnt_at=60 + 10 * s, test_success=0.5) for s in range(3)]
     runs += [_run("hm1", s, learnt_at=None, test_success=0.0) for s in range(2)]
-    header, rows = stats_table(runs, 2, "ou", window=100)
+    header, rows = stats_table(runs, 2, "ou", window=100, reps=reps)
     assert header[-2].startswith("P(> ORI) on test success") and header[-1].startswith("P(faster than ORI")
     by = {r[0]: r for r in rows}
     assert by["ORI"][-2:] == ["-", "-"]
@@ -45,7 +51,8 @@ def test_stats_table_says_which_method_learns_faster_and_which_tests_better():
     assert by["HM1"][4].endswith("(2 never)") and by["HM1"][-1].startswith("0.00")
 
 
-def test_intervals_do_not_depend_on_or_change_numpys_global_generator():
+@pytest.mark.parametrize("reps", REPS)
+def test_intervals_do_not_depend_on_or_change_numpys_global_generator(reps):
     # rliable 1.2 resamples with np.random.choice whatever random_state it is given (before the
     # fix these scores gave two different P(x > y) intervals over the six global seeds).
     from rl.report import _iqm_interval
@@ -55,6 +62,7 @@ def test_intervals_do_not_depend_on_or_change_numpys_global_generator():
     for seed in range(6):
         np.random.seed(seed)
         before = np.random.get_state()[1].copy()
-        seen.add((_iqm_interval(x), probability_of_improvement(x, y), probability_of_improvement(-x, -y)))
+        seen.add((_iqm_interval(x, reps=reps), probability_of_improvement(x, y, reps=reps),
+                  probability_of_improvement(-x, -y, reps=reps)))
         assert np.array_equal(np.random.get_state()[1], before), "the caller's global generator was moved"
     assert len(seen) == 1
