@@ -19,7 +19,55 @@ from rl.noise import make_noise
 
 #: Share of each batch drawn from B_Pri for the fixed-share variants (paper Sec. VI-C).
 FIXED_SHARES = {"hm1": 0.94, "hm2": 0.80, "hm3": 0.60, "hm4": 0.50, "hm5": 0.20}
-ALGORITHMS = ("hm-ddpg", *FIXED_SHARES, "ddpg", "ppo", "sac")
+
+
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    """One learner by name: everything the toolkit needs to train and report it.
+
+    Attributes:
+        name: the name on the command line and in run folders (``hm-ddpg``, ``ddpg``, ...).
+        paper_name: the paper's name of the method in reports (``HM``, ``ORI``, ``HM1``, ...).
+        learner: the stable-baselines3 learner: ``ddpg`` (:class:`rl.fast_ddpg.FastDDPG`),
+            ``sac`` or ``ppo``.
+        memory_share: for the HM family, how a batch is composed from the hierarchical memory:
+            ``"bias-free"`` (Algorithm 2's schedule) or a fixed share drawn from B_Pri; None: the
+            learner's own replay (or none).
+        description: one line for ``--help`` and the docs.
+    """
+
+    name: str
+    paper_name: str
+    learner: str
+    memory_share: str | float | None = None
+    description: str = ""
+
+    @property
+    def uses_replay_memory(self) -> bool:
+        """Whether it trains with the hierarchical memory (and so has a routing rule)."""
+        return self.memory_share is not None
+
+
+#: Every learner, in the paper's row order (the order of reports). Adding one here is all it
+#: takes for rl-train, rl-sweep and rl-report to know it.
+ALGORITHM_SPECS: dict[str, AlgorithmSpec] = {spec.name: spec for spec in [
+    AlgorithmSpec("ddpg", "ORI", "ddpg", None, "plain DDPG, uniform replay (the paper's ORI)"),
+    AlgorithmSpec("ppo", "PPO", "ppo", None, "PPO (baseline)"),
+    AlgorithmSpec("sac", "SAC", "sac", None, "SAC (baseline)"),
+    *[AlgorithmSpec(name, name.upper(), "ddpg", share, f"DDPG, hierarchical memory, {share:.0%} of each batch from B_Pri")
+      for name, share in FIXED_SHARES.items()],
+    AlgorithmSpec("hm-ddpg", "HM", "ddpg", "bias-free", "HM-DDPG: hierarchical memory with the Bias-Free schedule"),
+]}
+#: The names, for messages and argument checks.
+ALGORITHMS = tuple(ALGORITHM_SPECS)
+
+
+def algorithm_spec(algo: str) -> AlgorithmSpec:
+    """The :class:`AlgorithmSpec` named ``algo``. Raises ValueError listing the valid names."""
+    try:
+        return ALGORITHM_SPECS[algo]
+    except KeyError:
+        raise ValueError(f"unknown algorithm {algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.") from None
 
 
 @dataclass
@@ -39,9 +87,19 @@ class Hyperparameters:
     saturation_episode: int = 750
 
 
+#: The Bias-Free schedule saturates (N1 reaches N1max) at this share of the episode budget by default.
+SATURATION_SHARE = 0.75
+
+
+def default_saturation_episode(episodes: int) -> int:
+    """The Bias-Free saturation episode of a run of ``episodes`` episodes: :data:`SATURATION_SHARE`
+    of them (at least 1)."""
+    return max(1, int(SATURATION_SHARE * episodes))
+
+
 def uses_replay_memory(algo: str) -> bool:
-    """True for the DDPG family that the hierarchical memory applies to."""
-    return algo == "hm-ddpg" or algo in FIXED_SHARES
+    """True for the HM family, which the hierarchical memory (and a routing rule) applies to."""
+    return algorithm_spec(algo).uses_replay_memory
 
 
 def make_model(algo: str, env: gym.Env, *, seed: int, noise: str = "ou", hp: Hyperparameters | None = None, device: str = "cpu"):
@@ -51,19 +109,21 @@ def make_model(algo: str, env: gym.Env, *, seed: int, noise: str = "ou", hp: Hyp
     from rl.fast_ddpg import FastDDPG
 
     hp = hp or Hyperparameters()
-    if algo not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
+    spec = algorithm_spec(algo)
     policy_kwargs = {"net_arch": list(hp.net_arch)}
-    if algo == "ppo":
+    if spec.learner == "ppo":
         return PPO("MlpPolicy", env, learning_rate=hp.learning_rate / 3, gamma=hp.gamma, batch_size=hp.batch_size,
                    policy_kwargs=policy_kwargs, seed=seed, device=device, verbose=0)
-    if algo == "sac":
+    if spec.learner == "sac":
         return SAC("MlpPolicy", env, learning_rate=hp.learning_rate, gamma=hp.gamma, tau=hp.tau, batch_size=hp.batch_size,
                    learning_starts=hp.learning_starts, buffer_size=1_000_000, policy_kwargs=policy_kwargs, seed=seed,
                    device=device, verbose=0)
+    if spec.learner != "ddpg":
+        raise ValueError(f"algorithm {algo!r} names an unknown learner {spec.learner!r}; known: ddpg, sac, ppo.")
     kwargs = {}
-    if uses_replay_memory(algo):
-        schedule = BiasFreeSchedule(hp.saturation_episode) if algo == "hm-ddpg" else FixedShareSchedule(FIXED_SHARES[algo])
+    if spec.uses_replay_memory:
+        schedule = (BiasFreeSchedule(hp.saturation_episode) if spec.memory_share == "bias-free"
+                    else FixedShareSchedule(float(spec.memory_share)))
         kwargs = {
             "replay_buffer_class": HierarchicalReplayBuffer,
             "replay_buffer_kwargs": {"routing": make_routing(hp.routing, threshold=hp.routing_threshold, quantile=hp.routing_quantile),

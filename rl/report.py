@@ -33,8 +33,6 @@ import numpy as np
 
 from planning.files import write_atomic
 
-#: Method names of the paper for our algorithm names, in the paper's row order.
-METHOD_NAMES = {"ddpg": "ORI", "ppo": "PPO", "sac": "SAC", "hm1": "HM1", "hm2": "HM2", "hm3": "HM3", "hm4": "HM4", "hm5": "HM5", "hm-ddpg": "HM"}
 #: Windowed training success that counts as learnt, and the window (episodes) it is taken over.
 LEARNT_SUCCESS = 0.9
 LEARNT_WINDOW = 100
@@ -103,14 +101,18 @@ def load_sweep(root: Path) -> list[RunData]:
 
 def method_label(method: tuple[str, str], runs: list[RunData]) -> str:
     """The paper's name of a method, with its routing rule when the runs use several."""
+    from rl.algorithms import algorithm_spec
+
     algo, routing = method
     several = len({r.routing for r in runs if r.routing}) > 1
-    return METHOD_NAMES[algo] + (f" ({routing})" if routing and several else "")
+    return algorithm_spec(algo).paper_name + (f" ({routing})" if routing and several else "")
 
 
 def _methods(runs: list[RunData]) -> list[tuple[str, str]]:
-    order = list(METHOD_NAMES)
-    return sorted({r.method for r in runs}, key=lambda m: (order.index(m[0]), m[1]))
+    """The methods of ``runs`` in the paper's row order (:data:`rl.algorithms.ALGORITHM_SPECS`)."""
+    from rl.algorithms import ALGORITHMS
+
+    return sorted({r.method for r in runs}, key=lambda m: (ALGORITHMS.index(m[0]), m[1]))
 
 
 def groups(runs: list[RunData]) -> list[tuple[int, str]]:

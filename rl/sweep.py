@@ -86,9 +86,12 @@ class SweepSpec:
         bad = [n for n in self.noises if n not in NOISES]
         if bad:
             raise ValueError(f"unknown noise(s) {', '.join(bad)}; valid noises: {', '.join(NOISES)}.")
-        bad = [s for s in self.segments if s not in (1, 2, 3)]
+        from planning.tasks import Segment
+
+        valid = [int(s) for s in Segment]
+        bad = [s for s in self.segments if s not in valid]
         if bad:
-            raise ValueError(f"unknown segment(s) {bad}; valid segments are 1, 2 and 3.")
+            raise ValueError(f"unknown segment(s) {bad}; valid segments are {', '.join(map(str, valid))}.")
         for name in ("algos", "segments", "seeds", "noises", "routings"):
             values = getattr(self, name)
             twice = sorted({v for v in values if values.count(v) > 1}, key=str)
@@ -149,13 +152,13 @@ class SweepCell:
 
 def cell_config(cell: SweepCell, spec: SweepSpec):
     """The :class:`rl.training.TrainConfig` of one grid cell."""
-    from rl.algorithms import Hyperparameters
+    from rl.algorithms import Hyperparameters, default_saturation_episode
     from rl.training import TrainConfig
 
     return TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
                        noise=cell.noise, checkpoint_every=spec.checkpoint_every,
                        hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma, routing=cell.routing,
-                                          saturation_episode=spec.saturation_episode or max(1, int(0.75 * spec.episodes))),
+                                          saturation_episode=spec.saturation_episode or default_saturation_episode(spec.episodes)),
                        command=f"rl-sweep cell {cell.name}")
 
 

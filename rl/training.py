@@ -44,7 +44,7 @@ import numpy as np
 
 from planning.files import OutputError, RunFolder, atomic_path, write_atomic
 from rl import checkpoint
-from rl.algorithms import ALGORITHMS, Hyperparameters, make_model
+from rl.algorithms import Hyperparameters, algorithm_spec, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 from rl.noise import NOISES
@@ -86,10 +86,12 @@ class TrainConfig:
                 rng = f"from {low} to {high}" if high is not None else f"at least {low}"
                 raise ValueError(f"{name} must be a whole number {rng}, got {v!r}.")
 
-        if self.segment not in (1, 2, 3):
-            raise ValueError(f"segment must be 1, 2 or 3, got {self.segment!r}.")
-        if self.algo not in ALGORITHMS:
-            raise ValueError(f"unknown algorithm {self.algo!r}; valid algorithms: {', '.join(ALGORITHMS)}.")
+        from planning.tasks import Segment
+
+        valid = [int(s) for s in Segment]
+        if isinstance(self.segment, bool) or self.segment not in valid:
+            raise ValueError(f"segment must be one of {', '.join(map(str, valid))}, got {self.segment!r}.")
+        algorithm_spec(self.algo)  # ValueError listing the valid names
         if self.noise not in NOISES:
             raise ValueError(f"unknown noise {self.noise!r}; valid noises: {', '.join(NOISES)}.")
         whole("episodes", 1)

@@ -60,7 +60,7 @@ def run_config(saved, given: dict, command: str):
     episode defaults to 0.75 x its episodes."""
     from dataclasses import replace
 
-    from rl.algorithms import Hyperparameters
+    from rl.algorithms import Hyperparameters, default_saturation_episode
     from rl.training import TrainConfig
 
     top = {k: v for k, v in given.items() if k not in _HP_OPTIONS}
@@ -70,7 +70,7 @@ def run_config(saved, given: dict, command: str):
     values = {**{k: v for k, v in DEFAULTS.items() if k not in _HP_OPTIONS}, **top}
     hp_values = {**{k: DEFAULTS[k] for k in _HP_OPTIONS}, **hp}
     if hp_values["saturation_episode"] is None:
-        hp_values["saturation_episode"] = max(1, int(0.75 * values["episodes"]))
+        hp_values["saturation_episode"] = default_saturation_episode(values["episodes"])
     return TrainConfig(**values, hp=Hyperparameters(**hp_values), command=command)
 
 
