@@ -158,9 +158,8 @@ class TextileCell:
                 raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
                                      f"joint of {self.config.arm_model.name} ({n} joints), got {len(values)}.")
         self._meshcat = meshcat
-        self._visualizer = None
-        if meshcat is not None:
-            self._visualizer = MeshcatVisualizer.AddToBuilder(
+        if meshcat is not None:  # the diagram owns the visualizer
+            MeshcatVisualizer.AddToBuilder(
                 builder.builder(), builder.scene_graph(), meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
             )
         diagram = builder.Build()

@@ -59,7 +59,6 @@ from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, T
 MAX_STEP = float(np.radians(1.5))
 #: Default step limit (paper, Table 3).
 MAX_STEPS = 1000
-OBS_DIM = 16
 #: Route the reward's progress term follows, per segment (see the module docstring).
 class TaskSource(str, enum.Enum):
     """Where an env's episodes take their tasks from (a ``str``: ``TaskSource.TEST == "test"``)."""

@@ -306,28 +306,6 @@ def write_csv(header: list[str], rows: list[list[str]], path: Path) -> None:
     write_atomic(path, buf.getvalue())
 
 
-def mean_curves(runs: list[RunData], segment: int, out_dir: Path, noise: str | None = None) -> dict[str, Path]:
-    """Seed-averaged ``episodes.csv`` per method (episode-wise mean over the seeds that have it)."""
-    runs = _select(runs, segment, noise)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {}
-    for method in _methods(runs):
-        mine = [r for r in runs if r.method == method and r.episodes]
-        if not mine:
-            continue
-        n = min(len(r.episodes) for r in mine)
-        tag = "-".join(x for x in (method[0], method[1], f"segment{segment}", noise) if x)
-        path = out_dir / f"mean-{tag}.csv"
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=["episode", "steps", "return", "success"])
-        w.writeheader()
-        for i in range(n):
-            w.writerow({"episode": i + 1, **{k: float(np.mean([float(r.episodes[i][k]) for r in mine])) for k in ("steps", "return", "success")}})
-        write_atomic(path, buf.getvalue())
-        paths[method_label(method, runs)] = path
-    return paths
-
-
 def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, *, window: int = 50) -> Path:
     """Fig. 6 with bands: per method, windowed success and episode reward (means of ``window``
     episodes), seed mean as a line and lowest-to-highest seed as a band."""
