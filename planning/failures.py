@@ -7,8 +7,9 @@ Each value names the stage of the pipeline that failed (``planning.compare``):
   ``rollout_collision`` / ``rollout_stalled`` (a policy rollout collided, or ran out of steps
   short of the goal), ``planner_error`` (it raised), ``invalid_output`` (it returned something
   that is not a finite path of the right shape within the limits from the task's start);
-- ``raw_path_invalid``: the planner's own path collides when its edges are checked at the
-  cell's edge step (a planner bug, never blamed on the harness);
+- ``raw_path_invalid``: the planner's own path collides, checked with no margin at a
+  fraction (``planning.paths.RAW_CHECK_FACTOR``) of the cell's edge step, finer than the step
+  the planners check with (a planner bug, never blamed on the harness);
 - ``timing_failed``: TOPP-RA found no parameterisation within the limits;
 - ``timing_collision``: the path was valid but its timed trajectory still collides (or leaves
   the limits) after the harness's bounded refinements;

@@ -150,7 +150,7 @@ TABLE_COLUMNS = [
     ("total ms", "time to a timed trajectory: goal IK + planning + shortcutting + timing, median of successes (ms)"),
     ("joint rad", "joint-space path length, median of successes (rad)"),
     ("TCP m", "TCP path length, median (m)"),
-    ("dur s", "trajectory duration under TOPP-RA, median (s)"),
+    ("dur s", "trajectory duration under the run's timing (TOPP-RA, or TOPP-RA then Ruckig), median (s)"),
     ("clear mm", "minimum clearance along the trajectory, median (mm)"),
     ("jerk", "RMS jerk, median (rad/s^3); lower is smoother"),
     ("IK", "IK solver calls, median"),
