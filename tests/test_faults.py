@@ -167,21 +167,11 @@ def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monke
 # --------------------------------------------------------------------------- 3. Meshcat
 
 
-def _listening_addresses(port: int) -> set[str]:
-    """Local addresses with a TCP socket in LISTEN state on ``port`` (Linux /proc/net)."""
-    found = set()
-    for table, width in (("/proc/net/tcp", 8), ("/proc/net/tcp6", 32)):
-        if not os.path.exists(table):
-            continue
-        for line in Path(table).read_text().splitlines()[1:]:
-            parts = line.split()
-            addr, p = parts[1].split(":")
-            if parts[3] == "0A" and int(p, 16) == port:
-                if width == 8:
-                    found.add(".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0)))
-                else:
-                    found.add("::1" if addr.endswith("01000000") and set(addr[:24]) == {"0"} else addr)
-    return found
+def _listening_addresses(port: int, pid: int | None = None) -> set[str]:
+    """Local addresses that process ``pid`` (default this one) or a child listens on at ``port``."""
+    from planning.sockets import listening_sockets, process_tree
+
+    return {addr for addr, p, _, _ in listening_sockets(process_tree(pid or os.getpid())) if p == port}
 
 
 def test_cell_view_serves_on_loopback_only():
@@ -199,7 +189,7 @@ def test_cell_view_serves_on_loopback_only():
                 break
         assert url.startswith("http://127.0.0.1:"), url
         port = int(url.rsplit(":", 1)[1].strip("/"))
-        assert _listening_addresses(port) == {"127.0.0.1"}
+        assert _listening_addresses(port, proc.pid) == {"127.0.0.1"}
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)

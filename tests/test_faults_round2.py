@@ -58,6 +58,13 @@ def small_disk(path: Path, size: str):
             subprocess.run(["umount", "-l", str(path)], capture_output=True)
 
 
+def _wait_for_rows(path: Path, rows: int, limit: float = 240.0) -> None:
+    """Wait until the CSV at ``path`` has ``rows`` lines (its header counted), or ``limit`` s."""
+    deadline = time.monotonic() + limit
+    while time.monotonic() < deadline and not (path.is_file() and len(path.read_text().splitlines()) >= rows):
+        time.sleep(0.1)
+
+
 def _fill(folder: Path, leave: int) -> None:
     """Fill the file system of ``folder`` up to ``leave`` bytes."""
     st = os.statvfs(folder)
@@ -174,9 +181,7 @@ def test_sigkill_during_overwrite_leaves_the_old_set_and_marked_partial_records(
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     partial = out / "trials.partial.csv"
     try:
-        deadline = time.monotonic() + 240
-        while time.monotonic() < deadline and not (partial.is_file() and len(partial.read_text().splitlines()) >= 4):
-            time.sleep(0.1)
+        _wait_for_rows(partial, 4)
     finally:
         proc.kill()
         proc.wait()
@@ -210,11 +215,8 @@ def test_an_interrupted_segment_all_report_says_so(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--segment", "all", "--planners", "rrtconnect,spline",
                              "--trials", "300", "--workers", "1", "--no-progress", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    partial = out / "segment-1" / "trials.partial.csv"
     try:
-        deadline = time.monotonic() + 240
-        while time.monotonic() < deadline and not (partial.is_file() and len(partial.read_text().splitlines()) >= 4):
-            time.sleep(0.1)
+        _wait_for_rows(out / "segment-1" / "trials.partial.csv", 4)
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=120)
     finally:
@@ -253,11 +255,8 @@ def test_ctrl_c_stops_an_in_process_sweep_with_checkpoints(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "rl.cli.sweep", "--algos", "ddpg", "--segments", "3", "--seeds", "0,1",
                              "--episodes", "3000", "--max-steps", "20", "--eval-episodes", "1", "--noise-episodes", "0",
                              "--out", str(out), "--no-ray"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    csv_path = out / "ddpg-segment3-seed0-ou" / "episodes.csv"
     try:
-        deadline = time.monotonic() + 240
-        while time.monotonic() < deadline and not (csv_path.is_file() and len(csv_path.read_text().splitlines()) >= 4):
-            time.sleep(0.1)
+        _wait_for_rows(out / "ddpg-segment3-seed0-ou" / "episodes.csv", 4)
         proc.send_signal(signal.SIGINT)
         said, _ = proc.communicate(timeout=120)
     finally:

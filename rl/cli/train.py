@@ -47,10 +47,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: The options that define a run (saved in its config.json), and their defaults.
-DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "max_steps": 1000, "seed": 0, "noise": "ou",
-            "checkpoint_every": 50, "validation_tasks": 100, "saturation_episode": None, "gamma": 0.99,
-            "routing": "episode-success", "routing_threshold": 0.0, "routing_quantile": 0.2}
-RUN_OPTIONS = tuple(k for k in DEFAULTS if k != "segment")
+#: The command's own defaults; every other run option defaults to TrainConfig's and
+#: Hyperparameters' (the Bias-Free saturation episode to 0.75 x the episodes).
+DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "seed": 0, "validation_tasks": 100}
+#: The options that define a run (saved in its config.json), besides --segment.
+RUN_OPTIONS = ("algo", "episodes", "max_steps", "seed", "noise", "checkpoint_every", "validation_tasks",
+               "saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
 _HP_OPTIONS = ("saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
 
 
@@ -67,11 +69,9 @@ def run_config(saved, given: dict, command: str):
     hp = {k: v for k, v in given.items() if k in _HP_OPTIONS}
     if saved is not None:
         return replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
-    values = {**{k: v for k, v in DEFAULTS.items() if k not in _HP_OPTIONS}, **top}
-    hp_values = {**{k: DEFAULTS[k] for k in _HP_OPTIONS}, **hp}
-    if hp_values["saturation_episode"] is None:
-        hp_values["saturation_episode"] = default_saturation_episode(values["episodes"])
-    return TrainConfig(**values, hp=Hyperparameters(**hp_values), command=command)
+    values = {**DEFAULTS, **top}
+    hp.setdefault("saturation_episode", default_saturation_episode(values["episodes"]))
+    return TrainConfig(**values, hp=Hyperparameters(**hp), command=command)
 
 
 def _error(msg: str) -> int:
