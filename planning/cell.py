@@ -10,33 +10,35 @@ the claw tip with z pointing out of the tool. Units: metres, radians, seconds.
 from __future__ import annotations
 
 import enum
+import threading
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
 import numpy as np
-from pydrake.geometry import Cylinder, Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from planning.cell_config import CellConfig, load_cell_config
 from planning.errors import CellModelError, ConfigurationError
+from planning.query import EMPTY_QUERY, AttachedObject, CellQuery, FixedObject, ObjectPose, Shape
 
 #: Default joint-space step (rad, L2 norm over the six joints) between collision checks along
 #: an edge. At the arm's full reach (~1 m lever) that is at most ~2 cm of TCP travel.
 DEFAULT_EDGE_STEP = 0.02
 
-#: Name of the collision group that holds the bobbin's shape.
-_BOBBIN_GROUP = "bobbin"
+#: Name of the collision group that holds a query's objects.
+_OBJECT_GROUP = "query objects"
 
-#: Body names under which the bobbin's shape is reported in body pairs.
+#: Names under which the bobbin's shape is reported in body pairs.
 BOBBIN_RESTING = "bobbin"
 BOBBIN_HELD = "bobbin(held)"
 
 
 class BobbinMode(enum.Enum):
-    """Where the bobbin is, for collision checking."""
+    """Where the bobbin is, for collision checking (:meth:`TextileCell.bobbin_query`)."""
 
     ABSENT = "absent"
     RESTING = "resting"  # standing on a surface at a given base centre (an obstacle)
@@ -49,14 +51,6 @@ class BobbinState:
 
     mode: BobbinMode
     base_center: np.ndarray | None = None
-
-
-def _same_bobbin(a: BobbinState, b: BobbinState) -> bool:
-    if a.mode is not b.mode:
-        return False
-    if a.mode is not BobbinMode.RESTING:
-        return True
-    return bool(np.array_equal(np.asarray(a.base_center, dtype=float), np.asarray(b.base_center, dtype=float)))
 
 
 @dataclass(frozen=True)
@@ -115,9 +109,9 @@ class TextileCell:
     """The cell: a UR5-kinematics arm with a claw, the table, obstacles, platform, beam and person.
 
     Loads ``models/`` once. Collision queries use Drake's ``SceneGraphCollisionChecker`` over the
-    whole plant. Its two pieces of query state are explicit and scoped: the bobbin
-    (:meth:`holding`, absent outside it) and the environment margin (:meth:`margin`, 0 outside
-    it); both restore the previous value on exit.
+    whole plant. Each takes the state it is made in as a value, a :class:`planning.query.CellQuery`
+    (an attached object, fixed objects, a margin): the cell keeps none between calls, and one
+    cell may be shared between threads (its queries take turns; see the collision section).
 
     Args:
         model_dir: folder with ``cell.yaml`` and the model files it names (default: shipped).
@@ -170,7 +164,9 @@ class TextileCell:
             env_collision_padding=0.0,
             self_collision_padding=0.0,
         )
-        self._margin = 0.0
+        self._lock = threading.RLock()
+        self._applied: CellQuery = EMPTY_QUERY  # what the checker's collision model holds now
+        self._pinned: CellQuery | None = None  # the query of an open checker_for block
         # The checker owns the diagram from here on: use its plant.
         self.plant = self._checker.plant()
         self._context = self._checker.MakeStandaloneModelContext()
@@ -190,7 +186,6 @@ class TextileCell:
         self.acceleration_limits = self.config.acceleration_limits.copy()
         self.jerk_limits = self.config.jerk_limits.copy()
         self.tool_down = RotationMatrix(RollPitchYaw(self.config.tool_down_rpy))
-        self._bobbin = self._bobbin_applied = BobbinState(BobbinMode.ABSENT)
         self._validate_model()
 
     def _validate_model(self) -> None:
@@ -207,8 +202,7 @@ class TextileCell:
             self.check_configuration(self.config.home, name="home_deg")
         except ConfigurationError as exc:
             raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose is unusable: {exc}") from None
-        self.plant.SetPositions(self._plant_context, self.config.home)
-        if self._context.GetQueryObject().HasCollisions():
+        if self.in_collision(self.config.home, EMPTY_QUERY):
             raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose home_deg "
                                  f"{np.degrees(self.config.home).round(2).tolist()} deg is in collision; choose a free one.")
 
@@ -231,14 +225,6 @@ class TextileCell:
     def home(self) -> np.ndarray:
         """Home configuration A (rad)."""
         return self.config.home.copy()
-
-    @property
-    def checker(self) -> SceneGraphCollisionChecker:
-        """The Drake collision checker (for planners that talk to it directly), its collision
-        model carrying the bobbin of :attr:`bobbin` and the padding of :meth:`margin`: use it
-        inside the :meth:`holding` block of the task it plans."""
-        self._sync_bobbin()
-        return self._checker
 
     @property
     def edge_step(self) -> float:
@@ -288,8 +274,9 @@ class TextileCell:
     def tcp_pose(self, q: Sequence[float]) -> RigidTransform:
         """Pose X_WT of the TCP frame in the world frame for configuration ``q`` (rad)."""
         q = self.check_configuration(q)
-        self.plant.SetPositions(self._plant_context, q)
-        return self.plant.CalcRelativeTransform(self._plant_context, self._world, self._tcp)
+        with self._lock:
+            self.plant.SetPositions(self._plant_context, q)
+            return self.plant.CalcRelativeTransform(self._plant_context, self._world, self._tcp)
 
     def tcp_position(self, q: Sequence[float]) -> np.ndarray:
         """Position of the TCP in W (m)."""
@@ -298,126 +285,120 @@ class TextileCell:
     def frame_pose(self, q: Sequence[float], frame_name: str) -> RigidTransform:
         """Pose X_WF of any named frame of the model (W, m)."""
         q = self.check_configuration(q)
-        self.plant.SetPositions(self._plant_context, q)
-        return self.plant.CalcRelativeTransform(self._plant_context, self._world, self.plant.GetFrameByName(frame_name))
+        frame = self.plant.GetFrameByName(frame_name)
+        with self._lock:
+            self.plant.SetPositions(self._plant_context, q)
+            return self.plant.CalcRelativeTransform(self._plant_context, self._world, frame)
 
-    # ------------------------------------------------------------------ bobbin
+    # ------------------------------------------------------------------ query state
 
-    @property
-    def bobbin(self) -> BobbinState:
-        """The bobbin placement the collision queries use now: ABSENT outside :meth:`holding`."""
-        return self._bobbin
-
-    @contextmanager
-    def holding(self, state: BobbinState) -> Iterator[None]:
-        """Within the block, every collision and clearance query of this cell (and the checker
-        :attr:`checker` returns) sees the bobbin as ``state`` says (a task's ``task.bobbin``):
-        absent, resting at its base centre (an obstacle), or held in the claw. The previous
-        state is restored on exit, also on an exception; blocks nest. This is the only way to
-        change the bobbin, so no query depends on a state another caller left behind::
-
-            with cell.holding(task.bobbin):
-                free = cell.edge_collision_free(task.start_q, task.goal_q)
+    def bobbin_query(self, state: BobbinState, *, margin: float = 0.0) -> CellQuery:
+        """The :class:`CellQuery` of a bobbin state (a task's ``task.bobbin``): no bobbin, the
+        bobbin standing at its base centre (a fixed object named ``"bobbin"``), or in the claw
+        (attached to T, named ``"bobbin(held)"``: T's z points out of the tool and the bobbin's
+        top sits ``grip_depth`` behind the tip); ``margin`` (m) as :class:`CellQuery`'s.
 
         Raises:
             ValueError: a RESTING state without 3 finite base-centre coordinates (W, m).
         """
         if not isinstance(state, BobbinState):
-            raise TypeError(f"holding() takes a BobbinState (e.g. task.bobbin), got {type(state).__name__}.")
+            raise TypeError(f"bobbin_query() takes a BobbinState (e.g. task.bobbin), got {type(state).__name__}.")
+        spec = self.config.bobbin
+        shape = Shape("cylinder", (spec.radius, spec.height))
+        if state.mode is BobbinMode.HELD:
+            held = AttachedObject(BOBBIN_HELD, shape, ObjectPose((0.0, 0.0, spec.height / 2 - spec.grip_depth)))
+            return CellQuery(attached=held, margin=margin)
         if state.mode is BobbinMode.RESTING:
             c = np.asarray(state.base_center, dtype=float) if state.base_center is not None else None
             if c is None or c.shape != (3,) or not np.all(np.isfinite(c)):
                 raise ValueError(f"a resting bobbin needs base_center = 3 finite coordinates in W (m), got {state.base_center!r}.")
-        old = self._bobbin
-        self._bobbin = state
-        try:
-            yield
-        finally:
-            self._bobbin = old
-
-    def _sync_bobbin(self) -> None:
-        """Make the checker's collision model carry the bobbin of :attr:`bobbin` (lazily: its
-        geometry changes only when a query needs another state than the one it holds)."""
-        want, have = self._bobbin, self._bobbin_applied
-        if want is have or _same_bobbin(want, have):
-            self._bobbin_applied = want
-            return
-        self._checker.RemoveAllAddedCollisionShapes(_BOBBIN_GROUP)
-        spec = self.config.bobbin
-        if want.mode is BobbinMode.RESTING:
-            c = np.asarray(want.base_center, dtype=float)
-            self._checker.AddCollisionShapeToBody(_BOBBIN_GROUP, self.plant.world_body(), Cylinder(spec.radius, spec.height),
-                                                  RigidTransform(c + [0.0, 0.0, spec.height / 2]))
-        elif want.mode is BobbinMode.HELD:
-            # In the claw: T's z points out of the tool, the bobbin's top is grip_depth behind
-            # the tip; it moves with the TCP and is checked against the environment and the
-            # arm, only the claw (whose fingers grip the bore) exempt.
-            X_TG = RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
-            self._checker.AddCollisionShapeToFrame(_BOBBIN_GROUP, self._tcp, Cylinder(spec.radius, spec.height), X_TG)
-        self._bobbin_applied = want
+            centre = c + [0.0, 0.0, spec.height / 2]
+            return CellQuery(fixed=(FixedObject(BOBBIN_RESTING, shape, ObjectPose(tuple(centre.tolist()))),), margin=margin)
+        return CellQuery(margin=margin)
 
     def held_bobbin_pose(self, q: Sequence[float]) -> RigidTransform:
         """Pose of the held bobbin's centre (W) for configuration ``q``."""
         spec = self.config.bobbin
         return self.tcp_pose(q) @ RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
 
-    # ------------------------------------------------------------------ collision
-
-    def in_collision(self, q: Sequence[float]) -> bool:
-        """True if configuration ``q`` (rad) touches or penetrates anything (self or environment),
-        or, inside :meth:`margin`, comes closer to the environment than the margin.
-
-        Without a margin it uses SceneGraph's ``HasCollisions`` on this cell's own context, which
-        carries the same geometry (bobbin included) and filters as the collision checker; it is
-        ~1.7x faster than the checker's distance-based test for one configuration. Batches,
-        edges and queries with a margin go through the checker.
-        """
-        q = self.check_configuration(q)
-        self._sync_bobbin()
-        if self._margin > 0.0:
-            return not self._checker.CheckConfigCollisionFree(q)
-        self.plant.SetPositions(self._plant_context, q)
-        return bool(self._context.GetQueryObject().HasCollisions())
-
-    @property
-    def current_margin(self) -> float:
-        """The clearance (m) the collision queries demand from the environment now (0 outside
-        :meth:`margin`)."""
-        return self._margin
+    def _apply(self, query: CellQuery) -> None:
+        """Make the checker's collision model hold ``query``'s objects and margin (the caller
+        holds the lock). The geometry changes only when the objects differ from the ones it
+        holds; this cache is not state a caller can see: every answer depends on ``query``."""
+        if query is self._applied:
+            return
+        if not isinstance(query, CellQuery):
+            raise TypeError(f"a collision query takes a CellQuery (e.g. task.query(cell) or planning.EMPTY_QUERY), "
+                            f"got {type(query).__name__}.")
+        if self._pinned is not None and query != self._pinned:
+            raise RuntimeError("a query with another state inside checker_for(...): the checker it handed out must keep "
+                               "its state; make the query outside the block.")
+        have = self._applied
+        if query.attached != have.attached or query.fixed != have.fixed:
+            self._checker.RemoveAllAddedCollisionShapes(_OBJECT_GROUP)
+            for obj in query.fixed:
+                self._checker.AddCollisionShapeToBody(_OBJECT_GROUP, self.plant.world_body(), obj.shape.drake(), obj.X_WO.transform())
+            if query.attached is not None:
+                obj = query.attached
+                self._checker.AddCollisionShapeToFrame(_OBJECT_GROUP, self._tcp, obj.shape.drake(), obj.X_TO.transform())
+        if query.margin != have.margin:
+            self._checker.SetPaddingAllRobotEnvironmentPairs(query.margin)
+        self._applied = query
 
     @contextmanager
-    def margin(self, distance: float) -> Iterator[None]:
-        """Within the block, the arm (and a held bobbin) collides with the environment (table,
-        obstacles, platform, beam, person, a resting bobbin) when closer than ``distance`` (m);
-        self-collision is unchanged. Every query of this cell uses it (:meth:`in_collision`,
-        batches, edges, paths); the previous margin is restored on exit, also on an exception.
+    def checker_for(self, query: CellQuery) -> Iterator[SceneGraphCollisionChecker]:
+        """The Drake collision checker holding ``query``'s objects and margin, for code that
+        hands it to Drake (IRIS, a distance constraint). Use it only inside the block: the
+        block holds the cell's lock (other threads wait), and a query of this cell with another
+        state inside it is refused::
 
-        Raises:
-            ValueError: ``distance`` is negative or not finite.
+            with cell.checker_for(task.query(cell)) as checker:
+                region = IrisZo(checker, ...)
         """
-        d = float(distance)
-        if not (np.isfinite(d) and d >= 0.0):
-            raise ValueError(f"margin must be a non-negative distance in m, got {distance!r}.")
-        old = self._margin
-        self._checker.SetPaddingAllRobotEnvironmentPairs(d)
-        self._margin = d
-        try:
-            yield
-        finally:
-            self._checker.SetPaddingAllRobotEnvironmentPairs(old)
-            self._margin = old
+        with self._lock:
+            self._apply(query)
+            outer, self._pinned = self._pinned, query
+            try:
+                yield self._checker
+            finally:
+                self._pinned = outer
 
-    def in_collision_batch(self, qs: Iterable[Sequence[float]], *, parallelize: bool = True) -> np.ndarray:
+    # ------------------------------------------------------------------ collision
+    #
+    # Thread safety: every query below (and the kinematics above) holds the cell's lock while it
+    # sets the shared plant context and the checker's objects and margin, so one cell may be
+    # shared between threads (OMPL's PRM queries it from two): their queries run one at a time,
+    # each with its own CellQuery. For parallel speed, use one cell per process.
+
+    def in_collision(self, q: Sequence[float], query: CellQuery) -> bool:
+        """True if configuration ``q`` (rad) touches or penetrates anything (self, environment,
+        ``query``'s objects), or comes closer to the environment than ``query.margin``.
+
+        Without a margin it uses SceneGraph's ``HasCollisions`` on this cell's own context, which
+        carries the same geometry (query objects included) and filters as the collision
+        checker; it is ~1.7x faster than the checker's distance-based test for one
+        configuration. Batches, edges and queries with a margin go through the checker.
+        """
+        q = self.check_configuration(q)
+        with self._lock:
+            self._apply(query)
+            if query.margin > 0.0:
+                return not self._checker.CheckConfigCollisionFree(q)
+            self.plant.SetPositions(self._plant_context, q)
+            return bool(self._context.GetQueryObject().HasCollisions())
+
+    def in_collision_batch(self, qs: Iterable[Sequence[float]], query: CellQuery, *, parallelize: bool = True) -> np.ndarray:
         """Collision flags (bool array) for many configurations; uses both cores when allowed."""
         configs = [self.check_configuration(q, name=f"qs[{i}]") for i, q in enumerate(qs)]
-        self._sync_bobbin()
-        free = self._checker.CheckConfigsCollisionFree(configs, parallelize=parallelize)
+        with self._lock:
+            self._apply(query)
+            free = self._checker.CheckConfigsCollisionFree(configs, parallelize=parallelize)
         return ~np.asarray(free, dtype=bool)
 
     @contextmanager
     def _edge_step(self, resolution: float | None) -> Iterator[None]:
         """The checker's edge step is ``resolution`` (rad) within the block (unchanged for None),
-        restored on exit: the one place that changes it."""
+        restored on exit: the one place that changes it (the caller holds the lock)."""
         if resolution is None:
             yield
             return
@@ -430,54 +411,59 @@ class TextileCell:
         finally:
             self._checker.set_edge_step_size(old)
 
-    def edge_collision_free(self, q1: Sequence[float], q2: Sequence[float], *, resolution: float | None = None) -> bool:
-        """True if the straight joint-space edge q1 -> q2 is collision-free.
+    def edge_collision_free(self, q1: Sequence[float], q2: Sequence[float], query: CellQuery, *,
+                            resolution: float | None = None) -> bool:
+        """True if the straight joint-space edge q1 -> q2 is collision-free in ``query``.
 
         Checked at configurations at most ``resolution`` rad apart (L2 over the joints; default
         :attr:`edge_step`), both ends included.
         """
         a = self.check_configuration(q1, name="q1")
         b = self.check_configuration(q2, name="q2")
-        self._sync_bobbin()
-        with self._edge_step(resolution):
-            return bool(self._checker.CheckEdgeCollisionFree(a, b))
+        with self._lock:
+            self._apply(query)
+            with self._edge_step(resolution):
+                return bool(self._checker.CheckEdgeCollisionFree(a, b))
 
-    def edges_collision_free(
-        self, edges: Iterable[tuple[Sequence[float], Sequence[float]]], *, resolution: float | None = None, parallelize: bool = True
-    ) -> np.ndarray:
+    def edges_collision_free(self, edges: Iterable[tuple[Sequence[float], Sequence[float]]], query: CellQuery, *,
+                             resolution: float | None = None, parallelize: bool = True) -> np.ndarray:
         """Batch of :meth:`edge_collision_free` (bool array), parallel over edges when allowed."""
-        pairs = [(self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]")) for i, (a, b) in enumerate(edges)]
-        self._sync_bobbin()
-        with self._edge_step(resolution):
-            free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
+        pairs = [(self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]"))
+                 for i, (a, b) in enumerate(edges)]
+        with self._lock:
+            self._apply(query)
+            with self._edge_step(resolution):
+                free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
         return np.asarray(free, dtype=bool)
 
-    def path_collision_free(self, path: Sequence[Sequence[float]], *, resolution: float | None = None) -> bool:
-        """True if every edge of a piecewise-linear joint path is collision-free."""
+    def path_collision_free(self, path: Sequence[Sequence[float]], query: CellQuery, *, resolution: float | None = None) -> bool:
+        """True if every edge of a piecewise-linear joint path is collision-free in ``query``."""
         pts = list(path)
         if len(pts) == 1:
-            return not self.in_collision(pts[0])
-        return bool(np.all(self.edges_collision_free(list(zip(pts[:-1], pts[1:])), resolution=resolution)))
+            return not self.in_collision(pts[0], query)
+        return bool(np.all(self.edges_collision_free(list(zip(pts[:-1], pts[1:])), query, resolution=resolution)))
 
     # ------------------------------------------------------------------ distances
 
-    def _body_name(self, index, *, robot_side: bool) -> str:
-        if robot_side and index == self._tcp_body_index and self._bobbin_applied.mode is BobbinMode.HELD:
-            return BOBBIN_HELD
+    def _body_name(self, index, query: CellQuery, *, robot_side: bool) -> str:
+        if robot_side and index == self._tcp_body_index and query.attached is not None:
+            return query.attached.name
         if index == self._world_body_index:
-            return BOBBIN_RESTING
+            return "+".join(obj.name for obj in query.fixed) or self.plant.world_body().name()
         return self.plant.get_body(index).name()
 
-    def _pairs(self, q: np.ndarray, influence_distance: float) -> list[tuple[float, str, str]]:
-        self._sync_bobbin()
-        clearance = self._checker.CalcRobotClearance(q, influence_distance)
+    def _pairs(self, q: np.ndarray, query: CellQuery, influence_distance: float) -> list[tuple[float, str, str]]:
+        with self._lock:
+            self._apply(query)
+            clearance = self._checker.CalcRobotClearance(q, influence_distance)
         return [
-            (float(d), self._body_name(r, robot_side=True), self._body_name(o, robot_side=False))
+            (float(d), self._body_name(r, query, robot_side=True), self._body_name(o, query, robot_side=False))
             for r, o, d in zip(clearance.robot_indices(), clearance.other_indices(), clearance.distances())
         ]
 
-    def clearance(self, q: Sequence[float], *, influence_distance: float = 0.25) -> Clearance:
-        """Minimum signed distance (m) between the arm (and a held bobbin) and everything else.
+    def clearance(self, q: Sequence[float], query: CellQuery, *, influence_distance: float = 0.25) -> Clearance:
+        """Minimum signed distance (m) between the arm (and an attached object) and everything
+        else, in ``query`` (its margin is not subtracted: the distance is geometric).
 
         Only pairs closer than ``influence_distance`` (m) are examined; if none is, the result's
         distance is ``inf``. Collision-filtered pairs (adjacent links) are not counted.
@@ -485,22 +471,23 @@ class TextileCell:
         d = float(influence_distance)
         if not (np.isfinite(d) and d > 0):
             raise ValueError(f"influence_distance must be a positive distance in m, got {influence_distance!r}.")
-        pairs = self._pairs(self.check_configuration(q), d)
+        pairs = self._pairs(self.check_configuration(q), query.with_margin(0.0), d)
         if not pairs:
             return Clearance(float("inf"), None, None)
         d, a, b = min(pairs)
         return Clearance(d, a, b)
 
-    def clearance_batch(self, qs: Iterable[Sequence[float]], *, influence_distance: float = 0.25) -> np.ndarray:
+    def clearance_batch(self, qs: Iterable[Sequence[float]], query: CellQuery, *, influence_distance: float = 0.25) -> np.ndarray:
         """Minimum signed distance (m) for each configuration (``inf`` where nothing is near)."""
-        return np.array([self.clearance(q, influence_distance=influence_distance).distance for q in qs])
+        return np.array([self.clearance(q, query, influence_distance=influence_distance).distance for q in qs])
 
-    def colliding_pairs(self, q: Sequence[float]) -> list[tuple[str, str]]:
+    def colliding_pairs(self, q: Sequence[float], query: CellQuery) -> list[tuple[str, str]]:
         """Body pairs (robot body, other body) in contact or penetration at ``q``, deepest first.
 
-        The bobbin is named ``"bobbin"`` when resting and ``"bobbin(held)"`` when in the claw.
+        Query objects are named by their ``name`` (the bobbin ``"bobbin"`` when resting and
+        ``"bobbin(held)"`` when in the claw).
         """
-        pairs = sorted(p for p in self._pairs(self.check_configuration(q), 1e-9) if p[0] <= 0.0)
+        pairs = sorted(p for p in self._pairs(self.check_configuration(q), query.with_margin(0.0), 1e-9) if p[0] <= 0.0)
         seen: list[tuple[str, str]] = []
         for _, a, b in pairs:
             if (a, b) not in seen:
@@ -516,7 +503,9 @@ class TextileCell:
         """
         if self._meshcat is None:
             raise RuntimeError("this TextileCell was built without meshcat=; pass a pydrake.geometry.Meshcat to draw.")
-        self.plant.SetPositions(self._plant_context, self.check_configuration(q))
-        root = self._context.model_context()
-        root.SetTime(float(time))
-        self._checker.model().ForcedPublish(root)
+        q = self.check_configuration(q)
+        with self._lock:
+            self.plant.SetPositions(self._plant_context, q)
+            root = self._context.model_context()
+            root.SetTime(float(time))
+            self._checker.model().ForcedPublish(root)

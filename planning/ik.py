@@ -9,7 +9,7 @@ Two solvers behind one call, :func:`solve_ik`:
   solutions; about 9 ms per guess here.
 
 A solution is kept only if it reaches the pose within the tolerances below, lies within the
-joint limits and is collision-free in the cell's current bobbin state.
+joint limits and is collision-free in the query it is asked in (a :class:`planning.query.CellQuery`).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from pydrake.solvers import Solve
 from planning.analytic_ik import ur5_ik_branches, ur5_tcp_offset
 from planning.cell import TextileCell
 from planning.poses import pose_error
+from planning.query import CellQuery
 
 #: Accepted TCP position error of an IK solution (m).
 IK_POSITION_TOLERANCE = 1e-5
@@ -80,6 +81,7 @@ def check_pose(X: RigidTransform, *, name: str = "pose") -> RigidTransform:
 def solve_ik(
     cell: TextileCell,
     X_WT: RigidTransform,
+    query: CellQuery,
     *,
     rng: np.random.Generator | int | None = 0,
     num_seeds: int = 8,
@@ -91,8 +93,10 @@ def solve_ik(
     """Collision-free joint configurations that put the TCP at pose ``X_WT`` (W frame).
 
     Args:
-        cell: the cell (its current bobbin state is used for the collision check).
+        cell: the cell.
         X_WT: goal pose of the TCP in W.
+        query: the state a solution must be collision-free in (attached and fixed objects,
+            margin), e.g. ``task.query(cell)``.
         rng: generator or integer seed for the initial guesses (deterministic for a given seed).
         num_seeds: how many initial guesses to try at most.
         q_nominal: posture (rad) the solver is pulled towards and the first guess; default
@@ -119,7 +123,7 @@ def solve_ik(
         raise ValueError(f"unknown IK method {method!r}; use one of {', '.join(IK_METHODS)}.")
     if method == "analytic" or (method == "auto" and ur5_tcp_offset(cell) is not None):
         q_nom = nominal_configuration(cell) if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
-        return _solve_analytic(cell, X_WT, q_nom)
+        return _solve_analytic(cell, X_WT, query, q_nom)
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     q_nom = nominal_configuration(cell) if q_nominal is None else cell.check_configuration(q_nominal, name="q_nominal")
     plant = cell.plant
@@ -139,25 +143,25 @@ def solve_ik(
         result.solver_calls += 1
         if not sol.is_success():
             continue
-        if _accept(cell, result, np.clip(sol.GetSolution(q), lo, hi), X_WT) and stop_at_first:
+        if _accept(cell, result, np.clip(sol.GetSolution(q), lo, hi), X_WT, query) and stop_at_first:
             break
     return _choose(cell, result, X_WT, q_nom)
 
 
-def _solve_analytic(cell: TextileCell, X_WT: RigidTransform, q_nom: np.ndarray) -> IkResult:
+def _solve_analytic(cell: TextileCell, X_WT: RigidTransform, query: CellQuery, q_nom: np.ndarray) -> IkResult:
     result = IkResult(q=None, solver_calls=1)
     for q in ur5_ik_branches(cell, X_WT, q_nom):
-        _accept(cell, result, q, X_WT)
+        _accept(cell, result, q, X_WT, query)
     return _choose(cell, result, X_WT, q_nom)
 
 
-def _accept(cell: TextileCell, result: IkResult, q: np.ndarray, X_WT: RigidTransform) -> bool:
+def _accept(cell: TextileCell, result: IkResult, q: np.ndarray, X_WT: RigidTransform, query: CellQuery) -> bool:
     """Add ``q`` to ``result.solutions`` if it reaches ``X_WT`` within the tolerances and is
-    collision-free (counting it as rejected if it collides); whether it was added."""
+    collision-free in ``query`` (counting it as rejected if it collides); whether it was added."""
     dp, dr = pose_error(cell.tcp_pose(q), X_WT)
     if dp > IK_POSITION_TOLERANCE or dr > IK_ORIENTATION_TOLERANCE:
         return False
-    if cell.in_collision(q):
+    if cell.in_collision(q, query):
         result.rejected_in_collision += 1
         return False
     result.solutions.append(q)

@@ -24,6 +24,7 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.poses import pose_error
+from planning.query import CellQuery
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task
 from planning.timing import Trajectory, limit_ratios
 
@@ -108,9 +109,9 @@ def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolut
         reasons.append("leaves the joint position limits")
         collides = True
     else:
-        with cell.holding(task.bobbin):
-            hits = np.flatnonzero(cell.in_collision_batch(qs))
-            pairs = cell.colliding_pairs(qs[int(hits[0])]) if hits.size else []
+        query = task.query(cell)
+        hits = np.flatnonzero(cell.in_collision_batch(qs, query))
+        pairs = cell.colliding_pairs(qs[int(hits[0])], query) if hits.size else []
         if hits.size:
             k = int(hits[0])
             what = ", ".join(f"{a}-{b}" for a, b in pairs[:2]) or "contact"
@@ -135,8 +136,7 @@ def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Ta
     path = np.asarray(path, dtype=float)
     step = cell.edge_step * RAW_CHECK_FACTOR
     if kind == "linear":
-        with cell.holding(task.bobbin):
-            free = cell.edges_collision_free(list(zip(path[:-1], path[1:])), resolution=step)
+        free = cell.edges_collision_free(list(zip(path[:-1], path[1:])), task.query(cell), resolution=step)
         bad = np.flatnonzero(~free)
         return (True, "") if bad.size == 0 else (False, f"edge {int(bad[0])} of {len(path) - 1} collides")
     from planning.timing import spline_through
@@ -146,8 +146,7 @@ def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Ta
     outside = ~((qs >= cell.lower_limits - 1e-9) & (qs <= cell.upper_limits + 1e-9)).all(axis=1)
     if outside.any():
         return False, "the spline through the knots leaves the joint limits"
-    with cell.holding(task.bobbin):
-        hits = np.flatnonzero(cell.in_collision_batch(qs))
+    hits = np.flatnonzero(cell.in_collision_batch(qs, task.query(cell)))
     return (True, "") if hits.size == 0 else (False, f"the spline through the knots collides at s={int(hits[0]) * step:.3f} rad")
 
 
@@ -171,19 +170,18 @@ def rms_jerk(traj: Trajectory, rate: float = JERK_RATE) -> float:
     return float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
 
 
-def min_clearance(cell: TextileCell, qs: np.ndarray, max_samples: int = CLEARANCE_SAMPLES) -> float:
+def min_clearance(cell: TextileCell, qs: np.ndarray, query: CellQuery, max_samples: int = CLEARANCE_SAMPLES) -> float:
     """Smallest signed distance (m) over (a uniform subset of) the sampled configurations, in
-    the cell's bobbin state (call it inside ``cell.holding(task.bobbin)``)."""
+    ``query``'s objects (e.g. ``task.query(cell)``)."""
     idx = np.unique(np.linspace(0, len(qs) - 1, min(len(qs), max_samples)).round().astype(int))
-    d = min(cell.clearance(qs[i], influence_distance=CLEARANCE_INFLUENCE).distance for i in idx)
+    d = min(cell.clearance(qs[i], query, influence_distance=CLEARANCE_INFLUENCE).distance for i in idx)
     return float(min(d, CLEARANCE_INFLUENCE))
 
 
 def motion_metrics(cell: TextileCell, traj: Trajectory, check: TrajectoryCheck, task: Task) -> MotionMetrics:
     """All metrics of ``task``'s checked trajectory; the clearance in the task's bobbin state."""
     qs = check.samples
-    with cell.holding(task.bobbin):
-        clearance = min_clearance(cell, qs)
+    clearance = min_clearance(cell, qs, task.query(cell))
     return MotionMetrics(
         joint_path_length=joint_path_length(qs),
         tcp_path_length=tcp_path_length(cell, qs),

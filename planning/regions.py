@@ -18,19 +18,16 @@ their coverage: the fraction of the frozen test set's starts and goals inside th
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 from pydrake.common import RandomGenerator
-from pydrake.geometry import Box
 from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisRegionsYamlFile, SaveIrisRegionsYamlFile, VPolytope
-from pydrake.math import RigidTransform
 from pydrake.planning import IrisZo, IrisZoOptions
 
 from planning.cell import BobbinMode, BobbinState, TextileCell
+from planning.query import CellQuery, FixedObject, ObjectPose, Shape
 from planning.route import taught_route
 from planning.tasks import Segment, Task, TaskSampler, load_test_set
 
@@ -83,8 +80,6 @@ CORNER_CHAIN_POINTS, CORNER_MAX_VERTICES = 8, 20_000
 #: Certification's sample seeds start here (``RandomGenerator`` takes 32-bit seeds): audits and
 #: tests that use smaller seeds never repeat its points.
 CERTIFY_SEED_BASE = 1_000_000_000
-#: Collision group of the bobbin envelope while regions are grown or checked.
-_ENVELOPE_GROUP = "bobbin-envelope"
 
 
 def regions_path(segment: int | Segment, model_dir: Path) -> Path:
@@ -92,28 +87,20 @@ def regions_path(segment: int | Segment, model_dir: Path) -> Path:
     return Path(model_dir) / "regions" / f"segment_{int(Segment.parse(segment))}.yaml"
 
 
-@contextmanager
-def bobbin_envelope(cell: TextileCell, segment: int | Segment) -> Iterator[None]:
-    """Within the block, the cell's collision model holds the bobbin as the segment's regions
-    must avoid it: held (segment 2), or a box around every placement in Region 1 (segment 1) or
-    Region 2 (segment 3), from the region's floor to the bobbin's height. The cell's bobbin
-    state is restored on exit."""
+def bobbin_envelope(cell: TextileCell, segment: int | Segment) -> CellQuery:
+    """The query the segment's regions are grown and certified in, so that they hold for any
+    task of the segment: the bobbin held (segment 2), or a box (a fixed object named
+    ``"bobbin envelope"``) around every placement in Region 1 (segment 1) or Region 2 (segment
+    3), from the region's floor to the bobbin's height. No margin."""
     seg = Segment.parse(segment)
     if seg is Segment.B_TO_C:
-        with cell.holding(BobbinState(BobbinMode.HELD)):
-            yield
-        return
+        return cell.bobbin_query(BobbinState(BobbinMode.HELD))
     region = cell.config.region_1 if seg is Segment.A_TO_B else cell.config.region_2
     spec = cell.config.bobbin
     low = np.asarray(region.low, dtype=float) - [spec.radius, spec.radius, 0.0]
     high = np.asarray(region.high, dtype=float) + [spec.radius, spec.radius, spec.height]
-    size = high - low
-    with cell.holding(BobbinState(BobbinMode.ABSENT)):
-        cell.checker.AddCollisionShapeToBody(_ENVELOPE_GROUP, cell.plant.world_body(), Box(*size), RigidTransform((low + high) / 2))
-        try:
-            yield
-        finally:
-            cell.checker.RemoveAllAddedCollisionShapes(_ENVELOPE_GROUP)
+    box = FixedObject("bobbin envelope", Shape("box", tuple((high - low).tolist())), ObjectPose(tuple(((low + high) / 2).tolist())))
+    return CellQuery(fixed=(box,))
 
 
 def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.ndarray]:
@@ -158,19 +145,20 @@ def grow_regions(cell: TextileCell, segment: int | Segment, *, progress=None) ->
     sampled.random_seed = SEED
     regions: dict[str, HPolyhedron] = {}
     skipped, t0 = 0, time.perf_counter()
-    with bobbin_envelope(cell, seg):
-        for i, q in enumerate(seeds):
-            if cell.in_collision(q) or any(r.PointInSet(q) for r in regions.values()):
-                skipped += 1
+    query = bobbin_envelope(cell, seg)
+    for i, q in enumerate(seeds):
+        if cell.in_collision(q, query) or any(r.PointInSet(q) for r in regions.values()):
+            skipped += 1
+        else:
+            with cell.checker_for(query) as checker:
+                region = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
+            region = certify_region(cell, scaled_about_centre(region, CERTIFY_SHRINK), query, seed=len(regions))
+            if region is not None:
+                regions[f"segment{int(seg)}_{len(regions):02d}"] = region
             else:
-                region = IrisZo(cell.checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
-                region = certify_region(cell, scaled_about_centre(region, CERTIFY_SHRINK), seed=len(regions))
-                if region is not None:
-                    regions[f"segment{int(seg)}_{len(regions):02d}"] = region
-                else:
-                    skipped += 1
-            if progress is not None:
-                progress(i + 1, len(seeds))
+                skipped += 1
+        if progress is not None:
+            progress(i + 1, len(seeds))
     return RegionSet(int(seg), regions, time.perf_counter() - t0, skipped)
 
 
@@ -215,12 +203,12 @@ def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, 
     if chains < 1:
         raise ValueError(f"chains must be a positive count, got {chains!r}.")
     colliding = {}
-    with bobbin_envelope(cell, segment):
-        for k, (name, region) in enumerate(regions.items()):
-            points = sample_chains(region, chains, seed + chains * k, AUDIT_CHAIN_POINTS)
-            hits = int(cell.in_collision_batch(points).sum())
-            if hits:
-                colliding[name] = hits
+    query = bobbin_envelope(cell, segment)
+    for k, (name, region) in enumerate(regions.items()):
+        points = sample_chains(region, chains, seed + chains * k, AUDIT_CHAIN_POINTS)
+        hits = int(cell.in_collision_batch(points, query).sum())
+        if hits:
+            colliding[name] = hits
     return colliding
 
 
@@ -230,17 +218,17 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
     sample seeds offset by ``seed``; the regions that could not be certified are left out.
     ``progress`` is called with (done, regions) after each region."""
     out = {}
-    with bobbin_envelope(cell, segment):
-        for k, (name, region) in enumerate(regions.items()):
-            certified = certify_region(cell, region, seed=seed + k)
-            if certified is not None:
-                out[name] = certified
-            if progress is not None:
-                progress(k + 1, len(regions))
+    query = bobbin_envelope(cell, segment)
+    for k, (name, region) in enumerate(regions.items()):
+        certified = certify_region(cell, region, query, seed=seed + k)
+        if certified is not None:
+            out[name] = certified
+        if progress is not None:
+            progress(k + 1, len(regions))
     return out
 
 
-def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples: int = CERTIFY_SAMPLES,
+def certify_region(cell: TextileCell, region: HPolyhedron, query: CellQuery, *, seed: int, samples: int = CERTIFY_SAMPLES,
                    chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES,
                    dense_samples: int = CERTIFY_DENSE_SAMPLES) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
@@ -249,8 +237,8 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
 
     1. its corners (:func:`corner_samples`), checked without a margin;
     2. ``samples`` points (``chains`` hit-and-run chains) and ``edges`` straight edges between
-       them, counted as colliding when they collide in the cell's current collision model or
-       come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
+       them, counted as colliding when they collide in ``query`` (its objects: e.g.
+       :func:`bobbin_envelope`) or come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
     3. ``dense_samples`` more points (chains of :data:`AUDIT_CHAIN_POINTS`) checked for
        collision without the margin.
 
@@ -261,22 +249,21 @@ def certify_region(cell: TextileCell, region: HPolyhedron, *, seed: int, samples
     collides. The region returned passed a whole round, all three stages, with no point or edge
     colliding."""
     centre = region.ChebyshevCenter()
-    with cell.margin(CERTIFY_MARGIN):
-        if cell.in_collision(centre):
-            return None
+    plain, with_margin = query.with_margin(0.0), query.with_margin(CERTIFY_MARGIN)
+    if cell.in_collision(centre, with_margin):
+        return None
     pairs = np.random.default_rng(seed).permutation(samples)[: 2 * edges].reshape(-1, 2)
     dense_chains = max(1, dense_samples // AUDIT_CHAIN_POINTS) if dense_samples > 0 else 0
     per_round = 1 + chains + dense_chains  # seeds a round uses
     for round_ in range(MAX_CUTS + 1):
         first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_
         points = corner_samples(region, seed=first)
-        bad = list(points[cell.in_collision_batch(points)])
+        bad = list(points[cell.in_collision_batch(points, plain)])
         if not bad:
-            with cell.margin(CERTIFY_MARGIN):
-                bad = _colliding_samples(cell, region, first + 1, samples, chains, pairs)
+            bad = _colliding_samples(cell, region, with_margin, first + 1, samples, chains, pairs)
         if not bad and dense_chains:
             points = sample_chains(region, dense_chains, first + 1 + chains, AUDIT_CHAIN_POINTS)
-            bad = list(points[cell.in_collision_batch(points)])
+            bad = list(points[cell.in_collision_batch(points, plain)])
         if not bad:
             return region
         A, b = region.A(), region.b()
@@ -318,16 +305,16 @@ def corner_samples(region: HPolyhedron, *, seed: int) -> np.ndarray:
     return np.vstack([rays.reshape(-1, len(centre)), chains.reshape(-1, len(centre))])
 
 
-def _colliding_samples(cell: TextileCell, region: HPolyhedron, first_seed: int, samples: int, chains: int,
+def _colliding_samples(cell: TextileCell, region: HPolyhedron, query: CellQuery, first_seed: int, samples: int, chains: int,
                        pairs: np.ndarray) -> list[np.ndarray]:
-    """Configurations (rad) that collide among ``samples`` points of ``region`` (``chains``
-    chains seeded from ``first_seed``) and, for each colliding edge of ``pairs`` (index pairs
-    into the points), its first colliding configuration at the cell's edge step."""
+    """Configurations (rad) that collide in ``query`` among ``samples`` points of ``region``
+    (``chains`` chains seeded from ``first_seed``) and, for each colliding edge of ``pairs``
+    (index pairs into the points), its first colliding configuration at the cell's edge step."""
     points = sample_chains(region, chains, first_seed, samples // chains)
-    bad = list(points[cell.in_collision_batch(points)])
-    for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs])]:
+    bad = list(points[cell.in_collision_batch(points, query)])
+    for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs], query)]:
         qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))
-        hits = np.flatnonzero(cell.in_collision_batch(qs))
+        hits = np.flatnonzero(cell.in_collision_batch(qs, query))
         if hits.size:
             bad.append(qs[hits[0]])
     return bad

@@ -44,9 +44,9 @@ def taught_route(cell: TextileCell, task: Task, *, seed: int = 0) -> TaughtRoute
     """
     knots = [task.start_q]
     calls = 0
+    query = task.query(cell)
     for k, p in enumerate(cell.config.teach_points[int(task.segment)]):
-        with cell.holding(task.bobbin):
-            res = solve_ik(cell, RigidTransform(cell.tool_down, p), rng=seed + k, q_nominal=knots[-1])
+        res = solve_ik(cell, RigidTransform(cell.tool_down, p), query, rng=seed + k, q_nominal=knots[-1])
         calls += res.solver_calls
         if not res.success:
             why = (f"all {res.rejected_in_collision} IK solutions collide" if res.rejected_in_collision

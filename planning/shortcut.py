@@ -3,7 +3,7 @@
 From each kept waypoint the shortcutter jumps to the farthest later waypoint that a straight,
 collision-free joint-space edge reaches, trying the path's end first and then halving the gap.
 New edges are checked at a quarter of the cell's edge step (:data:`SHORTCUT_RESOLUTION_FACTOR`),
-with the task's bobbin state and a margin scaled from the cell's planning margin
+in the task's query (:class:`planning.query.CellQuery`) with a margin scaled from the cell's planning margin
 (:func:`shortcut_margin`, 2.5 mm): a long new edge that only grazes an obstacle can pass a check whose
 samples straddle the contact (seen on segment 2: the held bobbin and the tall obstacle, free
 at 0.02 rad, in contact at 0.005 rad), and the timed trajectory's dense re-check, sampled at
@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.query import CellQuery
 
 #: New edges are checked at this fraction of the cell's edge step.
 SHORTCUT_RESOLUTION_FACTOR = 0.25
@@ -32,9 +33,9 @@ class Shortcut:
     edge_checks: int
 
 
-def shortcut_path(cell: TextileCell, path: np.ndarray) -> Shortcut:
-    """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints), in the
-    cell's current bobbin state (the caller applies the task's)."""
+def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shortcut:
+    """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints) whose new
+    edges are free in ``query`` (the task's; its margin replaced by :func:`shortcut_margin`)."""
     path = np.asarray(path, dtype=float)
     n = len(path)
     if n <= 2:
@@ -46,7 +47,7 @@ def shortcut_path(cell: TextileCell, path: np.ndarray) -> Shortcut:
         while gap > 1:
             j = i + gap
             checks += 1
-            if polyline_free(cell, path[[i, j]]):
+            if polyline_free(cell, path[[i, j]], query):
                 nxt = j
                 break
             gap //= 2
@@ -55,12 +56,12 @@ def shortcut_path(cell: TextileCell, path: np.ndarray) -> Shortcut:
     return Shortcut(path[keep], checks)
 
 
-def polyline_free(cell: TextileCell, path: np.ndarray) -> bool:
+def polyline_free(cell: TextileCell, path: np.ndarray, query: CellQuery) -> bool:
     """Whether every straight edge of ``path`` (n, joints; rad) passes the shortcutter's check:
-    free with :func:`shortcut_margin` at a quarter of the cell's edge step, in the current
-    bobbin state."""
-    with cell.margin(shortcut_margin(cell)):
-        return cell.path_collision_free(path, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+    free in ``query``'s objects with :func:`shortcut_margin` at a quarter of the cell's edge
+    step."""
+    return cell.path_collision_free(path, query.with_margin(shortcut_margin(cell)),
+                                    resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
 
 
 def shortcut_margin(cell: TextileCell) -> float:

@@ -25,6 +25,7 @@ from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.errors import UnknownSegmentError
 from planning.ik import solve_ik
 from planning.poses import pose_from_dict, pose_to_dict
+from planning.query import CellQuery
 
 #: Success: TCP within this distance of the goal position (m). Same for every planner.
 POSITION_TOLERANCE = 0.01
@@ -103,6 +104,11 @@ class Task:
             raise ValueError(f"task {self.task_id}: its start configuration equals its goal configuration (within "
                              f"{SAME_CONFIGURATION_TOLERANCE:g} rad): there is nothing to plan; give a goal elsewhere.")
 
+    def query(self, cell: TextileCell, *, margin: float = 0.0) -> CellQuery:
+        """The collision query this task is planned in: its bobbin (held, resting, absent) as
+        the cell models it, with clearance ``margin`` (m) from the environment."""
+        return cell.bobbin_query(self.bobbin, margin=margin)
+
     def to_dict(self) -> dict:
         """JSON-friendly form; floats round-trip exactly."""
         return {
@@ -172,7 +178,7 @@ class TaskSampler:
     ``numpy.random.Generator`` seeded with ``seed``, so a seed gives the same task sequence.
 
     Args:
-        cell: the cell (its bobbin state is changed while sampling and left as the last task's).
+        cell: the cell.
         seed: the seed.
         exclude: tasks that must never be drawn (default: the shipped frozen test sets); a
             draw whose spots lie within :data:`TEST_SET_EXCLUSION_RADIUS` of one is redrawn.
@@ -222,8 +228,7 @@ class TaskSampler:
         return bool(np.min(np.linalg.norm(rows - spots.reshape(1, -1), axis=1)) < TEST_SET_EXCLUSION_RADIUS)
 
     def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> tuple[np.ndarray | None, int]:
-        with self.cell.holding(bobbin):
-            res = solve_ik(self.cell, pose, rng=self.rng, method=self.ik_method)
+        res = solve_ik(self.cell, pose, self.cell.bobbin_query(bobbin), rng=self.rng, method=self.ik_method)
         return res.q, res.solver_calls
 
     def sample(self, segment: int | Segment) -> Task:
@@ -265,9 +270,8 @@ class TaskSampler:
                     continue
                 goal_q, calls = self.cell.home, 0
                 goal = self.cell.tcp_pose(goal_q)
-                with self.cell.holding(bobbin):
-                    if self.cell.in_collision(goal_q):
-                        continue
+                if self.cell.in_collision(goal_q, self.cell.bobbin_query(bobbin)):
+                    continue
             task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self.drawn:04d}", start_q, goal, goal_q, bobbin, spots, calls)
             self.drawn += 1
             return task

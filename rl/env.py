@@ -232,6 +232,7 @@ class TextileCellEnv(gym.Env):
         self._restore_draw_state()
         self._episode_draw_state = self._draw_state()
         self.task = options["task"] if options and "task" in options else self._next_task()
+        self._query = self.task.query(self.cell)
         if self.task.segment is not self.segment:
             raise ValueError(f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}.")
         self.route = self._route_of(self.task)
@@ -255,8 +256,7 @@ class TextileCellEnv(gym.Env):
             raise ValueError(f"action must be finite, got {a.tolist()}.")
         q_next = np.clip(self.q + np.clip(a, -1.0, 1.0) * self.max_step, self.cell.lower_limits, self.cell.upper_limits)
         self._steps += 1
-        with self.cell.holding(self.task.bobbin):
-            collision = self.cell.in_collision(q_next)
+        collision = self.cell.in_collision(q_next, self._query)
         d_prev, a_prev, g_prev = self._d, self._a, self._g
         if not collision:
             self.q = q_next

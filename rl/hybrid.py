@@ -30,9 +30,8 @@ from rl.planner import PolicyOptions, PolicyPlanner
 
 def free_prefix(cell: TextileCell, task: Task, path: np.ndarray) -> int:
     """How many configurations of ``path`` (rad), from its start, the rollout reaches along
-    collision-free edges (cell's edge step, the task's bobbin state): ``len(path)`` if all."""
-    with cell.holding(task.bobbin):
-        free = np.concatenate([[True], cell.edges_collision_free(list(zip(path[:-1], path[1:])))])
+    collision-free edges (cell's edge step, the task's query): ``len(path)`` if all."""
+    free = np.concatenate([[True], cell.edges_collision_free(list(zip(path[:-1], path[1:])), task.query(cell))])
     return len(path) if free.all() else int(np.argmin(free))
 
 
@@ -71,10 +70,10 @@ class PolicyThenPlanner(Planner):
         collision-free and that keeps the fallback's margin (the start is always usable)."""
         cell = self.cell
         first_bad = free_prefix(cell, task, path)
-        with cell.holding(task.bobbin), cell.margin(self.fallback.options.margin):
-            for k in range(first_bad - 1, 0, -1):
-                if not cell.in_collision(path[k]):
-                    return k
+        query = task.query(cell, margin=self.fallback.options.margin)
+        for k in range(first_bad - 1, 0, -1):
+            if not cell.in_collision(path[k], query):
+                return k
         return 0
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:

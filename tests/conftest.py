@@ -4,7 +4,7 @@ test's planner registrations undone after it."""
 import numpy as np
 import pytest
 
-from planning.cell import BobbinMode, TextileCell
+from planning.cell import TextileCell
 from planning.planners.registry import registry_snapshot, restore_registry
 
 
@@ -19,13 +19,6 @@ def _undo_planner_registrations():
 @pytest.fixture(scope="session")
 def cell() -> TextileCell:
     return TextileCell()
-
-
-@pytest.fixture()
-def free_cell(cell: TextileCell) -> TextileCell:
-    """The shared cell outside any ``holding`` block: no bobbin in its collision model."""
-    assert cell.bobbin.mode is BobbinMode.ABSENT
-    return cell
 
 
 @pytest.fixture()

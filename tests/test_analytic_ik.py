@@ -9,6 +9,7 @@ from planning.analytic_ik import ur5_ik_branches, ur5_tcp_offset
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.ik import solve_ik
+from planning.query import EMPTY_QUERY as NONE
 
 
 def _same_angles(a: np.ndarray, b: np.ndarray, atol: float = 1e-4) -> bool:
@@ -22,13 +23,12 @@ def test_shipped_arm_is_a_ur5_with_the_claws_offset(cell):
     assert np.allclose(offset[:3, 3], [0.0, 0.0, 0.13], atol=1e-9) and np.allclose(offset[:3, :3], np.eye(3), atol=1e-9)
 
 
-def test_analytic_and_numeric_ik_agree_on_200_poses(free_cell):
-    cell = free_cell
+def test_analytic_and_numeric_ik_agree_on_200_poses(cell):
     rng = np.random.default_rng(7)
     poses = 0
     while poses < 200:
         q = rng.uniform(cell.lower_limits, cell.upper_limits)
-        if cell.in_collision(q):
+        if cell.in_collision(q, NONE):
             continue
         X = cell.tcp_pose(q)
         branches = ur5_ik_branches(cell, X, q)
@@ -38,10 +38,10 @@ def test_analytic_and_numeric_ik_agree_on_200_poses(free_cell):
             assert np.allclose(cell.tcp_pose(s).rotation().matrix(), X.rotation().matrix(), atol=1e-6)
             assert np.all(s >= cell.lower_limits) and np.all(s <= cell.upper_limits)
         assert any(_same_angles(s, q) for s in branches)  # the configuration we started from is one of them
-        numeric = solve_ik(cell, X, rng=poses, num_seeds=4, method="numeric")
+        numeric = solve_ik(cell, X, NONE, rng=poses, num_seeds=4, method="numeric")
         if numeric.success:  # its branch is found analytically
             assert any(_same_angles(s, numeric.q, atol=2e-3) for s in branches), (numeric.q, branches)  # numeric: within its 1e-5 m, 1e-4 rad tolerances
-        analytic = solve_ik(cell, X, method="analytic")
+        analytic = solve_ik(cell, X, NONE, method="analytic")
         assert analytic.success and analytic.solver_calls == 1
         assert np.linalg.norm(cell.tcp_pose(analytic.q).translation() - X.translation()) < 1e-6
         poses += 1
@@ -49,7 +49,7 @@ def test_analytic_and_numeric_ik_agree_on_200_poses(free_cell):
 
 def test_solve_ik_picks_the_closed_form_for_a_ur5_and_numeric_otherwise(cell, tmp_path):
     X = cell.tcp_pose([0.3, -1.2, 1.4, -1.6, -1.5, 0.2])
-    assert solve_ik(cell, X).solver_calls == 1  # auto: the closed form
+    assert solve_ik(cell, X, NONE).solver_calls == 1  # auto: the closed form
     models = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies", "test_sets"))
     urdf = models / "ur5_claw.urdf"
@@ -57,9 +57,9 @@ def test_solve_ik_picks_the_closed_form_for_a_ur5_and_numeric_otherwise(cell, tm
     longer = TextileCell(models)  # an upper arm 25 mm longer: not a UR5
     assert ur5_tcp_offset(longer) is None
     X_longer = longer.tcp_pose([0.3, -1.2, 1.4, -1.6, -1.5, 0.2])
-    res = solve_ik(longer, X_longer, rng=0)  # auto: numeric
+    res = solve_ik(longer, X_longer, NONE, rng=0)  # auto: numeric
     assert res.success and np.linalg.norm(longer.tcp_pose(res.q).translation() - X_longer.translation()) < 1e-5
     with pytest.raises(ValueError, match="UR5"):
-        solve_ik(longer, X, method="analytic")
+        solve_ik(longer, X, NONE, method="analytic")
     with pytest.raises(ValueError, match="unknown IK method"):
-        solve_ik(cell, X, method="closed")
+        solve_ik(cell, X, NONE, method="closed")

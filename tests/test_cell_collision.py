@@ -6,6 +6,7 @@ from pydrake.math import RigidTransform
 
 from planning.cell import BOBBIN_HELD, BobbinMode, BobbinState
 from planning.ik import solve_ik
+from planning.query import EMPTY_QUERY as NONE
 from planning.tasks import Segment, TaskSampler
 
 ARM_BODIES = {
@@ -14,9 +15,9 @@ ARM_BODIES = {
 }
 
 
-def test_home_is_free_with_positive_clearance(free_cell):
-    assert not free_cell.in_collision(free_cell.home)
-    c = free_cell.clearance(free_cell.home)
+def test_home_is_free_with_positive_clearance(cell):
+    assert not cell.in_collision(cell.home, NONE)
+    c = cell.clearance(cell.home, NONE)
     assert 0.0 < c.distance < 0.5
     assert c.body_a is not None and c.body_b is not None
 
@@ -28,16 +29,16 @@ def test_home_is_free_with_positive_clearance(free_cell):
         ([20, -30, 60, -120, -90, 0], ("claw", "table")),  # claw into the table
     ],
 )
-def test_environment_collisions_name_the_pair(free_cell, q_deg, expected_pair):
+def test_environment_collisions_name_the_pair(cell, q_deg, expected_pair):
     q = np.radians(q_deg)
-    assert free_cell.in_collision(q)
-    assert expected_pair in free_cell.colliding_pairs(q)
-    assert free_cell.clearance(q).distance < 0
+    assert cell.in_collision(q, NONE)
+    assert expected_pair in cell.colliding_pairs(q, NONE)
+    assert cell.clearance(q, NONE).distance < 0
 
 
-def test_self_collision_is_between_arm_bodies(free_cell):
+def test_self_collision_is_between_arm_bodies(cell):
     q = np.radians([0, -60, 150, 0, -90, 0])  # elbow folded: the wrist hits the upper arm
-    pairs = free_cell.colliding_pairs(q)
+    pairs = cell.colliding_pairs(q, NONE)
     assert ("upper_arm_link", "claw") in pairs
     assert all(a in ARM_BODIES and b in ARM_BODIES for a, b in pairs)
 
@@ -46,26 +47,26 @@ def test_single_and_batch_checks_agree(cell, rng):
     """in_collision (SceneGraph) and the checker's batch agree, with and without the bobbin."""
     qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(400)]
     for state in (BobbinState(BobbinMode.ABSENT), BobbinState(BobbinMode.HELD)):
-        with cell.holding(state):
-            single = np.array([cell.in_collision(q) for q in qs])
-            assert 0 < single.sum() < len(qs)
-            np.testing.assert_array_equal(single, cell.in_collision_batch(qs))
+        query = cell.bobbin_query(state)
+        single = np.array([cell.in_collision(q, query) for q in qs])
+        assert 0 < single.sum() < len(qs)
+        np.testing.assert_array_equal(single, cell.in_collision_batch(qs, query))
 
 
-def test_edge_check_finds_the_obstacle_between_free_ends(free_cell):
-    home = free_cell.home
+def test_edge_check_finds_the_obstacle_between_free_ends(cell):
+    home = cell.home
     q_front = np.radians([0, -90, 90, -90, -90, 0])
-    assert not free_cell.in_collision(q_front)
+    assert not cell.in_collision(q_front, NONE)
     through = np.radians([150, -80, 35, -100, -90, 0])  # forearm in the beam
     # Home to the pose through the beam and on beyond it: both ends free, the middle is not.
     beyond = home + 2.0 * (through - home)
-    assert not free_cell.in_collision(beyond)
-    assert not free_cell.edge_collision_free(home, beyond)
-    assert not free_cell.edge_collision_free(home, beyond, resolution=0.005)
-    assert free_cell.edge_collision_free(home, home + 0.01)
-    flags = free_cell.edges_collision_free([(home, through), (home, home + 0.01)])
+    assert not cell.in_collision(beyond, NONE)
+    assert not cell.edge_collision_free(home, beyond, NONE)
+    assert not cell.edge_collision_free(home, beyond, NONE, resolution=0.005)
+    assert cell.edge_collision_free(home, home + 0.01, NONE)
+    flags = cell.edges_collision_free([(home, through), (home, home + 0.01)], NONE)
     assert flags.tolist() == [False, True]
-    batch = free_cell.in_collision_batch([home, through, q_front])
+    batch = cell.in_collision_batch([home, through, q_front], NONE)
     assert batch.tolist() == [False, True, False]
 
 
@@ -73,16 +74,16 @@ def test_straight_move_from_a_to_b_mostly_hits_the_beam(cell):
     tasks = TaskSampler(cell, seed=2024).sample_many(Segment.A_TO_B, 50)
     collided, beam_hits = 0, 0
     for t in tasks:
-        with cell.holding(t.bobbin):
-            if cell.edge_collision_free(t.start_q, t.goal_q):
-                continue
-            collided += 1
-            # First configuration along the straight move that collides, and what it hits.
-            for s in np.linspace(0.0, 1.0, 201):
-                q = t.start_q + s * (t.goal_q - t.start_q)
-                if cell.in_collision(q):
-                    beam_hits += any("beam" in pair for pair in cell.colliding_pairs(q))
-                    break
+        query = t.query(cell)
+        if cell.edge_collision_free(t.start_q, t.goal_q, query):
+            continue
+        collided += 1
+        # First configuration along the straight move that collides, and what it hits.
+        for s in np.linspace(0.0, 1.0, 201):
+            q = t.start_q + s * (t.goal_q - t.start_q)
+            if cell.in_collision(q, query):
+                beam_hits += any("beam" in pair for pair in cell.colliding_pairs(q, query))
+                break
     assert collided >= 30, f"only {collided}/50 straight A->B moves collide"
     assert beam_hits >= 30, f"the beam is the first obstacle in only {beam_hits}/50 straight moves"
 
@@ -91,12 +92,12 @@ def test_ik_goals_reach_their_pose_tool_down_and_free(cell, rng):
     for _ in range(10):
         spot = cell.config.region_1.sample(rng)
         X = RigidTransform(cell.tool_down, spot + [0, 0, 0.17])
-        res = solve_ik(cell, X, rng=rng)
+        res = solve_ik(cell, X, NONE, rng=rng)
         assert res.success
         assert res.position_error < 1e-4 and res.orientation_error < 1e-3
         X_got = cell.tcp_pose(res.q)
         assert np.dot(X_got.rotation().matrix()[:, 2], [0, 0, -1]) > 1 - 1e-6  # tool points down
-        assert not cell.in_collision(res.q)
+        assert not cell.in_collision(res.q, NONE)
 
 
 def test_held_bobbin_alone_touching_the_platform_collides(cell):
@@ -106,42 +107,117 @@ def test_held_bobbin_alone_touching_the_platform_collides(cell):
     # TCP so that the held bobbin's base is 5 mm inside the platform while the claw tip is 75 mm above it.
     tip_z = platform_top + (b.height - b.grip_depth) - 0.005
     X = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z])
-    res = solve_ik(cell, X, rng=0)
-    assert res.success and not cell.in_collision(res.q)
-    with cell.holding(BobbinState(BobbinMode.HELD)):
-        assert cell.bobbin.mode is BobbinMode.HELD
-        assert cell.in_collision(res.q)
-        assert cell.colliding_pairs(res.q) == [(BOBBIN_HELD, "platform")]
-        assert cell.clearance(res.q).body_a == BOBBIN_HELD
-        # Raised by 1 cm the same bobbin is clear again.
-        X_up = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z + 0.01])
-        res_up = solve_ik(cell, X_up, rng=0)
-        assert res_up.success and not cell.in_collision(res_up.q)
-    assert cell.bobbin.mode is BobbinMode.ABSENT and not cell.in_collision(res.q)  # restored on exit
+    res = solve_ik(cell, X, NONE, rng=0)
+    assert res.success and not cell.in_collision(res.q, NONE)
+    held = cell.bobbin_query(BobbinState(BobbinMode.HELD))
+    assert held.attached is not None and held.attached.name == BOBBIN_HELD
+    assert cell.in_collision(res.q, held)
+    assert cell.colliding_pairs(res.q, held) == [(BOBBIN_HELD, "platform")]
+    assert cell.clearance(res.q, held).body_a == BOBBIN_HELD
+    # Raised by 1 cm the same bobbin is clear again.
+    X_up = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z + 0.01])
+    res_up = solve_ik(cell, X_up, held, rng=0)
+    assert res_up.success and not cell.in_collision(res_up.q, held)
+    assert not cell.in_collision(res.q, NONE)  # the next query without the bobbin sees none
 
 
 def test_resting_bobbin_is_an_obstacle(cell):
     spot = (cell.config.region_1.low + cell.config.region_1.high) / 2
     # The claw tip 2 cm inside where the bobbin's top will be.
     X = RigidTransform(cell.tool_down, spot + [0, 0, cell.config.bobbin.height - 0.02])
-    res = solve_ik(cell, X, rng=0)
-    assert res.success and not cell.in_collision(res.q)
-    with cell.holding(BobbinState(BobbinMode.RESTING, spot)):
-        assert ("claw", "bobbin") in cell.colliding_pairs(res.q)
-    with pytest.raises(RuntimeError, match="inside"):
-        with cell.holding(BobbinState(BobbinMode.RESTING, spot)):
-            raise RuntimeError("inside")
-    assert not cell.colliding_pairs(res.q)  # restored, also after an exception
+    res = solve_ik(cell, X, NONE, rng=0)
+    assert res.success and not cell.in_collision(res.q, NONE)
+    resting = cell.bobbin_query(BobbinState(BobbinMode.RESTING, spot))
+    assert ("claw", "bobbin") in cell.colliding_pairs(res.q, resting)
+    assert not cell.colliding_pairs(res.q, NONE)
     with pytest.raises(ValueError, match="base_center"):
-        with cell.holding(BobbinState(BobbinMode.RESTING, np.array([np.nan, 0.0, 0.0]))):
-            pass
+        cell.bobbin_query(BobbinState(BobbinMode.RESTING, np.array([np.nan, 0.0, 0.0])))
 
 
-def test_batch_clearance_and_paths(free_cell):
-    home = free_cell.home
+def test_batch_clearance_and_paths(cell):
+    home = cell.home
     through = np.radians([150, -80, 35, -100, -90, 0])
-    d = free_cell.clearance_batch([home, through])
-    assert d[0] == pytest.approx(free_cell.clearance(home).distance) and d[1] < 0
-    assert free_cell.path_collision_free([home, home + 0.01, home + 0.02])
-    assert not free_cell.path_collision_free([home, through])
-    assert not free_cell.path_collision_free([through])
+    d = cell.clearance_batch([home, through], NONE)
+    assert d[0] == pytest.approx(cell.clearance(home, NONE).distance) and d[1] < 0
+    assert cell.path_collision_free([home, home + 0.01, home + 0.02], NONE)
+    assert not cell.path_collision_free([home, through], NONE)
+    assert not cell.path_collision_free([through], NONE)
+
+
+def test_interleaved_queries_on_one_cell_answer_as_each_alone(cell, rng):
+    """No query state lives on the cell: queries with different objects and margins, made in
+    any order, answer as each would alone (the same cell, the same configurations)."""
+    qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(60)]
+    spot = (cell.config.region_1.low + cell.config.region_1.high) / 2
+    queries = [NONE, cell.bobbin_query(BobbinState(BobbinMode.HELD)), cell.bobbin_query(BobbinState(BobbinMode.RESTING, spot)),
+               NONE.with_margin(0.05), cell.bobbin_query(BobbinState(BobbinMode.HELD), margin=0.03)]
+    alone = {k: [cell.in_collision(q, query) for q in qs] for k, query in enumerate(queries)}
+    alone_d = {k: [cell.clearance(q, query).distance for q in qs[:10]] for k, query in enumerate(queries)}
+    assert len({tuple(v) for v in alone.values()}) >= 3  # the queries do differ
+    order = np.random.default_rng(3).permutation([(k, i) for k in range(len(queries)) for i in range(len(qs))])
+    for k, i in order:
+        assert cell.in_collision(qs[i], queries[k]) == alone[k][i]
+    for i in range(10):
+        for k in reversed(range(len(queries))):
+            assert cell.clearance(qs[i], queries[k]).distance == alone_d[k][i]
+    # a margin does not change the geometric clearance
+    assert alone_d[1] == alone_d[4]
+
+
+def test_a_cell_shared_between_threads_answers_as_in_one(cell, rng):
+    """Two threads querying one cell with different queries at once get the answers one
+    thread gets (every query holds the cell's lock while it sets the checker)."""
+    import threading
+
+    qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(300)]
+    held, empty = cell.bobbin_query(BobbinState(BobbinMode.HELD), margin=0.02), NONE
+    expect = {id(held): [cell.in_collision(q, held) for q in qs], id(empty): [cell.in_collision(q, empty) for q in qs]}
+    expect_tcp = [cell.tcp_position(q) for q in qs]
+    got: dict[int, list[bool]] = {}
+    tcp_ok = []
+
+    def run(query):
+        got[id(query)] = [cell.in_collision(q, query) for q in qs]
+        tcp_ok.append(all(np.array_equal(cell.tcp_position(q), p) for q, p in zip(qs, expect_tcp)))
+
+    threads = [threading.Thread(target=run, args=(query,)) for query in (held, empty)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert got == expect and tcp_ok == [True, True]
+
+
+def test_checker_for_keeps_its_state_for_the_block(cell):
+    held = cell.bobbin_query(BobbinState(BobbinMode.HELD))
+    with cell.checker_for(held) as checker:
+        assert cell.in_collision(cell.home, held) is False  # the same query inside: allowed
+        with pytest.raises(RuntimeError, match="checker_for"):
+            cell.in_collision(cell.home, NONE)  # another state would change the checker it handed out
+        assert checker.CheckConfigCollisionFree(cell.home)
+    assert not cell.in_collision(cell.home, NONE)  # free again after the block
+
+
+def test_queries_refuse_what_is_not_a_query(cell):
+    from planning.query import CellQuery, FixedObject, ObjectPose, Shape
+
+    with pytest.raises(TypeError, match="CellQuery"):
+        cell.in_collision(cell.home, BobbinState(BobbinMode.HELD))
+    with pytest.raises(ValueError, match="margin"):
+        CellQuery(margin=-0.01)
+    with pytest.raises(ValueError, match="margin"):
+        NONE.with_margin(float("nan"))
+    with pytest.raises(ValueError, match="cylinder needs 2 positive"):
+        Shape("cylinder", (0.1,))
+    with pytest.raises(ValueError, match="unknown shape"):
+        Shape("torus", (0.1, 0.2))
+    with pytest.raises(ValueError, match="finite"):
+        ObjectPose((0.0, float("inf"), 0.0))
+    with pytest.raises(TypeError, match="FixedObject"):
+        CellQuery(fixed=("box",))
+    # a fixed object of any shape is an obstacle, named in the body pairs
+    box = FixedObject("crate", Shape("box", (0.2, 0.2, 0.2)), ObjectPose(tuple(cell.tcp_position(cell.home).tolist())))
+    query = CellQuery(fixed=(box,))
+    assert cell.in_collision(cell.home, query) and not cell.in_collision(cell.home, NONE)
+    assert ("claw", "crate") in cell.colliding_pairs(cell.home, query)
+    assert CellQuery(fixed=(box,)) == query and hash(CellQuery(fixed=(box,))) == hash(query)

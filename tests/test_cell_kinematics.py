@@ -28,14 +28,14 @@ def dh_flange(q: np.ndarray) -> np.ndarray:
     return T
 
 
-def test_flange_and_tcp_match_closed_form_dh(free_cell, rng):
+def test_flange_and_tcp_match_closed_form_dh(cell, rng):
     for _ in range(20):
-        q = rng.uniform(free_cell.lower_limits, free_cell.upper_limits)
+        q = rng.uniform(cell.lower_limits, cell.upper_limits)
         T = dh_flange(q)
-        X_flange = free_cell.frame_pose(q, "tool0")
+        X_flange = cell.frame_pose(q, "tool0")
         assert np.linalg.norm(X_flange.translation() - T[:3, 3]) < 1e-6
         assert rotation_angle(X_flange.rotation(), RotationMatrix(T[:3, :3])) < 1e-6
-        X_tcp = free_cell.tcp_pose(q)
+        X_tcp = cell.tcp_pose(q)
         p_tcp = T[:3, 3] + TCP_OFFSET * T[:3, 2]
         assert np.linalg.norm(X_tcp.translation() - p_tcp) < 1e-6
         assert rotation_angle(X_tcp.rotation(), RotationMatrix(T[:3, :3])) < 1e-6

@@ -83,7 +83,7 @@ def test_collision_terminates_with_the_penalty(cell):
             break
     assert terminated and info["collision"] and not info["success"]
     assert r <= -RewardWeights().collision_penalty + 0.5
-    assert not cell.in_collision(e.q)  # the arm stays at the last free configuration
+    assert not cell.in_collision(e.q, e.task.query(cell))  # the arm stays at the last free configuration
 
 
 def test_success_terminates(cell):
@@ -171,5 +171,4 @@ def test_test_set_mode_plays_tasks_in_order(cell):
 
 
 def _straight_is_free(cell, task) -> bool:
-    with cell.holding(task.bobbin):
-        return cell.edge_collision_free(task.start_q, task.goal_q)
+    return cell.edge_collision_free(task.start_q, task.goal_q, task.query(cell))

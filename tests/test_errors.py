@@ -20,7 +20,9 @@ from planning.tasks import Segment
     ],
 )
 def test_bad_configurations(cell, q, words):
-    for query in (cell.in_collision, cell.tcp_pose, cell.clearance):
+    from planning.query import EMPTY_QUERY
+
+    for query in (lambda q: cell.in_collision(q, EMPTY_QUERY), cell.tcp_pose, lambda q: cell.clearance(q, EMPTY_QUERY)):
         with pytest.raises(ConfigurationError, match=words):
             query(q)
 

@@ -346,11 +346,12 @@ def test_arguments_that_would_abort_drake_raise_instead(cell, tmp_path):
     from pydrake.math import RigidTransform
 
     from planning.ik import solve_ik
+    from planning.query import EMPTY_QUERY
 
     with pytest.raises(ValueError, match="influence_distance must be a positive"):
-        cell.clearance(cell.home, influence_distance=-1)
+        cell.clearance(cell.home, EMPTY_QUERY, influence_distance=-1)
     with pytest.raises(ValueError, match="X_WT must be finite"):
-        solve_ik(cell, RigidTransform(np.array([np.nan, 0.1, 0.2])))
+        solve_ik(cell, RigidTransform(np.array([np.nan, 0.1, 0.2])), EMPTY_QUERY)
     models = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies"))
     urdf = models / "ur5_claw.urdf"

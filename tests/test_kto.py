@@ -15,8 +15,7 @@ def test_kto_solves_and_its_path_keeps_the_margin(cell):
         assert res.found, res.message
         assert np.allclose(res.path[0], task.start_q) and np.allclose(res.path[-1], task.goal_q)
         assert res.extra["initial_guess"] == "taught route" and res.extra["kto_duration"] > 0
-        with cell.holding(task.bobbin), cell.margin(planner.options.margin):
-            assert cell.path_collision_free(res.path)
+        assert cell.path_collision_free(res.path, task.query(cell, margin=planner.options.margin))
         again = planner.plan(task, seed=0, time_limit=10.0, simplify=True)
         assert np.array_equal(again.path, res.path)  # no random choice
         rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)

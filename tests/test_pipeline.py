@@ -105,16 +105,15 @@ def test_one_shortcutter_for_everyone_learned_rollouts_included(cell):
         assert r.waypoints <= r.raw_waypoints
         task = cmp.tasks[r.trial]
         p = np.array(r.path)
-        with cell.holding(task.bobbin):
-            assert cell.path_collision_free(p, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+        assert cell.path_collision_free(p, task.query(cell), resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
     rollouts = [r for r in cmp.records if r.planner == "hm-ddpg"]
     assert all(r.waypoints < r.raw_waypoints / 5 for r in rollouts)  # a rollout of ~60 steps becomes a few edges
     slow = np.median([r.duration for r in raw.records])
     fast = np.median([r.duration for r in rollouts])
     assert fast < 0.5 * slow  # the same planner, its path shortcut: the table compares planners, not post-processing
-    with cell.holding(raw.tasks[0].bobbin):
-        again = shortcut_path(cell, np.array(raw.records[0].path))
-        assert np.array_equal(shortcut_path(cell, np.array(raw.records[0].path)).path, again.path)  # deterministic
+    query = raw.tasks[0].query(cell)
+    again = shortcut_path(cell, np.array(raw.records[0].path), query)
+    assert np.array_equal(shortcut_path(cell, np.array(raw.records[0].path), query).path, again.path)  # deterministic
 
 
 def test_aorrtc_and_the_spline_solve_segment_3(cell):
@@ -190,28 +189,20 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     assert set(serial.trajectories) == set(parallel.trajectories)
 
 
-def test_margin_is_explicit_and_restored(cell):
+def test_margin_is_part_of_the_query(cell):
     task = load_test_set(3)[0]  # the claw 50 mm above the placed bobbin
-    with cell.holding(task.bobbin):
-        _margin_checks(cell, task)
-
-
-def _margin_checks(cell, task):
-    d = cell.clearance(task.start_q).distance
-    assert not cell.in_collision(task.start_q) and cell.current_margin == 0.0
-    with cell.margin(d + 0.005):
-        assert cell.in_collision(task.start_q) and cell.current_margin == pytest.approx(d + 0.005)
-        assert not cell.edge_collision_free(task.start_q, task.goal_q)
-        with cell.margin(0.0):
-            assert not cell.in_collision(task.start_q)
-        assert cell.in_collision(task.start_q)
-    with pytest.raises(RuntimeError):
-        with cell.margin(1.0):
-            raise RuntimeError("inside")
-    assert cell.current_margin == 0.0 and not cell.in_collision(task.start_q)
+    query = task.query(cell)
+    d = cell.clearance(task.start_q, query).distance
+    assert not cell.in_collision(task.start_q, query) and query.margin == 0.0
+    near = query.with_margin(d + 0.005)
+    assert near.margin == pytest.approx(d + 0.005) and near.fixed == query.fixed
+    assert cell.in_collision(task.start_q, near)
+    assert not cell.edge_collision_free(task.start_q, task.goal_q, near)
+    assert not cell.in_collision(task.start_q, near.with_margin(0.0))
+    assert task.query(cell, margin=d + 0.005) == near
+    assert not cell.in_collision(task.start_q, query)
     with pytest.raises(ValueError, match="non-negative"):
-        with cell.margin(-0.01):
-            pass
+        query.with_margin(-0.01)
 
 
 def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
@@ -227,21 +218,17 @@ def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
     for task_id in ("test-s1-0275", "test-s1-0439", "test-s1-0252"):
         task = tasks[task_id]
         raw = planner.plan(task, seed=1, time_limit=5.0, simplify=True)
-        with cell.holding(task.bobbin), cell.margin(margin):
-            assert cell.path_collision_free(raw.path)
+        assert cell.path_collision_free(raw.path, task.query(cell, margin=margin))
         rec, _ = run_trial(cell, planner, task, 0, 1, 5.0, simplify=True)
         assert rec.success, rec.failure
         raw_edges = {(tuple(a), tuple(b)) for a, b in zip(raw.path[:-1], raw.path[1:])}
         short = np.array(rec.path)
         for a, b in zip(short[:-1], short[1:]):
-            with cell.holding(task.bobbin):
-                if (tuple(a), tuple(b)) in raw_edges:
-                    with cell.margin(margin):
-                        assert cell.edge_collision_free(a, b)
-                else:
-                    with cell.margin(shortcut_margin(cell)):
-                        assert cell.edge_collision_free(a, b, resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
-    assert cell.current_margin == 0.0
+            if (tuple(a), tuple(b)) in raw_edges:
+                assert cell.edge_collision_free(a, b, task.query(cell, margin=margin))
+            else:
+                assert cell.edge_collision_free(a, b, task.query(cell, margin=shortcut_margin(cell)),
+                                                resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
 
 
 def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, tmp_path):

@@ -154,8 +154,7 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
     from planning.ik import solve_ik
 
     task = select_tasks(2, 1, 3)[0]
-    with cell.holding(task.bobbin), cell.margin(cell.config.planning_margin):
-        branches = solve_ik(cell, task.goal_pose, rng=0).solutions
+    branches = solve_ik(cell, task.goal_pose, task.query(cell, margin=cell.config.planning_margin), rng=0).solutions
     assert len(branches) >= 2
     far = max(branches, key=lambda q: float(np.linalg.norm(q - task.start_q)))
     near = min(branches, key=lambda q: float(np.linalg.norm(q - task.start_q)))
@@ -166,3 +165,21 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
     assert np.allclose(res.path[-1], near) and not np.allclose(res.path[-1], far)
     rec, _ = run_trial(cell, planner, far_task, 0, 0, 60.0, simplify=True)
     assert rec.success, rec.failure  # the harness checks the goal pose, which every branch reaches
+
+
+def test_prm_shares_the_cell_between_its_two_threads(cell):
+    """OMPL's PRM checks states from two threads at once (its roadmap thread and the goal
+    sampling of the solve thread), both on the one cell: each query holds the cell's lock, so
+    every path it returns is free in the task's query, and the cell answers as before after."""
+    from planning.planners.ompl import OmplPlanner
+
+    planner = OmplPlanner(cell, algorithm="prm")
+    probe = np.random.default_rng(5).uniform(cell.lower_limits, cell.upper_limits, size=(200, cell.num_joints))
+    from planning.query import EMPTY_QUERY
+
+    before = cell.in_collision_batch(probe, EMPTY_QUERY)
+    for task in select_tasks(2, 3, 4):  # the held bobbin, the planning margin
+        res = planner.plan(task, seed=0, time_limit=5.0, simplify=False)
+        assert res.found, res.message
+        assert cell.path_collision_free(res.path, task.query(cell, margin=planner.options.margin))
+    np.testing.assert_array_equal(cell.in_collision_batch(probe, EMPTY_QUERY), before)

@@ -13,6 +13,7 @@ from planning.planners.base import PlannerUnavailable
 from planning.planners.registry import load_planner
 from planning.regions import CORNER_CHAIN_POINTS, CORNER_RAY_FRACTIONS, audit_regions, certify_region, corner_samples, load_regions, regions_path, sample_region, save_regions, scaled_about_centre
 from planning.tasks import Segment, load_test_set
+from planning.query import EMPTY_QUERY as NONE
 
 
 def _models_without_regions(tmp_path):
@@ -22,22 +23,20 @@ def _models_without_regions(tmp_path):
 
 
 @pytest.mark.slow  # seconds of region certification
-def test_certification_cuts_the_colliding_parts_off(free_cell):
-    cell = free_cell
+def test_certification_cuts_the_colliding_parts_off(cell):
     box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
-    before = cell.in_collision_batch(sample_region(box, 1000, seed=1)).mean()
+    before = cell.in_collision_batch(sample_region(box, 1000, seed=1), NONE).mean()
     assert before > 0.01
-    certified = certify_region(cell, box, seed=0, samples=10_000, chains=10, dense_samples=20_000)  # fewer than cell-regions: seconds
+    certified = certify_region(cell, box, NONE, seed=0, samples=10_000, chains=10, dense_samples=20_000)  # fewer than cell-regions: seconds
     assert certified is not None and certified.PointInSet(box.ChebyshevCenter())
-    after = cell.in_collision_batch(sample_region(certified, 1000, seed=2)).mean()
+    after = cell.in_collision_batch(sample_region(certified, 1000, seed=2), NONE).mean()
     assert after < 0.1 * before
     assert certified.A().shape[0] > box.A().shape[0]  # by cutting planes, not by shrinking
 
 
 def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     task = load_test_set(3)[0]  # its straight move back home is free
-    with cell.holding(task.bobbin):
-        assert cell.edge_collision_free(task.start_q, task.goal_q)
+    assert cell.edge_collision_free(task.start_q, task.goal_q, task.query(cell))
     n = int(np.ceil(np.linalg.norm(task.goal_q - task.start_q) / 0.08))
     boxes = {f"box{k:03d}": HPolyhedron.MakeBox(q - 0.06, q + 0.06) for k, q in enumerate(np.linspace(task.start_q, task.goal_q, n + 1))}
     models = _models_without_regions(tmp_path)
@@ -88,12 +87,12 @@ def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     regions = load_regions(segment, DEFAULT_MODEL_DIR)
     assert regions, f"the regions file of segment {int(segment)} holds no region"
     colliding = {}
-    with bobbin_envelope(cell, segment):
-        for k, (name, region) in enumerate(regions.items()):
-            points = sample_region(region, 1000, seed=424_242 + k)
-            hits = int(cell.in_collision_batch(points).sum())
-            if hits:
-                colliding[name] = hits
+    query = bobbin_envelope(cell, segment)
+    for k, (name, region) in enumerate(regions.items()):
+        points = sample_region(region, 1000, seed=424_242 + k)
+        hits = int(cell.in_collision_batch(points, query).sum())
+        if hits:
+            colliding[name] = hits
     assert colliding == {}
 
 
@@ -124,8 +123,7 @@ def test_gcs_leaves_out_a_region_whose_piece_collides(cell, tmp_path):
 
 
 def _straight_free(cell, task) -> bool:
-    with cell.holding(task.bobbin):
-        return cell.edge_collision_free(task.start_q, task.goal_q)
+    return cell.edge_collision_free(task.start_q, task.goal_q, task.query(cell))
 
 
 def test_scaling_about_the_centre_moves_every_face_in_by_its_share():

@@ -33,8 +33,8 @@ def test_same_seed_same_tasks(cell, segment):
 @pytest.mark.parametrize("segment", list(Segment))
 def test_tasks_are_consistent(cell, segment):
     for t in TaskSampler(cell, 3).sample_many(segment, 5):
-        with cell.holding(t.bobbin):
-            assert not cell.in_collision(t.start_q) and not cell.in_collision(t.goal_q)
+        query = t.query(cell)
+        assert not cell.in_collision(t.start_q, query) and not cell.in_collision(t.goal_q, query)
         dp, dr = pose_error(cell.tcp_pose(t.goal_q), t.goal_pose)
         assert dp < POSITION_TOLERANCE / 100 and dr < ORIENTATION_TOLERANCE / 100
         assert (t.bobbin.mode is BobbinMode.HELD) == (segment is Segment.B_TO_C)

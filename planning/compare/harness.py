@@ -213,16 +213,16 @@ def _where(exc: BaseException) -> str:
 
 def goal_ik_time(cell: TextileCell, task: Task) -> float:
     """Seconds the cell's IK (:func:`planning.ik.solve_ik`, the closed form for a UR5) takes to
-    solve ``task``'s goal pose on this machine now, in the task's bobbin state; 0 when the goal
+    solve ``task``'s goal pose on this machine now, in the task's query; 0 when the goal
     is a joint configuration (``goal_ik_calls`` 0: segment 3's home A). The test set stores the
     goal configuration that IK found when the set was made; this re-solve (seeded by the task,
     its answer unused) puts an IK's cost into the totals of the planners that plan to it."""
     if task.goal_ik_calls <= 0:
         return 0.0
-    with cell.holding(task.bobbin):
-        t0 = time.perf_counter()
-        solve_ik(cell, task.goal_pose, rng=zlib.crc32(task.task_id.encode()))
-        return time.perf_counter() - t0
+    query = task.query(cell)
+    t0 = time.perf_counter()
+    solve_ik(cell, task.goal_pose, query, rng=zlib.crc32(task.task_id.encode()))
+    return time.perf_counter() - t0
 
 
 def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool,
@@ -284,10 +284,10 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
         return fail(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
     if simplify:
         t0 = time.perf_counter()
-        with cell.holding(task.bobbin):
-            short = shortcut_path(cell, path)
-            if kind is PathKind.SPLINE and not polyline_free(cell, short.path):
-                short = None  # the knots' polyline is not free: the spline stays as it is
+        query = task.query(cell)
+        short = shortcut_path(cell, path, query)
+        if kind is PathKind.SPLINE and not polyline_free(cell, short.path, query):
+            short = None  # the knots' polyline is not free: the spline stays as it is
         if short is not None:
             path, kind = short.path, PathKind.LINEAR
         rec.simplify_time += time.perf_counter() - t0

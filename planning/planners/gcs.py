@@ -40,6 +40,7 @@ from pydrake.solvers import ClarabelSolver
 from planning.cell import TextileCell
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.paths import RAW_CHECK_FACTOR
+from planning.query import CellQuery
 from planning.regions import RegionFileError, load_regions
 from planning.tasks import Segment, Task
 
@@ -122,10 +123,10 @@ class GcsPlanner(Planner):
             return None
         return sorted({i for path in paths for i in path[1:-1]})
 
-    def _entry(self, seg: int, q: np.ndarray) -> np.ndarray | None:
+    def _entry(self, seg: int, q: np.ndarray, query: CellQuery) -> np.ndarray | None:
         """``q`` (rad) if a region of ``seg`` holds it; else the entry point of the nearest
-        region that a straight edge from ``q`` reaches keeping the margin (in the cell's bobbin
-        state); None if none of the :data:`ENTRY_CANDIDATES` nearest does."""
+        region that a straight edge from ``q`` reaches free in ``query`` (the task's, with the
+        margin); None if none of the :data:`ENTRY_CANDIDATES` nearest does."""
         regions, centres = self._regions[seg], self._centres[seg]
         if any(r.PointInSet(q) for r in regions):
             return q
@@ -134,25 +135,24 @@ class GcsPlanner(Planner):
         for i in near:
             dist, points = regions[i].Projection(q.reshape(-1, 1))
             projected.append((float(dist[0]), int(i), np.asarray(points).ravel()))
-        with self.cell.margin(self.options.margin):
-            for _, i, p in sorted(projected, key=lambda x: (x[0], x[1]))[:ENTRY_CANDIDATES]:
-                inward = centres[i] - p
-                p = p + ENTRY_INSET * inward / max(float(np.linalg.norm(inward)), 1e-12)
-                if regions[i].PointInSet(p) and self.cell.within_limits(p) and self.cell.edge_collision_free(q, p):
-                    return p
+        for _, i, p in sorted(projected, key=lambda x: (x[0], x[1]))[:ENTRY_CANDIDATES]:
+            inward = centres[i] - p
+            p = p + ENTRY_INSET * inward / max(float(np.linalg.norm(inward)), 1e-12)
+            if regions[i].PointInSet(p) and self.cell.within_limits(p) and self.cell.edge_collision_free(q, p, query):
+                return p
         return None
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         seg = int(task.segment)
         if seg not in self._regions:
             self.prepare(seg)
-        with self.cell.holding(task.bobbin):
-            return self._plan(task, seg, seed)
+        return self._plan(task, seg, seed)
 
     def _plan(self, task: Task, seg: int, seed: int) -> PlanResult:
         regions = self._regions[seg]
         t0 = time.perf_counter()
-        ends = {name: self._entry(seg, q) for name, q in (("start", task.start_q), ("goal", task.goal_q))}
+        entry_query = task.query(self.cell, margin=self.options.margin)
+        ends = {name: self._entry(seg, q, entry_query) for name, q in (("start", task.start_q), ("goal", task.goal_q))}
         where = [name for name, p in ends.items() if p is None]
         if where:
             return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
@@ -174,7 +174,7 @@ class GcsPlanner(Planner):
                 return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
                                   message=f"gcs: no path through the regions ({status})", failure_kind="no_path",
                                   extra={"regions_left_out": len(excluded)})
-            bad = self._colliding_region(seg, chosen, points)
+            bad = self._colliding_region(seg, chosen, points, task.query(self.cell))
             if bad is None:
                 break
             excluded.append(bad)
@@ -219,14 +219,14 @@ class GcsPlanner(Planner):
         points[0], points[-1] = start, goal
         return points, ""
 
-    def _colliding_region(self, seg: int, chosen: list[int], points: list[np.ndarray]) -> int | None:
+    def _colliding_region(self, seg: int, chosen: list[int], points: list[np.ndarray], query: CellQuery) -> int | None:
         """The first region of ``chosen`` that holds a piece of the path which collides when
-        checked at the harness's raw-path step (the cell's bobbin state, no margin); None if
+        checked at the harness's raw-path step (in ``query``, the task's without a margin); None if
         every piece is free. The regions are free on their certification's samples, which a
         thin colliding slab can slip between."""
         regions = self._regions[seg]
         step = self.cell.edge_step * RAW_CHECK_FACTOR
-        free = self.cell.edges_collision_free(list(zip(points[:-1], points[1:])), resolution=step)
+        free = self.cell.edges_collision_free(list(zip(points[:-1], points[1:])), query, resolution=step)
         for k in np.flatnonzero(~free):
             a, b = points[k], points[k + 1]
             for i in chosen:

@@ -107,7 +107,7 @@ class KtoPlanner(Planner):
         super().__init__(cell, **options)
         if self.options.margin is None:
             self.options = replace(self.options, margin=float(cell.config.planning_margin))
-        self._checker_context = cell.checker.MakeStandaloneModelContext()
+        self._checker_context = None  # the distance constraint's checker context, made on first use
 
     def initial_path(self, task: Task, seed: int) -> tuple[np.ndarray, dict]:
         """The path (rad) the optimisation starts from, and notes for the record: the taught
@@ -124,8 +124,7 @@ class KtoPlanner(Planner):
         and :attr:`KtoOptions.safety_net` (recorded as ``stopped_by="time"``)."""
         t0 = time.perf_counter()
         guess, notes = self.initial_path(task, seed)
-        with self.cell.holding(task.bobbin):
-            return self._plan(task, guess, notes, t0, max(float(time_limit), float(self.options.safety_net)))
+        return self._plan(task, guess, notes, t0, max(float(time_limit), float(self.options.safety_net)))
 
     def _plan(self, task: Task, guess: np.ndarray, notes: dict, t0: float, time_limit: float) -> PlanResult:
         path, kto_duration, why = None, float("nan"), ""
@@ -172,8 +171,8 @@ class KtoPlanner(Planner):
                 status = result.get_solution_result().name if result is not None else "no solver available"
                 return None, float("nan"), f"{solver_name or 'no solver'} found no feasible trajectory ({status})"
             path, s_of = _sampled(traj, task)
-            with cell.margin(self.options.margin):
-                bad = np.flatnonzero(~cell.edges_collision_free(list(zip(path[:-1], path[1:]))))
+            margin_query = task.query(cell, margin=self.options.margin)
+            bad = np.flatnonzero(~cell.edges_collision_free(list(zip(path[:-1], path[1:])), margin_query))
             if bad.size == 0:
                 return path, float(traj.end_time() - traj.start_time()), ""
             why = f"its path comes closer than {1e3 * self.options.margin:.0f} mm between the constraint's samples"
@@ -203,10 +202,6 @@ class KtoPlanner(Planner):
         zero = np.zeros(n)
         kto.AddPathVelocityConstraint(zero, zero, 0.0)
         kto.AddPathVelocityConstraint(zero, zero, 1.0)
-        distance = MinimumDistanceLowerBoundConstraint(cell.checker, self.options.margin * CONSTRAINT_MARGIN_FACTOR, self._checker_context,
-                                                       None, INFLUENCE_OFFSET)
-        for s in samples:
-            kto.AddPathPositionConstraint(distance, float(s))
         kto.SetInitialGuess(BsplineTrajectory(kto.basis(), [c.reshape(-1, 1) for c in control]))
         prog.SetInitialGuess(kto.duration(), duration)
         options = SolverOptions()
@@ -216,13 +211,22 @@ class KtoPlanner(Planner):
         else:
             options.SetOption(solver.solver_id(), "max_iter", int(IPOPT_ITERATIONS_PER_MAJOR * self.options.max_iterations))
             options.SetOption(solver.solver_id(), "max_cpu_time", float(time_left))
-        result = solver.Solve(prog, None, options)
+        # The distance constraint asks the checker during the solve: both inside checker_for,
+        # which holds the task's objects (no padding: the constraint's bound is the margin).
+        with cell.checker_for(task.query(cell)) as checker:
+            if self._checker_context is None:
+                self._checker_context = checker.MakeStandaloneModelContext()
+            distance = MinimumDistanceLowerBoundConstraint(checker, self.options.margin * CONSTRAINT_MARGIN_FACTOR,
+                                                           self._checker_context, None, INFLUENCE_OFFSET)
+            for s in samples:
+                kto.AddPathPositionConstraint(distance, float(s))
+            result = solver.Solve(prog, None, options)
+            # SNOPT often ends with "current point cannot be improved" (info 41) at a point that
+            # satisfies every constraint (the distance constraint is not smooth where pairs enter
+            # it): a feasible trajectory, not proven optimal. It is taken, and the record says so.
+            feasible = result.is_success() or prog.CheckSatisfied(prog.GetAllConstraints(), result.GetSolution(),
+                                                                  FEASIBILITY_TOLERANCE)
         name = solver.solver_id().name()
-        # SNOPT often ends with "current point cannot be improved" (info 41) at a point that
-        # satisfies every constraint (the distance constraint is not smooth where pairs enter
-        # it): a feasible trajectory, not proven optimal. It is taken, and the record says so.
-        feasible = result.is_success() or prog.CheckSatisfied(prog.GetAllConstraints(), result.GetSolution(),
-                                                              FEASIBILITY_TOLERANCE)
         return result, name, (kto.ReconstructTrajectory(result) if feasible else None)
 
 

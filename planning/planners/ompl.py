@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 
 from planning.ik import solve_ik
 from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
+from planning.query import CellQuery
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -101,21 +102,21 @@ class OmplPlanner(Planner):
         return planner
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        with self.cell.holding(task.bobbin), self.cell.margin(self.options.margin):
-            return self._plan(task, seed, time_limit)
+        return self._plan(task, task.query(self.cell, margin=self.options.margin), seed, time_limit)
 
-    def _goal_configurations(self, task: Task) -> tuple[list[np.ndarray], int]:
+    def _goal_configurations(self, task: Task, query: CellQuery) -> tuple[list[np.ndarray], int]:
         """The goal configurations to plan to (rad): the task's, and with ``goal_branches`` every
         other IK solution of its goal pose that keeps the margin, nearest to the start first;
         and the IK calls that took."""
         if not self.options.goal_branches or task.goal_ik_calls <= 0:
             return [task.goal_q], task.goal_ik_calls
-        ik = solve_ik(self.cell, task.goal_pose, rng=0)  # in the task's bobbin state and the margin
+        ik = solve_ik(self.cell, task.goal_pose, query, rng=0)
         others = [q for q in ik.solutions if np.linalg.norm(q - task.goal_q) > 1e-6]
         goals = sorted([task.goal_q, *others], key=lambda q: float(np.linalg.norm(q - task.start_q)))
         return goals, task.goal_ik_calls + ik.solver_calls
 
-    def _plan(self, task: Task, seed: int, time_limit: float) -> PlanResult:
+    def _plan(self, task: Task, query: CellQuery, seed: int, time_limit: float) -> PlanResult:
+        """Plan ``task`` with every state checked in ``query`` (the task's, with the margin)."""
         cell = self.cell
         # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
         ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
@@ -131,14 +132,14 @@ class OmplPlanner(Planner):
 
         def is_valid(state) -> bool:
             checks[0] += 1
-            return not cell.in_collision(np.array(state[0:n]))
+            return not cell.in_collision(np.array(state[0:n]), query)
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
         step = float(self.options.resolution or cell.edge_step)
         si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
         t_ik = time.perf_counter()
-        goals, ik_calls = self._goal_configurations(task)
+        goals, ik_calls = self._goal_configurations(task, query)
         ik_time = time.perf_counter() - t_ik
         start = space.allocState()
         start[0:n] = task.start_q.tolist()
@@ -189,7 +190,7 @@ class OmplPlanner(Planner):
         if path is not None and len(path) < 2:
             path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)
         if path is None:
-            path = _direct_path(cell, task)
+            path = _direct_path(cell, task, query)
             if path is not None:
                 result.message = "the straight start-goal edge is free: OMPL reported no path for it"
                 # AORRTC's best cost of the zero-length path reads 0: the path taken is the edge.
@@ -204,8 +205,8 @@ class OmplPlanner(Planner):
         return result
 
 
-def _direct_path(cell, task: Task) -> np.ndarray | None:
-    """[start, goal] if the straight edge between them is collision-free, else None.
+def _direct_path(cell, task: Task, query: CellQuery) -> np.ndarray | None:
+    """[start, goal] if the straight edge between them is collision-free in ``query``, else None.
 
     OMPL 2.0.1's AORRTC returns no solution when the straight start-goal edge is free: its
     bidirectional trees meet at once, it logs "Zero-length path found" and ``solve`` reports
@@ -219,7 +220,7 @@ def _direct_path(cell, task: Task) -> np.ndarray | None:
     return), so every OMPL planner falls back to it when OMPL reports no path and the edge is
     free; the record's message says so.
     """
-    if cell.edge_collision_free(task.start_q, task.goal_q):
+    if cell.edge_collision_free(task.start_q, task.goal_q, query):
         return np.array([task.start_q, task.goal_q])
     return None
 
