@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench browser clean
+.PHONY: demo test check bench browser clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -24,7 +24,13 @@ browser:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) ; } || \
 	  echo "note: chromium is not installed; the browser tests will fail (install Debian's chromium package)"
 
-test: $(STAMP) browser
+# Lint, format and type checks of the library (the same in CI, before the tests).
+check: $(STAMP)
+	$(BIN)/ruff check planning rl
+	$(BIN)/ruff format --check planning rl
+	$(BIN)/mypy planning rl
+
+test: $(STAMP) browser check
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

@@ -30,14 +30,16 @@ except ImportError:  # pragma: no cover - the package is a declared dependency
 #: for the arm to count as a UR5.
 FK_MATCH_TOLERANCE = 1e-9
 #: Configurations (rad) at which the FKs are compared; chosen to move every joint.
-_PROBES = np.array([
-    [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
-    [0.7, -1.1, 1.9, -2.4, -1.2, 0.4],
-    [-2.1, -2.3, -1.2, 0.9, 1.4, -2.8],
-    [2.9, -0.4, 0.6, -0.3, 2.2, 1.7],
-])
+_PROBES = np.array(
+    [
+        [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
+        [0.7, -1.1, 1.9, -2.4, -1.2, 0.4],
+        [-2.1, -2.3, -1.2, 0.9, 1.4, -2.8],
+        [2.9, -0.4, 0.6, -0.3, 2.2, 1.7],
+    ]
+)
 
-_OFFSETS: "weakref.WeakKeyDictionary[TextileCell, np.ndarray | None]" = weakref.WeakKeyDictionary()
+_OFFSETS: weakref.WeakKeyDictionary[TextileCell, np.ndarray | None] = weakref.WeakKeyDictionary()
 
 
 def ur5_tcp_offset(cell: TextileCell) -> np.ndarray | None:

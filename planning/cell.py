@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import enum
 import threading
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
@@ -91,8 +92,10 @@ def _check_joint_limits_xml(path: Path) -> None:
             except ValueError:
                 bad = True
             if bad:
-                raise CellModelError(f"{path}: joint {joint.get('name')!r} has velocity limit {v}; "
-                                     f"every joint needs a positive, finite velocity limit (rad/s).")
+                raise CellModelError(
+                    f"{path}: joint {joint.get('name')!r} has velocity limit {v}; "
+                    f"every joint needs a positive, finite velocity limit (rad/s)."
+                )
         for lo, hi in pairs:
             if lo is None or hi is None:
                 continue
@@ -101,8 +104,7 @@ def _check_joint_limits_xml(path: Path) -> None:
             except ValueError:
                 raise CellModelError(f"{path}: joint {joint.get('name')!r} has non-numeric limits lower={lo!r} upper={hi!r}.") from None
             if not lo_f <= hi_f:
-                raise CellModelError(f"{path}: joint {joint.get('name')!r} has lower limit {lo_f} > upper limit {hi_f}; "
-                                     f"swap them (rad).")
+                raise CellModelError(f"{path}: joint {joint.get('name')!r} has lower limit {lo_f} > upper limit {hi_f}; swap them (rad).")
 
 
 class TextileCell:
@@ -146,11 +148,16 @@ class TextileCell:
         plant.WeldFrames(plant.world_frame(), base)
         plant.Finalize()
         n = plant.num_positions()
-        for key, values in (("home_deg", self.config.home), ("acceleration_limits", self.config.acceleration_limits),
-                            ("jerk_limits", self.config.jerk_limits)):
+        for key, values in (
+            ("home_deg", self.config.home),
+            ("acceleration_limits", self.config.acceleration_limits),
+            ("jerk_limits", self.config.jerk_limits),
+        ):
             if len(values) != n:
-                raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
-                                     f"joint of {self.config.arm_model.name} ({n} joints), got {len(values)}.")
+                raise CellModelError(
+                    f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
+                    f"joint of {self.config.arm_model.name} ({n} joints), got {len(values)}."
+                )
         self._meshcat = meshcat
         if meshcat is not None:  # the diagram owns the visualizer
             MeshcatVisualizer.AddToBuilder(
@@ -196,15 +203,19 @@ class TextileCell:
             if bad.size:
                 j = int(bad[0])
                 where = path if name == "velocity" else self.config.model_dir / "cell.yaml"
-                raise CellModelError(f"{where}: joint {self.joint_names[j]} has {name} limit {float(lim[j])}; "
-                                     f"every joint needs a positive, finite {name} limit.")
+                raise CellModelError(
+                    f"{where}: joint {self.joint_names[j]} has {name} limit {float(lim[j])}; "
+                    f"every joint needs a positive, finite {name} limit."
+                )
         try:
             self.check_configuration(self.config.home, name="home_deg")
         except ConfigurationError as exc:
             raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose is unusable: {exc}") from None
         if self.in_collision(self.config.home, EMPTY_QUERY):
-            raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose home_deg "
-                                 f"{np.degrees(self.config.home).round(2).tolist()} deg is in collision; choose a free one.")
+            raise CellModelError(
+                f"{self.config.model_dir / 'cell.yaml'}: the home pose home_deg "
+                f"{np.degrees(self.config.home).round(2).tolist()} deg is in collision; choose a free one."
+            )
 
     @staticmethod
     def _parse(parser, path: Path) -> list:
@@ -243,7 +254,7 @@ class TextileCell:
 
     # ------------------------------------------------------------------ validation
 
-    def check_configuration(self, q: Sequence[float], *, name: str = "q") -> np.ndarray:
+    def check_configuration(self, q: ArrayLike, *, name: str = "q") -> np.ndarray:
         """Return ``q`` as a float array after checking it is a usable joint configuration.
 
         Raises:
@@ -271,18 +282,18 @@ class TextileCell:
 
     # ------------------------------------------------------------------ kinematics
 
-    def tcp_pose(self, q: Sequence[float]) -> RigidTransform:
+    def tcp_pose(self, q: ArrayLike) -> RigidTransform:
         """Pose X_WT of the TCP frame in the world frame for configuration ``q`` (rad)."""
         q = self.check_configuration(q)
         with self._lock:
             self.plant.SetPositions(self._plant_context, q)
             return self.plant.CalcRelativeTransform(self._plant_context, self._world, self._tcp)
 
-    def tcp_position(self, q: Sequence[float]) -> np.ndarray:
+    def tcp_position(self, q: ArrayLike) -> np.ndarray:
         """Position of the TCP in W (m)."""
         return self.tcp_pose(q).translation()
 
-    def frame_pose(self, q: Sequence[float], frame_name: str) -> RigidTransform:
+    def frame_pose(self, q: ArrayLike, frame_name: str) -> RigidTransform:
         """Pose X_WF of any named frame of the model (W, m)."""
         q = self.check_configuration(q)
         frame = self.plant.GetFrameByName(frame_name)
@@ -316,7 +327,7 @@ class TextileCell:
             return CellQuery(fixed=(FixedObject(BOBBIN_RESTING, shape, ObjectPose(tuple(centre.tolist()))),), margin=margin)
         return CellQuery(margin=margin)
 
-    def held_bobbin_pose(self, q: Sequence[float]) -> RigidTransform:
+    def held_bobbin_pose(self, q: ArrayLike) -> RigidTransform:
         """Pose of the held bobbin's centre (W) for configuration ``q``."""
         spec = self.config.bobbin
         return self.tcp_pose(q) @ RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
@@ -328,19 +339,22 @@ class TextileCell:
         if query is self._applied:
             return
         if not isinstance(query, CellQuery):
-            raise TypeError(f"a collision query takes a CellQuery (e.g. task.query(cell) or planning.EMPTY_QUERY), "
-                            f"got {type(query).__name__}.")
+            raise TypeError(
+                f"a collision query takes a CellQuery (e.g. task.query(cell) or planning.EMPTY_QUERY), got {type(query).__name__}."
+            )
         if self._pinned is not None and query != self._pinned:
-            raise RuntimeError("a query with another state inside checker_for(...): the checker it handed out must keep "
-                               "its state; make the query outside the block.")
+            raise RuntimeError(
+                "a query with another state inside checker_for(...): the checker it handed out must keep "
+                "its state; make the query outside the block."
+            )
         have = self._applied
         if query.attached != have.attached or query.fixed != have.fixed:
             self._checker.RemoveAllAddedCollisionShapes(_OBJECT_GROUP)
-            for obj in query.fixed:
-                self._checker.AddCollisionShapeToBody(_OBJECT_GROUP, self.plant.world_body(), obj.shape.drake(), obj.X_WO.transform())
+            for fixed in query.fixed:
+                self._checker.AddCollisionShapeToBody(_OBJECT_GROUP, self.plant.world_body(), fixed.shape.drake(), fixed.X_WO.transform())
             if query.attached is not None:
-                obj = query.attached
-                self._checker.AddCollisionShapeToFrame(_OBJECT_GROUP, self._tcp, obj.shape.drake(), obj.X_TO.transform())
+                held = query.attached
+                self._checker.AddCollisionShapeToFrame(_OBJECT_GROUP, self._tcp, held.shape.drake(), held.X_TO.transform())
         if query.margin != have.margin:
             self._checker.SetPaddingAllRobotEnvironmentPairs(query.margin)
         self._applied = query
@@ -370,7 +384,7 @@ class TextileCell:
     # shared between threads (OMPL's PRM queries it from two): their queries run one at a time,
     # each with its own CellQuery. For parallel speed, use one cell per process.
 
-    def in_collision(self, q: Sequence[float], query: CellQuery) -> bool:
+    def in_collision(self, q: ArrayLike, query: CellQuery) -> bool:
         """True if configuration ``q`` (rad) touches or penetrates anything (self, environment,
         ``query``'s objects), or comes closer to the environment than ``query.margin``.
 
@@ -387,7 +401,7 @@ class TextileCell:
             self.plant.SetPositions(self._plant_context, q)
             return bool(self._context.GetQueryObject().HasCollisions())
 
-    def in_collision_batch(self, qs: Iterable[Sequence[float]], query: CellQuery, *, parallelize: bool = True) -> np.ndarray:
+    def in_collision_batch(self, qs: Iterable[ArrayLike], query: CellQuery, *, parallelize: bool = True) -> np.ndarray:
         """Collision flags (bool array) for many configurations; uses both cores when allowed."""
         configs = [self.check_configuration(q, name=f"qs[{i}]") for i, q in enumerate(qs)]
         with self._lock:
@@ -411,8 +425,7 @@ class TextileCell:
         finally:
             self._checker.set_edge_step_size(old)
 
-    def edge_collision_free(self, q1: Sequence[float], q2: Sequence[float], query: CellQuery, *,
-                            resolution: float | None = None) -> bool:
+    def edge_collision_free(self, q1: ArrayLike, q2: ArrayLike, query: CellQuery, *, resolution: float | None = None) -> bool:
         """True if the straight joint-space edge q1 -> q2 is collision-free in ``query``.
 
         Checked at configurations at most ``resolution`` rad apart (L2 over the joints; default
@@ -425,18 +438,26 @@ class TextileCell:
             with self._edge_step(resolution):
                 return bool(self._checker.CheckEdgeCollisionFree(a, b))
 
-    def edges_collision_free(self, edges: Iterable[tuple[Sequence[float], Sequence[float]]], query: CellQuery, *,
-                             resolution: float | None = None, parallelize: bool = True) -> np.ndarray:
+    def edges_collision_free(
+        self,
+        edges: Iterable[tuple[ArrayLike, ArrayLike]],
+        query: CellQuery,
+        *,
+        resolution: float | None = None,
+        parallelize: bool = True,
+    ) -> np.ndarray:
         """Batch of :meth:`edge_collision_free` (bool array), parallel over edges when allowed."""
-        pairs = [(self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]"))
-                 for i, (a, b) in enumerate(edges)]
+        pairs = [
+            (self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]"))
+            for i, (a, b) in enumerate(edges)
+        ]
         with self._lock:
             self._apply(query)
             with self._edge_step(resolution):
                 free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
         return np.asarray(free, dtype=bool)
 
-    def path_collision_free(self, path: Sequence[Sequence[float]], query: CellQuery, *, resolution: float | None = None) -> bool:
+    def path_collision_free(self, path: Sequence[ArrayLike] | np.ndarray, query: CellQuery, *, resolution: float | None = None) -> bool:
         """True if every edge of a piecewise-linear joint path is collision-free in ``query``."""
         pts = list(path)
         if len(pts) == 1:
@@ -461,7 +482,7 @@ class TextileCell:
             for r, o, d in zip(clearance.robot_indices(), clearance.other_indices(), clearance.distances())
         ]
 
-    def clearance(self, q: Sequence[float], query: CellQuery, *, influence_distance: float = 0.25) -> Clearance:
+    def clearance(self, q: ArrayLike, query: CellQuery, *, influence_distance: float = 0.25) -> Clearance:
         """Minimum signed distance (m) between the arm (and an attached object) and everything
         else, in ``query`` (its margin is not subtracted: the distance is geometric).
 
@@ -477,11 +498,11 @@ class TextileCell:
         d, a, b = min(pairs)
         return Clearance(d, a, b)
 
-    def clearance_batch(self, qs: Iterable[Sequence[float]], query: CellQuery, *, influence_distance: float = 0.25) -> np.ndarray:
+    def clearance_batch(self, qs: Iterable[ArrayLike], query: CellQuery, *, influence_distance: float = 0.25) -> np.ndarray:
         """Minimum signed distance (m) for each configuration (``inf`` where nothing is near)."""
         return np.array([self.clearance(q, query, influence_distance=influence_distance).distance for q in qs])
 
-    def colliding_pairs(self, q: Sequence[float], query: CellQuery) -> list[tuple[str, str]]:
+    def colliding_pairs(self, q: ArrayLike, query: CellQuery) -> list[tuple[str, str]]:
         """Body pairs (robot body, other body) in contact or penetration at ``q``, deepest first.
 
         Query objects are named by their ``name`` (the bobbin ``"bobbin"`` when resting and
@@ -496,7 +517,7 @@ class TextileCell:
 
     # ------------------------------------------------------------------ viewer
 
-    def publish(self, q: Sequence[float], time: float = 0.0) -> None:
+    def publish(self, q: ArrayLike, time: float = 0.0) -> None:
         """Draw the arm at ``q`` in Meshcat (requires ``meshcat=`` at construction).
 
         ``time`` (s) is the context time; while Meshcat is recording it is the frame's time.

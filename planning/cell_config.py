@@ -169,8 +169,11 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         base_frame=str(_require(data, "base_frame", path)),
         home=np.radians(_vector(_require(data, "home_deg", path), None, "home_deg", path)),
         acceleration_limits=_vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path),
-        jerk_limits=(_vector(data["jerk_limits"], None, "jerk_limits", path) if "jerk_limits" in data
-                     else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path)),
+        jerk_limits=(
+            _vector(data["jerk_limits"], None, "jerk_limits", path)
+            if "jerk_limits" in data
+            else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path)
+        ),
         tool_down_rpy=np.radians(_vector(_require(data, "tool_down_rpy_deg", path), 3, "tool_down_rpy_deg", path)),
         bobbin=bobbin,
         region_1=_region(_require(data, "region_1", path), "region_1", path),

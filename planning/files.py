@@ -20,9 +20,10 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 #: Name of the lock file inside an owned folder.
 LOCK_NAME = ".lock"
@@ -165,7 +166,7 @@ class RunFolder:
         self.lock = self.path / LOCK_NAME
         self._held = False
 
-    def acquire(self) -> "RunFolder":
+    def acquire(self) -> RunFolder:
         check_writable_dir(self.path)
         for _ in range(2):
             try:
@@ -187,8 +188,9 @@ class RunFolder:
                     fh.write(str(os.getpid()))
             except OSError as exc:  # a full disk
                 self.lock.unlink(missing_ok=True)
-                raise OutputError(f"cannot write the lock {self.lock} ({exc.strerror or exc}): free space in "
-                                  f"{self.path} or choose another folder.") from None
+                raise OutputError(
+                    f"cannot write the lock {self.lock} ({exc.strerror or exc}): free space in {self.path} or choose another folder."
+                ) from None
             self._held = True
             return self
         raise OutputError(f"could not take the lock {self.lock}: remove it if no process uses {self.path}.")
@@ -198,7 +200,7 @@ class RunFolder:
             self.lock.unlink(missing_ok=True)
             self._held = False
 
-    def __enter__(self) -> "RunFolder":
+    def __enter__(self) -> RunFolder:
         return self.acquire()
 
     def __exit__(self, *exc) -> None:

@@ -72,9 +72,11 @@ def check_pose(X: RigidTransform, *, name: str = "pose") -> RigidTransform:
     if not isinstance(X, RigidTransform):
         raise ValueError(f"{name} must be a pydrake RigidTransform (W frame, m), got {type(X).__name__}.")
     if not np.all(np.isfinite(X.GetAsMatrix4())):
-        raise ValueError(f"{name} must be finite, got translation {X.translation().tolist()} m and a rotation "
-                         f"with NaN or infinite entries." if np.all(np.isfinite(X.translation())) else
-                         f"{name} must be finite, got translation {X.translation().tolist()} m.")
+        raise ValueError(
+            f"{name} must be finite, got translation {X.translation().tolist()} m and a rotation with NaN or infinite entries."
+            if np.all(np.isfinite(X.translation()))
+            else f"{name} must be finite, got translation {X.translation().tolist()} m."
+        )
     return X
 
 

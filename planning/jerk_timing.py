@@ -24,7 +24,7 @@ import numpy as np
 from ruckig import InputParameter, Result, Ruckig, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
-from planning.timing import CHECK_RATE, TimingError, Trajectory
+from planning.timing import CHECK_RATE, TimedPath, TimingError
 
 #: Seconds of the TOPP-RA trajectory between two Ruckig targets.
 TARGET_INTERVAL = 0.1
@@ -41,8 +41,15 @@ class JerkLimitedTrajectory:
     q(t), t in [0, duration] (s), with the interface of :class:`planning.timing.Trajectory`
     that the harness's checks and metrics use."""
 
-    def __init__(self, waypoints: np.ndarray, segments: list[RuckigTrajectory], source_duration: float, slowdown: float,
-                 inputs: list[tuple], limits: tuple) -> None:
+    def __init__(
+        self,
+        waypoints: np.ndarray,
+        segments: list[RuckigTrajectory],
+        source_duration: float,
+        slowdown: float,
+        inputs: list[tuple],
+        limits: tuple,
+    ) -> None:
         self.waypoints = waypoints  # the geometric path's knots (rad), as TOPP-RA's trajectory had them
         self.segments = segments
         self.source_duration = float(source_duration)  # the TOPP-RA trajectory's duration (s)
@@ -101,14 +108,15 @@ class JerkLimitedTrajectory:
         return np.empty((0, len(self.waypoints[0])))
 
 
-def _reference(traj: Trajectory, t: float, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _reference(traj: TimedPath, t: float, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """State of ``traj`` slowed down ``scale`` times, at time ``t`` of the slow version."""
     u = t / scale
-    return traj.positions([u])[0], traj.velocities([u])[0] / scale, traj.accelerations([u])[0] / scale**2
+    at = np.array([u])
+    return traj.positions(at)[0], traj.velocities(at)[0] / scale, traj.accelerations(at)[0] / scale**2
 
 
 def smooth_with_ruckig(
-    traj: Trajectory,
+    traj: TimedPath,
     velocity_limits: np.ndarray,
     acceleration_limits: np.ndarray,
     jerk_limits: np.ndarray,
@@ -168,19 +176,20 @@ def _motion(otg: Ruckig, inp: InputParameter, current: tuple, target: tuple, dt:
     return otg.calculate(inp, out), out
 
 
-def _chain(otg: Ruckig, inp: InputParameter, traj: Trajectory, scale: float, interval: float,
-           v_max: np.ndarray, a_max: np.ndarray) -> tuple[list[RuckigTrajectory], list[tuple]] | None:
+def _chain(
+    otg: Ruckig, inp: InputParameter, traj: TimedPath, scale: float, interval: float, v_max: np.ndarray, a_max: np.ndarray
+) -> tuple[list[RuckigTrajectory], list[tuple]] | None:
     """Ruckig motions through the slowed reference's states, each in its interval, and the
     inputs of each; None if one needs longer."""
     dofs = len(v_max)
     total = traj.duration * scale
     n = max(1, int(np.ceil(total / interval)))
     times = np.linspace(0.0, total, n + 1)
-    q, v, a = traj.positions([0.0])[0], np.zeros(dofs), np.zeros(dofs)
+    q, v, a = traj.positions(np.zeros(1))[0], np.zeros(dofs), np.zeros(dofs)
     segments, inputs = [], []
     for k in range(1, n + 1):
         if k == n:
-            tq, tv, ta = traj.positions([traj.duration])[0], np.zeros(dofs), np.zeros(dofs)
+            tq, tv, ta = traj.positions(np.array([traj.duration]))[0], np.zeros(dofs), np.zeros(dofs)
         else:
             tq, tv, ta = _reference(traj, float(times[k]), scale)
             tv = np.clip(tv, -v_max * _INSIDE, v_max * _INSIDE)

@@ -27,16 +27,19 @@ import os
 import secrets
 import shutil
 import tempfile
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Callable, Iterator
+from typing import Any
 
 #: Loopback addresses a local Ray may listen on (the IPv4-mapped form is what a dual-stack v6
 #: socket bound to 127.0.0.1 shows in /proc/net/tcp6).
 LOOPBACK_ADDRESSES = ("127.0.0.1", "::1", "::ffff:127.0.0.1")
 
 #: What a command prints when it joins a cluster rather than starting its own Ray.
-CLUSTER_NOTICE = ("joining the Ray cluster at {address}: its own network binding and authentication apply "
-                  "(this toolkit secures only the local Ray it starts itself; see Ray's security docs)")
+CLUSTER_NOTICE = (
+    "joining the Ray cluster at {address}: its own network binding and authentication apply "
+    "(this toolkit secures only the local Ray it starts itself; see Ray's security docs)"
+)
 
 #: Environment a local Ray is started with (the token is added per session).
 _LOCAL_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "token"}
@@ -67,7 +70,7 @@ def _refresh_ray_settings() -> None:
 
 
 def _reload_ray_config() -> None:
-    from ray._raylet import AuthenticationTokenLoader, Config
+    from ray._raylet import AuthenticationTokenLoader, Config  # type: ignore[attr-defined]  # compiled, not in its stubs
 
     Config.initialize("")
     AuthenticationTokenLoader.instance().reset_cache()
@@ -91,8 +94,7 @@ class ExposedRayError(RuntimeError):
 
 
 @contextmanager
-def ray_session(*, address: str | None = None, num_cpus: int | None = None,
-                notice: Callable[[str], None] = print) -> Iterator[object]:
+def ray_session(*, address: str | None = None, num_cpus: int | None = None, notice: Callable[[str], None] = print) -> Iterator[Any]:
     """The ``ray`` module, initialised for the duration of the ``with`` block.
 
     Args:
@@ -133,12 +135,19 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None,
         temp_dir = tempfile.mkdtemp(prefix="tcray-")
         try:
             _refresh_ray_settings()
-            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                     _node_ip_address="127.0.0.1", _temp_dir=temp_dir)
+            ray.init(
+                num_cpus=num_cpus or os.cpu_count(),
+                include_dashboard=False,
+                log_to_driver=False,
+                _node_ip_address="127.0.0.1",
+                _temp_dir=temp_dir,
+            )
             exposed = exposed_listeners()
             if exposed:
-                raise ExposedRayError(f"the local Ray listens beyond loopback ({exposed}); it was shut down. This Ray "
-                                      f"version ignores the loopback settings: install the one in constraints.txt.")
+                raise ExposedRayError(
+                    f"the local Ray listens beyond loopback ({exposed}); it was shut down. This Ray "
+                    f"version ignores the loopback settings: install the one in constraints.txt."
+                )
             yield ray
         finally:
             ray.shutdown()  # a local Ray we started is not left running
@@ -147,5 +156,7 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None,
     _reload_ray_config()  # Ray's cached config follows the restored environment again
 
 
-_ALREADY = ("Ray is already initialised in this process; call ray.shutdown() first, so that this command starts "
-            "(or joins) a Ray whose network settings it knows.")
+_ALREADY = (
+    "Ray is already initialised in this process; call ray.shutdown() first, so that this command starts "
+    "(or joins) a Ray whose network settings it knows."
+)

@@ -26,7 +26,7 @@ from planning.cell import TextileCell
 from planning.poses import pose_error
 from planning.query import CellQuery
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task
-from planning.timing import Trajectory, limit_ratios
+from planning.timing import TimedPath, limit_ratios
 
 #: Clearance queries look this far (m); farther is reported as this value.
 CLEARANCE_INFLUENCE = 0.25
@@ -65,7 +65,7 @@ class MotionMetrics:
     rms_jerk: float
 
 
-def dense_samples(cell: TextileCell, traj: Trajectory, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def dense_samples(cell: TextileCell, traj: TimedPath, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and configurations of ``traj`` no more than ``resolution`` rad apart (L2).
 
     Uses the velocity-limit bound: at most |v_max|_2 rad/s of joint-space speed, so a time step
@@ -78,7 +78,7 @@ def dense_samples(cell: TextileCell, traj: Trajectory, resolution: float | None 
     return t, traj.positions(t)
 
 
-def jerk_ratio(traj: Trajectory, jerk_limits: np.ndarray, rate: float = JERK_RATE) -> float:
+def jerk_ratio(traj: TimedPath, jerk_limits: np.ndarray, rate: float = JERK_RATE) -> float:
     """Largest |d3q/dt3| / j_max, by finite differences of accelerations sampled at ``rate`` Hz
     (exact for a piecewise-constant jerk, as Ruckig's)."""
     t = traj.sample_times(rate)
@@ -88,8 +88,9 @@ def jerk_ratio(traj: Trajectory, jerk_limits: np.ndarray, rate: float = JERK_RAT
     return float(np.max(np.abs(jerk) / np.asarray(jerk_limits, dtype=float)))
 
 
-def check_trajectory(cell: TextileCell, traj: Trajectory, task: Task, *, resolution: float | None = None,
-                     jerk_limits: np.ndarray | None = None) -> TrajectoryCheck:
+def check_trajectory(
+    cell: TextileCell, traj: TimedPath, task: Task, *, resolution: float | None = None, jerk_limits: np.ndarray | None = None
+) -> TrajectoryCheck:
     """Re-check a trajectory densely: limits (velocity, acceleration, and jerk when
     ``jerk_limits``, rad/s^3, are given), collisions (task's bobbin state) and the goal."""
     t, qs = dense_samples(cell, traj, resolution)
@@ -161,7 +162,7 @@ def tcp_path_length(cell: TextileCell, qs: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
 
 
-def rms_jerk(traj: Trajectory, rate: float = JERK_RATE) -> float:
+def rms_jerk(traj: TimedPath, rate: float = JERK_RATE) -> float:
     """Root-mean-square jerk (rad/s^3) by finite differences of sampled accelerations."""
     t = traj.sample_times(rate)
     if len(t) < 3 or traj.duration <= 0:
@@ -178,7 +179,7 @@ def min_clearance(cell: TextileCell, qs: np.ndarray, query: CellQuery, max_sampl
     return float(min(d, CLEARANCE_INFLUENCE))
 
 
-def motion_metrics(cell: TextileCell, traj: Trajectory, check: TrajectoryCheck, task: Task) -> MotionMetrics:
+def motion_metrics(cell: TextileCell, traj: TimedPath, check: TrajectoryCheck, task: Task) -> MotionMetrics:
     """All metrics of ``task``'s checked trajectory; the clearance in the task's bobbin state."""
     qs = check.samples
     clearance = min_clearance(cell, qs, task.query(cell))

@@ -19,7 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from pydrake.geometry import Box, Capsule, Cylinder, Shape as DrakeShape, Sphere
+from pydrake.geometry import Box, Capsule, Cylinder, Sphere
+from pydrake.geometry import Shape as DrakeShape
 from pydrake.math import RigidTransform, RollPitchYaw
 
 #: The primitive shapes an object can have, and what their ``size`` holds (m).
@@ -149,11 +150,11 @@ class CellQuery:
             raise ValueError(f"margin must be a non-negative distance in m, got {self.margin!r}.")
         object.__setattr__(self, "margin", m)
 
-    def with_margin(self, margin: float) -> "CellQuery":
+    def with_margin(self, margin: float) -> CellQuery:
         """The same objects with clearance ``margin`` (m)."""
         return replace(self, margin=margin)
 
-    def with_fixed(self, *objects: FixedObject) -> "CellQuery":
+    def with_fixed(self, *objects: FixedObject) -> CellQuery:
         """The same query with ``objects`` added to the world."""
         return replace(self, fixed=self.fixed + tuple(objects))
 

@@ -108,7 +108,7 @@ def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.nd
     starts and goals of :data:`END_SEED_TASKS` more."""
     seg = Segment.parse(segment)
     sampler = TaskSampler(cell, SEED, id_prefix="regions")
-    seeds = []
+    seeds: list[np.ndarray] = []
     for k in range(SEED_TASKS):
         task = sampler.sample(seg)
         route = taught_route(cell, task, seed=k)
@@ -194,8 +194,7 @@ def sample_chains(region: HPolyhedron, chains: int, first_seed: int, points: int
 AUDIT_CHAIN_POINTS = 1000
 
 
-def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *,
-                  chains: int, seed: int) -> dict[str, int]:
+def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *, chains: int, seed: int) -> dict[str, int]:
     """Colliding points (no margin) per region of ``segment``, in its bobbin envelope, among
     ``chains`` hit-and-run chains of :data:`AUDIT_CHAIN_POINTS` points from each region's centre
     (chain c of the k-th region seeded ``seed + chains * k + c``); regions with none are left
@@ -212,8 +211,9 @@ def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, 
     return colliding
 
 
-def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *,
-                    seed: int = 0, progress=None) -> dict[str, HPolyhedron]:
+def certify_regions(
+    cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *, seed: int = 0, progress=None
+) -> dict[str, HPolyhedron]:
     """:func:`certify_region` every region of ``segment`` again (in its bobbin envelope) with
     sample seeds offset by ``seed``; the regions that could not be certified are left out.
     ``progress`` is called with (done, regions) after each region."""
@@ -228,9 +228,17 @@ def certify_regions(cell: TextileCell, segment: int | Segment, regions: dict[str
     return out
 
 
-def certify_region(cell: TextileCell, region: HPolyhedron, query: CellQuery, *, seed: int, samples: int = CERTIFY_SAMPLES,
-                   chains: int = CERTIFY_CHAINS, edges: int = CERTIFY_EDGES,
-                   dense_samples: int = CERTIFY_DENSE_SAMPLES) -> HPolyhedron | None:
+def certify_region(
+    cell: TextileCell,
+    region: HPolyhedron,
+    query: CellQuery,
+    *,
+    seed: int,
+    samples: int = CERTIFY_SAMPLES,
+    chains: int = CERTIFY_CHAINS,
+    edges: int = CERTIFY_EDGES,
+    dense_samples: int = CERTIFY_DENSE_SAMPLES,
+) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
     fresh seeds (no round repeats an earlier one's points), the next only if the last found no
     collision:
@@ -267,7 +275,8 @@ def certify_region(cell: TextileCell, region: HPolyhedron, query: CellQuery, *, 
         if not bad:
             return region
         A, b = region.A(), region.b()
-        rows, rhs = [], []
+        rows: list[np.ndarray] = []
+        rhs: list[float] = []
         for x in sorted(bad, key=lambda x: float(np.linalg.norm(x - centre))):
             if any(row @ x > limit for row, limit in zip(rows, rhs)):
                 continue  # an earlier cut of this round (nearer the centre) removed it already
@@ -305,8 +314,9 @@ def corner_samples(region: HPolyhedron, *, seed: int) -> np.ndarray:
     return np.vstack([rays.reshape(-1, len(centre)), chains.reshape(-1, len(centre))])
 
 
-def _colliding_samples(cell: TextileCell, region: HPolyhedron, query: CellQuery, first_seed: int, samples: int, chains: int,
-                       pairs: np.ndarray) -> list[np.ndarray]:
+def _colliding_samples(
+    cell: TextileCell, region: HPolyhedron, query: CellQuery, first_seed: int, samples: int, chains: int, pairs: np.ndarray
+) -> list[np.ndarray]:
     """Configurations (rad) that collide in ``query`` among ``samples`` points of ``region``
     (``chains`` chains seeded from ``first_seed``) and, for each colliding edge of ``pairs``
     (index pairs into the points), its first colliding configuration at the cell's edge step."""
@@ -347,8 +357,9 @@ def load_regions(segment: int | Segment, model_dir: Path) -> dict[str, HPolyhedr
     try:
         regions = dict(LoadIrisRegionsYamlFile(path))
     except Exception as exc:  # Drake's YAML reader raises RuntimeError or its own types
-        raise RegionFileError(f"{path} cannot be read as IRIS regions ({type(exc).__name__}: "
-                              f"{str(exc).splitlines()[0] if str(exc) else ''}); {remake}.") from None
+        raise RegionFileError(
+            f"{path} cannot be read as IRIS regions ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); {remake}."
+        ) from None
     if not regions:
         raise RegionFileError(f"{path} holds no regions; {remake}.")
     return regions
@@ -356,6 +367,7 @@ def load_regions(segment: int | Segment, model_dir: Path) -> dict[str, HPolyhedr
 
 def coverage(regions: dict[str, HPolyhedron], tasks: list[Task]) -> tuple[float, float]:
     """Fractions of the tasks' starts and of their goals inside the union of ``regions``."""
+
     def inside(q: np.ndarray) -> bool:
         return any(r.PointInSet(q) for r in regions.values())
 

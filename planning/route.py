@@ -48,9 +48,12 @@ def taught_route(cell: TextileCell, task: Task, *, seed: int = 0) -> TaughtRoute
     for k, p in enumerate(cell.config.teach_points[int(task.segment)]):
         res = solve_ik(cell, RigidTransform(cell.tool_down, p), query, rng=seed + k, q_nominal=knots[-1])
         calls += res.solver_calls
-        if not res.success:
-            why = (f"all {res.rejected_in_collision} IK solutions collide" if res.rejected_in_collision
-                   else "no IK solution (tool down): out of reach")
+        if res.q is None:
+            why = (
+                f"all {res.rejected_in_collision} IK solutions collide"
+                if res.rejected_in_collision
+                else "no IK solution (tool down): out of reach"
+            )
             return TaughtRoute(None, calls, f"teach point {k} at {np.round(p, 3).tolist()} m: {why}")
         knots.append(res.q)
     knots.append(task.goal_q)

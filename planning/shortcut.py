@@ -60,8 +60,7 @@ def polyline_free(cell: TextileCell, path: np.ndarray, query: CellQuery) -> bool
     """Whether every straight edge of ``path`` (n, joints; rad) passes the shortcutter's check:
     free in ``query``'s objects with :func:`shortcut_margin` at a quarter of the cell's edge
     step."""
-    return cell.path_collision_free(path, query.with_margin(shortcut_margin(cell)),
-                                    resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+    return cell.path_collision_free(path, query.with_margin(shortcut_margin(cell)), resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
 
 
 def shortcut_margin(cell: TextileCell) -> float:

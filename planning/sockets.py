@@ -19,7 +19,7 @@ def process_tree(pid: int) -> list[int]:
             stat = Path(f"/proc/{entry}/stat").read_text()
         except OSError:
             continue
-        ppid = int(stat[stat.rfind(")") + 2:].split()[1])
+        ppid = int(stat[stat.rfind(")") + 2 :].split()[1])
         children.setdefault(ppid, []).append(int(entry))
     out, todo = [], [pid]
     while todo:
@@ -30,7 +30,7 @@ def process_tree(pid: int) -> list[int]:
 
 
 def _socket_inodes(pid: int) -> set[str]:
-    found = set()
+    found: set[str] = set()
     try:
         fds = os.listdir(f"/proc/{pid}/fd")
     except OSError:
@@ -49,7 +49,7 @@ def _address(hex_addr: str, family: int) -> str:
     raw = bytes.fromhex(hex_addr)
     if family == socket.AF_INET:
         return socket.inet_ntop(family, raw[::-1])
-    return socket.inet_ntop(family, b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4)))
+    return socket.inet_ntop(family, b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4)))
 
 
 def listening_sockets(pids: list[int]) -> list[tuple[str, int, int, str]]:

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import enum
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 from pydrake.math import RigidTransform
@@ -48,16 +48,14 @@ class Segment(enum.IntEnum):
     C_TO_A = 3
 
     @classmethod
-    def parse(cls, value: int | str | "Segment") -> "Segment":
+    def parse(cls, value: int | str | Segment) -> Segment:
         """Segment from 1/2/3 (int or string). Raises UnknownSegmentError listing the valid ones."""
         try:
             if isinstance(value, bool) or (isinstance(value, float) and not float(value).is_integer()):
                 raise ValueError(value)  # 2.5 is no segment, nor is True
             return cls(int(value))
         except (TypeError, ValueError, OverflowError):
-            raise UnknownSegmentError(
-                f"unknown segment {value!r}: valid segments are 1 (A->B), 2 (B->C) and 3 (C->A)."
-            ) from None
+            raise UnknownSegmentError(f"unknown segment {value!r}: valid segments are 1 (A->B), 2 (B->C) and 3 (C->A).") from None
 
     @property
     def bobbin_mode(self) -> BobbinMode:
@@ -101,8 +99,10 @@ class Task:
         path cannot be timed, so every planner would be recorded as failing it."""
         start, goal = np.asarray(self.start_q, dtype=float), np.asarray(self.goal_q, dtype=float)
         if start.shape == goal.shape and np.all(np.abs(start - goal) <= SAME_CONFIGURATION_TOLERANCE):
-            raise ValueError(f"task {self.task_id}: its start configuration equals its goal configuration (within "
-                             f"{SAME_CONFIGURATION_TOLERANCE:g} rad): there is nothing to plan; give a goal elsewhere.")
+            raise ValueError(
+                f"task {self.task_id}: its start configuration equals its goal configuration (within "
+                f"{SAME_CONFIGURATION_TOLERANCE:g} rad): there is nothing to plan; give a goal elsewhere."
+            )
 
     def query(self, cell: TextileCell, *, margin: float = 0.0) -> CellQuery:
         """The collision query this task is planned in: its bobbin (held, resting, absent) as
@@ -126,7 +126,7 @@ class Task:
         }
 
     @classmethod
-    def from_dict(cls, d: dict) -> "Task":
+    def from_dict(cls, d: dict) -> Task:
         """Inverse of :meth:`to_dict`."""
         b = d["bobbin"]
         center = None if b["base_center"] is None else np.asarray(b["base_center"], dtype=float)
@@ -252,9 +252,10 @@ class TaskSampler:
                 if self._is_excluded(seg, spots):
                     continue
                 bobbin = BobbinState(BobbinMode.HELD)
-                start_q, _ = self._ik(pose_b(self.cell, b), bobbin)
-                if start_q is None:
+                start, _ = self._ik(pose_b(self.cell, b), bobbin)
+                if start is None:
                     continue
+                start_q = start
                 goal = pose_c(self.cell, c)
                 goal_q, calls = self._ik(goal, bobbin)
                 if goal_q is None:
@@ -265,9 +266,10 @@ class TaskSampler:
                 if self._is_excluded(seg, spots):
                     continue
                 bobbin = BobbinState(BobbinMode.RESTING, c)
-                start_q, _ = self._ik(pose_c_retreat(self.cell, c), bobbin)
-                if start_q is None:
+                start, _ = self._ik(pose_c_retreat(self.cell, c), bobbin)
+                if start is None:
                     continue
+                start_q = start
                 goal_q, calls = self.cell.home, 0
                 goal = self.cell.tcp_pose(goal_q)
                 if self.cell.in_collision(goal_q, self.cell.bobbin_query(bobbin)):
@@ -296,9 +298,7 @@ def test_set_path(segment: int | Segment, directory: Path | None = None) -> Path
 def generate_test_set(cell: TextileCell, segment: int | Segment, n: int = TEST_SET_SIZE, seed: int | None = None) -> list[Task]:
     """Regenerate a frozen test set: ``n`` tasks from the segment's fixed seed (bit-for-bit)."""
     seg = Segment.parse(segment)
-    sampler = TaskSampler(
-        cell, TEST_SET_SEEDS[int(seg)] if seed is None else seed, exclude_test_sets=False, id_prefix="test"
-    )
+    sampler = TaskSampler(cell, TEST_SET_SEEDS[int(seg)] if seed is None else seed, exclude_test_sets=False, id_prefix="test")
     return sampler.sample_many(seg, n)
 
 

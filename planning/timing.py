@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import toppra
@@ -33,6 +34,29 @@ CHECK_SAMPLES_PER_INTERVAL = 12
 
 class TimingError(RuntimeError):
     """TOPP-RA found no feasible parameterisation, or the result breaks the limits."""
+
+
+class TimedPath(Protocol):
+    """What the checks, the metrics and the viewer read of a timed joint trajectory: TOPP-RA's
+    :class:`Trajectory` and Ruckig's :class:`planning.jerk_timing.JerkLimitedTrajectory` both
+    have it (t in s, q in rad)."""
+
+    waypoints: np.ndarray
+
+    @property
+    def duration(self) -> float: ...
+
+    def positions(self, t: np.ndarray) -> np.ndarray: ...
+
+    def velocities(self, t: np.ndarray) -> np.ndarray: ...
+
+    def accelerations(self, t: np.ndarray) -> np.ndarray: ...
+
+    def interval_end_accelerations(self) -> np.ndarray: ...
+
+    def limit_check_times(self) -> np.ndarray: ...
+
+    def sample_times(self, rate: float = ...) -> np.ndarray: ...
 
 
 @dataclass
@@ -213,7 +237,7 @@ def time_parameterize(
     raise TimingError(f"TOPP-RA result exceeds the joint limits after {max_attempts} attempts ({worst}).")
 
 
-def limit_ratios(traj: Trajectory, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
+def limit_ratios(traj: TimedPath, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
     """Largest |qd|/v_max and |qdd|/a_max of any timed trajectory (TOPP-RA's :class:`Trajectory`
     or :class:`planning.jerk_timing.JerkLimitedTrajectory`), at its
     :meth:`~Trajectory.limit_check_times` and, where the acceleration jumps, at the left limits

@@ -39,8 +39,11 @@ def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> 
     lets every machine that can reach it see and drive the viewer, without a password: that
     prints a warning on stderr."""
     if not is_loopback(host):
-        print(f"warning: Meshcat will listen on {host!r}, reachable from other machines and without "
-              f"authentication; use the default {DEFAULT_MESHCAT_HOST} unless you mean it.", file=sys.stderr)
+        print(
+            f"warning: Meshcat will listen on {host!r}, reachable from other machines and without "
+            f"authentication; use the default {DEFAULT_MESHCAT_HOST} unless you mean it.",
+            file=sys.stderr,
+        )
     params = MeshcatParams()
     params.host = host
     if port is not None:
@@ -118,8 +121,14 @@ def draw_bobbin_state(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, state:
 
 #: Colours of the planners' TCP traces, in order.
 TRACE_COLORS = [
-    Rgba(0.90, 0.10, 0.10, 1), Rgba(0.10, 0.45, 0.90, 1), Rgba(0.10, 0.70, 0.20, 1), Rgba(0.95, 0.60, 0.05, 1),
-    Rgba(0.60, 0.20, 0.80, 1), Rgba(0.05, 0.75, 0.75, 1), Rgba(0.50, 0.50, 0.50, 1), Rgba(0.85, 0.30, 0.60, 1),
+    Rgba(0.90, 0.10, 0.10, 1),
+    Rgba(0.10, 0.45, 0.90, 1),
+    Rgba(0.10, 0.70, 0.20, 1),
+    Rgba(0.95, 0.60, 0.05, 1),
+    Rgba(0.60, 0.20, 0.80, 1),
+    Rgba(0.05, 0.75, 0.75, 1),
+    Rgba(0.50, 0.50, 0.50, 1),
+    Rgba(0.85, 0.30, 0.60, 1),
 ]
 
 

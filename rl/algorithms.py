@@ -11,8 +11,10 @@ update 0.005, batch 64, OU exploration (mu 0, theta 0.2).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
 
 import gymnasium as gym
+import numpy as np
 
 from rl.memory import BiasFreeSchedule, FixedShareSchedule, HierarchicalReplayBuffer, make_routing
 from rl.noise import make_noise
@@ -50,14 +52,19 @@ class AlgorithmSpec:
 
 #: Every learner, in the paper's row order (the order of reports). Adding one here is all it
 #: takes for rl-train, rl-sweep and rl-report to know it.
-ALGORITHM_SPECS: dict[str, AlgorithmSpec] = {spec.name: spec for spec in [
-    AlgorithmSpec("ddpg", "ORI", "ddpg", None, "plain DDPG, uniform replay (the paper's ORI)"),
-    AlgorithmSpec("ppo", "PPO", "ppo", None, "PPO (baseline)"),
-    AlgorithmSpec("sac", "SAC", "sac", None, "SAC (baseline)"),
-    *[AlgorithmSpec(name, name.upper(), "ddpg", share, f"DDPG, hierarchical memory, {share:.0%} of each batch from B_Pri")
-      for name, share in FIXED_SHARES.items()],
-    AlgorithmSpec("hm-ddpg", "HM", "ddpg", "bias-free", "HM-DDPG: hierarchical memory with the Bias-Free schedule"),
-]}
+ALGORITHM_SPECS: dict[str, AlgorithmSpec] = {
+    spec.name: spec
+    for spec in [
+        AlgorithmSpec("ddpg", "ORI", "ddpg", None, "plain DDPG, uniform replay (the paper's ORI)"),
+        AlgorithmSpec("ppo", "PPO", "ppo", None, "PPO (baseline)"),
+        AlgorithmSpec("sac", "SAC", "sac", None, "SAC (baseline)"),
+        *[
+            AlgorithmSpec(name, name.upper(), "ddpg", share, f"DDPG, hierarchical memory, {share:.0%} of each batch from B_Pri")
+            for name, share in FIXED_SHARES.items()
+        ],
+        AlgorithmSpec("hm-ddpg", "HM", "ddpg", "bias-free", "HM-DDPG: hierarchical memory with the Bias-Free schedule"),
+    ]
+}
 #: The names, for messages and argument checks.
 ALGORITHMS = tuple(ALGORITHM_SPECS)
 
@@ -112,26 +119,64 @@ def make_model(algo: str, env: gym.Env, *, seed: int, noise: str = "ou", hp: Hyp
     spec = algorithm_spec(algo)
     policy_kwargs = {"net_arch": list(hp.net_arch)}
     if spec.learner == "ppo":
-        return PPO("MlpPolicy", env, learning_rate=hp.learning_rate / 3, gamma=hp.gamma, batch_size=hp.batch_size,
-                   policy_kwargs=policy_kwargs, seed=seed, device=device, verbose=0)
+        return PPO(
+            "MlpPolicy",
+            env,
+            learning_rate=hp.learning_rate / 3,
+            gamma=hp.gamma,
+            batch_size=hp.batch_size,
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device=device,
+            verbose=0,
+        )
     if spec.learner == "sac":
-        return SAC("MlpPolicy", env, learning_rate=hp.learning_rate, gamma=hp.gamma, tau=hp.tau, batch_size=hp.batch_size,
-                   learning_starts=hp.learning_starts, buffer_size=1_000_000, policy_kwargs=policy_kwargs, seed=seed,
-                   device=device, verbose=0)
+        return SAC(
+            "MlpPolicy",
+            env,
+            learning_rate=hp.learning_rate,
+            gamma=hp.gamma,
+            tau=hp.tau,
+            batch_size=hp.batch_size,
+            learning_starts=hp.learning_starts,
+            buffer_size=1_000_000,
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device=device,
+            verbose=0,
+        )
     if spec.learner != "ddpg":
         raise ValueError(f"algorithm {algo!r} names an unknown learner {spec.learner!r}; known: ddpg, sac, ppo.")
     kwargs = {}
     if spec.uses_replay_memory:
-        schedule = (BiasFreeSchedule(hp.saturation_episode) if spec.memory_share == "bias-free"
-                    else FixedShareSchedule(float(spec.memory_share)))
+        schedule = (
+            BiasFreeSchedule(hp.saturation_episode)
+            if spec.memory_share == "bias-free"
+            else FixedShareSchedule(float(cast(float, spec.memory_share)))
+        )
         kwargs = {
             "replay_buffer_class": HierarchicalReplayBuffer,
-            "replay_buffer_kwargs": {"routing": make_routing(hp.routing, threshold=hp.routing_threshold, quantile=hp.routing_quantile),
-                                     "schedule": schedule, "seed": seed},
+            "replay_buffer_kwargs": {
+                "routing": make_routing(hp.routing, threshold=hp.routing_threshold, quantile=hp.routing_quantile),
+                "schedule": schedule,
+                "seed": seed,
+            },
         }
     return FastDDPG(
-        "MlpPolicy", env, learning_rate=hp.learning_rate, gamma=hp.gamma, tau=hp.tau, batch_size=hp.batch_size,
-        learning_starts=hp.learning_starts, buffer_size=1_000_000, train_freq=1, gradient_steps=1,
-        action_noise=make_noise(noise, env.action_space.shape[0], exploration=hp.exploration, seed=seed),
-        policy_kwargs=policy_kwargs, seed=seed, device=device, verbose=0, **kwargs,
+        "MlpPolicy",
+        env,
+        learning_rate=hp.learning_rate,
+        gamma=hp.gamma,
+        tau=hp.tau,
+        batch_size=hp.batch_size,
+        learning_starts=hp.learning_starts,
+        buffer_size=1_000_000,
+        train_freq=1,
+        gradient_steps=1,
+        action_noise=make_noise(noise, int(np.prod(env.action_space.shape or (1,))), exploration=hp.exploration, seed=seed),
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device=device,
+        verbose=0,
+        **kwargs,
     )

@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -114,19 +115,24 @@ def read(folder: Path, model, env) -> Counters:
     def load(name: str, loader):
         f = folder / name
         if not f.is_file():
-            raise CheckpointError(f"{f} is missing: the checkpoint is incomplete. Resume from an older one "
-                                  f"(delete {folder}) or start again with --overwrite.")
+            raise CheckpointError(
+                f"{f} is missing: the checkpoint is incomplete. Resume from an older one (delete {folder}) or start again with --overwrite."
+            )
         try:
             return loader(f)
         except Exception as exc:  # torch, numpy and json raise several types on damaged files
-            raise CheckpointError(f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older "
-                                  f"checkpoint (delete {folder}) or start again with --overwrite.") from exc
+            raise CheckpointError(
+                f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older "
+                f"checkpoint (delete {folder}) or start again with --overwrite."
+            ) from exc
 
     state = load("state.json", lambda f: json.loads(f.read_text()))
     version = state.get("format", 1) if isinstance(state, dict) else None
     if version != FORMAT:
-        raise CheckpointError(f"{folder / 'state.json'}: checkpoint format {version!r}, this version reads format {FORMAT}; "
-                              f"resume it with the version that wrote it, or start again with --overwrite.")
+        raise CheckpointError(
+            f"{folder / 'state.json'}: checkpoint format {version!r}, this version reads format {FORMAT}; "
+            f"resume it with the version that wrote it, or start again with --overwrite."
+        )
     load("params.pt", lambda f: load_parameters(model, f))
     extra = load("rng.pt", lambda f: torch.load(f, weights_only=True))
     try:
@@ -139,6 +145,7 @@ def read(folder: Path, model, env) -> Counters:
     buf = getattr(model, "replay_buffer", None)
     data = None
     if buf is not None:
+
         def load_arrays(f):
             with np.load(f, allow_pickle=False) as arrays:
                 return {k: arrays[k] for k in arrays.files}
@@ -160,8 +167,10 @@ def read(folder: Path, model, env) -> Counters:
         counters = Counters(int(state["episodes_done"]), model.num_timesteps)
     except (KeyError, TypeError, ValueError) as exc:
         what = f"no {exc.args[0]!r} entry" if isinstance(exc, KeyError) else f"{type(exc).__name__}: {exc}"
-        raise CheckpointError(f"{folder / 'state.json'} is damaged ({what}). Resume from an older checkpoint "
-                              f"(delete {folder}) or start again with --overwrite.") from exc
+        raise CheckpointError(
+            f"{folder / 'state.json'} is damaged ({what}). Resume from an older checkpoint "
+            f"(delete {folder}) or start again with --overwrite."
+        ) from exc
     if data is not None:
         try:
             if isinstance(buf, HierarchicalReplayBuffer):
@@ -170,11 +179,14 @@ def read(folder: Path, model, env) -> Counters:
                 n = len(data["rewards"])
                 for k in _BUFFER_ARRAYS:
                     getattr(buf, k)[:n] = data[k]
+                assert buf is not None
                 buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
         except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise CheckpointError(f"{folder / 'memory.npz'} does not fit this run's replay memory ({type(exc).__name__}: "
-                                  f"{exc}). Resume from an older checkpoint (delete {folder}) or start again with "
-                                  f"--overwrite.") from exc
+            raise CheckpointError(
+                f"{folder / 'memory.npz'} does not fit this run's replay memory ({type(exc).__name__}: "
+                f"{exc}). Resume from an older checkpoint (delete {folder}) or start again with "
+                f"--overwrite."
+            ) from exc
     return counters
 
 
@@ -187,7 +199,7 @@ def load_parameters(model, path: Path) -> None:
 
 
 def _np_global_state() -> list:
-    name, keys, pos, has_gauss, cached = np.random.get_state()
+    name, keys, pos, has_gauss, cached = cast(tuple, np.random.get_state())
     return [name, keys.tolist(), int(pos), int(has_gauss), float(cached)]
 
 

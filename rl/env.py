@@ -59,6 +59,8 @@ from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, T
 MAX_STEP = float(np.radians(1.5))
 #: Default step limit (paper, Table 3).
 MAX_STEPS = 1000
+
+
 #: Route the reward's progress term follows, per segment (see the module docstring).
 class TaskSource(str, enum.Enum):
     """Where an env's episodes take their tasks from (a ``str``: ``TaskSource.TEST == "test"``)."""
@@ -90,16 +92,23 @@ class RewardWeights:
 
 
 def compute_reward(
-    w: RewardWeights, d_prev: float, d: float, a_prev: float, a: float, *, success: bool, collision: bool,
-    g_prev: float = 0.0, g: float = 0.0,
+    w: RewardWeights,
+    d_prev: float,
+    d: float,
+    a_prev: float,
+    a: float,
+    *,
+    success: bool,
+    collision: bool,
+    g_prev: float = 0.0,
+    g: float = 0.0,
 ) -> float:
     """The reward of one step from the distances before and after it.
 
     ``d``: TCP position error (m), ``a``: orientation error (rad), ``g``: distance to go along
     the route (rad); ``*_prev`` before the step.
     """
-    r = (w.progress_route * (g_prev - g) + w.progress_position * (d_prev - d) + w.progress_orientation * (a_prev - a)
-         - w.step_cost)
+    r = w.progress_route * (g_prev - g) + w.progress_position * (d_prev - d) + w.progress_orientation * (a_prev - a) - w.step_cost
     if success:
         r += w.success_bonus
     if collision:
@@ -141,8 +150,10 @@ class TextileCellEnv(gym.Env):
             source = TaskSource(task_source)
             route_kind = DEFAULT_ROUTES[self.segment] if route is None else RouteKind(route)
         except ValueError as exc:
-            raise ValueError(f"{exc}: task_source must be one of {', '.join(k.value for k in TaskSource)}, "
-                             f"route one of {', '.join(k.value for k in RouteKind)}.") from None
+            raise ValueError(
+                f"{exc}: task_source must be one of {', '.join(k.value for k in TaskSource)}, "
+                f"route one of {', '.join(k.value for k in RouteKind)}."
+            ) from None
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}.")
         self.cell = cell if cell is not None else TextileCell()
@@ -170,6 +181,7 @@ class TextileCellEnv(gym.Env):
 
     def _update_pose(self) -> None:
         """FK once per step: the TCP pose and its distances to the goal."""
+        assert self.task is not None and self.route is not None, "reset() first"
         self._X = self.cell.tcp_pose(self.q)
         self._d, self._a = pose_error(self._X, self.task.goal_pose)
         self._g = self.route.distance_to_go(self.q)
@@ -183,6 +195,7 @@ class TextileCellEnv(gym.Env):
 
     def _observation(self, done: bool) -> np.ndarray:
         X = self._X
+        assert self.task is not None, "reset() first"
         return np.concatenate([X.translation(), self.q, pose_offset(X, self.task.goal_pose), [1.0 if done else 0.0]]).astype(np.float32)
 
     def _next_task(self) -> Task:
@@ -192,13 +205,18 @@ class TextileCellEnv(gym.Env):
             task = self._test_tasks[self._test_index % len(self._test_tasks)]
             self._test_index += 1
             return task
+        assert self._sampler is not None, "reset() makes the sampler"
         return self._sampler.sample(self.segment)
 
     def _draw_state(self) -> dict | None:
         if self._sampler is None:
             return None
-        return {"rng": self._sampler.rng.bit_generator.state, "count": self._sampler.drawn, "test_index": self._test_index,
-                "id_prefix": self._sampler.id_prefix}
+        return {
+            "rng": self._sampler.rng.bit_generator.state,
+            "count": self._sampler.drawn,
+            "test_index": self._test_index,
+            "id_prefix": self._sampler.id_prefix,
+        }
 
     def sampler_state(self) -> dict | None:
         """Where the task source stood when the current episode's task was drawn (the sampler's
@@ -215,6 +233,7 @@ class TextileCellEnv(gym.Env):
         state, self._pending_draw_state = self._pending_draw_state, None
         if state is None:
             return
+        assert self._sampler is not None, "reset() makes the sampler"
         self._sampler.rng.bit_generator.state = state["rng"]
         self._sampler.drawn = int(state["count"])
         self._sampler.id_prefix = str(state.get("id_prefix", self._sampler.id_prefix))
@@ -234,7 +253,9 @@ class TextileCellEnv(gym.Env):
         self.task = options["task"] if options and "task" in options else self._next_task()
         self._query = self.task.query(self.cell)
         if self.task.segment is not self.segment:
-            raise ValueError(f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}.")
+            raise ValueError(
+                f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}."
+            )
         self.route = self._route_of(self.task)
         self.q = self.task.start_q.copy()
         self._steps = 0
@@ -244,8 +265,12 @@ class TextileCellEnv(gym.Env):
 
     def _info(self, success: bool, collision: bool) -> dict:
         return {
-            "success": success, "collision": collision, "position_error": self._d,
-            "orientation_error": self._a, "task_id": self.task.task_id, "steps": self._steps,
+            "success": success,
+            "collision": collision,
+            "position_error": self._d,
+            "orientation_error": self._a,
+            "task_id": self.task.task_id if self.task is not None else "",
+            "steps": self._steps,
         }
 
     def step(self, action):
@@ -262,8 +287,9 @@ class TextileCellEnv(gym.Env):
             self.q = q_next
             self._update_pose()
         success = (not collision) and self._d <= POSITION_TOLERANCE and self._a <= ORIENTATION_TOLERANCE
-        reward = compute_reward(self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision,
-                                g_prev=g_prev, g=self._g)
+        reward = compute_reward(
+            self.weights, d_prev, self._d, a_prev, self._a, success=success, collision=collision, g_prev=g_prev, g=self._g
+        )
         terminated = success or collision
         truncated = (not terminated) and self._steps >= self.max_steps
         return self._observation(success), reward, terminated, truncated, self._info(success, collision)

@@ -8,6 +8,7 @@ probability 1) to the deterministic action.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -37,7 +38,14 @@ class EpisodeResult:
     closest_position_error: float = float("inf")
 
 
-def run_episode(env: TextileCellEnv, policy: PolicyNet, task: Task, *, noise=None, keep_path: bool = False) -> EpisodeResult:
+class Actor(Protocol):
+    """What plays an episode: a deterministic action (joint increments in [-1, 1]) for an
+    observation; :class:`rl.policy.PolicyNet` and :class:`rl.validation.ModelActor` are ones."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+def run_episode(env: TextileCellEnv, policy: Actor, task: Task, *, noise=None, keep_path: bool = False) -> EpisodeResult:
     """Play ``task`` with the policy's deterministic actions (plus ``noise()`` if given)."""
     obs, info = env.reset(options={"task": task})
     if noise is not None:
@@ -55,8 +63,15 @@ def run_episode(env: TextileCellEnv, policy: PolicyNet, task: Task, *, noise=Non
             closest = min(closest, _position_error_if_oriented(info))
         if keep_path:
             path.append(env.q.copy())
-    return EpisodeResult(task.task_id, bool(info["success"]), bool(info["collision"]), int(info["steps"]), float(total), path,
-                         closest_position_error=float(closest))
+    return EpisodeResult(
+        task.task_id,
+        bool(info["success"]),
+        bool(info["collision"]),
+        int(info["steps"]),
+        float(total),
+        path,
+        closest_position_error=float(closest),
+    )
 
 
 def _position_error_if_oriented(info: dict) -> float:
@@ -76,8 +91,10 @@ def success_rate_within(results: list[EpisodeResult], position_tolerance: float)
         ValueError: ``position_tolerance`` below :data:`POSITION_TOLERANCE` or ``results`` empty.
     """
     if not position_tolerance >= POSITION_TOLERANCE:
-        raise ValueError(f"position tolerance must be at least the toolkit's {POSITION_TOLERANCE * 1000:g} mm "
-                         f"(episodes end there), got {position_tolerance * 1000:g} mm.")
+        raise ValueError(
+            f"position tolerance must be at least the toolkit's {POSITION_TOLERANCE * 1000:g} mm "
+            f"(episodes end there), got {position_tolerance * 1000:g} mm."
+        )
     if not results:
         raise ValueError("no episodes to count.")
     return float(np.mean([r.closest_position_error <= position_tolerance for r in results]))
@@ -105,10 +122,15 @@ def summarize_episodes(segment: int, noise: str, results: list[EpisodeResult]) -
     steps = np.array([r.steps for r in results], dtype=float)
     rets = np.array([r.episode_return for r in results], dtype=float)
     return EvalSummary(
-        segment=int(segment), noise=noise, episodes=len(results),
-        success_rate=float(np.mean([r.success for r in results])), collision_rate=float(np.mean([r.collision for r in results])),
-        steps_mean=float(steps.mean()), steps_sd=float(steps.std(ddof=1)) if len(steps) > 1 else 0.0,
-        return_mean=float(rets.mean()), return_sd=float(rets.std(ddof=1)) if len(rets) > 1 else 0.0,
+        segment=int(segment),
+        noise=noise,
+        episodes=len(results),
+        success_rate=float(np.mean([r.success for r in results])),
+        collision_rate=float(np.mean([r.collision for r in results])),
+        steps_mean=float(steps.mean()),
+        steps_sd=float(steps.std(ddof=1)) if len(steps) > 1 else 0.0,
+        return_mean=float(rets.mean()),
+        return_sd=float(rets.std(ddof=1)) if len(rets) > 1 else 0.0,
     )
 
 
@@ -154,13 +176,22 @@ def evaluate(
     progress: bool = False,
 ) -> EvalSummary:
     """Play the first ``episodes`` tasks of the segment's frozen test set and summarise them."""
-    results = play_test_set(policy, segment, episodes=episodes, noise=noise, seed=seed, max_steps=max_steps, cell=cell,
-                            progress=progress)
+    results = play_test_set(policy, segment, episodes=episodes, noise=noise, seed=seed, max_steps=max_steps, cell=cell, progress=progress)
     return summarize_episodes(int(Segment.parse(segment)), noise, results)
 
 
-def noise_robustness(policy: PolicyNet, segment: int | Segment, *, episodes: int = 100, seed: int = 0,
-                     max_steps: int = MAX_STEPS, cell: TextileCell | None = None, progress: bool = False) -> list[EvalSummary]:
+def noise_robustness(
+    policy: PolicyNet,
+    segment: int | Segment,
+    *,
+    episodes: int = 100,
+    seed: int = 0,
+    max_steps: int = MAX_STEPS,
+    cell: TextileCell | None = None,
+    progress: bool = False,
+) -> list[EvalSummary]:
     """The paper's Table 5 test: ``episodes`` test tasks under each noise (and none)."""
-    return [evaluate(policy, segment, episodes=episodes, noise=n, seed=seed, max_steps=max_steps, cell=cell, progress=progress)
-            for n in ("none", *NOISES)]
+    return [
+        evaluate(policy, segment, episodes=episodes, noise=n, seed=seed, max_steps=max_steps, cell=cell, progress=progress)
+        for n in ("none", *NOISES)
+    ]

@@ -92,7 +92,7 @@ class FastDDPG(DDPG):
             actor_losses.append(actor_loss.item())
             with th.no_grad():
                 for target, online in self._pairs:
-                    th._foreach_lerp_(target, online, self.tau)
+                    th._foreach_lerp_(target, online, self.tau)  # type: ignore[arg-type]  # Parameters are Tensors
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))

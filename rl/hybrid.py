@@ -54,6 +54,7 @@ class PolicyThenPlanner(Planner):
     configuration (options :class:`PolicyThenPlannerOptions`)."""
 
     options_class = PolicyThenPlannerOptions
+    options: PolicyThenPlannerOptions
 
     def __init__(self, cell: TextileCell, **options) -> None:
         super().__init__(cell, **options)
@@ -70,7 +71,7 @@ class PolicyThenPlanner(Planner):
         collision-free and that keeps the fallback's margin (the start is always usable)."""
         cell = self.cell
         first_bad = free_prefix(cell, task, path)
-        query = task.query(cell, margin=self.fallback.options.margin)
+        query = task.query(cell, margin=self.fallback.margin)
         for k in range(first_bad - 1, 0, -1):
             if not cell.in_collision(path[k], query):
                 return k
@@ -83,17 +84,24 @@ class PolicyThenPlanner(Planner):
             return PlanResult(path=path, planning_time=rollout_time, collision_checks=ep.steps, extra={"fallback": False})
         t0 = time.perf_counter()
         k = self._last_safe(task, path)
-        rest = self.fallback.plan(dataclasses.replace(task, start_q=path[k].copy()), seed=seed,
-                                  time_limit=max(time_limit - rollout_time, 1e-3), simplify=simplify)
+        rest = self.fallback.plan(
+            dataclasses.replace(task, start_q=path[k].copy()), seed=seed, time_limit=max(time_limit - rollout_time, 1e-3), simplify=simplify
+        )
         planning_time = rollout_time + (time.perf_counter() - t0)
         what = "collided" if ep.collision else "stalled"
-        result = PlanResult(path=None, planning_time=planning_time, ik_calls=rest.ik_calls,
-                            collision_checks=ep.steps + rest.collision_checks, stopped_by=rest.stopped_by,
-                            extra={"fallback": True, "rollout_steps_kept": k})
+        result = PlanResult(
+            path=None,
+            planning_time=planning_time,
+            ik_calls=rest.ik_calls,
+            collision_checks=ep.steps + rest.collision_checks,
+            stopped_by=rest.stopped_by,
+            extra={"fallback": True, "rollout_steps_kept": k},
+        )
         if not rest.found:
             result.message = f"policy rollout {what} after {ep.steps} steps; {self.fallback.name} from step {k}: {rest.message}"
             result.failure_kind = rest.failure_kind or "no_path"
             return result
+        assert rest.path is not None  # found
         result.path = np.vstack([path[: k + 1], rest.path[1:]])
         result.message = f"policy rollout {what} after {ep.steps} steps; {self.fallback.name} from step {k}"
         return result
@@ -123,6 +131,7 @@ class KtoFromPolicy(KtoPlanner):
     """
 
     options_class = KtoFromPolicyOptions
+    options: KtoFromPolicyOptions
 
     def __init__(self, cell: TextileCell, **options) -> None:
         super().__init__(cell, **options)

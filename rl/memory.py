@@ -35,8 +35,9 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 PRI, INF = 0, 1
 
 
-class RoutingRule(abc.ABC):
-    """Decides which pool, B_Pri or B_Inf, a transition goes to.
+class RoutingRule:
+    """Decides which pool, B_Pri or B_Inf, a transition goes to (a base class: the rules below
+    override the route method of their level).
 
     A step-level rule routes each transition when it is added (:meth:`route_step`); an
     episode-level rule (``episode_level = True``) routes all of an episode's transitions
@@ -60,7 +61,7 @@ class RoutingRule(abc.ABC):
         """What the rule has learnt from past episodes, as an array (checkpoints)."""
         return np.zeros(0)
 
-    def load_state(self, arr: np.ndarray) -> None:
+    def load_state(self, arr: np.ndarray) -> None:  # noqa: B027 (a rule without state keeps none)
         """Inverse of :meth:`state`."""
 
 
@@ -229,7 +230,7 @@ class _Pool:
         self.rewards[i], self.dones[i], self.timeouts[i] = reward, done, timeout
         self.n += 1
 
-    def extend(self, other: "_Pool") -> None:
+    def extend(self, other: _Pool) -> None:
         """Append all of ``other``'s transitions."""
         while self.n + other.n > len(self.rewards):
             self._grow()
@@ -281,8 +282,15 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         if n_envs != 1:
             raise ValueError("HierarchicalReplayBuffer supports one environment (n_envs=1).")
         # The parent's own arrays are not used: keep them minimal.
-        super().__init__(1, observation_space, action_space, device, n_envs=1,
-                         optimize_memory_usage=False, handle_timeout_termination=handle_timeout_termination)
+        super().__init__(
+            1,
+            observation_space,
+            action_space,
+            device,
+            n_envs=1,
+            optimize_memory_usage=False,
+            handle_timeout_termination=handle_timeout_termination,
+        )
         self.routing = routing or EpisodeSuccessRouting()
         self.schedule = schedule or BiasFreeSchedule()
         self.rng = np.random.default_rng(seed)
@@ -362,8 +370,10 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         if self.size() == 0:
             raise RuntimeError("cannot sample from an empty replay memory: add transitions first.")
         k_pri, k_inf = self.batch_composition(batch_size)
-        return (self.rng.integers(0, self.n_pri, size=k_pri) if k_pri else np.zeros(0, int),
-                self.rng.integers(0, self.n_inf, size=k_inf) if k_inf else np.zeros(0, int))
+        return (
+            self.rng.integers(0, self.n_pri, size=k_pri) if k_pri else np.zeros(0, int),
+            self.rng.integers(0, self.n_inf, size=k_inf) if k_inf else np.zeros(0, int),
+        )
 
     def sample(self, batch_size: int, env=None) -> ReplayBufferSamples:
         p, f = self.pools
@@ -385,7 +395,7 @@ class HierarchicalReplayBuffer(ReplayBuffer):
             dones.reshape(-1, 1),
             self._normalize_reward(take("rewards").reshape(-1, 1), env),
         )
-        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+        return ReplayBufferSamples(*(self.to_torch(np.asarray(x)) for x in data))
 
     # ------------------------------------------------------------------ persistence
 

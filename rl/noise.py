@@ -33,6 +33,7 @@ import enum
 import numpy as np
 from stable_baselines3.common.noise import ActionNoise
 
+
 class NoiseKind(str, enum.Enum):
     """The named exploration noises (a ``str``: ``NoiseKind.OU == "ou"``)."""
 
@@ -61,8 +62,9 @@ NOISE_SEED_OFFSET = 3_000_017
 class OrnsteinUhlenbeckNoise:
     """The discretised OU process of the module docstring, drawing from ``rng``."""
 
-    def __init__(self, dim: int, sigma: float, rng: np.random.Generator, *, theta: float = OU_THETA, dt: float = OU_DT,
-                 mu: float = 0.0) -> None:
+    def __init__(
+        self, dim: int, sigma: float, rng: np.random.Generator, *, theta: float = OU_THETA, dt: float = OU_DT, mu: float = 0.0
+    ) -> None:
         self.dim, self.sigma, self.theta, self.dt, self.mu = int(dim), float(sigma), float(theta), float(dt), float(mu)
         self.rng = rng
         self.x = np.full(self.dim, self.mu)
@@ -106,8 +108,9 @@ class ClippedEpsilonNoise(ActionNoise):
     process advances every step either way). One generator feeds both; :meth:`reset` (an
     episode's start) re-seeds it from ``(seed, episode)`` (see the module docstring)."""
 
-    def __init__(self, base: OrnsteinUhlenbeckNoise | GaussianNoise, clip: float, exploration: float,
-                 seed: int | None = None, name: str = "") -> None:
+    def __init__(
+        self, base: OrnsteinUhlenbeckNoise | GaussianNoise, clip: float, exploration: float, seed: int | None = None, name: str = ""
+    ) -> None:
         super().__init__()
         if not 0.0 <= exploration <= 1.0:
             raise ValueError(f"exploration must be a probability in [0, 1], got {exploration}.")

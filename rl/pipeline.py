@@ -30,8 +30,9 @@ class JobResult:
     noise_robustness: list[EvalSummary] = field(default_factory=list)
 
 
-def check_job(*, selection: str = "best", resume: bool = False, overwrite: bool = False, eval_episodes: int = 0,
-              noise_episodes: int = 0) -> None:
+def check_job(
+    *, selection: str = "best", resume: bool = False, overwrite: bool = False, eval_episodes: int = 0, noise_episodes: int = 0
+) -> None:
     """Raise ValueError for a job :func:`train_and_export` cannot do, before any work: an
     unknown ``selection``, ``resume`` with ``overwrite``, or more evaluation episodes than the
     test set has tasks."""
@@ -46,9 +47,17 @@ def check_job(*, selection: str = "best", resume: bool = False, overwrite: bool 
             raise ValueError(f"{name} must be from 0 to {TEST_SET_SIZE} (the test set's size), got {n!r}.")
 
 
-def train_and_export(config: TrainConfig, out: Path, *, selection: str = "best", resume: bool = False,
-                     overwrite: bool = False, progress: bool = True, eval_episodes: int = 0,
-                     noise_episodes: int = 0) -> JobResult:
+def train_and_export(
+    config: TrainConfig,
+    out: Path,
+    *,
+    selection: str = "best",
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: bool = True,
+    eval_episodes: int = 0,
+    noise_episodes: int = 0,
+) -> JobResult:
     """Train ``config`` in ``out`` (see :func:`rl.training.train`), export the ``selection``
     iterate to ``out/policy.{pt,json}`` with its provenance, then play it deterministically on
     ``eval_episodes`` test-set tasks (recorded in the policy's JSON) and on ``noise_episodes``
@@ -57,8 +66,7 @@ def train_and_export(config: TrainConfig, out: Path, *, selection: str = "best",
 
     Raises what :func:`rl.training.train` raises, and ValueError from :func:`check_job`.
     """
-    check_job(selection=selection, resume=resume, overwrite=overwrite, eval_episodes=eval_episodes,
-              noise_episodes=noise_episodes)
+    check_job(selection=selection, resume=resume, overwrite=overwrite, eval_episodes=eval_episodes, noise_episodes=noise_episodes)
     res = train(config, out, resume=resume, overwrite=overwrite, progress=progress)
     config = res.config or config  # when resumed: the run's saved config, with every command that made it
     selected = None
@@ -67,19 +75,31 @@ def train_and_export(config: TrainConfig, out: Path, *, selection: str = "best",
     if selected is None:
         selected = {"episode": res.episodes, "rule": "last"}
     stem = Path(out) / "policy"
-    export_policy(res.model, stem, {
-        "command": config.command, "seed": config.seed, "algo": config.algo, "segment": config.segment,
-        "episodes": res.episodes, "max_steps": config.max_steps, "noise": config.noise,
-        "hyperparameters": config.to_dict()["hp"], "selected_iterate": selected,
-    })
+    export_policy(
+        res.model,
+        stem,
+        {
+            "command": config.command,
+            "seed": config.seed,
+            "algo": config.algo,
+            "segment": config.segment,
+            "episodes": res.episodes,
+            "max_steps": config.max_steps,
+            "noise": config.noise,
+            "hyperparameters": config.to_dict()["hp"],
+            "selected_iterate": selected,
+        },
+    )
     job = JobResult(res, stem, selected)
     if eval_episodes > 0 or noise_episodes > 0:
         policy = load_policy(stem)
         if eval_episodes > 0:
-            job.test_set = evaluate(policy, config.segment, episodes=eval_episodes, seed=config.seed,
-                                    max_steps=config.max_steps, progress=progress)
+            job.test_set = evaluate(
+                policy, config.segment, episodes=eval_episodes, seed=config.seed, max_steps=config.max_steps, progress=progress
+            )
             update_provenance(stem, test_set=job.test_set.as_dict())
         if noise_episodes > 0:
-            job.noise_robustness = noise_robustness(policy, config.segment, episodes=noise_episodes, seed=config.seed,
-                                                    max_steps=config.max_steps)
+            job.noise_robustness = noise_robustness(
+                policy, config.segment, episodes=noise_episodes, seed=config.seed, max_steps=config.max_steps
+            )
     return job

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,10 @@ from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count
 from planning.tasks import Segment, Task
+
+if TYPE_CHECKING:  # loaded when a rollout needs them (torch)
+    from rl.env import TextileCellEnv
+    from rl.policy import PolicyNet
 
 POLICY_DIR = DEFAULT_MODEL_DIR / "policies"
 
@@ -52,11 +57,12 @@ class PolicyPlanner(Planner):
 
     uses_task_goal = False  # the rollout steers to the goal pose; it needs no IK
     options_class = PolicyOptions
+    options: PolicyOptions
 
     def __init__(self, cell: TextileCell, **options) -> None:
         super().__init__(cell, **options)
-        self._nets: dict[int, object] = {}
-        self._envs: dict[int, object] = {}
+        self._nets: dict[int, PolicyNet] = {}
+        self._envs: dict[int, TextileCellEnv] = {}
 
     def prepare(self, segment: int | Segment) -> None:
         from rl.env import TextileCellEnv
@@ -67,8 +73,7 @@ class PolicyPlanner(Planner):
         path = policy_path(o.policy, seg, Path(o.directory) if o.directory else None)
         if not path.is_file():
             raise PlannerUnavailable(
-                f"no trained policy at {path}; train one with `rl-train --segment {seg} --algo {o.policy}` "
-                f"and export it there"
+                f"no trained policy at {path}; train one with `rl-train --segment {seg} --algo {o.policy}` and export it there"
             )
         try:
             self._nets[seg] = load_policy(path)

@@ -36,8 +36,8 @@ def plot_learning_curves(runs: dict[str, Path], path: Path, *, window: int = 25,
         ep, ret, steps, succ = (np.array([r[k] for r in rows], dtype=float) for k in ("episode", "return", "steps", "success"))
         k = max(1, min(smooth or window, len(rows)))
         kernel = np.ones(k) / k
-        axes[0].plot(ep[k - 1:], np.convolve(ret, kernel, mode="valid"), label=label)
-        axes[1].plot(ep[k - 1:], np.convolve(steps, kernel, mode="valid"), label=label)
+        axes[0].plot(ep[k - 1 :], np.convolve(ret, kernel, mode="valid"), label=label)
+        axes[1].plot(ep[k - 1 :], np.convolve(steps, kernel, mode="valid"), label=label)
         x, y = _windows(succ, window)
         axes[2].plot(x, 100 * y, marker="o", label=label)
     axes[0].set_ylabel(f"episode reward (mean of {smooth or window})")

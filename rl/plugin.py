@@ -14,7 +14,16 @@ def register() -> None:
     """Add ``hm-ddpg``, ``ddpg`` (policy rollouts) and the two hybrids to the registry."""
     register_planner("hm-ddpg", "rl.planner:PolicyPlanner", policy="hm-ddpg", description="HM-DDPG policy rollout")
     register_planner("ddpg", "rl.planner:PolicyPlanner", policy="ddpg", description="plain DDPG policy rollout")
-    register_planner("hm-ddpg+rrtconnect", "rl.hybrid:PolicyThenPlanner", policy="hm-ddpg", fallback="rrtconnect",
-                     description="HM-DDPG rollout; RRT-Connect from its last safe configuration where it fails")
-    register_planner("kto@hm-ddpg", "rl.hybrid:KtoFromPolicy", policy="hm-ddpg",
-                     description="Drake KinematicTrajectoryOptimization from the HM-DDPG rollout (SNOPT)")
+    register_planner(
+        "hm-ddpg+rrtconnect",
+        "rl.hybrid:PolicyThenPlanner",
+        policy="hm-ddpg",
+        fallback="rrtconnect",
+        description="HM-DDPG rollout; RRT-Connect from its last safe configuration where it fails",
+    )
+    register_planner(
+        "kto@hm-ddpg",
+        "rl.hybrid:KtoFromPolicy",
+        policy="hm-ddpg",
+        description="Drake KinematicTrajectoryOptimization from the HM-DDPG rollout (SNOPT)",
+    )

@@ -97,7 +97,9 @@ def git_commit(cwd: Path | None = None) -> str:
     try:
         root = cwd or Path(__file__).resolve().parent.parent
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True, timeout=10
+        ).stdout.strip()
         return (sha + ("+dirty" if dirty else "")) or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
@@ -105,7 +107,6 @@ def git_commit(cwd: Path | None = None) -> str:
 
 def export_policy(model, stem: Path, provenance: dict) -> tuple[Path, Path]:
     """Write ``<stem>.pt`` (tensors only) and ``<stem>.json``, each atomically."""
-    import torch
 
     layers, act, out = actor_layers(model)
     tensors = {}
@@ -176,11 +177,16 @@ def load_policy(path: str | Path) -> PolicyNet:
     if missing:
         raise PolicyFileError(f"{js}: missing {', '.join(missing)}; export the policy again with rl.policy.export_policy.")
     if not isinstance(meta["provenance"], dict):
-        raise PolicyFileError(f"{js}: 'provenance' must be a JSON object (command, seed, commit, ...), got "
-                              f"{type(meta['provenance']).__name__}; export the policy again.")
+        raise PolicyFileError(
+            f"{js}: 'provenance' must be a JSON object (command, seed, commit, ...), got "
+            f"{type(meta['provenance']).__name__}; export the policy again."
+        )
     shapes = meta["shapes"]
-    if (not isinstance(shapes, list) or not shapes
-            or not all(isinstance(sh, list) and len(sh) == 2 and all(isinstance(n, int) and n > 0 for n in sh) for sh in shapes)):
+    if (
+        not isinstance(shapes, list)
+        or not shapes
+        or not all(isinstance(sh, list) and len(sh) == 2 and all(isinstance(n, int) and n > 0 for n in sh) for sh in shapes)
+    ):
         raise PolicyFileError(f"{js}: 'shapes' must be a non-empty list of [out, in] layer sizes, got {shapes!r}.")
     if meta["hidden_activation"] not in HIDDEN_ACTIVATIONS:
         raise PolicyFileError(f"{js}: unknown hidden_activation {meta['hidden_activation']!r}; known: {', '.join(HIDDEN_ACTIVATIONS)}.")

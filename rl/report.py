@@ -84,8 +84,10 @@ def load_sweep(root: Path) -> list[RunData]:
         try:
             return reader(path)
         except (OSError, ValueError, TypeError, KeyError) as exc:
-            raise ReportInputError(f"{path} cannot be read ({type(exc).__name__}: {exc}); repair or delete that run "
-                                   f"folder (rl-sweep reruns it), then report again.") from exc
+            raise ReportInputError(
+                f"{path} cannot be read ({type(exc).__name__}: {exc}); repair or delete that run "
+                f"folder (rl-sweep reruns it), then report again."
+            ) from exc
 
     runs = []
     for folder in sorted(p for p in root.iterdir() if p.is_dir() and (p / "episodes.csv").is_file()):
@@ -133,8 +135,9 @@ def _test_success(r: RunData) -> float | None:
     return r.result["test_set"]["success_rate"] if r.result and "test_set" in r.result else None
 
 
-def table4(runs: list[RunData], segment: int, window: int, episodes: int | None = None,
-           noise: str | None = None) -> tuple[list[str], list[list[str]]]:
+def table4(
+    runs: list[RunData], segment: int, window: int, episodes: int | None = None, noise: str | None = None
+) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the Table 4 layout for one segment and training noise (default: the
     runs' only noise; several raise ValueError rather than being pooled)."""
     runs = _select(runs, segment, noise)
@@ -147,7 +150,7 @@ def table4(runs: list[RunData], segment: int, window: int, episodes: int | None 
         cols = [method_label(method, runs)]
         for a, b in windows:
             vals = [np.mean([float(e["success"]) for e in r.episodes[a:b]]) for r in mine if len(r.episodes) >= b]
-            cols.append(_fmt(vals))
+            cols.append(_fmt([float(v) for v in vals]))
         cols.append(_fmt([t for r in mine if (t := _test_success(r)) is not None]))
         cols.append(str(len({r.seed for r in mine})))
         rows.append(cols)
@@ -170,14 +173,21 @@ def table5(runs: list[RunData]) -> tuple[list[str], list[list[str]]]:
     rows = []
     for seg, train_noise in groups(runs):
         for method in _methods(runs):
-            mine = [r for r in runs if r.segment == seg and r.noise == train_noise and r.method == method
-                    and r.result and "noise_robustness" in r.result]
+            mine = [
+                r
+                for r in runs
+                if r.segment == seg and r.noise == train_noise and r.method == method and r.result and "noise_robustness" in r.result
+            ]
             if not mine:
                 continue
             steps, succ = [], []
             for n in noises:
-                entries = [e for r in mine for e in r.result["noise_robustness"] if e["noise"] == n]
-                steps.append(f"{np.mean([e['steps_mean'] for e in entries]):.1f} ({np.mean([e['steps_sd'] for e in entries]):.1f})" if entries else "-")
+                entries = [e for r in mine for e in (r.result or {})["noise_robustness"] if e["noise"] == n]
+                steps.append(
+                    f"{np.mean([e['steps_mean'] for e in entries]):.1f} ({np.mean([e['steps_sd'] for e in entries]):.1f})"
+                    if entries
+                    else "-"
+                )
                 succ.append(_fmt([e["success_rate"] for e in entries]))
             rows.append([str(seg), train_noise, method_label(method, runs), *steps, *succ])
     return header, rows
@@ -208,8 +218,9 @@ def _iqm_interval(scores: np.ndarray, rng_seed: int = 0, reps: int = BOOTSTRAP_R
     from rliable import metrics
 
     with _seeded_bootstrap(rng_seed) as rs:
-        point, ci = rly.get_interval_estimates({"m": scores.reshape(-1, 1)}, lambda x: np.array([metrics.aggregate_iqm(x)]),
-                                               reps=reps, random_state=rs)
+        point, ci = rly.get_interval_estimates(
+            {"m": scores.reshape(-1, 1)}, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=reps, random_state=rs
+        )
     return float(point["m"][0]), float(ci["m"][0, 0]), float(ci["m"][1, 0])
 
 
@@ -232,16 +243,16 @@ def _seeded_bootstrap(rng_seed: int):
         np.random.set_state(saved)
 
 
-def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0,
-                               reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, rng_seed: int = 0, reps: int = BOOTSTRAP_REPS) -> tuple[float, float, float]:
     """P(X > Y) (ties count half) of per-seed scores ``x`` and ``y``, with its 95 %
     stratified-bootstrap interval (rliable, ``reps`` resamples)."""
     from rliable import library as rly
     from rliable import metrics
 
     with _seeded_bootstrap(rng_seed) as rs:
-        point, ci = rly.get_interval_estimates({"p": (x.reshape(-1, 1), y.reshape(-1, 1))}, metrics.probability_of_improvement,
-                                               reps=reps, random_state=rs)
+        point, ci = rly.get_interval_estimates(
+            {"p": (x.reshape(-1, 1), y.reshape(-1, 1))}, metrics.probability_of_improvement, reps=reps, random_state=rs
+        )
     lo, hi = np.asarray(ci["p"]).reshape(-1)[:2]
     return float(point["p"]), float(lo), float(hi)
 
@@ -250,14 +261,21 @@ def _pct(t: tuple[float, float, float]) -> str:
     return f"{100 * t[0]:.1f}% [{100 * t[1]:.1f}, {100 * t[2]:.1f}]"
 
 
-def stats_table(runs: list[RunData], segment: int, noise: str, window: int,
-                reps: int = BOOTSTRAP_REPS) -> tuple[list[str], list[list[str]]]:
+def stats_table(
+    runs: list[RunData], segment: int, noise: str, window: int, reps: int = BOOTSTRAP_REPS
+) -> tuple[list[str], list[list[str]]]:
     """IQM and 95 % intervals per method (see the module docstring), P(method > ORI) on test
     success and P(method learns faster than ORI); ``reps`` bootstrap resamples per interval."""
     runs = _select(runs, segment, noise)
-    header = ["Method", "seeds", "test success IQM [95% CI]", f"last {window} ep. training success IQM [95% CI]",
-              f"episodes to {LEARNT_SUCCESS:.0%} ({LEARNT_WINDOW}-ep. window) IQM [95% CI]", "P(> ORI) on test success [95% CI]",
-              f"P(faster than ORI to {LEARNT_SUCCESS:.0%}) [95% CI]"]
+    header = [
+        "Method",
+        "seeds",
+        "test success IQM [95% CI]",
+        f"last {window} ep. training success IQM [95% CI]",
+        f"episodes to {LEARNT_SUCCESS:.0%} ({LEARNT_WINDOW}-ep. window) IQM [95% CI]",
+        "P(> ORI) on test success [95% CI]",
+        f"P(faster than ORI to {LEARNT_SUCCESS:.0%}) [95% CI]",
+    ]
     finished = [r for r in runs if _test_success(r) is not None]
     budget = max((len(r.episodes) for r in finished), default=0)
     ori_runs = [r for r in finished if r.algo == "ddpg"]
@@ -276,8 +294,17 @@ def stats_table(runs: list[RunData], segment: int, noise: str, window: int,
         if method[0] != "ddpg" and len(ori_runs) > 0:
             better = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(test, ori_test, reps=reps))
             faster = "{:.2f} [{:.2f}, {:.2f}]".format(*probability_of_improvement(-to_learn, -ori_learn, reps=reps))
-        rows.append([method_label(method, runs), str(len(mine)), _pct(_iqm_interval(test, reps=reps)), _pct(_iqm_interval(train, reps=reps)),
-                     learn_txt, better, faster])
+        rows.append(
+            [
+                method_label(method, runs),
+                str(len(mine)),
+                _pct(_iqm_interval(test, reps=reps)),
+                _pct(_iqm_interval(train, reps=reps)),
+                learn_txt,
+                better,
+                faster,
+            ]
+        )
     return header, rows
 
 
@@ -356,8 +383,10 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
         h, rows = table4(runs, seg, window, noise=noise)
         write_csv(h, rows, out / f"table4_{tag}.csv")
         write_atomic(out / f"table4_{tag}.md", markdown(h, rows) + "\n")
-        md.append(f"### Table 4 layout, {what} (training success per {window}-episode window, test-set success; mean ± SD over seeds)\n\n"
-                  + markdown(h, rows))
+        md.append(
+            f"### Table 4 layout, {what} (training success per {window}-episode window, test-set success; mean ± SD over seeds)\n\n"
+            + markdown(h, rows)
+        )
         h, rows = stats_table(runs, seg, noise, window)
         if rows:
             write_csv(h, rows, out / f"stats_{tag}.csv")
@@ -368,11 +397,14 @@ def write_report(root: Path, out: Path, *, window: int = 250) -> dict[str, Path]
             summary_rows += [[str(seg), noise, *row] for row in rows]
         written[f"curves_{tag}"] = plot_band_curves(runs, seg, noise, out / f"curves_{tag}.png", window=max(1, window // 5))
         written[f"table4_{tag}"] = out / f"table4_{tag}.md"
-    if summary_rows:
+    if summary_rows and summary_header is not None:
         write_csv(summary_header, summary_rows, out / "summary.csv")
         write_atomic(out / "summary.md", markdown(summary_header, summary_rows) + "\n")
-        md.insert(0, "### Summary: the statistics of every segment (IQM over seeds, 95 % stratified-bootstrap intervals)\n\n"
-                  + markdown(summary_header, summary_rows))
+        md.insert(
+            0,
+            "### Summary: the statistics of every segment (IQM over seeds, 95 % stratified-bootstrap intervals)\n\n"
+            + markdown(summary_header, summary_rows),
+        )
         written["summary"] = out / "summary.md"
     h, rows = table5(runs)
     if rows:

@@ -89,15 +89,17 @@ class SweepSpec:
         from planning.tasks import Segment
 
         valid = [int(s) for s in Segment]
-        bad = [s for s in self.segments if s not in valid]
-        if bad:
-            raise ValueError(f"unknown segment(s) {bad}; valid segments are {', '.join(map(str, valid))}.")
+        bad_segments = [s for s in self.segments if s not in valid]
+        if bad_segments:
+            raise ValueError(f"unknown segment(s) {bad_segments}; valid segments are {', '.join(map(str, valid))}.")
         for name in ("algos", "segments", "seeds", "noises", "routings"):
             values = getattr(self, name)
             twice = sorted({v for v in values if values.count(v) > 1}, key=str)
             if twice:
-                raise ValueError(f"{name} lists {', '.join(map(str, twice))} more than once; each run of the grid is "
-                                 f"one folder, so each value may appear once.")
+                raise ValueError(
+                    f"{name} lists {', '.join(map(str, twice))} more than once; each run of the grid is "
+                    f"one folder, so each value may appear once."
+                )
         if not (self.algos and self.segments and self.seeds and self.noises):
             raise ValueError("a sweep needs at least one algorithm, segment, seed and noise.")
         if self.episodes < 1 or self.max_steps < 1:
@@ -106,7 +108,7 @@ class SweepSpec:
             raise ValueError(f"gamma must be in (0, 1], got {self.gamma}.")
 
     @classmethod
-    def from_yaml(cls, path: Path) -> "SweepSpec":
+    def from_yaml(cls, path: Path) -> SweepSpec:
         """Read a spec: a YAML mapping with the fields of this class."""
         try:
             data = yaml.safe_load(Path(path).read_text())
@@ -119,14 +121,14 @@ class SweepSpec:
             raise ValueError(f"{path}: unknown keys {sorted(unknown)}; known: {sorted(cls.__dataclass_fields__)}.")
         return cls(**data)
 
-    def cells(self) -> list["SweepCell"]:
+    def cells(self) -> list[SweepCell]:
         """Every run of the grid. The routing rules apply to the HM family only: other
         algorithms get one cell per (segment, seed, noise)."""
         from rl.algorithms import uses_replay_memory
 
         out = []
         for a, s, seed, n in itertools.product(self.algos, self.segments, self.seeds, self.noises):
-            for r in (self.routings if uses_replay_memory(a) else [DEFAULT_ROUTING]):
+            for r in self.routings if uses_replay_memory(a) else [DEFAULT_ROUTING]:
                 out.append(SweepCell(a, s, seed, n, r))
         return out
 
@@ -155,11 +157,22 @@ def cell_config(cell: SweepCell, spec: SweepSpec):
     from rl.algorithms import Hyperparameters, default_saturation_episode
     from rl.training import TrainConfig
 
-    return TrainConfig(segment=cell.segment, algo=cell.algo, episodes=spec.episodes, max_steps=spec.max_steps, seed=cell.seed,
-                       noise=cell.noise, checkpoint_every=spec.checkpoint_every,
-                       hp=Hyperparameters(learning_starts=spec.learning_starts, gamma=spec.gamma, routing=cell.routing,
-                                          saturation_episode=spec.saturation_episode or default_saturation_episode(spec.episodes)),
-                       command=f"rl-sweep cell {cell.name}")
+    return TrainConfig(
+        segment=cell.segment,
+        algo=cell.algo,
+        episodes=spec.episodes,
+        max_steps=spec.max_steps,
+        seed=cell.seed,
+        noise=cell.noise,
+        checkpoint_every=spec.checkpoint_every,
+        hp=Hyperparameters(
+            learning_starts=spec.learning_starts,
+            gamma=spec.gamma,
+            routing=cell.routing,
+            saturation_episode=spec.saturation_episode or default_saturation_episode(spec.episodes),
+        ),
+        command=f"rl-sweep cell {cell.name}",
+    )
 
 
 #: What must agree between a sweep and a run already in its folder (config.json keys).
@@ -224,9 +237,9 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     Returns the result dict (also written to ``result.json``). Exceptions propagate to the
     caller, which records them.
     """
-    from rl.pipeline import train_and_export
-
     import torch
+
+    from rl.pipeline import train_and_export
 
     torch.set_num_threads(1)  # one thread per run, runs side by side (rl.fast_ddpg)
     folder = Path(root) / cell.name
@@ -237,10 +250,17 @@ def run_cell(cell: SweepCell, spec: SweepSpec, root: str) -> dict:
     t0 = time.time()
     # A folder without a checkpoint holds at most a run that never reached one: start afresh.
     # The last iterate (a sweep's runs have no validation); Table 5 for every exported policy.
-    job = train_and_export(config, folder, selection="last", resume=resume, overwrite=not resume, progress=False,
-                           eval_episodes=spec.eval_episodes, noise_episodes=spec.noise_episodes)
-    result = {"cell": asdict(cell), "episodes": job.training.episodes, "resumed": resume,
-              "seconds_this_session": time.time() - t0}
+    job = train_and_export(
+        config,
+        folder,
+        selection="last",
+        resume=resume,
+        overwrite=not resume,
+        progress=False,
+        eval_episodes=spec.eval_episodes,
+        noise_episodes=spec.noise_episodes,
+    )
+    result = {"cell": asdict(cell), "episodes": job.training.episodes, "resumed": resume, "seconds_this_session": time.time() - t0}
     if job.test_set is not None:
         result["test_set"] = job.test_set.as_dict()
     if job.noise_robustness:
@@ -266,8 +286,9 @@ def _status_line(total: int, done: int, running: int, failed: int, skipped: int)
     return f"rl-sweep: {done + skipped}/{total} done ({skipped} already finished), {running} running, {failed} failed"
 
 
-def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str | None = None,
-              num_cpus: int | None = None, progress=print) -> SweepOutcome:
+def run_sweep(
+    spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str | None = None, num_cpus: int | None = None, progress=print
+) -> SweepOutcome:
     """Run every unfinished cell of the grid. Returns what was done, skipped and failed.
 
     Raises:
@@ -278,12 +299,15 @@ def run_sweep(spec: SweepSpec, root: Path, *, use_ray: bool = True, address: str
     conflicts = conflicting_runs(spec, root)
     if conflicts:
         listed = "; ".join(f"{k}: {v}" for k, v in list(conflicts.items())[:5])
-        raise ValueError(f"{root} holds {len(conflicts)} run(s) made with other settings ({listed}); "
-                         f"use another --out, or delete those runs.")
+        raise ValueError(
+            f"{root} holds {len(conflicts)} run(s) made with other settings ({listed}); use another --out, or delete those runs."
+        )
     changed = changed_settings(spec, root)
     if changed:
-        raise ValueError(f"{root} is a sweep made with other per-run settings ({'; '.join(changed)}); its runs would "
-                         f"not be comparable. Rerun it with the same settings (the grid may grow), or use another --out.")
+        raise ValueError(
+            f"{root} is a sweep made with other per-run settings ({'; '.join(changed)}); its runs would "
+            f"not be comparable. Rerun it with the same settings (the grid may grow), or use another --out."
+        )
     root.mkdir(parents=True, exist_ok=True)
     write_json_atomic(root / "sweep.json", asdict(spec))
     cells = spec.cells()
@@ -315,8 +339,7 @@ class SweepInterrupted(KeyboardInterrupt):
         self.outcome = outcome
 
 
-def _run_in_process(spec: SweepSpec, root: Path, todo: list[SweepCell], cells: list[SweepCell], outcome: SweepOutcome,
-                    *, progress) -> None:
+def _run_in_process(spec: SweepSpec, root: Path, todo: list[SweepCell], cells: list[SweepCell], outcome: SweepOutcome, *, progress) -> None:
     from rl.training import TrainingInterrupted
 
     for cell in todo:
@@ -332,8 +355,17 @@ def _run_in_process(spec: SweepSpec, root: Path, todo: list[SweepCell], cells: l
     progress(_status_line(len(cells), len(outcome.done), 0, len(outcome.failed), len(outcome.skipped)))
 
 
-def _run_on_ray(spec: SweepSpec, root: Path, todo: list[SweepCell], cells: list[SweepCell], outcome: SweepOutcome,
-                *, address: str | None, num_cpus: int | None, progress) -> None:
+def _run_on_ray(
+    spec: SweepSpec,
+    root: Path,
+    todo: list[SweepCell],
+    cells: list[SweepCell],
+    outcome: SweepOutcome,
+    *,
+    address: str | None,
+    num_cpus: int | None,
+    progress,
+) -> None:
     """Every unfinished cell as a Ray task on a local loopback-only Ray, or on the cluster at
     ``address`` (:func:`planning.local_ray.ray_session`). On Ctrl-C the tasks are cancelled with
     a KeyboardInterrupt inside them, so each running training checkpoints before it ends."""

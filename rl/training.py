@@ -32,10 +32,10 @@ import csv
 import io
 import json
 import math
+import shutil
 import signal
 import sys
 import threading
-import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -49,16 +49,38 @@ from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 from rl.noise import NOISES
 
-CSV_FIELDS = ["episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
-              "final_position_error", "final_orientation_error"]
+CSV_FIELDS = [
+    "episode",
+    "steps",
+    "return",
+    "success",
+    "collision",
+    "n1",
+    "n_pri",
+    "n_inf",
+    "timesteps",
+    "final_position_error",
+    "final_orientation_error",
+]
 KEEP_CHECKPOINTS = 2
 #: Seeds go to numpy's legacy global generator (via SB3), which takes 0 .. 2^32 - 1.
 MAX_SEED = 2**32 - 1
 #: Validation tasks are sampled (with IK) when a run starts: more than this takes many minutes.
 MAX_VALIDATION_TASKS = 1000
 #: What a run folder holds; a folder with any of these holds a run.
-RUN_ENTRIES = ("config.json", "episodes.csv", "validation.csv", "checkpoints", "best", ".best.old", ".best.tmp",
-               "policy.pt", "policy.json", "result.json", "error.json")
+RUN_ENTRIES = (
+    "config.json",
+    "episodes.csv",
+    "validation.csv",
+    "checkpoints",
+    "best",
+    ".best.old",
+    ".best.tmp",
+    "policy.pt",
+    "policy.json",
+    "result.json",
+    "error.json",
+)
 
 
 @dataclass
@@ -80,6 +102,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         """Reject a config that would fail (or mislead) only after training has started."""
+
         def whole(name: str, low: int, high: int | None = None) -> None:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < low or (high is not None and v > high):
@@ -116,7 +139,7 @@ class TrainConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "TrainConfig":
+    def from_dict(cls, d: dict) -> TrainConfig:
         d = dict(d)
         hp = dict(d.get("hp", {}))
         # Runs saved before the routing rules had a name routed by reward (threshold 0).
@@ -138,8 +161,10 @@ def load_config(path: Path) -> TrainConfig:
     try:
         return TrainConfig.from_dict(json.loads(path.read_text()))
     except (OSError, json.JSONDecodeError, TypeError, ValueError, AttributeError) as exc:
-        raise ValueError(f"{path} is damaged ({type(exc).__name__}: {exc}); the run cannot be resumed: restore the "
-                         f"file, or start again with --overwrite.") from None
+        raise ValueError(
+            f"{path} is damaged ({type(exc).__name__}: {exc}); the run cannot be resumed: restore the "
+            f"file, or start again with --overwrite."
+        ) from None
 
 
 def config_differences(saved: TrainConfig, asked: TrainConfig) -> list[str]:
@@ -168,7 +193,6 @@ def _episode_of(path: Path) -> int:
         return int(path.name[2:])
     except ValueError:
         return -1
-
 
 
 class TrainingRun:
@@ -257,7 +281,6 @@ class TrainingRun:
 
     def validate(self, model, validator) -> dict:
         """Validate the model now; log it to ``validation.csv``; keep it in ``best/`` if best."""
-        import torch
 
         from rl.validation import better
 
@@ -316,8 +339,7 @@ def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=N
             if validator is not None:
                 row = run.validate(self.model, validator)
                 if progress is not None:
-                    progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} "
-                                   f"({len(validator.tasks)} tasks)")
+                    progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} ({len(validator.tasks)} tasks)")
 
         def _on_rollout_start(self) -> None:
             if run.checkpoint_due and isinstance(self.model, OffPolicyAlgorithm):
@@ -344,15 +366,21 @@ def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=N
                 return True
             run.episodes_done += 1
             buf = getattr(self.model, "replay_buffer", None)
-            hm = isinstance(buf, HierarchicalReplayBuffer)
-            run.log_episode({
-                "episode": run.episodes_done, "steps": int(info["episode"]["l"]), "return": round(float(info["episode"]["r"]), 6),
-                "success": int(bool(info.get("success"))), "collision": int(bool(info.get("collision"))),
-                "n1": buf.n1 if hm else "", "n_pri": buf.n_pri if hm else "",
-                "n_inf": buf.n_inf if hm else "", "timesteps": self.model.num_timesteps,
-                "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
-                "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
-            })
+            run.log_episode(
+                {
+                    "episode": run.episodes_done,
+                    "steps": int(info["episode"]["l"]),
+                    "return": round(float(info["episode"]["r"]), 6),
+                    "success": int(bool(info.get("success"))),
+                    "collision": int(bool(info.get("collision"))),
+                    "n1": buf.n1 if isinstance(buf, HierarchicalReplayBuffer) else "",
+                    "n_pri": buf.n_pri if isinstance(buf, HierarchicalReplayBuffer) else "",
+                    "n_inf": buf.n_inf if isinstance(buf, HierarchicalReplayBuffer) else "",
+                    "timesteps": self.model.num_timesteps,
+                    "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
+                    "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
+                }
+            )
             if progress is not None:
                 progress.update(1)
                 progress.set_postfix(success_last_50=f"{np.mean(run.recent):.0%}")
@@ -380,10 +408,13 @@ class _GracefulStop:
         if self.run.stop_requested:
             raise KeyboardInterrupt
         self.run.stop_requested = True
-        print(f"\nrl-train: stopping after episode {self.run.episodes_done + 1} (it is checkpointed); "
-              f"press Ctrl-C again to stop at once", file=sys.stderr, flush=True)
+        print(
+            f"\nrl-train: stopping after episode {self.run.episodes_done + 1} (it is checkpointed); press Ctrl-C again to stop at once",
+            file=sys.stderr,
+            flush=True,
+        )
 
-    def __enter__(self) -> "_GracefulStop":
+    def __enter__(self) -> _GracefulStop:
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self.previous[sig] = signal.getsignal(sig)
@@ -408,8 +439,9 @@ class TrainResult:
     config: TrainConfig | None = None
 
 
-def train(config: TrainConfig, out: Path, *, resume: bool = False, overwrite: bool = False, progress: bool = True,
-          device: str = "cpu") -> TrainResult:
+def train(
+    config: TrainConfig, out: Path, *, resume: bool = False, overwrite: bool = False, progress: bool = True, device: str = "cpu"
+) -> TrainResult:
     """Train (or resume) a run in ``out``, which this process owns meanwhile (``out/.lock``).
 
     Raises:
@@ -431,16 +463,20 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     if not resume:
         held = TrainingRun(out, config).owned_entries()
         if held and not overwrite:
-            raise OutputError(f"{out} already holds a run ({', '.join(p.name for p in held)}): continue it with "
-                              f"--resume, replace it with --overwrite, or choose another --out.")
+            raise OutputError(
+                f"{out} already holds a run ({', '.join(p.name for p in held)}): continue it with "
+                f"--resume, replace it with --overwrite, or choose another --out."
+            )
         TrainingRun(out, config).clear()
     if resume:
         saved = load_config(cfg_path)
         diffs = config_differences(saved, config)
         if diffs:
-            raise ValueError(f"--resume continues the run in {out} as it was made; these settings differ from it: "
-                             f"{'; '.join(diffs)}. Resume without them (only a larger --episodes may be given), or "
-                             f"start a new run in another --out.")
+            raise ValueError(
+                f"--resume continues the run in {out} as it was made; these settings differ from it: "
+                f"{'; '.join(diffs)}. Resume without them (only a larger --episodes may be given), or "
+                f"start a new run in another --out."
+            )
         if config.episodes > saved.episodes:
             saved.extensions = [*saved.extensions, {"from_episodes": saved.episodes, "to_episodes": config.episodes}]
         saved.episodes = config.episodes
@@ -451,8 +487,7 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     run = TrainingRun(out, config)
     ckpt = run.latest_checkpoint() if resume else None
     if resume and ckpt is None:
-        raise FileNotFoundError(f"nothing to resume in {out}: no complete checkpoint in {run.ckpt_dir} "
-                                f"(start again with --overwrite).")
+        raise FileNotFoundError(f"nothing to resume in {out}: no complete checkpoint in {run.ckpt_dir} (start again with --overwrite).")
     env = TextileCellEnv(config.segment, max_steps=config.max_steps)
     model = make_model(config.algo, env, seed=config.seed, noise=config.noise, hp=config.hp, device=device)
     start_steps = 0
@@ -482,14 +517,17 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     except KeyboardInterrupt:
         newest = run.latest_checkpoint()
         kept = f"the newest checkpoint ({newest.name}) is kept" if newest is not None else "no checkpoint was written yet"
-        raise TrainingInterrupted(f"stopped at once during episode {run.episodes_done + 1}; {kept}: continue with "
-                                  f"--resume (episodes after the checkpoint are trained again)") from None
+        raise TrainingInterrupted(
+            f"stopped at once during episode {run.episodes_done + 1}; {kept}: continue with "
+            f"--resume (episodes after the checkpoint are trained again)"
+        ) from None
     finally:
         if bar is not None:
             bar.close()
     if run.stop_requested and run.episodes_done < config.episodes:
-        raise TrainingInterrupted(f"interrupted after {run.episodes_done} episodes; checkpoint written at episode "
-                                  f"{run.episodes_done}, continue with --resume")
+        raise TrainingInterrupted(
+            f"interrupted after {run.episodes_done} episodes; checkpoint written at episode {run.episodes_done}, continue with --resume"
+        )
     return TrainResult(out, run.episodes_done, model.num_timesteps - start_steps, time.perf_counter() - t0, model, config)
 
 

@@ -42,8 +42,7 @@ class Validator:
     """Plays a model deterministically on fixed validation tasks, with an environment of its
     own over ``cell`` (the training env's cell can serve: every query states its bobbin)."""
 
-    def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int, *,
-                 cell: TextileCell | None = None) -> None:
+    def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int, *, cell: TextileCell | None = None) -> None:
         if n_tasks < 1:
             raise ValueError(f"validation needs at least one task, got {n_tasks}.")
         self.segment = int(Segment.parse(segment))

@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
 from planning.cli.options import add_meshcat_options, add_model_dir_option, path_arg
 from planning.errors import CellModelError, UnknownSegmentError

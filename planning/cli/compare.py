@@ -31,24 +31,55 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planners", default=None, help="comma-separated planner names (default: all registered; see --list-planners)")
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"tasks from the frozen test set (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0, help="fixes the tasks chosen and every planner's randomness (default 0)")
-    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, help=f"wall-clock safety net per plan, s (default {DEFAULT_TIME_LIMIT}; planners stop on their check budgets first)")
-    p.add_argument("--simplify", action=argparse.BooleanOptionalAction, default=True,
-                   help="shortcut every planner's path with the same shortcutter before timing (default on); raw and shortcut lengths are both recorded")
-    p.add_argument("--timing", choices=("toppra", "ruckig"), default="toppra",
-                   help="toppra: time-optimal (default); ruckig: TOPP-RA, then jerk-limited smoothing with Ruckig within "
-                        "cell.yaml's jerk_limits, re-checked the same way")
-    p.add_argument("--out", type=path_arg, default=None,
-                   help="folder for trials.csv, trials.json, benchmark.db (default: a new runs/plan-compare/segment-N-seed-S/<date-time>)")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=DEFAULT_TIME_LIMIT,
+        help=f"wall-clock safety net per plan, s (default {DEFAULT_TIME_LIMIT}; planners stop on their check budgets first)",
+    )
+    p.add_argument(
+        "--simplify",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="shortcut every planner's path with the same shortcutter before timing (default on); raw and shortcut lengths are both recorded",
+    )
+    p.add_argument(
+        "--timing",
+        choices=("toppra", "ruckig"),
+        default="toppra",
+        help="toppra: time-optimal (default); ruckig: TOPP-RA, then jerk-limited smoothing with Ruckig within "
+        "cell.yaml's jerk_limits, re-checked the same way",
+    )
+    p.add_argument(
+        "--out",
+        type=path_arg,
+        default=None,
+        help="folder for trials.csv, trials.json, benchmark.db (default: a new runs/plan-compare/segment-N-seed-S/<date-time>)",
+    )
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")
-    p.add_argument("--html", type=path_arg, default=None, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")
+    p.add_argument(
+        "--html",
+        type=path_arg,
+        default=None,
+        help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file",
+    )
     p.add_argument("--meshcat", action="store_true", help="serve the replay live in Meshcat (prints the URL; Ctrl-C ends)")
     add_meshcat_options(p)
-    p.add_argument("--register", action="append", default=[], metavar="NAME=MODULE:CLASS",
-                   help="register a planner of your own for this run (repeatable)")
+    p.add_argument(
+        "--register",
+        action="append",
+        default=[],
+        metavar="NAME=MODULE:CLASS",
+        help="register a planner of your own for this run (repeatable)",
+    )
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")
-    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS,
-                   help=f"worker processes for the trials, each with its own cell (default {DEFAULT_WORKERS}: this machine's "
-                        "cores, at most 4; 1 runs them in this process); records equal a serial run's")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=DEFAULT_WORKERS,
+        help=f"worker processes for the trials, each with its own cell (default {DEFAULT_WORKERS}: this machine's "
+        "cores, at most 4; 1 runs them in this process); records equal a serial run's",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -97,8 +128,10 @@ def _main(args) -> int:
         return _error("--html and --meshcat replay one segment: give --segment 1, 2 or 3 with them.")
     names = [n.strip() for n in args.planners.split(",") if n.strip()] if args.planners is not None else available_planners()
     if not names:
-        return _error(f"--planners {args.planners!r} names no planner; give comma-separated names, e.g. rrtconnect,spline "
-                      f"(or leave --planners out for all).")
+        return _error(
+            f"--planners {args.planners!r} names no planner; give comma-separated names, e.g. rrtconnect,spline "
+            f"(or leave --planners out for all)."
+        )
     unknown = [n for n in names if n not in available_planners()]
     if unknown:
         return _error(f"unknown planner(s) {', '.join(unknown)}; valid planners: {', '.join(available_planners())}.")
@@ -150,12 +183,16 @@ def _compare_all_segments(args, names: list[str]) -> int:
             cut = ""
             if comparison.interrupted:
                 total = len(comparison.tasks) * len(comparison.settings)
-                cut = (f"**Cut short**: interrupted after {len(comparison.records)} of {total} trials; the table covers "
-                       f"the finished trials only.\n\n")
-            sections.append(f"## Segment {int(seg)}\n\n{cut}```\n{table}\n\n{format_common_medians(common_task_medians(comparison))}\n```\n\n"
-                            f"![segment {int(seg)}]({png.name})\n")
+                cut = (
+                    f"**Cut short**: interrupted after {len(comparison.records)} of {total} trials; the table covers "
+                    f"the finished trials only.\n\n"
+                )
+            sections.append(
+                f"## Segment {int(seg)}\n\n{cut}```\n{table}\n\n{format_common_medians(common_task_medians(comparison))}\n```\n\n"
+                f"![segment {int(seg)}]({png.name})\n"
+            )
         if rc == EXIT_INTERRUPTED:
-            rest = [int(s) for s in segments[i + 1:]]
+            rest = [int(s) for s in segments[i + 1 :]]
             status = "interrupted"
             if rest:
                 sections.append(f"## Not run\n\nSegment(s) {', '.join(map(str, rest))}: the run was interrupted before them.\n")
@@ -172,8 +209,16 @@ def _compare_segment(args, names: list[str], segment, out: Path):
     """One segment's comparison into ``out``: (exit status, the comparison or None)."""
     import sqlite3
 
-    from planning.compare import (ResultWriter, common_task_medians, existing_results, format_common_medians, format_table,
-                                  replay_items, run_comparison, summarize)
+    from planning.compare import (
+        ResultWriter,
+        common_task_medians,
+        existing_results,
+        format_common_medians,
+        format_table,
+        replay_items,
+        run_comparison,
+        summarize,
+    )
     from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
 
@@ -184,8 +229,9 @@ def _compare_segment(args, names: list[str], segment, out: Path):
             check_writable_file(args.html, what="--html file")
         old = existing_results(out)
         if old and not args.overwrite:
-            return _error(f"{out} already holds results ({', '.join(p.name for p in old)}); "
-                          f"give another --out, or --overwrite to replace them."), None
+            return _error(
+                f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them."
+            ), None
         lock = RunFolder(out).acquire()
     except OutputError as exc:
         return _error(str(exc)), None
@@ -202,16 +248,28 @@ def _compare_segment(args, names: list[str], segment, out: Path):
 
                 meshcat = start_meshcat(args.host, args.port)
             cell = TextileCell(meshcat=meshcat)
-            comparison = run_comparison(cell, names, segment=segment, trials=args.trials, seed=args.seed,
-                                        time_limit=args.time_limit, simplify=args.simplify, progress=not args.no_progress,
-                                        on_record=writer.append, workers=args.workers, timing=args.timing)
+            comparison = run_comparison(
+                cell,
+                names,
+                segment=segment,
+                trials=args.trials,
+                seed=args.seed,
+                time_limit=args.time_limit,
+                simplify=args.simplify,
+                progress=not args.no_progress,
+                on_record=writer.append,
+                workers=args.workers,
+                timing=args.timing,
+            )
             rows = summarize(comparison)
             if not comparison.records:
                 writer.discard()
                 if comparison.interrupted:
                     print("plan-compare: interrupted before any trial finished; nothing written.", file=sys.stderr)
                     return EXIT_INTERRUPTED, None
-                return _error("no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items())), None
+                return _error(
+                    "no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items())
+                ), None
             try:
                 paths = writer.finish(comparison)
             except (OSError, sqlite3.Error) as exc:
@@ -229,20 +287,28 @@ def _compare_segment(args, names: list[str], segment, out: Path):
             with contextlib.suppress(OSError):
                 out.rmdir()  # the run's own new folder, left empty: nothing to keep
     done = len(comparison.records)
-    print(f"segment {int(segment)}: {len(comparison.tasks)} frozen test tasks, seed {args.seed}, "
-          f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, timing {args.timing}, "
-          f"{comparison.wall_time:.1f} s in all")
+    print(
+        f"segment {int(segment)}: {len(comparison.tasks)} frozen test tasks, seed {args.seed}, "
+        f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, timing {args.timing}, "
+        f"{comparison.wall_time:.1f} s in all"
+    )
     print(format_table(rows, comparison.unavailable))
     print(format_common_medians(common_task_medians(comparison)))
     if write_error is not None:
-        print(f"plan-compare: error: the records could not be written to {out} ({type(write_error).__name__}: {write_error}); "
-              f"the table above is complete, and the files that were in {out} before are as they were. Free space "
-              f"(or choose another --out) and run again.", file=sys.stderr)
+        print(
+            f"plan-compare: error: the records could not be written to {out} ({type(write_error).__name__}: {write_error}); "
+            f"the table above is complete, and the files that were in {out} before are as they were. Free space "
+            f"(or choose another --out) and run again.",
+            file=sys.stderr,
+        )
         return 1, comparison
     print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
     if comparison.interrupted:
-        print(f"plan-compare: interrupted after {done} of {len(comparison.tasks) * len(comparison.settings)} trials; "
-              f"the records of the {done} finished trials are written above.", file=sys.stderr)
+        print(
+            f"plan-compare: interrupted after {done} of {len(comparison.tasks) * len(comparison.settings)} trials; "
+            f"the records of the {done} finished trials are written above.",
+            file=sys.stderr,
+        )
         return EXIT_INTERRUPTED, comparison
     if meshcat is not None:
         from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera

@@ -13,8 +13,12 @@ def add_model_dir_option(p: argparse.ArgumentParser) -> None:
 
 def add_meshcat_options(p: argparse.ArgumentParser) -> None:
     """``--host`` and ``--port`` of the Meshcat server (loopback unless asked otherwise)."""
-    p.add_argument("--host", type=host_arg, default="127.0.0.1",
-                   help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)")
+    p.add_argument(
+        "--host",
+        type=host_arg,
+        default="127.0.0.1",
+        help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)",
+    )
     p.add_argument("--port", type=port_arg, default=None, help="Meshcat port, 1-65535 (default 7000 or the next free one)")
 
 

@@ -19,12 +19,20 @@ from planning.errors import CellModelError, UnknownSegmentError
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-regions", description=__doc__.splitlines()[0])
     p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
-    p.add_argument("--certify-only", action="store_true",
-                   help="do not grow regions: certify the ones in the folder again (corners, then uniform points, fresh "
-                        "samples; a region is cut until a whole round is free)")
-    p.add_argument("--audit", type=int, default=None, metavar="CHAINS",
-                   help="do not grow or certify: sample CHAINS chains of 1000 points in every region in the folder and "
-                        "report the colliding ones (exit 1 if any collide)")
+    p.add_argument(
+        "--certify-only",
+        action="store_true",
+        help="do not grow regions: certify the ones in the folder again (corners, then uniform points, fresh "
+        "samples; a region is cut until a whole round is free)",
+    )
+    p.add_argument(
+        "--audit",
+        type=int,
+        default=None,
+        metavar="CHAINS",
+        help="do not grow or certify: sample CHAINS chains of 1000 points in every region in the folder and "
+        "report the colliding ones (exit 1 if any collide)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the --audit samples (default 0)")
     add_model_dir_option(p)
     return p
@@ -40,8 +48,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     from planning.cell import TextileCell
-    from planning.regions import (AUDIT_CHAIN_POINTS, RegionFileError, audit_regions, certify_regions, frozen_set_coverage,
-                                  grow_regions, load_regions, regions_path, save_regions)
+    from planning.regions import (
+        AUDIT_CHAIN_POINTS,
+        RegionFileError,
+        audit_regions,
+        certify_regions,
+        frozen_set_coverage,
+        grow_regions,
+        load_regions,
+        regions_path,
+        save_regions,
+    )
     from planning.tasks import Segment
 
     try:
@@ -65,31 +82,36 @@ def main(argv: list[str] | None = None) -> int:
         if args.audit is not None:
             colliding = audit_regions(cell, seg, regions, chains=args.audit, seed=args.seed)
             points = len(regions) * args.audit * AUDIT_CHAIN_POINTS
-            found = ", ".join(f"{name}: {n}" for name, n in colliding.items()) or "none"
-            print(f"segment {int(seg)}: {len(regions)} regions, {points:,} points sampled, colliding: {found}")
+            listed = ", ".join(f"{name}: {n}" for name, n in colliding.items()) or "none"
+            print(f"segment {int(seg)}: {len(regions)} regions, {points:,} points sampled, colliding: {listed}")
             any_colliding |= bool(colliding)
             continue
         if args.certify_only:
             path = regions_path(seg, cell.config.model_dir)
+
             def certified(done: int, total: int, seg=seg) -> None:
                 print(f"  segment {int(seg)}: region {done}/{total} certified", file=sys.stderr, flush=True)
 
             regions = certify_regions(cell, seg, regions, seed=10_000, progress=certified)
             save_regions(regions, path)
             starts, goals = frozen_set_coverage(cell, seg, regions)
-            print(f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
-                  f"starts, {100 * goals:.1f} % of goals; {path}")
+            print(
+                f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
+                f"starts, {100 * goals:.1f} % of goals; {path}"
+            )
             continue
 
-        def progress(done: int, total: int) -> None:
+        def progress(done: int, total: int, seg=seg) -> None:
             print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
 
         found = grow_regions(cell, seg, progress=progress)
-        path = regions_path(seg, cell.config.model_dir)
-        save_regions(found.regions, path)
+        out = regions_path(seg, cell.config.model_dir)
+        save_regions(found.regions, out)
         starts, goals = frozen_set_coverage(cell, seg, found.regions)
-        print(f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
-              f"covered or in collision); test set inside them: {100 * starts:.1f} % of starts, {100 * goals:.1f} % of goals; {path}")
+        print(
+            f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
+            f"covered or in collision); test set inside them: {100 * starts:.1f} % of starts, {100 * goals:.1f} % of goals; {out}"
+        )
     return 1 if any_colliding else 0
 
 

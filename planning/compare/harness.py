@@ -11,16 +11,15 @@ validated before it is timed. Ctrl-C stops the run between trials and keeps the 
 (:attr:`Comparison.interrupted`); :class:`ResultWriter` writes each record as it finishes.
 """
 
-
 from __future__ import annotations
 
 import math
 import time
 import traceback
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -29,12 +28,12 @@ from planning.compare.records import Comparison, TrialRecord
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
-from planning.paths import check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
+from planning.paths import TrajectoryCheck, check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import MAX_TIME_LIMIT, PathKind, Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
-from planning.shortcut import polyline_free, shortcut_path
+from planning.shortcut import Shortcut, polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
-from planning.timing import TimingError, Trajectory, densify, time_parameterize
+from planning.timing import TimedPath, TimingError, densify, time_parameterize
 
 #: Straight segments of linear paths are densified to this step (rad) before the spline fit.
 DENSIFY_STEP = 0.1
@@ -47,9 +46,9 @@ MAX_TIMED_KNOTS = 20_000
 #: Seeds must fit SQLite's signed 64-bit INTEGER (the benchmark database stores them).
 MAX_SEED = 2**63 - 1
 
+
 class PlannerOutputError(ValueError):
     """A planner returned something the harness cannot time: the message says what."""
-
 
 
 def trial_seed(seed: int, trial: int) -> int:
@@ -110,8 +109,11 @@ class ComparisonSettings:
         if not limit_ok:
             raise SettingsError("time_limit", f"must be a positive number of seconds, got {self.time_limit!r}.")
         if float(self.time_limit) > MAX_TIME_LIMIT:
-            raise SettingsError("time_limit", f"must be at most {MAX_TIME_LIMIT:g} s (one day), got {self.time_limit!r}: "
-                                              f"it is a safety net, the planners stop on their check budgets.")
+            raise SettingsError(
+                "time_limit",
+                f"must be at most {MAX_TIME_LIMIT:g} s (one day), got {self.time_limit!r}: "
+                f"it is a safety net, the planners stop on their check budgets.",
+            )
         if self.timing not in TIMINGS:
             raise SettingsError("timing", f"must be one of {', '.join(TIMINGS)}, got {self.timing!r} (unknown timing).")
         if not whole(self.workers) or self.workers < 1:
@@ -145,8 +147,10 @@ def _joint_array(cell: TextileCell, value, name: str) -> np.ndarray:
     outside = (arr < cell.lower_limits - 1e-9) | (arr > cell.upper_limits + 1e-9)
     if outside.any():
         i, j = (int(x[0]) for x in np.nonzero(outside))
-        raise PlannerOutputError(f"{name} waypoint {i}: joint {j} = {arr[i, j]:.4f} rad is outside its limits "
-                                 f"[{cell.lower_limits[j]:.4f}, {cell.upper_limits[j]:.4f}].")
+        raise PlannerOutputError(
+            f"{name} waypoint {i}: joint {j} = {arr[i, j]:.4f} rad is outside its limits "
+            f"[{cell.lower_limits[j]:.4f}, {cell.upper_limits[j]:.4f}]."
+        )
     return arr
 
 
@@ -201,8 +205,7 @@ def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarra
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
     knots = 1 + (int(np.maximum(1, np.ceil(steps / DENSIFY_STEP)).sum()) if path_kind is PathKind.LINEAR else len(steps))
     if knots > MAX_TIMED_KNOTS:
-        raise PlannerOutputError(f"path would need {knots} knots to time (at most {MAX_TIMED_KNOTS}); "
-                                 f"return fewer waypoints.")
+        raise PlannerOutputError(f"path would need {knots} knots to time (at most {MAX_TIMED_KNOTS}); return fewer waypoints.")
     return path, raw, path_kind
 
 
@@ -225,8 +228,18 @@ def goal_ik_time(cell: TextileCell, task: Task) -> float:
     return time.perf_counter() - t0
 
 
-def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed: int, time_limit: float, simplify: bool,
-              *, ik_time: float = 0.0, timing: str = "toppra") -> tuple[TrialRecord, Trajectory | None]:
+def run_trial(
+    cell: TextileCell,
+    planner: Planner,
+    task: Task,
+    trial: int,
+    seed: int,
+    time_limit: float,
+    simplify: bool,
+    *,
+    ik_time: float = 0.0,
+    timing: str = "toppra",
+) -> tuple[TrialRecord, TimedPath | None]:
     """One task through the pipeline every planner shares, stage by stage:
 
     1. plan, and validate the answer (:func:`validate_plan`);
@@ -250,60 +263,101 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
     rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False, timing=timing)
     if getattr(planner, "uses_task_goal", True):
         rec.ik_time = float(ik_time)
-
-    def fail(kind: FailureKind, message: str, traj: Trajectory | None = None):
-        rec.failure_kind, rec.failure = kind.value, message
+    try:
+        path, kind = _plan_stage(cell, planner, task, rec, seed=seed, time_limit=time_limit, simplify=simplify)
+        _raw_check_stage(cell, task, path, kind, rec)
+        if simplify:
+            path, kind = _shortcut_stage(cell, task, path, kind, rec)
+        rec.waypoints = len(path)
+        rec.path = path.tolist()
+        traj, check = _timing_stage(cell, task, path, kind, rec, timing)
+        _measure_stage(cell, task, traj, check, rec)
+    except _TrialFailed as failed:
+        rec.failure_kind, rec.failure = failed.kind.value, failed.message
         _total(rec)
-        return rec, traj
+        return rec, failed.trajectory
+    rec.success = True
+    _total(rec)
+    return rec, traj
 
+
+class _TrialFailed(Exception):
+    """A stage of :func:`run_trial` failed: the record's failure kind and message, and the
+    trajectory when there is one to replay."""
+
+    def __init__(self, kind: FailureKind, message: str, trajectory: TimedPath | None = None) -> None:
+        super().__init__(message)
+        self.kind, self.message, self.trajectory = kind, message, trajectory
+
+
+def _plan_stage(
+    cell: TextileCell, planner: Planner, task: Task, rec: TrialRecord, *, seed: int, time_limit: float, simplify: bool
+) -> tuple[np.ndarray, PathKind]:
+    """Stage 1: plan and validate the answer; the planner's counts and notes go to ``rec``.
+    Returns the path to time (rad) and its kind."""
     try:
         res = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
     except (Exception, SystemExit) as exc:  # a planner's bug must not stop the comparison
-        return fail(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}")
+        raise _TrialFailed(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}") from None
     try:
         checked = validate_plan(cell, task, res)
         # Set after construction, a field may hold anything: an unknown value is refused by name.
         failure_kind = parse_enum(FailureKind, res.failure_kind, "failure kind")
         stopped_by = parse_enum(StopReason, res.stopped_by, "stop reason")
     except (PlannerOutputError, ValueError) as exc:
-        return fail(FailureKind.INVALID_OUTPUT, f"invalid planner output: {exc}")
+        raise _TrialFailed(FailureKind.INVALID_OUTPUT, f"invalid planner output: {exc}") from None
     rec.planning_time, rec.simplify_time = float(res.planning_time), float(res.simplify_time)
     rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
     rec.stopped_by = stopped_by.value if stopped_by is not None else ""
     rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
     rec.extra = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
     if checked is None:
-        return fail(failure_kind or FailureKind.NO_PATH, res.message or "no path found")
+        raise _TrialFailed(failure_kind or FailureKind.NO_PATH, res.message or "no path found")
     path, raw, kind = checked
     rec.found_path = True
     rec.raw_waypoints = len(raw)
     rec.raw_joint_length = joint_path_length(raw)
+    return path, kind
+
+
+def _raw_check_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord) -> None:
+    """Stage 2: the raw path, as the planner meant it, is collision-free in the task's query."""
     ok, where = path_collision_free(cell, path, kind, task)
     if not ok:
         rec.waypoints, rec.path = len(path), path.tolist()
-        return fail(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
-    if simplify:
-        t0 = time.perf_counter()
-        query = task.query(cell)
-        short = shortcut_path(cell, path, query)
-        if kind is PathKind.SPLINE and not polyline_free(cell, short.path, query):
-            short = None  # the knots' polyline is not free: the spline stays as it is
-        if short is not None:
-            path, kind = short.path, PathKind.LINEAR
-        rec.simplify_time += time.perf_counter() - t0
-    rec.waypoints = len(path)
-    rec.path = path.tolist()
+        raise _TrialFailed(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
+
+
+def _shortcut_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord) -> tuple[np.ndarray, PathKind]:
+    """Stage 3: the one shortcutter; a spline's knots become a polyline only if it is free."""
+    t0 = time.perf_counter()
+    query = task.query(cell)
+    short: Shortcut | None = shortcut_path(cell, path, query)
+    if kind is PathKind.SPLINE and short is not None and not polyline_free(cell, short.path, query):
+        short = None  # the knots' polyline is not free: the spline stays as it is
+    if short is not None:
+        path, kind = short.path, PathKind.LINEAR
+    rec.simplify_time += time.perf_counter() - t0
+    return path, kind
+
+
+def _timing_stage(
+    cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord, timing: str
+) -> tuple[TimedPath, TrajectoryCheck]:
+    """Stage 4: TOPP-RA and the dense re-check, refitting a linear path closer while its
+    trajectory collides or breaks a limit; with ``timing="ruckig"`` the jerk-limited smoothing
+    and its own re-check. Fails on the first of collision, limits, goal."""
     steps = (DENSIFY_STEP, *REFINE_STEPS) if kind is PathKind.LINEAR else (None,)
-    traj, check, t0 = None, None, time.perf_counter()
+    t0 = t_first = time.perf_counter()
     for attempt, step in enumerate(steps):
         if attempt == 1:
             t_first = time.perf_counter()
         knots = densify(path, step) if step is not None else path
         try:
-            traj = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
+            traj: TimedPath = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
         except TimingError as exc:
             rec.timing_time = time.perf_counter() - t0
-            return fail(FailureKind.TIMING_FAILED, f"timing: {exc}")
+            raise _TrialFailed(FailureKind.TIMING_FAILED, f"timing: {exc}") from None
         check = check_trajectory(cell, traj, task)
         rec.timing_refinements = attempt
         if not (check.collides or check.exceeds_limits):
@@ -316,23 +370,25 @@ def run_trial(cell: TextileCell, planner: Planner, task: Task, trial: int, seed:
             traj = smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
         except TimingError as exc:
             rec.timing_time = time.perf_counter() - t0
-            return fail(FailureKind.TIMING_FAILED, f"jerk-limited timing: {exc}")
+            raise _TrialFailed(FailureKind.TIMING_FAILED, f"jerk-limited timing: {exc}") from None
         check = check_trajectory(cell, traj, task, jerk_limits=cell.jerk_limits)
         rec.duration = traj.duration
     rec.timing_time = time.perf_counter() - t0
     if check.collides:
-        return fail(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
+        raise _TrialFailed(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
     if check.exceeds_limits:
-        return fail(FailureKind.TIMING_FAILED, f"trajectory {check.reason}", traj)
+        raise _TrialFailed(FailureKind.TIMING_FAILED, f"trajectory {check.reason}", traj)
     if check.misses_goal:
-        return fail(FailureKind.GOAL_MISS, f"trajectory {check.reason}", traj)
+        raise _TrialFailed(FailureKind.GOAL_MISS, f"trajectory {check.reason}", traj)
+    return traj, check
+
+
+def _measure_stage(cell: TextileCell, task: Task, traj: TimedPath, check: TrajectoryCheck, rec: TrialRecord) -> None:
+    """Stage 5: the motion metrics of the checked trajectory."""
     m = motion_metrics(cell, traj, check, task)
     rec.joint_path_length, rec.tcp_path_length = m.joint_path_length, m.tcp_path_length
     rec.min_clearance, rec.rms_jerk = m.min_clearance, m.rms_jerk
     rec.peak_jerk_ratio = jerk_ratio(traj, cell.jerk_limits)
-    rec.success = True
-    _total(rec)
-    return rec, traj
 
 
 def _total(rec: TrialRecord) -> None:
@@ -414,17 +470,38 @@ def run_comparison(
 
         # Started first: the workers load their cells and planners while this process loads its own.
         pool = mp.get_context("spawn").Pool(
-            min(int(workers), len(planner_names) * len(tasks)), initializer=_worker_init,
-            initargs=(str(cell.config.model_dir), dict(registry_snapshot()), list(planner_names), int(seg),
-                      trials, int(seed), float(time_limit), bool(simplify), timing))
+            min(int(workers), len(planner_names) * len(tasks)),
+            initializer=_worker_init,
+            initargs=(
+                str(cell.config.model_dir),
+                dict(registry_snapshot()),
+                list(planner_names),
+                int(seg),
+                trials,
+                int(seed),
+                float(time_limit),
+                bool(simplify),
+                timing,
+            ),
+        )
     try:
         planners, unavailable = load_planners(cell, planner_names, int(seg))
     except BaseException:  # Ctrl-C while loading: the workers go too
         if pool is not None:
             pool.terminate()
         raise
-    result = Comparison(int(seg), int(seed), float(time_limit), bool(simplify), [], unavailable,
-                        {p.name: p.describe() for p in planners}, tasks, {}, timing=timing)
+    result = Comparison(
+        int(seg),
+        int(seed),
+        float(time_limit),
+        bool(simplify),
+        [],
+        unavailable,
+        {p.name: p.describe() for p in planners},
+        tasks,
+        {},
+        timing=timing,
+    )
     t_start = time.perf_counter()
     bar = None
     if progress:
@@ -445,8 +522,9 @@ def run_comparison(
             def serial(name: str, k: int):
                 if k not in ik_times:
                     ik_times[k] = goal_ik_time(cell, tasks[k])
-                return run_trial(cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify,
-                                 ik_time=ik_times[k], timing=timing)
+                return run_trial(
+                    cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify, ik_time=ik_times[k], timing=timing
+                )
 
             outcomes = (((name, k), serial(name, k)) for name, k in jobs)
         for (name, k), (rec, traj) in outcomes:
@@ -475,8 +553,9 @@ def run_comparison(
 _WORKER: dict = {}
 
 
-def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, trials: int, seed: int,
-                 time_limit: float, simplify: bool, timing: str) -> None:
+def _worker_init(
+    model_dir: str, entries: dict, names: list[str], segment: int, trials: int, seed: int, time_limit: float, simplify: bool, timing: str
+) -> None:
     """A worker process: its own cell, the parent's registry, the same tasks; Ctrl-C is the
     parent's to handle."""
     import signal
@@ -485,19 +564,44 @@ def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, 
     restore_registry(entries)
     cell = TextileCell(model_dir)
     planners, _ = load_planners(cell, names, segment)
-    _WORKER.update(cell=cell, planners={p.name: p for p in planners}, tasks=select_tasks(segment, trials, seed, directory=cell.config.test_set_dir),
-                   seed=seed, time_limit=time_limit, simplify=simplify, ik_times={}, timing=timing)
+    _WORKER.update(
+        cell=cell,
+        planners={p.name: p for p in planners},
+        tasks=select_tasks(segment, trials, seed, directory=cell.config.test_set_dir),
+        seed=seed,
+        time_limit=time_limit,
+        simplify=simplify,
+        ik_times={},
+        timing=timing,
+    )
 
 
-def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, Trajectory | None]:
+def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, TimedPath | None]:
     name, k = job
     w = _WORKER
     planner = w["planners"].get(name)
     if planner is None:  # it loaded in the parent but not here
-        rec = TrialRecord(name, int(w["tasks"][k].segment), k, w["tasks"][k].task_id, trial_seed(w["seed"], k), success=False,
-                          failure_kind=FailureKind.PLANNER_ERROR.value, failure="the planner could not be loaded in a worker process")
+        rec = TrialRecord(
+            name,
+            int(w["tasks"][k].segment),
+            k,
+            w["tasks"][k].task_id,
+            trial_seed(w["seed"], k),
+            success=False,
+            failure_kind=FailureKind.PLANNER_ERROR.value,
+            failure="the planner could not be loaded in a worker process",
+        )
         return rec, None
     if k not in w["ik_times"]:
         w["ik_times"][k] = goal_ik_time(w["cell"], w["tasks"][k])
-    return run_trial(w["cell"], planner, w["tasks"][k], k, trial_seed(w["seed"], k), w["time_limit"], w["simplify"],
-                     ik_time=w["ik_times"][k], timing=w["timing"])
+    return run_trial(
+        w["cell"],
+        planner,
+        w["tasks"][k],
+        k,
+        trial_seed(w["seed"], k),
+        w["time_limit"],
+        w["simplify"],
+        ik_time=w["ik_times"][k],
+        timing=w["timing"],
+    )

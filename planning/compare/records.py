@@ -7,9 +7,10 @@ Plain data: times in s, lengths in rad (joint space) and m (TCP), clearance in m
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 from planning.tasks import Task
-from planning.timing import Trajectory
+from planning.timing import TimedPath
 
 
 @dataclass
@@ -51,10 +52,10 @@ class TrialRecord:
     extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra), e.g. {"fallback": true}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "TrialRecord":
+    def from_dict(cls, d: dict) -> TrialRecord:
         """A record from its JSON form (``null`` read back as NaN in the float fields)."""
         known = {f.name: f for f in fields(cls)}
-        values = {}
+        values: dict[str, Any] = {}
         for k, v in d.items():
             if k in known:
                 values[k] = float("nan") if v is None and known[k].type == "float" else v
@@ -73,13 +74,13 @@ class Comparison:
     unavailable: dict[str, str]
     settings: dict[str, str]
     tasks: list[Task]
-    trajectories: dict[tuple[str, int], Trajectory]
+    trajectories: dict[tuple[str, int], TimedPath]
     wall_time: float = 0.0
     timing: str = "toppra"
     interrupted: bool = False  # Ctrl-C stopped the run; ``records`` holds the finished trials
 
 
-def replay_items(comparison: Comparison) -> list[tuple[str, Task, Trajectory]]:
+def replay_items(comparison: Comparison) -> list[tuple[str, Task, TimedPath]]:
     """``(planner, task, trajectory)`` for the trial most planners solved, one per planner that
     solved it (the earliest such trial on a tie): what a replay shows side by side."""
     ok = [r for r in comparison.records if r.success]

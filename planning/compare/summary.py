@@ -13,6 +13,7 @@ import numpy as np
 
 from planning.compare.records import Comparison
 
+
 @dataclass
 class PlannerSummary:
     """One row of the comparison table. Medians are over successful trials, planning-time
@@ -97,8 +98,14 @@ def common_task_medians(comparison: Comparison) -> list[CommonMedians]:
     ref = by.get(REFERENCE_PLANNER)
     out = []
     for n, recs in by.items():
-        row = CommonMedians(n, len(common), _median([r.planning_time for r in recs]), _median([r.duration for r in recs]),
-                            _median([r.joint_path_length for r in recs]), _median([r.tcp_path_length for r in recs]))
+        row = CommonMedians(
+            n,
+            len(common),
+            _median([r.planning_time for r in recs]),
+            _median([r.duration for r in recs]),
+            _median([r.joint_path_length for r in recs]),
+            _median([r.tcp_path_length for r in recs]),
+        )
         if ref is not None and n != REFERENCE_PLANNER:
             row.plan_time_p = _wilcoxon_p([r.planning_time for r in recs], [r.planning_time for r in ref])
             row.duration_p = _wilcoxon_p([r.duration for r in recs], [r.duration for r in ref])
@@ -124,21 +131,26 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
             if not r.success:
                 failures[r.failure_kind] = failures.get(r.failure_kind, 0) + 1
                 examples.setdefault(r.failure_kind, r.failure)
-        rows.append(PlannerSummary(
-            planner=name, trials=len(recs), successes=len(ok),
-            plan_time_median=_median(times), plan_time_p95=float(np.percentile(times, 95)) if times else float("nan"),
-            joint_path_length=_median([r.joint_path_length for r in ok]),
-            tcp_path_length=_median([r.tcp_path_length for r in ok]),
-            duration=_median([r.duration for r in ok]),
-            min_clearance=_median([r.min_clearance for r in ok]),
-            rms_jerk=_median([r.rms_jerk for r in ok]),
-            ik_calls=_median([float(r.ik_calls) for r in recs]),
-            collision_checks=_median([float(r.collision_checks) for r in recs]),
-            failures=failures,
-            total_time_median=_median([r.total_time for r in ok]),
-            fallbacks=sum(1 for r in recs if r.extra.get("fallback") is True),
-            failure_examples=examples,
-        ))
+        rows.append(
+            PlannerSummary(
+                planner=name,
+                trials=len(recs),
+                successes=len(ok),
+                plan_time_median=_median(times),
+                plan_time_p95=float(np.percentile(times, 95)) if times else float("nan"),
+                joint_path_length=_median([r.joint_path_length for r in ok]),
+                tcp_path_length=_median([r.tcp_path_length for r in ok]),
+                duration=_median([r.duration for r in ok]),
+                min_clearance=_median([r.min_clearance for r in ok]),
+                rms_jerk=_median([r.rms_jerk for r in ok]),
+                ik_calls=_median([float(r.ik_calls) for r in recs]),
+                collision_checks=_median([float(r.collision_checks) for r in recs]),
+                failures=failures,
+                total_time_median=_median([r.total_time for r in ok]),
+                fallbacks=sum(1 for r in recs if r.extra.get("fallback") is True),
+                failure_examples=examples,
+            )
+        )
     return rows
 
 
@@ -160,15 +172,28 @@ TABLE_COLUMNS = [
 
 def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None = None) -> str:
     """The comparison table as fixed-width text, with unavailable planners listed below it."""
+
     def f(x: float, scale: float = 1.0, digits: int = 2) -> str:
         return "-" if not np.isfinite(x) else f"{x * scale:.{digits}f}"
 
     header = [c[0] for c in TABLE_COLUMNS]
-    body = [[
-        r.planner, f"{100 * r.success_rate:.0f}% ({r.successes}/{r.trials}) [{100 * r.success_interval[0]:.0f}-{100 * r.success_interval[1]:.0f}]",
-        f(r.plan_time_median, 1e3, 1), f(r.plan_time_p95, 1e3, 1), f(r.total_time_median, 1e3, 1), f(r.joint_path_length), f(r.tcp_path_length),
-        f(r.duration), f(r.min_clearance, 1e3, 0), f(r.rms_jerk, 1.0, 1), f(r.ik_calls, 1.0, 0), f(r.collision_checks, 1.0, 0),
-    ] for r in rows]
+    body = [
+        [
+            r.planner,
+            f"{100 * r.success_rate:.0f}% ({r.successes}/{r.trials}) [{100 * r.success_interval[0]:.0f}-{100 * r.success_interval[1]:.0f}]",
+            f(r.plan_time_median, 1e3, 1),
+            f(r.plan_time_p95, 1e3, 1),
+            f(r.total_time_median, 1e3, 1),
+            f(r.joint_path_length),
+            f(r.tcp_path_length),
+            f(r.duration),
+            f(r.min_clearance, 1e3, 0),
+            f(r.rms_jerk, 1.0, 1),
+            f(r.ik_calls, 1.0, 0),
+            f(r.collision_checks, 1.0, 0),
+        ]
+        for r in rows
+    ]
     widths = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(header)]
     lines = ["  ".join(h.ljust(w) if i == 0 else h.rjust(w) for i, (h, w) in enumerate(zip(header, widths)))]
     lines.append("  ".join("-" * w for w in widths))
@@ -189,14 +214,18 @@ def format_common_medians(rows: list[CommonMedians]) -> str:
     """One line per planner: medians over the tasks every planner solved."""
     if not rows or rows[0].tasks == 0:
         return "no task was solved by every planner"
-    lines = [f"medians over the {rows[0].tasks} tasks every planner solved: plan ms, dur s, joint rad, TCP m; "
-             f"Wilcoxon p against {REFERENCE_PLANNER} (plan time, duration)"]
+    lines = [
+        f"medians over the {rows[0].tasks} tasks every planner solved: plan ms, dur s, joint rad, TCP m; "
+        f"Wilcoxon p against {REFERENCE_PLANNER} (plan time, duration)"
+    ]
     w = max(len(r.planner) for r in rows)
 
     def p(x: float) -> str:
         return "-" if not np.isfinite(x) else f"{x:.3g}"
 
     for r in rows:
-        lines.append(f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  "
-                     f"{r.tcp_path_length:5.2f}   p {p(r.plan_time_p):>7s}  {p(r.duration_p):>7s}")
+        lines.append(
+            f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  "
+            f"{r.tcp_path_length:5.2f}   p {p(r.plan_time_p):>7s}  {p(r.duration_p):>7s}"
+        )
     return "\n".join(lines)

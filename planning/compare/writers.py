@@ -19,15 +19,15 @@ import os
 import platform
 import sqlite3
 from dataclasses import asdict
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
 from planning.compare.records import Comparison, TrialRecord
 from planning.failures import FailureKind
 from planning.files import atomic_path, to_strict_json, write_atomic
-
 
 #: Record fields that hold lists: in the JSON, not in the CSV.
 _LIST_FIELDS = ("path", "progress", "extra")
@@ -52,10 +52,17 @@ def write_csv(comparison: Comparison, path: Path) -> None:
 
 def _meta(comparison: Comparison) -> dict:
     return {
-        "segment": comparison.segment, "seed": comparison.seed, "time_limit_s": comparison.time_limit,
-        "simplify": comparison.simplify, "timing": comparison.timing, "trials": len(comparison.tasks), "wall_time_s": comparison.wall_time,
-        "interrupted": comparison.interrupted, "finished_trials": len(comparison.records),
-        "planner_settings": comparison.settings, "unavailable": comparison.unavailable,
+        "segment": comparison.segment,
+        "seed": comparison.seed,
+        "time_limit_s": comparison.time_limit,
+        "simplify": comparison.simplify,
+        "timing": comparison.timing,
+        "trials": len(comparison.tasks),
+        "wall_time_s": comparison.wall_time,
+        "interrupted": comparison.interrupted,
+        "finished_trials": len(comparison.records),
+        "planner_settings": comparison.settings,
+        "unavailable": comparison.unavailable,
         "task_ids": [t.task_id for t in comparison.tasks],
     }
 
@@ -124,24 +131,44 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
     try:
         c = con.cursor()
         c.execute("PRAGMA FOREIGN_KEYS = ON")
-        c.execute("CREATE TABLE experiments (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512), totaltime REAL, "
-                  "timelimit REAL, memorylimit REAL, runcount INTEGER, version VARCHAR(128), hostname VARCHAR(1024), "
-                  "cpuinfo TEXT, date DATETIME, seed INTEGER, setup TEXT)")
+        c.execute(
+            "CREATE TABLE experiments (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512), totaltime REAL, "
+            "timelimit REAL, memorylimit REAL, runcount INTEGER, version VARCHAR(128), hostname VARCHAR(1024), "
+            "cpuinfo TEXT, date DATETIME, seed INTEGER, setup TEXT)"
+        )
         c.execute("CREATE TABLE plannerConfigs (id INTEGER PRIMARY KEY AUTOINCREMENT, name VARCHAR(512) NOT NULL, settings TEXT)")
         c.execute("CREATE TABLE enums (name VARCHAR(512), value INTEGER, description TEXT, PRIMARY KEY (name, value))")
-        c.executemany("INSERT INTO enums (name, value, description) VALUES (?, ?, ?)",
-                      [("failure_kind", i, k.value) for i, k in enumerate(FailureKind)])
+        c.executemany(
+            "INSERT INTO enums (name, value, description) VALUES (?, ?, ?)",
+            [("failure_kind", i, k.value) for i, k in enumerate(FailureKind)],
+        )
         cols = ", ".join(f"{n} {t}" for n, t, _ in _RUN_COLUMNS)
-        c.execute(f"CREATE TABLE runs (id INTEGER PRIMARY KEY AUTOINCREMENT, experimentid INTEGER, plannerid INTEGER, {cols}, "
-                  "FOREIGN KEY(experimentid) REFERENCES experiments(id) ON DELETE CASCADE, "
-                  "FOREIGN KEY(plannerid) REFERENCES plannerConfigs(id) ON DELETE CASCADE)")
-        c.execute("CREATE TABLE progress (runid INTEGER, time REAL, best_cost REAL, PRIMARY KEY (runid, time), "
-                  "FOREIGN KEY (runid) REFERENCES runs(id) ON DELETE CASCADE)")
-        c.execute("INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname, cpuinfo, date, seed, setup) "
-                  "VALUES (?,?,?,?,?,?,?,?,?,?,?)",
-                  (f"textile-cell segment {comparison.segment}", comparison.wall_time, comparison.time_limit, 0.0,
-                   len(comparison.tasks), "textile-cell-planning 0.1.0", platform.node(), platform.processor(),
-                   datetime.now(timezone.utc).isoformat(timespec="seconds"), comparison.seed, json.dumps(_meta(comparison))))
+        c.execute(
+            f"CREATE TABLE runs (id INTEGER PRIMARY KEY AUTOINCREMENT, experimentid INTEGER, plannerid INTEGER, {cols}, "
+            "FOREIGN KEY(experimentid) REFERENCES experiments(id) ON DELETE CASCADE, "
+            "FOREIGN KEY(plannerid) REFERENCES plannerConfigs(id) ON DELETE CASCADE)"
+        )
+        c.execute(
+            "CREATE TABLE progress (runid INTEGER, time REAL, best_cost REAL, PRIMARY KEY (runid, time), "
+            "FOREIGN KEY (runid) REFERENCES runs(id) ON DELETE CASCADE)"
+        )
+        c.execute(
+            "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname, cpuinfo, date, seed, setup) "
+            "VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+            (
+                f"textile-cell segment {comparison.segment}",
+                comparison.wall_time,
+                comparison.time_limit,
+                0.0,
+                len(comparison.tasks),
+                "textile-cell-planning 0.1.0",
+                platform.node(),
+                platform.processor(),
+                datetime.now(UTC).isoformat(timespec="seconds"),
+                comparison.seed,
+                json.dumps(_meta(comparison)),
+            ),
+        )
         exp_id = c.lastrowid
         planner_ids = {}
         for name in dict.fromkeys(r.planner for r in comparison.records):
@@ -156,8 +183,10 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
                 values.append(None if isinstance(v, float) and not np.isfinite(v) else v)
             c.execute(f"INSERT INTO runs (experimentid, plannerid, {names}) VALUES ({marks})", [exp_id, planner_ids[r.planner], *values])
             run_id = c.lastrowid
-            c.executemany("INSERT OR IGNORE INTO progress (runid, time, best_cost) VALUES (?, ?, ?)",
-                          [(run_id, float(t), _finite_or_none(cost)) for t, cost in r.progress])
+            c.executemany(
+                "INSERT OR IGNORE INTO progress (runid, time, best_cost) VALUES (?, ?, ?)",
+                [(run_id, float(t), _finite_or_none(cost)) for t, cost in r.progress],
+            )
         con.commit()
     finally:
         con.close()
@@ -217,8 +246,8 @@ class ResultWriter:
 
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = Path(out_dir)
-        self._fh = None
-        self._writer = None
+        self._fh: IO[str] | None = None
+        self._writer: csv.DictWriter | None = None
         self.stream_error: OSError | None = None
 
     @property
@@ -235,6 +264,7 @@ class ResultWriter:
                 self._fh = self.partial_path.open("x", newline="")
                 self._writer = csv.DictWriter(self._fh, fieldnames=_CSV_FIELDS)
                 self._writer.writeheader()
+            assert self._fh is not None and self._writer is not None
             self._writer.writerow(_csv_row(record))
             self._fh.flush()
         except OSError as exc:

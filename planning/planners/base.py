@@ -5,13 +5,13 @@ from __future__ import annotations
 import abc
 import enum
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any
 
 import numpy as np
 
 from planning.cell import TextileCell
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.tasks import Task
-
 
 #: The longest wall-clock safety net per plan (s): one day. OMPL's timed termination overflows
 #: from about 1e10 s and then stops a planner after one check, which reads as ``no_path``; the
@@ -96,6 +96,8 @@ class Planner(abc.ABC):
     uses_task_goal: bool = True
     #: The frozen dataclass of this planner's options, or None (options kept as a dict).
     options_class: type | None = None
+    #: This planner's options: an ``options_class`` instance (subclasses narrow the type).
+    options: Any
 
     def __init__(self, cell: TextileCell, **options) -> None:
         self.cell = cell
@@ -108,7 +110,7 @@ class Planner(abc.ABC):
             known = ", ".join(f.name for f in fields(self.options_class))
             raise ValueError(f"{type(self).__name__}: {exc} (its options: {known}).") from None
 
-    def prepare(self, segment: int) -> None:
+    def prepare(self, segment: int) -> None:  # noqa: B027 (most planners need no preparation)
         """Called once before a run's trials on ``segment``; raise PlannerUnavailable if the
         planner cannot run there (e.g. no trained policy for it)."""
 
@@ -122,7 +124,7 @@ class Planner(abc.ABC):
 
     def describe(self) -> str:
         """Settings, for the records (the SQLite plannerConfigs table among them)."""
-        items = asdict(self.options) if is_dataclass(self.options) else self.options
+        items = asdict(self.options) if is_dataclass(self.options) and not isinstance(self.options, type) else self.options
         return ", ".join(f"{k}={v}" for k, v in sorted(items.items()))
 
 

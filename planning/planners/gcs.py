@@ -38,8 +38,8 @@ from pydrake.planning import GcsTrajectoryOptimization
 from pydrake.solvers import ClarabelSolver
 
 from planning.cell import TextileCell
-from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.paths import RAW_CHECK_FACTOR
+from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.query import CellQuery
 from planning.regions import RegionFileError, load_regions
 from planning.tasks import Segment, Task
@@ -81,11 +81,13 @@ class GcsPlanner(Planner):
     :class:`GcsOptions`)."""
 
     options_class = GcsOptions
+    options: GcsOptions
 
     def __init__(self, cell: TextileCell, **options) -> None:
         super().__init__(cell, **options)
-        if self.options.margin is None:
-            self.options = replace(self.options, margin=float(cell.config.planning_margin))
+        #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
+        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
+        self.options = replace(self.options, margin=self.margin)
         self._regions: dict[int, list] = {}
         self._graphs: dict[int, nx.Graph] = {}
         self._centres: dict[int, list[np.ndarray]] = {}
@@ -151,44 +153,71 @@ class GcsPlanner(Planner):
     def _plan(self, task: Task, seg: int, seed: int) -> PlanResult:
         regions = self._regions[seg]
         t0 = time.perf_counter()
-        entry_query = task.query(self.cell, margin=self.options.margin)
+        entry_query = task.query(self.cell, margin=self.margin)
         ends = {name: self._entry(seg, q, entry_query) for name, q in (("start", task.start_q), ("goal", task.goal_q))}
         where = [name for name, p in ends.items() if p is None]
         if where:
-            return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
-                              message=f"gcs: the {' and '.join(where)} {'lie' if len(where) > 1 else 'lies'} outside the segment's "
-                                      f"{len(regions)} regions, none of the {ENTRY_CANDIDATES} nearest in free straight reach",
-                              failure_kind="no_path")
+            return PlanResult(
+                path=None,
+                planning_time=time.perf_counter() - t0,
+                ik_calls=task.goal_ik_calls,
+                message=f"gcs: the {' and '.join(where)} {'lie' if len(where) > 1 else 'lies'} outside the segment's "
+                f"{len(regions)} regions, none of the {ENTRY_CANDIDATES} nearest in free straight reach",
+                failure_kind="no_path",
+            )
         start, goal = ends["start"], ends["goal"]
+        assert start is not None and goal is not None
         joined = int(start is not task.start_q) + int(goal is not task.goal_q)
         excluded: list[int] = []
         for _ in range(MAX_EXCLUDED_REGIONS + 1):
             chosen = self._subgraph(seg, start, goal, excluded)
             if chosen is None:
-                return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls,
-                                  message="gcs: the segment's regions do not connect the start to the goal"
-                                          + (f" without the {len(excluded)} whose pieces collided" if excluded else ""),
-                                  failure_kind="no_path", extra={"regions_left_out": len(excluded)})
+                return PlanResult(
+                    path=None,
+                    planning_time=time.perf_counter() - t0,
+                    ik_calls=task.goal_ik_calls,
+                    message="gcs: the segment's regions do not connect the start to the goal"
+                    + (f" without the {len(excluded)} whose pieces collided" if excluded else ""),
+                    failure_kind="no_path",
+                    extra={"regions_left_out": len(excluded)},
+                )
             points, status = self._solve(chosen, [regions[i] for i in chosen], start, goal, seed)
             if points is None:
-                return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
-                                  message=f"gcs: no path through the regions ({status})", failure_kind="no_path",
-                                  extra={"regions_left_out": len(excluded)})
+                return PlanResult(
+                    path=None,
+                    planning_time=time.perf_counter() - t0,
+                    ik_calls=task.goal_ik_calls,
+                    stopped_by="solution",
+                    message=f"gcs: no path through the regions ({status})",
+                    failure_kind="no_path",
+                    extra={"regions_left_out": len(excluded)},
+                )
             bad = self._colliding_region(seg, chosen, points, task.query(self.cell))
             if bad is None:
                 break
             excluded.append(bad)
         else:
-            return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
-                              message=f"gcs: pieces through {len(excluded)} regions collided; left out, the others gave no free path",
-                              failure_kind="no_path", extra={"regions_left_out": len(excluded)})
+            return PlanResult(
+                path=None,
+                planning_time=time.perf_counter() - t0,
+                ik_calls=task.goal_ik_calls,
+                stopped_by="solution",
+                message=f"gcs: pieces through {len(excluded)} regions collided; left out, the others gave no free path",
+                failure_kind="no_path",
+                extra={"regions_left_out": len(excluded)},
+            )
         path = np.array([task.start_q, *points, task.goal_q])
         keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
         path = path[keep]
         if len(path) < 2:
             path = np.array([task.start_q, task.goal_q])
-        return PlanResult(path=path, planning_time=time.perf_counter() - t0, ik_calls=task.goal_ik_calls, stopped_by="solution",
-                          extra={"regions": len(chosen), "joined_ends": joined, "regions_left_out": len(excluded)})
+        return PlanResult(
+            path=path,
+            planning_time=time.perf_counter() - t0,
+            ik_calls=task.goal_ik_calls,
+            stopped_by="solution",
+            extra={"regions": len(chosen), "joined_ends": joined, "regions_left_out": len(excluded)},
+        )
 
     def _solve(self, chosen: list[int], sets: list, start: np.ndarray, goal: np.ndarray, seed: int):
         """GCS through ``sets`` from ``start`` to ``goal`` (rad): the path's corner points (its

@@ -102,11 +102,13 @@ class KtoPlanner(Planner):
     """Kinematic trajectory optimisation (see the module docstring; options :class:`KtoOptions`)."""
 
     options_class = KtoOptions
+    options: KtoOptions
 
     def __init__(self, cell: TextileCell, **options) -> None:
         super().__init__(cell, **options)
-        if self.options.margin is None:
-            self.options = replace(self.options, margin=float(cell.config.planning_margin))
+        #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
+        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
+        self.options = replace(self.options, margin=self.margin)
         self._checker_context = None  # the distance constraint's checker context, made on first use
 
     def initial_path(self, task: Task, seed: int) -> tuple[np.ndarray, dict]:
@@ -129,8 +131,12 @@ class KtoPlanner(Planner):
     def _plan(self, task: Task, guess: np.ndarray, notes: dict, t0: float, time_limit: float) -> PlanResult:
         path, kto_duration, why = None, float("nan"), ""
         straight = np.array([task.start_q, task.goal_q])
-        attempts = [(guess, self.options.control_points, SnoptSolver), (guess, self.options.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),
-                    (straight, self.options.control_points, SnoptSolver), (guess, self.options.control_points, IpoptSolver)]
+        attempts = [
+            (guess, self.options.control_points, SnoptSolver),
+            (guess, self.options.control_points + EXTRA_CONTROL_POINTS, SnoptSolver),
+            (straight, self.options.control_points, SnoptSolver),
+            (guess, self.options.control_points, IpoptSolver),
+        ]
         for start_path, control_points, solver in attempts:
             if not (solver().available() and solver().enabled()):
                 continue
@@ -144,14 +150,21 @@ class KtoPlanner(Planner):
         planning_time = time.perf_counter() - t0
         stopped_by = "time" if planning_time >= time_limit else ("solution" if path is not None else "budget")
         if path is None:
-            return PlanResult(path=None, planning_time=planning_time, ik_calls=task.goal_ik_calls, stopped_by=stopped_by,
-                              message=f"kto: {why or 'out of time'}",
-                              failure_kind="time_limit" if stopped_by == "time" else "no_path", extra=notes)
+            return PlanResult(
+                path=None,
+                planning_time=planning_time,
+                ik_calls=task.goal_ik_calls,
+                stopped_by=stopped_by,
+                message=f"kto: {why or 'out of time'}",
+                failure_kind="time_limit" if stopped_by == "time" else "no_path",
+                extra=notes,
+            )
         notes["kto_duration"] = kto_duration
         return PlanResult(path=path, planning_time=planning_time, ik_calls=task.goal_ik_calls, stopped_by=stopped_by, extra=notes)
 
-    def _optimise(self, task: Task, guess: np.ndarray, control_points: int, solver_class, deadline: float,
-                  notes: dict) -> tuple[np.ndarray | None, float, str]:
+    def _optimise(
+        self, task: Task, guess: np.ndarray, control_points: int, solver_class, deadline: float, notes: dict
+    ) -> tuple[np.ndarray | None, float, str]:
         """Solve, then add distance samples where the path comes too close and solve again:
         (path or None, the optimiser's duration in s, why it failed)."""
         cell = self.cell
@@ -165,22 +178,27 @@ class KtoPlanner(Planner):
             if left <= 0:
                 return None, float("nan"), "out of time"
             result, solver_name, traj = self._solve(task, control, duration, samples, solver_class(), left)
-            notes.update(solver=solver_name, control_points=control_points, collision_samples=len(samples) + 2,
-                         optimal=bool(result is not None and result.is_success()))
+            notes.update(
+                solver=solver_name,
+                control_points=control_points,
+                collision_samples=len(samples) + 2,
+                optimal=bool(result is not None and result.is_success()),
+            )
             if traj is None:
                 status = result.get_solution_result().name if result is not None else "no solver available"
                 return None, float("nan"), f"{solver_name or 'no solver'} found no feasible trajectory ({status})"
             path, s_of = _sampled(traj, task)
-            margin_query = task.query(cell, margin=self.options.margin)
+            margin_query = task.query(cell, margin=self.margin)
             bad = np.flatnonzero(~cell.edges_collision_free(list(zip(path[:-1], path[1:])), margin_query))
             if bad.size == 0:
                 return path, float(traj.end_time() - traj.start_time()), ""
-            why = f"its path comes closer than {1e3 * self.options.margin:.0f} mm between the constraint's samples"
+            why = f"its path comes closer than {1e3 * self.margin:.0f} mm between the constraint's samples"
             # warm start from this solution, with samples where it came too close
             control = np.array([np.asarray(c).ravel() for c in traj.control_points()])
             duration = float(traj.end_time() - traj.start_time())
-            samples = sorted(set(samples) | {float(x) for i in bad for x in (s_of[i], 0.5 * (s_of[i] + s_of[i + 1]), s_of[i + 1])
-                                             if 0.0 < x < 1.0})
+            samples = sorted(
+                set(samples) | {float(x) for i in bad for x in (s_of[i], 0.5 * (s_of[i] + s_of[i + 1]), s_of[i + 1]) if 0.0 < x < 1.0}
+            )
         return None, float("nan"), why
 
     def _solve(self, task: Task, control: np.ndarray, duration: float, samples: list[float], solver, time_left: float):
@@ -216,16 +234,16 @@ class KtoPlanner(Planner):
         with cell.checker_for(task.query(cell)) as checker:
             if self._checker_context is None:
                 self._checker_context = checker.MakeStandaloneModelContext()
-            distance = MinimumDistanceLowerBoundConstraint(checker, self.options.margin * CONSTRAINT_MARGIN_FACTOR,
-                                                           self._checker_context, None, INFLUENCE_OFFSET)
+            distance = MinimumDistanceLowerBoundConstraint(
+                checker, self.margin * CONSTRAINT_MARGIN_FACTOR, self._checker_context, None, INFLUENCE_OFFSET
+            )
             for s in samples:
                 kto.AddPathPositionConstraint(distance, float(s))
             result = solver.Solve(prog, None, options)
             # SNOPT often ends with "current point cannot be improved" (info 41) at a point that
             # satisfies every constraint (the distance constraint is not smooth where pairs enter
             # it): a feasible trajectory, not proven optimal. It is taken, and the record says so.
-            feasible = result.is_success() or prog.CheckSatisfied(prog.GetAllConstraints(), result.GetSolution(),
-                                                                  FEASIBILITY_TOLERANCE)
+            feasible = result.is_success() or prog.CheckSatisfied(prog.GetAllConstraints(), result.GetSolution(), FEASIBILITY_TOLERANCE)
         name = solver.solver_id().name()
         return result, name, (kto.ReconstructTrajectory(result) if feasible else None)
 

@@ -24,13 +24,12 @@ another looks for a solution, so the roadmap it stops with depends on thread tim
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
-
-from dataclasses import dataclass, replace
 
 from planning.ik import solve_ik
 from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
@@ -89,11 +88,13 @@ class OmplPlanner(Planner):
     (options: :class:`OmplOptions`; the margin resolved to the cell's when not given)."""
 
     options_class = OmplOptions
+    options: OmplOptions
 
     def __init__(self, cell, **options) -> None:
         super().__init__(cell, **options)
-        if self.options.margin is None:
-            self.options = replace(self.options, margin=float(cell.config.planning_margin))
+        #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
+        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
+        self.options = replace(self.options, margin=self.margin)
 
     def _make(self, si):
         planner = ALGORITHMS[self.options.algorithm](si)
@@ -102,7 +103,7 @@ class OmplPlanner(Planner):
         return planner
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        return self._plan(task, task.query(self.cell, margin=self.options.margin), seed, time_limit)
+        return self._plan(task, task.query(self.cell, margin=self.margin), seed, time_limit)
 
     def _goal_configurations(self, task: Task, query: CellQuery) -> tuple[list[np.ndarray], int]:
         """The goal configurations to plan to (rad): the task's, and with ``goal_branches`` every
@@ -183,9 +184,15 @@ class OmplPlanner(Planner):
         exact = bool(status) and setup.haveExactSolutionPath()
         by_budget = budget is not None and checks[0] >= budget
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
-        result = PlanResult(path=None, planning_time=planning_time, collision_checks=checks[0], ik_calls=ik_calls,
-                            stopped_by=stopped_by, progress=progress,
-                            extra={"goal_states": len(goals)} if self.options.goal_branches else {})
+        result = PlanResult(
+            path=None,
+            planning_time=planning_time,
+            collision_checks=checks[0],
+            ik_calls=ik_calls,
+            stopped_by=stopped_by,
+            progress=progress,
+            extra={"goal_states": len(goals)} if self.options.goal_branches else {},
+        )
         path = _states(setup.getSolutionPath(), n) if exact else None
         if path is not None and len(path) < 2:
             path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)

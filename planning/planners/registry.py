@@ -42,20 +42,32 @@ class PlannerEntry:
 
 
 _REGISTRY: dict[str, PlannerEntry] = {
-    "rrtconnect": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 20000},
-                               "OMPL RRT-Connect (20k checks)"),
-    "rrtconnect-ik": PlannerEntry("planning.planners.ompl:OmplPlanner",
-                                  {"algorithm": "rrtconnect", "max_checks": 20000, "goal_branches": True},
-                                  "OMPL RRT-Connect to every collision-free IK branch of the goal pose (20k checks)"),
+    "rrtconnect": PlannerEntry(
+        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 20000}, "OMPL RRT-Connect (20k checks)"
+    ),
+    "rrtconnect-ik": PlannerEntry(
+        "planning.planners.ompl:OmplPlanner",
+        {"algorithm": "rrtconnect", "max_checks": 20000, "goal_branches": True},
+        "OMPL RRT-Connect to every collision-free IK branch of the goal pose (20k checks)",
+    ),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
-    "rrtstar": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"),
+    "rrtstar": PlannerEntry(
+        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"
+    ),
     # No check budget for PRM: OMPL grows its roadmap in a second thread, and a Python stop
     # condition called from it hung a run here; it stops at its first solution (or the clock).
-    "prm": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "prm"},
-                        "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)"),
-    "aorrtc": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks)"),
+    "prm": PlannerEntry(
+        "planning.planners.ompl:OmplPlanner",
+        {"algorithm": "prm"},
+        "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)",
+    ),
+    "aorrtc": PlannerEntry(
+        "planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks)"
+    ),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
-    "gcs": PlannerEntry("planning.planners.gcs:GcsPlanner", {}, "Drake GcsTrajectoryOptimization over the shipped IrisZo regions (Clarabel)"),
+    "gcs": PlannerEntry(
+        "planning.planners.gcs:GcsPlanner", {}, "Drake GcsTrajectoryOptimization over the shipped IrisZo regions (Clarabel)"
+    ),
     "kto": PlannerEntry("planning.planners.kto:KtoPlanner", {}, "Drake KinematicTrajectoryOptimization from the taught route (SNOPT)"),
 }
 _PLUGINS_LOADED = False
@@ -72,8 +84,9 @@ def _load_plugins() -> None:
         try:
             ep.load()()
         except Exception as exc:  # noqa: BLE001 - reported, and the other plug-ins still load
-            warnings.warn(f"planner plug-in {ep.name!r} ({ep.value}) failed to register: {type(exc).__name__}: {exc}",
-                          RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                f"planner plug-in {ep.name!r} ({ep.value}) failed to register: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=2
+            )
 
 
 def register_planner(name: str, target: str, *, description: str = "", replace: bool = False, **options) -> None:
@@ -90,8 +103,7 @@ def register_planner(name: str, target: str, *, description: str = "", replace: 
         raise ValueError(f"planner name must be non-empty, without commas or surrounding spaces, got {name!r}.")
     _load_plugins()  # first, so a plug-in's entry never replaces this one
     if name in _REGISTRY and not replace:
-        raise ValueError(f"planner name {name!r} is taken ({_REGISTRY[name].target}); choose another name "
-                         f"(see --list-planners).")
+        raise ValueError(f"planner name {name!r} is taken ({_REGISTRY[name].target}); choose another name (see --list-planners).")
     _REGISTRY[name] = PlannerEntry(target, dict(options), description)
 
 

@@ -24,6 +24,4 @@ class SplinePlanner(Planner):
         ik_calls = task.goal_ik_calls + route.ik_calls
         if route.knots is None:
             return PlanResult(path=None, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, message=route.message)
-        return PlanResult(
-            path=route.knots, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, path_kind=PathKind.SPLINE
-        )
+        return PlanResult(path=route.knots, planning_time=time.perf_counter() - t0, ik_calls=ik_calls, path_kind=PathKind.SPLINE)

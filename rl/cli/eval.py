@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from planning.cli.options import path_arg
 
@@ -23,9 +22,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500)")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
     p.add_argument("--noise-episodes", type=int, default=100, help="episodes per noise in the robustness test (default 100)")
-    p.add_argument("--tolerances-mm", default=None,
-                   help="comma-separated looser position tolerances (mm, each at least the toolkit's 10 mm) at which to "
-                        "count the plain policy's success too, e.g. 15,20,30")
+    p.add_argument(
+        "--tolerances-mm",
+        default=None,
+        help="comma-separated looser position tolerances (mm, each at least the toolkit's 10 mm) at which to "
+        "count the plain policy's success too, e.g. 15,20,30",
+    )
     p.add_argument("--max-steps", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=path_arg, default=None, help="write the results here")
@@ -36,17 +38,18 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from planning.errors import UnknownSegmentError
-    from planning.tasks import Segment
+    from planning.files import OutputError, check_writable_file, write_json_atomic
+    from planning.tasks import TEST_SET_SIZE, Segment
     from rl.evaluation import noise_robustness, play_test_set, success_rate_within, summarize_episodes
     from rl.policy import PolicyFileError, load_policy
 
-    from planning.files import OutputError, check_writable_file, write_json_atomic
-    from planning.tasks import TEST_SET_SIZE
-
     for name in ("episodes", "noise_episodes"):
         if not 1 <= getattr(args, name) <= TEST_SET_SIZE:
-            print(f"rl-eval: error: --{name.replace('_', '-')} must be from 1 to {TEST_SET_SIZE} (the test set's size), "
-                  f"got {getattr(args, name)}.", file=sys.stderr)
+            print(
+                f"rl-eval: error: --{name.replace('_', '-')} must be from 1 to {TEST_SET_SIZE} (the test set's size), "
+                f"got {getattr(args, name)}.",
+                file=sys.stderr,
+            )
             return 2
     try:
         tolerances_mm = _parse_tolerances_mm(args.tolerances_mm)
@@ -70,20 +73,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rl-eval: error: {exc}", file=sys.stderr)
         return 2
     try:
-        episodes = play_test_set(policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps,
-                                 progress=not args.no_progress)
+        episodes = play_test_set(
+            policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps, progress=not args.no_progress
+        )
         rows = [summarize_episodes(seg, "none", episodes)]
         within = {f"{t:g}": success_rate_within(episodes, t / 1000.0) for t in tolerances_mm}
         if args.noise_test:
-            rows += noise_robustness(policy, seg, episodes=args.noise_episodes, seed=args.seed, max_steps=args.max_steps,
-                                     progress=not args.no_progress)[1:]
+            rows += noise_robustness(
+                policy, seg, episodes=args.noise_episodes, seed=args.seed, max_steps=args.max_steps, progress=not args.no_progress
+            )[1:]
     except ValueError as exc:
         print(f"rl-eval: error: {exc}", file=sys.stderr)
         return 2
-    print(f"{'noise':10s} {'episodes':>8s} {'success':>8s} {'collide':>8s} {'steps mean':>10s} {'steps SD':>9s} {'return mean':>11s} {'return SD':>9s}")
+    print(
+        f"{'noise':10s} {'episodes':>8s} {'success':>8s} {'collide':>8s} {'steps mean':>10s} {'steps SD':>9s} {'return mean':>11s} {'return SD':>9s}"
+    )
     for r in rows:
-        print(f"{r.noise:10s} {r.episodes:8d} {r.success_rate:8.1%} {r.collision_rate:8.1%} {r.steps_mean:10.1f} "
-              f"{r.steps_sd:9.1f} {r.return_mean:11.2f} {r.return_sd:9.2f}")
+        print(
+            f"{r.noise:10s} {r.episodes:8d} {r.success_rate:8.1%} {r.collision_rate:8.1%} {r.steps_mean:10.1f} "
+            f"{r.steps_sd:9.1f} {r.return_mean:11.2f} {r.return_sd:9.2f}"
+        )
     for t, rate in within.items():
         print(f"success within {t} mm (no noise, same episodes): {rate:.1%}")
     if args.json is not None:
@@ -108,8 +117,10 @@ def _parse_tolerances_mm(text: str | None) -> list[float]:
     floor_mm = POSITION_TOLERANCE * 1000.0
     bad = [v for v in values if not (v >= floor_mm and v < float("inf"))]
     if bad:
-        raise ValueError(f"each tolerance must be at least the toolkit's {floor_mm:g} mm (episodes end there) and finite, "
-                         f"got {', '.join(f'{v:g}' for v in bad)}.")
+        raise ValueError(
+            f"each tolerance must be at least the toolkit's {floor_mm:g} mm (episodes end there) and finite, "
+            f"got {', '.join(f'{v:g}' for v in bad)}."
+        )
     return values
 
 

@@ -31,16 +31,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None)
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
-    p.add_argument("--routings", type=_names, default=None,
-                   help="routing rules of the HM family, comma-separated (default episode-success)")
-    p.add_argument("--saturation-episode", type=int, default=None,
-                   help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
+    p.add_argument(
+        "--routings", type=_names, default=None, help="routing rules of the HM family, comma-separated (default episode-success)"
+    )
+    p.add_argument(
+        "--saturation-episode",
+        type=int,
+        default=None,
+        help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)",
+    )
     p.add_argument("--eval-episodes", type=int, default=None, help="test-set episodes per run (default 500)")
     p.add_argument("--noise-episodes", type=int, default=None, help="robustness-test episodes per noise for ddpg/hm-ddpg (default 100)")
     p.add_argument("--out", type=path_arg, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
-    p.add_argument("--address", default=None,
-                   help="join an existing Ray cluster at this address (or set RAY_ADDRESS); its own security applies. "
-                        "Without it a local Ray is started that listens on loopback only, with token authentication")
+    p.add_argument(
+        "--address",
+        default=None,
+        help="join an existing Ray cluster at this address (or set RAY_ADDRESS); its own security applies. "
+        "Without it a local Ray is started that listens on loopback only, with token authentication",
+    )
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
     p.add_argument("--no-ray", action="store_true", help="run the grid sequentially in this process")
     return p
@@ -75,16 +83,24 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_writable_dir(args.out, what="--out folder")
         with interruptible():
-            outcome = run_sweep(spec, args.out, use_ray=not args.no_ray, address=args.address, num_cpus=args.num_cpus,
-                                progress=lambda line: print(line, flush=True))
+            outcome = run_sweep(
+                spec,
+                args.out,
+                use_ray=not args.no_ray,
+                address=args.address,
+                num_cpus=args.num_cpus,
+                progress=lambda line: print(line, flush=True),
+            )
     except (ValueError, OutputError) as exc:
         print(f"rl-sweep: error: {exc}", file=sys.stderr)
         return 2
     except SweepInterrupted as exc:
         done = exc.outcome
-        print(f"rl-sweep: interrupted; {len(done.done)} run(s) finished this time, {len(done.skipped)} earlier. Runs that "
-              f"were training wrote a checkpoint at their last finished episode: run the same command again to resume.",
-              file=sys.stderr)
+        print(
+            f"rl-sweep: interrupted; {len(done.done)} run(s) finished this time, {len(done.skipped)} earlier. Runs that "
+            f"were training wrote a checkpoint at their last finished episode: run the same command again to resume.",
+            file=sys.stderr,
+        )
         return EXIT_INTERRUPTED
     for name, err in outcome.failed.items():
         print(f"rl-sweep: FAILED {name}: {err} (traceback in {args.out / name / 'error.json'})", file=sys.stderr)

@@ -21,27 +21,51 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-train", description=__doc__.splitlines()[0])
     p.add_argument("--segment", default=None, help="1, 2 or 3 (default 2)")
     p.add_argument("--algo", default=None, help=f"one of {', '.join(ALGORITHMS)} (default hm-ddpg)")
-    p.add_argument("--episodes", type=int, default=None, help="training episodes (default: the paper's 1000); with --resume a larger budget extends the run")
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="training episodes (default: the paper's 1000); with --resume a larger budget extends the run",
+    )
     p.add_argument("--max-steps", type=int, default=None, help="step limit per episode (default: the paper's 1000)")
     p.add_argument("--seed", type=int, default=None, help="default 0")
     p.add_argument("--noise", default=None, help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
     p.add_argument("--out", type=path_arg, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="episodes between checkpoints (default 50)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its newest checkpoint, with its own settings "
-                   "(a setting given that differs from the run's is refused; only a larger --episodes is allowed)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its newest checkpoint, with its own settings "
+        "(a setting given that differs from the run's is refused; only a larger --episodes is allowed)",
+    )
     p.add_argument("--overwrite", action="store_true", help="delete the run already in --out and start afresh")
-    p.add_argument("--saturation-episode", type=int, default=None, help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)")
+    p.add_argument(
+        "--saturation-episode",
+        type=int,
+        default=None,
+        help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)",
+    )
     p.add_argument("--gamma", type=float, default=None, help="discount factor (default: the paper's 0.99)")
-    p.add_argument("--routing", default=None,
-                   help="which transitions go to B_Pri (HM family): episode-success (default), return-quantile or reward")
+    p.add_argument(
+        "--routing", default=None, help="which transitions go to B_Pri (HM family): episode-success (default), return-quantile or reward"
+    )
     p.add_argument("--routing-threshold", type=float, default=None, help="the reward rule's threshold (default 0)")
     p.add_argument("--routing-quantile", type=float, default=None, help="the return-quantile rule's top share (default 0.2)")
-    p.add_argument("--validation-tasks", type=int, default=None,
-                   help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last; default 100)")
-    p.add_argument("--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)")
-    p.add_argument("--export", type=path_arg, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")
-    p.add_argument("--threads", type=int, default=1,
-                   help="torch threads (default 1: on small CPUs one thread per run, runs side by side, is fastest)")
+    p.add_argument(
+        "--validation-tasks",
+        type=int,
+        default=None,
+        help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last; default 100)",
+    )
+    p.add_argument(
+        "--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)"
+    )
+    p.add_argument(
+        "--export", type=path_arg, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)"
+    )
+    p.add_argument(
+        "--threads", type=int, default=1, help="torch threads (default 1: on small CPUs one thread per run, runs side by side, is fastest)"
+    )
     p.add_argument("--no-progress", action="store_true")
     return p
 
@@ -51,8 +75,20 @@ def build_parser() -> argparse.ArgumentParser:
 #: Hyperparameters' (the Bias-Free saturation episode to 0.75 x the episodes).
 DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "seed": 0, "validation_tasks": 100}
 #: The options that define a run (saved in its config.json), besides --segment.
-RUN_OPTIONS = ("algo", "episodes", "max_steps", "seed", "noise", "checkpoint_every", "validation_tasks",
-               "saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
+RUN_OPTIONS = (
+    "algo",
+    "episodes",
+    "max_steps",
+    "seed",
+    "noise",
+    "checkpoint_every",
+    "validation_tasks",
+    "saturation_episode",
+    "gamma",
+    "routing",
+    "routing_threshold",
+    "routing_quantile",
+)
 _HP_OPTIONS = ("saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
 
 
@@ -102,8 +138,10 @@ def main(argv: list[str] | None = None) -> int:
     given = {k: getattr(args, k) for k in RUN_OPTIONS if getattr(args, k) is not None}
     if seg is not None:
         given["segment"] = seg
-    out = args.out or Path("runs") / "train" / (f"{given.get('algo', DEFAULTS['algo'])}-segment{given.get('segment', DEFAULTS['segment'])}"
-                                               f"-seed{given.get('seed', DEFAULTS['seed'])}")
+    out = args.out or Path("runs") / "train" / (
+        f"{given.get('algo', DEFAULTS['algo'])}-segment{given.get('segment', DEFAULTS['segment'])}"
+        f"-seed{given.get('seed', DEFAULTS['seed'])}"
+    )
     try:
         check_job(resume=args.resume, overwrite=args.overwrite, eval_episodes=args.eval_episodes)
         if args.resume:
@@ -127,26 +165,40 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     try:
         with interruptible():  # Ctrl-C and SIGTERM both stop training with a checkpoint
-            job = train_and_export(config, out, selection="best", resume=args.resume, overwrite=args.overwrite,
-                                   progress=not args.no_progress, eval_episodes=args.eval_episodes)
+            job = train_and_export(
+                config,
+                out,
+                selection="best",
+                resume=args.resume,
+                overwrite=args.overwrite,
+                progress=not args.no_progress,
+                eval_episodes=args.eval_episodes,
+            )
     except TrainingInterrupted as exc:
         print(f"rl-train: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (FileNotFoundError, ValueError, OutputError, CheckpointError) as exc:
         return _error(str(exc))
     except OSError as exc:  # a full disk, or a folder that became unwritable
-        print(f"rl-train: error: could not write to {out} ({exc.strerror or exc}{': ' + str(exc.filename) if exc.filename else ''}); "
-              f"the checkpoints written before are intact: free space, then continue with --resume.", file=sys.stderr)
+        print(
+            f"rl-train: error: could not write to {out} ({exc.strerror or exc}{': ' + str(exc.filename) if exc.filename else ''}); "
+            f"the checkpoints written before are intact: free space, then continue with --resume.",
+            file=sys.stderr,
+        )
         return 1
     result, selected, stem = job.training, job.selected_iterate, job.policy_stem
     print(f"trained {result.episodes} episodes ({result.timesteps} steps this session, {result.seconds:.0f} s); run folder {out}")
     if selected.get("rule") != "last":
-        print(f"exported the best validated iterate: episode {selected['episode']}, "
-              f"validation success {selected['success_rate']:.1%} on {selected['episodes']} tasks")
+        print(
+            f"exported the best validated iterate: episode {selected['episode']}, "
+            f"validation success {selected['success_rate']:.1%} on {selected['episodes']} tasks"
+        )
     if job.test_set is not None:
         summary = job.test_set
-        print(f"test set (segment {config.segment}, {summary.episodes} tasks): success {summary.success_rate:.1%}, "
-              f"steps {summary.steps_mean:.1f} +- {summary.steps_sd:.1f}")
+        print(
+            f"test set (segment {config.segment}, {summary.episodes} tasks): success {summary.success_rate:.1%}, "
+            f"steps {summary.steps_mean:.1f} +- {summary.steps_sd:.1f}"
+        )
     print(f"policy: {stem}.pt, {stem}.json")
     if args.export is not None:
         written = policy_files(args.export)
