@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test check bench browser clean
+.PHONY: demo test check docs bench browser clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -30,7 +30,12 @@ check: $(STAMP)
 	$(BIN)/ruff format --check planning rl
 	$(BIN)/mypy planning rl
 
-test: $(STAMP) browser check
+# The documentation site (site/): docs/ with the README as its home page, the API from the docstrings.
+docs: $(STAMP)
+	sed 's#](docs/#](#g' README.md > docs/index.md
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+test: $(STAMP) browser check docs
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
@@ -39,4 +44,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_rl.py
 
 clean:
-	rm -rf $(VENV) build .pytest_cache
+	rm -rf $(VENV) build .pytest_cache site docs/index.md

@@ -1,0 +1,49 @@
+site_name: Textile cell planning
+site_description: Which motion planner to trust for a robot cell, with evidence.
+docs_dir: docs
+site_dir: site
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - The commands: cli.md
+  - The pipeline: pipeline.md
+  - The cell: cell.md
+  - Library: library.md
+  - The learned planner: learned.md
+  - Replays and notebooks: replays.md
+  - Failure behaviour: failures.md
+  - Results:
+      - All three segments: results/segments.md
+      - The paper's question at its budget: results/paper-grid.md
+  - Benchmarks: benchmarks.md
+  - Architecture: ARCHITECTURE.md
+  - Decisions:
+      - decisions/index.md
+      - decisions/gamma.md
+      - decisions/route-reward.md
+      - decisions/ou-noise.md
+      - decisions/routing-rule.md
+      - decisions/region-certification.md
+      - decisions/ompl-quirks.md
+      - decisions/cell-query.md
+  - API reference: api.md
+markdown_extensions:
+  - tables
+  - admonition
+  - toc:
+      permalink: true
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            heading_level: 3
