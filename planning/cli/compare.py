@@ -7,13 +7,11 @@ in OMPL's benchmark layout) under ``--out``, and optionally a Meshcat replay (``
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import sys
-from pathlib import Path
 
 from planning.cli.options import add_meshcat_options, path_arg
-from planning.errors import CellModelError, UnknownSegmentError
+from planning.errors import UnknownSegmentError
 
 #: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).
 DEFAULT_WORKERS = max(1, min(4, os.cpu_count() or 1))
@@ -145,204 +143,112 @@ def _main(args) -> int:
     from planning.compare import ComparisonSettings, SettingsError
 
     try:
-        ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers)
+        settings = ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers)
     except SettingsError as exc:
         return _error(f"--{exc.field.replace('_', '-')} {exc.requirement}")
     if every:
-        return _compare_all_segments(args, names)
-    return _compare_segment(args, names, segment, args.out or default_out(int(segment), args.seed))[0]
+        return _compare_all_segments(args, names, settings)
+    return _compare_segment(args, names, settings, segment)
 
 
-def _compare_all_segments(args, names: list[str]) -> int:
-    """Segments 1, 2 and 3 in one run: ``OUT/segment-N/`` each, and ``OUT/report.md`` with the
-    three tables, the common-task medians and a plot per segment. An interrupted run's report
-    says which segment was cut short and which were not run."""
-    from planning.compare import common_task_medians, format_common_medians, format_table, summarize
-    from planning.files import OutputError, check_writable_dir, write_atomic
-    from planning.interrupts import EXIT_INTERRUPTED
-    from planning.tasks import Segment
+def _compare_all_segments(args, names: list[str], settings) -> int:
+    """Segments 1, 2 and 3 in one run (:func:`planning.compare.session.compare_all_segments`)."""
+    from planning.compare.session import SessionError, compare_all_segments, default_out
 
     root = args.out or default_out("all", args.seed)
     try:
-        check_writable_dir(root, what="--out folder")
-    except OutputError as exc:
+        done = compare_all_segments(
+            names,
+            settings,
+            root,
+            on_segment=lambda run: _print_segment(args, run),
+            overwrite=args.overwrite,
+            remove_if_empty=True,
+            progress=not args.no_progress,
+        )
+    except SessionError as exc:
         return _error(str(exc))
-    sections, code = [], 0
-    segments = list(Segment)
-    status = "complete"
-    for i, seg in enumerate(segments):
-        rc, comparison = _compare_segment(args, names, seg, root / f"segment-{int(seg)}")
-        code = code or rc
-        if comparison is None or not comparison.records:
-            sections.append(f"## Segment {int(seg)}\n\nnot run (exit status {rc}).\n")
-        else:
-            from planning.plots import plot_comparison
-
-            png = plot_comparison(comparison.records, root / f"segment-{int(seg)}.png", title=f"segment {int(seg)}")
-            table = format_table(summarize(comparison), comparison.unavailable)
-            cut = ""
-            if comparison.interrupted:
-                total = len(comparison.tasks) * len(comparison.settings)
-                cut = (
-                    f"**Cut short**: interrupted after {len(comparison.records)} of {total} trials; the table covers "
-                    f"the finished trials only.\n\n"
-                )
-            sections.append(
-                f"## Segment {int(seg)}\n\n{cut}```\n{table}\n\n{format_common_medians(common_task_medians(comparison))}\n```\n\n"
-                f"![segment {int(seg)}]({png.name})\n"
-            )
-        if rc == EXIT_INTERRUPTED:
-            rest = [int(s) for s in segments[i + 1 :]]
-            status = "interrupted"
-            if rest:
-                sections.append(f"## Not run\n\nSegment(s) {', '.join(map(str, rest))}: the run was interrupted before them.\n")
-            break
-    head = f"# plan-compare --segment all: {args.trials} tasks per segment, seed {args.seed}, timing {args.timing}\n"
-    if status == "interrupted":
-        head += "\n**This run was interrupted**: the report is incomplete (see the marked sections).\n"
-    write_atomic(root / "report.md", "\n".join([head, *sections]))
-    print(f"report: {root / 'report.md'}" + (" (incomplete: interrupted)" if status == "interrupted" else ""))
-    return code
+    print(f"report: {done.report}" + (" (incomplete: interrupted)" if done.interrupted else ""))
+    return done.exit_status
 
 
-def _compare_segment(args, names: list[str], segment, out: Path):
-    """One segment's comparison into ``out``: (exit status, the comparison or None)."""
-    import sqlite3
+def _compare_segment(args, names: list[str], settings, segment) -> int:
+    """One segment (:func:`planning.compare.session.compare_segment`), its table, its replay."""
+    from planning.compare.session import SessionError, compare_segment, default_out, record_replay_of
 
-    from planning.compare import (
-        ResultWriter,
-        common_task_medians,
-        existing_results,
-        format_common_medians,
-        format_table,
-        replay_items,
-        run_comparison,
-        summarize,
-    )
-    from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file
-    from planning.interrupts import EXIT_INTERRUPTED, interruptible
+    out = args.out or default_out(int(segment), args.seed)
+    meshcat = None
+    if args.html is not None or args.meshcat:
+        from planning.viz import start_meshcat
 
-    # Outputs are checked before any work, so nothing is computed that cannot be written.
+        meshcat = start_meshcat(args.host, args.port)
     try:
-        check_writable_dir(out, what="--out folder")
-        if args.html is not None:
-            check_writable_file(args.html, what="--html file")
-        old = existing_results(out)
-        if old and not args.overwrite:
-            return _error(
-                f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them."
-            ), None
-        lock = RunFolder(out).acquire()
-    except OutputError as exc:
-        return _error(str(exc)), None
+        run = compare_segment(
+            names,
+            segment,
+            settings,
+            out,
+            overwrite=args.overwrite,
+            remove_if_empty=args.out is None,
+            meshcat=meshcat,
+            also_writes=(args.html,) if args.html is not None else (),
+            progress=not args.no_progress,
+        )
+    except SessionError as exc:
+        return _error(str(exc))
+    _print_segment(args, run)
+    if run.exit_status or meshcat is None:
+        return run.exit_status
+    what = record_replay_of(run, meshcat)
+    if what is None:
+        print("no successful trajectory to replay")
+        return 0
+    if args.html is not None:
+        from planning.files import write_atomic
 
-    from planning.cell import TextileCell
+        write_atomic(args.html, meshcat.StaticHtml())
+        print(f"{what}: {args.html}")
+    if args.meshcat:
+        print(f"{what} served at {meshcat.web_url()}  (open Controls > Animation to play; Ctrl-C to stop)")
+        _serve_until_interrupted()
+    return 0
 
-    writer = ResultWriter(out)
-    write_error = None
-    try:
-        with interruptible():
-            meshcat = None
-            if args.html is not None or args.meshcat:
-                from planning.viz import start_meshcat
 
-                meshcat = start_meshcat(args.host, args.port)
-            cell = TextileCell(meshcat=meshcat)
-            comparison = run_comparison(
-                cell,
-                names,
-                segment=segment,
-                trials=args.trials,
-                seed=args.seed,
-                time_limit=args.time_limit,
-                simplify=args.simplify,
-                progress=not args.no_progress,
-                on_record=writer.append,
-                workers=args.workers,
-                timing=args.timing,
-            )
-            rows = summarize(comparison)
-            if not comparison.records:
-                writer.discard()
-                if comparison.interrupted:
-                    print("plan-compare: interrupted before any trial finished; nothing written.", file=sys.stderr)
-                    return EXIT_INTERRUPTED, None
-                return _error(
-                    "no planner could run, nothing written: " + "; ".join(f"{k}: {v}" for k, v in comparison.unavailable.items())
-                ), None
-            try:
-                paths = writer.finish(comparison)
-            except (OSError, sqlite3.Error) as exc:
-                write_error = exc
-    except KeyboardInterrupt:
-        writer.discard()
-        print("plan-compare: interrupted before the comparison started; nothing written.", file=sys.stderr)
-        return EXIT_INTERRUPTED, None
-    except (CellModelError, ValueError, FileNotFoundError, RuntimeError) as exc:
-        writer.discard()
-        return _error(str(exc)), None
-    finally:
-        lock.release()
-        if out != args.out and not existing_results(out):
-            with contextlib.suppress(OSError):
-                out.rmdir()  # the run's own new folder, left empty: nothing to keep
-    done = len(comparison.records)
+def _print_segment(args, run) -> None:
+    """The table of one segment's run, and what happened to its records."""
+    from planning.compare import common_task_medians, format_common_medians, format_table, summarize
+
+    if run.error:
+        _error(run.error)
+        return
+    c = run.comparison
+    if c is None:
+        print(f"plan-compare: {run.note}", file=sys.stderr)
+        return
     print(
-        f"segment {int(segment)}: {len(comparison.tasks)} frozen test tasks, seed {args.seed}, "
-        f"time limit {args.time_limit:g} s, simplify {'on' if args.simplify else 'off'}, timing {args.timing}, "
-        f"{comparison.wall_time:.1f} s in all"
+        f"segment {run.segment}: {len(c.tasks)} frozen test tasks, seed {args.seed}, time limit {args.time_limit:g} s, "
+        f"simplify {'on' if args.simplify else 'off'}, timing {args.timing}, {c.wall_time:.1f} s in all"
     )
-    print(format_table(rows, comparison.unavailable))
-    print(format_common_medians(common_task_medians(comparison)))
-    if write_error is not None:
+    print(format_table(summarize(c), c.unavailable))
+    print(format_common_medians(common_task_medians(c)))
+    if run.write_error is not None:
+        e = run.write_error
         print(
-            f"plan-compare: error: the records could not be written to {out} ({type(write_error).__name__}: {write_error}); "
-            f"the table above is complete, and the files that were in {out} before are as they were. Free space "
-            f"(or choose another --out) and run again.",
+            f"plan-compare: error: the records could not be written to {run.out} ({type(e).__name__}: {e}); the table above is "
+            f"complete, and the files that were in {run.out} before are as they were. Free space (or choose another --out) "
+            f"and run again.",
             file=sys.stderr,
         )
-        return 1, comparison
-    print(f"records: {paths['csv']}, {paths['json']}, {paths['sqlite']} (OMPL benchmark layout)")
-    if comparison.interrupted:
+        return
+    files = run.files
+    print(f"records: {files['csv']}, {files['json']}, {files['sqlite']} (OMPL benchmark layout)")
+    if c.interrupted:
+        done = len(c.records)
         print(
-            f"plan-compare: interrupted after {done} of {len(comparison.tasks) * len(comparison.settings)} trials; "
-            f"the records of the {done} finished trials are written above.",
+            f"plan-compare: interrupted after {done} of {len(c.tasks) * len(c.planner_settings)} trials; the records of the "
+            f"{done} finished trials are written above.",
             file=sys.stderr,
         )
-        return EXIT_INTERRUPTED, comparison
-    if meshcat is not None:
-        from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
-
-        items = replay_items(comparison)
-        if items:
-            set_overview_camera(meshcat, REPLAY_CAMERA)
-            record_replay(cell, items)
-            what = f"replay of {items[0][1].task_id} ({', '.join(i[0] for i in items)})"
-            if args.html is not None:
-                from planning.files import write_atomic
-
-                write_atomic(args.html, meshcat.StaticHtml())
-                print(f"{what}: {args.html}")
-            if args.meshcat:
-                print(f"{what} served at {meshcat.web_url()}  (open Controls > Animation to play; Ctrl-C to stop)")
-                _serve_until_interrupted()
-        else:
-            print("no successful trajectory to replay")
-    return 0, comparison
-
-
-def default_out(segment: int | str, seed: int) -> Path:
-    """A new folder for one run's records: ``runs/plan-compare/segment-N-seed-S/<YYYYmmdd-HHMMSS>``
-    (``segment-all-...`` for ``--segment all``; with ``-2``, ``-3``, ... if that exists), so a
-    run never replaces another's results."""
-    from datetime import datetime
-
-    base = Path("runs") / "plan-compare" / f"segment-{segment}-seed-{seed}" / datetime.now().strftime("%Y%m%d-%H%M%S")
-    out, k = base, 1
-    while out.exists():
-        k += 1
-        out = base.with_name(f"{base.name}-{k}")
-    return out
 
 
 def _serve_until_interrupted() -> None:

@@ -1,11 +1,13 @@
-"""The comparison of planners, in four modules with one job each:
+"""The comparison of planners, in modules with one job each:
 
 - :mod:`planning.compare.harness`: runs every planner on the same tasks through the same stages
   (plan, validate, raw check, shortcut, time, dense re-check, measure), in worker processes or
   serially with the same records;
 - :mod:`planning.compare.records`: the records (:class:`TrialRecord`, :class:`Comparison`);
 - :mod:`planning.compare.writers`: their files (CSV, JSON, SQLite in OMPL's benchmark layout);
-- :mod:`planning.compare.summary`: the table of one row per planner and the paired tests.
+- :mod:`planning.compare.summary`: the table of one row per planner and the paired tests;
+- :mod:`planning.compare.report`: the markdown report of a run over all segments;
+- :mod:`planning.compare.session`: a run with its files (checks, lock, streaming, Ctrl-C), as ``plan-compare`` does it.
 
 The names most callers need are importable from here.
 """
@@ -15,6 +17,8 @@ from planning.compare.harness import (
     ComparisonSettings,
     PlannerOutputError,
     SettingsError,
+    TrialContext,
+    compare_planners,
     goal_ik_time,
     load_planners,
     run_comparison,
@@ -48,6 +52,8 @@ __all__ = [
     "SettingsError",
     "TrialRecord",
     "ComparisonSettings",
+    "TrialContext",
+    "compare_planners",
     "common_task_medians",
     "existing_results",
     "format_common_medians",

@@ -17,8 +17,8 @@ import math
 import time
 import traceback
 import zlib
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -439,18 +439,8 @@ def run_comparison(
     workers: int = 1,
     timing: str = "toppra",
 ) -> Comparison:
-    """Run every named planner on the same ``trials`` tasks of ``segment``.
-
-    ``on_record`` is called with each record as its trial finishes (e.g.
-    :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
-    finished trials kept and :attr:`Comparison.interrupted` set.
-
-    ``timing`` is ``"toppra"`` or ``"ruckig"`` (:data:`TIMINGS`, see :func:`run_trial`).
-
-    ``workers`` > 1 runs the trials in that many worker processes, each with a
-    :class:`TextileCell` of its own from the same model folder and the same registry; every
-    trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
-    (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
+    """Run every named planner on the same ``trials`` tasks of ``segment``: the settings as
+    keywords, checked as a :class:`ComparisonSettings` (see :func:`compare_planners`).
 
     Raises:
         KeyError: a planner name is not registered (the message lists the valid ones).
@@ -458,32 +448,40 @@ def run_comparison(
             trials than the test set holds, no planner named, or a name given twice (its
             trials would count twice).
     """
+    settings = ComparisonSettings(trials, seed, time_limit, simplify, timing, workers)
+    return compare_planners(cell, planner_names, segment, settings, progress=progress, on_record=on_record)
+
+
+def compare_planners(
+    cell: TextileCell,
+    planner_names: list[str],
+    segment: int | Segment,
+    settings: ComparisonSettings,
+    *,
+    progress: bool = True,
+    on_record: Callable[[TrialRecord], None] | None = None,
+) -> Comparison:
+    """Run every named planner on the same ``settings.trials`` tasks of ``segment``.
+
+    ``on_record`` is called with each record as its trial finishes (e.g.
+    :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
+    finished trials kept and :attr:`Comparison.interrupted` set.
+
+    ``settings.workers`` > 1 runs the trials in that many worker processes, each with a
+    :class:`TextileCell` of its own from the same model folder and the same registry; every
+    trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
+    (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
+
+    Raises:
+        KeyError: a planner name is not registered (the message lists the valid ones).
+        ValueError: more trials than the test set holds, no planner named, or a name given twice.
+    """
     seg = Segment.parse(segment)
     check_planner_names(planner_names)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
-    ComparisonSettings(trials, seed, time_limit, simplify, timing, workers)
-    tasks = select_tasks(seg, trials, seed, directory=cell.config.test_set_dir)
-    pool = None
-    if workers > 1 and trials > 0 and planner_names:
-        import multiprocessing as mp
-
-        # Started first: the workers load their cells and planners while this process loads its own.
-        pool = mp.get_context("spawn").Pool(
-            min(int(workers), len(planner_names) * len(tasks)),
-            initializer=_worker_init,
-            initargs=(
-                str(cell.config.model_dir),
-                dict(registry_snapshot()),
-                list(planner_names),
-                int(seg),
-                trials,
-                int(seed),
-                float(time_limit),
-                bool(simplify),
-                timing,
-            ),
-        )
+    tasks = select_tasks(seg, settings.trials, settings.seed, directory=cell.config.test_set_dir)
+    pool = _start_workers(cell, planner_names, int(seg), settings, len(planner_names) * len(tasks))
     try:
         planners, unavailable = load_planners(cell, planner_names, int(seg))
     except BaseException:  # Ctrl-C while loading: the workers go too
@@ -492,15 +490,15 @@ def run_comparison(
         raise
     result = Comparison(
         int(seg),
-        int(seed),
-        float(time_limit),
-        bool(simplify),
+        int(settings.seed),
+        float(settings.time_limit),
+        bool(settings.simplify),
         [],
         unavailable,
         {p.name: p.describe() for p in planners},
         tasks,
         {},
-        timing=timing,
+        timing=settings.timing,
     )
     t_start = time.perf_counter()
     bar = None
@@ -508,25 +506,16 @@ def run_comparison(
         from tqdm import tqdm
 
         bar = tqdm(total=len(planners) * len(tasks), desc=f"segment {int(seg)}", unit="trial", leave=False)
-    jobs = [(p.name, k) for p in planners for k in range(len(tasks))]
+    outcomes: Iterable[tuple[tuple[str, int], tuple[TrialRecord, TimedPath | None]]]
     try:
-        if pool is not None and jobs:
+        if pool is not None and planners and tasks:
             # Task by task, so the slow planners' trials spread over the workers; the records are
             # put back in the serial order at the end.
-            by_task = [(name, k) for k in range(len(tasks)) for name in [p.name for p in planners]]
-            outcomes = ((job, out) for job, out in zip(by_task, pool.imap(_worker_trial, by_task)))
+            by_task = [(p.name, k) for k in range(len(tasks)) for p in planners]
+            outcomes = zip(by_task, pool.imap(_worker_trial, by_task))
         else:
-            by_name = {p.name: p for p in planners}
-            ik_times: dict[int, float] = {}
-
-            def serial(name: str, k: int):
-                if k not in ik_times:
-                    ik_times[k] = goal_ik_time(cell, tasks[k])
-                return run_trial(
-                    cell, by_name[name], tasks[k], k, trial_seed(seed, k), time_limit, simplify, ik_time=ik_times[k], timing=timing
-                )
-
-            outcomes = (((name, k), serial(name, k)) for name, k in jobs)
+            context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
+            outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)))
         for (name, k), (rec, traj) in outcomes:
             result.records.append(rec)
             if traj is not None:
@@ -550,58 +539,75 @@ def run_comparison(
     return result
 
 
-_WORKER: dict = {}
+@dataclass
+class TrialContext:
+    """What the trials of one comparison share, in this process or in a worker: the cell, its
+    loaded planners by name, the tasks, the settings, and each task's goal-IK time (measured
+    once per task, :func:`goal_ik_time`)."""
+
+    cell: TextileCell
+    planners: dict[str, Planner]
+    tasks: list[Task]
+    settings: ComparisonSettings
+    ik_times: dict[int, float] = field(default_factory=dict)
+
+    def run(self, name: str, k: int) -> tuple[TrialRecord, TimedPath | None]:
+        """Trial ``k`` of planner ``name`` (:func:`run_trial`); a planner that did not load
+        here is a ``planner_error`` record."""
+        task, s = self.tasks[k], self.settings
+        planner = self.planners.get(name)
+        if planner is None:  # it loaded in the parent but not in this worker
+            rec = TrialRecord(
+                name,
+                int(task.segment),
+                k,
+                task.task_id,
+                trial_seed(s.seed, k),
+                success=False,
+                failure_kind=FailureKind.PLANNER_ERROR.value,
+                failure="the planner could not be loaded in a worker process",
+            )
+            return rec, None
+        if k not in self.ik_times:
+            self.ik_times[k] = goal_ik_time(self.cell, task)
+        return run_trial(
+            self.cell, planner, task, k, trial_seed(s.seed, k), s.time_limit, s.simplify, ik_time=self.ik_times[k], timing=s.timing
+        )
 
 
-def _worker_init(
-    model_dir: str, entries: dict, names: list[str], segment: int, trials: int, seed: int, time_limit: float, simplify: bool, timing: str
-) -> None:
+def _start_workers(cell: TextileCell, names: list[str], segment: int, settings: ComparisonSettings, jobs: int):
+    """A pool of ``settings.workers`` spawned processes (at most one per job), each with its own
+    :class:`TrialContext`; None for one worker. Started first: the workers load their cells and
+    planners while this process loads its own."""
+    if settings.workers <= 1 or jobs == 0:
+        return None
+    import multiprocessing as mp
+
+    return mp.get_context("spawn").Pool(
+        min(int(settings.workers), jobs),
+        initializer=_worker_init,
+        initargs=(str(cell.config.model_dir), dict(registry_snapshot()), list(names), int(segment), settings),
+    )
+
+
+#: The worker process's trial context (set by :func:`_worker_init`; one per process).
+_worker_context: TrialContext | None = None
+
+
+def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, settings: ComparisonSettings) -> None:
     """A worker process: its own cell, the parent's registry, the same tasks; Ctrl-C is the
     parent's to handle."""
     import signal
 
+    global _worker_context
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     restore_registry(entries)
     cell = TextileCell(model_dir)
     planners, _ = load_planners(cell, names, segment)
-    _WORKER.update(
-        cell=cell,
-        planners={p.name: p for p in planners},
-        tasks=select_tasks(segment, trials, seed, directory=cell.config.test_set_dir),
-        seed=seed,
-        time_limit=time_limit,
-        simplify=simplify,
-        ik_times={},
-        timing=timing,
-    )
+    tasks = select_tasks(segment, settings.trials, settings.seed, directory=cell.config.test_set_dir)
+    _worker_context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
 
 
 def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, TimedPath | None]:
-    name, k = job
-    w = _WORKER
-    planner = w["planners"].get(name)
-    if planner is None:  # it loaded in the parent but not here
-        rec = TrialRecord(
-            name,
-            int(w["tasks"][k].segment),
-            k,
-            w["tasks"][k].task_id,
-            trial_seed(w["seed"], k),
-            success=False,
-            failure_kind=FailureKind.PLANNER_ERROR.value,
-            failure="the planner could not be loaded in a worker process",
-        )
-        return rec, None
-    if k not in w["ik_times"]:
-        w["ik_times"][k] = goal_ik_time(w["cell"], w["tasks"][k])
-    return run_trial(
-        w["cell"],
-        planner,
-        w["tasks"][k],
-        k,
-        trial_seed(w["seed"], k),
-        w["time_limit"],
-        w["simplify"],
-        ik_time=w["ik_times"][k],
-        timing=w["timing"],
-    )
+    assert _worker_context is not None, "the pool's initializer sets the worker's context"
+    return _worker_context.run(*job)

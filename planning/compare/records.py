@@ -72,7 +72,7 @@ class Comparison:
     simplify: bool
     records: list[TrialRecord]
     unavailable: dict[str, str]
-    settings: dict[str, str]
+    planner_settings: dict[str, str]  # each planner's describe(): its options, for the records
     tasks: list[Task]
     trajectories: dict[tuple[str, int], TimedPath]
     wall_time: float = 0.0

@@ -61,7 +61,7 @@ def _meta(comparison: Comparison) -> dict:
         "wall_time_s": comparison.wall_time,
         "interrupted": comparison.interrupted,
         "finished_trials": len(comparison.records),
-        "planner_settings": comparison.settings,
+        "planner_settings": comparison.planner_settings,
         "unavailable": comparison.unavailable,
         "task_ids": [t.task_id for t in comparison.tasks],
     }
@@ -172,7 +172,10 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
         exp_id = c.lastrowid
         planner_ids = {}
         for name in dict.fromkeys(r.planner for r in comparison.records):
-            c.execute("INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)", (f"geometric_{name}", comparison.settings.get(name, "")))
+            c.execute(
+                "INSERT INTO plannerConfigs (name, settings) VALUES (?, ?)",
+                (f"geometric_{name}", comparison.planner_settings.get(name, "")),
+            )
             planner_ids[name] = c.lastrowid
         marks = ",".join("?" * (len(_RUN_COLUMNS) + 2))
         names = ",".join(n for n, _, _ in _RUN_COLUMNS)
