@@ -143,6 +143,20 @@ def policy_files(stem: str | Path) -> tuple[Path, Path]:
     return stem.with_name(stem.name + ".pt"), stem.with_name(stem.name + ".json")
 
 
+def copy_policy(stem: str | Path, target: str | Path) -> tuple[Path, Path]:
+    """Copy the policy ``stem`` (its ``.pt`` and ``.json``) to the stem ``target``, each file
+    written atomically; the two files written."""
+    import shutil
+
+    from planning.files import atomic_path
+
+    written = policy_files(target)
+    for source, dest in zip(policy_files(stem), written):
+        with atomic_path(dest) as tmp:
+            shutil.copyfile(source, tmp)
+    return written
+
+
 def update_provenance(stem: Path, **fields) -> None:
     """Add fields (e.g. the test-set result) to a policy's JSON, atomically."""
     js = policy_files(stem)[1]

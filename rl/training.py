@@ -37,14 +37,14 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from planning.files import OutputError, RunFolder, atomic_path, write_atomic
 from rl import checkpoint
-from rl.algorithms import Hyperparameters, algorithm_spec, make_model
+from rl.algorithms import Hyperparameters, algorithm_spec, default_saturation_episode, make_model
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 from rl.noise import NOISES
@@ -146,6 +146,58 @@ class TrainConfig:
         hp.setdefault("routing", "reward")
         d["hp"] = Hyperparameters(**hp)
         return cls(**d)
+
+
+#: A new run's options where ``rl-train`` has a default of its own (the paper's budget, and
+#: validation on); every other option defaults to :class:`TrainConfig`'s and
+#: :class:`rl.algorithms.Hyperparameters`' (the Bias-Free saturation episode to
+#: :func:`rl.algorithms.default_saturation_episode` of the episodes).
+RUN_DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "seed": 0, "validation_tasks": 100}
+#: The options that define a run (saved in its config.json), by the name of their field.
+RUN_OPTIONS = (
+    "segment",
+    "algo",
+    "episodes",
+    "max_steps",
+    "seed",
+    "noise",
+    "checkpoint_every",
+    "validation_tasks",
+    "saturation_episode",
+    "gamma",
+    "routing",
+    "routing_threshold",
+    "routing_quantile",
+)
+#: Those of :data:`RUN_OPTIONS` that are :class:`rl.algorithms.Hyperparameters` fields.
+HP_OPTIONS = ("saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
+
+
+def config_from_options(given: dict, *, saved: TrainConfig | None = None, command: str = "") -> TrainConfig:
+    """The :class:`TrainConfig` a set of run options asks for (names of :data:`RUN_OPTIONS`,
+    only those given): ``saved`` (a resumed run's) or :data:`RUN_DEFAULTS`, with ``given``
+    applied. A new run's Bias-Free saturation episode defaults to 0.75 x its episodes.
+
+    Raises:
+        ValueError: an unknown option name, or a value :class:`TrainConfig` refuses.
+    """
+    unknown = sorted(set(given) - set(RUN_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown run option(s) {', '.join(unknown)}; the run options are {', '.join(RUN_OPTIONS)}.")
+    top = {k: v for k, v in given.items() if k not in HP_OPTIONS}
+    hp = {k: v for k, v in given.items() if k in HP_OPTIONS}
+    if saved is not None:
+        return replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
+    values = {**RUN_DEFAULTS, **top}
+    hp.setdefault("saturation_episode", default_saturation_episode(values["episodes"]))
+    return TrainConfig(**values, hp=Hyperparameters(**hp), command=command)
+
+
+def default_run_dir(given: dict) -> Path:
+    """Where the run of the options ``given`` lives unless told (also when resumed, before its
+    config is read): ``runs/train/<algo>-segment<N>-seed<S>``, :data:`RUN_DEFAULTS` filling in."""
+    v = {**RUN_DEFAULTS, **given}
+    return Path("runs") / "train" / f"{v['algo']}-segment{v['segment']}-seed{v['seed']}"
 
 
 def load_config(path: Path) -> TrainConfig:

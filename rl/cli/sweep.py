@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from planning.cli.options import path_arg
@@ -65,11 +66,8 @@ def main(argv: list[str] | None = None) -> int:
             spec = SweepSpec(algos=args.algos, segments=args.segments, seeds=args.seeds)
         else:
             raise ValueError("give --spec FILE, or --algos, --segments and --seeds.")
-        for field in ("noises", "episodes", "max_steps", "gamma", "eval_episodes", "noise_episodes", "routings", "saturation_episode"):
-            value = getattr(args, field)
-            if value is not None:
-                setattr(spec, field, value)
-        spec.__post_init__()
+        options = ("noises", "episodes", "max_steps", "gamma", "eval_episodes", "noise_episodes", "routings", "saturation_episode")
+        spec = replace(spec, **{k: getattr(args, k) for k in options if getattr(args, k) is not None})  # checked again
     except (ValueError, TypeError) as exc:
         print(f"rl-sweep: error: {exc}", file=sys.stderr)
         return 2

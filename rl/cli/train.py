@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from planning.cli.options import path_arg
 
@@ -70,46 +69,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-#: The options that define a run (saved in its config.json), and their defaults.
-#: The command's own defaults; every other run option defaults to TrainConfig's and
-#: Hyperparameters' (the Bias-Free saturation episode to 0.75 x the episodes).
-DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "seed": 0, "validation_tasks": 100}
-#: The options that define a run (saved in its config.json), besides --segment.
-RUN_OPTIONS = (
-    "algo",
-    "episodes",
-    "max_steps",
-    "seed",
-    "noise",
-    "checkpoint_every",
-    "validation_tasks",
-    "saturation_episode",
-    "gamma",
-    "routing",
-    "routing_threshold",
-    "routing_quantile",
-)
-_HP_OPTIONS = ("saturation_episode", "gamma", "routing", "routing_threshold", "routing_quantile")
-
-
-def run_config(saved, given: dict, command: str):
-    """The :class:`rl.training.TrainConfig` a command line asks for: ``saved`` (a resumed
-    run's) or the defaults, with the ``given`` options applied. A new run's Bias-Free saturation
-    episode defaults to 0.75 x its episodes."""
-    from dataclasses import replace
-
-    from rl.algorithms import Hyperparameters, default_saturation_episode
-    from rl.training import TrainConfig
-
-    top = {k: v for k, v in given.items() if k not in _HP_OPTIONS}
-    hp = {k: v for k, v in given.items() if k in _HP_OPTIONS}
-    if saved is not None:
-        return replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
-    values = {**DEFAULTS, **top}
-    hp.setdefault("saturation_episode", default_saturation_episode(values["episodes"]))
-    return TrainConfig(**values, hp=Hyperparameters(**hp), command=command)
-
-
 def _error(msg: str) -> int:
     print(f"rl-train: error: {msg}", file=sys.stderr)
     return 2
@@ -123,33 +82,28 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads < 1:
         return _error(f"--threads must be at least 1, got {args.threads}.")
 
-    import shutil
-
-    from planning.files import OutputError, atomic_path, check_writable_dir
+    from planning.files import OutputError, check_writable_dir
     from rl.checkpoint import CheckpointError
     from rl.pipeline import check_job, train_and_export
-    from rl.policy import command_line, policy_files
-    from rl.training import TrainingInterrupted, load_config
+    from rl.policy import command_line, copy_policy
+    from rl.training import RUN_OPTIONS, TrainingInterrupted, config_from_options, default_run_dir, load_config
 
     try:
         seg = int(Segment.parse(args.segment)) if args.segment is not None else None
     except UnknownSegmentError as exc:
         return _error(str(exc))
-    given = {k: getattr(args, k) for k in RUN_OPTIONS if getattr(args, k) is not None}
+    given = {k: getattr(args, k) for k in RUN_OPTIONS if k != "segment" and getattr(args, k) is not None}
     if seg is not None:
         given["segment"] = seg
-    out = args.out or Path("runs") / "train" / (
-        f"{given.get('algo', DEFAULTS['algo'])}-segment{given.get('segment', DEFAULTS['segment'])}"
-        f"-seed{given.get('seed', DEFAULTS['seed'])}"
-    )
+    out = args.out or default_run_dir(given)
     try:
         check_job(resume=args.resume, overwrite=args.overwrite, eval_episodes=args.eval_episodes)
         if args.resume:
             # The run's own settings; what was given on this command line must agree with them
             # (train() names any difference), except a larger episode budget.
-            config = run_config(load_config(out / "config.json"), given, command_line())
+            config = config_from_options(given, saved=load_config(out / "config.json"), command=command_line())
         else:
-            config = run_config(None, given, command_line())
+            config = config_from_options(given, command=command_line())
         if args.export is not None:
             check_writable_dir(args.export.parent, what="folder of --export")
     except FileNotFoundError as exc:
@@ -201,10 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     print(f"policy: {stem}.pt, {stem}.json")
     if args.export is not None:
-        written = policy_files(args.export)
-        for source, target in zip(policy_files(stem), written):
-            with atomic_path(target) as tmp:
-                shutil.copyfile(source, tmp)
+        written = copy_policy(stem, args.export)
         print(f"exported to {written[0]} and {written[1]}")
     return 0
 
