@@ -100,21 +100,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
-    from planning.planners.registry import available_planners, planner_entry, register_planner
+    from planning.planners.registry import available_planners, planner_entry, planner_names, register_from_spec
     from planning.tasks import Segment
 
-    for spec in args.register:
-        name, sep, target = spec.partition("=")
-        if not sep or not name:
-            return _error(f"--register expects NAME=MODULE:CLASS, got {spec!r}.")
-        try:
-            register_planner(name, target)
-        except ValueError as exc:
-            return _error(str(exc))
+    try:
+        for spec in args.register:
+            register_from_spec(spec)
+    except ValueError as exc:
+        return _error(str(exc))
     if args.list_planners:
-        names = available_planners()
-        width = max(len(n) for n in names)
-        for name in names:
+        width = max(len(n) for n in available_planners())
+        for name in available_planners():
             print(f"{name:{width}s}  {planner_entry(name).description}")
         return 0
     every = str(args.segment).strip().lower() == "all"
@@ -124,22 +120,10 @@ def _main(args) -> int:
         return _error(f"{exc} Or 'all' for the three in one run.")
     if every and (args.html is not None or args.meshcat):
         return _error("--html and --meshcat replay one segment: give --segment 1, 2 or 3 with them.")
-    names = [n.strip() for n in args.planners.split(",") if n.strip()] if args.planners is not None else available_planners()
-    if not names:
-        return _error(
-            f"--planners {args.planners!r} names no planner; give comma-separated names, e.g. rrtconnect,spline "
-            f"(or leave --planners out for all)."
-        )
-    unknown = [n for n in names if n not in available_planners()]
-    if unknown:
-        return _error(f"unknown planner(s) {', '.join(unknown)}; valid planners: {', '.join(available_planners())}.")
-    from planning.compare.harness import check_planner_names
-
     try:
-        check_planner_names(names)
+        names = planner_names(args.planners)
     except ValueError as exc:
         return _error(f"--planners: {exc}")
-
     from planning.compare import ComparisonSettings, SettingsError
 
     try:

@@ -30,7 +30,7 @@ from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import TrajectoryCheck, check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import MAX_TIME_LIMIT, PathKind, Planner, PlannerUnavailable, PlanResult
-from planning.planners.registry import load_planner, planner_entry, registry_snapshot, restore_registry
+from planning.planners.registry import check_planner_names, load_planner, planner_entry, registry_snapshot, restore_registry
 from planning.shortcut import Shortcut, polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimedPath, TimingError, densify, time_parameterize
@@ -414,15 +414,6 @@ def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[li
         except (Exception, SystemExit) as exc:  # a plug-in's failure is that planner's only
             unavailable[name] = f"could not be loaded: {type(exc).__name__}: {exc}{_where(exc)}"
     return planners, unavailable
-
-
-def check_planner_names(names: list[str]) -> None:
-    """Raise ValueError if ``names`` is empty or names a planner twice."""
-    if not names:
-        raise ValueError("no planner named: give at least one planner name (see --list-planners).")
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise ValueError(f"planner(s) named more than once: {', '.join(twice)}; each planner runs once per task.")
 
 
 def run_comparison(

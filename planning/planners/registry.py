@@ -107,6 +107,48 @@ def register_planner(name: str, target: str, *, description: str = "", replace: 
     _REGISTRY[name] = PlannerEntry(target, dict(options), description)
 
 
+def register_from_spec(spec: str) -> str:
+    """Register a planner from ``"NAME=MODULE:CLASS"`` (``plan-compare --register``); its name.
+
+    Raises:
+        ValueError: ``spec`` is not of that form, or :func:`register_planner` refuses it.
+    """
+    name, sep, target = spec.partition("=")
+    if not sep or not name:
+        raise ValueError(f"--register expects NAME=MODULE:CLASS, got {spec!r}.")
+    register_planner(name, target)
+    return name
+
+
+def planner_names(spec: str | None) -> list[str]:
+    """The planners a comma-separated ``spec`` names (every registered one for None), checked:
+    registered, at least one, none twice.
+
+    Raises:
+        ValueError: an empty list, an unknown name (the message lists the valid ones) or a
+            name given twice.
+    """
+    names = [n.strip() for n in spec.split(",") if n.strip()] if spec is not None else available_planners()
+    if not names:
+        raise ValueError(
+            f"{spec!r} names no planner; give comma-separated names, e.g. rrtconnect,spline (or leave --planners out for all)."
+        )
+    unknown = [n for n in names if n not in available_planners()]
+    if unknown:
+        raise ValueError(f"unknown planner(s) {', '.join(unknown)}; valid planners: {', '.join(available_planners())}.")
+    check_planner_names(names)
+    return names
+
+
+def check_planner_names(names: list[str]) -> None:
+    """Raise ValueError if ``names`` is empty or names a planner twice (its trials would count twice)."""
+    if not names:
+        raise ValueError("no planner named: give at least one planner name (see --list-planners).")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"planner(s) named more than once: {', '.join(twice)}; each planner runs once per task.")
+
+
 def registry_snapshot() -> dict[str, PlannerEntry]:
     """A copy of the registry (to hand to worker processes, or to restore after a test)."""
     _load_plugins()
