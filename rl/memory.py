@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -133,19 +134,26 @@ class ReturnQuantileRouting(RoutingRule):
         self.returns = [float(x) for x in np.asarray(arr).reshape(-1)]
 
 
-#: The routing rules by name (``rl-train --routing``).
-ROUTINGS = ("episode-success", "return-quantile", "reward")
+#: The routing rules by name (``rl-train --routing``), each built from the routing options
+#: (``threshold`` of the reward rule, ``quantile`` of the return-quantile rule). A rule added
+#: here is a valid ``--routing`` everywhere (training, sweeps, the config check).
+ROUTING_RULES: dict[str, Callable[[float, float], RoutingRule]] = {
+    "episode-success": lambda threshold, quantile: EpisodeSuccessRouting(),
+    "return-quantile": lambda threshold, quantile: ReturnQuantileRouting(quantile),
+    "reward": lambda threshold, quantile: RewardRouting(threshold),
+}
+#: Their names, the default first.
+ROUTINGS = tuple(ROUTING_RULES)
 
 
 def make_routing(name: str, *, threshold: float = 0.0, quantile: float = 0.2) -> RoutingRule:
-    """The routing rule called ``name``. Raises ValueError listing the valid names."""
-    if name == "reward":
-        return RewardRouting(threshold)
-    if name == "episode-success":
-        return EpisodeSuccessRouting()
-    if name == "return-quantile":
-        return ReturnQuantileRouting(quantile)
-    raise ValueError(f"unknown routing rule {name!r}; valid rules: {', '.join(ROUTINGS)}.")
+    """The routing rule called ``name`` (:data:`ROUTING_RULES`). Raises ValueError listing the
+    valid names."""
+    try:
+        build = ROUTING_RULES[name]
+    except KeyError:
+        raise ValueError(f"unknown routing rule {name!r}; valid rules: {', '.join(ROUTINGS)}.") from None
+    return build(threshold, quantile)
 
 
 class SamplingSchedule(abc.ABC):

@@ -43,7 +43,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--timing",
-        choices=("toppra", "ruckig"),
         default="toppra",
         help="toppra: time-optimal (default); ruckig: TOPP-RA, then jerk-limited smoothing with Ruckig within "
         "cell.yaml's jerk_limits, re-checked the same way",

@@ -64,9 +64,27 @@ class SettingsError(ValueError):
         self.field, self.requirement = field, requirement
 
 
-#: The timings ``run_trial`` can apply: TOPP-RA (time-optimal), or TOPP-RA then Ruckig's
-#: jerk-limited smoothing of it (:mod:`planning.jerk_timing`).
-TIMINGS = ("toppra", "ruckig")
+@dataclass(frozen=True)
+class TimingStage:
+    """One way ``run_trial`` times a path: TOPP-RA always, then ``smooth`` (if any) turns its
+    trajectory into another under the cell's jerk limits, which is re-checked the same way,
+    jerk included."""
+
+    name: str
+    description: str
+    smooth: Callable[[TimedPath, TextileCell], TimedPath] | None = None
+
+
+def _ruckig(traj: TimedPath, cell: TextileCell) -> TimedPath:
+    return smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
+
+
+#: The timings by name (``plan-compare --timing``): a stage added here is a valid timing of
+#: the settings, the CLI and the records.
+TIMINGS: dict[str, TimingStage] = {
+    "toppra": TimingStage("toppra", "time-optimal TOPP-RA within the velocity and acceleration limits"),
+    "ruckig": TimingStage("ruckig", "TOPP-RA, then Ruckig's jerk-limited smoothing within cell.yaml's jerk_limits", _ruckig),
+}
 
 
 @dataclass(frozen=True)
@@ -365,9 +383,10 @@ def _timing_stage(
     if rec.timing_refinements:
         rec.refinement_time = time.perf_counter() - t_first
     rec.duration = rec.toppra_duration = traj.duration
-    if timing == "ruckig" and not (check.collides or check.exceeds_limits):
+    smooth = TIMINGS[timing].smooth
+    if smooth is not None and not (check.collides or check.exceeds_limits):
         try:
-            traj = smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
+            traj = smooth(traj, cell)
         except TimingError as exc:
             rec.timing_time = time.perf_counter() - t0
             raise _TrialFailed(FailureKind.TIMING_FAILED, f"jerk-limited timing: {exc}") from None
