@@ -36,43 +36,26 @@ ROUTE_SEED_STEP = 0.35
 #: Tasks whose routes seed the regions, and tasks whose starts and goals do too (the segment's
 #: varying ends: B above a bobbin in Region 1, C above a spot in Region 2), drawn from this seed.
 SEED_TASKS, END_SEED_TASKS, SEED = 12, 250, 20261214
-#: The second stage of a certification round (:func:`certify_region`): points sampled uniformly
-#: in a region, and straight edges between random pairs of them (checked at the cell's edge
-#: step), that must all keep :data:`CERTIFY_MARGIN`. IrisZo's regions are free up to a fraction
-#: (its default 1 %; 2 of 1000 points collided in one, and one held a thin slab where the held
-#: bobbin met the tall obstacle, which points missed and gcs's straight pieces crossed), so the
-#: colliding parts are cut off until none collides, or the region dropped after
-#: :data:`MAX_CUTS` rounds. The points come from :data:`CERTIFY_CHAINS` hit-and-run chains, each
-#: started at the region's centre with a seed of its own (one long chain explores a thin corner
-#: rarely: one found by one chain of 1000 points in eight was missed by a chain of 10,000).
-#: Until the corner stage existed these were 200,000 points in 200 chains, and regions that
-#: passed them still held corners that one point in ~10^5 reached; the corner stage finds those.
+#: The second stage of a certification round (:func:`certify_region`): points sampled in
+#: :data:`CERTIFY_CHAINS` hit-and-run chains from the region's centre, and straight edges between
+#: random pairs of them (at the cell's edge step), that must all keep :data:`CERTIFY_MARGIN`; at
+#: most :data:`MAX_CUTS` rounds. Why these numbers: docs/decisions/region-certification.md.
 CERTIFY_SAMPLES, CERTIFY_CHAINS, CERTIFY_EDGES, MAX_CUTS = 50_000, 50, 1500, 40
 #: A cut lies this far (rad) inside the colliding configuration it removes.
 CUT_BACKOFF = 0.02
 #: Certification counts a sample (or an edge) closer than this to the environment (m) as
-#: colliding: the parts cut off then reach a little beyond the colliding ones, so the thin
-#: colliding corners that 10,000 samples can miss (one in ~10,000 points, wrist_1 at the beam,
-#: was left in one segment-2 region without it) are cut off with the band around them.
+#: colliding, so the cuts take the band around a thin colliding corner with it.
 CERTIFY_MARGIN = 0.005
 #: A grown region is scaled by this factor about its Chebyshev centre before it is certified
-#: (:func:`scaled_about_centre`). Certified regions still held colliding corners that sampling
-#: reaches about once in 3 * 10^5 points (11 of 5.6 million fresh points in 94 candidate regions
-#: of the three segments, 2026-12-15), and every one lay in the outer 1.1 % of its region: the
-#: point was outside the region scaled by 0.989-0.9997. Scaling by 0.98 removes most of that
-#: shell (11 % of a 6-D region's volume); fresh samples then found 2 in 3.8 million.
+#: (:func:`scaled_about_centre`): the colliding corners left after certification lay in the
+#: outer shell of their regions.
 CERTIFY_SHRINK = 0.98
-#: Points of the third stage of a certification round, checked without a margin (a margin-free
-#: batch check is ~3x faster than the margin's distance queries, so more points fit), in chains
-#: of :data:`AUDIT_CHAIN_POINTS`.
+#: Points of the third stage of a certification round, checked without a margin, in chains of
+#: :data:`AUDIT_CHAIN_POINTS`.
 CERTIFY_DENSE_SAMPLES = 200_000
-#: The corner stage, the first of a certification round. Hit-and-run chains from the centre seldom reach a
-#: region's far corners, and that is where the colliding parts left after the other stages were:
-#: a region that passed 10^6 uniform points held a corner in which 47 % of the points within
-#: 0.03 rad of a colliding one collided. So every vertex v of the region (all of them, from
-#: qhull through ``VPolytope``; some 1,000-12,000 a region here, at most
-#: :data:`CORNER_MAX_VERTICES` taken, a seeded subset beyond) is checked along the ray from the
-#: centre c at ``c + t (v - c)`` for each t of :data:`CORNER_RAY_FRACTIONS`, and
+#: The corner stage, the first of a certification round: every vertex v of the region (at most
+#: :data:`CORNER_MAX_VERTICES`, a seeded subset beyond) is checked along the ray from the centre
+#: c at ``c + t (v - c)`` for each t of :data:`CORNER_RAY_FRACTIONS`, and
 #: :data:`CORNER_CHAIN_POINTS` hit-and-run points (one mixing step each) started at t = 0.98
 #: explore the corner around it.
 CORNER_RAY_FRACTIONS = (0.8, 0.9, 0.95, 0.98, 0.99, 0.995, 0.999)

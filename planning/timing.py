@@ -2,8 +2,8 @@
 
 A joint path (waypoints, rad) becomes a trajectory q(t) that respects the model's joint
 velocity and acceleration limits. TOPP-RA enforces the limits at its grid points only; sampled
-densely, the acceleration overshoots between them (measured on these machines: 1.03-1.10x with
-``ParametrizeConstAccel``, 1.12-1.35x with the default parametrizer; the project's shared notes). So the acceleration limit handed to TOPP-RA is scaled by
+densely, the acceleration overshoots between them (1.03-1.10x with ``ParametrizeConstAccel``,
+1.12-1.35x with the default parametrizer, measured here). So the acceleration limit handed to TOPP-RA is scaled by
 ``accel_margin`` and the sampled trajectory is checked against the true limits; if it still
 exceeds them the margin is tightened and TOPP-RA run again, a few times at most. A trajectory
 that cannot be made to fit is reported as such, never silently accepted.

@@ -56,7 +56,7 @@ from planning.route import JointRoute, taught_route
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, TaskSampler, load_test_set
 
 #: Largest joint increment per step (rad): 1.5 degrees, as in the paper.
-MAX_STEP = float(np.radians(1.5))
+MAX_JOINT_STEP = float(np.radians(1.5))
 #: Default step limit (paper, Table 3).
 MAX_STEPS = 1000
 
@@ -139,7 +139,7 @@ class TextileCellEnv(gym.Env):
         *,
         cell: TextileCell | None = None,
         max_steps: int = MAX_STEPS,
-        max_step: float = MAX_STEP,
+        max_step: float = MAX_JOINT_STEP,
         task_source: TaskSource | str = TaskSource.SAMPLER,
         reward: RewardWeights | None = None,
         route: RouteKind | str | None = None,

@@ -160,8 +160,9 @@ class SamplingSchedule(abc.ABC):
     """Decides N1, the number of draws from B_Inf in a batch of N, once per episode."""
 
     @abc.abstractmethod
-    def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
-        """N1 for a batch of ``batch_size`` at ``episode`` with pools of n_pri and n_inf."""
+    def draws_from_inf(self, batch_size: int, episode: int, pri_size: int, inf_size: int) -> int:
+        """N1, the draws from B_Inf in a batch of ``batch_size`` at ``episode``, with pools
+        holding ``pri_size`` and ``inf_size`` transitions."""
 
 
 @dataclass
@@ -187,11 +188,11 @@ class BiasFreeSchedule(SamplingSchedule):
             return 1.0
         return min(1.0, math.log1p(max(episode, 0)) / math.log1p(self.saturation_episode))
 
-    def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
-        total = n_pri + n_inf
+    def draws_from_inf(self, batch_size: int, episode: int, pri_size: int, inf_size: int) -> int:
+        total = pri_size + inf_size
         if total == 0:
             return 0
-        n1_max = batch_size * n_inf / total
+        n1_max = batch_size * inf_size / total
         return int(round(n1_max * self.fraction(episode)))
 
 
@@ -205,7 +206,7 @@ class FixedShareSchedule(SamplingSchedule):
         if not 0.0 <= self.priority_share <= 1.0:
             raise ValueError(f"priority_share must be in [0, 1], got {self.priority_share}.")
 
-    def n_inf(self, batch_size: int, episode: int, n_pri: int, n_inf: int) -> int:
+    def draws_from_inf(self, batch_size: int, episode: int, pri_size: int, inf_size: int) -> int:
         return batch_size - int(round(self.priority_share * batch_size))
 
 
@@ -358,7 +359,7 @@ class HierarchicalReplayBuffer(ReplayBuffer):
     def update_schedule(self, batch_size: int | None = None) -> int:
         """Recompute N1 for the current episode (Algorithm 2, lines 3-7)."""
         n = batch_size or self.batch_size_hint
-        self.n1 = int(np.clip(self.schedule.n_inf(n, self.episode, self.n_pri, self.n_inf), 0, n))
+        self.n1 = int(np.clip(self.schedule.draws_from_inf(n, self.episode, self.n_pri, self.n_inf), 0, n))
         return self.n1
 
     def batch_composition(self, batch_size: int) -> tuple[int, int]:
@@ -366,12 +367,12 @@ class HierarchicalReplayBuffer(ReplayBuffer):
         if batch_size != self.batch_size_hint:
             self.batch_size_hint = batch_size
             self.update_schedule(batch_size)
-        n_inf = self.n1
+        k_inf = self.n1
         if self.n_inf == 0:
-            n_inf = 0
+            k_inf = 0
         elif self.n_pri == 0:
-            n_inf = batch_size
-        return batch_size - n_inf, n_inf
+            k_inf = batch_size
+        return batch_size - k_inf, k_inf
 
     def sample_indices(self, batch_size: int) -> tuple[np.ndarray, np.ndarray]:
         """Indices into B_Pri and into B_Inf for one batch."""

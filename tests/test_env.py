@@ -9,7 +9,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from planning.poses import pose_error
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, load_test_set
 from planning.route import JointRoute
-from rl.env import MAX_STEP, RewardWeights, TextileCellEnv, compute_reward
+from rl.env import MAX_JOINT_STEP, RewardWeights, TextileCellEnv, compute_reward
 
 
 @pytest.fixture()
@@ -53,10 +53,10 @@ def test_action_is_a_clipped_joint_increment(env):
     env.reset(seed=1)
     q0 = env.q.copy()
     env.step(np.array([1.0, -1.0, 0.5, 0.0, 0.0, 0.0], dtype=np.float32))
-    np.testing.assert_allclose(env.q - q0, [MAX_STEP, -MAX_STEP, 0.5 * MAX_STEP, 0, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(env.q - q0, [MAX_JOINT_STEP, -MAX_JOINT_STEP, 0.5 * MAX_JOINT_STEP, 0, 0, 0], atol=1e-12)
     q1 = env.q.copy()
     env.step(np.full(6, 7.0))  # out-of-range actions are clipped to +-1
-    np.testing.assert_allclose(env.q - q1, MAX_STEP, atol=1e-12)
+    np.testing.assert_allclose(env.q - q1, MAX_JOINT_STEP, atol=1e-12)
 
 
 @pytest.mark.parametrize("bad", [np.zeros(5), np.array([0, 0, np.nan, 0, 0, 0])])
@@ -92,7 +92,7 @@ def test_success_terminates(cell):
     e = TextileCellEnv(2, cell=cell, max_steps=1000)
     e.reset(options={"task": task})
     for _ in range(1000):
-        delta = (task.goal_q - e.q) / MAX_STEP
+        delta = (task.goal_q - e.q) / MAX_JOINT_STEP
         obs, r, terminated, truncated, info = e.step(delta / max(1.0, np.abs(delta).max()))  # along the straight line
         if terminated:
             break
@@ -128,7 +128,7 @@ def test_route_term_follows_the_taught_route(cell):
     step = (knots[1] - knots[0]) / np.abs(knots[1] - knots[0]).max()
     _, r, _, _, info = e.step(step)
     w = e.weights
-    moved = np.linalg.norm(step * MAX_STEP)
+    moved = np.linalg.norm(step * MAX_JOINT_STEP)
     expected = (w.progress_route * moved + w.progress_position * (info0["position_error"] - info["position_error"])
                 + w.progress_orientation * (info0["orientation_error"] - info["orientation_error"]) - w.step_cost)
     assert r == pytest.approx(expected, rel=1e-6)

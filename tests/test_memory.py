@@ -99,18 +99,18 @@ def test_full_retention_nothing_is_overwritten():
 def test_bias_free_n1_first_middle_last_episode():
     s = BiasFreeSchedule(saturation_episode=750)
     # N_Inf / N_total = 3/4 -> N1max = 48 of 64.
-    assert s.n_inf(64, 0, 100, 300) == 0  # first episode: everything from B_Pri
-    mid = s.n_inf(64, 100, 100, 300)
+    assert s.draws_from_inf(64, 0, 100, 300) == 0  # first episode: everything from B_Pri
+    mid = s.draws_from_inf(64, 100, 100, 300)
     assert mid == round(48 * math.log(101) / math.log(751))
     assert 0 < mid < 48
-    assert s.n_inf(64, 750, 100, 300) == 48  # saturated: unbiased
-    assert s.n_inf(64, 999, 100, 300) == 48
-    assert [s.n_inf(64, e, 100, 300) for e in (1, 10, 100, 500)] == sorted(s.n_inf(64, e, 100, 300) for e in (1, 10, 100, 500))
+    assert s.draws_from_inf(64, 750, 100, 300) == 48  # saturated: unbiased
+    assert s.draws_from_inf(64, 999, 100, 300) == 48
+    assert [s.draws_from_inf(64, e, 100, 300) for e in (1, 10, 100, 500)] == sorted(s.draws_from_inf(64, e, 100, 300) for e in (1, 10, 100, 500))
 
 
 def test_fixed_shares():
     for share, n_inf in ((0.94, 4), (0.8, 13), (0.6, 26), (0.5, 32), (0.2, 51)):
-        assert FixedShareSchedule(share).n_inf(64, 0, 10, 10) == n_inf
+        assert FixedShareSchedule(share).draws_from_inf(64, 0, 10, 10) == n_inf
     with pytest.raises(ValueError):
         FixedShareSchedule(1.5)
 

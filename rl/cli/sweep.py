@@ -42,7 +42,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)",
     )
     p.add_argument("--eval-episodes", type=int, default=None, help="test-set episodes per run (default 500)")
-    p.add_argument("--noise-episodes", type=int, default=None, help="robustness-test episodes per noise for ddpg/hm-ddpg (default 100)")
+    p.add_argument(
+        "--noise-episodes",
+        type=int,
+        default=None,
+        help="robustness-test episodes under each noise, for every run's exported policy (default 100; 0: none)",
+    )
     p.add_argument("--out", type=path_arg, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
     p.add_argument(
         "--address",
