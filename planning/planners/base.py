@@ -108,7 +108,7 @@ class Planner(abc.ABC):
             self.options = self.options_class(**options)
         except TypeError as exc:
             known = ", ".join(f.name for f in fields(self.options_class))
-            raise ValueError(f"{type(self).__name__}: {exc} (its options: {known}).") from None
+            raise ValueError(f"{type(self).__name__}: {exc} ({f'its options: {known}' if known else 'it takes no options'}).") from None
 
     def prepare(self, segment: int) -> None:  # noqa: B027 (most planners need no preparation)
         """Called once before a run's trials on ``segment``; raise PlannerUnavailable if the

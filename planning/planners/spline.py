@@ -9,14 +9,23 @@ never repaired: if it cuts through an obstacle the trial fails.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
-from planning.planners.base import PathKind, Planner, PlanResult
+from planning.planners.base import PathKind, Planner, PlannerOptions, PlanResult
 from planning.route import taught_route
 from planning.tasks import Task
 
 
+@dataclass(frozen=True)
+class SplineOptions(PlannerOptions):
+    """The spline has no options: its knots are the task's teach points (``cell.yaml``)."""
+
+
 class SplinePlanner(Planner):
     """The spline baseline (no search; deterministic)."""
+
+    options_class = SplineOptions
+    options: SplineOptions
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         t0 = time.perf_counter()
