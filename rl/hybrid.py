@@ -5,7 +5,7 @@ The policy's rollout is tried first. Where it collides or stalls, the last confi
 the rollout that keeps the fallback planner's margin from the environment becomes the start of
 a classical plan (RRT-Connect by default) to the task's goal configuration, and the two are
 joined: the rollout up to there, then the classical path. The result says whether the
-fallback ran (``extra["fallback"]``; the comparison table counts it). The joined path goes
+fallback ran (``PlanResult.fallback``; the comparison table counts it). The joined path goes
 through the same pipeline as every other planner's (raw check, shortcut, timing).
 
 ``kto@hm-ddpg`` (:class:`KtoFromPolicy`): the rollout's path as the initial guess of Drake's
@@ -81,7 +81,7 @@ class PolicyThenPlanner(Planner):
         ep, rollout_time = self.policy.rollout(task)
         path = np.array(ep.path)
         if ep.success:
-            return PlanResult(path=path, planning_time=rollout_time, collision_checks=ep.steps, extra={"fallback": False})
+            return PlanResult(path=path, planning_time=rollout_time, collision_checks=ep.steps, fallback=False)
         t0 = time.perf_counter()
         k = self._last_safe(task, path)
         rest = self.fallback.plan(
@@ -95,7 +95,8 @@ class PolicyThenPlanner(Planner):
             ik_calls=rest.ik_calls,
             collision_checks=ep.steps + rest.collision_checks,
             stopped_by=rest.stopped_by,
-            extra={"fallback": True, "rollout_steps_kept": k},
+            fallback=True,
+            extra={"rollout_steps_kept": k},
         )
         if not rest.found:
             result.message = f"policy rollout {what} after {ep.steps} steps; {self.fallback.name} from step {k}: {rest.message}"

@@ -1,10 +1,13 @@
-"""Shared fixtures: one real Drake cell per test session (loading it takes ~0.2 s); every
-test's planner registrations undone after it."""
+"""Shared fixtures: one real Drake cell per test session (loading it takes ~0.2 s); copies of the
+shipped model folder; every test's planner registrations undone after it."""
+
+import shutil
 
 import numpy as np
 import pytest
 
 from planning.cell import TextileCell
+from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.planners.registry import registry_snapshot, restore_registry
 
 
@@ -24,3 +27,19 @@ def cell() -> TextileCell:
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture()
+def models_without_policies(tmp_path):
+    """The shipped cell folder without its policies."""
+    d = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, d, ignore=shutil.ignore_patterns("policies"))
+    return d
+
+
+@pytest.fixture()
+def models_without_policies_or_test_sets(tmp_path):
+    """The shipped cell folder with its regions, without its policies and test sets."""
+    d = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, d, ignore=shutil.ignore_patterns("test_sets", "policies"))
+    return d

@@ -7,8 +7,8 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from planning.poses import pose_error
-from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, load_test_set
 from planning.route import JointRoute
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, load_test_set
 from rl.env import MAX_JOINT_STEP, RewardWeights, TextileCellEnv, compute_reward
 
 

@@ -4,6 +4,7 @@ import shutil
 
 import numpy as np
 import pytest
+from helpers_cli import edit_file
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
@@ -63,3 +64,36 @@ def test_malformed_yaml(model_copy):
     (model_copy / "cell.yaml").write_text((DEFAULT_MODEL_DIR / "cell.yaml").read_text().replace("home_deg: [150.0, -100.0, 35.0, -100.0, -90.0, 0.0]", "home_deg: [1, 2]"))
     with pytest.raises(CellModelError, match="'home_deg' must be a list of 6"):
         TextileCell(model_copy)
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_arguments_that_would_abort_drake_raise_instead(cell, tmp_path):
+    from pydrake.math import RigidTransform
+
+    from planning.ik import solve_ik
+    from planning.query import EMPTY_QUERY
+
+    with pytest.raises(ValueError, match="influence_distance must be a positive"):
+        cell.clearance(cell.home, EMPTY_QUERY, influence_distance=-1)
+    with pytest.raises(ValueError, match="X_WT must be finite"):
+        solve_ik(cell, RigidTransform(np.array([np.nan, 0.1, 0.2])), EMPTY_QUERY)
+    models = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies"))
+    urdf = models / "ur5_claw.urdf"
+    urdf.write_text(urdf.read_text().replace('lower="-3.14159265" upper="3.14159265"', 'lower="3.1" upper="-3.1"', 1))
+    with pytest.raises(CellModelError, match="lower limit 3.1 > upper limit -3.1"):
+        TextileCell(models)
+
+
+@pytest.mark.parametrize("file, old, new, words", [
+    ("cell.yaml", "acceleration_limits: [4.0,", "acceleration_limits: [0.0,", "acceleration limit 0.0"),
+    ("ur5_claw.urdf", 'velocity="3.14159265"', 'velocity="-1"', "velocity limit -1;"),
+    ("cell.yaml", "home_deg: [150.0,", "home_deg: [200.0,", "home pose is unusable"),
+    ("cell.yaml", "home_deg: [150.0, -100.0, 35.0", "home_deg: [150.0, -80.0, 35.0", "is in collision"),
+])
+def test_unusable_models_are_rejected(models_without_policies, file, old, new, words):
+    edit_file(models_without_policies / file, old, new)
+    with pytest.raises(CellModelError, match=words):
+        TextileCell(models_without_policies)

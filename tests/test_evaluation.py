@@ -3,10 +3,12 @@ and checked against episodes played again with the env's tolerance really loosen
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 
 import rl.env
+from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.tasks import POSITION_TOLERANCE
 from rl.cli.eval import main as rl_eval_main
 from rl.evaluation import EpisodeResult, play_test_set, success_rate_within
@@ -54,3 +56,34 @@ def test_rl_eval_reports_success_within_looser_tolerances(tmp_path, capsys):
     assert set(within) == {"10", "25"} and within["10"] <= within["25"]
     assert rl_eval_main(["--policy", SHIPPED_SEGMENT1, "--tolerances-mm", "8"]) == 2
     assert "at least the toolkit's 10 mm" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--episodes", "501"], "--episodes must be from 1 to 500"),
+    (["--noise-test", "--noise-episodes", "0"], "--noise-episodes must be from 1 to 500"),
+    (["--json", "/proc/no-such-place/eval.json"], "cannot be written"),
+])
+def test_rl_eval_checks_its_options_first(argv, words, capsys):
+    from rl.cli.eval import main
+
+    assert main(["--policy", str(DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment2"), "--no-progress", *argv]) == 2
+    assert words in capsys.readouterr().err
+
+
+def test_rl_eval_refuses_a_negative_seed_and_a_policy_without_provenance(tmp_path, capsys):
+    from rl.cli.eval import main
+
+    policies = Path(__file__).resolve().parents[1] / "models" / "policies"
+    assert main(["--policy", str(policies / "hm-ddpg-segment2"), "--seed", "-1"]) == 2
+    assert "--seed must be from 0" in capsys.readouterr().err
+    for suffix in (".pt", ".json"):
+        (tmp_path / f"p{suffix}").write_bytes((policies / f"hm-ddpg-segment2{suffix}").read_bytes())
+    meta = json.loads((tmp_path / "p.json").read_text())
+    del meta["provenance"]
+    (tmp_path / "p.json").write_text(json.dumps(meta))
+    assert main(["--policy", str(tmp_path / "p"), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "missing provenance" in err and "Traceback" not in err

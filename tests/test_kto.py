@@ -1,8 +1,12 @@
 """Drake's KinematicTrajectoryOptimization as a planner (``kto``, ``kto@hm-ddpg``), on the real cell."""
 
-import numpy as np
+import subprocess
+import sys
 
-from planning.compare import run_trial
+import numpy as np
+import pytest
+
+from planning.compare import run_comparison, run_trial
 from planning.planners.kto import KtoPlanner
 from planning.planners.registry import load_planner
 from planning.tasks import load_test_set
@@ -37,3 +41,30 @@ def test_kto_reports_no_path_when_out_of_time(cell):
     assert not res.found and res.failure_kind == "time_limit" and res.stopped_by == "time"
     res = KtoPlanner(cell).plan(load_test_set(2)[0], seed=0, time_limit=1e-6, simplify=True)
     assert res.found and res.stopped_by == "solution"
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+@pytest.mark.slow  # about a minute of optimisation, twice
+def test_kto_outcomes_do_not_move_with_machine_load(cell):
+    def run():
+        c = run_comparison(cell, ["kto"], segment=2, trials=10, seed=7, time_limit=5.0, simplify=True, progress=False)
+        return c.records
+
+    alone = run()
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(3)]
+    try:
+        loaded = run()
+    finally:
+        for p in busy:
+            p.kill()
+            p.wait()
+    assert [r.task_id for r in alone] == [r.task_id for r in loaded]
+    for a, b in zip(alone, loaded):
+        assert (a.success, a.failure_kind, a.stopped_by) == (b.success, b.failure_kind, b.stopped_by), a.task_id
+        assert a.stopped_by in ("solution", "budget")  # the wall clock decided nothing
+        if a.success:
+            np.testing.assert_allclose(np.asarray(a.path), np.asarray(b.path), atol=1e-9)
+    # The loaded run was slower: the time limit (5 s) would have decided some of these before.
+    assert sum(r.planning_time for r in loaded) > sum(r.planning_time for r in alone)

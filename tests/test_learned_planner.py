@@ -1,13 +1,17 @@
 """The learned planners in plan-compare: absent policies are reported, present ones roll out."""
 
+import json
+import shutil
+
 import numpy as np
 import pytest
 
+from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_comparison
 from planning.planners import register_planner
 from rl.algorithms import Hyperparameters
 from rl.planner import policy_path
-from rl.policy import export_policy
+from rl.policy import PolicyFileError, export_policy, load_policy
 from rl.training import TrainConfig, train
 
 
@@ -46,3 +50,35 @@ def test_a_policy_file_rolls_out_and_is_measured_like_any_planner(cell, tmp_path
         assert r.ik_calls == 0 and r.collision_checks > 0 and np.isfinite(r.planning_time)
         # An untrained policy fails, and says how.
         assert r.success or r.failure.startswith("policy rollout")
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_unknown_activation_in_a_policy_file_is_rejected(tmp_path):
+    for f in ("hm-ddpg-segment2.pt", "hm-ddpg-segment2.json"):
+        shutil.copyfile(DEFAULT_MODEL_DIR / "policies" / f, tmp_path / f)
+    js = tmp_path / "hm-ddpg-segment2.json"
+    meta = json.loads(js.read_text())
+    meta["hidden_activation"] = "swish"
+    js.write_text(json.dumps(meta))
+    with pytest.raises(PolicyFileError, match="unknown hidden_activation 'swish'"):
+        load_policy(tmp_path / "hm-ddpg-segment2")
+
+
+@pytest.mark.slow  # trains
+def test_export_names_are_taken_literally(tmp_path, capsys):
+    from rl.cli.train import main
+
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    for old in ("mypol.pt", "mypol.json"):
+        (tmp_path / "a" / "b" / old).write_text("an older policy that must survive")
+    stem = tmp_path / "a" / "b" / "mypol.v2"
+    argv = ["--segment", "3", "--algo", "ddpg", "--episodes", "1", "--max-steps", "5", "--validation-tasks", "0",
+            "--eval-episodes", "0", "--out", str(tmp_path / "run"), "--export", str(stem), "--no-progress"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert f"exported to {stem}.pt and {stem}.json" in out
+    assert (tmp_path / "a" / "b" / "mypol.v2.pt").is_file() and (tmp_path / "a" / "b" / "mypol.v2.json").is_file()
+    assert (tmp_path / "a" / "b" / "mypol.pt").read_text() == "an older policy that must survive"
+    assert (tmp_path / "a" / "b" / "mypol.json").read_text() == "an older policy that must survive"

@@ -6,8 +6,17 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from rl.memory import (INF, PRI, BiasFreeSchedule, EpisodeSuccessRouting, FixedShareSchedule, HierarchicalReplayBuffer,
-                       ReturnQuantileRouting, RewardRouting, make_routing)
+from rl.memory import (
+    INF,
+    PRI,
+    BiasFreeSchedule,
+    EpisodeSuccessRouting,
+    FixedShareSchedule,
+    HierarchicalReplayBuffer,
+    ReturnQuantileRouting,
+    RewardRouting,
+    make_routing,
+)
 
 OBS = spaces.Box(-10, 10, (16,), np.float32)
 ACT = spaces.Box(-1, 1, (6,), np.float32)

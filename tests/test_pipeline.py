@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers_cli import TESTS_DIR, strict_json
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.compare import run_comparison, run_trial, write_results
+from planning.compare import load_records, run_comparison, run_trial, write_results
 from planning.failures import FailureKind
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
@@ -279,3 +280,49 @@ def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
         assert (r.ik_time > 0) == (r.planner != "hm-ddpg")  # the rollout needs no IK
     home = run_comparison(cell, ["rrtconnect"], segment=3, trials=1, seed=6, time_limit=5.0, simplify=True, progress=False)
     assert home.records[0].ik_time == 0.0  # segment 3's goal is the home configuration
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monkeypatch, capsys):
+    from planning.cli.compare import main
+
+    monkeypatch.syspath_prepend(str(TESTS_DIR))
+    bad = {"nan-knot": "NanKnotPlanner", "huge-jump": "HugeJumpPlanner", "wrong-shape": "WrongShapePlanner",
+           "empty": "EmptyPathPlanner", "none": "NonePlanner", "negative-time": "NegativeTimePlanner",
+           "exits": "ExitingPlanner"}
+    argv = []
+    for name, cls in bad.items():
+        argv += ["--register", f"{name}=helpers_planners:{cls}"]
+    out = tmp_path / "run"
+    code = main(argv + ["--planners", ",".join(["rrtconnect", *bad]), "--trials", "2", "--seed", "4",
+                        "--out", str(out), "--no-progress"])
+    assert code == 0
+    data = strict_json(out / "trials.json")  # no NaN tokens
+    meta, records = load_records(out / "trials.json")
+    by = {}
+    for r in records:
+        by.setdefault(r.planner, []).append(r)
+    assert all(r.success for r in by["rrtconnect"])
+    expected = {"nan-knot": "path waypoint 5 is not finite", "huge-jump": "outside its limits",
+                "wrong-shape": "shape (n, 6)", "empty": "0 waypoint(s)", "none": "returned NoneType",
+                "negative-time": "planning_time must be a finite, non-negative", "exits": "planner raised SystemExit"}
+    for name, words in expected.items():
+        assert len(by[name]) == 2 and not any(r.success for r in by[name]), name
+        assert all(words in r.failure for r in by[name]), (name, by[name][0].failure)
+    assert np.isnan(by["none"][0].duration)  # null in the file, NaN again when loaded
+    assert data["records"][-1]["duration"] is None
+
+
+def test_unknown_failure_kinds_and_stop_reasons_are_refused_by_name(cell):
+    from planning.planners.base import PlanResult
+
+    with pytest.raises(ValueError, match="unknown failure kind 'gave_up'; known: no_path"):
+        PlanResult(path=None, planning_time=0.0, failure_kind="gave_up")
+    with pytest.raises(ValueError, match="unknown stop reason 'tired'; known: solution, budget, time"):
+        PlanResult(path=None, planning_time=0.0, stopped_by="tired")
+    registry.register_planner("unknown-kind", "helpers_planners:UnknownKindPlanner")
+    c = run_comparison(cell, ["unknown-kind"], segment=2, trials=1, seed=0, time_limit=5.0, simplify=True, progress=False)
+    (rec,) = c.records
+    assert rec.failure_kind == "invalid_output" and "unknown failure kind 'gave_up_early'" in rec.failure

@@ -1,6 +1,7 @@
 """Classical planners and the registry, on the real cell, OMPL and TOPP-RA."""
 
 import importlib.metadata
+import json
 import re
 import shutil
 import subprocess
@@ -10,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from helpers_cli import TESTS_DIR, compare_cli
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_comparison, run_trial, select_tasks, trial_seed
 from planning.paths import check_trajectory
-from planning.planners import available_planners, load_planner, register_planner
-from planning.tasks import Segment
+from planning.planners import available_planners, load_planner, register_planner, registry
+from planning.tasks import Segment, load_test_set
 
 CLASSICAL = ["rrtconnect", "rrt", "rrtstar", "prm", "aorrtc", "spline"]
 
@@ -183,3 +185,52 @@ def test_prm_shares_the_cell_between_its_two_threads(cell):
         assert res.found, res.message
         assert cell.path_collision_free(res.path, task.query(cell, margin=planner.options.margin))
     np.testing.assert_array_equal(cell.in_collision_batch(probe, EMPTY_QUERY), before)
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_broken_plugins_and_policy_files_cost_only_their_own_rows(tmp_path, monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(TESTS_DIR))
+    (tmp_path / "plugin_that_does_not_import.py").write_text("import a_module_that_is_not_there\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    policies = tmp_path / "policies"
+    policies.mkdir()
+    shutil.copyfile(DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment2.pt", policies / "damaged-segment2.pt")
+    meta = json.loads((DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment2.json").read_text())
+    del meta["shapes"]
+    (policies / "damaged-segment2.json").write_text(json.dumps(meta))
+    registry.register_planner("no-import", "plugin_that_does_not_import:Planner")
+    registry.register_planner("no-class", "helpers_planners:NoSuchPlanner")
+    registry.register_planner("bad-init", "helpers_planners:BrokenInitPlanner")
+    registry.register_planner("bad-prepare", "helpers_planners:BrokenPreparePlanner")
+    registry.register_planner("damaged-policy", "rl.planner:PolicyPlanner", policy="damaged", directory=str(policies))
+    names = ["no-import", "rrtconnect", "no-class", "bad-init", "bad-prepare", "damaged-policy"]
+    cmp = run_comparison(TextileCell(), names, segment=2, trials=2, seed=0, time_limit=0.5, simplify=True, progress=False)
+    assert [r.planner for r in cmp.records] == ["rrtconnect", "rrtconnect"]
+    assert set(cmp.unavailable) == {"no-import", "no-class", "bad-init", "bad-prepare", "damaged-policy"}
+    assert "a_module_that_is_not_there" in cmp.unavailable["no-import"]
+    assert "deliberate failure in __init__" in cmp.unavailable["bad-init"]
+    assert "deliberate failure in prepare" in cmp.unavailable["bad-prepare"]
+    assert "missing shapes" in cmp.unavailable["damaged-policy"]
+
+
+def test_ompl_clamps_a_huge_limit_given_through_the_library(cell):
+    from planning.planners.ompl import OmplPlanner
+
+    task = load_test_set(2)[3]
+    planner = OmplPlanner(cell, algorithm="rrtconnect")
+    res = planner.plan(task, seed=1, time_limit=1e10, simplify=False)
+    assert res.path is not None and res.stopped_by == "solution"  # not "no path after one check"
+
+
+def test_registering_a_taken_name_is_refused(tmp_path, capsys):
+    code, cap = compare_cli(["--register", "rrtconnect=helpers_planners:FlakyPlanner", "--planners", "rrtconnect",
+                          "--trials", "1", "--out", str(tmp_path / "r")], capsys)
+    assert code == 2 and "planner name 'rrtconnect' is taken" in cap.err
+    assert registry.planner_entry("rrtconnect").target == "planning.planners.ompl:OmplPlanner"
+    registry.register_planner("mine", "helpers_planners:FlakyPlanner")
+    with pytest.raises(ValueError, match="is taken"):
+        registry.register_planner("mine", "helpers_planners:NanKnotPlanner")
+    registry.register_planner("mine", "helpers_planners:NanKnotPlanner", replace=True)  # the library's explicit way
+    assert registry.planner_entry("mine").target.endswith("NanKnotPlanner")

@@ -10,8 +10,8 @@ import time
 import pytest
 import yaml
 
-from planning.sockets import listening_sockets, process_tree
 from planning.local_ray import LOOPBACK_ADDRESSES
+from planning.sockets import listening_sockets, process_tree
 
 pytestmark = pytest.mark.slow  # runs Ray and trains
 

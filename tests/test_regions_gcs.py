@@ -4,6 +4,7 @@ import shutil
 
 import numpy as np
 import pytest
+from helpers_cli import run_module
 from pydrake.geometry.optimization import HPolyhedron
 
 from planning.cell import TextileCell
@@ -11,9 +12,20 @@ from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_trial
 from planning.planners.base import PlannerUnavailable
 from planning.planners.registry import load_planner
-from planning.regions import CORNER_CHAIN_POINTS, CORNER_RAY_FRACTIONS, audit_regions, certify_region, corner_samples, load_regions, regions_path, sample_region, save_regions, scaled_about_centre
-from planning.tasks import Segment, load_test_set
 from planning.query import EMPTY_QUERY as NONE
+from planning.regions import (
+    CORNER_CHAIN_POINTS,
+    CORNER_RAY_FRACTIONS,
+    audit_regions,
+    certify_region,
+    corner_samples,
+    load_regions,
+    regions_path,
+    sample_region,
+    save_regions,
+    scaled_about_centre,
+)
+from planning.tasks import Segment, load_test_set
 
 
 def _models_without_regions(tmp_path):
@@ -174,3 +186,13 @@ def test_certify_only_rewrites_the_regions_and_shows_progress(tmp_path, capsys):
     assert "region 1/1 certified" in captured.err and "1 regions certified again" in captured.out
     again = load_regions(2, models)
     assert list(again) == ["segment2_00"] and np.allclose(again["segment2_00"].b(), tiny.b())
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_a_damaged_region_file_is_named(models_without_policies_or_test_sets):
+    (models_without_policies_or_test_sets / "regions" / "segment_2.yaml").write_text("iris_regions: [this is: not, a region")
+    for extra in (["--audit", "1"], ["--certify-only"]):
+        code, said = run_module("planning.cli.regions", ["--segment", "2", "--models", str(models_without_policies_or_test_sets), *extra])
+        assert code == 2 and "segment_2.yaml cannot be read as IRIS regions" in said and "Traceback" not in said

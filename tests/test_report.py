@@ -1,6 +1,8 @@
 """rl.report's statistics on hand-made runs (no training): episodes to learn, the two
 probabilities of improvement, and how a method that never learns is ranked."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,7 @@ from rl.report import BOOTSTRAP_REPS, RunData, episodes_to_learn, episodes_to_le
 
 #: Bootstrap resamples: fewer in the fast layer (the point estimates do not depend on them, the
 #: intervals' properties tested here hold at any count); the report's full count in the slow one.
-REPS = [500, pytest.param(BOOTSTRAP_REPS, marks=pytest.mark.slow, id="full")]
+REPS = [200, pytest.param(BOOTSTRAP_REPS, marks=pytest.mark.slow, id="full")]
 
 
 def _run(algo: str, seed: int, learnt_at: int | None, test_success: float, episodes: int = 300) -> RunData:
@@ -66,3 +68,24 @@ def test_intervals_do_not_depend_on_or_change_numpys_global_generator(reps):
                   probability_of_improvement(-x, -y, reps=reps)))
         assert np.array_equal(np.random.get_state()[1], before), "the caller's global generator was moved"
     assert len(seen) == 1
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_rl_report_names_what_it_cannot_read(tmp_path, capsys):
+    from rl.cli.report import main
+
+    (tmp_path / "f").write_text("x")
+    assert main([str(tmp_path / "f")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    run = tmp_path / "sweep" / "ddpg-segment2-seed0-ou"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"segment": 2, "algo": "ddpg", "episodes": 1}))
+    (run / "episodes.csv").write_text("episode,steps,return,success\n1,3,-1.0,0\n")
+    (run / "result.json").write_text("{not json")
+    assert main([str(tmp_path / "sweep")]) == 2
+    err = capsys.readouterr().err
+    assert f"{run / 'result.json'} cannot be read" in err and "Traceback" not in err
+    assert main([str(tmp_path / "sweep"), "--out", str(tmp_path / "f" / "report")]) == 2
+    assert "--out folder" in capsys.readouterr().err

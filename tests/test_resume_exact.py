@@ -15,11 +15,12 @@ import time
 
 import pytest
 import torch
+from helpers_cli import csv_rows, tiny_config, trained_run
 
 from rl.algorithms import Hyperparameters
+from rl.checkpoint import CheckpointError
 from rl.training import TrainConfig, train
 
-pytestmark = pytest.mark.slow  # trains
 
 
 def _config(algo, episodes):
@@ -42,6 +43,7 @@ def _same_parameters(a, b) -> bool:
     return fa.keys() == fb.keys() and all(torch.equal(fa[k], fb[k]) if torch.is_tensor(fa[k]) else fa[k] == fb[k] for k in fa)
 
 
+@pytest.mark.slow  # trains
 @pytest.mark.parametrize("algo", ["hm-ddpg", "ddpg", "sac"])
 def test_resume_from_every_checkpoint_equals_the_uninterrupted_run(tmp_path, algo):
     whole = train(_config(algo, 6), tmp_path / "whole", progress=False)
@@ -60,6 +62,7 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow  # trains
 def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path):
     base = [sys.executable, "-m", "rl.cli.train", "--segment", "3", "--algo", "hm-ddpg", "--episodes", "12", "--max-steps", "30",
             "--seed", "3", "--checkpoint-every", "1000", "--validation-tasks", "0", "--eval-episodes", "0", "--no-progress"]
@@ -86,6 +89,7 @@ def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path
     assert (out / "policy.pt").read_bytes() == (tmp_path / "whole" / "policy.pt").read_bytes()
 
 
+@pytest.mark.slow  # trains
 @pytest.mark.parametrize("argv, words", [
     (["--gamma", "0.5"], "hp.gamma: 0.99 -> 0.5"),
     (["--routing", "reward"], "hp.routing: 'episode-success' -> 'reward'"),
@@ -108,6 +112,7 @@ def test_resume_refuses_changed_settings_and_names_them(tmp_path, capsys, argv, 
     assert (out / "config.json").read_text() == before  # nothing recorded
 
 
+@pytest.mark.slow  # trains
 def test_resume_takes_the_runs_own_settings_and_may_extend_it(tmp_path, capsys):
     from rl.cli.train import main
 
@@ -121,9 +126,11 @@ def test_resume_takes_the_runs_own_settings_and_may_extend_it(tmp_path, capsys):
     assert len(_rows(out / "episodes.csv")) == 3
 
 
+@pytest.mark.slow  # trains
 def test_resume_names_a_damaged_config_a_misshapen_memory_and_a_missing_noise(tmp_path, capsys):
-    from rl.cli.train import main
     import numpy as np
+
+    from rl.cli.train import main
 
     out = tmp_path / "run"
     argv = ["--segment", "3", "--algo", "hm-ddpg", "--episodes", "2", "--max-steps", "10", "--checkpoint-every", "1",
@@ -162,3 +169,34 @@ def test_resume_names_a_damaged_config_a_misshapen_memory_and_a_missing_noise(tm
     assert main(resume) == 2
     err = capsys.readouterr().err
     assert f"{ckpt / 'state.json'} is damaged (no 'noise' entry)" in err
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+@pytest.mark.slow  # trains
+def test_resume_without_memory_names_the_missing_file(tmp_path):
+    out = trained_run(tmp_path)
+    (out / "checkpoints" / "ep000003" / "memory.npz").unlink()
+    config_before = (out / "config.json").read_text()
+    with pytest.raises(CheckpointError, match="memory.npz is missing"):
+        train(tiny_config(episodes=5, command="second --resume"), out, resume=True, progress=False)
+    assert (out / "config.json").read_text() == config_before  # the failed resume is not in the provenance
+
+
+@pytest.mark.slow  # trains
+def test_resume_names_a_damaged_file(tmp_path):
+    out = trained_run(tmp_path)
+    (out / "checkpoints" / "ep000003" / "params.pt").write_bytes(b"not a tensor file")
+    with pytest.raises(CheckpointError, match="ep000003/params.pt is damaged"):
+        train(tiny_config(episodes=5), out, resume=True, progress=False)
+
+
+@pytest.mark.slow  # trains
+def test_resume_falls_back_to_the_older_checkpoint(tmp_path):
+    out = trained_run(tmp_path)
+    shutil.rmtree(out / "checkpoints" / "ep000003")  # latest.json now dangles
+    res = train(tiny_config(episodes=4, command="again --resume"), out, resume=True, progress=False)
+    assert res.episodes == 4
+    assert [int(r["episode"]) for r in csv_rows(out / "episodes.csv")] == [1, 2, 3, 4]  # episode 3 trained again
+    assert json.loads((out / "config.json").read_text())["command"] == "first && again --resume"

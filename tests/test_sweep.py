@@ -9,11 +9,11 @@ import time
 
 import pytest
 import yaml
+from helpers_cli import wait_for_rows
 
 from rl.report import load_sweep, table4, table5, write_report
 from rl.sweep import SweepSpec, run_sweep
 
-pytestmark = pytest.mark.slow  # trains, and runs Ray
 
 TINY = {"algos": ["ddpg", "hm-ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 3, "max_steps": 20,
         "checkpoint_every": 2, "eval_episodes": 2, "noise_episodes": 1, "learning_starts": 30,
@@ -35,6 +35,7 @@ def _wait_until_stable(out, quiet=6.0, limit=60.0):
         time.sleep(0.5)
 
 
+@pytest.mark.slow  # trains, and runs Ray
 def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(TINY))
@@ -83,6 +84,7 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     assert (tmp_path / "report" / "curves_segment3.png").is_file()
 
 
+@pytest.mark.slow  # trains, and runs Ray
 def test_a_two_noise_sweep_is_reported_noise_by_noise(tmp_path):
     spec = SweepSpec(**{**TINY, "algos": ["ddpg"], "seeds": [0], "noises": ["ou", "gaussian"], "noise_episodes": 0})
     out = tmp_path / "sweep"
@@ -98,6 +100,7 @@ def test_a_two_noise_sweep_is_reported_noise_by_noise(tmp_path):
     assert "| 3 | ou | ORI |" in summary and "| 3 | gaussian | ORI |" in summary
 
 
+@pytest.mark.slow  # trains, and runs Ray
 def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):
     spec = SweepSpec(**{**TINY, "algos": ["hm-ddpg"], "seeds": [0, 1, 2], "noise_episodes": 0})
     out = tmp_path / "sweep"
@@ -116,6 +119,7 @@ def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):
     assert any("1 failed" in line for line in lines)
 
 
+@pytest.mark.slow  # trains, and runs Ray
 def test_sequential_fallback_gives_the_same_outputs(tmp_path):
     spec = SweepSpec(**{**TINY, "algos": ["hm-ddpg"], "seeds": [0], "noise_episodes": 0})
     outcome = run_sweep(spec, tmp_path / "seq", use_ray=False, progress=lambda line: None)
@@ -124,6 +128,7 @@ def test_sequential_fallback_gives_the_same_outputs(tmp_path):
     assert {p.name for p in folder.iterdir()} >= {"config.json", "episodes.csv", "checkpoints", "policy.pt", "policy.json", "result.json"}
 
 
+@pytest.mark.slow  # trains, and runs Ray
 def test_bad_specs_are_rejected(tmp_path):
     with pytest.raises(ValueError, match="valid algorithms"):
         SweepSpec(algos=["dqn"], segments=[2], seeds=[0])
@@ -133,3 +138,100 @@ def test_bad_specs_are_rejected(tmp_path):
         SweepSpec.from_yaml(p)
     with pytest.raises(ValueError, match="gamma must be in"):
         SweepSpec(algos=["ddpg"], segments=[2], seeds=[0], gamma=0.0)
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_sweep_spec_checked_before_any_run(tmp_path):
+    from rl.sweep import SweepSpec
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("algos: [ddpg]\nsegments: [2]\nseeds: [0]\neval_episodes: 501\n")
+    with pytest.raises(ValueError, match="eval_episodes must be from 0 to 500"):
+        SweepSpec.from_yaml(spec)
+
+
+def test_a_sweep_with_another_budget_does_not_count_old_runs(tmp_path, capsys):
+    from rl.cli.sweep import main
+    from rl.sweep import SweepSpec, cell_config
+
+    old = SweepSpec(algos=["ddpg"], segments=[2], seeds=[0], episodes=200, max_steps=400, gamma=0.9)
+    cell = old.cells()[0]
+    (tmp_path / cell.name).mkdir()
+    (tmp_path / cell.name / "config.json").write_text(json.dumps(cell_config(cell, old).to_dict()))
+    (tmp_path / cell.name / "result.json").write_text(json.dumps({"episodes": 200}))
+    code = main(["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--episodes", "1000", "--max-steps", "400",
+                 "--gamma", "0.9", "--no-ray", "--out", str(tmp_path)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "episodes 200 (asked 1000)" in err and "saturation_episode 150 (asked 750)" in err
+
+
+@pytest.mark.parametrize("text, words", [
+    ("algos: [ddpg]\nsegments: [2]\nseeds: 3\n", "seeds must be a list of whole numbers"),
+    ("algos: [ddpg]\nsegments: [2]\nseeds: [0]\nepisodes: '1000'\n", "episodes must be a whole number"),
+    ("algos: ddpg\nsegments: [2]\nseeds: [0]\n", "algos must be a list of names"),
+    ("algos: [ddpg]\nsegments: [2]\nseeds: [0]\ngamma: high\n", "gamma must be a number"),
+])
+def test_sweep_spec_fields_of_the_wrong_type(tmp_path, text, words):
+    from rl.sweep import SweepSpec
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(text)
+    with pytest.raises(ValueError, match=words):
+        SweepSpec.from_yaml(spec)
+
+
+def test_a_sweep_seed_listed_twice_is_refused(tmp_path, capsys):
+    from rl.cli.sweep import main
+
+    assert main(["--algos", "ddpg", "--segments", "2", "--seeds", "0,0", "--out", str(tmp_path / "s"), "--no-ray"]) == 2
+    assert "seeds lists 0 more than once" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_sweep_rerun_with_other_per_run_settings_is_refused(tmp_path, capsys):
+    from dataclasses import asdict
+
+    from rl.cli.sweep import main
+    from rl.sweep import SweepSpec
+
+    out = tmp_path / "s"
+    out.mkdir()
+    spec = SweepSpec(algos=["ddpg"], segments=[2], seeds=[0], eval_episodes=500)
+    (out / "sweep.json").write_text(json.dumps(asdict(spec)))
+    before = (out / "sweep.json").read_text()
+    assert main(["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--eval-episodes", "20", "--out", str(out), "--no-ray"]) == 2
+    err = capsys.readouterr().err
+    assert "eval_episodes: 500 -> 20" in err and "Traceback" not in err
+    assert (out / "sweep.json").read_text() == before
+
+
+@pytest.mark.slow  # trains
+def test_ctrl_c_stops_an_in_process_sweep_with_checkpoints(tmp_path):
+    out = tmp_path / "s"
+    proc = subprocess.Popen([sys.executable, "-m", "rl.cli.sweep", "--algos", "ddpg", "--segments", "3", "--seeds", "0,1",
+                             "--episodes", "3000", "--max-steps", "20", "--eval-episodes", "1", "--noise-episodes", "0",
+                             "--out", str(out), "--no-ray"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        wait_for_rows(out / "ddpg-segment3-seed0-ou" / "episodes.csv", 4)
+        proc.send_signal(signal.SIGINT)
+        said, _ = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, said[-2000:]
+    assert "run the same command again to resume" in said and "Traceback" not in said
+    run = out / "ddpg-segment3-seed0-ou"
+    assert (run / "checkpoints" / "latest.json").is_file() and not (run / "error.json").exists()
+    assert not (out / "ddpg-segment3-seed1-ou").exists()  # the sweep stopped, it did not go on to the next run
+
+
+def test_rl_sweep_refuses_an_out_that_is_a_file(tmp_path, capsys):
+    from rl.cli.sweep import main
+
+    (tmp_path / "f").write_text("x")
+    for out in (tmp_path / "f", tmp_path / "f" / "sub"):
+        assert main(["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--out", str(out), "--no-ray"]) == 2
+        err = capsys.readouterr().err
+        assert "--out folder" in err and "Traceback" not in err

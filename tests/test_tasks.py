@@ -1,9 +1,14 @@
 """Seeded task sampling and the frozen test sets."""
 
+import json
+import shutil
+
 import numpy as np
 import pytest
 
-from planning.cell import BobbinMode
+from planning.cell import BobbinMode, TextileCell
+from planning.compare import run_comparison
+from planning.errors import UnknownSegmentError
 from planning.poses import pose_error
 from planning.tasks import (
     ORIENTATION_TOLERANCE,
@@ -11,6 +16,7 @@ from planning.tasks import (
     TEST_SET_EXCLUSION_RADIUS,
     TEST_SET_SIZE,
     Segment,
+    Task,
     TaskSampler,
     generate_test_set,
     load_test_set,
@@ -56,15 +62,54 @@ def test_frozen_test_set_is_stored_and_regenerates_bit_for_bit(cell, segment):
 
 
 @pytest.mark.parametrize("segment", list(Segment))
-def test_training_sampler_never_draws_test_tasks(cell, segment):
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
+def test_training_sampler_never_draws_test_tasks(cell, segment, seed):
     test_spots = np.array([t.spots.ravel() for t in load_test_set(segment)])
-    for seed in (0, 1):
-        for t in TaskSampler(cell, seed).sample_many(segment, 100):
-            d = np.linalg.norm(test_spots - t.spots.ravel(), axis=1).min()
-            assert d >= TEST_SET_EXCLUSION_RADIUS
+    for t in TaskSampler(cell, seed).sample_many(segment, 100):
+        d = np.linalg.norm(test_spots - t.spots.ravel(), axis=1).min()
+        assert d >= TEST_SET_EXCLUSION_RADIUS
 
 
 def test_exclusion_redraws_an_excluded_task(cell):
     first = TaskSampler(cell, 11, exclude_test_sets=False).sample(Segment.A_TO_B)
     again = TaskSampler(cell, 11, exclude=[first], exclude_test_sets=False).sample(Segment.A_TO_B)
     assert np.linalg.norm(again.spots - first.spots) >= TEST_SET_EXCLUSION_RADIUS
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_a_cell_from_another_folder_uses_its_own_test_sets(models_without_policies):
+    data = json.loads((models_without_policies / "test_sets" / "segment_2.json").read_text())
+    data["tasks"] = data["tasks"][:3]
+    (models_without_policies / "test_sets" / "segment_2.json").write_text(json.dumps(data))
+    cell = TextileCell(models_without_policies)
+    cmp = run_comparison(cell, ["spline"], segment=2, trials=3, seed=0, time_limit=0.5, simplify=True, progress=False)
+    assert {t.task_id for t in cmp.tasks} == {t["task_id"] for t in data["tasks"]}
+    with pytest.raises(ValueError, match="between 1 and 3"):
+        run_comparison(cell, ["spline"], segment=2, trials=4, seed=0, time_limit=0.5, simplify=True, progress=False)
+    shutil.rmtree(models_without_policies / "test_sets")
+    with pytest.raises(FileNotFoundError, match=f"{models_without_policies}/test_sets/segment_2.json"):
+        run_comparison(cell, ["spline"], segment=2, trials=1, seed=0, time_limit=0.5, simplify=True, progress=False)
+
+
+def test_segment_must_be_a_whole_number():
+    for bad in (2.5, True, "2.5"):
+        with pytest.raises(UnknownSegmentError):
+            load_test_set(bad)
+    assert len(load_test_set(2.0)) == 500
+
+
+def test_a_task_whose_start_is_its_goal_is_refused_at_creation(tmp_path):
+    task = load_test_set(2)[0]
+    with pytest.raises(ValueError, match="start configuration equals its goal configuration"):
+        Task(task.segment, "same", task.goal_q.copy(), task.goal_pose, task.goal_q.copy(), task.bobbin, task.spots)
+    # In a test-set file: refused when loaded, naming the file.
+    from planning.tasks import test_set_path
+
+    src = test_set_path(2)
+    doc = json.loads(src.read_text())
+    doc["tasks"][0]["start_q"] = doc["tasks"][0]["goal_q"]
+    (tmp_path / src.name).write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=f"{src.name}.*start configuration equals its goal"):
+        load_test_set(2, directory=tmp_path)

@@ -57,3 +57,12 @@ def test_densify_keeps_the_path_and_bounds_the_step():
     assert np.linalg.norm(np.diff(d, axis=0), axis=1).max() <= 0.1 + 1e-12
     for p in wp:
         assert np.min(np.linalg.norm(d - p, axis=1)) < 1e-12
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+def test_timing_rejects_nan_waypoints_instead_of_dropping_them(cell):
+    h = cell.home
+    with pytest.raises(ValueError, match="waypoint 2 is not finite"):
+        time_parameterize(np.array([h, h + 0.2, np.full(6, np.nan), h + 0.5]), cell.velocity_limits, cell.acceleration_limits)

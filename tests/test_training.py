@@ -1,6 +1,7 @@
 """A short real training run: CSV, checkpoints, resume, Ctrl-C, export and reload."""
 
 import csv
+import errno
 import json
 import os
 import signal
@@ -11,12 +12,13 @@ import time
 import numpy as np
 import pytest
 import torch
+from helpers_cli import csv_rows, fill_disk, small_disk, tiny_config
 
+from planning.files import OutputError, RunFolder
 from rl.algorithms import Hyperparameters
 from rl.policy import PolicyFileError, export_policy, load_policy
 from rl.training import TrainConfig, TrainingRun, train
 
-pytestmark = pytest.mark.slow  # trains
 
 
 def _rows(path):
@@ -29,6 +31,7 @@ def _config(algo="hm-ddpg", episodes=4, **kw):
                        hp=Hyperparameters(learning_starts=50, net_arch=[32, 32], saturation_episode=3), **kw)
 
 
+@pytest.mark.slow  # trains
 def test_train_checkpoint_resume_export(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=4, command="rl-train --episodes 4"), out, progress=False)
@@ -66,6 +69,7 @@ def test_train_checkpoint_resume_export(tmp_path):
     assert meta["provenance"]["commit"]
 
 
+@pytest.mark.slow  # trains
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "ppo"])
 def test_baselines_train_and_export_identical_actions(tmp_path, algo):
     result = train(_config(algo=algo, episodes=2), tmp_path / algo, progress=False)
@@ -77,6 +81,7 @@ def test_baselines_train_and_export_identical_actions(tmp_path, algo):
     np.testing.assert_allclose(net.act(obs), expected, atol=1e-5)
 
 
+@pytest.mark.slow  # trains
 def test_resume_refuses_a_different_run(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=2), out, progress=False)
@@ -88,6 +93,7 @@ def test_resume_refuses_a_different_run(tmp_path):
         train(_config(), tmp_path / "empty", resume=True, progress=False)
 
 
+@pytest.mark.slow  # trains
 def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "rl.cli.train", "--segment", "1", "--algo", "hm-ddpg", "--episodes", "40",
@@ -111,6 +117,7 @@ def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     assert (out / "policy.pt").is_file() and (out / "policy.json").is_file()
 
 
+@pytest.mark.slow  # trains
 def test_damaged_or_mismatched_policy_files(tmp_path):
     result = train(_config(algo="ddpg", episodes=1), tmp_path / "r", progress=False)
     stem = tmp_path / "p"
@@ -143,6 +150,7 @@ def test_damaged_or_mismatched_policy_files(tmp_path):
         load_policy(tmp_path / "missing")
 
 
+@pytest.mark.slow  # trains
 def test_train_cli_gamma(tmp_path, capsys):
     from rl.cli.train import main
 
@@ -155,6 +163,7 @@ def test_train_cli_gamma(tmp_path, capsys):
     assert json.loads((out / "policy.json").read_text())["provenance"]["hyperparameters"]["gamma"] == 0.9
 
 
+@pytest.mark.slow  # trains
 def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
     plain = train(_config(episodes=4), tmp_path / "plain", progress=False)
     cfg = _config(episodes=4)
@@ -180,6 +189,7 @@ def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
     assert not (tmp_path / "plain" / "best").exists() and TrainingRun(tmp_path / "plain", _config()).best() is None
 
 
+@pytest.mark.slow  # trains
 def test_validation_tasks_are_not_test_tasks(cell):
     from planning.tasks import TEST_SET_EXCLUSION_RADIUS, load_test_set
     from rl.validation import validation_tasks
@@ -192,6 +202,7 @@ def test_validation_tasks_are_not_test_tasks(cell):
     np.testing.assert_array_equal(validation_tasks(cell, 2, 3, seed=0)[2].goal_q, tasks[2].goal_q)
 
 
+@pytest.mark.slow  # trains
 def test_validation_results_compare_on_the_same_task_count():
     from rl.validation import better
 
@@ -203,6 +214,7 @@ def test_validation_results_compare_on_the_same_task_count():
     assert better(a, {"episodes": 200, "success_rate": 0.96, "steps_mean": 90.0})
 
 
+@pytest.mark.slow  # trains
 def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
     """Step j of episode k gets the same exploration noise under every method of the DDPG
     family for one seed, whatever their replay memories draw and however long their earlier
@@ -237,6 +249,7 @@ def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
     assert not np.array_equal(episodes["ddpg"][0][:5], episodes["ddpg"][1][:5])  # episodes differ from each other
 
 
+@pytest.mark.slow  # trains
 def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
     """rl.fast_ddpg removes overhead, not maths: from the same parameters and the same batches,
     three gradient steps give the same actor, critic and targets as stable-baselines3's DDPG."""
@@ -284,6 +297,7 @@ def _same(a, b, where="") -> None:
         assert a == b, where
 
 
+@pytest.mark.slow  # trains
 @pytest.mark.parametrize("algo", ["hm-ddpg", "sac"])
 def test_checkpoint_adapter_round_trip(tmp_path, algo):
     """Every piece of SB3 state the adapter keeps comes back exactly into a freshly built model:
@@ -331,3 +345,144 @@ def test_checkpoint_adapter_round_trip(tmp_path, algo):
     (folder / "state.json").write_text(json.dumps({**state, "format": checkpoint.FORMAT + 1}))
     with pytest.raises(checkpoint.CheckpointError, match=f"format {checkpoint.FORMAT + 1}"):
         checkpoint.read(folder, fresh, fresh_env)
+
+
+# --------------------------------------------------------------------------- bad input and faults
+
+
+@pytest.mark.slow  # trains
+def test_training_into_a_folder_with_a_run_is_refused_and_keeps_it(tmp_path):
+    out = tmp_path / "run"
+    train(tiny_config(episodes=2, validation_tasks=1, checkpoint_every=2, command="first"), out, progress=False)
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(OutputError, match="already holds a run.*--resume.*--overwrite"):
+        train(tiny_config(episodes=2, command="second"), out, progress=False)
+    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert after == before  # episodes.csv, checkpoints, best/, validation.csv untouched
+
+
+@pytest.mark.slow  # trains
+def test_overwrite_replaces_the_whole_previous_run(tmp_path):
+    out = tmp_path / "run"
+    train(tiny_config(episodes=2, validation_tasks=1, checkpoint_every=2, command="first"), out, progress=False)
+    assert (out / "best" / "params.pt").is_file()
+    train(tiny_config(episodes=2, command="second"), out, overwrite=True, progress=False)
+    assert json.loads((out / "config.json").read_text())["command"] == "second"
+    assert not (out / "best").exists() and not (out / "validation.csv").exists()  # nothing of the old run exported
+    assert [int(r["episode"]) for r in csv_rows(out / "episodes.csv")] == [1, 2]
+    run = TrainingRun(out, tiny_config())
+    assert run.latest_checkpoint().name == "ep000002"
+
+
+@pytest.mark.slow  # trains
+def test_checkpoints_keep_the_newest_two(tmp_path):
+    out = tmp_path / "run"
+    train(tiny_config(episodes=4), out, progress=False)
+    ckpts = sorted(p.name for p in (out / "checkpoints").glob("ep*"))
+    assert ckpts == ["ep000003", "ep000004"]
+    assert json.loads((out / "checkpoints" / "latest.json").read_text())["checkpoint"] == "ep000004"
+
+
+@pytest.mark.slow  # trains
+def test_a_folder_in_use_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".lock").write_text(str(sleeper.pid))
+        with pytest.raises(OutputError, match=f"in use by another process \\(pid {sleeper.pid}"):
+            train(tiny_config(episodes=1), out, progress=False)
+        assert not (out / "episodes.csv").exists()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    # The owner is gone: its lock is stale and the next run takes it over, then removes it.
+    train(tiny_config(episodes=1), out, progress=False)
+    assert not (out / ".lock").exists()
+    with RunFolder(out):  # held here: another process is refused
+        code = f"from planning.files import RunFolder; RunFolder({str(out)!r}).acquire()"
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+        assert res.returncode != 0 and f"in use by another process (pid {os.getpid()}" in res.stderr
+
+
+@pytest.mark.slow  # trains
+def test_rl_train_cli_refuses_an_existing_run(tmp_path, capsys):
+    from rl.cli.train import main
+
+    out = tmp_path / "run"
+    argv = ["--segment", "2", "--episodes", "1", "--max-steps", "10", "--validation-tasks", "0", "--eval-episodes", "0",
+            "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    csv_before = (out / "episodes.csv").read_text()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "already holds a run" in err and "Traceback" not in err
+    assert (out / "episodes.csv").read_text() == csv_before
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--eval-episodes", "501"], "eval_episodes must be from 0 to 500"),
+    (["--validation-tasks", "100000"], "validation_tasks must be a whole number from 0 to 1000"),
+    (["--seed", str(2**32)], "seed must be a whole number from 0 to 4294967295"),
+])
+def test_rl_train_checks_its_options_before_training(tmp_path, capsys, argv, words):
+    from rl.cli.train import main
+
+    out = tmp_path / "run"
+    assert main(["--episodes", "1", "--out", str(out), "--no-progress", *argv]) == 2
+    assert words in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_best_iterate_without_successes_is_not_the_one_that_collides_soonest():
+    from rl.validation import better
+
+    crashes_early = {"episodes": 50, "success_rate": 0.0, "collision_rate": 1.0, "steps_mean": 12.0, "return_mean": -9.0}
+    gets_close = {"episodes": 50, "success_rate": 0.0, "collision_rate": 0.0, "steps_mean": 400.0, "return_mean": 30.0}
+    assert better(gets_close, crashes_early) and not better(crashes_early, gets_close)
+    fast = {"episodes": 50, "success_rate": 0.9, "collision_rate": 0.0, "steps_mean": 60.0, "return_mean": 70.0}
+    slow = {"episodes": 50, "success_rate": 0.9, "collision_rate": 0.0, "steps_mean": 90.0, "return_mean": 75.0}
+    assert better(fast, slow)
+
+
+@pytest.mark.slow  # trains
+def test_rl_train_on_a_full_disk_says_so_and_keeps_its_checkpoint(tmp_path, capsys, monkeypatch):
+    from rl.cli.train import main
+    from rl.training import TrainConfig, TrainingRun
+
+    with small_disk(tmp_path / "disk", "12m") as disk:
+        out = (disk or tmp_path) / "run"
+        argv = ["--segment", "3", "--algo", "ddpg", "--episodes", "2", "--max-steps", "10", "--checkpoint-every", "1",
+                "--validation-tasks", "0", "--eval-episodes", "0", "--out", str(out), "--no-progress"]
+        assert main(argv) == 0
+        if disk is not None:
+            fill_disk(disk, leave=64 * 1024)
+        else:
+            import rl.checkpoint as ckpt
+
+            def full(*a, **k):
+                raise OSError(errno.ENOSPC, "No space left on device", str(out / "checkpoints" / "x" / "params.pt"))
+
+            monkeypatch.setattr(ckpt, "save_tensors", full)
+        capsys.readouterr()
+        argv[argv.index("--episodes") + 1] = "4"
+        assert main([*argv, "--resume"]) == 1
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and f"could not write to {out}" in err and "--resume" in err
+        assert "No space left on device" in err
+        run = TrainingRun(out, TrainConfig(segment=3, algo="ddpg", episodes=2))
+        assert run.latest_checkpoint() is not None and run.latest_checkpoint().name == "ep000002"
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--routing-threshold", "nan"], "routing_threshold must be a finite number"),
+    (["--routing-quantile", "nan"], "routing_quantile must be in (0, 1]"),
+    (["--gamma", "nan"], "gamma must be in (0, 1]"),
+])
+def test_rl_train_refuses_nan_options(argv, words, tmp_path, capsys):
+    from rl.cli.train import main
+
+    assert main([*argv, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert not (tmp_path / "r").exists()

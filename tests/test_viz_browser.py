@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from screenshot import find_chromium, screenshot
 
 from planning.cli.compare import main as plan_compare
-from screenshot import find_chromium, screenshot
 
 pytestmark = pytest.mark.slow  # drives headless Chromium
 

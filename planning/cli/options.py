@@ -19,17 +19,20 @@ def add_meshcat_options(p: argparse.ArgumentParser) -> None:
         default="127.0.0.1",
         help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)",
     )
-    p.add_argument("--port", type=port_arg, default=None, help="Meshcat port, 1-65535 (default 7000 or the next free one)")
+    p.add_argument(
+        "--port", type=port_arg, default=None, help="Meshcat port, 1-65535, or 0 for any free one (default 7000 or the next free one)"
+    )
 
 
 def port_arg(text: str) -> int:
-    """An argparse ``type`` for a TCP port: a whole number from 1 to 65535."""
+    """An argparse ``type`` for a TCP port: a whole number from 1 to 65535, or 0 (any free port,
+    chosen when the server starts)."""
     try:
         port = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (1-65535)") from None
-    if not 1 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"{port} is not a port number: give one from 1 to 65535")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (0-65535)") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{port} is not a port number: give one from 1 to 65535, or 0 for any free one")
     return port
 
 

@@ -328,7 +328,8 @@ def _plan_stage(
     rec.ik_calls, rec.collision_checks = int(res.ik_calls), int(res.collision_checks)
     rec.stopped_by = stopped_by.value if stopped_by is not None else ""
     rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
-    rec.extra = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
+    notes = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
+    rec.extra = ({"fallback": bool(res.fallback)} if res.fallback is not None else {}) | notes
     if checked is None:
         raise _TrialFailed(failure_kind or FailureKind.NO_PATH, res.message or "no path found")
     path, raw, kind = checked

@@ -49,7 +49,13 @@ class TrialRecord:
     peak_jerk_ratio: float = float("nan")  # largest |jerk| / cell.yaml's jerk limit, sampled at 200 Hz (TOPP-RA's jumps: >> 1)
     path: list = field(default_factory=list)
     progress: list = field(default_factory=list)  # [time s, best cost rad] of an anytime planner
-    extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra), e.g. {"fallback": true}
+    extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra) and its fallback, e.g. {"fallback": true}
+
+    @property
+    def fallback(self) -> bool | None:
+        """Whether a hybrid planner's fallback ran in this trial (None: the planner has none)."""
+        value = self.extra.get("fallback")
+        return None if value is None else bool(value)
 
     @classmethod
     def from_dict(cls, d: dict) -> TrialRecord:

@@ -147,7 +147,7 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
                 collision_checks=_median([float(r.collision_checks) for r in recs]),
                 failures=failures,
                 total_time_median=_median([r.total_time for r in ok]),
-                fallbacks=sum(1 for r in recs if r.extra.get("fallback") is True),
+                fallbacks=sum(1 for r in recs if r.fallback is True),
                 failure_examples=examples,
             )
         )

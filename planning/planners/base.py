@@ -55,6 +55,9 @@ class PlanResult:
         progress: an anytime planner's best solution cost over the search, as (time s since
             the search started, cost: joint path length in rad, NaN before a first solution),
             for OMPL's benchmark ``progress`` table; empty for the others.
+        fallback: for a planner that hands over to another where its own attempt fails (a
+            hybrid), whether it did; None for a planner without one. The table counts them.
+        extra: the planner's own notes for the record (scalars only), e.g. the initial guess.
     """
 
     path: np.ndarray | None
@@ -68,6 +71,7 @@ class PlanResult:
     failure_kind: FailureKind | str | None = None
     stopped_by: StopReason | str | None = None
     progress: list[tuple[float, float]] = field(default_factory=list)
+    fallback: bool | None = None
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
