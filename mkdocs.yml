@@ -19,6 +19,12 @@ nav:
   - Results:
       - All three segments: results/segments.md
       - The paper's question at its budget: results/paper-grid.md
+      - "Report: 500 tasks of each segment": results/plan-compare-500/report.md
+      - "Report: Drake's planners, 100 tasks": results/plan-compare-drake/report.md
+      - "Report: gcs on the shipped regions": results/plan-compare-gcs-shipped/seed-0/report.md
+      - "Table: TOPP-RA against Ruckig": results/plan-compare-ruckig/table.md
+      - "Report: the grid (rl-report)": results/grid-report/report.md
+      - The shipped policies: results/policies.md
   - Benchmarks: benchmarks.md
   - Architecture: ARCHITECTURE.md
   - Decisions:
@@ -36,6 +42,10 @@ markdown_extensions:
   - admonition
   - toc:
       permalink: true
+  # Result tables are the commands' own output files, included when the site is built.
+  - pymdownx.snippets:
+      base_path: ["."]
+      check_paths: true
 plugins:
   - search
   - mkdocstrings:
