@@ -51,6 +51,20 @@ def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> 
     return Meshcat(params)
 
 
+def serve_until_interrupted(poll: float = 1.0) -> None:
+    """Keep this process (and the Meshcat servers it holds) alive until Ctrl-C or SIGTERM."""
+    import time
+
+    from planning.interrupts import interruptible
+
+    try:
+        with interruptible():
+            while True:
+                time.sleep(poll)
+    except KeyboardInterrupt:
+        pass
+
+
 REGION_COLORS = {1: Rgba(0.2, 0.6, 1.0, 0.35), 2: Rgba(0.2, 0.9, 0.3, 0.35)}
 BOBBIN_COLOR = Rgba(0.95, 0.92, 0.75, 1.0)
 BORE_COLOR = Rgba(0.1, 0.1, 0.1, 1.0)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 from planning.cli.options import add_meshcat_options, add_model_dir_option, path_arg
 from planning.errors import CellModelError, UnknownSegmentError
@@ -57,11 +56,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.html} (open it in a browser; it needs no server)")
         return 0
     print(f"Meshcat is serving the cell at {meshcat.web_url()}  (Ctrl-C to stop)")
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        return 0
+    from planning.viz import serve_until_interrupted
+
+    serve_until_interrupted()
+    return 0
 
 
 if __name__ == "__main__":

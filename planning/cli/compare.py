@@ -144,7 +144,7 @@ def _compare_all_segments(args, names: list[str], settings) -> int:
             names,
             settings,
             root,
-            on_segment=lambda run: _print_segment(args, run),
+            on_segment=lambda run: _print_segment(run),
             overwrite=args.overwrite,
             remove_if_empty=True,
             progress=not args.no_progress,
@@ -179,7 +179,7 @@ def _compare_segment(args, names: list[str], settings, segment) -> int:
         )
     except SessionError as exc:
         return _error(str(exc))
-    _print_segment(args, run)
+    _print_segment(run)
     if run.exit_status or meshcat is None:
         return run.exit_status
     what = record_replay_of(run, meshcat)
@@ -193,58 +193,21 @@ def _compare_segment(args, names: list[str], settings, segment) -> int:
         print(f"{what}: {args.html}")
     if args.meshcat:
         print(f"{what} served at {meshcat.web_url()}  (open Controls > Animation to play; Ctrl-C to stop)")
-        _serve_until_interrupted()
+        from planning.viz import serve_until_interrupted
+
+        serve_until_interrupted()
     return 0
 
 
-def _print_segment(args, run) -> None:
-    """The table of one segment's run, and what happened to its records."""
-    from planning.compare import common_task_medians, format_common_medians, format_table, summarize
+def _print_segment(run) -> None:
+    """What one segment's run did (:func:`planning.compare.report.run_summary`)."""
+    from planning.compare.report import run_summary
 
-    if run.error:
-        _error(run.error)
-        return
-    c = run.comparison
-    if c is None:
-        print(f"plan-compare: {run.note}", file=sys.stderr)
-        return
-    print(
-        f"segment {run.segment}: {len(c.tasks)} frozen test tasks, seed {args.seed}, time limit {args.time_limit:g} s, "
-        f"simplify {'on' if args.simplify else 'off'}, timing {args.timing}, {c.wall_time:.1f} s in all"
-    )
-    print(format_table(summarize(c), c.unavailable))
-    print(format_common_medians(common_task_medians(c)))
-    if run.write_error is not None:
-        e = run.write_error
-        print(
-            f"plan-compare: error: the records could not be written to {run.out} ({type(e).__name__}: {e}); the table above is "
-            f"complete, and the files that were in {run.out} before are as they were. Free space (or choose another --out) "
-            f"and run again.",
-            file=sys.stderr,
-        )
-        return
-    files = run.files
-    print(f"records: {files['csv']}, {files['json']}, {files['sqlite']} (OMPL benchmark layout)")
-    if c.interrupted:
-        done = len(c.records)
-        print(
-            f"plan-compare: interrupted after {done} of {len(c.tasks) * len(c.planner_settings)} trials; the records of the "
-            f"{done} finished trials are written above.",
-            file=sys.stderr,
-        )
-
-
-def _serve_until_interrupted() -> None:
-    import time
-
-    from planning.interrupts import interruptible
-
-    try:
-        with interruptible():
-            while True:
-                time.sleep(1.0)
-    except KeyboardInterrupt:
-        pass
+    out, err = run_summary(run)
+    for line in out:
+        print(line)
+    for line in err:
+        print(f"plan-compare: {line}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,20 @@
-"""The report of a ``--segment all`` run: one markdown page with each segment's table, its
-common-task medians and its plot, saying which segment an interruption cut short and which it
-left unrun. Plain text from :class:`planning.compare.records.Comparison` objects; the caller
-writes it (``plan-compare`` into ``OUT/report.md``)."""
+"""What a comparison run reports, as text: :func:`run_summary`, the lines ``plan-compare``
+prints for a segment (its settings, the table, the common-task medians, where the records went,
+what an interruption or a full disk did), and :func:`all_segments_report`, the markdown page of a
+``--segment all`` run with each segment's table, medians and plot, saying which segment an
+interruption cut short and which it left unrun. The caller prints or writes them."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from planning.compare.records import Comparison
 from planning.compare.summary import common_task_medians, format_common_medians, format_table, summarize
+
+if TYPE_CHECKING:
+    from planning.compare.session import SegmentRun
 
 
 @dataclass
@@ -51,3 +56,36 @@ def all_segments_report(
     if not_run:
         sections.append(f"## Not run\n\nSegment(s) {', '.join(map(str, not_run))}: the run was interrupted before them.\n")
     return "\n".join([head, *sections])
+
+
+def run_summary(run: SegmentRun) -> tuple[list[str], list[str]]:
+    """The report of one segment's run (:class:`planning.compare.session.SegmentRun`): the
+    lines for stdout (settings, table, common-task medians, the record files) and for stderr
+    (why it was refused, an interruption, records that could not be written)."""
+    if run.error:
+        return [], [f"error: {run.error}"]
+    c = run.comparison
+    if c is None:
+        return [], [run.note]
+    out = [
+        f"segment {run.segment}: {len(c.tasks)} frozen test tasks, seed {c.seed}, time limit {c.time_limit:g} s, "
+        f"simplify {'on' if c.simplify else 'off'}, timing {c.timing}, {c.wall_time:.1f} s in all",
+        format_table(summarize(c), c.unavailable),
+        format_common_medians(common_task_medians(c)),
+    ]
+    if run.write_error is not None:
+        e = run.write_error
+        return out, [
+            f"error: the records could not be written to {run.out} ({type(e).__name__}: {e}); the table above is complete, "
+            f"and the files that were in {run.out} before are as they were. Free space (or choose another --out) and run again."
+        ]
+    files = run.files
+    out.append(f"records: {files['csv']}, {files['json']}, {files['sqlite']} (OMPL benchmark layout)")
+    err = []
+    if c.interrupted:
+        done = len(c.records)
+        err.append(
+            f"interrupted after {done} of {len(c.tasks) * len(c.planner_settings)} trials; the records of the {done} "
+            f"finished trials are written above."
+        )
+    return out, err
