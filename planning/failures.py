@@ -4,8 +4,9 @@ Each value names the stage of the pipeline that failed (``planning.compare``):
 
 - planning: ``no_path`` (the planner found none), ``budget_exhausted`` (it stopped on its
   collision-check budget), ``time_limit`` (it stopped on the wall clock, the safety net),
-  ``rollout_collision`` / ``rollout_stalled`` (a policy rollout collided, or ran out of steps
-  short of the goal), ``planner_error`` (it raised), ``invalid_output`` (it returned something
+  ``rollout_collision`` / ``rollout_stalled`` (a planner that executes its motion step by step,
+  a policy or a local controller, learned or not, collided on the way, or ran out of steps short
+  of the goal: the kind any such planner reports, not only ``rl``'s), ``planner_error`` (it raised), ``invalid_output`` (it returned something
   that is not a finite path of the right shape within the limits from the task's start);
 - ``raw_path_invalid``: the planner's own path collides, checked with no margin at a
   fraction (``planning.paths.RAW_CHECK_FACTOR``) of the cell's edge step, finer than the step
