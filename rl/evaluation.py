@@ -152,10 +152,10 @@ def play_test_set(
     seg = Segment.parse(segment)
     tasks = load_test_set(seg, directory=None if cell is None else cell.config.test_set_dir)
     if not 1 <= episodes <= len(tasks):
-        raise ValueError(f"episodes must be between 1 and {len(tasks)}, got {episodes}.")
+        raise ValueError(f"episodes must be from 1 to {len(tasks)} (the tasks of segment {int(seg)}'s frozen test set), got {episodes}.")
     env = TextileCellEnv(seg, cell=cell, max_steps=max_steps, task_source="test")
     env.reset(seed=seed)
-    act_noise = None if noise == "none" else make_noise(noise, 6, exploration=1.0, seed=seed)
+    act_noise = None if noise == "none" else make_noise(noise, env.cell.num_joints, exploration=1.0, seed=seed)
     it = tasks[:episodes]
     if progress:
         from tqdm import tqdm

@@ -13,6 +13,9 @@ from rl.evaluation import EvalSummary, evaluate, noise_robustness
 from rl.policy import export_policy, load_policy, update_provenance
 from rl.training import TrainConfig, TrainingRun, TrainResult, train
 
+#: Test-set episodes a training's policy is evaluated on by default (at most the set's size).
+EVAL_EPISODES = 500
+
 #: Which iterate a job exports: ``best``, the best validated one (the last where the run has
 #: no validation or none was recorded); ``last``, the final one.
 SELECTIONS = ("best", "last")
@@ -30,21 +33,41 @@ class JobResult:
     noise_robustness: list[EvalSummary] = field(default_factory=list)
 
 
+def test_set_size(config: TrainConfig) -> int:
+    """How many tasks the frozen test set of the run's cell and segment holds.
+
+    Raises:
+        FileNotFoundError: the cell has no test set for the segment (the message says how to make one).
+    """
+    from planning.cell_config import DEFAULT_MODEL_DIR
+    from planning.tasks import load_test_set
+
+    models = Path(config.models) if config.models is not None else DEFAULT_MODEL_DIR
+    return len(load_test_set(config.segment, directory=models / "test_sets"))
+
+
 def check_job(
-    *, selection: str = "best", resume: bool = False, overwrite: bool = False, eval_episodes: int = 0, noise_episodes: int = 0
+    *,
+    selection: str = "best",
+    resume: bool = False,
+    overwrite: bool = False,
+    eval_episodes: int = 0,
+    noise_episodes: int = 0,
+    test_set_size: int | None = None,
 ) -> None:
     """Raise ValueError for a job :func:`train_and_export` cannot do, before any work: an
     unknown ``selection``, ``resume`` with ``overwrite``, or more evaluation episodes than the
-    test set has tasks."""
+    test set has tasks (``test_set_size``; the shipped sets' 500 when not given)."""
     from planning.tasks import TEST_SET_SIZE
 
+    size = TEST_SET_SIZE if test_set_size is None else test_set_size
     if selection not in SELECTIONS:
         raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {selection!r}.")
     if resume and overwrite:
         raise ValueError("resume and overwrite exclude each other: continue the run in its folder, or replace it.")
     for name, n in (("eval_episodes", eval_episodes), ("noise_episodes", noise_episodes)):
-        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= TEST_SET_SIZE:
-            raise ValueError(f"{name} must be from 0 to {TEST_SET_SIZE} (the test set's size), got {n!r}.")
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= size:
+            raise ValueError(f"{name} must be from 0 to {size} (the test set's size), got {n!r}.")
 
 
 def train_and_export(
@@ -66,7 +89,15 @@ def train_and_export(
 
     Raises what :func:`rl.training.train` raises, and ValueError from :func:`check_job`.
     """
-    check_job(selection=selection, resume=resume, overwrite=overwrite, eval_episodes=eval_episodes, noise_episodes=noise_episodes)
+    size = test_set_size(config) if eval_episodes > 0 or noise_episodes > 0 else None
+    check_job(
+        selection=selection,
+        resume=resume,
+        overwrite=overwrite,
+        eval_episodes=eval_episodes,
+        noise_episodes=noise_episodes,
+        test_set_size=size,
+    )
     res = train(config, out, resume=resume, overwrite=overwrite, progress=progress)
     config = res.config or config  # when resumed: the run's saved config, with every command that made it
     selected = None
@@ -86,6 +117,7 @@ def train_and_export(
             "episodes": res.episodes,
             "max_steps": config.max_steps,
             "noise": config.noise,
+            "models": config.models,
             "hyperparameters": config.to_dict()["hp"],
             "selected_iterate": selected,
         },
@@ -93,13 +125,14 @@ def train_and_export(
     job = JobResult(res, stem, selected)
     if eval_episodes > 0 or noise_episodes > 0:
         policy = load_policy(stem)
+        cell = config.make_cell()
         if eval_episodes > 0:
             job.test_set = evaluate(
-                policy, config.segment, episodes=eval_episodes, seed=config.seed, max_steps=config.max_steps, progress=progress
+                policy, config.segment, episodes=eval_episodes, seed=config.seed, max_steps=config.max_steps, cell=cell, progress=progress
             )
             update_provenance(stem, test_set=job.test_set.as_dict())
         if noise_episodes > 0:
             job.noise_robustness = noise_robustness(
-                policy, config.segment, episodes=noise_episodes, seed=config.seed, max_steps=config.max_steps
+                policy, config.segment, episodes=noise_episodes, seed=config.seed, max_steps=config.max_steps, cell=cell
             )
     return job

@@ -23,12 +23,14 @@ if TYPE_CHECKING:  # loaded when a rollout needs them (torch)
     from rl.env import TextileCellEnv
     from rl.policy import PolicyNet
 
-POLICY_DIR = DEFAULT_MODEL_DIR / "policies"
+#: The folder of a cell's policies, inside its model folder.
+POLICY_FOLDER = "policies"
 
 
 def policy_path(policy: str, segment: int | Segment, directory: Path | None = None) -> Path:
-    """Where the shipped policy ``policy`` for ``segment`` lives (the ``.pt`` file)."""
-    return (directory or POLICY_DIR) / f"{policy}-segment{int(Segment.parse(segment))}.pt"
+    """Where the policy ``policy`` for ``segment`` lives (the ``.pt`` file): in ``directory``,
+    by default the shipped cell's ``models/policies``."""
+    return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{int(Segment.parse(segment))}.pt"
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,7 @@ class PolicyOptions(PlannerOptions):
 
     Attributes:
         policy: the policy file's prefix (``<policy>-segment<N>.pt``), e.g. "hm-ddpg".
-        directory: the folder of the policy files; ``models/policies`` when None.
+        directory: the folder of the policy files; the cell's own (``<its model folder>/policies``) when None.
         max_steps: the rollout's step limit.
     """
 
@@ -70,10 +72,12 @@ class PolicyPlanner(Planner):
 
         seg = int(Segment.parse(segment))
         o = self.options
-        path = policy_path(o.policy, seg, Path(o.directory) if o.directory else None)
+        models = self.cell.config.model_dir
+        path = policy_path(o.policy, seg, Path(o.directory) if o.directory else models / POLICY_FOLDER)
         if not path.is_file():
             raise PlannerUnavailable(
-                f"no trained policy at {path}; train one with `rl-train --segment {seg} --algo {o.policy}` and export it there"
+                f"no trained policy at {path}; train one with `rl-train --models {models} --segment {seg} --algo {o.policy} "
+                f"--export {path.with_suffix('')}`"
             )
         try:
             self._nets[seg] = load_policy(path)

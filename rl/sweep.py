@@ -49,6 +49,7 @@ class SweepSpec:
     gamma: float = 0.99
     routings: list[str] = field(default_factory=lambda: ["episode-success"])
     saturation_episode: int | None = None  # Bias-Free N1 reaches N1max here; None: 0.75 x episodes
+    models: str | None = None  # the cell folder every run trains in (absolute); None: the shipped cell
 
     def __post_init__(self) -> None:
         from rl.training import MAX_SEED
@@ -69,9 +70,21 @@ class SweepSpec:
                 raise ValueError(f"{name} must be a whole number >= 0, got {v!r}.")
         if isinstance(self.gamma, bool) or not isinstance(self.gamma, (int, float)):
             raise ValueError(f"gamma must be a number in (0, 1], got {self.gamma!r}.")
-        from rl.pipeline import check_job
+        if self.models is not None:
+            if not isinstance(self.models, (str, Path)) or not (Path(self.models) / "cell.yaml").is_file():
+                raise ValueError(f"models {self.models!r} is no cell folder: it holds no cell.yaml (give the folder of your cell).")
+            self.models = str(Path(self.models).resolve())
+        from rl.pipeline import check_job, test_set_size
 
-        check_job(selection="last", eval_episodes=self.eval_episodes, noise_episodes=self.noise_episodes)
+        size = None
+        if self.eval_episodes > 0 or self.noise_episodes > 0:
+            from rl.training import TrainConfig
+
+            try:  # the smallest test set of the grid's segments in its cell
+                size = min(test_set_size(TrainConfig(segment=s, algo="ddpg", episodes=1, models=self.models)) for s in self.segments)
+            except (FileNotFoundError, ValueError):
+                size = None  # reported by the segment and cell checks, or by the run
+        check_job(selection="last", eval_episodes=self.eval_episodes, noise_episodes=self.noise_episodes, test_set_size=size)
         bad_seeds = [x for x in self.seeds if not 0 <= x <= MAX_SEED]
         if bad_seeds:
             raise ValueError(f"seeds must be from 0 to {MAX_SEED}, got {bad_seeds}.")
@@ -171,6 +184,7 @@ def cell_config(cell: SweepCell, spec: SweepSpec):
             routing=cell.routing,
             saturation_episode=spec.saturation_episode or default_saturation_episode(spec.episodes),
         ),
+        models=spec.models,
         command=f"rl-sweep cell {cell.name}",
     )
 

@@ -96,6 +96,8 @@ class TrainConfig:
     checkpoint_every: int = 50
     validation_tasks: int = 0
     hp: Hyperparameters = field(default_factory=Hyperparameters)
+    #: The cell folder (``cell.yaml`` and its models) trained in, as an absolute path; None: the shipped cell.
+    models: str | None = None
     command: str = ""
     #: Each resume that raised the episode budget: ``{"from_episodes": a, "to_episodes": b}``.
     extensions: list[dict] = field(default_factory=list)
@@ -134,6 +136,14 @@ class TrainConfig:
             raise ValueError(f"routing_quantile must be in (0, 1], got {self.hp.routing_quantile}.")
         if self.hp.saturation_episode < 1:
             raise ValueError(f"saturation_episode must be at least 1, got {self.hp.saturation_episode}.")
+        if self.models is not None and not (Path(self.models) / "cell.yaml").is_file():
+            raise ValueError(f"models {self.models!r} is no cell folder: it holds no cell.yaml (give the folder of your cell).")
+
+    def make_cell(self):
+        """The :class:`planning.cell.TextileCell` of :attr:`models`."""
+        from planning.cell import TextileCell
+
+        return TextileCell(self.models)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -155,6 +165,7 @@ class TrainConfig:
 RUN_DEFAULTS = {"segment": 2, "algo": "hm-ddpg", "episodes": 1000, "seed": 0, "validation_tasks": 100}
 #: The options that define a run (saved in its config.json), by the name of their field.
 RUN_OPTIONS = (
+    "models",
     "segment",
     "algo",
     "episodes",
@@ -185,6 +196,8 @@ def config_from_options(given: dict, *, saved: TrainConfig | None = None, comman
     if unknown:
         raise ValueError(f"unknown run option(s) {', '.join(unknown)}; the run options are {', '.join(RUN_OPTIONS)}.")
     top = {k: v for k, v in given.items() if k not in HP_OPTIONS}
+    if top.get("models") is not None:
+        top["models"] = str(Path(top["models"]).resolve())
     hp = {k: v for k, v in given.items() if k in HP_OPTIONS}
     if saved is not None:
         return replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
@@ -540,7 +553,7 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     ckpt = run.latest_checkpoint() if resume else None
     if resume and ckpt is None:
         raise FileNotFoundError(f"nothing to resume in {out}: no complete checkpoint in {run.ckpt_dir} (start again with --overwrite).")
-    env = TextileCellEnv(config.segment, max_steps=config.max_steps)
+    env = TextileCellEnv(config.segment, cell=config.make_cell(), max_steps=config.max_steps)
     model = make_model(config.algo, env, seed=config.seed, noise=config.noise, hp=config.hp, device=device)
     start_steps = 0
     if ckpt is not None:

@@ -63,7 +63,7 @@ def test_rl_eval_reports_success_within_looser_tolerances(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, words", [
     (["--episodes", "501"], "--episodes must be from 1 to 500"),
-    (["--noise-test", "--noise-episodes", "0"], "--noise-episodes must be from 1 to 500"),
+    (["--noise-test", "--noise-episodes", "0"], "--noise-episodes must be at least 1"),
     (["--json", "/proc/no-such-place/eval.json"], "cannot be written"),
 ])
 def test_rl_eval_checks_its_options_first(argv, words, capsys):

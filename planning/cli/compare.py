@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="plan-compare", description=__doc__.splitlines()[0])
     p.add_argument("--segment", default="2", help="1 (A->B), 2 (B->C, bobbin held), 3 (C->A) or all (the three, one report); default 2")
     p.add_argument("--planners", default=None, help="comma-separated planner names (default: all registered; see --list-planners)")
+    p.add_argument("--models", type=path_arg, default=None, help="the cell folder (cell.yaml and its models; default: the shipped cell)")
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"tasks from the frozen test set (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0, help="fixes the tasks chosen and every planner's randomness (default 0)")
     p.add_argument(
@@ -147,6 +148,7 @@ def _compare_all_segments(args, names: list[str], settings) -> int:
             on_segment=lambda run: _print_segment(run),
             overwrite=args.overwrite,
             remove_if_empty=True,
+            model_dir=args.models,
             progress=not args.no_progress,
         )
     except SessionError as exc:
@@ -173,6 +175,7 @@ def _compare_segment(args, names: list[str], settings, segment) -> int:
             out,
             overwrite=args.overwrite,
             remove_if_empty=args.out is None,
+            model_dir=args.models,
             meshcat=meshcat,
             also_writes=(args.html,) if args.html is not None else (),
             progress=not args.no_progress,

@@ -19,7 +19,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-eval", description=__doc__.splitlines()[0])
     p.add_argument("--policy", type=path_arg, required=True, help="policy stem or .pt file (its .json must be beside it)")
     p.add_argument("--segment", default=None, help="segment to test on (default: the policy's own)")
-    p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500)")
+    p.add_argument(
+        "--models",
+        type=path_arg,
+        default=None,
+        help="the cell folder to test in (default: the one the policy was trained in, else the shipped cell)",
+    )
+    p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500; at most the set's size)")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
     p.add_argument("--noise-episodes", type=int, default=100, help="episodes per noise in the robustness test (default 100)")
     p.add_argument(
@@ -37,19 +43,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from planning.errors import UnknownSegmentError
+    from planning.cell import TextileCell
+    from planning.errors import CellModelError, UnknownSegmentError
     from planning.files import OutputError, check_writable_file, write_json_atomic
-    from planning.tasks import TEST_SET_SIZE, Segment
+    from planning.tasks import Segment, load_test_set
     from rl.evaluation import noise_robustness, play_test_set, success_rate_within, summarize_episodes
     from rl.policy import PolicyFileError, load_policy
 
     for name in ("episodes", "noise_episodes"):
-        if not 1 <= getattr(args, name) <= TEST_SET_SIZE:
-            print(
-                f"rl-eval: error: --{name.replace('_', '-')} must be from 1 to {TEST_SET_SIZE} (the test set's size), "
-                f"got {getattr(args, name)}.",
-                file=sys.stderr,
-            )
+        if getattr(args, name) < 1:
+            print(f"rl-eval: error: --{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.", file=sys.stderr)
             return 2
     try:
         tolerances_mm = _parse_tolerances_mm(args.tolerances_mm)
@@ -69,18 +72,31 @@ def main(argv: list[str] | None = None) -> int:
             check_writable_file(args.json, what="--json file")
         policy = load_policy(args.policy)
         seg = int(Segment.parse(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)))
-    except (PolicyFileError, UnknownSegmentError, OutputError) as exc:
+        cell = TextileCell(args.models if args.models is not None else policy.meta["provenance"].get("models"))
+        size = len(load_test_set(seg, directory=cell.config.test_set_dir))
+        for name in ("episodes", "noise_episodes"):
+            if getattr(args, name) > size:
+                raise ValueError(
+                    f"--{name.replace('_', '-')} must be from 1 to {size} (the tasks of the test set), got {getattr(args, name)}."
+                )
+    except (PolicyFileError, UnknownSegmentError, OutputError, CellModelError, FileNotFoundError, ValueError) as exc:
         print(f"rl-eval: error: {exc}", file=sys.stderr)
         return 2
     try:
         episodes = play_test_set(
-            policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps, progress=not args.no_progress
+            policy, seg, episodes=args.episodes, seed=args.seed, max_steps=args.max_steps, cell=cell, progress=not args.no_progress
         )
         rows = [summarize_episodes(seg, "none", episodes)]
         within = {f"{t:g}": success_rate_within(episodes, t / 1000.0) for t in tolerances_mm}
         if args.noise_test:
             rows += noise_robustness(
-                policy, seg, episodes=args.noise_episodes, seed=args.seed, max_steps=args.max_steps, progress=not args.no_progress
+                policy,
+                seg,
+                episodes=args.noise_episodes,
+                seed=args.seed,
+                max_steps=args.max_steps,
+                cell=cell,
+                progress=not args.no_progress,
             )[1:]
     except ValueError as exc:
         print(f"rl-eval: error: {exc}", file=sys.stderr)

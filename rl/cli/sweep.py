@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="robustness-test episodes under each noise, for every run's exported policy (default 100; 0: none)",
     )
+    p.add_argument("--models", type=path_arg, default=None, help="the cell folder every run trains in (default: the shipped cell)")
     p.add_argument("--out", type=path_arg, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
     p.add_argument(
         "--address",
@@ -71,7 +72,17 @@ def main(argv: list[str] | None = None) -> int:
             spec = SweepSpec(algos=args.algos, segments=args.segments, seeds=args.seeds)
         else:
             raise ValueError("give --spec FILE, or --algos, --segments and --seeds.")
-        options = ("noises", "episodes", "max_steps", "gamma", "eval_episodes", "noise_episodes", "routings", "saturation_episode")
+        options = (
+            "noises",
+            "episodes",
+            "max_steps",
+            "gamma",
+            "eval_episodes",
+            "noise_episodes",
+            "routings",
+            "saturation_episode",
+            "models",
+        )
         spec = replace(spec, **{k: getattr(args, k) for k in options if getattr(args, k) is not None})  # checked again
     except (ValueError, TypeError) as exc:
         print(f"rl-sweep: error: {exc}", file=sys.stderr)

@@ -29,6 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=None, help="step limit per episode (default: the paper's 1000)")
     p.add_argument("--seed", type=int, default=None, help="default 0")
     p.add_argument("--noise", default=None, help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
+    p.add_argument(
+        "--models", type=path_arg, default=None, help="the cell folder (cell.yaml and its models) to train in (default: the shipped cell)"
+    )
     p.add_argument("--out", type=path_arg, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="episodes between checkpoints (default 50)")
     p.add_argument(
@@ -57,7 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="validation tasks played at every checkpoint; the best iterate is exported (0: export the last; default 100)",
     )
     p.add_argument(
-        "--eval-episodes", type=int, default=500, help="frozen test-set episodes played after training for the policy's JSON (0: none)"
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help="frozen test-set episodes played after training for the policy's JSON (0: none; default the whole set, at most 500)",
     )
     p.add_argument(
         "--export", type=path_arg, default=None, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)"
@@ -84,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from planning.files import OutputError, check_writable_dir
     from rl.checkpoint import CheckpointError
-    from rl.pipeline import check_job, train_and_export
+    from rl.pipeline import EVAL_EPISODES, check_job, test_set_size, train_and_export
     from rl.policy import command_line, copy_policy
     from rl.training import RUN_OPTIONS, TrainingInterrupted, config_from_options, default_run_dir, load_config
 
@@ -97,13 +103,20 @@ def main(argv: list[str] | None = None) -> int:
         given["segment"] = seg
     out = args.out or default_run_dir(given)
     try:
-        check_job(resume=args.resume, overwrite=args.overwrite, eval_episodes=args.eval_episodes)
+        check_job(resume=args.resume, overwrite=args.overwrite)  # before the run's files are read
         if args.resume:
             # The run's own settings; what was given on this command line must agree with them
             # (train() names any difference), except a larger episode budget.
             config = config_from_options(given, saved=load_config(out / "config.json"), command=command_line())
         else:
             config = config_from_options(given, command=command_line())
+        eval_episodes = args.eval_episodes
+        if eval_episodes is None or eval_episodes > 0:
+            size = test_set_size(config)
+            eval_episodes = min(EVAL_EPISODES, size) if eval_episodes is None else eval_episodes
+        else:
+            size = None
+        check_job(resume=args.resume, overwrite=args.overwrite, eval_episodes=eval_episodes, test_set_size=size)
         if args.export is not None:
             check_writable_dir(args.export.parent, what="folder of --export")
     except FileNotFoundError as exc:
@@ -126,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
                 resume=args.resume,
                 overwrite=args.overwrite,
                 progress=not args.no_progress,
-                eval_episodes=args.eval_episodes,
+                eval_episodes=eval_episodes,
             )
     except TrainingInterrupted as exc:
         print(f"rl-train: {exc}", file=sys.stderr)
