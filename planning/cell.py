@@ -174,6 +174,7 @@ class TextileCell:
         self._lock = threading.RLock()
         self._applied: CellQuery = EMPTY_QUERY  # what the checker's collision model holds now
         self._pinned: CellQuery | None = None  # the query of an open checker_for block
+        self._fingerprint: str | None = None
         # The checker owns the diagram from here on: use its plant.
         self.plant = self._checker.plant()
         self._context = self._checker.MakeStandaloneModelContext()
@@ -236,6 +237,16 @@ class TextileCell:
     def home(self) -> np.ndarray:
         """Home configuration A (rad)."""
         return self.config.home.copy()
+
+    @property
+    def fingerprint(self) -> str:
+        """The cell's fingerprint (:func:`planning.fingerprint.cell_fingerprint`): what its test
+        sets, regions, policies and records are bound to."""
+        if self._fingerprint is None:
+            from planning.fingerprint import cell_fingerprint
+
+            self._fingerprint = cell_fingerprint(self.config)
+        return self._fingerprint
 
     @property
     def edge_step(self) -> float:

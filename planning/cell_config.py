@@ -6,6 +6,7 @@ place degrees appear.
 
 from __future__ import annotations
 
+import importlib.resources
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,8 +21,9 @@ DEFAULT_JERK_FACTOR = 10.0
 #: Clearance (m) the searching planners keep from the environment when ``cell.yaml`` names none.
 DEFAULT_PLANNING_MARGIN = 0.01
 
-#: The folder that ships the cell's models.
-DEFAULT_MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
+#: The folder of the shipped textile cell: the package ``cell_models`` (the repository's
+#: models/, installed as package data).
+DEFAULT_MODEL_DIR = Path(str(importlib.resources.files("cell_models")))
 
 
 @dataclass(frozen=True)

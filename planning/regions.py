@@ -313,30 +313,53 @@ def _colliding_samples(
     return bad
 
 
-def save_regions(regions: dict[str, HPolyhedron], path: Path) -> None:
-    """Write ``regions`` as Drake's IRIS-regions YAML, atomically (:func:`planning.files.atomic_path`)."""
-    from planning.files import atomic_path
+def regions_meta_path(path: Path) -> Path:
+    """The file beside a region file that says which cell its regions were made for (Drake's
+    region YAML has no room for it): ``segment_N.json`` beside ``segment_N.yaml``."""
+    return Path(path).with_suffix(".json")
+
+
+def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: str) -> None:
+    """Write ``regions`` as Drake's IRIS-regions YAML and, beside it, the fingerprint of the
+    cell they were made for (:func:`regions_meta_path`), both atomically."""
+    from planning.files import atomic_path, write_json_atomic
+    from planning.fingerprint import FINGERPRINT_KEY
 
     with atomic_path(path) as tmp:
         SaveIrisRegionsYamlFile(tmp, regions)
+    write_json_atomic(regions_meta_path(path), {FINGERPRINT_KEY: fingerprint, "regions": len(regions)})
 
 
 class RegionFileError(ValueError):
     """A region file cannot be used; the message names it and says how to remake it."""
 
 
-def load_regions(segment: int | Segment, model_dir: Path) -> dict[str, HPolyhedron]:
-    """The shipped regions of ``segment``.
+def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | None = None) -> dict[str, HPolyhedron]:
+    """The regions of ``segment`` in the cell folder ``model_dir``; with ``fingerprint`` (the
+    cell's, :attr:`TextileCell.fingerprint`) they must have been made for that cell.
 
     Raises:
-        FileNotFoundError: none are shipped; the message says how to make them.
-        RegionFileError: the file is damaged or its regions do not fit the cell's joints.
+        FileNotFoundError: there are none; the message says how to make them.
+        planning.fingerprint.StaleArtifactError: (with ``fingerprint``) made for another cell.
+        RegionFileError: the file is damaged or holds no region.
     """
     path = regions_path(segment, model_dir)
     seg = int(Segment.parse(segment))
+    command = f"cell-regions --models {model_dir} --segment {seg}"
     if not path.is_file():
-        raise FileNotFoundError(f"no regions at {path}; compute them with `cell-regions --segment {seg}`.")
-    remake = f"restore the file, or grow the regions again with `cell-regions --segment {seg}`"
+        raise FileNotFoundError(f"no regions at {path}; compute them with `{command}`.")
+    if fingerprint is not None:
+        import json
+
+        from planning.fingerprint import FINGERPRINT_KEY, check_artifact
+
+        meta = regions_meta_path(path)
+        try:
+            found = json.loads(meta.read_text()).get(FINGERPRINT_KEY) if meta.is_file() else None
+        except (OSError, ValueError, AttributeError):
+            found = None
+        check_artifact(path, found, fingerprint, command, "region file")
+    remake = f"restore the file, or grow the regions again with `{command}`"
     try:
         regions = dict(LoadIrisRegionsYamlFile(path))
     except Exception as exc:  # Drake's YAML reader raises RuntimeError or its own types
@@ -361,4 +384,4 @@ def coverage(regions: dict[str, HPolyhedron], tasks: list[Task]) -> tuple[float,
 
 def frozen_set_coverage(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron]) -> tuple[float, float]:
     """:func:`coverage` over the segment's frozen test set."""
-    return coverage(regions, load_test_set(segment, directory=cell.config.test_set_dir))
+    return coverage(regions, load_test_set(segment, cell=cell))

@@ -215,7 +215,7 @@ class TaskSampler:
             for seg in Segment:
                 path = test_set_path(seg, cell.config.test_set_dir)
                 if path.is_file():
-                    excluded.extend(load_test_set(seg, path))
+                    excluded.extend(load_test_set(seg, path, cell=cell))
         for t in excluded:
             key = int(t.segment)
             row = t.spots.reshape(1, -1)
@@ -295,68 +295,85 @@ def test_set_path(segment: int | Segment, directory: Path | None = None) -> Path
     return (directory or TEST_SET_DIR) / f"segment_{int(Segment.parse(segment))}.json"
 
 
-def generate_test_set(cell: TextileCell, segment: int | Segment, n: int = TEST_SET_SIZE, seed: int | None = None) -> list[Task]:
-    """Regenerate a frozen test set: ``n`` tasks from the segment's fixed seed (bit-for-bit)."""
+def generate_test_set(
+    cell: TextileCell, segment: int | Segment, n: int = TEST_SET_SIZE, seed: int | None = None, *, progress: bool = False
+) -> list[Task]:
+    """Regenerate a frozen test set: ``n`` tasks from the segment's fixed seed, or ``seed``
+    (bit-for-bit the same for the same cell); a progress bar with ``progress``."""
     seg = Segment.parse(segment)
     sampler = TaskSampler(cell, TEST_SET_SEEDS[int(seg)] if seed is None else seed, exclude_test_sets=False, id_prefix="test")
-    return sampler.sample_many(seg, n)
+    draws = range(n)
+    if progress:
+        from tqdm import tqdm
+
+        draws = tqdm(draws, desc=f"segment {int(seg)} tasks", unit="task", leave=False)
+    return [sampler.sample(seg) for _ in draws]
+
+
+def write_test_set(
+    cell: TextileCell, segment: int | Segment, *, n: int = TEST_SET_SIZE, seed: int | None = None, progress: bool = False
+) -> Path:
+    """Draw ``n`` tasks of ``segment`` (from its fixed test-set seed, or ``seed``) and write them
+    as the cell's frozen test set, with the cell's fingerprint (``cell-tasks``); its path."""
+    from planning.fingerprint import FINGERPRINT_KEY
+
+    seg = Segment.parse(segment)
+    seed = TEST_SET_SEEDS[int(seg)] if seed is None else int(seed)
+    tasks = generate_test_set(cell, seg, n, seed, progress=progress)
+    path = test_set_path(seg, cell.config.test_set_dir)
+    save_tasks(tasks, path, segment=int(seg), seed=seed, n=n, **{FINGERPRINT_KEY: cell.fingerprint})
+    return path
 
 
 def save_tasks(tasks: list[Task], path: Path, **meta) -> None:
-    """Write tasks as JSON, atomically (:func:`planning.files.atomic_path`)."""
+    """Write tasks as JSON, atomically (:func:`planning.files.atomic_path`); ``meta`` (e.g. the
+    cell's fingerprint, ``cell_fingerprint=cell.fingerprint``) goes beside them."""
     from planning.files import write_atomic
 
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     write_atomic(path, json.dumps({"meta": meta, "tasks": [t.to_dict() for t in tasks]}, indent=1))
 
 
-def load_test_set(segment: int | Segment, path: Path | None = None, *, directory: Path | None = None) -> list[Task]:
-    """The frozen test set of ``segment`` (500 tasks, fixed seed).
+def make_test_sets_command(model_dir: Path | None, segment: int | Segment | None = None) -> str:
+    """The command that makes the frozen test set(s) of the cell in ``model_dir``."""
+    models = f" --models {model_dir}" if model_dir is not None else ""
+    seg = f" --segment {int(Segment.parse(segment))}" if segment is not None else ""
+    return f"cell-tasks{models}{seg}"
 
-    Read from ``path``, else from ``directory/segment_N.json`` (a cell's own test sets are in
-    ``cell.config.test_set_dir``), else from the shipped ``models/test_sets``.
+
+def load_test_set(
+    segment: int | Segment, path: Path | None = None, *, directory: Path | None = None, cell: TextileCell | None = None
+) -> list[Task]:
+    """The frozen test set of ``segment``.
+
+    Read from ``path``, else from ``directory/segment_N.json``, else from ``cell``'s own folder
+    (``cell.config.test_set_dir``), else from the shipped ``models/test_sets``. With ``cell``,
+    the set must have been made for that cell (its fingerprint, :mod:`planning.fingerprint`).
 
     Raises:
         FileNotFoundError: no test set there (the message says how to make one).
+        planning.fingerprint.StaleArtifactError: (with ``cell``) the set was made for another cell.
         ValueError: the file is damaged or holds tasks of another segment.
     """
     seg = Segment.parse(segment)
+    if directory is None and cell is not None:
+        directory = cell.config.test_set_dir
     path = Path(path) if path is not None else test_set_path(seg, directory)
+    model_dir = Path(directory).parent if directory is not None else None
     if not path.is_file():
-        models = "" if directory is None else f" --models {Path(directory).parent}"
         raise FileNotFoundError(
-            f"frozen test set for segment {int(seg)} not found at {path}; generate it with "
-            f"`python -m planning.tasks --write-test-sets{models}`."
+            f"frozen test set for segment {int(seg)} not found at {path}; make it with `{make_test_sets_command(model_dir, seg)}`."
         )
     try:
-        tasks = [Task.from_dict(d) for d in json.loads(path.read_text())["tasks"]]
+        doc = json.loads(path.read_text())
+        tasks = [Task.from_dict(d) for d in doc["tasks"]]
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: not a readable test set ({type(exc).__name__}: {exc}); regenerate it.") from exc
+    if cell is not None:
+        from planning.fingerprint import FINGERPRINT_KEY, check_artifact
+
+        found = (doc.get("meta") or {}).get(FINGERPRINT_KEY)
+        check_artifact(path, found, cell.fingerprint, make_test_sets_command(cell.config.model_dir, seg), "test set")
     if any(t.segment is not seg for t in tasks):
         raise ValueError(f"{path} holds tasks of another segment than {int(seg)}.")
     return tasks
-
-
-def _main() -> None:
-    import argparse
-
-    parser = argparse.ArgumentParser(description="Regenerate the frozen test sets in <models>/test_sets.")
-    parser.add_argument("--write-test-sets", action="store_true", help="write all three test sets")
-    parser.add_argument("--n", type=int, default=TEST_SET_SIZE, help="tasks per segment")
-    parser.add_argument("--models", type=Path, default=None, help="the cell's model folder (default: the shipped models/)")
-    args = parser.parse_args()
-    if not args.write_test_sets:
-        parser.error("nothing to do: pass --write-test-sets")
-    from tqdm import tqdm
-
-    cell = TextileCell(args.models)
-    for seg in Segment:
-        tasks = []
-        sampler = TaskSampler(cell, TEST_SET_SEEDS[int(seg)], exclude_test_sets=False, id_prefix="test")
-        for _ in tqdm(range(args.n), desc=f"segment {int(seg)}"):
-            tasks.append(sampler.sample(seg))
-        save_tasks(tasks, test_set_path(seg, cell.config.test_set_dir), segment=int(seg), seed=TEST_SET_SEEDS[int(seg)], n=args.n)
-
-
-if __name__ == "__main__":
-    _main()

@@ -201,7 +201,7 @@ class TextileCellEnv(gym.Env):
     def _next_task(self) -> Task:
         if self.task_source is TaskSource.TEST:
             if self._test_tasks is None:
-                self._test_tasks = load_test_set(self.segment, directory=self.cell.config.test_set_dir)
+                self._test_tasks = load_test_set(self.segment, cell=self.cell)
             task = self._test_tasks[self._test_index % len(self._test_tasks)]
             self._test_index += 1
             return task

@@ -150,7 +150,7 @@ def play_test_set(
     ``noise`` (a name of :mod:`rl.noise`, or "none") is added to every action, seeded by ``seed``.
     """
     seg = Segment.parse(segment)
-    tasks = load_test_set(seg, directory=None if cell is None else cell.config.test_set_dir)
+    tasks = load_test_set(seg, cell=cell)
     if not 1 <= episodes <= len(tasks):
         raise ValueError(f"episodes must be from 1 to {len(tasks)} (the tasks of segment {int(seg)}'s frozen test set), got {episodes}.")
     env = TextileCellEnv(seg, cell=cell, max_steps=max_steps, task_source="test")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from rl.evaluation import EvalSummary, evaluate, noise_robustness
 from rl.policy import export_policy, load_policy, update_provenance
-from rl.training import TrainConfig, TrainingRun, TrainResult, train
+from rl.training import TrainConfig, TrainingRun, TrainResult, current_fingerprint, train
 
 #: Test-set episodes a training's policy is evaluated on by default (at most the set's size).
 EVAL_EPISODES = 500
@@ -38,12 +38,11 @@ def test_set_size(config: TrainConfig) -> int:
 
     Raises:
         FileNotFoundError: the cell has no test set for the segment (the message says how to make one).
+        planning.fingerprint.StaleArtifactError: its test set was made for another cell.
     """
-    from planning.cell_config import DEFAULT_MODEL_DIR
     from planning.tasks import load_test_set
 
-    models = Path(config.models) if config.models is not None else DEFAULT_MODEL_DIR
-    return len(load_test_set(config.segment, directory=models / "test_sets"))
+    return len(load_test_set(config.segment, cell=config.make_cell()))
 
 
 def check_job(
@@ -118,6 +117,7 @@ def train_and_export(
             "max_steps": config.max_steps,
             "noise": config.noise,
             "models": config.models,
+            "cell_fingerprint": config.cell_fingerprint or current_fingerprint(config.models),
             "hyperparameters": config.to_dict()["hp"],
             "selected_iterate": selected,
         },

@@ -16,6 +16,7 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.fingerprint import FINGERPRINT_KEY, StaleArtifactError, check_artifact
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count
 from planning.tasks import Segment, Task
 
@@ -31,6 +32,14 @@ def policy_path(policy: str, segment: int | Segment, directory: Path | None = No
     """Where the policy ``policy`` for ``segment`` lives (the ``.pt`` file): in ``directory``,
     by default the shipped cell's ``models/policies``."""
     return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{int(Segment.parse(segment))}.pt"
+
+
+def check_policy_cell(net: PolicyNet, path: Path, cell: TextileCell, segment: int, algo: str = "hm-ddpg") -> None:
+    """Raise :class:`planning.fingerprint.StaleArtifactError` unless the policy in ``path`` was
+    trained in ``cell`` (the fingerprint its provenance records)."""
+    found = net.meta.get("provenance", {}).get(FINGERPRINT_KEY)
+    remake = f"rl-train --models {cell.config.model_dir} --segment {segment} --algo {algo} --export {Path(path).with_suffix('')}"
+    check_artifact(Path(path), found, cell.fingerprint, remake, "policy")
 
 
 @dataclass(frozen=True)
@@ -80,12 +89,21 @@ class PolicyPlanner(Planner):
                 f"--export {path.with_suffix('')}`"
             )
         try:
-            self._nets[seg] = load_policy(path)
-        except PolicyFileError as exc:
-            raise PlannerUnavailable(str(exc)) from exc
+            net = load_policy(path)
+            check_policy_cell(net, path, self.cell, seg, o.policy)
+        except (PolicyFileError, StaleArtifactError) as exc:
+            raise PlannerUnavailable(f"policy made for another cell: {exc}" if isinstance(exc, StaleArtifactError) else str(exc)) from exc
         # The straight route: the rollout needs no reward, and a taught route's IK would count
         # as planning time of a planner that uses no IK.
-        self._envs[seg] = TextileCellEnv(seg, cell=self.cell, max_steps=o.max_steps, route="straight")
+        env = TextileCellEnv(seg, cell=self.cell, max_steps=o.max_steps, route="straight")
+        obs, act = int(np.prod(env.observation_space.shape or (0,))), int(np.prod(env.action_space.shape or (0,)))
+        if (net.obs_dim, net.action_dim) != (obs, act):
+            raise PlannerUnavailable(
+                f"{path}: the policy takes {net.obs_dim} observations and gives {net.action_dim} actions; this cell's "
+                f"environment has {obs} and {act} ({self.cell.num_joints} joints): train one for it with "
+                f"`rl-train --models {self.cell.config.model_dir} --segment {seg} --algo {o.policy}`"
+            )
+        self._nets[seg], self._envs[seg] = net, env
 
     def rollout(self, task: Task):
         """The policy's deterministic rollout from ``task``'s start: an

@@ -32,7 +32,8 @@ class PolicyFileError(ValueError):
 
 @dataclass
 class PolicyNet:
-    """Deterministic actor: obs (16,) -> normalised joint increments in [-1, 1]^6."""
+    """Deterministic actor: an observation (``obs_dim``, 16 for a 6-joint arm) -> normalised joint
+    increments in [-1, 1] (``action_dim``, one per joint)."""
 
     weights: list[np.ndarray]
     biases: list[np.ndarray]

@@ -78,10 +78,13 @@ class SweepSpec:
 
         size = None
         if self.eval_episodes > 0 or self.noise_episodes > 0:
+            from planning.fingerprint import StaleArtifactError
             from rl.training import TrainConfig
 
-            try:  # the smallest test set of the grid's segments in its cell
+            try:  # the smallest test set of the grid's segments in its cell; one made for another cell is refused
                 size = min(test_set_size(TrainConfig(segment=s, algo="ddpg", episodes=1, models=self.models)) for s in self.segments)
+            except StaleArtifactError:
+                raise
             except (FileNotFoundError, ValueError):
                 size = None  # reported by the segment and cell checks, or by the run
         check_job(selection="last", eval_episodes=self.eval_episodes, noise_episodes=self.noise_episodes, test_set_size=size)

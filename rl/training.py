@@ -98,6 +98,9 @@ class TrainConfig:
     hp: Hyperparameters = field(default_factory=Hyperparameters)
     #: The cell folder (``cell.yaml`` and its models) trained in, as an absolute path; None: the shipped cell.
     models: str | None = None
+    #: The fingerprint of that cell when the run began (:mod:`planning.fingerprint`; "" for runs
+    #: made before fingerprints): a resume in a changed cell is refused.
+    cell_fingerprint: str = ""
     command: str = ""
     #: Each resume that raised the episode budget: ``{"from_episodes": a, "to_episodes": b}``.
     extensions: list[dict] = field(default_factory=list)
@@ -200,10 +203,25 @@ def config_from_options(given: dict, *, saved: TrainConfig | None = None, comman
         top["models"] = str(Path(top["models"]).resolve())
     hp = {k: v for k, v in given.items() if k in HP_OPTIONS}
     if saved is not None:
-        return replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
+        config = replace(saved, **top, hp=replace(saved.hp, **hp), command=command)
+        now = current_fingerprint(config.models)
+        if saved.cell_fingerprint and now != saved.cell_fingerprint:
+            raise ValueError(
+                f"the cell changed since this run began (its fingerprint was {saved.cell_fingerprint}, it is {now}): "
+                f"a resumed run would mix two cells; start a new run (another --out, or --overwrite)."
+            )
+        return config
     values = {**RUN_DEFAULTS, **top}
     hp.setdefault("saturation_episode", default_saturation_episode(values["episodes"]))
-    return TrainConfig(**values, hp=Hyperparameters(**hp), command=command)
+    return TrainConfig(**values, hp=Hyperparameters(**hp), command=command, cell_fingerprint=current_fingerprint(values.get("models")))
+
+
+def current_fingerprint(models: str | None) -> str:
+    """The fingerprint of the cell in the folder ``models`` (the shipped cell for None) now."""
+    from planning.cell_config import load_cell_config
+    from planning.fingerprint import cell_fingerprint
+
+    return cell_fingerprint(load_cell_config(models))
 
 
 def default_run_dir(given: dict) -> Path:
@@ -238,7 +256,7 @@ def config_differences(saved: TrainConfig, asked: TrainConfig) -> list[str]:
     a, b = saved.to_dict(), asked.to_dict()
     out = []
     for key in a:
-        if key in ("episodes", "command", "extensions"):
+        if key in ("episodes", "command", "extensions", "cell_fingerprint"):  # the cell: checked by _train_owned
             continue
         if key == "hp":
             out += [f"hp.{k}: {a['hp'][k]!r} -> {b['hp'].get(k)!r}" for k in a["hp"] if a["hp"][k] != b["hp"].get(k)]
@@ -533,8 +551,16 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
                 f"--resume, replace it with --overwrite, or choose another --out."
             )
         TrainingRun(out, config).clear()
+        if not config.cell_fingerprint:
+            config = replace(config, cell_fingerprint=current_fingerprint(config.models))
     if resume:
         saved = load_config(cfg_path)
+        now = current_fingerprint(saved.models)
+        if saved.cell_fingerprint and saved.cell_fingerprint != now:
+            raise ValueError(
+                f"the cell changed since the run in {out} began (its fingerprint was {saved.cell_fingerprint}, it is {now}): "
+                f"a resumed run would mix two cells; start a new run in another --out (or --overwrite)."
+            )
         diffs = config_differences(saved, config)
         if diffs:
             raise ValueError(

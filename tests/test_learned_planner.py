@@ -40,7 +40,7 @@ def test_a_policy_file_rolls_out_and_is_measured_like_any_planner(cell, tmp_path
     cfg = TrainConfig(segment=2, algo="ddpg", episodes=2, max_steps=30, seed=0, checkpoint_every=10,
                       hp=Hyperparameters(learning_starts=20, net_arch=[16, 16]))
     result = train(cfg, tmp_path / "run", progress=False)
-    export_policy(result.model, tmp_path / "policies" / "ddpg-segment2", {"seed": 0})
+    export_policy(result.model, tmp_path / "policies" / "ddpg-segment2", {"seed": 0, "cell_fingerprint": cell.fingerprint})
     register_planner("tmp-ddpg", "rl.planner:PolicyPlanner", policy="ddpg", directory=str(tmp_path / "policies"), max_steps=30)
     comparison = run_comparison(cell, ["tmp-ddpg"], segment=2, trials=3, seed=0, time_limit=0.5, simplify=True, progress=False)
     assert not comparison.unavailable

@@ -52,7 +52,7 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     n = int(np.ceil(np.linalg.norm(task.goal_q - task.start_q) / 0.08))
     boxes = {f"box{k:03d}": HPolyhedron.MakeBox(q - 0.06, q + 0.06) for k, q in enumerate(np.linspace(task.start_q, task.goal_q, n + 1))}
     models = _models_without_regions(tmp_path)
-    save_regions(boxes, regions_path(Segment.C_TO_A, models))
+    save_regions(boxes, regions_path(Segment.C_TO_A, models), fingerprint=cell.fingerprint)
     assert len(load_regions(3, models)) == len(boxes)
     local = TextileCell(models)
     planner = load_planner("gcs", local)
@@ -61,13 +61,13 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     assert rec.success, rec.failure
     assert 2 <= rec.extra["regions"] <= len(boxes)  # the chain's regions on the shortest sequences
     assert rec.extra["joined_ends"] == 0
-    with pytest.raises(PlannerUnavailable, match="cell-regions --segment 1"):
+    with pytest.raises(PlannerUnavailable, match=r"cell-regions --models \S+ --segment 1"):
         planner.prepare(1)  # segment 1 has no regions in this folder
 
     # Without the boxes at the two ends, start and goal lie outside every region: each is joined
     # to the nearest region by a straight edge that keeps the margin.
     inner = dict(list(boxes.items())[2:-2])
-    save_regions(inner, regions_path(Segment.C_TO_A, models))
+    save_regions(inner, regions_path(Segment.C_TO_A, models), fingerprint=cell.fingerprint)
     planner = load_planner("gcs", TextileCell(models))
     planner.prepare(3)
     assert not any(r.PointInSet(task.start_q) or r.PointInSet(task.goal_q) for r in inner.values())
@@ -81,7 +81,7 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
 
 def test_gcs_without_regions_is_not_run(tmp_path):
     bare = TextileCell(_models_without_regions(tmp_path))
-    with pytest.raises(PlannerUnavailable, match="cell-regions --segment 2"):
+    with pytest.raises(PlannerUnavailable, match=r"cell-regions --models \S+ --segment 2"):
         load_planner("gcs", bare).prepare(2)
 
 
@@ -126,7 +126,7 @@ def test_gcs_leaves_out_a_region_whose_piece_collides(cell, tmp_path):
     knots = taught_route(cell, task).knots
     boxes = _chain(task.start_q, task.goal_q) + [box for a, b in zip(knots[:-1], knots[1:]) for box in _chain(a, b)]
     models = _models_without_regions(tmp_path)
-    save_regions({f"box{k:03d}": box for k, box in enumerate(boxes)}, regions_path(Segment.A_TO_B, models))
+    save_regions({f"box{k:03d}": box for k, box in enumerate(boxes)}, regions_path(Segment.A_TO_B, models), fingerprint=cell.fingerprint)
     local = TextileCell(models)
     planner = load_planner("gcs", local)
     rec, _ = run_trial(local, planner, task, 0, 0, 30.0, simplify=True)
@@ -155,12 +155,12 @@ def test_the_audit_reports_colliding_regions_and_exits_1(tmp_path, capsys):
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
     box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
-    save_regions({"segment2_00": box}, regions_path(2, models))
+    save_regions({"segment2_00": box}, regions_path(2, models), fingerprint=cell.fingerprint)
     assert main(["--segment", "2", "--audit", "1", "--models", str(models)]) == 1
     assert "colliding: segment2_00:" in capsys.readouterr().out
     assert audit_regions(cell, 2, {"tiny": HPolyhedron.MakeBox(cell.home - 1e-3, cell.home + 1e-3)}, chains=1, seed=0) == {}
     assert main(["--segment", "1", "--audit", "1", "--models", str(models)]) == 2  # no regions for segment 1
-    assert "cell-regions --segment 1" in capsys.readouterr().err
+    assert f"cell-regions --models {models} --segment 1" in capsys.readouterr().err
 
 
 def test_corner_samples_lie_in_the_region_and_reach_every_vertex():
@@ -180,7 +180,7 @@ def test_certify_only_rewrites_the_regions_and_shows_progress(tmp_path, capsys):
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
     tiny = HPolyhedron.MakeBox(cell.home - 0.01, cell.home + 0.01)  # free: home clears everything
-    save_regions({"segment2_00": tiny}, regions_path(2, models))
+    save_regions({"segment2_00": tiny}, regions_path(2, models), fingerprint=cell.fingerprint)
     assert main(["--segment", "2", "--certify-only", "--models", str(models)]) == 0
     captured = capsys.readouterr()
     assert "region 1/1 certified" in captured.err and "1 regions certified again" in captured.out

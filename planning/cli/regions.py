@@ -48,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
     from planning.cell import TextileCell
+    from planning.fingerprint import StaleArtifactError
     from planning.regions import (
         AUDIT_CHAIN_POINTS,
         RegionFileError,
@@ -75,8 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     for seg in segments:
         if args.audit is not None or args.certify_only:
             try:
-                regions = load_regions(seg, cell.config.model_dir)
-            except (FileNotFoundError, RegionFileError) as exc:
+                regions = load_regions(seg, cell.config.model_dir, fingerprint=cell.fingerprint)
+            except (FileNotFoundError, RegionFileError, StaleArtifactError) as exc:
                 print(f"cell-regions: error: {exc}", file=sys.stderr)
                 return 2
         if args.audit is not None:
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  segment {int(seg)}: region {done}/{total} certified", file=sys.stderr, flush=True)
 
             regions = certify_regions(cell, seg, regions, seed=10_000, progress=certified)
-            save_regions(regions, path)
+            save_regions(regions, path, fingerprint=cell.fingerprint)
             starts, goals = frozen_set_coverage(cell, seg, regions)
             print(
                 f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
 
         found = grow_regions(cell, seg, progress=progress)
         out = regions_path(seg, cell.config.model_dir)
-        save_regions(found.regions, out)
+        save_regions(found.regions, out, fingerprint=cell.fingerprint)
         starts, goals = frozen_set_coverage(cell, seg, found.regions)
         print(
             f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "

@@ -138,10 +138,12 @@ class ComparisonSettings:
             raise SettingsError("workers", f"must be at least 1, got {self.workers!r}.")
 
 
-def select_tasks(segment: int | Segment, trials: int, seed: int, *, directory: Path | None = None) -> list[Task]:
-    """``trials`` distinct tasks of the frozen test set (in ``directory``, default the shipped
-    ``models/test_sets``), chosen by ``seed``."""
-    tasks = load_test_set(segment, directory=directory)
+def select_tasks(
+    segment: int | Segment, trials: int, seed: int, *, directory: Path | None = None, cell: TextileCell | None = None
+) -> list[Task]:
+    """``trials`` distinct tasks of the frozen test set (in ``directory``, else ``cell``'s own,
+    checked to be made for it; default the shipped ``models/test_sets``), chosen by ``seed``."""
+    tasks = load_test_set(segment, directory=directory, cell=cell)
     if not 1 <= trials <= len(tasks):
         raise ValueError(f"trials must be between 1 and {len(tasks)} (the test set's size), got {trials}.")
     idx = np.random.default_rng(seed).choice(len(tasks), size=trials, replace=False)
@@ -491,7 +493,7 @@ def compare_planners(
     check_planner_names(planner_names)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
-    tasks = select_tasks(seg, settings.trials, settings.seed, directory=cell.config.test_set_dir)
+    tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
     pool = _start_workers(cell, planner_names, int(seg), settings, len(planner_names) * len(tasks))
     try:
         planners, unavailable = load_planners(cell, planner_names, int(seg))
@@ -510,6 +512,8 @@ def compare_planners(
         tasks,
         {},
         timing=settings.timing,
+        models=str(cell.config.model_dir),
+        cell_fingerprint=cell.fingerprint,
     )
     t_start = time.perf_counter()
     bar = None
@@ -615,7 +619,7 @@ def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, 
     restore_registry(entries)
     cell = TextileCell(model_dir)
     planners, _ = load_planners(cell, names, segment)
-    tasks = select_tasks(segment, settings.trials, settings.seed, directory=cell.config.test_set_dir)
+    tasks = select_tasks(segment, settings.trials, settings.seed, cell=cell)
     _worker_context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
 
 

@@ -84,6 +84,8 @@ class Comparison:
     wall_time: float = 0.0
     timing: str = "toppra"
     interrupted: bool = False  # Ctrl-C stopped the run; ``records`` holds the finished trials
+    models: str = ""  # the cell folder the run planned in
+    cell_fingerprint: str = ""  # that cell's fingerprint (planning.fingerprint): the records are evidence for it
 
 
 def replay_items(comparison: Comparison) -> list[tuple[str, Task, TimedPath]]:

@@ -62,6 +62,8 @@ def _meta(comparison: Comparison) -> dict:
         "interrupted": comparison.interrupted,
         "finished_trials": len(comparison.records),
         "planner_settings": comparison.planner_settings,
+        "models": comparison.models,
+        "cell_fingerprint": comparison.cell_fingerprint,
         "unavailable": comparison.unavailable,
         "task_ids": [t.task_id for t in comparison.tasks],
     }

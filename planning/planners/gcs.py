@@ -38,6 +38,7 @@ from pydrake.planning import GcsTrajectoryOptimization
 from pydrake.solvers import ClarabelSolver
 
 from planning.cell import TextileCell
+from planning.fingerprint import StaleArtifactError
 from planning.paths import RAW_CHECK_FACTOR
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.query import CellQuery
@@ -97,8 +98,8 @@ class GcsPlanner(Planner):
         if seg in self._regions:
             return
         try:
-            regions = list(load_regions(seg, self.cell.config.model_dir).values())
-        except (FileNotFoundError, RegionFileError) as exc:
+            regions = list(load_regions(seg, self.cell.config.model_dir, fingerprint=self.cell.fingerprint).values())
+        except (FileNotFoundError, RegionFileError, StaleArtifactError) as exc:
             raise PlannerUnavailable(str(exc)) from exc
         centres = [r.ChebyshevCenter() for r in regions]
         graph = nx.Graph()

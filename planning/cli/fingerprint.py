@@ -1,0 +1,54 @@
+"""``cell-fingerprint``: a cell's fingerprint, and which of its artifacts were made for it.
+
+Lists every test set, region file and policy in the cell folder as ``made for this cell``,
+``made for another cell`` or ``no fingerprint`` (made before fingerprints existed). ``--stamp``
+writes this cell's fingerprint into the artifacts that have none, without changing what they
+hold: for artifacts you know were made for this very cell (the shipped ones were stamped so).
+An artifact made for another cell is never restamped: remake it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from planning.cli.options import path_arg
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cell-fingerprint", description=__doc__.splitlines()[0])
+    p.add_argument("--models", type=path_arg, default=None, help="the cell folder (default: the shipped cell)")
+    p.add_argument("--stamp", action="store_true", help="write the fingerprint into the artifacts that have none")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from planning.cell_config import load_cell_config
+    from planning.errors import CellModelError
+    from planning.fingerprint import artifact_status, cell_fingerprint, stamp_artifact
+
+    try:
+        config = load_cell_config(args.models)
+        fingerprint = cell_fingerprint(config)
+    except CellModelError as exc:
+        print(f"cell-fingerprint: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"cell {config.model_dir}: fingerprint {fingerprint}")
+    stale = 0
+    for path, found in artifact_status(config.model_dir):
+        if found == fingerprint:
+            state = "made for this cell"
+        elif found:
+            state, stale = f"made for another cell ({found}): remake it", stale + 1
+        elif args.stamp:
+            stamp_artifact(path, fingerprint)
+            state = "stamped now"
+        else:
+            state, stale = "no fingerprint (stamp it with --stamp if it was made for this cell)", stale + 1
+        print(f"  {path.relative_to(config.model_dir)}: {state}")
+    return 1 if stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
