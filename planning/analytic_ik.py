@@ -29,15 +29,9 @@ except ImportError:  # pragma: no cover - the package is a declared dependency
 #: Largest difference (m, and rotation-matrix entries) between the package's FK and the cell's
 #: for the arm to count as a UR5.
 FK_MATCH_TOLERANCE = 1e-9
-#: Configurations (rad) at which the FKs are compared; chosen to move every joint.
-_PROBES = np.array(
-    [
-        [0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0],
-        [0.7, -1.1, 1.9, -2.4, -1.2, 0.4],
-        [-2.1, -2.3, -1.2, 0.9, 1.4, -2.8],
-        [2.9, -0.4, 0.6, -0.3, 2.2, 1.7],
-    ]
-)
+#: How many configurations the FKs are compared at: drawn (seeded) inside the arm's own joint
+#: limits, so an arm with narrower limits is compared, never refused.
+PROBES = 6
 
 _OFFSETS: weakref.WeakKeyDictionary[TextileCell, np.ndarray | None] = weakref.WeakKeyDictionary()
 
@@ -47,13 +41,17 @@ def ur5_tcp_offset(cell: TextileCell) -> np.ndarray | None:
 
     Computed once per cell: X_FT = X_WF(q)^-1 X_WT(q) at one configuration, then the cell's TCP
     pose and the package's ``X_WF(q) X_FT`` must agree within :data:`FK_MATCH_TOLERANCE` at
-    every probe configuration."""
+    :data:`PROBES` configurations drawn inside the arm's joint limits. Any arm may be asked: one
+    that is not a UR5 gets None (and the numeric IK)."""
     if cell in _OFFSETS:
         return _OFFSETS[cell]
     offset = None
     if _ur5 is not None and cell.num_joints == 6:
-        flange = [np.asarray(_ur5.forward_kinematics(*q), dtype=float) for q in _PROBES]
-        tcp = [cell.tcp_pose(q).GetAsMatrix4() for q in _PROBES]
+        lo = np.maximum(cell.lower_limits, -np.pi)
+        hi = np.minimum(cell.upper_limits, np.pi)
+        probes = np.random.default_rng(0).uniform(lo, hi, size=(PROBES, 6))
+        flange = [np.asarray(_ur5.forward_kinematics(*q), dtype=float) for q in probes]
+        tcp = [cell.tcp_pose(q).GetAsMatrix4() for q in probes]
         candidate = np.linalg.inv(flange[0]) @ tcp[0]
         if all(np.max(np.abs(f @ candidate - t)) < FK_MATCH_TOLERANCE for f, t in zip(flange, tcp)):
             offset = candidate

@@ -146,6 +146,8 @@ class TextileCell:
                 f"named in cell.yaml must exist in the arm model ({exc})."
             ) from exc
         plant.WeldFrames(plant.world_frame(), base)
+        #: The arm's model instance in the plant (its bodies are the robot's).
+        self.arm_instance = arm
         plant.Finalize()
         n = plant.num_positions()
         for key, values in (

@@ -21,6 +21,9 @@ DEFAULT_JERK_FACTOR = 10.0
 #: Clearance (m) the searching planners keep from the environment when ``cell.yaml`` names none.
 DEFAULT_PLANNING_MARGIN = 0.01
 
+#: The numeric IK's initial guesses, and their spread (rad), when ``cell.yaml`` names none.
+DEFAULT_IK_SEEDS, DEFAULT_IK_SEED_SPREAD = 8, 0.6
+
 #: The folder of the shipped textile cell: the package ``cell_models`` (the repository's
 #: models/, installed as package data).
 DEFAULT_MODEL_DIR = Path(str(importlib.resources.files("cell_models")))
@@ -74,6 +77,12 @@ class CellConfig:
     retreat_height_c: float
     teach_points: dict[int, np.ndarray]
     planning_margin: float = DEFAULT_PLANNING_MARGIN
+    #: The numeric IK's settings (``ik:`` in cell.yaml): the posture it is pulled towards (rad;
+    #: None: the UR5's elbow-up posture on a UR5, the middle of the joint limits otherwise),
+    #: how many initial guesses it tries and their spread around that posture (rad).
+    ik_nominal: np.ndarray | None = None
+    ik_seeds: int = DEFAULT_IK_SEEDS
+    ik_seed_spread: float = DEFAULT_IK_SEED_SPREAD
 
     @property
     def test_set_dir(self) -> Path:
@@ -185,7 +194,27 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         retreat_height_c=_positive(_require(data, "retreat_height_c", path), "retreat_height_c", path),
         teach_points=teach,
         planning_margin=_margin(data.get("planning_margin", DEFAULT_PLANNING_MARGIN), path),
+        **_ik_settings(data.get("ik"), path),
     )
+
+
+def _ik_settings(value: Any, path: Path) -> dict[str, Any]:
+    """``ik: {nominal_deg: [...], seeds: N, seed_spread: rad}`` (each optional) as CellConfig fields."""
+    if value is None:
+        return {}
+    if not isinstance(value, dict) or set(value) - {"nominal_deg", "seeds", "seed_spread"}:
+        raise CellModelError(f"{path}: 'ik' must be a mapping of nominal_deg (one angle per joint), seeds and seed_spread, got {value!r}.")
+    out: dict[str, Any] = {}
+    if "nominal_deg" in value:
+        out["ik_nominal"] = np.radians(_vector(value["nominal_deg"], None, "ik.nominal_deg", path))
+    if "seeds" in value:
+        seeds = value["seeds"]
+        if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+            raise CellModelError(f"{path}: 'ik.seeds' must be a whole number >= 1, got {seeds!r}.")
+        out["ik_seeds"] = seeds
+    if "seed_spread" in value:
+        out["ik_seed_spread"] = _positive(value["seed_spread"], "ik.seed_spread", path)
+    return out
 
 
 def _margin(value: Any, path: Path) -> float:

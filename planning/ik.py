@@ -36,10 +36,14 @@ NOMINAL_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
 
 
 def nominal_configuration(cell: TextileCell) -> np.ndarray:
-    """:data:`NOMINAL_Q` for a six-joint arm; the middle of the joint limits (rad) for another."""
-    if cell.num_joints == len(NOMINAL_Q):
+    """The posture (rad) IK is pulled towards: ``cell.yaml``'s ``ik.nominal_deg``; else
+    :data:`NOMINAL_Q` for an arm with the UR5's kinematics; else the middle of the joint limits
+    (each limit taken at most pi from 0, for joints without one)."""
+    if cell.config.ik_nominal is not None:
+        return cell.check_configuration(cell.config.ik_nominal, name="ik.nominal_deg")
+    if ur5_tcp_offset(cell) is not None:
         return NOMINAL_Q
-    return (cell.lower_limits + cell.upper_limits) / 2
+    return (np.maximum(cell.lower_limits, -np.pi) + np.minimum(cell.upper_limits, np.pi)) / 2
 
 
 #: The solvers :func:`solve_ik` can use.
@@ -86,9 +90,9 @@ def solve_ik(
     query: CellQuery,
     *,
     rng: np.random.Generator | int | None = 0,
-    num_seeds: int = 8,
+    num_seeds: int | None = None,
     q_nominal: np.ndarray | None = None,
-    seed_spread: float = 0.6,
+    seed_spread: float | None = None,
     stop_at_first: bool = True,
     method: str = "auto",
 ) -> IkResult:
@@ -100,10 +104,11 @@ def solve_ik(
         query: the state a solution must be collision-free in (attached and fixed objects,
             margin), e.g. ``task.query(cell)``.
         rng: generator or integer seed for the initial guesses (deterministic for a given seed).
-        num_seeds: how many initial guesses to try at most.
+        num_seeds: how many initial guesses to try at most; default ``cell.yaml``'s ``ik.seeds`` (8).
         q_nominal: posture (rad) the solver is pulled towards and the first guess; default
-            :data:`NOMINAL_Q`.
-        seed_spread: standard deviation (rad) of the later guesses around ``q_nominal``.
+            :func:`nominal_configuration`.
+        seed_spread: standard deviation (rad) of the later guesses around ``q_nominal``; default
+            ``cell.yaml``'s ``ik.seed_spread`` (0.6).
         stop_at_first: return after the first accepted solution (numeric; the closed form
             returns every collision-free branch).
         method: ``"analytic"`` (UR5 arms only), ``"numeric"``, or ``"auto"``: analytic when the
@@ -119,6 +124,8 @@ def solve_ik(
             or ``"analytic"`` for an arm that is not a UR5.
     """
     check_pose(X_WT, name="X_WT")
+    num_seeds = cell.config.ik_seeds if num_seeds is None else num_seeds
+    seed_spread = cell.config.ik_seed_spread if seed_spread is None else seed_spread
     if int(num_seeds) < 1:
         raise ValueError(f"num_seeds must be at least 1, got {num_seeds!r}.")
     if method not in IK_METHODS:

@@ -155,7 +155,7 @@ def draw_ghost(cell: TextileCell, meshcat: Meshcat, path: str, q: np.ndarray, rg
     plant = cell.plant
     q = cell.check_configuration(q)
     inspector = cell.inspector
-    arm_bodies = {plant.get_body(i).name() for i in plant.GetBodyIndices(plant.GetModelInstanceByName("ur5_claw"))}
+    arm_bodies = {plant.get_body(i).name() for i in plant.GetBodyIndices(cell.arm_instance)}
     for k, gid in enumerate(inspector.GetAllGeometryIds(Role.kIllustration)):
         body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
         if body is None or body.name() not in arm_bodies or body.name() == cell.config.base_frame:

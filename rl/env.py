@@ -1,11 +1,11 @@
 """Gymnasium environment of the textile cell for learning a joint-space planner (paper Sec. IV).
 
-Observation (Eq. 11), 16 floats: TCP position in W (3, m), joint angles (6, rad), pose offset to
-the goal S = [dx, dy, dz, d_alpha, d_beta, d_gamma] (6; m, then rad: see
-:func:`planning.poses.pose_offset`), done flag (1: 1.0 once the TCP is within the success
-tolerances).
+Observation (Eq. 11), 10 + n floats for an arm of n joints (16 for the 6-joint arm): TCP position
+in W (3, m), joint angles (n, rad), pose offset to the goal S = [dx, dy, dz, d_alpha, d_beta,
+d_gamma] (6; m, then rad: see :func:`planning.poses.pose_offset`), done flag (1: 1.0 once the
+TCP is within the success tolerances).
 
-Action (Eq. 13): joint increments, normalised to [-1, 1]^6 and scaled by ``max_step``
+Action (Eq. 13): joint increments, normalised to [-1, 1]^n and scaled by ``max_step``
 (1.5 degrees a step by default); the result is clipped to the joint limits. Each step checks
 the configuration it arrives at (at most 1.5 degrees per joint from the last one, a few cm of
 TCP travel); a rolled-out path is re-checked densely, like every planner's, by
