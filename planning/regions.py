@@ -108,41 +108,92 @@ def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.nd
 
 @dataclass
 class RegionSet:
-    """A segment's regions and what growing them took."""
+    """A segment's regions and where their growth stands.
+
+    Attributes:
+        segment: the segment.
+        regions: the certified regions by name.
+        seconds: the growth's time, over every session of it (s).
+        skipped_seeds: seeds already inside a region, in collision, or whose region could not be certified.
+        next_seed: the first seed not yet tried; the growth is complete when it is ``seeds``.
+        seeds: how many seeds the growth tries (:func:`seed_configurations`).
+    """
 
     segment: int
     regions: dict[str, HPolyhedron]
     seconds: float
     skipped_seeds: int
+    next_seed: int = 0
+    seeds: int = 0
+
+    @property
+    def complete(self) -> bool:
+        """Every seed was tried."""
+        return self.next_seed >= self.seeds
 
 
-def grow_regions(cell: TextileCell, segment: int | Segment, *, progress=None) -> RegionSet:
+def grow_regions(
+    cell: TextileCell,
+    segment: int | Segment,
+    *,
+    progress=None,
+    max_regions: int | None = None,
+    time_budget: float | None = None,
+    resume: RegionSet | None = None,
+    on_region=None,
+    certify: dict | None = None,
+) -> RegionSet:
     """Grow the segment's regions with ``IrisZo`` (seeded, so the same cell gives the same
     regions), scale each by :data:`CERTIFY_SHRINK` about its centre and certify it
-    (:func:`certify_region`); ``progress`` is called with (done, seeds) after each seed."""
+    (:func:`certify_region`), seed after seed.
+
+    It stops early, between seeds, once it holds ``max_regions`` regions or has run
+    ``time_budget`` seconds; ``resume`` (an earlier, incomplete :class:`RegionSet` of this cell)
+    continues at its next seed with its regions, and gives the regions an uninterrupted growth
+    gives. ``progress`` is called with (seeds tried, seeds) after each seed, ``on_region`` with
+    the growth so far after each new region (to save it as it goes). ``certify`` overrides
+    :func:`certify_region`'s sample counts (``samples``, ``chains``, ``edges``,
+    ``dense_samples``; fewer certify less strictly)."""
     seg = Segment.parse(segment)
     seeds = seed_configurations(cell, seg)
     domain = HPolyhedron.MakeBox(cell.lower_limits, cell.upper_limits)
     options = IrisZoOptions()
     sampled = options.sampled_iris_options
     sampled.random_seed = SEED
-    regions: dict[str, HPolyhedron] = {}
-    skipped, t0 = 0, time.perf_counter()
+    state = RegionSet(int(seg), {}, 0.0, 0, 0, len(seeds))
+    if resume is not None:
+        if resume.segment != int(seg) or resume.seeds != len(seeds):
+            raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
+        state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds))
+    t0, spent = time.perf_counter(), state.seconds
     query = bobbin_envelope(cell, seg)
-    for i, q in enumerate(seeds):
+    for i in range(state.next_seed, len(seeds)):
+        if max_regions is not None and len(state.regions) >= max_regions:
+            break
+        if time_budget is not None and time.perf_counter() - t0 >= time_budget:
+            break
+        q = seeds[i]
+        regions = state.regions
+        added = False
         if cell.in_collision(q, query) or any(r.PointInSet(q) for r in regions.values()):
-            skipped += 1
+            state.skipped_seeds += 1
         else:
             with cell.checker_for(query) as checker:
                 region = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
-            region = certify_region(cell, scaled_about_centre(region, CERTIFY_SHRINK), query, seed=len(regions))
+            region = certify_region(cell, scaled_about_centre(region, CERTIFY_SHRINK), query, seed=len(regions), **(certify or {}))
             if region is not None:
                 regions[f"segment{int(seg)}_{len(regions):02d}"] = region
+                added = True
             else:
-                skipped += 1
+                state.skipped_seeds += 1
+        state.next_seed = i + 1
+        state.seconds = spent + time.perf_counter() - t0
+        if added and on_region is not None:
+            on_region(state)
         if progress is not None:
             progress(i + 1, len(seeds))
-    return RegionSet(int(seg), regions, time.perf_counter() - t0, skipped)
+    state.seconds = spent + time.perf_counter() - t0
+    return state
 
 
 def scaled_about_centre(region: HPolyhedron, factor: float) -> HPolyhedron:
@@ -319,15 +370,51 @@ def regions_meta_path(path: Path) -> Path:
     return Path(path).with_suffix(".json")
 
 
-def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: str) -> None:
+def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: str, growth: RegionSet | None = None) -> None:
     """Write ``regions`` as Drake's IRIS-regions YAML and, beside it, the fingerprint of the
-    cell they were made for (:func:`regions_meta_path`), both atomically."""
+    cell they were made for (:func:`regions_meta_path`) and, for a growth, where it stands (so
+    an interrupted or budgeted growth resumes: :func:`load_growth`), both atomically."""
     from planning.files import atomic_path, write_json_atomic
     from planning.fingerprint import FINGERPRINT_KEY
 
     with atomic_path(path) as tmp:
         SaveIrisRegionsYamlFile(tmp, regions)
-    write_json_atomic(regions_meta_path(path), {FINGERPRINT_KEY: fingerprint, "regions": len(regions)})
+    meta: dict = {FINGERPRINT_KEY: fingerprint, "regions": len(regions)}
+    if growth is not None:
+        meta["growth"] = {
+            "next_seed": growth.next_seed,
+            "seeds": growth.seeds,
+            "skipped_seeds": growth.skipped_seeds,
+            "seconds": round(growth.seconds, 3),
+            "complete": growth.complete,
+        }
+    write_json_atomic(regions_meta_path(path), meta)
+
+
+def load_growth(segment: int | Segment, model_dir: Path, *, fingerprint: str) -> RegionSet | None:
+    """The growth saved in ``model_dir`` for ``segment`` if it was made for this cell and left
+    incomplete (budget, Ctrl-C), to resume; None otherwise."""
+    import json
+
+    path = regions_path(segment, model_dir)
+    meta_path = regions_meta_path(path)
+    if not (path.is_file() and meta_path.is_file()):
+        return None
+    from planning.fingerprint import FINGERPRINT_KEY
+
+    meta = json.loads(meta_path.read_text())
+    growth = meta.get("growth")
+    if meta.get(FINGERPRINT_KEY) != fingerprint or not growth or growth.get("complete"):
+        return None
+    regions = load_regions(segment, model_dir, fingerprint=fingerprint) if meta.get("regions") else {}
+    return RegionSet(
+        int(Segment.parse(segment)),
+        regions,
+        float(growth["seconds"]),
+        int(growth["skipped_seeds"]),
+        int(growth["next_seed"]),
+        int(growth["seeds"]),
+    )
 
 
 class RegionFileError(ValueError):

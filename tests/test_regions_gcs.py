@@ -196,3 +196,29 @@ def test_a_damaged_region_file_is_named(models_without_policies_or_test_sets):
     for extra in (["--audit", "1"], ["--certify-only"]):
         code, said = run_module("planning.cli.regions", ["--segment", "2", "--models", str(models_without_policies_or_test_sets), *extra])
         assert code == 2 and "segment_2.yaml cannot be read as IRIS regions" in said and "Traceback" not in said
+
+
+@pytest.mark.slow  # grows a region (about a minute)
+def test_a_budgeted_growth_saves_as_it_goes_and_resumes(tmp_path, capsys):
+    """cell-regions' growth stops on --max-regions (or --time-budget), its regions saved with
+    where it stands; the next run resumes there. (A growth resumed after one region gave the
+    same two regions as an uninterrupted one, checked once, 2026-12-16: 229 s here.)"""
+    from planning.cli.regions import main
+    from planning.regions import grow_regions, load_growth, save_regions
+
+    models = _models_without_regions(tmp_path)
+    cell = TextileCell(models)
+    path = regions_path(3, models)
+    small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
+    first = grow_regions(cell, 3, max_regions=1, certify=small,
+                         on_region=lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s))
+    assert len(first.regions) == 1 and not first.complete and 1 <= first.next_seed < first.seeds
+    saved = load_growth(3, models, fingerprint=cell.fingerprint)
+    assert saved is not None and (saved.next_seed, saved.seeds, saved.skipped_seeds) == (first.next_seed, first.seeds, first.skipped_seeds)
+    (name, region), = saved.regions.items()
+    assert np.array_equal(region.A(), first.regions[name].A()) and np.array_equal(region.b(), first.regions[name].b())
+    assert load_growth(3, models, fingerprint="another") is None  # a growth for another cell is not resumed
+    assert main(["--models", str(models), "--segment", "3", "--max-regions", "1"]) == 0
+    said = capsys.readouterr()
+    assert f"resuming the growth at seed {first.next_seed}/{first.seeds} with 1 regions" in said.err
+    assert f"stopped at seed {first.next_seed}/{first.seeds}: run again to go on" in said.out

@@ -34,6 +34,11 @@ def build_parser() -> argparse.ArgumentParser:
         "report the colliding ones (exit 1 if any collide)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the --audit samples (default 0)")
+    p.add_argument(
+        "--max-regions", type=int, default=None, help="stop growing once the segment holds this many regions (run again to go on)"
+    )
+    p.add_argument("--time-budget", type=float, default=None, help="stop growing after this many seconds per segment (run again to go on)")
+    p.add_argument("--restart", action="store_true", help="grow the regions afresh, even where a growth is complete or under way")
     add_model_dir_option(p)
     return p
 
@@ -47,8 +52,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--audit and --certify-only do not go together: audit the regions after certifying them")
     if args.seed < 0:
         parser.error(f"--seed must be >= 0, got {args.seed}")
+    if args.max_regions is not None and args.max_regions < 1:
+        parser.error(f"--max-regions must be at least 1, got {args.max_regions}")
+    if args.time_budget is not None and not args.time_budget > 0:
+        parser.error(f"--time-budget must be a positive number of seconds, got {args.time_budget}")
     from planning.cell import TextileCell
-    from planning.fingerprint import StaleArtifactError
+    from planning.fingerprint import StaleArtifactError, stored_fingerprint
+    from planning.interrupts import EXIT_INTERRUPTED, interruptible
     from planning.regions import (
         AUDIT_CHAIN_POINTS,
         RegionFileError,
@@ -56,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         certify_regions,
         frozen_set_coverage,
         grow_regions,
+        load_growth,
         load_regions,
         regions_path,
         save_regions,
@@ -102,16 +113,41 @@ def main(argv: list[str] | None = None) -> int:
             )
             continue
 
+        out = regions_path(seg, cell.config.model_dir)
+        resume = None if args.restart else load_growth(seg, cell.config.model_dir, fingerprint=cell.fingerprint)
+        if resume is None and not args.restart and out.is_file() and stored_fingerprint(out) == cell.fingerprint:
+            print(f"segment {int(seg)}: its regions are complete ({out}); --restart grows them afresh")
+            continue
+        if resume is not None:
+            print(
+                f"segment {int(seg)}: resuming the growth at seed {resume.next_seed}/{resume.seeds} with {len(resume.regions)} regions",
+                file=sys.stderr,
+            )
+
         def progress(done: int, total: int, seg=seg) -> None:
             print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
 
-        found = grow_regions(cell, seg, progress=progress)
-        out = regions_path(seg, cell.config.model_dir)
-        save_regions(found.regions, out, fingerprint=cell.fingerprint)
-        starts, goals = frozen_set_coverage(cell, seg, found.regions)
+        def save(state, out=out) -> None:
+            save_regions(state.regions, out, fingerprint=cell.fingerprint, growth=state)
+
+        try:
+            with interruptible():
+                found = grow_regions(
+                    cell, seg, progress=progress, max_regions=args.max_regions, time_budget=args.time_budget, resume=resume, on_region=save
+                )
+        except KeyboardInterrupt:
+            print(
+                f"cell-regions: interrupted; the regions certified so far are saved in {out}: run the same command again to go on.",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
+        save(found)
+        state = "complete" if found.complete else f"stopped at seed {found.next_seed}/{found.seeds}: run again to go on"
+        starts, goals = frozen_set_coverage(cell, seg, found.regions) if found.regions else (0.0, 0.0)
         print(
             f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
-            f"covered or in collision); test set inside them: {100 * starts:.1f} % of starts, {100 * goals:.1f} % of goals; {out}"
+            f"covered, in collision or not certified), {state}; test set inside them: {100 * starts:.1f} % of starts, "
+            f"{100 * goals:.1f} % of goals; {out}"
         )
     return 1 if any_colliding else 0
 
