@@ -12,6 +12,7 @@ nav:
   - The commands: cli.md
   - The pipeline: pipeline.md
   - The cell: cell.md
+  - Your own cell: own-cell.md
   - Library: library.md
   - The learned planner: learned.md
   - Replays and notebooks: replays.md

@@ -113,3 +113,20 @@ def test_a_task_whose_start_is_its_goal_is_refused_at_creation(tmp_path):
     (tmp_path / src.name).write_text(json.dumps(doc))
     with pytest.raises(ValueError, match=f"{src.name}.*start configuration equals its goal"):
         load_test_set(2, directory=tmp_path)
+
+
+def test_cell_tasks_makes_a_cells_test_set_bit_for_bit(tmp_path):
+    """cell-tasks on a copy of the shipped cell draws the shipped set's tasks, and stores the
+    cell's fingerprint with them."""
+    import shutil
+
+    from planning.cell import TextileCell
+    from planning.cell_config import DEFAULT_MODEL_DIR
+    from planning.cli.tasks import main
+
+    models = tmp_path / "models"
+    shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("__pycache__", "test_sets", "policies", "regions"))
+    assert main(["--models", str(models), "--segment", "3", "--tasks", "20", "--no-progress"]) == 0
+    made = load_test_set(3, cell=TextileCell(models))
+    assert [t.to_dict() for t in made] == [t.to_dict() for t in load_test_set(3)[:20]]
+    assert main(["--models", str(models), "--segment", "4"]) == 2
