@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import enum
 import threading
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +24,8 @@ from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from planning.cell_config import CellConfig, load_cell_config
 from planning.errors import CellModelError, ConfigurationError
-from planning.query import EMPTY_QUERY, AttachedObject, CellQuery, FixedObject, ObjectPose, Shape
+from planning.moves import Move
+from planning.query import EMPTY_QUERY, CellQuery
 
 #: Default joint-space step (rad, L2 norm over the six joints) between collision checks along
 #: an edge. At the arm's full reach (~1 m lever) that is at most ~2 cm of TCP travel.
@@ -316,34 +317,44 @@ class TextileCell:
 
     # ------------------------------------------------------------------ query state
 
+    def move_query(self, move: Move, spots: Mapping[str, np.ndarray] | np.ndarray, *, margin: float = 0.0) -> CellQuery:
+        """The :class:`CellQuery` of ``move`` with its spots drawn (by name, W, m; or an array in
+        the order of ``move.spot_names``, as a task stores them): the object it carries attached
+        to the tool by its grasp (named ``<object>(held)``), the objects standing on their
+        spots, clearance ``margin`` (m)."""
+        if not isinstance(spots, Mapping):
+            spots = dict(zip(move.spot_names, np.asarray(spots, dtype=float).reshape(-1, 3)))
+        objects = self.config.objects
+        attached = objects[move.carried].held() if move.carried is not None else None
+        fixed = tuple(objects[name].standing_at(spots[spot]) for name, spot in move.standing)
+        return CellQuery(attached=attached, fixed=fixed, margin=margin)
+
     def bobbin_query(self, state: BobbinState, *, margin: float = 0.0) -> CellQuery:
-        """The :class:`CellQuery` of a bobbin state (a task's ``task.bobbin``): no bobbin, the
-        bobbin standing at its base centre (a fixed object named ``"bobbin"``), or in the claw
-        (attached to T, named ``"bobbin(held)"``: T's z points out of the tool and the bobbin's
-        top sits ``grip_depth`` behind the tip); ``margin`` (m) as :class:`CellQuery`'s.
+        """The :class:`CellQuery` of a textile-cell bobbin state: no bobbin, the bobbin standing
+        at its base centre (a fixed object named ``"bobbin"``), or in the claw (attached to T,
+        named ``"bobbin(held)"``); ``margin`` (m) as :class:`CellQuery`'s.
 
         Raises:
-            ValueError: a RESTING state without 3 finite base-centre coordinates (W, m).
+            ValueError: the cell has no object named "bobbin", or a RESTING state without 3
+                finite base-centre coordinates (W, m).
         """
         if not isinstance(state, BobbinState):
-            raise TypeError(f"bobbin_query() takes a BobbinState (e.g. task.bobbin), got {type(state).__name__}.")
-        spec = self.config.bobbin
-        shape = Shape("cylinder", (spec.radius, spec.height))
+            raise TypeError(f"bobbin_query() takes a BobbinState, got {type(state).__name__}.")
+        bobbin = self.config.objects.get("bobbin")
+        if bobbin is None:
+            raise ValueError(f"this cell has no object named 'bobbin' (its objects: {', '.join(self.config.objects) or 'none'}).")
         if state.mode is BobbinMode.HELD:
-            held = AttachedObject(BOBBIN_HELD, shape, ObjectPose((0.0, 0.0, spec.height / 2 - spec.grip_depth)))
-            return CellQuery(attached=held, margin=margin)
+            return CellQuery(attached=bobbin.held(), margin=margin)
         if state.mode is BobbinMode.RESTING:
             c = np.asarray(state.base_center, dtype=float) if state.base_center is not None else None
             if c is None or c.shape != (3,) or not np.all(np.isfinite(c)):
                 raise ValueError(f"a resting bobbin needs base_center = 3 finite coordinates in W (m), got {state.base_center!r}.")
-            centre = c + [0.0, 0.0, spec.height / 2]
-            return CellQuery(fixed=(FixedObject(BOBBIN_RESTING, shape, ObjectPose(tuple(centre.tolist()))),), margin=margin)
+            return CellQuery(fixed=(bobbin.standing_at(c),), margin=margin)
         return CellQuery(margin=margin)
 
-    def held_bobbin_pose(self, q: ArrayLike) -> RigidTransform:
-        """Pose of the held bobbin's centre (W) for configuration ``q``."""
-        spec = self.config.bobbin
-        return self.tcp_pose(q) @ RigidTransform([0.0, 0.0, spec.height / 2 - spec.grip_depth])
+    def held_object_pose(self, q: ArrayLike, name: str) -> RigidTransform:
+        """Pose X_WO (W) of the object ``name`` carried by the tool at configuration ``q``."""
+        return self.tcp_pose(q) @ self.config.objects[name].grasp.transform()
 
     def _apply(self, query: CellQuery) -> None:
         """Make the checker's collision model hold ``query``'s objects and margin (the caller

@@ -14,7 +14,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from planning.errors import CellModelError
+from planning.errors import CellModelError, UnknownSegmentError
+from planning.moves import CarriedObject, Move, textile_moves
+from planning.query import ObjectPose, Shape
 
 #: Jerk limits (rad/s^3) = this x the acceleration limits when ``cell.yaml`` names none.
 DEFAULT_JERK_FACTOR = 10.0
@@ -69,13 +71,23 @@ class CellConfig:
     acceleration_limits: np.ndarray
     jerk_limits: np.ndarray
     tool_down_rpy: np.ndarray
-    bobbin: BobbinSpec
-    region_1: Region
-    region_2: Region
-    approach_height_b: float
-    approach_height_c: float
-    retreat_height_c: float
-    teach_points: dict[int, np.ndarray]
+    #: The cell's tasks (:mod:`planning.moves`): its moves, numbered from 1, the objects they
+    #: carry or have standing, the spot boxes (W, m) their endpoints are drawn in, and the
+    #: named configurations (rad; ``home`` among them).
+    moves: tuple[Move, ...]
+    objects: dict[str, CarriedObject]
+    spots: dict[str, Region]
+    configurations: dict[str, np.ndarray]
+    #: The textile layout's own keys (None for a cell that defines its moves directly): the
+    #: bobbin (the viewer draws its bore), Regions 1 and 2 (spots B and C), the heights, the
+    #: teach points by segment.
+    bobbin: BobbinSpec | None = None
+    region_1: Region | None = None
+    region_2: Region | None = None
+    approach_height_b: float | None = None
+    approach_height_c: float | None = None
+    retreat_height_c: float | None = None
+    teach_points: dict[int, np.ndarray] | None = None
     planning_margin: float = DEFAULT_PLANNING_MARGIN
     #: The numeric IK's settings (``ik:`` in cell.yaml): the posture it is pulled towards (rad;
     #: None: the UR5's elbow-up posture on a UR5, the middle of the joint limits otherwise),
@@ -83,6 +95,19 @@ class CellConfig:
     ik_nominal: np.ndarray | None = None
     ik_seeds: int = DEFAULT_IK_SEEDS
     ik_seed_spread: float = DEFAULT_IK_SEED_SPREAD
+
+    def move(self, key: int | str) -> Move:
+        """The move numbered ``key`` (1, 2, ... as ``cell.yaml`` lists them; also as text) or
+        named ``key``.
+
+        Raises:
+            UnknownSegmentError: no such move; the message lists the cell's moves.
+        """
+        for m in self.moves:
+            if str(key).strip() in (str(m.number), m.name) and not isinstance(key, bool):
+                return m
+        listed = ", ".join(f"{m.number} ({m.name})" for m in self.moves)
+        raise UnknownSegmentError(f"unknown segment {key!r}: this cell's segments (moves) are {listed}.")
 
     @property
     def test_set_dir(self) -> Path:
@@ -155,6 +180,35 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
             raise CellModelError(f"{path}: '{key}' names {f}, which does not exist.")
         return f
 
+    common = dict(
+        model_dir=model_dir,
+        arm_model=model_file("arm_model"),
+        environment_model=model_file("environment_model"),
+        tcp_frame=str(_require(data, "tcp_frame", path)),
+        base_frame=str(_require(data, "base_frame", path)),
+        home=np.radians(_vector(_require(data, "home_deg", path), None, "home_deg", path)),
+        acceleration_limits=_vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path),
+        jerk_limits=(
+            _vector(data["jerk_limits"], None, "jerk_limits", path)
+            if "jerk_limits" in data
+            else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path)
+        ),
+        tool_down_rpy=np.radians(_vector(_require(data, "tool_down_rpy_deg", path), 3, "tool_down_rpy_deg", path)),
+        planning_margin=_margin(data.get("planning_margin", DEFAULT_PLANNING_MARGIN), path),
+        **_ik_settings(data.get("ik"), path),
+    )
+    configurations = {"home": common["home"]}
+    for name, value in (data.get("configurations_deg") or {}).items():
+        configurations[str(name)] = np.radians(_vector(value, None, f"configurations_deg.{name}", path))
+    if "moves" in data:
+        objects, spots, moves = _moves(data, configurations, path)
+        return CellConfig(**common, moves=moves, objects=objects, spots=spots, configurations=configurations)
+    return _textile_layout(data, common, configurations, path)
+
+
+def _textile_layout(data: dict, common: dict, configurations: dict, path: Path) -> CellConfig:
+    """The original layout: one bobbin, Regions 1 and 2, the approach heights and the teach
+    points by segment, read as the three moves of :func:`planning.moves.textile_moves`."""
     bob = _require(data, "bobbin", path)
     if not isinstance(bob, dict):
         raise CellModelError(f"{path}: 'bobbin' must be a mapping of radius, height, bore_radius, grip_depth.")
@@ -171,31 +225,124 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         if pts is None:
             raise CellModelError(f"{path}: 'teach_points' needs an entry for segment {seg} (a list of [x, y, z]).")
         teach[seg] = np.array([_vector(p, 3, f"teach_points.{seg}", path) for p in pts]).reshape(-1, 3)
-
-    return CellConfig(
-        model_dir=model_dir,
-        arm_model=model_file("arm_model"),
-        environment_model=model_file("environment_model"),
-        tcp_frame=str(_require(data, "tcp_frame", path)),
-        base_frame=str(_require(data, "base_frame", path)),
-        home=np.radians(_vector(_require(data, "home_deg", path), None, "home_deg", path)),
-        acceleration_limits=_vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path),
-        jerk_limits=(
-            _vector(data["jerk_limits"], None, "jerk_limits", path)
-            if "jerk_limits" in data
-            else DEFAULT_JERK_FACTOR * _vector(_require(data, "acceleration_limits", path), None, "acceleration_limits", path)
-        ),
-        tool_down_rpy=np.radians(_vector(_require(data, "tool_down_rpy_deg", path), 3, "tool_down_rpy_deg", path)),
-        bobbin=bobbin,
-        region_1=_region(_require(data, "region_1", path), "region_1", path),
-        region_2=_region(_require(data, "region_2", path), "region_2", path),
-        approach_height_b=_positive(_require(data, "approach_height_b", path), "approach_height_b", path),
-        approach_height_c=_positive(_require(data, "approach_height_c", path), "approach_height_c", path),
-        retreat_height_c=_positive(_require(data, "retreat_height_c", path), "retreat_height_c", path),
+    region_1 = _region(_require(data, "region_1", path), "region_1", path)
+    region_2 = _region(_require(data, "region_2", path), "region_2", path)
+    heights = {k: _positive(_require(data, k, path), k, path) for k in ("approach_height_b", "approach_height_c", "retreat_height_c")}
+    shape = Shape("cylinder", (bobbin.radius, bobbin.height))
+    objects = {
+        "bobbin": CarriedObject(
+            "bobbin", shape, ObjectPose((0.0, 0.0, bobbin.height / 2)), ObjectPose((0.0, 0.0, bobbin.height / 2 - bobbin.grip_depth))
+        )
+    }
+    moves = textile_moves(
+        bobbin_height=bobbin.height,
+        grip_depth=bobbin.grip_depth,
+        approach_b=heights["approach_height_b"],
+        approach_c=heights["approach_height_c"],
+        retreat_c=heights["retreat_height_c"],
         teach_points=teach,
-        planning_margin=_margin(data.get("planning_margin", DEFAULT_PLANNING_MARGIN), path),
-        **_ik_settings(data.get("ik"), path),
     )
+    return CellConfig(
+        **common,
+        moves=moves,
+        objects=objects,
+        spots={"B": region_1, "C": region_2},
+        configurations=configurations,
+        bobbin=bobbin,
+        region_1=region_1,
+        region_2=region_2,
+        teach_points=teach,
+        approach_height_b=heights["approach_height_b"],
+        approach_height_c=heights["approach_height_c"],
+        retreat_height_c=heights["retreat_height_c"],
+    )
+
+
+def _pose(value: Any, key: str, path: Path) -> ObjectPose:
+    if value is None:
+        return ObjectPose()
+    if not isinstance(value, dict) or set(value) - {"xyz", "rpy_deg"}:
+        raise CellModelError(f"{path}: '{key}' must be a mapping of xyz (m) and rpy_deg (degrees), got {value!r}.")
+    xyz = _vector(value.get("xyz", [0, 0, 0]), 3, f"{key}.xyz", path)
+    rpy = np.radians(_vector(value.get("rpy_deg", [0, 0, 0]), 3, f"{key}.rpy_deg", path))
+    return ObjectPose(tuple(xyz.tolist()), tuple(rpy.tolist()))
+
+
+def _moves(data: dict, configurations: dict, path: Path) -> tuple[dict, dict, tuple]:
+    """``objects``, ``spots`` and ``moves`` of a cell that defines its moves (:mod:`planning.moves`)."""
+    from planning.moves import Endpoint
+
+    objects: dict[str, CarriedObject] = {}
+    for name, spec in (data.get("objects") or {}).items():
+        if not isinstance(spec, dict) or "shape" not in spec or "size" not in spec:
+            raise CellModelError(f"{path}: object '{name}' needs a shape (box, cylinder, capsule, sphere) and its size (m).")
+        try:
+            shape = Shape(str(spec["shape"]), tuple(spec["size"]))
+        except (ValueError, TypeError) as exc:
+            raise CellModelError(f"{path}: object '{name}': {exc}") from None
+        objects[str(name)] = CarriedObject(
+            str(name),
+            shape,
+            _pose(spec.get("base_to_centre"), f"objects.{name}.base_to_centre", path),
+            _pose(spec.get("grasp"), f"objects.{name}.grasp", path),
+        )
+    spots = {str(k): _region(v, f"spots.{k}", path) for k, v in (data.get("spots") or {}).items()}
+    raw = data["moves"]
+    if not isinstance(raw, list) or not raw:
+        raise CellModelError(f"{path}: 'moves' must be a list of moves (name, start, goal; optionally carried, standing, teach_points).")
+
+    def endpoint(value: Any, key: str) -> Endpoint:
+        if not isinstance(value, dict) or ("configuration" in value) == ("spot" in value):
+            raise CellModelError(f"{path}: '{key}' must name a configuration, or a spot with offsets (m), got {value!r}.")
+        if "configuration" in value:
+            if value["configuration"] not in configurations:
+                raise CellModelError(
+                    f"{path}: '{key}' names configuration {value['configuration']!r}; the cell has "
+                    f"{', '.join(configurations)} (configurations_deg adds more)."
+                )
+            return Endpoint(configuration=str(value["configuration"]))
+        if value["spot"] not in spots:
+            raise CellModelError(f"{path}: '{key}' names spot {value['spot']!r}; the spots are {', '.join(spots) or 'none'}.")
+        offsets = tuple(tuple(_vector(o, 3, f"{key}.offsets", path).tolist()) for o in value.get("offsets", []))
+        return Endpoint(spot=str(value["spot"]), offsets=offsets)
+
+    moves = []
+    for i, m in enumerate(raw, 1):
+        key = f"moves[{i - 1}]"
+        if not isinstance(m, dict) or "start" not in m or "goal" not in m:
+            raise CellModelError(f"{path}: '{key}' needs a start and a goal.")
+        carried = m.get("carried")
+        if carried is not None and carried not in objects:
+            raise CellModelError(f"{path}: '{key}.carried' names object {carried!r}; the objects are {', '.join(objects) or 'none'}.")
+        standing = []
+        for s in m.get("standing", []) or []:
+            if not isinstance(s, dict) or s.get("object") not in objects or s.get("spot") not in spots:
+                raise CellModelError(f"{path}: '{key}.standing' entries need an object and a spot of the cell, got {s!r}.")
+            standing.append((str(s["object"]), str(s["spot"])))
+        teach = np.array([_vector(p, 3, f"{key}.teach_points", path) for p in m.get("teach_points", []) or []]).reshape(-1, 3)
+        seed = m.get("test_set_seed", 1_000_000 + i)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise CellModelError(f"{path}: '{key}.test_set_seed' must be a whole number >= 0, got {seed!r}.")
+        route = str(m.get("reward_route", "taught"))
+        if route not in ("taught", "straight"):
+            raise CellModelError(f"{path}: '{key}.reward_route' must be taught or straight, got {route!r}.")
+        moves.append(
+            Move(
+                i,
+                str(m.get("name", f"move-{i}")),
+                endpoint(m["start"], f"{key}.start"),
+                endpoint(m["goal"], f"{key}.goal"),
+                carried=carried,
+                standing=tuple(standing),
+                teach_points=teach,
+                test_set_seed=seed,
+                reward_route=route,
+            )
+        )
+    names = [m.name for m in moves]
+    if len(set(names)) != len(names):
+        raise CellModelError(f"{path}: move names must differ, got {names}.")
+    return objects, spots, tuple(moves)
 
 
 def _ik_settings(value: Any, path: Path) -> dict[str, Any]:

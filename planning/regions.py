@@ -8,7 +8,7 @@ an earlier region already contains is skipped.
 
 The bobbin state a region must be free in: segment 2 holds the bobbin; on segments 1 and 3 it
 stands somewhere in Region 1 or 2, so the regions are grown, and checked, with a box that
-encloses every placement there (:func:`bobbin_envelope`): they hold for any task of the segment.
+encloses every placement there (:func:`region_query`): they hold for any task of the segment.
 
 ``cell-regions --segment N`` computes and writes them (minutes a region here, most of it certification) and prints
 their coverage: the fraction of the frozen test set's starts and goals inside their union.
@@ -26,10 +26,10 @@ from pydrake.common import RandomGenerator
 from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisRegionsYamlFile, SaveIrisRegionsYamlFile, VPolytope
 from pydrake.planning import IrisZo, IrisZoOptions
 
-from planning.cell import BobbinMode, BobbinState, TextileCell
+from planning.cell import TextileCell
 from planning.query import CellQuery, FixedObject, ObjectPose, Shape
 from planning.route import taught_route
-from planning.tasks import Segment, Task, TaskSampler, load_test_set
+from planning.tasks import Segment, Task, TaskSampler, load_test_set, move_number
 
 #: Joint-space distance (rad) between seeds along a taught route.
 ROUTE_SEED_STEP = 0.35
@@ -67,29 +67,33 @@ CERTIFY_SEED_BASE = 1_000_000_000
 
 def regions_path(segment: int | Segment, model_dir: Path) -> Path:
     """Where segment ``segment``'s regions live: ``<model_dir>/regions/segment_N.yaml``."""
-    return Path(model_dir) / "regions" / f"segment_{int(Segment.parse(segment))}.yaml"
+    return Path(model_dir) / "regions" / f"segment_{move_number(segment)}.yaml"
 
 
-def bobbin_envelope(cell: TextileCell, segment: int | Segment) -> CellQuery:
-    """The query the segment's regions are grown and certified in, so that they hold for any
-    task of the segment: the bobbin held (segment 2), or a box (a fixed object named
-    ``"bobbin envelope"``) around every placement in Region 1 (segment 1) or Region 2 (segment
-    3), from the region's floor to the bobbin's height. No margin."""
-    seg = Segment.parse(segment)
-    if seg is Segment.B_TO_C:
-        return cell.bobbin_query(BobbinState(BobbinMode.HELD))
-    region = cell.config.region_1 if seg is Segment.A_TO_B else cell.config.region_2
-    spec = cell.config.bobbin
-    low = np.asarray(region.low, dtype=float) - [spec.radius, spec.radius, 0.0]
-    high = np.asarray(region.high, dtype=float) + [spec.radius, spec.radius, spec.height]
-    box = FixedObject("bobbin envelope", Shape("box", tuple((high - low).tolist())), ObjectPose(tuple(((low + high) / 2).tolist())))
-    return CellQuery(fixed=(box,))
+def region_query(cell: TextileCell, segment: int | Segment) -> CellQuery:
+    """The query a move's regions are grown and certified in, so that they hold for any task of
+    the move: the object it carries held, and each object standing on a spot as a box (a fixed
+    object named ``"<object> envelope"``) around every placement in the spot's box, its full
+    height included (the textile cell: the bobbin held in segment 2; a box over Region 1 or 2 in
+    segments 1 and 3). No margin."""
+    move = cell.config.move(int(segment))
+    objects, fixed = cell.config.objects, []
+    for name, spot in move.standing:
+        lo_off, hi_off = objects[name].footprint()
+        box = cell.config.spots[spot]
+        low = np.asarray(box.low, dtype=float) + lo_off
+        high = np.asarray(box.high, dtype=float) + hi_off
+        fixed.append(
+            FixedObject(f"{name} envelope", Shape("box", tuple((high - low).tolist())), ObjectPose(tuple(((low + high) / 2).tolist())))
+        )
+    attached = objects[move.carried].held() if move.carried is not None else None
+    return CellQuery(attached=attached, fixed=tuple(fixed))
 
 
 def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.ndarray]:
     """Seeds (rad) along the taught routes of :data:`SEED_TASKS` tasks of the segment, then the
     starts and goals of :data:`END_SEED_TASKS` more."""
-    seg = Segment.parse(segment)
+    seg = cell.config.move(int(segment)).number
     sampler = TaskSampler(cell, SEED, id_prefix="regions")
     seeds: list[np.ndarray] = []
     for k in range(SEED_TASKS):
@@ -154,7 +158,7 @@ def grow_regions(
     the growth so far after each new region (to save it as it goes). ``certify`` overrides
     :func:`certify_region`'s sample counts (``samples``, ``chains``, ``edges``,
     ``dense_samples``; fewer certify less strictly)."""
-    seg = Segment.parse(segment)
+    seg = cell.config.move(int(segment)).number
     seeds = seed_configurations(cell, seg)
     domain = HPolyhedron.MakeBox(cell.lower_limits, cell.upper_limits)
     options = IrisZoOptions()
@@ -166,7 +170,7 @@ def grow_regions(
             raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
         state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds))
     t0, spent = time.perf_counter(), state.seconds
-    query = bobbin_envelope(cell, seg)
+    query = region_query(cell, seg)
     for i in range(state.next_seed, len(seeds)):
         if max_regions is not None and len(state.regions) >= max_regions:
             break
@@ -236,7 +240,7 @@ def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, 
     if chains < 1:
         raise ValueError(f"chains must be a positive count, got {chains!r}.")
     colliding = {}
-    query = bobbin_envelope(cell, segment)
+    query = region_query(cell, segment)
     for k, (name, region) in enumerate(regions.items()):
         points = sample_chains(region, chains, seed + chains * k, AUDIT_CHAIN_POINTS)
         hits = int(cell.in_collision_batch(points, query).sum())
@@ -252,7 +256,7 @@ def certify_regions(
     sample seeds offset by ``seed``; the regions that could not be certified are left out.
     ``progress`` is called with (done, regions) after each region."""
     out = {}
-    query = bobbin_envelope(cell, segment)
+    query = region_query(cell, segment)
     for k, (name, region) in enumerate(regions.items()):
         certified = certify_region(cell, region, query, seed=seed + k)
         if certified is not None:
@@ -280,7 +284,7 @@ def certify_region(
     1. its corners (:func:`corner_samples`), checked without a margin;
     2. ``samples`` points (``chains`` hit-and-run chains) and ``edges`` straight edges between
        them, counted as colliding when they collide in ``query`` (its objects: e.g.
-       :func:`bobbin_envelope`) or come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
+       :func:`region_query`) or come closer than :data:`CERTIFY_MARGIN` (m) to the environment;
     3. ``dense_samples`` more points (chains of :data:`AUDIT_CHAIN_POINTS`) checked for
        collision without the margin.
 
@@ -408,7 +412,7 @@ def load_growth(segment: int | Segment, model_dir: Path, *, fingerprint: str) ->
         return None
     regions = load_regions(segment, model_dir, fingerprint=fingerprint) if meta.get("regions") else {}
     return RegionSet(
-        int(Segment.parse(segment)),
+        move_number(segment),
         regions,
         float(growth["seconds"]),
         int(growth["skipped_seeds"]),
@@ -431,7 +435,7 @@ def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | 
         RegionFileError: the file is damaged or holds no region.
     """
     path = regions_path(segment, model_dir)
-    seg = int(Segment.parse(segment))
+    seg = move_number(segment)
     command = f"cell-regions --models {model_dir} --segment {seg}"
     if not path.is_file():
         raise FileNotFoundError(f"no regions at {path}; compute them with `{command}`.")

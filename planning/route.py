@@ -45,7 +45,7 @@ def taught_route(cell: TextileCell, task: Task, *, seed: int = 0) -> TaughtRoute
     knots = [task.start_q]
     calls = 0
     query = task.query(cell)
-    for k, p in enumerate(cell.config.teach_points[int(task.segment)]):
+    for k, p in enumerate(cell.config.move(int(task.segment)).teach_points):
         res = solve_ik(cell, RigidTransform(cell.tool_down, p), query, rng=seed + k, q_nominal=knots[-1])
         calls += res.solver_calls
         if res.q is None:

@@ -1,11 +1,12 @@
-"""Planning tasks of the cell: segments, goal poses, a seeded sampler and the frozen test sets.
+"""Planning tasks of a cell: one task is a start and a goal of one of its moves (its
+"segments", :mod:`planning.moves`), drawn by a seeded sampler; the frozen test sets.
 
-Segment 1: A -> B (home to the approach pose above a bobbin on the table, Region 1).
-Segment 2: B -> C (bobbin held in the claw, to the placing approach above the platform, Region 2).
-Segment 3: C -> A (after the release, from above the placed bobbin back home).
+The textile cell's segments: 1, A -> B (home to the approach pose above a bobbin on the table,
+spot B in Region 1); 2, B -> C (the bobbin held in the claw, to the placing approach above the
+platform, spot C in Region 2); 3, C -> A (after the release, from above the placed bobbin home).
 
 A task is kept only if its start and goal configurations are collision-free IK solutions in
-the segment's bobbin state. Success of any planner is judged against the task's goal pose with
+the move's query (its carried and standing objects). Success of any planner is judged against the task's goal pose with
 :data:`POSITION_TOLERANCE` and :data:`ORIENTATION_TOLERANCE`.
 """
 
@@ -24,6 +25,7 @@ from planning.cell import BobbinMode, BobbinState, TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.errors import UnknownSegmentError
 from planning.ik import solve_ik
+from planning.moves import Endpoint, Move
 from planning.poses import pose_from_dict, pose_to_dict
 from planning.query import CellQuery
 
@@ -32,9 +34,8 @@ POSITION_TOLERANCE = 0.01
 #: Success: TCP within this rotation angle of the goal orientation (rad, 5 degrees).
 ORIENTATION_TOLERANCE = float(np.radians(5.0))
 
-#: Tasks per segment in a frozen test set, and the seeds that generate them.
+#: Tasks per segment in a shipped frozen test set (each move's seed: ``Move.test_set_seed``).
 TEST_SET_SIZE = 500
-TEST_SET_SEEDS = {1: 1_000_001, 2: 1_000_002, 3: 1_000_003}
 TEST_SET_DIR = DEFAULT_MODEL_DIR / "test_sets"
 #: A training task whose bobbin spots lie within this distance (m) of a test task's is redrawn.
 TEST_SET_EXCLUSION_RADIUS = 0.005
@@ -63,6 +64,30 @@ class Segment(enum.IntEnum):
         return BobbinMode.HELD if self is Segment.B_TO_C else BobbinMode.RESTING
 
 
+def move_number(value: int | str) -> int:
+    """A move (segment) number from an int or its text, at least 1 (which moves a cell has,
+    :meth:`planning.cell_config.CellConfig.move` says). Raises UnknownSegmentError."""
+    try:
+        if isinstance(value, bool) or (isinstance(value, float) and not float(value).is_integer()):
+            raise ValueError(value)
+        n = int(value)
+    except (TypeError, ValueError, OverflowError):
+        raise UnknownSegmentError(f"unknown segment {value!r}: a segment is a move's number, 1, 2, ...") from None
+    if n < 1:
+        raise UnknownSegmentError(f"unknown segment {value!r}: a segment is a move's number, 1, 2, ...")
+    return n
+
+
+def summary_bobbin(move: Move, spots: dict[str, np.ndarray]) -> BobbinState:
+    """Where the move's object is, as the task files record it: held when the move carries one,
+    standing on the spot of its first standing object, else absent."""
+    if move.carried is not None:
+        return BobbinState(BobbinMode.HELD)
+    if move.standing:
+        return BobbinState(BobbinMode.RESTING, spots[move.standing[0][1]])
+    return BobbinState(BobbinMode.ABSENT)
+
+
 #: Joint angles closer than this (rad) are the same configuration: a task from one to the
 #: other is refused.
 SAME_CONFIGURATION_TOLERANCE = 1e-9
@@ -73,19 +98,20 @@ class Task:
     """One planning query.
 
     Attributes:
-        segment: which segment.
+        segment: the number of the cell's move (:mod:`planning.moves`) it is a task of, from 1.
         task_id: a stable name, e.g. ``"test-s2-0007"``.
         start_q: start configuration (rad).
         goal_pose: goal pose X_WT of the TCP (W).
         goal_q: a collision-free IK solution of ``goal_pose`` (rad); home A for segment 3.
-        bobbin: the bobbin state to plan in (held, or resting at a spot).
-        spots: bobbin base centres (W, m) that define the task: B's for segment 1, B's and C's
-            for segment 2, C's for segment 3.
+        bobbin: a summary, kept in the files, of where the move's object is (held, standing
+            on its first spot, absent); the query comes from the move and the spots.
+        spots: the drawn spots (W, m), in the order the move names them: the textile cell's B
+            for segment 1, B and C for segment 2, C for segment 3.
         goal_ik_calls: IK solver calls it took to find ``goal_q`` (0 when the goal is a joint
             configuration, as home A is); planners that plan to ``goal_q`` report them.
     """
 
-    segment: Segment
+    segment: int
     task_id: str
     start_q: np.ndarray
     goal_pose: RigidTransform
@@ -105,9 +131,10 @@ class Task:
             )
 
     def query(self, cell: TextileCell, *, margin: float = 0.0) -> CellQuery:
-        """The collision query this task is planned in: its bobbin (held, resting, absent) as
-        the cell models it, with clearance ``margin`` (m) from the environment."""
-        return cell.bobbin_query(self.bobbin, margin=margin)
+        """The collision query this task is planned in: its move's carried and standing
+        objects on its spots (:meth:`TextileCell.move_query`), with clearance ``margin`` (m)
+        from the environment."""
+        return cell.move_query(cell.config.move(int(self.segment)), self.spots, margin=margin)
 
     def to_dict(self) -> dict:
         """JSON-friendly form; floats round-trip exactly."""
@@ -131,7 +158,7 @@ class Task:
         b = d["bobbin"]
         center = None if b["base_center"] is None else np.asarray(b["base_center"], dtype=float)
         return cls(
-            segment=Segment.parse(d["segment"]),
+            segment=move_number(d["segment"]),
             task_id=str(d["task_id"]),
             start_q=np.asarray(d["start_q"], dtype=float),
             goal_pose=pose_from_dict(d["goal_pose"]),
@@ -145,27 +172,12 @@ class Task:
 # ---------------------------------------------------------------------- named goal poses
 
 
-def pose_above_bobbin(cell: TextileCell, base_center: np.ndarray, height: float) -> RigidTransform:
-    """Tool-down TCP pose ``height`` (m) above the top of a bobbin standing at ``base_center``."""
-    top = np.asarray(base_center, dtype=float) + [0.0, 0.0, cell.config.bobbin.height]
-    return RigidTransform(cell.tool_down, top + [0.0, 0.0, height])
-
-
-def pose_b(cell: TextileCell, spot: np.ndarray) -> RigidTransform:
-    """B: the approach pose above a bobbin on the table (segment 1 goal, segment 2 start)."""
-    return pose_above_bobbin(cell, spot, cell.config.approach_height_b)
-
-
-def pose_c(cell: TextileCell, spot: np.ndarray) -> RigidTransform:
-    """C: the held bobbin's base ``approach_height_c`` above the placing spot (segment 2 goal)."""
-    b = cell.config.bobbin
-    tip = np.asarray(spot, dtype=float) + [0.0, 0.0, cell.config.approach_height_c + b.height - b.grip_depth]
-    return RigidTransform(cell.tool_down, tip)
-
-
-def pose_c_retreat(cell: TextileCell, spot: np.ndarray) -> RigidTransform:
-    """Segment 3's start: above the placed bobbin after the release."""
-    return pose_above_bobbin(cell, spot, cell.config.retreat_height_c)
+def endpoint_pose(cell: TextileCell, endpoint: Endpoint, spots: dict[str, np.ndarray]) -> RigidTransform:
+    """The TCP pose X_WT of a pose endpoint of a move with its spots drawn (by name, W, m): its
+    spot plus its offsets, with the cell's tool orientation."""
+    if endpoint.spot is None:
+        raise ValueError("a configuration endpoint has no pose of its own: take the cell's FK of the configuration.")
+    return RigidTransform(cell.tool_down, endpoint.position(spots[endpoint.spot]))
 
 
 # ---------------------------------------------------------------------- sampling
@@ -212,7 +224,8 @@ class TaskSampler:
         self._excluded: dict[int, np.ndarray] = {}
         excluded = list(exclude) if exclude is not None else []
         if exclude_test_sets:
-            for seg in Segment:
+            for move in cell.config.moves:
+                seg = move.number
                 path = test_set_path(seg, cell.config.test_set_dir)
                 if path.is_file():
                     excluded.extend(load_test_set(seg, path, cell=cell))
@@ -221,65 +234,54 @@ class TaskSampler:
             row = t.spots.reshape(1, -1)
             self._excluded[key] = row if key not in self._excluded else np.vstack([self._excluded[key], row])
 
-    def _is_excluded(self, segment: Segment, spots: np.ndarray) -> bool:
+    def _is_excluded(self, segment: int, spots: np.ndarray) -> bool:
         rows = self._excluded.get(int(segment))
         if rows is None:
             return False
         return bool(np.min(np.linalg.norm(rows - spots.reshape(1, -1), axis=1)) < TEST_SET_EXCLUSION_RADIUS)
 
-    def _ik(self, pose: RigidTransform, bobbin: BobbinState) -> tuple[np.ndarray | None, int]:
-        res = solve_ik(self.cell, pose, self.cell.bobbin_query(bobbin), rng=self.rng, method=self.ik_method)
+    def _ik(self, pose: RigidTransform, query: CellQuery) -> tuple[np.ndarray | None, int]:
+        res = solve_ik(self.cell, pose, query, rng=self.rng, method=self.ik_method)
         return res.q, res.solver_calls
 
     def sample(self, segment: int | Segment) -> Task:
-        """Draw one task of ``segment``. Raises RuntimeError after ``max_attempts`` failed draws."""
-        seg = Segment.parse(segment)
-        cfg = self.cell.config
+        """Draw one task of move ``segment`` (:mod:`planning.moves`): its spots in the order
+        the move names them, then the IK of its start pose and of its goal pose, each
+        collision-free in the move's query; a configuration endpoint is taken as it is, a goal
+        one checked for collision. Raises RuntimeError after ``max_attempts`` failed draws."""
+        cell, cfg = self.cell, self.cell.config
+        move = cfg.move(int(segment))
+        seg = int(move.number)
         for _ in range(self.max_attempts):
-            if seg is Segment.A_TO_B:
-                b = cfg.region_1.sample(self.rng)
-                spots = b.reshape(1, 3)
-                if self._is_excluded(seg, spots):
-                    continue
-                bobbin = BobbinState(BobbinMode.RESTING, b)
-                start_q, goal = self.cell.home, pose_b(self.cell, b)
-                goal_q, calls = self._ik(goal, bobbin)
-                if goal_q is None:
-                    continue
-            elif seg is Segment.B_TO_C:
-                b, c = cfg.region_1.sample(self.rng), cfg.region_2.sample(self.rng)
-                spots = np.vstack([b, c])
-                if self._is_excluded(seg, spots):
-                    continue
-                bobbin = BobbinState(BobbinMode.HELD)
-                start, _ = self._ik(pose_b(self.cell, b), bobbin)
+            drawn = {name: cfg.spots[name].sample(self.rng) for name in move.spot_names}
+            spots = np.vstack([drawn[name] for name in move.spot_names]) if drawn else np.zeros((0, 3))
+            if self._is_excluded(seg, spots):
+                continue
+            query = cell.move_query(move, drawn)
+            if move.start.configuration is not None:
+                start_q = cfg.configurations[move.start.configuration]
+            else:
+                start, _ = self._ik(endpoint_pose(cell, move.start, drawn), query)
                 if start is None:
                     continue
                 start_q = start
-                goal = pose_c(self.cell, c)
-                goal_q, calls = self._ik(goal, bobbin)
-                if goal_q is None:
+            if move.goal.configuration is not None:
+                goal_q, calls = cfg.configurations[move.goal.configuration], 0
+                goal = cell.tcp_pose(goal_q)
+                if cell.in_collision(goal_q, query):
                     continue
             else:
-                c = cfg.region_2.sample(self.rng)
-                spots = c.reshape(1, 3)
-                if self._is_excluded(seg, spots):
+                goal = endpoint_pose(cell, move.goal, drawn)
+                goal_ik, calls = self._ik(goal, query)
+                if goal_ik is None:
                     continue
-                bobbin = BobbinState(BobbinMode.RESTING, c)
-                start, _ = self._ik(pose_c_retreat(self.cell, c), bobbin)
-                if start is None:
-                    continue
-                start_q = start
-                goal_q, calls = self.cell.home, 0
-                goal = self.cell.tcp_pose(goal_q)
-                if self.cell.in_collision(goal_q, self.cell.bobbin_query(bobbin)):
-                    continue
-            task = Task(seg, f"{self.id_prefix}-s{int(seg)}-{self.drawn:04d}", start_q, goal, goal_q, bobbin, spots, calls)
+                goal_q = goal_ik
+            task = Task(seg, f"{self.id_prefix}-s{seg}-{self.drawn:04d}", start_q, goal, goal_q, summary_bobbin(move, drawn), spots, calls)
             self.drawn += 1
             return task
         raise RuntimeError(
-            f"no reachable, collision-free task for segment {int(seg)} in {self.max_attempts} draws: "
-            "check the regions and approach heights in cell.yaml."
+            f"no reachable, collision-free task for segment {seg} ({move.name}) in {self.max_attempts} draws: "
+            "check its spots and offsets in cell.yaml."
         )
 
     def sample_many(self, segment: int | Segment, n: int) -> list[Task]:
@@ -292,7 +294,7 @@ class TaskSampler:
 
 def test_set_path(segment: int | Segment, directory: Path | None = None) -> Path:
     """Where the frozen test set of ``segment`` is stored."""
-    return (directory or TEST_SET_DIR) / f"segment_{int(Segment.parse(segment))}.json"
+    return (directory or TEST_SET_DIR) / f"segment_{move_number(segment)}.json"
 
 
 def generate_test_set(
@@ -300,8 +302,10 @@ def generate_test_set(
 ) -> list[Task]:
     """Regenerate a frozen test set: ``n`` tasks from the segment's fixed seed, or ``seed``
     (bit-for-bit the same for the same cell); a progress bar with ``progress``."""
-    seg = Segment.parse(segment)
-    sampler = TaskSampler(cell, TEST_SET_SEEDS[int(seg)] if seed is None else seed, exclude_test_sets=False, id_prefix="test")
+    seg = cell.config.move(move_number(segment)).number
+    if seed is None:
+        seed = cell.config.move(seg).test_set_seed
+    sampler = TaskSampler(cell, seed, exclude_test_sets=False, id_prefix="test")
     draws = range(n)
     if progress:
         from tqdm import tqdm
@@ -317,8 +321,8 @@ def write_test_set(
     as the cell's frozen test set, with the cell's fingerprint (``cell-tasks``); its path."""
     from planning.fingerprint import FINGERPRINT_KEY
 
-    seg = Segment.parse(segment)
-    seed = TEST_SET_SEEDS[int(seg)] if seed is None else int(seed)
+    seg = cell.config.move(move_number(segment)).number
+    seed = cell.config.move(seg).test_set_seed if seed is None else int(seed)
     tasks = generate_test_set(cell, seg, n, seed, progress=progress)
     path = test_set_path(seg, cell.config.test_set_dir)
     save_tasks(tasks, path, segment=int(seg), seed=seed, n=n, **{FINGERPRINT_KEY: cell.fingerprint})
@@ -337,7 +341,7 @@ def save_tasks(tasks: list[Task], path: Path, **meta) -> None:
 def make_test_sets_command(model_dir: Path | None, segment: int | Segment | None = None) -> str:
     """The command that makes the frozen test set(s) of the cell in ``model_dir``."""
     models = f" --models {model_dir}" if model_dir is not None else ""
-    seg = f" --segment {int(Segment.parse(segment))}" if segment is not None else ""
+    seg = f" --segment {move_number(segment)}" if segment is not None else ""
     return f"cell-tasks{models}{seg}"
 
 
@@ -355,7 +359,7 @@ def load_test_set(
         planning.fingerprint.StaleArtifactError: (with ``cell``) the set was made for another cell.
         ValueError: the file is damaged or holds tasks of another segment.
     """
-    seg = Segment.parse(segment)
+    seg = move_number(segment)
     if directory is None and cell is not None:
         directory = cell.config.test_set_dir
     path = Path(path) if path is not None else test_set_path(seg, directory)
@@ -374,6 +378,6 @@ def load_test_set(
 
         found = (doc.get("meta") or {}).get(FINGERPRINT_KEY)
         check_artifact(path, found, cell.fingerprint, make_test_sets_command(cell.config.model_dir, seg), "test set")
-    if any(t.segment is not seg for t in tasks):
+    if any(t.segment != seg for t in tasks):
         raise ValueError(f"{path} holds tasks of another segment than {int(seg)}.")
     return tasks

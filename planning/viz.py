@@ -15,8 +15,9 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Role
 from pydrake.math import RigidTransform, RotationMatrix
 
-from planning.cell import BobbinMode, BobbinState, TextileCell
+from planning.cell import TextileCell
 from planning.cell_config import Region
+from planning.query import CellQuery
 
 #: Meshcat's default bind address here: the loopback interface only. (Drake's own default,
 #: ``"*"``, listens on every interface, and Meshcat has no authentication.)
@@ -65,8 +66,9 @@ def serve_until_interrupted(poll: float = 1.0) -> None:
         pass
 
 
-REGION_COLORS = {1: Rgba(0.2, 0.6, 1.0, 0.35), 2: Rgba(0.2, 0.9, 0.3, 0.35)}
-BOBBIN_COLOR = Rgba(0.95, 0.92, 0.75, 1.0)
+#: Colours of the spot boxes, in the order the cell lists its spots.
+SPOT_COLORS = [Rgba(0.2, 0.6, 1.0, 0.35), Rgba(0.2, 0.9, 0.3, 0.35), Rgba(0.9, 0.6, 0.2, 0.35), Rgba(0.7, 0.3, 0.9, 0.35)]
+OBJECT_COLOR = Rgba(0.95, 0.92, 0.75, 1.0)
 BORE_COLOR = Rgba(0.1, 0.1, 0.1, 1.0)
 
 
@@ -78,12 +80,14 @@ def draw_region(meshcat: Meshcat, path: str, region: Region, rgba: Rgba, thickne
     meshcat.SetTransform(path, RigidTransform(center))
 
 
-def draw_bobbin(meshcat: Meshcat, path: str, cell: TextileCell, X_WB: RigidTransform) -> None:
-    """The bobbin (with its bore drawn darker) with its centre at pose ``X_WB``."""
+def draw_object(meshcat: Meshcat, path: str, cell: TextileCell, name: str, X_WO: RigidTransform) -> None:
+    """The cell's object ``name`` (its collision shape) with its frame at ``X_WO``; the
+    textile cell's bobbin with its bore drawn darker."""
+    meshcat.SetObject(f"{path}/body", cell.config.objects[name].shape.drake(), OBJECT_COLOR)
     spec = cell.config.bobbin
-    meshcat.SetObject(f"{path}/body", Cylinder(spec.radius, spec.height), BOBBIN_COLOR)
-    meshcat.SetObject(f"{path}/bore", Cylinder(spec.bore_radius, spec.height * 1.01), BORE_COLOR)
-    meshcat.SetTransform(path, X_WB)
+    if name == "bobbin" and spec is not None:
+        meshcat.SetObject(f"{path}/bore", Cylinder(spec.bore_radius, spec.height * 1.01), BORE_COLOR)
+    meshcat.SetTransform(path, X_WO)
 
 
 def draw_frame(meshcat: Meshcat, path: str, X_WF: RigidTransform, length: float = 0.08, radius: float = 0.004) -> None:
@@ -112,25 +116,28 @@ def set_overview_camera(meshcat: Meshcat, camera: tuple[np.ndarray, np.ndarray] 
 
 
 def draw_cell_data(cell: TextileCell, meshcat: Meshcat) -> None:
-    """Both regions of the cell."""
-    draw_region(meshcat, "/cell/region_1", cell.config.region_1, REGION_COLORS[1])
-    draw_region(meshcat, "/cell/region_2", cell.config.region_2, REGION_COLORS[2])
+    """The cell's spot boxes (where its moves' endpoints and objects are drawn)."""
+    for k, (name, box) in enumerate(cell.config.spots.items()):
+        draw_region(meshcat, f"/cell/spot_{name}", box, SPOT_COLORS[k % len(SPOT_COLORS)])
 
 
-def bobbin_pose(cell: TextileCell, state: BobbinState, q: np.ndarray) -> RigidTransform:
-    """Pose X_WG (W, m) of the bobbin's centre in ``state``: in the claw at ``q`` (rad) when
-    held, on its base centre when resting; its axis is G's z (Drake's Cylinder is along z)."""
-    if state.mode is BobbinMode.HELD:
-        return cell.held_bobbin_pose(q)
-    return RigidTransform(np.asarray(state.base_center, dtype=float) + [0.0, 0.0, cell.config.bobbin.height / 2])
+def object_poses(cell: TextileCell, query: CellQuery, q: np.ndarray) -> dict[str, tuple[str, RigidTransform]]:
+    """The objects of a task's query at configuration ``q`` (rad): path name -> (the cell's
+    object name, X_WO): each standing object where it stands, a carried one in the tool."""
+    out = {}
+    for k, fixed in enumerate(query.fixed):
+        out[f"standing{k}"] = (fixed.name, fixed.X_WO.transform())
+    if query.attached is not None:
+        name = query.attached.name.removesuffix("(held)")
+        out["carried"] = (name, cell.tcp_pose(q) @ query.attached.X_TO.transform())
+    return out
 
 
-def draw_bobbin_state(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, state: BobbinState) -> None:
-    """The bobbin in ``state`` (a task's ``task.bobbin``): resting, or in the claw at ``q`` (rad)."""
-    if state.mode is BobbinMode.ABSENT:
-        meshcat.Delete("/cell/bobbin")
-        return
-    draw_bobbin(meshcat, "/cell/bobbin", cell, bobbin_pose(cell, state, q))
+def draw_task_objects(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, task) -> None:
+    """The objects of ``task`` (its move's standing and carried ones) with the arm at ``q`` (rad)."""
+    meshcat.Delete("/cell/objects")
+    for path, (name, X_WO) in object_poses(cell, task.query(cell), q).items():
+        draw_object(meshcat, f"/cell/objects/{path}", cell, name, X_WO)
 
 
 #: Colours of the planners' TCP traces, in order.
@@ -196,18 +203,19 @@ def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: f
             q_ghost = traj.positions(np.array([frac * traj.duration]))[0]
             draw_ghost(cell, meshcat, f"/replay/{label}/ghost{g}", q_ghost, Rgba(color.r(), color.g(), color.b(), 0.25))
         draw_frame(meshcat, "/cell/goal", task.goal_pose)
+        query = task.query(cell)
         for t, q in zip(ts, qs):
             cell.publish(q, time=t0 + t)
-            _record_bobbin(cell, meshcat, q, t0 + t, task.bobbin)
+            _record_objects(cell, meshcat, q, t0 + t, query)
         t0 += traj.duration + pause
     meshcat.StopRecording()
     meshcat.PublishRecording()
     return t0
 
 
-def _record_bobbin(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, t: float, state: BobbinState) -> None:
-    if state.mode is BobbinMode.ABSENT:
-        return
-    if not meshcat.HasPath("/cell/bobbin/body"):
-        draw_bobbin(meshcat, "/cell/bobbin", cell, RigidTransform())
-    meshcat.SetTransform("/cell/bobbin", bobbin_pose(cell, state, q), time_in_recording=t)
+def _record_objects(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, t: float, query: CellQuery) -> None:
+    for path, (name, X_WO) in object_poses(cell, query, q).items():
+        full = f"/cell/objects/{path}"
+        if not meshcat.HasPath(f"{full}/body"):
+            draw_object(meshcat, full, cell, name, RigidTransform())
+        meshcat.SetTransform(full, X_WO, time_in_recording=t)

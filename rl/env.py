@@ -53,7 +53,7 @@ from gymnasium import spaces
 from planning.cell import TextileCell
 from planning.poses import pose_error, pose_offset
 from planning.route import JointRoute, taught_route
-from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, TaskSampler, load_test_set
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, TaskSampler, load_test_set, move_number
 
 #: Largest joint increment per step (rad): 1.5 degrees, as in the paper.
 MAX_JOINT_STEP = float(np.radians(1.5))
@@ -74,9 +74,6 @@ class RouteKind(str, enum.Enum):
 
     TAUGHT = "taught"  # start, IK of the segment's teach points, goal
     STRAIGHT = "straight"  # start, goal
-
-
-DEFAULT_ROUTES = {Segment.A_TO_B: RouteKind.TAUGHT, Segment.B_TO_C: RouteKind.TAUGHT, Segment.C_TO_A: RouteKind.STRAIGHT}
 
 
 @dataclass(frozen=True)
@@ -127,7 +124,8 @@ class TextileCellEnv(gym.Env):
         task_source: a :class:`TaskSource` (or its value): "sampler" or "test".
         reward: reward weights.
         route: a :class:`RouteKind` (or its value), "taught" or "straight", for the reward's
-            route term; default :data:`DEFAULT_ROUTES`. A taught route whose teach
+            route term; default the move's ``reward_route`` (the textile cell: taught for
+            segments 1 and 2, straight for 3). A taught route whose teach
             point has no IK solution in a task falls back to the straight one.
     """
 
@@ -145,10 +143,11 @@ class TextileCellEnv(gym.Env):
         route: RouteKind | str | None = None,
     ) -> None:
         super().__init__()
-        self.segment = Segment.parse(segment)
+        self.cell = cell if cell is not None else TextileCell()
+        self.segment = self.cell.config.move(move_number(segment)).number  # UnknownSegmentError lists the cell's moves
         try:
             source = TaskSource(task_source)
-            route_kind = DEFAULT_ROUTES[self.segment] if route is None else RouteKind(route)
+            route_kind = RouteKind(self.cell.config.move(self.segment).reward_route if route is None else route)
         except ValueError as exc:
             raise ValueError(
                 f"{exc}: task_source must be one of {', '.join(k.value for k in TaskSource)}, "
@@ -156,7 +155,6 @@ class TextileCellEnv(gym.Env):
             ) from None
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}.")
-        self.cell = cell if cell is not None else TextileCell()
         self.max_steps = int(max_steps)
         self.max_step = float(max_step)
         self.task_source = source
@@ -252,7 +250,7 @@ class TextileCellEnv(gym.Env):
         self._episode_draw_state = self._draw_state()
         self.task = options["task"] if options and "task" in options else self._next_task()
         self._query = self.task.query(self.cell)
-        if self.task.segment is not self.segment:
+        if self.task.segment != self.segment:
             raise ValueError(
                 f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}."
             )

@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from planning.cell import TextileCell
-from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, load_test_set
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, load_test_set, move_number
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.noise import NOISES, make_noise
 from rl.policy import PolicyNet
@@ -149,7 +149,7 @@ def play_test_set(
 
     ``noise`` (a name of :mod:`rl.noise`, or "none") is added to every action, seeded by ``seed``.
     """
-    seg = Segment.parse(segment)
+    seg = cell.config.move(int(segment)).number if cell is not None else move_number(segment)
     tasks = load_test_set(seg, cell=cell)
     if not 1 <= episodes <= len(tasks):
         raise ValueError(f"episodes must be from 1 to {len(tasks)} (the tasks of segment {int(seg)}'s frozen test set), got {episodes}.")
@@ -177,7 +177,7 @@ def evaluate(
 ) -> EvalSummary:
     """Play the first ``episodes`` tasks of the segment's frozen test set and summarise them."""
     results = play_test_set(policy, segment, episodes=episodes, noise=noise, seed=seed, max_steps=max_steps, cell=cell, progress=progress)
-    return summarize_episodes(int(Segment.parse(segment)), noise, results)
+    return summarize_episodes(move_number(segment), noise, results)
 
 
 def noise_robustness(

@@ -18,7 +18,7 @@ from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.fingerprint import FINGERPRINT_KEY, StaleArtifactError, check_artifact
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count
-from planning.tasks import Segment, Task
+from planning.tasks import Segment, Task, move_number
 
 if TYPE_CHECKING:  # loaded when a rollout needs them (torch)
     from rl.env import TextileCellEnv
@@ -31,7 +31,7 @@ POLICY_FOLDER = "policies"
 def policy_path(policy: str, segment: int | Segment, directory: Path | None = None) -> Path:
     """Where the policy ``policy`` for ``segment`` lives (the ``.pt`` file): in ``directory``,
     by default the shipped cell's ``models/policies``."""
-    return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{int(Segment.parse(segment))}.pt"
+    return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{move_number(segment)}.pt"
 
 
 def check_policy_cell(net: PolicyNet, path: Path, cell: TextileCell, segment: int, algo: str = "hm-ddpg") -> None:
@@ -79,7 +79,7 @@ class PolicyPlanner(Planner):
         from rl.env import TextileCellEnv
         from rl.policy import PolicyFileError, load_policy
 
-        seg = int(Segment.parse(segment))
+        seg = self.cell.config.move(int(segment)).number
         o = self.options
         models = self.cell.config.model_dir
         path = policy_path(o.policy, seg, Path(o.directory) if o.directory else models / POLICY_FOLDER)

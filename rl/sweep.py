@@ -102,9 +102,13 @@ class SweepSpec:
         bad = [n for n in self.noises if n not in NOISES]
         if bad:
             raise ValueError(f"unknown noise(s) {', '.join(bad)}; valid noises: {', '.join(NOISES)}.")
-        from planning.tasks import Segment
+        from planning.cell_config import load_cell_config
+        from planning.errors import CellModelError
 
-        valid = [int(s) for s in Segment]
+        try:
+            valid = [m.number for m in load_cell_config(self.models).moves]
+        except CellModelError as exc:
+            raise ValueError(str(exc)) from None
         bad_segments = [s for s in self.segments if s not in valid]
         if bad_segments:
             raise ValueError(f"unknown segment(s) {bad_segments}; valid segments are {', '.join(map(str, valid))}.")

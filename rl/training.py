@@ -114,11 +114,15 @@ class TrainConfig:
                 rng = f"from {low} to {high}" if high is not None else f"at least {low}"
                 raise ValueError(f"{name} must be a whole number {rng}, got {v!r}.")
 
-        from planning.tasks import Segment
+        from planning.cell_config import load_cell_config
+        from planning.errors import CellModelError
 
-        valid = [int(s) for s in Segment]
+        try:
+            valid = [m.number for m in load_cell_config(self.models).moves]
+        except CellModelError as exc:
+            raise ValueError(str(exc)) from None
         if isinstance(self.segment, bool) or self.segment not in valid:
-            raise ValueError(f"segment must be one of {', '.join(map(str, valid))}, got {self.segment!r}.")
+            raise ValueError(f"segment must be one of {', '.join(map(str, valid))} (the cell's moves), got {self.segment!r}.")
         algorithm_spec(self.algo)  # ValueError listing the valid names
         if self.noise not in NOISES:
             raise ValueError(f"unknown noise {self.noise!r}; valid noises: {', '.join(NOISES)}.")

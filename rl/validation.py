@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from planning.cell import TextileCell
-from planning.tasks import Segment, Task, TaskSampler
+from planning.tasks import Segment, Task, TaskSampler, move_number
 from rl.env import TextileCellEnv
 from rl.evaluation import EvalSummary, run_episode, summarize_episodes
 
@@ -45,7 +45,7 @@ class Validator:
     def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int, *, cell: TextileCell | None = None) -> None:
         if n_tasks < 1:
             raise ValueError(f"validation needs at least one task, got {n_tasks}.")
-        self.segment = int(Segment.parse(segment))
+        self.segment = move_number(segment)
         self.cell = cell if cell is not None else TextileCell()
         self.env = TextileCellEnv(self.segment, cell=self.cell, max_steps=max_steps)
         self.tasks = validation_tasks(self.cell, self.segment, n_tasks, seed)

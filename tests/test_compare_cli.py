@@ -44,7 +44,7 @@ def test_compare_writes_records_and_sqlite(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--segment", "4"], "valid segments are 1 (A->B), 2 (B->C) and 3 (C->A)"),
+    (["--segment", "4"], "this cell's segments (moves) are 1 (A-to-B), 2 (B-to-C), 3 (C-to-A)"),
     (["--planners", "rrtconnect,warp-drive"], "valid planners: rrtconnect"),
     (["--trials", "0"], "--trials must be at least 1"),
     (["--time-limit", "-1"], "--time-limit must be a positive"),

@@ -90,7 +90,7 @@ def test_gcs_without_regions_is_not_run(tmp_path):
 def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     """The shipped regions hold what gcs assumes: 1000 points drawn in each (a seed that
     certification never used), in the segment's bobbin envelope, none in collision."""
-    from planning.regions import bobbin_envelope
+    from planning.regions import region_query
 
     # A segment without shipped regions has nothing to check (gcs lists itself as not run there);
     # issue 12 ships regions once candidates pass this check, and from then on it runs.
@@ -99,7 +99,7 @@ def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     regions = load_regions(segment, DEFAULT_MODEL_DIR)
     assert regions, f"the regions file of segment {int(segment)} holds no region"
     colliding = {}
-    query = bobbin_envelope(cell, segment)
+    query = region_query(cell, segment)
     for k, (name, region) in enumerate(regions.items()):
         points = sample_region(region, 1000, seed=424_242 + k)
         hits = int(cell.in_collision_batch(points, query).sum())

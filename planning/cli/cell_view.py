@@ -29,14 +29,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from planning.cell import TextileCell
         from planning.files import OutputError, check_writable_file
-        from planning.tasks import Segment, TaskSampler
-        from planning.viz import draw_bobbin_state, draw_cell_data, draw_frame, set_overview_camera, start_meshcat
+        from planning.tasks import TaskSampler
+        from planning.viz import draw_cell_data, draw_frame, draw_task_objects, set_overview_camera, start_meshcat
 
-        segment = Segment.parse(args.segment)
         if args.html is not None:
             check_writable_file(args.html, what="--html file")
         meshcat = start_meshcat(args.host, args.port)
         cell = TextileCell(args.models, meshcat=meshcat)
+        segment = cell.config.move(args.segment).number
         task = TaskSampler(cell, args.seed).sample(segment)
     except (CellModelError, UnknownSegmentError, OutputError, ValueError, RuntimeError) as exc:
         print(f"cell-view: error: {exc}", file=sys.stderr)
@@ -44,11 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     q = task.start_q if args.at == "start" else task.goal_q
     set_overview_camera(meshcat)
     draw_cell_data(cell, meshcat)
-    draw_bobbin_state(cell, meshcat, q, task.bobbin)
+    draw_task_objects(cell, meshcat, q, task)
     draw_frame(meshcat, "/cell/goal", task.goal_pose)
     cell.publish(q)
     spots = ", ".join(f"({s[0]:+.3f}, {s[1]:+.3f}, {s[2]:+.3f})" for s in task.spots)
-    print(f"task {task.task_id}: segment {int(segment)}, bobbin spot(s) {spots} m (W)")
+    print(f"task {task.task_id}: segment {int(segment)} ({cell.config.move(int(segment)).name}), spot(s) {spots} m (W)")
     if args.html is not None:
         from planning.files import write_atomic
 

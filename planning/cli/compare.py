@@ -100,8 +100,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
+    from planning.cell_config import load_cell_config
+    from planning.errors import CellModelError
     from planning.planners.registry import available_planners, planner_entry, planner_names, register_from_spec
-    from planning.tasks import Segment
 
     try:
         for spec in args.register:
@@ -115,11 +116,14 @@ def _main(args) -> int:
         return 0
     every = str(args.segment).strip().lower() == "all"
     try:
-        segment = Segment.B_TO_C if every else Segment.parse(args.segment)
+        config = load_cell_config(args.models)
+        segment = None if every else config.move(args.segment).number
+    except CellModelError as exc:
+        return _error(str(exc))
     except UnknownSegmentError as exc:
-        return _error(f"{exc} Or 'all' for the three in one run.")
+        return _error(f"{exc} Or 'all' for every one in one run.")
     if every and (args.html is not None or args.meshcat):
-        return _error("--html and --meshcat replay one segment: give --segment 1, 2 or 3 with them.")
+        return _error("--html and --meshcat replay one segment: give a segment's number with them.")
     try:
         names = planner_names(args.planners)
     except ValueError as exc:

@@ -71,16 +71,12 @@ def main(argv: list[str] | None = None) -> int:
         regions_path,
         save_regions,
     )
-    from planning.tasks import Segment
 
     try:
-        segments = list(Segment) if str(args.segment).lower() == "all" else [Segment.parse(args.segment)]
-    except (UnknownSegmentError, ValueError) as exc:
-        print(f"cell-regions: {exc}", file=sys.stderr)
-        return 2
-    try:
         cell = TextileCell(args.models)
-    except (CellModelError, FileNotFoundError) as exc:
+        moves = cell.config.moves
+        segments = [m.number for m in moves] if str(args.segment).lower() == "all" else [cell.config.move(args.segment).number]
+    except (CellModelError, FileNotFoundError, UnknownSegmentError) as exc:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
     any_colliding = False

@@ -34,15 +34,16 @@ def main(argv: list[str] | None = None) -> int:
     from planning.cell import TextileCell
     from planning.errors import CellModelError, UnknownSegmentError
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
-    from planning.tasks import Segment, write_test_set
+    from planning.tasks import write_test_set
 
     if args.tasks < 1:
         return _error(f"--tasks must be at least 1, got {args.tasks}.")
     if args.seed is not None and args.seed < 0:
         return _error(f"--seed must be a whole number >= 0, got {args.seed}.")
     try:
-        segments = list(Segment) if str(args.segment).lower() == "all" else [Segment.parse(args.segment)]
         cell = TextileCell(args.models)
+        moves = cell.config.moves
+        segments = [m.number for m in moves] if str(args.segment).lower() == "all" else [cell.config.move(args.segment).number]
     except (UnknownSegmentError, CellModelError) as exc:
         return _error(str(exc))
     try:

@@ -489,7 +489,7 @@ def compare_planners(
         KeyError: a planner name is not registered (the message lists the valid ones).
         ValueError: more trials than the test set holds, no planner named, or a name given twice.
     """
-    seg = Segment.parse(segment)
+    seg = cell.config.move(int(segment)).number  # UnknownSegmentError lists the cell's moves
     check_planner_names(planner_names)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work

@@ -25,7 +25,7 @@ from planning.compare.writers import ResultWriter, existing_results
 from planning.errors import CellModelError
 from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file, write_atomic
 from planning.interrupts import EXIT_INTERRUPTED, interruptible
-from planning.tasks import Segment
+from planning.tasks import Segment, move_number
 
 
 class SessionError(Exception):
@@ -109,7 +109,7 @@ def compare_segment(
         SessionError: ``out`` is not writable or holds results, the cell or the settings are
             unusable, or no planner could run.
     """
-    seg = int(Segment.parse(segment))
+    seg = move_number(segment)
     try:
         check_writable_dir(out, what="--out folder")
         for path in also_writes:
@@ -217,7 +217,12 @@ def compare_all_segments(
     runs: list[SegmentRun] = []
     outcomes: list[SegmentOutcome] = []
     not_run: list[int] = []
-    segments = list(Segment)
+    from planning.cell_config import load_cell_config
+
+    try:
+        segments = [m.number for m in load_cell_config(segment_options.get("model_dir")).moves]
+    except CellModelError as exc:
+        raise SessionError(str(exc)) from None
     for i, seg in enumerate(segments):
         out = root / f"segment-{int(seg)}"
         try:

@@ -43,7 +43,7 @@ from planning.paths import RAW_CHECK_FACTOR
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
 from planning.query import CellQuery
 from planning.regions import RegionFileError, load_regions
-from planning.tasks import Segment, Task
+from planning.tasks import Task
 
 #: Regions, nearest first, whose nearest point a start or goal outside every region may be joined to.
 ENTRY_CANDIDATES = 6
@@ -94,7 +94,7 @@ class GcsPlanner(Planner):
         self._centres: dict[int, list[np.ndarray]] = {}
 
     def prepare(self, segment: int) -> None:
-        seg = int(Segment.parse(segment))
+        seg = self.cell.config.move(int(segment)).number
         if seg in self._regions:
             return
         try:

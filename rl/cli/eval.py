@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     from planning.cell import TextileCell
     from planning.errors import CellModelError, UnknownSegmentError
     from planning.files import OutputError, check_writable_file, write_json_atomic
-    from planning.tasks import Segment, load_test_set
+    from planning.tasks import load_test_set
     from rl.evaluation import noise_robustness, play_test_set, success_rate_within, summarize_episodes
     from rl.planner import check_policy_cell
     from rl.policy import PolicyFileError, load_policy, policy_files
@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.json is not None:
             check_writable_file(args.json, what="--json file")
         policy = load_policy(args.policy)
-        seg = int(Segment.parse(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)))
         cell = TextileCell(args.models if args.models is not None else policy.meta["provenance"].get("models"))
+        seg = cell.config.move(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)).number
         check_policy_cell(policy, policy_files(args.policy)[0], cell, seg, str(policy.meta["provenance"].get("algo", "hm-ddpg")))
         size = len(load_test_set(seg, cell=cell))
         for name in ("episodes", "noise_episodes"):

@@ -83,7 +83,7 @@ def _error(msg: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from planning.errors import UnknownSegmentError
-    from planning.tasks import Segment
+    from planning.tasks import move_number
 
     if args.threads < 1:
         return _error(f"--threads must be at least 1, got {args.threads}.")
@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     from rl.training import RUN_OPTIONS, TrainingInterrupted, config_from_options, default_run_dir, load_config
 
     try:
-        seg = int(Segment.parse(args.segment)) if args.segment is not None else None
+        seg = move_number(args.segment) if args.segment is not None else None
     except UnknownSegmentError as exc:
         return _error(str(exc))
     given = {k: getattr(args, k) for k in RUN_OPTIONS if k != "segment" and getattr(args, k) is not None}

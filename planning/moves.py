@@ -1,0 +1,175 @@
+"""A cell's tasks as named moves: where each starts and ends, and what is carried or standing.
+
+A :class:`Move` goes from a start :class:`Endpoint` to a goal :class:`Endpoint`. An endpoint is a
+named configuration (``home``), or a TCP pose on a sampled spot: a point drawn uniformly in one
+of the cell's spot boxes (W, m), to which the endpoint's offsets are added in turn (W, m), with
+the cell's tool orientation. A move may carry an object (attached to the tool by its grasp
+transform) and have objects standing on its spots (obstacles). Its teach points (W, m) are the
+Cartesian via points a route through it follows (the spline planner, kto's initial guess, the
+learned planner's route reward).
+
+The textile cell's segments 1-3 are three moves (:func:`textile_moves`, read from the keys of
+the original ``cell.yaml`` layout): home to above a bobbin standing on spot B; the bobbin carried
+from above B to above spot C; from above the placed bobbin back home. Moves are numbered from 1
+in the order ``cell.yaml`` lists them; ``--segment N`` picks move N.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.query import AttachedObject, FixedObject, ObjectPose, Shape
+
+Vector3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class CarriedObject:
+    """An object a move can carry or have standing on a spot.
+
+    Attributes:
+        name: its name (body pairs name it so; ``<name>(held)`` when carried).
+        shape: its collision shape, centred on the object's frame O.
+        base_to_centre: O in its base frame B: standing on a spot, B sits at the spot (W, m).
+        grasp: O in the TCP frame T while it is carried.
+    """
+
+    name: str
+    shape: Shape
+    base_to_centre: ObjectPose
+    grasp: ObjectPose
+
+    def standing_at(self, spot: np.ndarray) -> FixedObject:
+        """The object standing with its base at ``spot`` (W, m), as a fixed object."""
+        centre = np.asarray(spot, dtype=float) + list(self.base_to_centre.xyz)
+        return FixedObject(self.name, self.shape, ObjectPose(tuple(centre.tolist()), self.base_to_centre.rpy))
+
+    def held(self) -> AttachedObject:
+        """The object in the tool, as an attached object."""
+        return AttachedObject(f"{self.name}(held)", self.shape, self.grasp)
+
+    def footprint(self) -> tuple[np.ndarray, np.ndarray]:
+        """Offsets (m) from a spot to the low and high corners of the object's axis-aligned
+        bounding box when it stands there (for an unrotated box, cylinder, capsule or sphere)."""
+        kind, size = self.shape.kind, self.shape.size
+        if kind == "box":
+            half = np.array(size) / 2
+        elif kind == "cylinder":
+            half = np.array([size[0], size[0], size[1] / 2])
+        elif kind == "capsule":
+            half = np.array([size[0], size[0], size[1] / 2 + size[0]])
+        else:
+            half = np.array([size[0]] * 3)
+        centre = np.array(self.base_to_centre.xyz)
+        return centre - half, centre + half
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """Where a move starts or ends: a named configuration, or a TCP pose on a sampled spot."""
+
+    configuration: str | None = None
+    spot: str | None = None
+    offsets: tuple[Vector3, ...] = ()
+
+    def __post_init__(self) -> None:
+        if (self.configuration is None) == (self.spot is None):
+            raise ValueError("an endpoint is either a named configuration or a pose on a spot, not both or neither.")
+
+    def position(self, spot: np.ndarray) -> np.ndarray:
+        """The TCP position (W, m) on the drawn ``spot``: the spot plus each offset in turn."""
+        p = np.asarray(spot, dtype=float)
+        for offset in self.offsets:
+            p = p + list(offset)
+        return p
+
+
+@dataclass(frozen=True)
+class Move:
+    """One named move of the cell (see the module docstring)."""
+
+    number: int
+    name: str
+    start: Endpoint
+    goal: Endpoint
+    carried: str | None = None
+    standing: tuple[tuple[str, str], ...] = ()  # (object, spot)
+    teach_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    #: Test-set draws and training tasks of this move are seeded from this (the set's fixed seed).
+    test_set_seed: int = 0
+    #: The route the learned planner's reward follows: "taught" (start, IK of the teach points,
+    #: goal) or "straight" (the straight joint move).
+    reward_route: str = "taught"
+
+    @property
+    def spot_names(self) -> tuple[str, ...]:
+        """The spots the move draws, in the order they are drawn: its start's, its goal's, then
+        those its standing objects use."""
+        names: list[str] = []
+        for name in (self.start.spot, self.goal.spot, *(spot for _, spot in self.standing)):
+            if name is not None and name not in names:
+                names.append(name)
+        return tuple(names)
+
+    def describe(self) -> dict:
+        """Everything that defines the move, as plain data (the cell's fingerprint hashes it)."""
+        return {
+            "number": self.number,
+            "name": self.name,
+            "start": {"configuration": self.start.configuration, "spot": self.start.spot, "offsets": list(self.start.offsets)},
+            "goal": {"configuration": self.goal.configuration, "spot": self.goal.spot, "offsets": list(self.goal.offsets)},
+            "carried": self.carried,
+            "standing": [list(s) for s in self.standing],
+            "teach_points": np.asarray(self.teach_points, dtype=float).tolist(),
+            "test_set_seed": self.test_set_seed,
+            "reward_route": self.reward_route,
+        }
+
+
+#: The textile cell's frozen test sets' seeds, by segment (move number).
+TEXTILE_TEST_SET_SEEDS = {1: 1_000_001, 2: 1_000_002, 3: 1_000_003}
+
+
+def textile_moves(
+    *, bobbin_height: float, grip_depth: float, approach_b: float, approach_c: float, retreat_c: float, teach_points: dict[int, np.ndarray]
+) -> tuple[Move, ...]:
+    """The textile cell's three segments as moves: the bobbin's spot B in Region 1 and C in
+    Region 2; B is the TCP ``approach_b`` above the standing bobbin's top, C puts the carried
+    bobbin's base ``approach_c`` above its spot, and segment 3 starts ``retreat_c`` above the
+    placed bobbin's top."""
+    above_top_b = ((0.0, 0.0, bobbin_height), (0.0, 0.0, approach_b))
+    carried_at_c = ((0.0, 0.0, approach_c + bobbin_height - grip_depth),)
+    above_top_c = ((0.0, 0.0, bobbin_height), (0.0, 0.0, retreat_c))
+    home = Endpoint(configuration="home")
+    return (
+        Move(
+            1,
+            "A-to-B",
+            home,
+            Endpoint(spot="B", offsets=above_top_b),
+            standing=(("bobbin", "B"),),
+            teach_points=teach_points[1],
+            test_set_seed=TEXTILE_TEST_SET_SEEDS[1],
+        ),
+        Move(
+            2,
+            "B-to-C",
+            Endpoint(spot="B", offsets=above_top_b),
+            Endpoint(spot="C", offsets=carried_at_c),
+            carried="bobbin",
+            teach_points=teach_points[2],
+            test_set_seed=TEXTILE_TEST_SET_SEEDS[2],
+        ),
+        Move(
+            3,
+            "C-to-A",
+            Endpoint(spot="C", offsets=above_top_c),
+            home,
+            standing=(("bobbin", "C"),),
+            teach_points=teach_points[3],
+            test_set_seed=TEXTILE_TEST_SET_SEEDS[3],
+            reward_route="straight",
+        ),
+    )
