@@ -29,9 +29,11 @@ except ImportError:  # pragma: no cover - the package is a declared dependency
 #: Largest difference (m, and rotation-matrix entries) between the package's FK and the cell's
 #: for the arm to count as a UR5.
 FK_MATCH_TOLERANCE = 1e-9
-#: How many configurations the FKs are compared at: drawn (seeded) inside the arm's own joint
-#: limits, so an arm with narrower limits is compared, never refused.
+#: How many configurations the FKs are compared at: the first the UR5's upright posture (the
+#: flange-to-TCP transform is taken there), clipped into the arm's limits, the others drawn
+#: (seeded) inside them, so an arm with narrower limits is compared, never refused.
 PROBES = 6
+_FIRST_PROBE = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 
 _OFFSETS: weakref.WeakKeyDictionary[TextileCell, np.ndarray | None] = weakref.WeakKeyDictionary()
 
@@ -49,7 +51,7 @@ def ur5_tcp_offset(cell: TextileCell) -> np.ndarray | None:
     if _ur5 is not None and cell.num_joints == 6:
         lo = np.maximum(cell.lower_limits, -np.pi)
         hi = np.minimum(cell.upper_limits, np.pi)
-        probes = np.random.default_rng(0).uniform(lo, hi, size=(PROBES, 6))
+        probes = np.vstack([np.clip(_FIRST_PROBE, lo, hi), np.random.default_rng(0).uniform(lo, hi, size=(PROBES - 1, 6))])
         flange = [np.asarray(_ur5.forward_kinematics(*q), dtype=float) for q in probes]
         tcp = [cell.tcp_pose(q).GetAsMatrix4() for q in probes]
         candidate = np.linalg.inv(flange[0]) @ tcp[0]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from planning.planners.base import PathKind, Planner, PlannerOptions, PlanResult
+from planning.planners.base import PathKind, Planner, PlannerOptions, PlannerUnavailable, PlanResult
 from planning.route import taught_route
 from planning.tasks import Task
 
@@ -26,6 +26,15 @@ class SplinePlanner(Planner):
 
     options_class = SplineOptions
     options: SplineOptions
+
+    def prepare(self, segment: int) -> None:
+        """The spline follows its move's teach points: a move without any has no spline."""
+        move = self.cell.config.move(int(segment))
+        if len(move.teach_points) == 0:
+            raise PlannerUnavailable(
+                f"move {move.number} ({move.name}) has no teach points: the spline goes through a move's teach points; "
+                f"give some in cell.yaml (moves[{move.number - 1}].teach_points, W, m)"
+            )
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         t0 = time.perf_counter()
