@@ -247,8 +247,9 @@ class TaskSampler:
     def sample(self, segment: int | Segment) -> Task:
         """Draw one task of move ``segment`` (:mod:`planning.moves`): its spots in the order
         the move names them, then the IK of its start pose and of its goal pose, each
-        collision-free in the move's query; a configuration endpoint is taken as it is, a goal
-        one checked for collision. Raises RuntimeError after ``max_attempts`` failed draws."""
+        collision-free in the move's query and keeping the cell's planning margin (a start or
+        goal the searching planners would call invalid is drawn again); a configuration
+        endpoint is taken as it is, a goal one checked for collision. Raises RuntimeError after ``max_attempts`` failed draws."""
         cell, cfg = self.cell, self.cell.config
         move = cfg.move(int(segment))
         seg = int(move.number)
@@ -258,11 +259,12 @@ class TaskSampler:
             if self._is_excluded(seg, spots):
                 continue
             query = cell.move_query(move, drawn)
+            keeps_margin = query.with_margin(cfg.planning_margin)
             if move.start.configuration is not None:
                 start_q = cfg.configurations[move.start.configuration]
             else:
                 start, _ = self._ik(endpoint_pose(cell, move.start, drawn), query)
-                if start is None:
+                if start is None or cell.in_collision(start, keeps_margin):
                     continue
                 start_q = start
             if move.goal.configuration is not None:
@@ -273,7 +275,7 @@ class TaskSampler:
             else:
                 goal = endpoint_pose(cell, move.goal, drawn)
                 goal_ik, calls = self._ik(goal, query)
-                if goal_ik is None:
+                if goal_ik is None or cell.in_collision(goal_ik, keeps_margin):
                     continue
                 goal_q = goal_ik
             task = Task(seg, f"{self.id_prefix}-s{seg}-{self.drawn:04d}", start_q, goal, goal_q, summary_bobbin(move, drawn), spots, calls)
