@@ -192,7 +192,7 @@ class TaskSampler:
     Args:
         cell: the cell.
         seed: the seed.
-        exclude: tasks that must never be drawn (default: the shipped frozen test sets); a
+        exclude: tasks that must never be drawn, besides (``exclude_test_sets``) the cell's frozen test sets; a
             draw whose spots lie within :data:`TEST_SET_EXCLUSION_RADIUS` of one is redrawn.
         max_attempts: draws per task before giving up with an error.
         id_prefix: prefix of the generated task ids.
@@ -222,19 +222,23 @@ class TaskSampler:
         self.id_prefix = id_prefix if id_prefix is not None else f"seed{self.seed}"
         self.drawn = 0  # tasks drawn so far (numbers the task ids)
         self._excluded: dict[int, np.ndarray] = {}
-        excluded = list(exclude) if exclude is not None else []
-        if exclude_test_sets:
-            for move in cell.config.moves:
-                seg = move.number
-                path = test_set_path(seg, cell.config.test_set_dir)
-                if path.is_file():
-                    excluded.extend(load_test_set(seg, path, cell=cell))
-        for t in excluded:
+        self._exclude_test_sets = exclude_test_sets
+        self._test_sets_read: set[int] = set()
+        self._add_excluded(list(exclude) if exclude is not None else [])
+
+    def _add_excluded(self, tasks: list[Task]) -> None:
+        for t in tasks:
             key = int(t.segment)
             row = t.spots.reshape(1, -1)
             self._excluded[key] = row if key not in self._excluded else np.vstack([self._excluded[key], row])
 
     def _is_excluded(self, segment: int, spots: np.ndarray) -> bool:
+        if self._exclude_test_sets and segment not in self._test_sets_read:
+            # A move's test set is read when its first task is drawn (and must be this cell's).
+            self._test_sets_read.add(segment)
+            path = test_set_path(segment, self.cell.config.test_set_dir)
+            if path.is_file():
+                self._add_excluded(load_test_set(segment, path, cell=self.cell))
         rows = self._excluded.get(int(segment))
         if rows is None:
             return False

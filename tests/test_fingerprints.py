@@ -134,3 +134,24 @@ def test_a_policy_of_another_size_is_not_run(cell, tmp_path):
     why = comparison.unavailable["tmp-wide"]
     assert "takes 17 observations and gives 7 actions" in why and "has 16 and 6 (6 joints)" in why
     assert [r.planner for r in comparison.records] == ["spline"]
+
+
+@pytest.mark.slow  # trains (a few seconds)
+def test_a_policy_trained_in_the_edited_cell_gets_its_row(edited, capsys):
+    """The edited cell's own test set, a policy trained there (a tiny budget), and the learned
+    row is run, no longer 'made for another cell'."""
+    from planning.cli.compare import main as compare
+    from planning.cli.tasks import main as make_tasks
+    from rl.cli.train import main as train
+
+    assert make_tasks(["--models", str(edited), "--segment", "2", "--tasks", "4", "--no-progress"]) == 0
+    stem = edited / "policies" / "hm-ddpg-segment2"
+    assert train(["--models", str(edited), "--segment", "2", "--episodes", "2", "--max-steps", "20", "--validation-tasks", "0",
+                  "--eval-episodes", "0", "--out", str(edited.parent / "train"), "--export", str(stem), "--no-progress"]) == 0
+    provenance = json.loads(stem.with_suffix(".json").read_text())["provenance"]
+    assert provenance["cell_fingerprint"] == TextileCell(edited).fingerprint and provenance["models"] == str(edited.resolve())
+    capsys.readouterr()
+    assert compare(["--models", str(edited), "--segment", "2", "--planners", "hm-ddpg,rrtconnect", "--trials", "2", "--workers", "1",
+                    "--no-progress", "--out", str(edited.parent / "run")]) == 0
+    out = capsys.readouterr().out
+    assert "not run" not in out and "hm-ddpg " in out

@@ -79,73 +79,83 @@ def main(argv: list[str] | None = None) -> int:
     except (CellModelError, FileNotFoundError, UnknownSegmentError) as exc:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
-    any_colliding = False
-    for seg in segments:
-        if args.audit is not None or args.certify_only:
-            try:
-                regions = load_regions(seg, cell.config.model_dir, fingerprint=cell.fingerprint)
-            except (FileNotFoundError, RegionFileError, StaleArtifactError) as exc:
-                print(f"cell-regions: error: {exc}", file=sys.stderr)
-                return 2
-        if args.audit is not None:
-            colliding = audit_regions(cell, seg, regions, chains=args.audit, seed=args.seed)
-            points = len(regions) * args.audit * AUDIT_CHAIN_POINTS
-            listed = ", ".join(f"{name}: {n}" for name, n in colliding.items()) or "none"
-            print(f"segment {int(seg)}: {len(regions)} regions, {points:,} points sampled, colliding: {listed}")
-            any_colliding |= bool(colliding)
-            continue
-        if args.certify_only:
-            path = regions_path(seg, cell.config.model_dir)
+    try:
+        any_colliding = False
+        for seg in segments:
+            if args.audit is not None or args.certify_only:
+                try:
+                    regions = load_regions(seg, cell.config.model_dir, fingerprint=cell.fingerprint)
+                except (FileNotFoundError, RegionFileError, StaleArtifactError) as exc:
+                    print(f"cell-regions: error: {exc}", file=sys.stderr)
+                    return 2
+            if args.audit is not None:
+                colliding = audit_regions(cell, seg, regions, chains=args.audit, seed=args.seed)
+                points = len(regions) * args.audit * AUDIT_CHAIN_POINTS
+                listed = ", ".join(f"{name}: {n}" for name, n in colliding.items()) or "none"
+                print(f"segment {int(seg)}: {len(regions)} regions, {points:,} points sampled, colliding: {listed}")
+                any_colliding |= bool(colliding)
+                continue
+            if args.certify_only:
+                path = regions_path(seg, cell.config.model_dir)
 
-            def certified(done: int, total: int, seg=seg) -> None:
-                print(f"  segment {int(seg)}: region {done}/{total} certified", file=sys.stderr, flush=True)
+                def certified(done: int, total: int, seg=seg) -> None:
+                    print(f"  segment {int(seg)}: region {done}/{total} certified", file=sys.stderr, flush=True)
 
-            regions = certify_regions(cell, seg, regions, seed=10_000, progress=certified)
-            save_regions(regions, path, fingerprint=cell.fingerprint)
-            starts, goals = frozen_set_coverage(cell, seg, regions)
-            print(
-                f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
-                f"starts, {100 * goals:.1f} % of goals; {path}"
-            )
-            continue
-
-        out = regions_path(seg, cell.config.model_dir)
-        resume = None if args.restart else load_growth(seg, cell.config.model_dir, fingerprint=cell.fingerprint)
-        if resume is None and not args.restart and out.is_file() and stored_fingerprint(out) == cell.fingerprint:
-            print(f"segment {int(seg)}: its regions are complete ({out}); --restart grows them afresh")
-            continue
-        if resume is not None:
-            print(
-                f"segment {int(seg)}: resuming the growth at seed {resume.next_seed}/{resume.seeds} with {len(resume.regions)} regions",
-                file=sys.stderr,
-            )
-
-        def progress(done: int, total: int, seg=seg) -> None:
-            print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
-
-        def save(state, out=out) -> None:
-            save_regions(state.regions, out, fingerprint=cell.fingerprint, growth=state)
-
-        try:
-            with interruptible():
-                found = grow_regions(
-                    cell, seg, progress=progress, max_regions=args.max_regions, time_budget=args.time_budget, resume=resume, on_region=save
+                regions = certify_regions(cell, seg, regions, seed=10_000, progress=certified)
+                save_regions(regions, path, fingerprint=cell.fingerprint)
+                starts, goals = frozen_set_coverage(cell, seg, regions)
+                print(
+                    f"segment {int(seg)}: {len(regions)} regions certified again; test set inside them: {100 * starts:.1f} % of "
+                    f"starts, {100 * goals:.1f} % of goals; {path}"
                 )
-        except KeyboardInterrupt:
+                continue
+
+            out = regions_path(seg, cell.config.model_dir)
+            resume = None if args.restart else load_growth(seg, cell.config.model_dir, fingerprint=cell.fingerprint)
+            if resume is None and not args.restart and out.is_file() and stored_fingerprint(out) == cell.fingerprint:
+                print(f"segment {int(seg)}: its regions are complete ({out}); --restart grows them afresh")
+                continue
+            if resume is not None:
+                print(
+                    f"segment {int(seg)}: resuming the growth at seed {resume.next_seed}/{resume.seeds} with {len(resume.regions)} regions",
+                    file=sys.stderr,
+                )
+
+            def progress(done: int, total: int, seg=seg) -> None:
+                print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
+
+            def save(state, out=out) -> None:
+                save_regions(state.regions, out, fingerprint=cell.fingerprint, growth=state)
+
+            try:
+                with interruptible():
+                    found = grow_regions(
+                        cell,
+                        seg,
+                        progress=progress,
+                        max_regions=args.max_regions,
+                        time_budget=args.time_budget,
+                        resume=resume,
+                        on_region=save,
+                    )
+            except KeyboardInterrupt:
+                print(
+                    f"cell-regions: interrupted; the regions certified so far are saved in {out}: run the same command again to go on.",
+                    file=sys.stderr,
+                )
+                return EXIT_INTERRUPTED
+            save(found)
+            state = "complete" if found.complete else f"stopped at seed {found.next_seed}/{found.seeds}: run again to go on"
+            starts, goals = frozen_set_coverage(cell, seg, found.regions) if found.regions else (0.0, 0.0)
             print(
-                f"cell-regions: interrupted; the regions certified so far are saved in {out}: run the same command again to go on.",
-                file=sys.stderr,
+                f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
+                f"covered, in collision or not certified), {state}; test set inside them: {100 * starts:.1f} % of starts, "
+                f"{100 * goals:.1f} % of goals; {out}"
             )
-            return EXIT_INTERRUPTED
-        save(found)
-        state = "complete" if found.complete else f"stopped at seed {found.next_seed}/{found.seeds}: run again to go on"
-        starts, goals = frozen_set_coverage(cell, seg, found.regions) if found.regions else (0.0, 0.0)
-        print(
-            f"segment {int(seg)}: {len(found.regions)} regions in {found.seconds:.0f} s ({found.skipped_seeds} seeds already "
-            f"covered, in collision or not certified), {state}; test set inside them: {100 * starts:.1f} % of starts, "
-            f"{100 * goals:.1f} % of goals; {out}"
-        )
-    return 1 if any_colliding else 0
+        return 1 if any_colliding else 0
+    except StaleArtifactError as exc:  # e.g. the growth's seeds avoid the cell's test sets: they must be its own
+        print(f"cell-regions: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
