@@ -15,7 +15,11 @@ from planning.errors import CellModelError, UnknownSegmentError
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-view", description=__doc__.splitlines()[0])
-    p.add_argument("--segment", default="1", help="segment of the sampled task: 1 (A->B), 2 (B->C), 3 (C->A); default 1")
+    p.add_argument(
+        "--segment",
+        default="1",
+        help="the move of the sampled task: its number or name (the textile cell: 1 A->B, 2 B->C, 3 C->A); default 1",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled task (default 0)")
     p.add_argument("--html", type=path_arg, default=None, help="write a self-contained HTML page here instead of serving")
     p.add_argument("--at", choices=["start", "goal"], default="start", help="draw the arm at the task's start or goal")

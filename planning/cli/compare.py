@@ -25,7 +25,11 @@ DEFAULT_TIME_LIMIT = 5.0
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="plan-compare", description=__doc__.splitlines()[0])
-    p.add_argument("--segment", default="2", help="1 (A->B), 2 (B->C, bobbin held), 3 (C->A) or all (the three, one report); default 2")
+    p.add_argument(
+        "--segment",
+        default="2",
+        help="the move (segment) to compare on: its number or name (the textile cell: 1 A->B, 2 B->C with the bobbin held, 3 C->A), or all (each, one report); default 2",
+    )
     p.add_argument("--planners", default=None, help="comma-separated planner names (default: all registered; see --list-planners)")
     p.add_argument("--models", type=path_arg, default=None, help="the cell folder (cell.yaml and its models; default: the shipped cell)")
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"tasks from the frozen test set (default {DEFAULT_TRIALS})")

@@ -18,7 +18,7 @@ from planning.errors import CellModelError, UnknownSegmentError
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-regions", description=__doc__.splitlines()[0])
-    p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
+    p.add_argument("--segment", default="all", help="a move's number or name, or all (default all)")
     p.add_argument(
         "--certify-only",
         action="store_true",

@@ -17,7 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = argparse.ArgumentParser(prog="cell-tasks", description=__doc__.splitlines()[0])
     p.add_argument("--models", type=path_arg, default=None, help="the cell folder (default: the shipped cell)")
-    p.add_argument("--segment", default="all", help="1, 2, 3 or all (default all)")
+    p.add_argument("--segment", default="all", help="a move's number or name, or all (default all)")
     p.add_argument("--tasks", type=int, default=TEST_SET_SIZE, help=f"tasks per segment (default {TEST_SET_SIZE})")
     p.add_argument("--seed", type=int, default=None, help="the draw's seed (default: the segment's fixed test-set seed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

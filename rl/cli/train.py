@@ -18,7 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     from rl.noise import NOISES
 
     p = argparse.ArgumentParser(prog="rl-train", description=__doc__.splitlines()[0])
-    p.add_argument("--segment", default=None, help="1, 2 or 3 (default 2)")
+    p.add_argument("--segment", default=None, help="the move to train on: its number (default 2)")
     p.add_argument("--algo", default=None, help=f"one of {', '.join(ALGORITHMS)} (default hm-ddpg)")
     p.add_argument(
         "--episodes",
