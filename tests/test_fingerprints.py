@@ -155,3 +155,21 @@ def test_a_policy_trained_in_the_edited_cell_gets_its_row(edited, capsys):
                     "--no-progress", "--out", str(edited.parent / "run")]) == 0
     out = capsys.readouterr().out
     assert "not run" not in out and "hm-ddpg " in out
+
+
+@pytest.mark.slow  # trains (a few seconds)
+def test_a_training_is_not_resumed_in_a_changed_cell(edited, tmp_path, capsys):
+    from planning.cli.tasks import main as make_tasks
+    from rl.cli.train import main as train
+
+    assert make_tasks(["--models", str(edited), "--segment", "2", "--tasks", "3", "--no-progress"]) == 0
+    run = ["--models", str(edited), "--segment", "2", "--max-steps", "20", "--validation-tasks", "0", "--eval-episodes", "0",
+           "--checkpoint-every", "1", "--out", str(tmp_path / "run"), "--no-progress"]
+    assert train([*run, "--episodes", "2"]) == 0
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert config["cell_fingerprint"] == TextileCell(edited).fingerprint
+    sdf = edited / "textile_cell.sdf"
+    sdf.write_text(sdf.read_text().replace("<pose>-0.71 -0.62 0.06 0 0 0</pose>", "<pose>-0.66 -0.62 0.06 0 0 0</pose>"))
+    capsys.readouterr()
+    assert train([*run, "--episodes", "3", "--resume"]) == 2
+    assert "the cell changed since this run began" in capsys.readouterr().err
