@@ -34,8 +34,8 @@ DEFAULT_EDGE_STEP = 0.02
 #: Name of the collision group that holds a query's objects.
 _OBJECT_GROUP = "query objects"
 
-#: Names under which the bobbin's shape is reported in body pairs.
-BOBBIN_RESTING = "bobbin"
+#: The name under which the carried bobbin is reported in body pairs (a carried object's
+#: ``<name>(held)``, :meth:`planning.moves.CarriedObject.held`).
 BOBBIN_HELD = "bobbin(held)"
 
 
@@ -351,10 +351,6 @@ class TextileCell:
                 raise ValueError(f"a resting bobbin needs base_center = 3 finite coordinates in W (m), got {state.base_center!r}.")
             return CellQuery(fixed=(bobbin.standing_at(c),), margin=margin)
         return CellQuery(margin=margin)
-
-    def held_object_pose(self, q: ArrayLike, name: str) -> RigidTransform:
-        """Pose X_WO (W) of the object ``name`` carried by the tool at configuration ``q``."""
-        return self.tcp_pose(q) @ self.config.objects[name].grasp.transform()
 
     def _apply(self, query: CellQuery) -> None:
         """Make the checker's collision model hold ``query``'s objects and margin (the caller

@@ -115,15 +115,20 @@ def _doc_path(path: Path) -> Path:
     return regions_meta_path(path) if path.suffix == ".yaml" else path
 
 
+def fingerprint_of(doc: dict) -> str:
+    """The fingerprint an artifact's parsed JSON stores ("" when none): a test set's ``meta``,
+    a policy's ``provenance``, a region file's companion document itself."""
+    holder = doc.get("meta") if "tasks" in doc else doc.get("provenance") if "provenance" in doc else doc
+    return str((holder or {}).get(FINGERPRINT_KEY) or "")
+
+
 def stored_fingerprint(path: Path) -> str:
-    """The fingerprint an artifact stores ("" when none): a test set's ``meta``, a region
-    file's companion JSON, a policy's ``provenance``."""
+    """The fingerprint the artifact at ``path`` stores ("" when none): :func:`fingerprint_of`
+    its JSON (a region file's companion)."""
     doc_path = _doc_path(Path(path))
     if not doc_path.is_file():
         return ""
-    doc = json.loads(doc_path.read_text())
-    holder = doc.get("meta") if "tasks" in doc else doc.get("provenance") if "provenance" in doc else doc
-    return str((holder or {}).get(FINGERPRINT_KEY) or "")
+    return fingerprint_of(json.loads(doc_path.read_text()))
 
 
 def artifact_status(model_dir: Path) -> list[tuple[Path, str]]:

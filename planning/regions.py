@@ -442,11 +442,11 @@ def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | 
     if fingerprint is not None:
         import json
 
-        from planning.fingerprint import FINGERPRINT_KEY, check_artifact
+        from planning.fingerprint import check_artifact, fingerprint_of
 
         meta = regions_meta_path(path)
         try:
-            found = json.loads(meta.read_text()).get(FINGERPRINT_KEY) if meta.is_file() else None
+            found = fingerprint_of(json.loads(meta.read_text())) if meta.is_file() else None
         except (OSError, ValueError, AttributeError):
             found = None
         check_artifact(path, found, fingerprint, command, "region file")

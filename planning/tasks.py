@@ -52,16 +52,9 @@ class Segment(enum.IntEnum):
     def parse(cls, value: int | str | Segment) -> Segment:
         """Segment from 1/2/3 (int or string). Raises UnknownSegmentError listing the valid ones."""
         try:
-            if isinstance(value, bool) or (isinstance(value, float) and not float(value).is_integer()):
-                raise ValueError(value)  # 2.5 is no segment, nor is True
-            return cls(int(value))
-        except (TypeError, ValueError, OverflowError):
+            return cls(move_number(value))
+        except (UnknownSegmentError, ValueError):
             raise UnknownSegmentError(f"unknown segment {value!r}: valid segments are 1 (A->B), 2 (B->C) and 3 (C->A).") from None
-
-    @property
-    def bobbin_mode(self) -> BobbinMode:
-        """Where the bobbin is while this segment is planned."""
-        return BobbinMode.HELD if self is Segment.B_TO_C else BobbinMode.RESTING
 
 
 def move_number(value: int | str) -> int:
@@ -380,10 +373,9 @@ def load_test_set(
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: not a readable test set ({type(exc).__name__}: {exc}); regenerate it.") from exc
     if cell is not None:
-        from planning.fingerprint import FINGERPRINT_KEY, check_artifact
+        from planning.fingerprint import check_artifact, fingerprint_of
 
-        found = (doc.get("meta") or {}).get(FINGERPRINT_KEY)
-        check_artifact(path, found, cell.fingerprint, make_test_sets_command(cell.config.model_dir, seg), "test set")
+        check_artifact(path, fingerprint_of(doc), cell.fingerprint, make_test_sets_command(cell.config.model_dir, seg), "test set")
     if any(t.segment != seg for t in tasks):
         raise ValueError(f"{path} holds tasks of another segment than {int(seg)}.")
     return tasks

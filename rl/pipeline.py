@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from planning.cell import TextileCell
 from rl.evaluation import EvalSummary, evaluate, noise_robustness
 from rl.policy import export_policy, load_policy, update_provenance
 from rl.training import TrainConfig, TrainingRun, TrainResult, current_fingerprint, train
@@ -33,8 +34,9 @@ class JobResult:
     noise_robustness: list[EvalSummary] = field(default_factory=list)
 
 
-def test_set_size(config: TrainConfig) -> int:
-    """How many tasks the frozen test set of the run's cell and segment holds.
+def test_set_size(config: TrainConfig, cell: TextileCell | None = None) -> int:
+    """How many tasks the frozen test set of the run's cell and segment holds (``cell``: that
+    cell, when it is built already).
 
     Raises:
         FileNotFoundError: the cell has no test set for the segment (the message says how to make one).
@@ -42,7 +44,7 @@ def test_set_size(config: TrainConfig) -> int:
     """
     from planning.tasks import load_test_set
 
-    return len(load_test_set(config.segment, cell=config.make_cell()))
+    return len(load_test_set(config.segment, cell=cell if cell is not None else config.make_cell()))
 
 
 def check_job(
@@ -88,7 +90,8 @@ def train_and_export(
 
     Raises what :func:`rl.training.train` raises, and ValueError from :func:`check_job`.
     """
-    size = test_set_size(config) if eval_episodes > 0 or noise_episodes > 0 else None
+    cell = config.make_cell() if eval_episodes > 0 or noise_episodes > 0 else None  # the evaluations' cell
+    size = test_set_size(config, cell) if cell is not None else None
     check_job(
         selection=selection,
         resume=resume,
@@ -125,7 +128,6 @@ def train_and_export(
     job = JobResult(res, stem, selected)
     if eval_episodes > 0 or noise_episodes > 0:
         policy = load_policy(stem)
-        cell = config.make_cell()
         if eval_episodes > 0:
             job.test_set = evaluate(
                 policy, config.segment, episodes=eval_episodes, seed=config.seed, max_steps=config.max_steps, cell=cell, progress=progress
