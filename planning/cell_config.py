@@ -164,8 +164,8 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
     path = model_dir / filename
     if not path.is_file():
         raise CellModelError(
-            f"cell data file not found: {path}. Pass the folder that holds cell.yaml, "
-            f"{'ur5_claw.urdf'} and textile_cell.sdf (the shipped one is {DEFAULT_MODEL_DIR})."
+            f"cell data file not found: {path}. Pass the folder that holds cell.yaml and the arm and scene "
+            f"models it names (the shipped cell's is {DEFAULT_MODEL_DIR})."
         )
     try:
         data = yaml.safe_load(path.read_text())
