@@ -30,6 +30,24 @@ DEFAULT_IK_SEEDS, DEFAULT_IK_SEED_SPREAD = 8, 0.6
 #: models/, installed as package data).
 DEFAULT_MODEL_DIR = Path(str(importlib.resources.files("cell_models")))
 
+#: The shipped example cells by name: the textile cell (the default) and a machine-tending
+#: cell with a 7-joint arm. Every command's ``--models`` takes one of these names or a folder.
+SHIPPED_CELLS: dict[str, Path] = {
+    "textile": DEFAULT_MODEL_DIR,
+    "machine-tending": DEFAULT_MODEL_DIR / "machine_tending",
+}
+
+
+def shipped_cell(name: str) -> Path:
+    """The folder of the shipped cell called ``name`` (:data:`SHIPPED_CELLS`).
+
+    Raises:
+        CellModelError: no shipped cell has that name.
+    """
+    if name not in SHIPPED_CELLS:
+        raise CellModelError(f"no shipped cell is called {name!r}; the shipped cells are {', '.join(SHIPPED_CELLS)}.")
+    return SHIPPED_CELLS[name]
+
 
 @dataclass(frozen=True)
 class Region:

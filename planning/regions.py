@@ -151,10 +151,13 @@ def grow_regions(
     regions), scale each by :data:`CERTIFY_SHRINK` about its centre and certify it
     (:func:`certify_region`), seed after seed.
 
-    It stops early, between seeds, once it holds ``max_regions`` regions or has run
-    ``time_budget`` seconds; ``resume`` (an earlier, incomplete :class:`RegionSet` of this cell)
-    continues at its next seed with its regions, and gives the regions an uninterrupted growth
-    gives. ``progress`` is called with (seeds tried, seeds) after each seed, ``on_region`` with
+    It stops early once it holds ``max_regions`` regions (between seeds) or has run
+    ``time_budget`` seconds: between seeds, or between the certification rounds of the region
+    under way, which is then dropped and its seed tried again on resuming. An ``IrisZo`` growth
+    under way (tens of seconds on a 7-joint arm) is not cut short, and a call's first growth is
+    always finished, so that every call makes progress. ``resume`` (an earlier, incomplete
+    :class:`RegionSet` of this cell) continues at its next seed with its regions, and gives the
+    regions an uninterrupted growth gives. ``progress`` is called with (seeds tried, seeds) after each seed, ``on_region`` with
     the growth so far after each new region (to save it as it goes). ``certify`` overrides
     :func:`certify_region`'s sample counts (``samples``, ``chains``, ``edges``,
     ``dense_samples``; fewer certify less strictly)."""
@@ -170,7 +173,9 @@ def grow_regions(
             raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
         state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds))
     t0, spent = time.perf_counter(), state.seconds
+    deadline = None if time_budget is None else t0 + time_budget
     query = region_query(cell, seg)
+    grown = False  # whether this call has finished a growth: until then the deadline waits
     for i in range(state.next_seed, len(seeds)):
         if max_regions is not None and len(state.regions) >= max_regions:
             break
@@ -184,7 +189,18 @@ def grow_regions(
         else:
             with cell.checker_for(query) as checker:
                 region = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
-            region = certify_region(cell, scaled_about_centre(region, CERTIFY_SHRINK), query, seed=len(regions), **(certify or {}))
+            try:
+                region = certify_region(
+                    cell,
+                    scaled_about_centre(region, CERTIFY_SHRINK),
+                    query,
+                    seed=len(regions),
+                    deadline=deadline if grown else None,
+                    **(certify or {}),
+                )
+            except OutOfTime:
+                break  # this seed is tried again when the growth resumes
+            grown = True
             if region is not None:
                 regions[f"segment{int(seg)}_{len(regions):02d}"] = region
                 added = True
@@ -266,6 +282,10 @@ def certify_regions(
     return out
 
 
+class OutOfTime(Exception):
+    """:func:`certify_region` reached its deadline before a round passed."""
+
+
 def certify_region(
     cell: TextileCell,
     region: HPolyhedron,
@@ -276,6 +296,7 @@ def certify_region(
     chains: int = CERTIFY_CHAINS,
     edges: int = CERTIFY_EDGES,
     dense_samples: int = CERTIFY_DENSE_SAMPLES,
+    deadline: float | None = None,
 ) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
     fresh seeds (no round repeats an earlier one's points), the next only if the last found no
@@ -293,7 +314,8 @@ def certify_region(
     (one that an earlier cut of the round removed already adds none), and a new round starts,
     at most :data:`MAX_CUTS` of them; None if the region is still not free or its centre
     collides. The region returned passed a whole round, all three stages, with no point or edge
-    colliding."""
+    colliding. With a ``deadline`` (``time.perf_counter()`` seconds) a round that would start
+    after it raises :class:`OutOfTime` instead."""
     centre = region.ChebyshevCenter()
     plain, with_margin = query.with_margin(0.0), query.with_margin(CERTIFY_MARGIN)
     if cell.in_collision(centre, with_margin):
@@ -302,6 +324,8 @@ def certify_region(
     dense_chains = max(1, dense_samples // AUDIT_CHAIN_POINTS) if dense_samples > 0 else 0
     per_round = 1 + chains + dense_chains  # seeds a round uses
     for round_ in range(MAX_CUTS + 1):
+        if deadline is not None and round_ > 0 and time.perf_counter() >= deadline:
+            raise OutOfTime(f"certification stopped at its deadline after {round_} rounds")
         first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_
         points = corner_samples(region, seed=first)
         bad = list(points[cell.in_collision_batch(points, plain)])

@@ -11,9 +11,10 @@ from planning.planners.registry import register_planner
 
 
 def register() -> None:
-    """Add ``hm-ddpg``, ``ddpg`` (policy rollouts) and the two hybrids to the registry."""
+    """Add ``hm-ddpg``, ``ddpg``, ``sac`` (policy rollouts) and the two hybrids to the registry."""
     register_planner("hm-ddpg", "rl.planner:PolicyPlanner", policy="hm-ddpg", description="HM-DDPG policy rollout")
     register_planner("ddpg", "rl.planner:PolicyPlanner", policy="ddpg", description="plain DDPG policy rollout")
+    register_planner("sac", "rl.planner:PolicyPlanner", policy="sac", description="SAC policy rollout (its deterministic mean action)")
     register_planner(
         "hm-ddpg+rrtconnect",
         "rl.hybrid:PolicyThenPlanner",

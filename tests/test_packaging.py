@@ -1,4 +1,5 @@
-"""The toolkit installs with its cells: every file of models/ is in the wheel."""
+"""The toolkit installs with its cells: every file of models/ (the textile cell, and the
+machine-tending cell in models/machine_tending/) is in the wheel."""
 
 import subprocess
 import sys
@@ -20,3 +21,5 @@ def test_the_wheel_ships_every_model_file(tmp_path):
              if p.is_file() and "__pycache__" not in p.parts}
     assert files and files <= shipped, sorted(files - shipped)
     assert {"cell.yaml", "ur5_claw.urdf", "textile_cell.sdf", "policies/hm-ddpg-segment2.pt"} <= shipped
+    assert {"machine_tending/cell.yaml", "machine_tending/iiwa_gripper.urdf", "machine_tending/machine_tending.sdf",
+            "machine_tending/test_sets/segment_2.json"} <= shipped

@@ -222,3 +222,26 @@ def test_a_budgeted_growth_saves_as_it_goes_and_resumes(tmp_path, capsys):
     said = capsys.readouterr()
     assert f"resuming the growth at seed {first.next_seed}/{first.seeds} with 1 regions" in said.err
     assert f"stopped at seed {first.next_seed}/{first.seeds}: run again to go on" in said.out
+
+
+@pytest.mark.slow  # grows a region (about a minute)
+def test_a_time_budget_stops_between_certification_rounds_and_a_call_always_progresses(tmp_path):
+    """A certification past its deadline stops before its next round (the region under way is
+    dropped, its seed tried again on resuming); a growth's first region is finished whatever
+    the budget, so a small budget still makes progress run after run."""
+    import time
+
+    from planning.regions import OutOfTime, certify_region, grow_regions, region_query
+
+    models = _models_without_regions(tmp_path)
+    cell = TextileCell(models)
+    small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
+    first = grow_regions(cell, 3, time_budget=1e-9, certify=small)
+    assert len(first.regions) == 1 and first.next_seed >= 1
+    again = grow_regions(cell, 3, time_budget=1e-9, certify=small, resume=first)
+    assert len(again.regions) == 2 and again.next_seed > first.next_seed
+    # A box of +-0.6 rad about the home posture collides at its corners: the first round cuts,
+    # and the second would start after the deadline.
+    box = HPolyhedron.MakeBox(cell.home - 0.6, cell.home + 0.6)
+    with pytest.raises(OutOfTime):
+        certify_region(cell, box, region_query(cell, 3), seed=0, deadline=time.perf_counter(), **small)

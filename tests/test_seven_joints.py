@@ -1,23 +1,24 @@
 """A 7-joint arm through the toolkit: its environment (17 observations, 7 actions) passes
 gymnasium's checker, a policy trained in its cell is rolled out by plan-compare and tested by
-rl-eval, noise test included. The cell (tests/data/seven_joint_cell: the KUKA LBR iiwa 14's
-published kinematics with primitive collision geometry, a conveyor, a machine behind an open
-door) is a test asset, the draft of a second shipped cell."""
+rl-eval, noise test included. The cell is a copy of the shipped machine-tending cell's models
+and cell.yaml (the KUKA LBR iiwa 14's published kinematics with primitive collision geometry),
+without its test sets and policies."""
 
 import shutil
-from pathlib import Path
 
 import pytest
 
 from planning.cell import TextileCell
-
-DATA = Path(__file__).resolve().parent / "data" / "seven_joint_cell"
+from planning.cell_config import SHIPPED_CELLS
 
 
 @pytest.fixture()
 def seven(tmp_path):
     d = tmp_path / "seven"
-    shutil.copytree(DATA, d)
+    d.mkdir()
+    for f in SHIPPED_CELLS["machine-tending"].iterdir():
+        if f.is_file():
+            shutil.copy(f, d / f.name)
     return d
 
 

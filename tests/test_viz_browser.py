@@ -22,12 +22,13 @@ def artifacts(tmp_path_factory) -> Path:
     return Path(where) if where else tmp_path_factory.mktemp("screenshots")
 
 
-@pytest.fixture(scope="module")
-def replay_html(tmp_path_factory):
+@pytest.fixture(scope="module", params=["textile", "machine-tending"])
+def replay_html(request, tmp_path_factory):
+    """A replay of segment 2 (rrtconnect and spline) on each shipped cell."""
     d = tmp_path_factory.mktemp("replay")
-    html = d / "replay.html"
-    assert plan_compare(["--segment", "2", "--planners", "rrtconnect,spline", "--trials", "2", "--no-progress",
-                         "--out", str(d / "run"), "--html", str(html)]) == 0
+    html = d / f"replay-{request.param}.html"
+    assert plan_compare(["--models", request.param, "--segment", "2", "--planners", "rrtconnect,spline", "--trials", "2",
+                         "--no-progress", "--out", str(d / "run"), "--html", str(html)]) == 0
     return html
 
 
@@ -36,14 +37,16 @@ def test_chromium_is_installed():
 
 
 def test_replay_renders_without_errors(replay_html, artifacts):
-    shot = screenshot(replay_html, artifacts / "replay.png")
+    shot = screenshot(replay_html, artifacts / replay_html.with_suffix(".png").name)
     assert shot.console_errors == [], shot.console_errors
     img = np.asarray(Image.open(shot.png).convert("RGB"))
     colours = len(np.unique(img.reshape(-1, 3), axis=0))
     assert colours > 1000, f"only {colours} distinct colours: the canvas looks blank"
-    # Not just the grey background: some strongly coloured pixels (arm blue, table brown, traces).
+    # Not just the grey background: some strongly coloured pixels (the arm, the traces; a blank
+    # canvas has none). Measured 2026-12-16: 13 % on the textile cell, 1.2 % on the machine-
+    # tending cell, whose grey machine and light fence fill much of the view.
     saturation = img.max(axis=2).astype(int) - img.min(axis=2).astype(int)
-    assert (saturation > 60).mean() > 0.02
+    assert (saturation > 60).mean() > 0.008
 
 
 def test_cell_view_page_renders(tmp_path, artifacts):

@@ -10,7 +10,7 @@ import argparse
 import os
 import sys
 
-from planning.cli.options import add_meshcat_options, path_arg
+from planning.cli.options import add_meshcat_options, add_model_dir_option, path_arg
 from planning.errors import UnknownSegmentError
 
 #: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).
@@ -31,7 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the move (segment) to compare on: its number or name (the textile cell: 1 A->B, 2 B->C with the bobbin held, 3 C->A), or all (each, one report); default 2",
     )
     p.add_argument("--planners", default=None, help="comma-separated planner names (default: all registered; see --list-planners)")
-    p.add_argument("--models", type=path_arg, default=None, help="the cell folder (cell.yaml and its models; default: the shipped cell)")
+    add_model_dir_option(p)
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, help=f"tasks from the frozen test set (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0, help="fixes the tasks chosen and every planner's randomness (default 0)")
     p.add_argument(

@@ -12,12 +12,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.cli.options import path_arg
+from planning.cli.options import add_model_dir_option
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cell-fingerprint", description=__doc__.splitlines()[0])
-    p.add_argument("--models", type=path_arg, default=None, help="the cell folder (default: the shipped cell)")
+    add_model_dir_option(p)
     p.add_argument("--stamp", action="store_true", help="write the fingerprint into the artifacts that have none")
     return p
 

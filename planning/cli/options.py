@@ -5,10 +5,29 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from planning.cell_config import SHIPPED_CELLS
 
-def add_model_dir_option(p: argparse.ArgumentParser) -> None:
-    """``--models DIR``: the folder with ``cell.yaml`` and the model files it names."""
-    p.add_argument("--models", type=path_arg, default=None, help="folder with cell.yaml and the model files (default: the shipped models/)")
+
+def add_model_dir_option(
+    p: argparse.ArgumentParser, what: str = "the cell folder (cell.yaml and its models)", default: str = "the shipped textile cell"
+) -> None:
+    """``--models DIR|NAME``: the folder with ``cell.yaml`` and the model files it names, or a
+    shipped cell's name (:func:`cell_folder_arg`). ``what`` and ``default`` word its help."""
+    names = ", ".join(SHIPPED_CELLS)
+    p.add_argument("--models", type=cell_folder_arg, default=None, help=f"{what}, or a shipped cell's name ({names}); default {default}")
+
+
+def cell_folder_arg(text: str) -> Path:
+    """An argparse ``type`` for a cell: a folder that exists, else a shipped cell's name
+    (:data:`planning.cell_config.SHIPPED_CELLS`). Anything else is refused here, naming both."""
+    path = path_arg(text)
+    if path.is_dir():
+        return path
+    if text in SHIPPED_CELLS:
+        return SHIPPED_CELLS[text]
+    raise argparse.ArgumentTypeError(
+        f"{text!r} is neither a folder nor a shipped cell; give the folder that holds cell.yaml, or one of {', '.join(SHIPPED_CELLS)}"
+    )
 
 
 def add_meshcat_options(p: argparse.ArgumentParser) -> None:

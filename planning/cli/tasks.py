@@ -9,14 +9,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.cli.options import path_arg
+from planning.cli.options import add_model_dir_option
 
 
 def build_parser() -> argparse.ArgumentParser:
     from planning.tasks import TEST_SET_SIZE
 
     p = argparse.ArgumentParser(prog="cell-tasks", description=__doc__.splitlines()[0])
-    p.add_argument("--models", type=path_arg, default=None, help="the cell folder (default: the shipped cell)")
+    add_model_dir_option(p)
     p.add_argument("--segment", default="all", help="a move's number or name, or all (default all)")
     p.add_argument("--tasks", type=int, default=TEST_SET_SIZE, help=f"tasks per segment (default {TEST_SET_SIZE})")
     p.add_argument("--seed", type=int, default=None, help="the draw's seed (default: the segment's fixed test-set seed)")

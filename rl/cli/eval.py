@@ -12,19 +12,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.cli.options import path_arg
+from planning.cli.options import add_model_dir_option, path_arg
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-eval", description=__doc__.splitlines()[0])
     p.add_argument("--policy", type=path_arg, required=True, help="policy stem or .pt file (its .json must be beside it)")
     p.add_argument("--segment", default=None, help="segment to test on (default: the policy's own)")
-    p.add_argument(
-        "--models",
-        type=path_arg,
-        default=None,
-        help="the cell folder to test in (default: the one the policy was trained in, else the shipped cell)",
-    )
+    add_model_dir_option(p, "the cell to test in", "the one the policy was trained in, else the shipped textile cell")
     p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500; at most the set's size)")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
     p.add_argument("--noise-episodes", type=int, default=100, help="episodes per noise in the robustness test (default 100)")

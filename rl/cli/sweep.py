@@ -11,7 +11,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from planning.cli.options import path_arg
+from planning.cli.options import add_model_dir_option, path_arg
 
 
 def _ints(text: str) -> list[int]:
@@ -48,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="robustness-test episodes under each noise, for every run's exported policy (default 100; 0: none)",
     )
-    p.add_argument("--models", type=path_arg, default=None, help="the cell folder every run trains in (default: the shipped cell)")
+    add_model_dir_option(p, "the cell every run trains in")
     p.add_argument("--out", type=path_arg, default=Path("runs/sweep"), help="sweep folder (default runs/sweep)")
     p.add_argument(
         "--address",

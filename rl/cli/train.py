@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.cli.options import path_arg
+from planning.cli.options import add_model_dir_option, path_arg
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -29,9 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=None, help="step limit per episode (default: the paper's 1000)")
     p.add_argument("--seed", type=int, default=None, help="default 0")
     p.add_argument("--noise", default=None, help=f"exploration noise of the DDPG family: {', '.join(NOISES)} (default ou)")
-    p.add_argument(
-        "--models", type=path_arg, default=None, help="the cell folder (cell.yaml and its models) to train in (default: the shipped cell)"
-    )
+    add_model_dir_option(p, "the cell to train in")
     p.add_argument("--out", type=path_arg, default=None, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="episodes between checkpoints (default 50)")
     p.add_argument(

@@ -7,12 +7,12 @@
 <robot name="iiwa_gripper">
   <link name="base_link">
     <inertial><mass value="5.0"/><origin xyz="0 0 0.08"/><inertia ixx="0.05" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.09" length="0.15"/></geometry></visual>
+    <visual><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.09" length="0.15"/></geometry><material name="iiwa_grey"><color rgba="0.45 0.47 0.50 1"/></material></visual>
     <collision><origin xyz="0 0 0.075"/><geometry><cylinder radius="0.09" length="0.15"/></geometry></collision>
   </link>
   <link name="link_1">
     <inertial><mass value="2.7"/><origin xyz="0 0 0.1013"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.1013"/><geometry><cylinder radius="0.075" length="0.1625"/></geometry></visual>
+    <visual><origin xyz="0 0 0.1013"/><geometry><cylinder radius="0.075" length="0.1625"/></geometry><material name="iiwa_orange"><color rgba="0.95 0.45 0.08 1"/></material></visual>
     <collision><origin xyz="0 0 0.1013"/><geometry><cylinder radius="0.075" length="0.1625"/></geometry></collision>
   </link>
   <joint name="joint_a1" type="revolute">
@@ -22,7 +22,7 @@
   </joint>
   <link name="link_2">
     <inertial><mass value="2.4"/><origin xyz="0 0 0.1022"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.1022"/><geometry><cylinder radius="0.07" length="0.1645"/></geometry></visual>
+    <visual><origin xyz="0 0 0.1022"/><geometry><cylinder radius="0.07" length="0.1645"/></geometry><material name="iiwa_white"><color rgba="0.88 0.88 0.86 1"/></material></visual>
     <collision><origin xyz="0 0 0.1022"/><geometry><cylinder radius="0.07" length="0.1645"/></geometry></collision>
   </link>
   <joint name="joint_a2" type="revolute">
@@ -32,7 +32,7 @@
   </joint>
   <link name="link_3">
     <inertial><mass value="2.1"/><origin xyz="0 0 0.1077"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.1077"/><geometry><cylinder radius="0.065" length="0.1755"/></geometry></visual>
+    <visual><origin xyz="0 0 0.1077"/><geometry><cylinder radius="0.065" length="0.1755"/></geometry><material name="iiwa_orange"><color rgba="0.95 0.45 0.08 1"/></material></visual>
     <collision><origin xyz="0 0 0.1077"/><geometry><cylinder radius="0.065" length="0.1755"/></geometry></collision>
   </link>
   <joint name="joint_a3" type="revolute">
@@ -42,7 +42,7 @@
   </joint>
   <link name="link_4">
     <inertial><mass value="1.8"/><origin xyz="0 0 0.0922"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.0922"/><geometry><cylinder radius="0.062" length="0.1445"/></geometry></visual>
+    <visual><origin xyz="0 0 0.0922"/><geometry><cylinder radius="0.062" length="0.1445"/></geometry><material name="iiwa_white"><color rgba="0.88 0.88 0.86 1"/></material></visual>
     <collision><origin xyz="0 0 0.0922"/><geometry><cylinder radius="0.062" length="0.1445"/></geometry></collision>
   </link>
   <joint name="joint_a4" type="revolute">
@@ -52,7 +52,7 @@
   </joint>
   <link name="link_5">
     <inertial><mass value="1.5"/><origin xyz="0 0 0.1077"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.1077"/><geometry><cylinder radius="0.058" length="0.1755"/></geometry></visual>
+    <visual><origin xyz="0 0 0.1077"/><geometry><cylinder radius="0.058" length="0.1755"/></geometry><material name="iiwa_orange"><color rgba="0.95 0.45 0.08 1"/></material></visual>
     <collision><origin xyz="0 0 0.1077"/><geometry><cylinder radius="0.058" length="0.1755"/></geometry></collision>
   </link>
   <joint name="joint_a5" type="revolute">
@@ -62,7 +62,7 @@
   </joint>
   <link name="link_6">
     <inertial><mass value="1.2"/><origin xyz="0 0 0.0405"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.0405"/><geometry><cylinder radius="0.055" length="0.0410"/></geometry></visual>
+    <visual><origin xyz="0 0 0.0405"/><geometry><cylinder radius="0.055" length="0.0410"/></geometry><material name="iiwa_white"><color rgba="0.88 0.88 0.86 1"/></material></visual>
     <collision><origin xyz="0 0 0.0405"/><geometry><cylinder radius="0.055" length="0.0410"/></geometry></collision>
   </link>
   <joint name="joint_a6" type="revolute">
@@ -72,7 +72,7 @@
   </joint>
   <link name="link_7">
     <inertial><mass value="0.9"/><origin xyz="0 0 0.0225"/><inertia ixx="0.02" iyy="0.02" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.0225"/><geometry><cylinder radius="0.045" length="0.0300"/></geometry></visual>
+    <visual><origin xyz="0 0 0.0225"/><geometry><cylinder radius="0.045" length="0.0300"/></geometry><material name="iiwa_orange"><color rgba="0.95 0.45 0.08 1"/></material></visual>
     <collision><origin xyz="0 0 0.0225"/><geometry><cylinder radius="0.045" length="0.0300"/></geometry></collision>
   </link>
   <joint name="joint_a7" type="revolute">
@@ -82,11 +82,11 @@
   </joint>
   <link name="gripper">
     <inertial><mass value="0.8"/><origin xyz="0 0 0.04"/><inertia ixx="0.002" iyy="0.002" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0 0 0.025"/><geometry><box size="0.09 0.06 0.05"/></geometry></visual>
+    <visual><origin xyz="0 0 0.025"/><geometry><box size="0.09 0.06 0.05"/></geometry><material name="gripper_dark"><color rgba="0.20 0.21 0.23 1"/></material></visual>
     <collision><origin xyz="0 0 0.025"/><geometry><box size="0.09 0.06 0.05"/></geometry></collision>
-    <visual><origin xyz="0.032 0 0.09"/><geometry><box size="0.012 0.03 0.08"/></geometry></visual>
+    <visual><origin xyz="0.032 0 0.09"/><geometry><box size="0.012 0.03 0.08"/></geometry><material name="gripper_dark"><color rgba="0.20 0.21 0.23 1"/></material></visual>
     <collision><origin xyz="0.032 0 0.09"/><geometry><box size="0.012 0.03 0.08"/></geometry></collision>
-    <visual><origin xyz="-0.032 0 0.09"/><geometry><box size="0.012 0.03 0.08"/></geometry></visual>
+    <visual><origin xyz="-0.032 0 0.09"/><geometry><box size="0.012 0.03 0.08"/></geometry><material name="gripper_dark"><color rgba="0.20 0.21 0.23 1"/></material></visual>
     <collision><origin xyz="-0.032 0 0.09"/><geometry><box size="0.012 0.03 0.08"/></geometry></collision>
   </link>
   <joint name="flange" type="fixed"><parent link="link_7"/><child link="gripper"/><origin xyz="0 0 0.045" rpy="0 0 0"/></joint>
