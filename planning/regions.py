@@ -121,6 +121,8 @@ class RegionSet:
         skipped_seeds: seeds already inside a region, in collision, or whose region could not be certified.
         next_seed: the first seed not yet tried; the growth is complete when it is ``seeds``.
         seeds: how many seeds the growth tries (:func:`seed_configurations`).
+        domain_radius: the half-width (rad) of the box about each seed that bounds its region
+            (:func:`growth_domain`); None: the joint limits alone.
     """
 
     segment: int
@@ -129,11 +131,28 @@ class RegionSet:
     skipped_seeds: int
     next_seed: int = 0
     seeds: int = 0
+    domain_radius: float | None = None
 
     @property
     def complete(self) -> bool:
         """Every seed was tried."""
         return self.next_seed >= self.seeds
+
+
+def growth_domain(cell: TextileCell, seed: np.ndarray, radius: float | None) -> HPolyhedron:
+    """The set a seed's region may grow in (rad): the joint limits, intersected with the box
+    ``seed +- radius`` on every joint when ``radius`` is given.
+
+    Why bound it: on the 7-joint machine-tending arm a region grown within the whole joint range
+    had about 200 faces and 20,000 vertices, and its certification cut it for 40 rounds (30
+    minutes) without a free round; bounded to +-0.5 rad, IrisZo took 1 s and the certification
+    under a minute (2026-12-16). Smaller regions need more of them to cover a move."""
+    lo, hi = cell.lower_limits, cell.upper_limits
+    if radius is not None:
+        if not (np.isfinite(radius) and radius > 0):
+            raise ValueError(f"the domain radius must be a positive angle in rad, got {radius!r}.")
+        lo, hi = np.maximum(lo, seed - radius), np.minimum(hi, seed + radius)
+    return HPolyhedron.MakeBox(lo, hi)
 
 
 def grow_regions(
@@ -146,6 +165,7 @@ def grow_regions(
     resume: RegionSet | None = None,
     on_region=None,
     certify: dict | None = None,
+    domain_radius: float | None = None,
 ) -> RegionSet:
     """Grow the segment's regions with ``IrisZo`` (seeded, so the same cell gives the same
     regions), scale each by :data:`CERTIFY_SHRINK` about its centre and certify it
@@ -160,18 +180,23 @@ def grow_regions(
     regions an uninterrupted growth gives. ``progress`` is called with (seeds tried, seeds) after each seed, ``on_region`` with
     the growth so far after each new region (to save it as it goes). ``certify`` overrides
     :func:`certify_region`'s sample counts (``samples``, ``chains``, ``edges``,
-    ``dense_samples``; fewer certify less strictly)."""
+    ``dense_samples``; fewer certify less strictly). ``domain_radius`` bounds each region to a
+    box about its seed (:func:`growth_domain`); a growth resumes with its own."""
     seg = cell.config.move(int(segment)).number
     seeds = seed_configurations(cell, seg)
-    domain = HPolyhedron.MakeBox(cell.lower_limits, cell.upper_limits)
     options = IrisZoOptions()
     sampled = options.sampled_iris_options
     sampled.random_seed = SEED
-    state = RegionSet(int(seg), {}, 0.0, 0, 0, len(seeds))
+    state = RegionSet(int(seg), {}, 0.0, 0, 0, len(seeds), domain_radius)
     if resume is not None:
         if resume.segment != int(seg) or resume.seeds != len(seeds):
             raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
-        state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds))
+        if resume.domain_radius != domain_radius:
+            raise ValueError(
+                f"the growth to resume bounds its regions to {_radius_words(resume.domain_radius)}, not "
+                f"{_radius_words(domain_radius)}: resume it with its own, or grow afresh."
+            )
+        state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds), domain_radius)
     t0, spent = time.perf_counter(), state.seconds
     deadline = None if time_budget is None else t0 + time_budget
     query = region_query(cell, seg)
@@ -179,7 +204,7 @@ def grow_regions(
     for i in range(state.next_seed, len(seeds)):
         if max_regions is not None and len(state.regions) >= max_regions:
             break
-        if time_budget is not None and time.perf_counter() - t0 >= time_budget:
+        if time_budget is not None and grown and time.perf_counter() - t0 >= time_budget:
             break
         q = seeds[i]
         regions = state.regions
@@ -188,7 +213,7 @@ def grow_regions(
             state.skipped_seeds += 1
         else:
             with cell.checker_for(query) as checker:
-                region = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), domain, options)
+                region = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), growth_domain(cell, q, domain_radius), options)
             try:
                 region = certify_region(
                     cell,
@@ -214,6 +239,10 @@ def grow_regions(
             progress(i + 1, len(seeds))
     state.seconds = spent + time.perf_counter() - t0
     return state
+
+
+def _radius_words(radius: float | None) -> str:
+    return "the joint limits" if radius is None else f"+-{radius:g} rad about each seed"
 
 
 def scaled_about_centre(region: HPolyhedron, factor: float) -> HPolyhedron:
@@ -415,6 +444,7 @@ def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: st
             "skipped_seeds": growth.skipped_seeds,
             "seconds": round(growth.seconds, 3),
             "complete": growth.complete,
+            "domain_radius": growth.domain_radius,
         }
     write_json_atomic(regions_meta_path(path), meta)
 
@@ -442,6 +472,7 @@ def load_growth(segment: int | Segment, model_dir: Path, *, fingerprint: str) ->
         int(growth["skipped_seeds"]),
         int(growth["next_seed"]),
         int(growth["seeds"]),
+        None if growth.get("domain_radius") is None else float(growth["domain_radius"]),
     )
 
 

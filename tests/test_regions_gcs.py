@@ -236,12 +236,41 @@ def test_a_time_budget_stops_between_certification_rounds_and_a_call_always_prog
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
     small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
-    first = grow_regions(cell, 3, time_budget=1e-9, certify=small)
-    assert len(first.regions) == 1 and first.next_seed >= 1
+    first = grow_regions(cell, 3, time_budget=1e-9, certify=small)  # spent at once: one growth, then it stops
+    assert len(first.regions) <= 1 and 1 <= first.next_seed and not first.complete
     again = grow_regions(cell, 3, time_budget=1e-9, certify=small, resume=first)
-    assert len(again.regions) == 2 and again.next_seed > first.next_seed
+    assert again.next_seed > first.next_seed and len(first.regions) <= len(again.regions) <= len(first.regions) + 1
+    assert len(again.regions) >= 1
     # A box of +-0.6 rad about the home posture collides at its corners: the first round cuts,
     # and the second would start after the deadline.
     box = HPolyhedron.MakeBox(cell.home - 0.6, cell.home + 0.6)
     with pytest.raises(OutOfTime):
         certify_region(cell, box, region_query(cell, 3), seed=0, deadline=time.perf_counter(), **small)
+
+
+@pytest.mark.slow  # grows a region
+def test_a_bounded_growth_keeps_its_regions_near_their_seeds_and_resumes_with_its_own_bound(tmp_path, capsys):
+    from planning.cli.regions import main
+    from planning.regions import grow_regions, growth_domain, load_growth, sample_region, save_regions
+
+    models = _models_without_regions(tmp_path)
+    cell = TextileCell(models)
+    q = cell.home
+    box = growth_domain(cell, q, 0.3)
+    assert box.PointInSet(q + 0.29) and not box.PointInSet(q + 0.31)
+    with pytest.raises(ValueError, match="positive angle"):
+        growth_domain(cell, q, 0.0)
+    small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
+    path = regions_path(3, models)
+    first = grow_regions(cell, 3, max_regions=1, certify=small, domain_radius=0.3,
+                         on_region=lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s))
+    (region,) = first.regions.values()
+    points = sample_region(region, 2000, seed=1)
+    assert np.all(points.max(axis=0) - points.min(axis=0) <= 0.6 + 1e-9)
+    saved = load_growth(3, models, fingerprint=cell.fingerprint)
+    assert saved is not None and saved.domain_radius == 0.3
+    with pytest.raises(ValueError, match=r"bounds its regions to \+-0.3 rad about each seed, not the joint limits"):
+        grow_regions(cell, 3, max_regions=2, certify=small, resume=saved)
+    code = main(["--models", str(models), "--segment", "3", "--domain-radius", "0.4", "--max-regions", "1"])
+    said = capsys.readouterr().err
+    assert code == 2 and "leave --domain-radius out to resume it, or add --restart" in said

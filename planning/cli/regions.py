@@ -10,6 +10,7 @@ samples them and lists the regions with a colliding point (exit code 1 if any).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from planning.cli.options import add_model_dir_option
@@ -39,6 +40,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--time-budget", type=float, default=None, help="stop growing after this many seconds per segment (run again to go on)")
     p.add_argument("--restart", action="store_true", help="grow the regions afresh, even where a growth is complete or under way")
+    p.add_argument(
+        "--domain-radius",
+        type=float,
+        default=None,
+        metavar="RAD",
+        help="bound each region to the box of +-RAD rad about its seed (faster growth and certification on arms "
+        "of 7 joints; default: the joint limits alone, or a resumed growth's own)",
+    )
     add_model_dir_option(p)
     return p
 
@@ -56,6 +65,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--max-regions must be at least 1, got {args.max_regions}")
     if args.time_budget is not None and not args.time_budget > 0:
         parser.error(f"--time-budget must be a positive number of seconds, got {args.time_budget}")
+    if args.domain_radius is not None and not (math.isfinite(args.domain_radius) and args.domain_radius > 0):
+        parser.error(f"--domain-radius must be a positive angle in rad, got {args.domain_radius}")
     from planning.cell import TextileCell
     from planning.fingerprint import StaleArtifactError, stored_fingerprint
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
@@ -115,7 +126,17 @@ def main(argv: list[str] | None = None) -> int:
             if resume is None and not args.restart and out.is_file() and stored_fingerprint(out) == cell.fingerprint:
                 print(f"segment {int(seg)}: its regions are complete ({out}); --restart grows them afresh")
                 continue
+            radius = args.domain_radius
             if resume is not None:
+                if radius is not None and radius != resume.domain_radius:
+                    print(
+                        f"cell-regions: error: segment {int(seg)}'s growth under way bounds its regions to "
+                        f"{'the joint limits' if resume.domain_radius is None else f'+-{resume.domain_radius:g} rad about each seed'}"
+                        f", not +-{radius:g} rad: leave --domain-radius out to resume it, or add --restart to grow afresh.",
+                        file=sys.stderr,
+                    )
+                    return 2
+                radius = resume.domain_radius
                 print(
                     f"segment {int(seg)}: resuming the growth at seed {resume.next_seed}/{resume.seeds} with {len(resume.regions)} regions",
                     file=sys.stderr,
@@ -137,6 +158,7 @@ def main(argv: list[str] | None = None) -> int:
                         time_budget=args.time_budget,
                         resume=resume,
                         on_region=save,
+                        domain_radius=radius,
                     )
             except KeyboardInterrupt:
                 print(
