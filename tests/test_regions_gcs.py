@@ -231,7 +231,7 @@ def test_a_time_budget_stops_between_certification_rounds_and_a_call_always_prog
     the budget, so a small budget still makes progress run after run."""
     import time
 
-    from planning.regions import OutOfTime, certify_region, grow_regions, region_query
+    from planning.regions import OutOfTime, certify_region, grow_regions, growth_domain, region_query
 
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
@@ -241,9 +241,9 @@ def test_a_time_budget_stops_between_certification_rounds_and_a_call_always_prog
     again = grow_regions(cell, 3, time_budget=1e-9, certify=small, resume=first)
     assert again.next_seed > first.next_seed and len(first.regions) <= len(again.regions) <= len(first.regions) + 1
     assert len(again.regions) >= 1
-    # A box of +-0.6 rad about the home posture collides at its corners: the first round cuts,
+    # The box of +-0.6 rad about the home posture (within the limits) collides at its corners: the first round cuts,
     # and the second would start after the deadline.
-    box = HPolyhedron.MakeBox(cell.home - 0.6, cell.home + 0.6)
+    box = growth_domain(cell, cell.home, 0.6)
     with pytest.raises(OutOfTime):
         certify_region(cell, box, region_query(cell, 3), seed=0, deadline=time.perf_counter(), **small)
 
