@@ -13,6 +13,7 @@ nav:
   - The pipeline: pipeline.md
   - The cell: cell.md
   - Your own cell: own-cell.md
+  - The machine-tending cell: machine-tending.md
   - Library: library.md
   - The learned planner: learned.md
   - Replays and notebooks: replays.md
@@ -26,6 +27,7 @@ nav:
       - "Table: TOPP-RA against Ruckig": results/plan-compare-ruckig/table.md
       - "Report: the grid (rl-report)": results/grid-report/report.md
       - The shipped policies: results/policies.md
+      - "Report: the machine-tending cell, 100 tasks a move": results/machine-tending/report.md
   - Benchmarks: benchmarks.md
   - Architecture: ARCHITECTURE.md
   - Decisions:

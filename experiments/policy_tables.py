@@ -2,10 +2,11 @@
 
     python experiments/policy_tables.py > docs/results/policies.md
 
-The test-set table reads each ``models/policies/*.json`` (the result ``rl-train`` recorded in it
-and its provenance); the noise table reads the ``rl-eval --noise-test`` outputs in
-``docs/results/<policy>.json`` (the paper's Table 5: episodes under each exploration noise added
-to every action).
+The test-set tables read each ``models/policies/*.json`` and ``models/machine_tending/policies/*.json``
+(the result ``rl-train`` recorded in it and its provenance); the noise tables read the
+``rl-eval --noise-test`` outputs in ``docs/results/<policy>.json`` and
+``docs/results/machine-tending/<policy>.json`` (the paper's Table 5: episodes under each
+exploration noise added to every action).
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ NOISES = (("none", "none"), ("ou", "ou (+-0.5)"), ("ou-large", "ou-large (+-1)")
 ARROWS = {1: "1 (A -> B)", 2: "2 (B -> C)", 3: "3 (C -> A)"}
 
 
-def test_set_table(policies: Path) -> str:
-    """One row per shipped policy: its test-set result and how it was trained."""
+def test_set_table(policies: Path, arrows: dict[int, str] = ARROWS) -> str:
+    """One row per shipped policy in ``policies``: its test-set result and how it was trained
+    (``arrows``: how a segment is named)."""
     lines = [
         "| policy | segment | test set | collisions | steps, mean ± SD | training |",
         "| --- | --- | --- | --- | --- | --- |",
@@ -31,7 +33,7 @@ def test_set_table(policies: Path) -> str:
         chosen = (f"iterate of episode {sel['episode']}, the best validated on {sel['episodes']} tasks"
                   if sel.get("rule") != "last" and "episodes" in sel else "last iterate")
         lines.append(
-            f"| `{path.stem}` | {ARROWS.get(prov['segment'], prov['segment'])} | **{100 * t['success_rate']:.1f} %** "
+            f"| `{path.stem}` | {arrows.get(prov['segment'], prov['segment'])} | **{100 * t['success_rate']:.1f} %** "
             f"({t['episodes']} tasks) | {100 * t['collision_rate']:.1f} % | {t['steps_mean']:.1f} ± {t['steps_sd']:.1f} | "
             f"{prov['episodes']} episodes of at most {prov['max_steps']} steps, seed {prov['seed']}, gamma {hp.get('gamma')}; {chosen} |"
         )
@@ -57,4 +59,18 @@ if __name__ == "__main__":
     print("## On the frozen test set (no noise, the training step limit)\n")
     print(test_set_table(ROOT / "models" / "policies") + "\n")
     print("## Under exploration noise (the paper's Table 5)\n")
-    print(noise_table(ROOT / "docs" / "results"))
+    print(noise_table(ROOT / "docs" / "results") + "\n")
+    from planning.cell_config import SHIPPED_CELLS, load_cell_config
+
+    cell = SHIPPED_CELLS["machine-tending"]
+    moves = {m.number: f"{m.number} ({m.name})" for m in load_cell_config(cell).moves}
+    print("## The machine-tending cell's policies\n")
+    print("From `models/machine_tending/policies/*.json` and `docs/results/machine-tending/*-segmentN.json` "
+          "([the cell](../machine-tending.md)).\n")
+    print(test_set_table(cell / "policies", moves) + "\n")
+    noise_results = ROOT / "docs" / "results" / "machine-tending"
+    if list(noise_results.glob("*-segment[123].json")):
+        print(noise_table(noise_results))
+    else:
+        print("Not yet tested under noise: `rl-eval --policy models/machine_tending/policies/<policy> --max-steps 400 "
+              "--noise-test --json docs/results/machine-tending/<policy>.json` adds them here.")
