@@ -82,3 +82,14 @@ def test_every_planner_runs_on_every_move_of_the_second_cell(tmp_path, capsys):
                 assert r.duration > 0 and np.isfinite(r.min_clearance) and r.min_clearance >= 0
         assert all(r.success for r in records if r.planner == "rrtconnect")
         assert meta["cell_fingerprint"] == TextileCell(MACHINE_TENDING).fingerprint
+
+
+def test_rl_eval_plays_the_whole_test_set_by_default(tmp_path, capsys):
+    """The default episode count is the cell's test set (100 tasks here), not the textile cell's 500."""
+    from rl.cli.eval import main as evaluate
+
+    out = tmp_path / "eval.json"
+    assert evaluate(["--policy", str(MACHINE_TENDING / "policies" / "hm-ddpg-segment1"), "--max-steps", "400", "--json", str(out),
+                     "--no-progress"]) == 0
+    (row,) = json.loads(out.read_text())["results"]
+    assert row["noise"] == "none" and row["episodes"] == 100

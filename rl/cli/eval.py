@@ -14,15 +14,26 @@ import sys
 
 from planning.cli.options import add_model_dir_option, path_arg
 
+#: Test-set episodes by default: the whole set, at most this many (``rl.pipeline.EVAL_EPISODES``,
+#: not imported: that would load torch before ``--help``).
+EVAL_EPISODES = 500
+#: Episodes per noise by default (Table 5's 100), at most the test set's size.
+NOISE_EPISODES = 100
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-eval", description=__doc__.splitlines()[0])
     p.add_argument("--policy", type=path_arg, required=True, help="policy stem or .pt file (its .json must be beside it)")
     p.add_argument("--segment", default=None, help="segment to test on (default: the policy's own)")
     add_model_dir_option(p, "the cell to test in", "the one the policy was trained in, else the shipped textile cell")
-    p.add_argument("--episodes", type=int, default=500, help="frozen test-set tasks (default 500; at most the set's size)")
+    p.add_argument("--episodes", type=int, default=None, help=f"frozen test-set tasks (default: the whole set, at most {EVAL_EPISODES})")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
-    p.add_argument("--noise-episodes", type=int, default=100, help="episodes per noise in the robustness test (default 100)")
+    p.add_argument(
+        "--noise-episodes",
+        type=int,
+        default=None,
+        help=f"episodes per noise in the robustness test (default {NOISE_EPISODES}, at most the test set's size)",
+    )
     p.add_argument(
         "--tolerances-mm",
         default=None,
@@ -47,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     from rl.policy import PolicyFileError, load_policy, policy_files
 
     for name in ("episodes", "noise_episodes"):
-        if getattr(args, name) < 1:
+        if getattr(args, name) is not None and getattr(args, name) < 1:
             print(f"rl-eval: error: --{name.replace('_', '-')} must be at least 1, got {getattr(args, name)}.", file=sys.stderr)
             return 2
     try:
@@ -71,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         seg = cell.config.move(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)).number
         check_policy_cell(policy, policy_files(args.policy)[0], cell, seg, str(policy.meta["provenance"].get("algo", "hm-ddpg")))
         size = len(load_test_set(seg, cell=cell))
+        args.episodes = min(size, EVAL_EPISODES) if args.episodes is None else args.episodes
+        args.noise_episodes = min(size, NOISE_EPISODES) if args.noise_episodes is None else args.noise_episodes
         for name in ("episodes", "noise_episodes"):
             if getattr(args, name) > size:
                 raise ValueError(
