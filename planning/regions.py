@@ -193,8 +193,8 @@ def grow_regions(
             raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
         if resume.domain_radius != domain_radius:
             raise ValueError(
-                f"the growth to resume bounds its regions to {_radius_words(resume.domain_radius)}, not "
-                f"{_radius_words(domain_radius)}: resume it with its own, or grow afresh."
+                f"the growth to resume bounds its regions to {domain_words(resume.domain_radius)}, not "
+                f"{domain_words(domain_radius)}: resume it with its own, or grow afresh."
             )
         state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds), domain_radius)
     t0, spent = time.perf_counter(), state.seconds
@@ -241,7 +241,8 @@ def grow_regions(
     return state
 
 
-def _radius_words(radius: float | None) -> str:
+def domain_words(radius: float | None) -> str:
+    """How a growth with ``domain_radius`` bounds its regions, in words (for messages)."""
     return "the joint limits" if radius is None else f"+-{radius:g} rad about each seed"
 
 

@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         RegionFileError,
         audit_regions,
         certify_regions,
+        domain_words,
         frozen_set_coverage,
         grow_regions,
         load_growth,
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
                 if radius is not None and radius != resume.domain_radius:
                     print(
                         f"cell-regions: error: segment {int(seg)}'s growth under way bounds its regions to "
-                        f"{'the joint limits' if resume.domain_radius is None else f'+-{resume.domain_radius:g} rad about each seed'}"
+                        f"{domain_words(resume.domain_radius)}"
                         f", not +-{radius:g} rad: leave --domain-radius out to resume it, or add --restart to grow afresh.",
                         file=sys.stderr,
                     )
