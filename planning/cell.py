@@ -486,21 +486,38 @@ class TextileCell:
 
     # ------------------------------------------------------------------ distances
 
-    def _body_name(self, index, query: CellQuery, *, robot_side: bool) -> str:
-        if robot_side and index == self._tcp_body_index and query.attached is not None:
-            return query.attached.name
-        if index == self._world_body_index:
-            return "+".join(obj.name for obj in query.fixed) or self.plant.world_body().name()
-        return self.plant.get_body(index).name()
-
-    def _pairs(self, q: np.ndarray, query: CellQuery, influence_distance: float) -> list[tuple[float, str, str]]:
+    def robot_distances(self, q: ArrayLike, query: CellQuery, influence_distance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Signed distances (m) of the body pairs (robot body, other body) within
+        ``influence_distance`` (m) at ``q`` (rad), in ``query`` (its margin subtracted as padding:
+        pass ``query.with_margin(0.0)`` for geometric distances): three arrays of the same
+        length, the robot bodies' and the other bodies' Drake ``BodyIndex`` values (ints; the
+        other is a robot body for a self pair, the world body for the scene and fixed objects)
+        and the distances. A body pair may be listed once per pair of its geometries. ``q`` may
+        lie outside the position limits (the geometry is defined there; a timed trajectory's fit
+        can overshoot a limit, which its own check reports)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != self._lower_tol.shape or not np.all(np.isfinite(q)):
+            raise ConfigurationError(f"q must hold {len(self._lower_tol)} finite joint angles (rad), got {q.tolist()}.")
         with self._lock:
             self._apply(query)
-            clearance = self._checker.CalcRobotClearance(q, influence_distance)
-        return [
-            (float(d), self._body_name(r, query, robot_side=True), self._body_name(o, query, robot_side=False))
-            for r, o, d in zip(clearance.robot_indices(), clearance.other_indices(), clearance.distances())
-        ]
+            c = self._checker.CalcRobotClearance(q, float(influence_distance))
+        return np.array(list(map(int, c.robot_indices())), dtype=int), np.array(list(map(int, c.other_indices())), dtype=int), c.distances()
+
+    def body_pair_names(self, robot_body: int, other_body: int, query: CellQuery) -> tuple[str, str]:
+        """The names of a pair of :meth:`robot_distances` (an attached object by its name, the
+        world body by ``query``'s fixed objects' names or ``"world"``)."""
+        return (self._body_name(robot_body, query, robot_side=True), self._body_name(other_body, query, robot_side=False))
+
+    def _body_name(self, index, query: CellQuery, *, robot_side: bool) -> str:
+        if robot_side and int(index) == int(self._tcp_body_index) and query.attached is not None:
+            return query.attached.name
+        if int(index) == int(self._world_body_index):
+            return "+".join(obj.name for obj in query.fixed) or self.plant.world_body().name()
+        return self.plant.get_body(type(self._world_body_index)(int(index))).name()
+
+    def _pairs(self, q: np.ndarray, query: CellQuery, influence_distance: float) -> list[tuple[float, str, str]]:
+        robot, other, dist = self.robot_distances(q, query, influence_distance)
+        return [(float(d), *self.body_pair_names(int(r), int(o), query)) for r, o, d in zip(robot, other, dist)]
 
     def clearance(self, q: ArrayLike, query: CellQuery, *, influence_distance: float = 0.25) -> Clearance:
         """Minimum signed distance (m) between the arm (and an attached object) and everything

@@ -12,8 +12,12 @@ Each value names the stage of the pipeline that failed (``planning.compare``):
   fraction (``planning.paths.RAW_CHECK_FACTOR``) of the cell's edge step, finer than the step
   the planners check with (a planner bug, never blamed on the harness);
 - ``timing_failed``: TOPP-RA found no parameterisation within the limits;
-- ``timing_collision``: the path was valid but its timed trajectory still collides (or leaves
-  the limits) after the harness's bounded refinements;
+- ``timing_collision``: the path was valid but its timed trajectory still collides (at a dense
+  sample, or at one of the certificate's queries between them) or leaves the position limits
+  after the harness's bounded refinements;
+- ``uncertified``: the timed trajectory passes the dense sampled check, but the certificate
+  (``planning.certificate``) cannot prove it collision-free (a pair came closer than its floor,
+  or it ran out of queries): never a success;
 - ``goal_miss``: the timed trajectory ends outside the goal tolerances.
 """
 
@@ -35,6 +39,7 @@ class FailureKind(str, enum.Enum):
     RAW_PATH_INVALID = "raw_path_invalid"
     TIMING_FAILED = "timing_failed"
     TIMING_COLLISION = "timing_collision"
+    UNCERTIFIED = "uncertified"
     GOAL_MISS = "goal_miss"
 
     def __str__(self) -> str:

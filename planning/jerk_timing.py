@@ -32,6 +32,8 @@ TARGET_INTERVAL = 0.1
 SLOWDOWN = 1.1
 #: Slow-downs tried before giving up (1.1^24 ~ 10x slower).
 MAX_ATTEMPTS = 24
+#: Longest piece (s) of the speed bounds of a jerk-limited trajectory.
+SPEED_BOUND_PIECE = 0.01
 #: Targets are kept this far inside the limits: Ruckig rejects a target exactly on one.
 _INSIDE = 1.0 - 1e-6
 
@@ -82,6 +84,10 @@ class JerkLimitedTrajectory:
             out[k] = self.segments[i].at_time(float(tk - self._starts[i]))[which]
         return out
 
+    def position_at(self, t: float) -> np.ndarray:
+        """q(t) in rad at one time ``t`` (s, clipped to [0, duration])."""
+        return self._states(np.array([t]), 0)[0]
+
     def positions(self, t: np.ndarray) -> np.ndarray:
         """q(t) in rad, shape (len(t), joints)."""
         return self._states(t, 0)
@@ -102,6 +108,19 @@ class JerkLimitedTrajectory:
     def limit_check_times(self) -> np.ndarray:
         """1 kHz samples and every segment's ends (s)."""
         return np.unique(np.concatenate([self.sample_times(), self._starts]))
+
+    def speed_bounds(self, piece: float = SPEED_BOUND_PIECE) -> tuple[np.ndarray, np.ndarray]:
+        """Sound bounds on every joint's speed, piece by piece: ``(times, bounds)`` as
+        :meth:`planning.timing.Trajectory.speed_bounds`. Each Ruckig motion is cut into pieces of
+        at most ``piece`` s; on a piece ``[a, b]`` with ``|qdd_j| <= A_j`` (the acceleration limit
+        Ruckig's profiles keep), ``qd_j(t) <= qd_j(a) + A_j (t - a)`` and
+        ``qd_j(t) <= qd_j(b) + A_j (b - t)``, so ``|qd_j| <= |qd_j(a) + qd_j(b)| / 2 + A_j (b - a) / 2``."""
+        cuts = [np.linspace(a, b, max(2, int(np.ceil((b - a) / piece)) + 1)) for a, b in zip(self._starts[:-1], self._starts[1:])]
+        times = np.unique(np.concatenate(cuts)) if cuts else np.array([0.0, self.duration])
+        v = self.velocities(times)
+        a_max = np.asarray(self._limits[1], dtype=float)
+        bounds = np.abs(v[:-1] + v[1:]) / 2.0 + a_max * (np.diff(times) / 2.0)[:, None]
+        return times, bounds * (1.0 + 1e-9)
 
     def interval_end_accelerations(self) -> np.ndarray:
         """No jumps to check: the acceleration is continuous (an empty (0, joints) array)."""

@@ -58,6 +58,10 @@ class TimedPath(Protocol):
 
     def sample_times(self, rate: float = ...) -> np.ndarray: ...
 
+    def speed_bounds(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def position_at(self, t: float) -> np.ndarray: ...
+
 
 @dataclass
 class Trajectory:
@@ -79,6 +83,8 @@ class Trajectory:
         ds = np.diff(self.s_grid)
         self._t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / (self.sd_grid[:-1] + self.sd_grid[1:]))])
         self._sdd = 0.5 * np.diff(self.sd_grid**2) / ds
+        spline = self.path.cspl
+        self._knots, self._coef = np.asarray(spline.x), np.asarray(spline.c)  # q(s) = sum_k c[k] (s - x_i)^(3 - k)
 
     @property
     def duration(self) -> float:
@@ -96,6 +102,18 @@ class Trajectory:
         """q(t) in rad, shape (len(t), 6)."""
         s, _, _ = self._params(t)
         return self.path(np.clip(s, 0.0, self.s_grid[-1]))
+
+    def position_at(self, t: float) -> np.ndarray:
+        """q(t) in rad at one time ``t`` (s, clipped to [0, duration]): :meth:`positions` for
+        one time, without its array overhead."""
+        t = min(max(float(t), 0.0), self.duration)
+        i = min(max(int(np.searchsorted(self._t_grid, t, side="right")) - 1, 0), len(self._sdd) - 1)
+        dt = t - self._t_grid[i]
+        s = min(max(self.s_grid[i] + self.sd_grid[i] * dt + 0.5 * self._sdd[i] * dt * dt, 0.0), self.s_grid[-1])
+        k = min(max(int(np.searchsorted(self._knots, s, side="right")) - 1, 0), len(self._knots) - 2)
+        u = s - self._knots[k]
+        c = self._coef[:, k]
+        return ((c[0] * u + c[1]) * u + c[2]) * u + c[3]
 
     def velocities(self, t: np.ndarray) -> np.ndarray:
         """dq/dt in rad/s, shape (len(t), 6)."""
@@ -144,6 +162,32 @@ class Trajectory:
         """Evenly spaced times (s) covering [0, duration] at ``rate`` Hz, both ends included."""
         n = max(2, int(np.ceil(self.duration * rate)) + 1)
         return np.linspace(0.0, self.duration, n)
+
+    def speed_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Sound bounds on every joint's speed, piece by piece: ``(times, bounds)``, times (s,
+        m + 1 increasing, 0 to the duration) and bounds (m, joints; rad/s) with
+        ``|qd_j(t)| <= bounds[i, j]`` for every t in ``[times[i], times[i + 1]]``.
+
+        The pieces are TOPP-RA's grid intervals. On one, ``qd_j = q_j'(s) * sd``: the path
+        velocity ``sd`` is monotone (constant path acceleration, so ``sd^2`` is linear in s)
+        and at most the larger of its two grid values, and ``|q_j'(s)|``, a quadratic on each
+        spline piece, is largest at the interval's ends, at a knot inside it, or at a vertex of
+        a piece's quadratic inside it; all of these are evaluated, so the bound is exact up to
+        round-off (a relative 1e-9 is added)."""
+        knots, c = self._knots, self._coef
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = -c[1] / (3.0 * c[0])  # the vertex of q_j' = 3 c0 u^2 + 2 c1 u + c2 in each piece
+        width = np.diff(knots)[:, None]
+        inside = np.isfinite(u) & (u > 0) & (u < width)
+        vertices = (knots[:-1, None] + np.where(inside, u, 0.0))[inside]
+        s = np.unique(np.concatenate([self.s_grid, knots, vertices]))
+        s = s[(s >= self.s_grid[0]) & (s <= self.s_grid[-1])]
+        speed = np.abs(self.path(s, 1))
+        starts = np.searchsorted(s, self.s_grid[:-1], side="left")
+        ends = np.searchsorted(s, self.s_grid[1:], side="left")
+        peak = np.maximum(np.maximum.reduceat(speed, starts, axis=0), speed[ends])
+        sd = np.maximum(self.sd_grid[:-1], self.sd_grid[1:])
+        return self._t_grid.copy(), peak * sd[:, None] * (1.0 + 1e-9)
 
 
 def densify(waypoints: np.ndarray, max_step: float) -> np.ndarray:

@@ -132,3 +132,26 @@ class UnknownKindPlanner(_Answer):
         res = PlanResult(path=None, planning_time=1e-4)
         res.failure_kind = "gave_up_early"
         return res
+
+
+class GrazingPlanner(_Answer):
+    """Along the straight joint move start -> goal (which hits the beam on segment 1), stops
+    where the arm is 5-40 um from its first contact: a free path that every sample passes and
+    that comes closer than the certificate's floor (0.1 mm)."""
+
+    def answer(self, task):
+        query = task.query(self.cell)
+        line = np.linspace(0.0, 1.0, 4001)
+        hit = next(k for k, x in enumerate(line) if self.cell.in_collision(task.start_q + x * (task.goal_q - task.start_q), query))
+        lo, hi = line[hit - 1], line[hit]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            q = task.start_q + mid * (task.goal_q - task.start_q)
+            d = self.cell.clearance(q, query, influence_distance=0.01).distance
+            if self.cell.in_collision(q, query) or d < 5e-6:
+                hi = mid
+            elif d > 4e-5:
+                lo = mid
+            else:
+                return PlanResult(path=np.array([task.start_q, q]), planning_time=1e-4)
+        raise RuntimeError("no configuration 5-40 um from the first contact")

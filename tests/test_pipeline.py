@@ -71,6 +71,7 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
         FailureKind.RAW_PATH_INVALID: (cell, _helper(cell, "StraightPlanner"), seg1, 0.5),  # through the beam
         FailureKind.TIMING_FAILED: (cell, _helper(cell, "StandStillPlanner"), seg1, 0.5),
         FailureKind.TIMING_COLLISION: (cell, _helper(cell, "CornerAtLimitPlanner"), seg1, 0.5),  # the fit leaves the limits
+        FailureKind.UNCERTIFIED: (cell, _helper(cell, "GrazingPlanner"), seg1, 0.5),  # ends 5-40 um from the beam
         FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
     }
     assert set(cases) == set(FailureKind)
@@ -276,7 +277,8 @@ def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
                          simplify=True, progress=False)
     for r in cmp.records:
         assert r.success, r.failure
-        assert r.total_time == pytest.approx(r.ik_time + r.planning_time + r.simplify_time + r.timing_time)
+        assert r.certified and r.certificate_queries > 0
+        assert r.total_time == pytest.approx(r.ik_time + r.planning_time + r.simplify_time + r.timing_time + r.certificate_time)
         assert (r.ik_time > 0) == (r.planner != "hm-ddpg")  # the rollout needs no IK
     home = run_comparison(cell, ["rrtconnect"], segment=3, trials=1, seed=6, time_limit=5.0, simplify=True, progress=False)
     assert home.records[0].ik_time == 0.0  # segment 3's goal is the home configuration

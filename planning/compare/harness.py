@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.certificate import Certificate, certify_trajectory
 from planning.compare.records import Comparison, TrialRecord
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.ik import solve_ik
@@ -266,16 +267,20 @@ def run_trial(
     2. check the raw path as the planner meant it (:func:`planning.paths.path_collision_free`);
     3. with ``simplify``, shortcut it (:func:`planning.shortcut.shortcut_path`; a spline's
        knots too, kept as a polyline only if that polyline is collision-free);
-    4. time it (TOPP-RA) and re-check the trajectory densely; if a valid linear path's
-       trajectory collides or breaks a limit, fit it closer (:data:`REFINE_STEPS`) and time
-       again; with ``timing="ruckig"``, smooth the trajectory with jerk limits
-       (:func:`planning.jerk_timing.smooth_with_ruckig`) and re-check that one densely too,
-       jerk included;
+    4. time it (TOPP-RA) and certify it collision-free
+       (:func:`planning.certificate.certify_trajectory`); if a valid linear path's trajectory
+       is not proven, fit it closer (:data:`REFINE_STEPS`) and time again; with
+       ``timing="ruckig"``, smooth the trajectory with jerk limits
+       (:func:`planning.jerk_timing.smooth_with_ruckig`) and certify that one; then re-check
+       the final trajectory densely (:func:`planning.paths.check_trajectory`: limits, jerk
+       with Ruckig, collisions at samples, the goal), the certificate's cross-check;
     5. measure.
 
-    ``ik_time`` (s, :func:`goal_ik_time`) is charged to a planner that plans to the task's goal
-    configuration (:attr:`Planner.uses_task_goal`); ``total_time`` adds it to the planning,
-    shortcutting and timing times.
+    A success is certified: a trajectory the samples pass and the certificate cannot prove is
+    ``uncertified``. ``ik_time`` (s, :func:`goal_ik_time`) is charged to a planner that plans
+    to the task's goal configuration (:attr:`Planner.uses_task_goal`); ``total_time`` adds it
+    to the planning, shortcutting, timing and certificate times (not the dense cross-check's,
+    ``dense_check_time``).
 
     Never raises for a planner's failure: it is recorded with its :class:`FailureKind`.
     Ctrl-C (KeyboardInterrupt) passes.
@@ -365,44 +370,79 @@ def _shortcut_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: PathK
 def _timing_stage(
     cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord, timing: str
 ) -> tuple[TimedPath, TrajectoryCheck]:
-    """Stage 4: TOPP-RA and the dense re-check, refitting a linear path closer while its
-    trajectory collides or breaks a limit; with ``timing="ruckig"`` the jerk-limited smoothing
-    and its own re-check. Fails on the first of collision, limits, goal."""
+    """Stage 4: TOPP-RA and the certificate (:func:`planning.certificate.certify_trajectory`),
+    refitting a linear path closer while its trajectory is not proven collision-free; with
+    ``timing="ruckig"`` the jerk-limited smoothing, certified again. Then the dense sampled
+    check, a cross-check of the certificate that also checks the limits and the goal. Fails on
+    the first of: limits (``timing_failed``), a collision the samples or the certificate's
+    queries found (``timing_collision``), no proof (``uncertified``), the goal
+    (``goal_miss``)."""
     steps = (DENSIFY_STEP, *REFINE_STEPS) if kind is PathKind.LINEAR else (None,)
-    t0 = t_first = time.perf_counter()
+    query = task.query(cell)
+    rec.timing_time = rec.certificate_time = 0.0
+    t_first = time.perf_counter()
     for attempt, step in enumerate(steps):
         if attempt == 1:
             t_first = time.perf_counter()
         knots = densify(path, step) if step is not None else path
+        t0 = time.perf_counter()
         try:
             traj: TimedPath = time_parameterize(knots, cell.velocity_limits, cell.acceleration_limits)
         except TimingError as exc:
-            rec.timing_time = time.perf_counter() - t0
+            rec.timing_time += time.perf_counter() - t0
             raise _TrialFailed(FailureKind.TIMING_FAILED, f"timing: {exc}") from None
-        check = check_trajectory(cell, traj, task)
+        rec.timing_time += time.perf_counter() - t0
+        cert = _certify(cell, traj, query, rec)
         rec.timing_refinements = attempt
-        if not (check.collides or check.exceeds_limits):
+        if cert.proven:
             break
     if rec.timing_refinements:
         rec.refinement_time = time.perf_counter() - t_first
     rec.duration = rec.toppra_duration = traj.duration
     smooth = TIMINGS[timing].smooth
-    if smooth is not None and not (check.collides or check.exceeds_limits):
+    if smooth is not None and cert.proven:
+        t0 = time.perf_counter()
         try:
             traj = smooth(traj, cell)
         except TimingError as exc:
-            rec.timing_time = time.perf_counter() - t0
+            rec.timing_time += time.perf_counter() - t0
             raise _TrialFailed(FailureKind.TIMING_FAILED, f"jerk-limited timing: {exc}") from None
-        check = check_trajectory(cell, traj, task, jerk_limits=cell.jerk_limits)
+        rec.timing_time += time.perf_counter() - t0
+        cert = _certify(cell, traj, query, rec)
         rec.duration = traj.duration
-    rec.timing_time = time.perf_counter() - t0
-    if check.collides:
-        raise _TrialFailed(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
+    t0 = time.perf_counter()
+    check = check_trajectory(cell, traj, task, jerk_limits=cell.jerk_limits if smooth is not None else None)
+    rec.dense_check_time = time.perf_counter() - t0
+    rec.certified, rec.certified_clearance = cert.proven, cert.clearance
     if check.exceeds_limits:
         raise _TrialFailed(FailureKind.TIMING_FAILED, f"trajectory {check.reason}", traj)
+    if check.collides:
+        if cert.proven:  # the certificate proved what a sample refutes: a bug, never a success
+            raise _TrialFailed(
+                FailureKind.TIMING_COLLISION, f"{CERTIFICATE_DISAGREES}: the dense check says the trajectory {check.reason}", traj
+            )
+        raise _TrialFailed(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
+    if cert.collides:
+        raise _TrialFailed(FailureKind.TIMING_COLLISION, f"trajectory collides between the dense check's samples: {cert.reason}", traj)
+    if not cert.proven:
+        raise _TrialFailed(FailureKind.UNCERTIFIED, f"the sampled check passes but no certificate: {cert.reason}", traj)
     if check.misses_goal:
         raise _TrialFailed(FailureKind.GOAL_MISS, f"trajectory {check.reason}", traj)
     return traj, check
+
+
+#: The failure message of a trajectory that the certificate proved free and a dense sample
+#: found in collision: a bug of the certificate (or of the model's queries); tests look for it.
+CERTIFICATE_DISAGREES = "BUG: certified collision-free"
+
+
+def _certify(cell: TextileCell, traj: TimedPath, query, rec: TrialRecord) -> Certificate:
+    """The certificate of ``traj`` in ``query``; its time and queries added to ``rec``."""
+    t0 = time.perf_counter()
+    cert = certify_trajectory(cell, traj, query)
+    rec.certificate_time += time.perf_counter() - t0
+    rec.certificate_queries += cert.queries
+    return cert
 
 
 def _measure_stage(cell: TextileCell, task: Task, traj: TimedPath, check: TrajectoryCheck, rec: TrialRecord) -> None:
@@ -414,7 +454,12 @@ def _measure_stage(cell: TextileCell, task: Task, traj: TimedPath, check: Trajec
 
 
 def _total(rec: TrialRecord) -> None:
-    parts = [rec.ik_time, rec.planning_time, rec.simplify_time, 0.0 if np.isnan(rec.timing_time) else rec.timing_time]
+    parts = [
+        rec.ik_time,
+        rec.planning_time,
+        rec.simplify_time,
+        *(0.0 if np.isnan(x) else x for x in (rec.timing_time, rec.certificate_time)),
+    ]
     rec.total_time = float(sum(parts)) if np.isfinite(rec.planning_time) else float("nan")
 
 

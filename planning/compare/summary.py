@@ -32,7 +32,9 @@ class PlannerSummary:
     ik_calls: float
     collision_checks: float
     failures: dict[str, int]  # FailureKind value -> count
-    total_time_median: float = float("nan")  # IK + planning + shortcut + timing, median of successes (s)
+    total_time_median: float = float("nan")  # IK + planning + shortcut + timing + certificate, median of successes (s)
+    certified: int = 0  # trials whose final trajectory the certificate proved collision-free
+    timed: int = 0  # trials that reached the certificate (a trajectory was timed)
     fallbacks: int = 0  # trials in which a hybrid planner's classical fallback ran
     failure_examples: dict[str, str] = field(default_factory=dict)  # FailureKind value -> first message
 
@@ -148,6 +150,8 @@ def summarize(comparison: Comparison) -> list[PlannerSummary]:
                 failures=failures,
                 total_time_median=_median([r.total_time for r in ok]),
                 fallbacks=sum(1 for r in recs if r.fallback is True),
+                certified=sum(1 for r in recs if r.certified),
+                timed=sum(1 for r in recs if r.certificate_queries > 0),
                 failure_examples=examples,
             )
         )
@@ -159,7 +163,8 @@ TABLE_COLUMNS = [
     ("success", "success rate (successes/trials) [95 % Wilson interval, %]"),
     ("plan ms med", "planning time, median over all trials (ms)"),
     ("plan ms p95", "planning time, 95th percentile (ms)"),
-    ("total ms", "time to a timed trajectory: goal IK + planning + shortcutting + timing, median of successes (ms)"),
+    ("total ms", "time to a certified trajectory: goal IK + planning + shortcutting + timing + certificate, median of successes (ms)"),
+    ("certified", "trajectories proven collision-free / trajectories timed (every success is one of them)"),
     ("joint rad", "joint-space path length, median of successes (rad)"),
     ("TCP m", "TCP path length, median (m)"),
     ("dur s", "trajectory duration under the run's timing (TOPP-RA, or TOPP-RA then Ruckig), median (s)"),
@@ -184,6 +189,7 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
             f(r.plan_time_median, 1e3, 1),
             f(r.plan_time_p95, 1e3, 1),
             f(r.total_time_median, 1e3, 1),
+            f"{r.certified}/{r.timed}",
             f(r.joint_path_length),
             f(r.tcp_path_length),
             f(r.duration),

@@ -1,0 +1,238 @@
+"""The collision certificate: its motion bounds (r_jk) and speed bounds hold, it refuses a
+trajectory that crosses a thin wire between the dense check's samples, it proves a free one near
+an obstacle, and on every shipped cell it never proves what a fine sample refutes."""
+
+import numpy as np
+import pytest
+from pydrake.math import RollPitchYaw, RotationMatrix
+
+from planning.cell import TextileCell
+from planning.cell_config import shipped_cell
+from planning.certificate import FLOOR, certify_trajectory
+from planning.compare import run_comparison
+from planning.compare.harness import CERTIFICATE_DISAGREES
+from planning.jerk_timing import smooth_with_ruckig
+from planning.motion_bounds import _shape_vertices, motion_bounds
+from planning.paths import dense_samples
+from planning.query import FixedObject, ObjectPose, Shape
+from planning.tasks import load_test_set
+
+
+@pytest.fixture(scope="module")
+def tending():
+    return TextileCell(shipped_cell("machine-tending"))
+
+
+def _cells(cell, tending):
+    return {"textile": cell, "machine-tending": tending}
+
+
+def _surface_points(shape, rng, n=24) -> np.ndarray:
+    """Points on (the vertices and the surface of) a primitive, in its frame (m)."""
+    verts, radius = _shape_vertices(shape)
+    name = type(shape).__name__
+    if name == "Box":
+        h = np.abs(verts[0])
+        pts = rng.uniform(-1, 1, (n, 3)) * h
+        axis = rng.integers(0, 3, n)
+        pts[np.arange(n), axis] = np.sign(rng.uniform(-1, 1, n)) * h[axis]
+        return np.vstack([verts, pts])
+    if name == "Cylinder":
+        a = rng.uniform(0, 2 * np.pi, n)
+        z = rng.uniform(-shape.length() / 2, shape.length() / 2, n)
+        return np.c_[shape.radius() * np.cos(a), shape.radius() * np.sin(a), z]
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    if name == "Capsule":
+        ends = verts[rng.integers(0, 2, n)]
+        return ends + radius * d
+    if name == "Sphere":
+        return radius * d
+    return verts
+
+
+def _body_points(cell, attached, rng):
+    """Per robot body with geometry (by BodyIndex): points fixed in the body (m, body frame)."""
+    plant, inspector = cell.plant, cell.inspector
+    points: dict[int, list] = {}
+    for b in plant.GetBodyIndices(cell.arm_instance):
+        body = plant.get_body(b)
+        for g in plant.GetCollisionGeometriesForBody(body):
+            pts = _surface_points(inspector.GetShape(g), rng)
+            points.setdefault(int(b), []).append(inspector.GetPoseInFrame(g).multiply(pts.T).T)
+    if attached is not None:
+        tcp = plant.GetFrameByName(cell.config.tcp_frame, cell.arm_instance)
+        pts = _surface_points(attached.shape.drake(), rng)
+        X = tcp.GetFixedPoseInBodyFrame() @ attached.X_TO.transform()
+        points.setdefault(int(tcp.body().index()), []).append(X.multiply(pts.T).T)
+    return {b: np.vstack(p) for b, p in points.items()}
+
+
+@pytest.mark.slow  # 10,000 motions of each cell, ~20 s
+@pytest.mark.parametrize("name", ["textile", "machine-tending"])
+def test_motion_bounds_hold_on_10000_sampled_motions(cell, tending, name):
+    c = _cells(cell, tending)[name]
+    rng = np.random.default_rng(7)
+    carried = {c.config.objects[m.carried].held() for m in c.config.moves if m.carried is not None}
+    plant = c.plant
+    context = plant.CreateDefaultContext()
+    bodies = {int(b): plant.get_body(b) for b in plant.GetBodyIndices(c.arm_instance)}
+    worst = 0.0
+    for attached in [None, *sorted(carried, key=lambda a: a.name)]:
+        bounds = motion_bounds(c, attached)
+        points = _body_points(c, attached, rng)
+        assert set(points) == set(bounds.body_indices)
+        cols = {b: i for i, b in enumerate(bounds.body_indices)}
+        for k in range(10_000 if attached is None else 2_000):
+            q = rng.uniform(c.lower_limits, c.upper_limits)
+            dq = rng.uniform(-0.5, 0.5, c.num_joints)
+            if k % 4 == 0:  # one joint alone: the bound of its nearest body is tight there
+                dq = np.where(np.arange(c.num_joints) == k % c.num_joints, dq, 0.0)
+            poses = []
+            for qq in (q, q + dq):
+                plant.SetPositions(context, qq)
+                poses.append({b: plant.EvalBodyPoseInWorld(context, bodies[b]) for b in points})
+            bound = bounds.displacement_bound(dq)
+            for b, pts in points.items():
+                moved = np.linalg.norm(poses[1][b].multiply(pts.T).T - poses[0][b].multiply(pts.T).T, axis=1).max()
+                assert moved <= bound[cols[b]] + 1e-12, (name, b, moved, bound[cols[b]], q, dq)
+                if bound[cols[b]] > 0:
+                    worst = max(worst, moved / bound[cols[b]])
+    assert worst > 0.9  # the bounds are not vacuous: some motions come close to them
+
+
+def _trajectory(cell, segment, planner="rrtconnect", seed=0):
+    cmp = run_comparison(cell, [planner], segment=segment, trials=1, seed=seed, time_limit=5.0, simplify=True, progress=False)
+    assert cmp.records[0].success, cmp.records[0].failure
+    return cmp.trajectories[(planner, 0)], cmp.tasks[0]
+
+
+def test_speed_bounds_hold_between_their_pieces(cell):
+    traj, _ = _trajectory(cell, 2)
+    smooth = smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
+    for tr in (traj, smooth):
+        times, bounds = tr.speed_bounds()
+        assert times[0] == 0.0 and times[-1] == pytest.approx(tr.duration) and np.all(np.diff(times) > 0)
+        t = np.unique(np.concatenate([np.linspace(0, tr.duration, 20_001), times]))
+        piece = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(bounds) - 1)
+        speed = np.abs(tr.velocities(t))
+        assert np.all(speed <= bounds[piece] + 1e-9)
+        left = np.clip(piece - 1, 0, None)  # a piece's end belongs to it too
+        at_ends = np.isin(t, times)
+        assert np.all(speed[at_ends] <= bounds[left[at_ends]] + 1e-9)
+        assert np.max(speed / np.maximum(bounds[piece], 1e-12)) > 0.9  # and they are tight
+
+
+def _wire_across(cell, traj, query):
+    """A 1 mm wire, 3 cm long, across a robot body's motion halfway between two consecutive
+    samples of the dense check, 0.02-0.1 mm deep into the arm there, touching no sample: found by
+    moving it in from outside until it meets the arm."""
+    t, qs = dense_samples(cell, traj)
+    plant, inspector = cell.plant, cell.inspector
+    context = plant.CreateDefaultContext()
+    steps = np.linalg.norm(np.diff(qs, axis=0), axis=1)
+    for i in np.argsort(-steps)[:10]:
+        tm = 0.5 * (t[i] + t[i + 1])
+        qm = traj.positions(np.array([tm]))[0]
+        for b in plant.GetBodyIndices(cell.arm_instance):
+            body = plant.get_body(b)
+            for g in plant.GetCollisionGeometriesForBody(body):
+                c = inspector.GetPoseInFrame(g).translation()
+                where = []
+                for qq in (qs[i], qm, qs[i + 1]):
+                    plant.SetPositions(context, qq)
+                    where.append(plant.EvalBodyPoseInWorld(context, body).multiply(c))
+                v = where[2] - where[0]
+                if np.linalg.norm(v) < 1e-6:
+                    continue
+                v = v / np.linalg.norm(v)
+                e1 = np.cross(v, [0.0, 0.0, 1.0]) if abs(v[2]) < 0.9 else np.cross(v, [1.0, 0.0, 0.0])
+                e1 /= np.linalg.norm(e1)
+                e2 = np.cross(v, e1)
+                for angle in np.radians([0, 45, 90, 135]):
+                    axis = np.cos(angle) * e1 + np.sin(angle) * e2  # across the motion
+                    n = np.cross(axis, v)
+                    rpy = tuple(RollPitchYaw(RotationMatrix.MakeFromOneVector(axis, 2)).vector())
+
+                    def wire_at(s, centre=where[1], n=n, rpy=rpy):
+                        return FixedObject("wire", Shape("cylinder", (0.0005, 0.03)), ObjectPose(tuple(centre + s * n), rpy))
+
+                    def hit(s):
+                        return cell.in_collision(qm, query.with_fixed(wire_at(s)))
+
+                    lo, hi = 0.0, 0.3
+                    if not hit(lo) or hit(hi):
+                        continue
+                    for _ in range(30):
+                        mid = 0.5 * (lo + hi)
+                        lo, hi = (mid, hi) if hit(mid) else (lo, mid)
+                    for depth in (1e-4, 5e-5, 2e-5):
+                        wire = wire_at(lo - depth)
+                        if hit(lo - depth) and not cell.in_collision_batch(qs, query.with_fixed(wire)).any():
+                            return wire, tm
+    raise AssertionError("no placement of the wire between two samples")
+
+
+def test_a_thin_wire_between_the_dense_samples_is_refused_and_a_near_sphere_is_proven(cell):
+    traj, task = _trajectory(cell, 1)
+    query = task.query(cell)
+    assert certify_trajectory(cell, traj, query).proven
+    wire, tm = _wire_across(cell, traj, query)
+    wq = query.with_fixed(wire)
+    _, qs = dense_samples(cell, traj)
+    assert not cell.in_collision_batch(qs, wq).any()  # today's dense check passes it
+    assert cell.in_collision(traj.positions(np.array([tm]))[0], wq)  # yet the arm crosses the wire
+    cert = certify_trajectory(cell, traj, wq)
+    assert not cert.proven and cert.time <= tm + 1e-9
+    assert cert.clearance < FLOOR and "wire" in cert.reason, cert
+
+    # A sphere beside the motion, moved out along +z until the arm keeps 1.5-3 mm from it at
+    # every 1 kHz sample: a free trajectory near an obstacle is proven, its clearance ~ the gap.
+    fine = traj.positions(np.linspace(0.0, traj.duration, int(traj.duration * 1000) + 1))
+    centre = np.array(wire.X_WO.xyz)
+
+    def gap(h: float) -> float:
+        ball = FixedObject("ball", Shape("sphere", (0.005,)), ObjectPose(tuple(centre + [0, 0, h])))
+        bq = query.with_fixed(ball)
+        return min(float(np.min(cell.robot_distances(q, bq, 0.05)[2], initial=0.05)) for q in fine), bq
+
+    lo, hi = 0.0, 0.3
+    for _ in range(30):
+        h = 0.5 * (lo + hi)
+        d, bq = gap(h)
+        if d < 0.0015:
+            lo = h
+        elif d > 0.003:
+            hi = h
+        else:
+            break
+    assert 0.0015 <= d <= 0.003
+    near = certify_trajectory(cell, traj, bq)
+    assert near.proven, near
+    assert 0.0 < near.clearance <= d + 1e-9
+
+
+def test_a_colliding_trajectory_is_not_proven(cell):
+    from planning.timing import time_parameterize
+
+    task = load_test_set(1, cell=cell)[0]
+    traj = time_parameterize(np.array([task.start_q, task.goal_q]), cell.velocity_limits, cell.acceleration_limits)
+    cert = certify_trajectory(cell, traj, task.query(cell))  # the straight move hits the beam
+    assert not cert.proven and cert.clearance < FLOOR and cert.pair is not None
+
+
+@pytest.mark.slow  # a comparison on every move of both cells
+@pytest.mark.parametrize("name", ["textile", "machine-tending"])
+def test_every_success_is_certified_and_free_at_fine_samples(cell, tending, name):
+    c = _cells(cell, tending)[name]
+    for move in c.config.moves:
+        cmp = run_comparison(c, ["rrtconnect", "spline", "prm"], segment=move.number, trials=3, seed=23, time_limit=5.0,
+                             simplify=True, progress=False)
+        for r in cmp.records:
+            assert CERTIFICATE_DISAGREES not in r.failure
+            assert r.success <= r.certified, (r.planner, r.failure)
+            if r.success:
+                assert 0.0 < r.certified_clearance and r.certificate_queries > 0
+                traj, task = cmp.trajectories[(r.planner, r.trial)], cmp.tasks[r.trial]
+                _, qs = dense_samples(c, traj, resolution=0.002)
+                assert not c.in_collision_batch(qs, task.query(c)).any()
