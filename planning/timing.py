@@ -11,6 +11,7 @@ that cannot be made to fit is reported as such, never silently accepted.
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass
 from typing import Protocol
@@ -261,10 +262,7 @@ def time_parameterize(
     scale = accel_margin
     worst = ""
     for _ in range(max_attempts):
-        constraints = [
-            toppra.constraint.JointVelocityConstraint(np.c_[-v, v]),
-            toppra.constraint.JointAccelerationConstraint(np.c_[-a * scale, a * scale]),
-        ]
+        constraints = _constraints(tuple(v.tolist()), tuple((a * scale).tolist()))
         grid = np.linspace(0.0, length, n_grid + 1)
         algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
         algo.compute_parameterization(0.0, 0.0)
@@ -279,6 +277,14 @@ def time_parameterize(
         scale *= 0.85
         n_grid = min(2 * n_grid, 4000)
     raise TimingError(f"TOPP-RA result exceeds the joint limits after {max_attempts} attempts ({worst}).")
+
+
+@functools.lru_cache(maxsize=64)
+def _constraints(velocity: tuple[float, ...], acceleration: tuple[float, ...]) -> list:
+    """TOPP-RA's joint velocity and acceleration constraints for these limits (rad/s, rad/s^2),
+    made once: they hold no path state, and making one checks and formats its limits (~1 ms)."""
+    v, a = np.asarray(velocity), np.asarray(acceleration)
+    return [toppra.constraint.JointVelocityConstraint(np.c_[-v, v]), toppra.constraint.JointAccelerationConstraint(np.c_[-a, a])]
 
 
 def limit_ratios(traj: TimedPath, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
