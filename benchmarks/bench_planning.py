@@ -1,7 +1,12 @@
 """Per planner and stage of the pipeline: median milliseconds for the goal's IK, planning,
-shortcutting, timing (TOPP-RA and the dense re-check), timing refinement and their total, with
-success and collision checks per plan; then the wall time of one 20-trial comparison run
-serially and on two worker processes, and their ratio.
+shortcutting, timing (TOPP-RA), the certificate (and its distance queries), the dense sampled
+cross-check, timing refinement and the total, with success and collision checks per plan, and
+the post-processing / planning ratio (shortcut + timing + certificate over planning, the
+median of the per-trial ratios); then the wall time of one 20-trial comparison run serially
+and on two worker processes, and their ratio.
+
+Targets (issue 25, segment 2, rrtconnect): post-processing / planning <= 1.0, and the
+certificate no slower than the dense check beside it.
 
 Targets (issue 4, segment 2): RRT-Connect planning median <= 10 ms, timing <= 5 ms per path.
 The goal IK is what the classical planners get from the task (its configuration was solved
@@ -29,6 +34,16 @@ def _ms(values) -> str:
     return f"{np.median(v):9.2f}" if v.size else f"{'-':>9s}"
 
 
+def _post_ratio(recs) -> float:
+    """Median over the timed trials of (shortcut + timing + certificate) / planning."""
+    ratios = [
+        (r.simplify_time + r.timing_time + r.certificate_time) / r.planning_time
+        for r in recs
+        if r.planning_time > 0 and np.isfinite(r.timing_time) and np.isfinite(r.certificate_time)
+    ]
+    return float(np.median(ratios)) if ratios else float("nan")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--segment", type=int, default=2)
@@ -44,7 +59,7 @@ def main() -> None:
                                 time_limit=args.time_limit, simplify=True, progress=False)
     print(f"segment {args.segment}, {args.trials} frozen test tasks, seed 0, shortcut on; median ms per trial")
     print(f"{'planner':12s} {'success':>8s} {'goal IK':>9s} {'planning':>9s} {'p95':>9s} {'shortcut':>9s} {'timing':>9s} "
-          f"{'refine':>9s} {'refined':>8s} {'total':>9s} {'checks':>8s}")
+          f"{'certify':>9s} {'queries':>8s} {'dense':>9s} {'refine':>9s} {'refined':>8s} {'total':>9s} {'checks':>8s} {'post/plan':>9s}")
     for name in names:
         recs = [r for r in comparison.records if r.planner == name]
         if not recs:
@@ -54,8 +69,10 @@ def main() -> None:
         refined = [r for r in recs if r.timing_refinements]
         print(f"{name:12s} {np.mean([r.success for r in recs]):8.0%} {_ms([r.ik_time for r in recs])} {np.median(pt):9.2f} "
               f"{np.percentile(pt, 95):9.2f} {_ms([r.simplify_time for r in recs if r.found_path])} {_ms([r.timing_time for r in recs])} "
+              f"{_ms([r.certificate_time for r in recs])} {np.median([r.certificate_queries for r in recs if r.found_path] or [0]):8.0f} "
+              f"{_ms([r.dense_check_time for r in recs])} "
               f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {_ms([r.total_time for r in recs if r.success])} "
-              f"{np.median([r.collision_checks for r in recs]):8.0f}")
+              f"{np.median([r.collision_checks for r in recs]):8.0f} {_post_ratio(recs):9.2f}")
 
     walls = {}
     for workers in (1, args.workers):

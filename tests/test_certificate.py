@@ -236,3 +236,27 @@ def test_every_success_is_certified_and_free_at_fine_samples(cell, tending, name
                 traj, task = cmp.trajectories[(r.planner, r.trial)], cmp.tasks[r.trial]
                 _, qs = dense_samples(c, traj, resolution=0.002)
                 assert not c.in_collision_batch(qs, task.query(c)).any()
+
+
+def test_jerk_limited_trajectories_are_certified_and_the_outputs_hold_the_certificate(cell, tmp_path):
+    from planning.compare import format_table, summarize, write_results
+
+    cmp = run_comparison(cell, ["rrtconnect"], segment=2, trials=2, seed=5, time_limit=5.0, simplify=True, progress=False, timing="ruckig")
+    for r in cmp.records:
+        assert r.success and r.certified, r.failure
+        assert 0.0 < r.certified_clearance <= 0.1 and r.certificate_queries > 0
+        assert r.certificate_time > 0 and r.dense_check_time > 0
+    table = format_table(summarize(cmp))
+    assert "certified" in table.splitlines()[0] and " 2/2 " in table.splitlines()[2]
+    import json
+    import sqlite3
+
+    paths = write_results(cmp, tmp_path)
+    rows = json.loads(paths["json"].read_text())["records"]
+    assert all(r["certified"] is True and r["certificate_queries"] > 0 for r in rows)
+    assert "certified_clearance" in paths["csv"].read_text().splitlines()[0]
+    con = sqlite3.connect(paths["sqlite"])
+    try:
+        assert [c for (c,) in con.execute("SELECT certified FROM runs")] == [1, 1]
+    finally:
+        con.close()
