@@ -99,19 +99,31 @@ def certify_trajectory(
     bounds = motion_bounds(cell, query.attached)
     times, w = traj.speed_bounds()
     spans = np.diff(times)
+    if len(w) == 0:
+        raise ValueError("the trajectory has no pieces to certify (its speed bounds are empty).")
     geometric = query.with_margin(0.0)
     with cell.checker_for(geometric) as checker:
         return _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, influence, max_queries)
 
 
 def _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, influence, max_queries) -> Certificate:
-    """The advancement loop of :func:`certify_trajectory`, with ``checker`` holding the query."""
+    """The advancement of :func:`certify_trajectory`, with ``checker`` holding the query.
+
+    A query at ``t_q`` proves an interval around it, backwards as well as forwards: the bound
+    (1) holds for ``[t, t_q]`` as for ``[t_q, t]``. The proven intervals must cover
+    ``[0, duration]`` from 0 on: each query after the first is placed ahead of the covered part,
+    by 0.9 of the previous query's forward reach, so that its backward reach meets the cover
+    (about twice the time per query of a forward-only advancement); when it does not, the next
+    query is made at the cover's end, whose interval always extends it, and the missed query's
+    interval is kept for when the cover reaches it."""
     unlisted = bounds.any_pair_coefficients
     slack = floor / 2.0
-    t, piece, queries, closest = 0.0, 0, 0, float(influence)
-    duration, pieces = float(times[-1]), len(w)
+    excursion = np.vstack([np.zeros(w.shape[1]), np.cumsum(w * spans[:, None], axis=0)])  # (pieces + 1, joints), rad
+    duration = float(times[-1])
+    covered, t_q, queries, closest, ahead = 0.0, 0.0, 0, float(influence), 0.0
+    island: tuple[float, float] | None = None
     while True:
-        c = checker.CalcRobotClearance(traj.position_at(t), influence)
+        c = checker.CalcRobotClearance(traj.position_at(t_q), influence)
         dist = c.distances()
         robot = np.fromiter(map(int, c.robot_indices()), dtype=int, count=len(dist))
         other = np.fromiter(map(int, c.other_indices()), dtype=int, count=len(dist))
@@ -121,41 +133,75 @@ def _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, inf
             pair = cell.body_pair_names(int(robot[i]), int(other[i]), geometric)
             d = float(dist[i])
             what = "in contact" if d <= 0 else f"{d * 1000:.3f} mm apart, under the {floor * 1000:g} mm floor"
-            return Certificate(False, d, queries, t, pair, f"at t={t:.4f} s {pair[0]} and {pair[1]} are {what}")
+            return Certificate(False, d, queries, t_q, pair, f"at t={t_q:.4f} s {pair[0]} and {pair[1]} are {what}")
         closest = min(closest, float(dist.min())) if dist.size else closest
         coeff, budget = _pair_rates(bounds, robot, other, dist, unlisted, influence)
         budget -= slack
-        # Spend the budgets over the pieces, a window at a time, until one runs out.
-        while True:
-            win = slice(piece, min(piece + _WINDOW, pieces))
-            span = spans[win].copy()
-            span[0] = float(times[piece + 1]) - t
-            rate = w[win] @ coeff.T  # (pieces, pairs): m/s at which each pair's distance can shrink
-            used = np.cumsum(rate * span[:, None], axis=0)
-            out = np.flatnonzero((used >= budget).any(axis=1))
-            if out.size == 0:
-                budget = budget - used[-1]
-                piece = win.stop
-                t = float(times[piece])
-                if piece >= pieces:
-                    return Certificate(True, closest, queries, duration, None, "")
-                continue
-            m = int(out[0])
-            left = budget - (used[m - 1] if m > 0 else 0.0)
-            start = t if m == 0 else float(times[piece + m])
-            with np.errstate(divide="ignore"):
-                step = float(np.min(np.where(rate[m] > 0, left / rate[m], np.inf)))
-            piece += m
-            t = min(start + step, float(times[piece + 1]))
-            break
+        piece = min(max(int(np.searchsorted(times, t_q, side="right")) - 1, 0), len(w) - 1)
+        at_q = excursion[piece] + w[piece] * (t_q - times[piece])
+        back = _reach_back(times, w, excursion, piece, t_q, at_q, coeff, budget) if t_q > covered else t_q
+        if back <= covered:
+            forward = _reach_forward(times, w, excursion, piece, t_q, at_q, coeff, budget)
+            ahead = forward - t_q
+            covered = forward
+            if island is not None and island[0] <= covered:
+                covered, island = max(covered, island[1]), None
+            if covered >= duration:
+                return Certificate(True, closest, queries, duration, None, "")
+            t_q = min(covered + 0.9 * ahead, duration)
+        else:  # a gap before it: prove forwards from the cover's end, keep this interval
+            forward = _reach_forward(times, w, excursion, piece, t_q, at_q, coeff, budget)
+            island = (back, forward) if island is None or back < island[0] else island
+            t_q = covered
         if queries >= max_queries:
             return Certificate(
-                False, closest, queries, t, None, f"not proven within {max_queries} distance queries (stopped at t={t:.4f} s)"
+                False, closest, queries, covered, None, f"not proven within {max_queries} distance queries (proven up to t={covered:.4f} s)"
             )
 
 
-#: Pieces of the speed bounds spent per vectorised step of the advancement.
+#: Piece boundaries examined per vectorised step of a reach.
 _WINDOW = 32
+
+
+def _reach_forward(times, w, excursion, piece, t_q, at_q, coeff, budget) -> float:
+    """The latest time (s) up to which, from ``t_q`` on, no pair's bound (1) uses up its budget."""
+    pieces = len(w)
+    b = piece + 1
+    while b <= pieces:
+        rows = slice(b, min(b + _WINDOW, pieces + 1))
+        used = (excursion[rows] - at_q) @ coeff.T  # (boundaries, pairs): m of closing
+        over = np.flatnonzero((used > budget).any(axis=1))
+        if over.size == 0:
+            b = rows.stop
+            continue
+        end = b + int(over[0])  # the budget runs out inside piece end - 1
+        start_t = max(float(times[end - 1]), t_q)
+        start_used = coeff @ (excursion[end - 1] - at_q) if end - 1 > piece else np.zeros(len(budget))
+        rate = coeff @ w[end - 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = float(np.min(np.where(rate > 0, (budget - start_used) / rate, np.inf)))
+        return min(start_t + max(step, 0.0), float(times[end]))
+    return float(times[-1])
+
+
+def _reach_back(times, w, excursion, piece, t_q, at_q, coeff, budget) -> float:
+    """The earliest time (s) down from which, to ``t_q``, no pair's bound (1) uses up its budget."""
+    b = piece
+    while b >= 0:
+        rows = np.arange(b, max(b - _WINDOW, -1), -1)
+        used = (at_q - excursion[rows]) @ coeff.T
+        over = np.flatnonzero((used > budget).any(axis=1))
+        if over.size == 0:
+            b = int(rows[-1]) - 1
+            continue
+        first = int(rows[over[0]])  # the budget runs out inside piece first
+        end_t = min(float(times[first + 1]), t_q)
+        end_used = coeff @ (at_q - excursion[first + 1]) if first < piece else np.zeros(len(budget))
+        rate = coeff @ w[first]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = float(np.min(np.where(rate > 0, (budget - end_used) / rate, np.inf)))
+        return max(end_t - max(step, 0.0), float(times[first]))
+    return 0.0
 
 
 def _pair_rates(bounds, robot: np.ndarray, other: np.ndarray, dist: np.ndarray, unlisted: np.ndarray, influence: float):

@@ -181,7 +181,7 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     names = ["rrtconnect", "rrt", "aorrtc", "spline", "hm-ddpg"]  # PRM is not seed-deterministic
     serial = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False)
     parallel = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False, workers=2)
-    timing = {"planning_time", "simplify_time", "timing_time", "refinement_time", "ik_time", "total_time", "progress"}
+    timing = {"planning_time", "simplify_time", "timing_time", "refinement_time", "ik_time", "total_time", "certificate_time", "dense_check_time", "progress"}
 
     def comparable(r):
         return {k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in asdict(r).items() if k not in timing}
