@@ -2,6 +2,7 @@
 
 import csv
 import errno
+import json
 import signal
 import sqlite3
 import subprocess
@@ -255,5 +256,6 @@ def test_plan_compare_on_a_full_disk_prints_its_table_and_keeps_the_old_files(tm
         assert code == 1, cap.err[-2000:]
         assert "Traceback" not in cap.err and "could not be written to" in cap.err and str(out) in cap.err
         assert "rrtconnect" in cap.out and "spline" in cap.out  # the table is printed all the same
-        after = {p.name: p.read_bytes() for p in out.iterdir() if p.name in old}
-        assert after == old
+        after = {p.name: p.read_bytes() for p in out.iterdir() if p.name in old and p.name != "run.json"}
+        assert after == {k: v for k, v in old.items() if k != "run.json"}
+        assert json.loads((out / "run.json").read_text())["trials"] == 8  # beside the new run's streamed records: resumable

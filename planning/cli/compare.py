@@ -60,6 +60,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--overwrite", action="store_true", help="allow replacing the results already in --out")
     p.add_argument(
+        "--resume",
+        type=path_arg,
+        default=None,
+        metavar="OUT",
+        help="continue the interrupted (or killed) run in OUT with its own settings (OUT/run.json): its finished trials "
+        "are kept, the others run; the files end as an uninterrupted run's (timing columns aside). Other options "
+        "that differ from the run's are refused (--workers, --no-progress may differ)",
+    )
+    p.add_argument(
         "--html",
         type=path_arg,
         default=None,
@@ -103,11 +112,59 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+#: The options a resumed run takes from its run.json (dest, run.json key).
+_RESUMED = (
+    ("segment", "segment"),
+    ("planners", "planners"),
+    ("trials", "trials"),
+    ("seed", "seed"),
+    ("time_limit", "time_limit"),
+    ("simplify", "simplify"),
+    ("timing", "timing"),
+    ("models", "models"),
+    ("register", "register"),
+)
+
+
+def _take_resumed_settings(args) -> str | None:
+    """Set ``args`` from the run.json of ``args.resume``; an error message when an option given
+    differs from the run's, or the folder holds no run."""
+    from planning.compare.session import RunSpec, SessionError
+
+    try:
+        spec = RunSpec.read(args.resume).to_json()
+    except SessionError as exc:
+        return str(exc)
+    defaults = build_parser().parse_args([])
+    if args.out is not None and args.out != args.resume:
+        return f"--out {args.out} differs from --resume {args.resume}: a resumed run writes into its own folder."
+    if args.overwrite:
+        return "--overwrite and --resume contradict each other: --resume keeps the finished trials."
+    wanted = {"planners": lambda v: ",".join(v), "models": lambda v: v}
+    for dest, key in _RESUMED:
+        given, theirs = getattr(args, dest), spec[key]
+        if dest == "planners" and given is not None:
+            given = given.split(",")
+        if dest == "models" and given is not None:
+            given = str(given)
+        if given != getattr(defaults, dest) and str(given) != str(theirs) and given != theirs:
+            return f"--{dest.replace('_', '-')} {given} differs from the run's {theirs} ({args.resume}/run.json); leave it out to resume."
+    for dest, key in _RESUMED:
+        value = spec[key]
+        setattr(args, dest, wanted[dest](value) if dest in wanted and value is not None else value)
+    args.out = args.resume
+    return None
+
+
 def _main(args) -> int:
     from planning.cell_config import load_cell_config
     from planning.errors import CellModelError
     from planning.planners.registry import available_planners, planner_entry, planner_names, register_from_spec
 
+    if args.resume is not None:
+        problem = _take_resumed_settings(args)
+        if problem is not None:
+            return _error(problem)
     try:
         for spec in args.register:
             register_from_spec(spec)
@@ -155,6 +212,8 @@ def _compare_all_segments(args, names: list[str], settings) -> int:
             root,
             on_segment=lambda run: _print_segment(run),
             overwrite=args.overwrite,
+            resume=args.resume is not None,
+            register=tuple(args.register),
             remove_if_empty=True,
             model_dir=args.models,
             progress=not args.no_progress,
@@ -187,6 +246,8 @@ def _compare_segment(args, names: list[str], settings, segment) -> int:
             meshcat=meshcat,
             also_writes=(args.html,) if args.html is not None else (),
             progress=not args.no_progress,
+            resume=args.resume is not None,
+            register=tuple(args.register),
         )
     except SessionError as exc:
         return _error(str(exc))

@@ -518,12 +518,17 @@ def compare_planners(
     *,
     progress: bool = True,
     on_record: Callable[[TrialRecord], None] | None = None,
+    finished: Iterable[TrialRecord] = (),
 ) -> Comparison:
     """Run every named planner on the same ``settings.trials`` tasks of ``segment``.
 
     ``on_record`` is called with each record as its trial finishes (e.g.
     :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
-    finished trials kept and :attr:`Comparison.interrupted` set.
+    finished trials kept and :attr:`Comparison.interrupted` set. ``finished`` holds the records
+    of trials an interrupted run of the same settings already made (``plan-compare
+    --resume``): they are kept as they are (handed to ``on_record`` first) and only the other
+    trials run, so the records are an uninterrupted run's (timing columns aside; their
+    trajectories are not kept for a replay).
 
     ``settings.workers`` > 1 runs the trials in that many worker processes, each with a
     :class:`TextileCell` of its own from the same model folder and the same registry; every
@@ -539,7 +544,8 @@ def compare_planners(
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
     tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
-    pool = _start_workers(cell, planner_names, int(seg), settings, len(planner_names) * len(tasks))
+    done = _finished_by_trial(finished, planner_names, tasks)
+    pool = _start_workers(cell, planner_names, int(seg), settings, len(planner_names) * len(tasks) - len(done))
     try:
         planners, unavailable = load_planners(cell, planner_names, int(seg))
     except BaseException:  # Ctrl-C while loading: the workers go too
@@ -565,17 +571,21 @@ def compare_planners(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(planners) * len(tasks), desc=f"segment {int(seg)}", unit="trial", leave=False)
+        bar = tqdm(total=len(planners) * len(tasks), initial=len(done), desc=f"segment {int(seg)}", unit="trial", leave=False)
+    for rec in done.values():
+        result.records.append(rec)
+        if on_record is not None:
+            on_record(rec)
     outcomes: Iterable[tuple[tuple[str, int], tuple[TrialRecord, TimedPath | None]]]
     try:
         if pool is not None and planners and tasks:
             # Task by task, so the slow planners' trials spread over the workers; the records are
             # put back in the serial order at the end.
-            by_task = [(p.name, k) for k in range(len(tasks)) for p in planners]
+            by_task = [(p.name, k) for k in range(len(tasks)) for p in planners if (p.name, k) not in done]
             outcomes = zip(by_task, pool.imap(_worker_trial, by_task))
         else:
             context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
-            outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)))
+            outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)) if (p.name, k) not in done)
         for (name, k), (rec, traj) in outcomes:
             result.records.append(rec)
             if traj is not None:
@@ -597,6 +607,26 @@ def compare_planners(
         order = {p.name: i for i, p in enumerate(planners)}
         result.records.sort(key=lambda r: (order.get(r.planner, len(order)), r.trial))
     return result
+
+
+def _finished_by_trial(finished: Iterable[TrialRecord], names: list[str], tasks: list[Task]) -> dict[tuple[str, int], TrialRecord]:
+    """``finished`` by (planner, trial), each checked to be a trial of this run.
+
+    Raises:
+        ValueError: a record of another planner, trial or task, or one trial twice.
+    """
+    done: dict[tuple[str, int], TrialRecord] = {}
+    for rec in finished:
+        key = (rec.planner, int(rec.trial))
+        if rec.planner not in names or not 0 <= key[1] < len(tasks) or tasks[key[1]].task_id != rec.task_id:
+            raise ValueError(
+                f"a finished record ({rec.planner}, trial {rec.trial}, task {rec.task_id}) is not a trial of this run: "
+                f"the records to resume were made with other settings."
+            )
+        if key in done:
+            raise ValueError(f"two finished records of {rec.planner} trial {rec.trial}.")
+        done[key] = rec
+    return done
 
 
 @dataclass

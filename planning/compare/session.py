@@ -11,6 +11,7 @@ nothing, when no trial finished) and lets Ctrl-C end the run with the finished t
 from __future__ import annotations
 
 import contextlib
+import json
 import sqlite3
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,11 +20,11 @@ from pathlib import Path
 
 from planning.cell import TextileCell
 from planning.compare.harness import ComparisonSettings, compare_planners
-from planning.compare.records import Comparison, replay_items
+from planning.compare.records import Comparison, TrialRecord, replay_items
 from planning.compare.report import SegmentOutcome, all_segments_report
-from planning.compare.writers import ResultWriter, existing_results
+from planning.compare.writers import RESULT_FILES, ResultWriter, existing_results, load_records, read_partial_records
 from planning.errors import CellModelError
-from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file, write_atomic
+from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file, write_atomic, write_json_atomic
 from planning.interrupts import EXIT_INTERRUPTED, interruptible
 from planning.tasks import Segment, move_number
 
@@ -72,6 +73,80 @@ class SegmentRun:
         return 1 if self.write_error is not None else 0
 
 
+#: The settings of a run, written into its folder when it starts: what ``--resume`` continues.
+RUN_FILE = "run.json"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What a run was started with (``OUT/run.json``): enough to continue it.
+
+    Attributes:
+        segment: its move's number, or ``"all"``.
+        planners: the planner names, in order.
+        settings: the comparison settings (``workers`` is not part of the records: a resumed
+            run may use another count).
+        models: the cell folder, or None for the shipped default.
+        register: ``--register`` specs the run needed (``NAME=MODULE:CLASS``).
+    """
+
+    segment: int | str
+    planners: tuple[str, ...]
+    settings: ComparisonSettings
+    models: str | None = None
+    register: tuple[str, ...] = ()
+
+    def to_json(self) -> dict:
+        s = self.settings
+        return {
+            "segment": self.segment,
+            "planners": list(self.planners),
+            "trials": s.trials,
+            "seed": s.seed,
+            "time_limit": s.time_limit,
+            "simplify": s.simplify,
+            "timing": s.timing,
+            "models": self.models,
+            "register": list(self.register),
+        }
+
+    @classmethod
+    def read(cls, folder: Path) -> RunSpec:
+        """The spec in ``folder/run.json``.
+
+        Raises:
+            SessionError: there is none, or it cannot be read.
+        """
+        path = Path(folder) / RUN_FILE
+        try:
+            d = json.loads(path.read_text())
+            settings = ComparisonSettings(int(d["trials"]), int(d["seed"]), float(d["time_limit"]), bool(d["simplify"]), str(d["timing"]))
+            seg = d["segment"] if d["segment"] == "all" else int(d["segment"])
+            return cls(seg, tuple(d["planners"]), settings, d.get("models"), tuple(d.get("register", ())))
+        except FileNotFoundError:
+            raise SessionError(
+                f"{folder} holds no {RUN_FILE}: it is not the --out folder of a plan-compare run that can be resumed."
+            ) from None
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise SessionError(f"{path} cannot be read ({type(exc).__name__}: {exc}); start the run again with --overwrite.") from None
+
+    def differences(self, other: RunSpec) -> list[str]:
+        """What differs between two specs (``workers`` aside), as ``name: a != b``."""
+        a, b = self.to_json(), other.to_json()
+        return [f"{k}: {a[k]!r} != {b[k]!r}" for k in a if k != "register" and a[k] != b[k]]
+
+
+def _finished_records(out: Path) -> list[TrialRecord]:
+    """The records an interrupted run left in ``out``: the streamed whole records of a killed
+    run, else those of its ``trials.json`` (an interrupted run's, or a finished one's)."""
+    streamed = read_partial_records(out)
+    if streamed:
+        return streamed
+    if (out / RESULT_FILES["json"]).is_file():
+        return load_records(out / RESULT_FILES["json"])[1]
+    return []
+
+
 def default_out(segment: int | str, seed: int) -> Path:
     """A new folder for one run's records: ``runs/plan-compare/segment-N-seed-S/<YYYYmmdd-HHMMSS>``
     (``segment-all-...`` for all segments; with ``-2``, ``-3``, ... if that exists), so a run
@@ -96,8 +171,16 @@ def compare_segment(
     meshcat=None,
     also_writes: tuple[Path, ...] = (),
     progress: bool = True,
+    resume: bool = False,
+    register: tuple[str, ...] = (),
 ) -> SegmentRun:
     """Run the comparison of one segment into ``out`` (trials.csv, trials.json, benchmark.db).
+
+    The run's settings go to ``out/run.json`` with its first finished trial. With ``resume``, ``out`` must hold an
+    interrupted (or killed) run of the same planners and settings (its ``run.json``; otherwise
+    :class:`SessionError` names each difference): its finished trials are kept and only the
+    others run, so the files end as an uninterrupted run's (timing columns aside). ``register``
+    (``NAME=MODULE:CLASS`` specs already registered) is written into ``run.json`` for a resume.
 
     ``out`` and every path of ``also_writes`` (e.g. a replay's HTML file) are checked before any
     work, so nothing is computed that cannot be written; results already in ``out`` are
@@ -115,19 +198,34 @@ def compare_segment(
         for path in also_writes:
             check_writable_file(path, what="output file")
         old = existing_results(out)
-        if old and not overwrite:
+        if old and not overwrite and not resume:
             raise SessionError(
-                f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them."
+                f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them "
+                f"(or --resume {out} to continue an interrupted run)."
             )
+        spec = RunSpec(seg, tuple(planner_names), settings, str(model_dir) if model_dir is not None else None, tuple(register))
+        if resume:
+            differ = RunSpec.read(out).differences(spec)
+            if differ:
+                raise SessionError(f"{out} holds a run with other settings ({'; '.join(differ)}); resume it with its own.")
         lock = RunFolder(out).acquire()
     except OutputError as exc:
         raise SessionError(str(exc)) from None
     run = SegmentRun(seg, out)
     writer = ResultWriter(out)
     try:
+        finished = _finished_records(out) if resume else []
+        started = [resume]
+
+        def on_record(record: TrialRecord) -> None:
+            if not started[0]:  # the settings go in with the first finished trial: a run that writes none leaves none
+                write_json_atomic(out / RUN_FILE, spec.to_json())
+                started[0] = True
+            writer.append(record)
+
         with interruptible():
             run.cell = TextileCell(model_dir, meshcat=meshcat)
-            comparison = compare_planners(run.cell, planner_names, seg, settings, progress=progress, on_record=writer.append)
+            comparison = compare_planners(run.cell, planner_names, seg, settings, progress=progress, on_record=on_record, finished=finished)
             if not comparison.records:
                 writer.discard()
                 if comparison.interrupted:
@@ -145,8 +243,9 @@ def compare_segment(
         writer.discard()
         run.note = "interrupted before the comparison started; nothing written."
         return run
-    except (CellModelError, ValueError, FileNotFoundError, RuntimeError) as exc:
-        writer.discard()
+    except (CellModelError, ValueError, FileNotFoundError, RuntimeError, OSError) as exc:
+        if not resume:
+            writer.discard()
         raise SessionError(str(exc)) from None
     finally:
         lock.release()
@@ -197,13 +296,16 @@ def compare_all_segments(
     root: Path,
     *,
     on_segment: Callable[[SegmentRun], None] | None = None,
+    resume: bool = False,
     **segment_options,
 ) -> AllSegmentsRun:
     """Segments 1, 2 and 3 into ``root/segment-N/`` (:func:`compare_segment` with
     ``segment_options``), a plot of each and ``root/report.md``. A segment that is refused is
     reported "not run" and the next runs; an interruption stops the run, and the report says
     which segment it cut short and which it left out. ``on_segment`` is called with each
-    segment's run as it ends.
+    segment's run as it ends. The run's settings go to ``root/run.json``; with ``resume``, the
+    segments already begun continue (:func:`compare_segment`'s ``resume``; a finished one runs
+    no trial) and the others start.
 
     Raises:
         SessionError: ``root`` is not a writable folder.
@@ -223,10 +325,20 @@ def compare_all_segments(
         segments = [m.number for m in load_cell_config(segment_options.get("model_dir")).moves]
     except CellModelError as exc:
         raise SessionError(str(exc)) from None
+    model_dir = segment_options.get("model_dir")
+    spec = RunSpec(
+        "all", tuple(planner_names), settings, str(model_dir) if model_dir is not None else None, segment_options.get("register", ())
+    )
+    if resume:
+        differ = RunSpec.read(root).differences(spec)
+        if differ:
+            raise SessionError(f"{root} holds a run with other settings ({'; '.join(differ)}); resume it with its own.")
+    else:
+        write_json_atomic(root / RUN_FILE, spec.to_json())
     for i, seg in enumerate(segments):
         out = root / f"segment-{int(seg)}"
         try:
-            run = compare_segment(planner_names, seg, settings, out, **segment_options)
+            run = compare_segment(planner_names, seg, settings, out, resume=resume and (out / RUN_FILE).is_file(), **segment_options)
         except SessionError as exc:
             run = SegmentRun(int(seg), out, error=str(exc))
         runs.append(run)

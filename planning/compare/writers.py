@@ -205,12 +205,15 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
 RESULT_FILES = {"csv": "trials.csv", "json": "trials.json", "sqlite": "benchmark.db"}
 #: The records of a run still going (or killed), one CSV row per finished trial.
 PARTIAL_CSV = "trials.partial.csv"
+#: The same records whole (joint paths included), one JSON object per line: what a resumed run
+#: (``plan-compare --resume``) keeps.
+PARTIAL_JSONL = "trials.partial.jsonl"
 
 
 def existing_results(out_dir: Path) -> list[Path]:
     """The result files of a comparison already in ``out_dir`` (a killed run's partial records
     among them)."""
-    names = [*RESULT_FILES.values(), PARTIAL_CSV]
+    names = [*RESULT_FILES.values(), PARTIAL_CSV, PARTIAL_JSONL]
     return [Path(out_dir) / name for name in names if (Path(out_dir) / name).exists() or (Path(out_dir) / name).is_symlink()]
 
 
@@ -257,12 +260,17 @@ class ResultWriter:
     def __init__(self, out_dir: Path) -> None:
         self.out_dir = Path(out_dir)
         self._fh: IO[str] | None = None
+        self._jsonl: IO[str] | None = None
         self._writer: csv.DictWriter | None = None
         self.stream_error: OSError | None = None
 
     @property
     def partial_path(self) -> Path:
         return self.out_dir / PARTIAL_CSV
+
+    @property
+    def partial_records_path(self) -> Path:
+        return self.out_dir / PARTIAL_JSONL
 
     def append(self, record: TrialRecord) -> None:
         if self.stream_error is not None:
@@ -271,28 +279,38 @@ class ResultWriter:
             if self._fh is None:
                 self.out_dir.mkdir(parents=True, exist_ok=True)
                 self.partial_path.unlink(missing_ok=True)  # a link is removed, its target left alone
+                self.partial_records_path.unlink(missing_ok=True)
                 self._fh = self.partial_path.open("x", newline="")
+                self._jsonl = self.partial_records_path.open("x")
                 self._writer = csv.DictWriter(self._fh, fieldnames=_CSV_FIELDS)
                 self._writer.writeheader()
-            assert self._fh is not None and self._writer is not None
+            assert self._fh is not None and self._writer is not None and self._jsonl is not None
             self._writer.writerow(_csv_row(record))
             self._fh.flush()
+            self._jsonl.write(to_strict_json(asdict(record)) + "\n")
+            self._jsonl.flush()
         except OSError as exc:
             self.stream_error = exc
             self.close()
 
     def close(self) -> None:
-        if self._fh is not None:
-            try:
-                self._fh.close()
-            except OSError as exc:
-                self.stream_error = self.stream_error or exc
-            self._fh = None
+        for name in ("_fh", "_jsonl"):
+            fh = getattr(self, name)
+            if fh is not None:
+                try:
+                    fh.close()
+                except OSError as exc:
+                    self.stream_error = self.stream_error or exc
+                setattr(self, name, None)
 
     def discard(self) -> None:
-        """Close the stream and remove the partial records (a run that wrote no trial)."""
+        """Close the stream and remove the partial records it wrote (a run that wrote no trial);
+        those of an earlier, killed run that it never replaced stay for a resume."""
+        opened = self._writer is not None
         self.close()
-        self.partial_path.unlink(missing_ok=True)
+        if opened:
+            self.partial_path.unlink(missing_ok=True)
+            self.partial_records_path.unlink(missing_ok=True)
 
     def finish(self, comparison: Comparison) -> dict[str, Path]:
         """Close the stream, replace the three files with ``comparison``'s and remove the
@@ -300,4 +318,20 @@ class ResultWriter:
         self.close()
         paths = write_results(comparison, self.out_dir)
         self.partial_path.unlink(missing_ok=True)
+        self.partial_records_path.unlink(missing_ok=True)
         return paths
+
+
+def read_partial_records(out_dir: Path) -> list[TrialRecord]:
+    """The whole records streamed to ``trials.partial.jsonl`` in ``out_dir`` (none when there is
+    no such file); a last line cut short by a killed process is left out."""
+    path = Path(out_dir) / PARTIAL_JSONL
+    if not path.is_file():
+        return []
+    records = []
+    for line in path.read_text().splitlines():
+        try:
+            records.append(TrialRecord.from_dict(json.loads(line)))
+        except (json.JSONDecodeError, TypeError):
+            break  # the line being written when the process died
+    return records
