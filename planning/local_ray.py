@@ -16,6 +16,8 @@ loopback address in its IPv4-mapped form), and nothing on another interface.
   without it is refused even on loopback. Nothing is written to ``~/.ray``;
 - in a private temporary folder (short: Ray's socket paths must stay under ~100 characters),
   removed when the session ends,
+- with its workers at the command's own priority (Ray's default niceness 15 starves them
+  beside any other busy process),
 
 and restores the environment it changed when it ends. With ``address`` it joins an existing
 cluster instead, whose own network and authentication settings apply (:data:`CLUSTER_NOTICE`).
@@ -41,8 +43,11 @@ CLUSTER_NOTICE = (
     "(this toolkit secures only the local Ray it starts itself; see Ray's security docs)"
 )
 
-#: Environment a local Ray is started with (the token is added per session).
-_LOCAL_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "token"}
+#: Environment a local Ray is started with (the token is added per session). Ray starts its
+#: workers at niceness 15 by default: beside any other busy process on the machine they then
+#: starve (measured here: an actor's imports 44 s instead of 3 s, its collision checks 3x
+#: slower, while a comparison ran on both cores); a local Ray's workers are the command's own.
+_LOCAL_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "token", "RAY_worker_niceness": "0"}
 
 
 @contextmanager

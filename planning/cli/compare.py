@@ -88,8 +88,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers",
         type=int,
         default=DEFAULT_WORKERS,
-        help=f"worker processes for the trials, each with its own cell (default {DEFAULT_WORKERS}: this machine's "
-        "cores, at most 4; 1 runs them in this process); records equal a serial run's",
+        help=f"workers for the trials, each with its own cell: a local Ray's (a process pool's where Ray is not "
+        f"installed; default {DEFAULT_WORKERS}: this machine's cores, at most 4; 1 runs them in this process); "
+        "records equal a serial run's",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="run the trials on this running Ray cluster (host:port, ray://..., auto; default the RAY_ADDRESS "
+        "variable's): one worker per CPU it has, each with the same models/ (see docs/cluster.md); without it, "
+        "--workers > 1 starts a local Ray on loopback only (a process pool where Ray is not installed)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -192,7 +200,7 @@ def _main(args) -> int:
     from planning.compare import ComparisonSettings, SettingsError
 
     try:
-        settings = ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers)
+        settings = ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers, args.address)
     except SettingsError as exc:
         return _error(f"--{exc.field.replace('_', '-')} {exc.requirement}")
     if every:

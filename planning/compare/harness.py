@@ -14,10 +14,12 @@ validated before it is timed. Ctrl-C stops the run between trials and keeps the 
 from __future__ import annotations
 
 import math
+import os
 import time
 import traceback
 import zlib
 from collections.abc import Callable, Iterable
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,7 +33,7 @@ from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import TrajectoryCheck, check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
 from planning.planners.base import MAX_TIME_LIMIT, PathKind, Planner, PlannerUnavailable, PlanResult
-from planning.planners.registry import check_planner_names, load_planner, planner_entry, registry_snapshot, restore_registry
+from planning.planners.registry import check_planner_names, load_planner, planner_entry, restore_registry
 from planning.shortcut import Shortcut, polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimedPath, TimingError, densify, time_parameterize
@@ -101,6 +103,11 @@ class ComparisonSettings:
         simplify: shortcut every path with the one shortcutter before timing.
         timing: one of :data:`TIMINGS`.
         workers: worker processes (1: in this process).
+        address: a Ray cluster to run the trials on (``host:port``, ``ray://...``, ``auto``;
+            None: the ``RAY_ADDRESS`` variable's, else a local Ray with ``workers`` CPUs when
+            ``workers`` > 1).
+        backend: ``auto`` (Ray where it is installed, else a process pool), ``ray`` or
+            ``pool`` (:mod:`planning.compare.backends`).
 
     Raises:
         SettingsError: a value outside these ranges (its ``field`` names which).
@@ -112,6 +119,8 @@ class ComparisonSettings:
     simplify: bool = True
     timing: str = "toppra"
     workers: int = 1
+    address: str | None = None
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         def whole(v) -> bool:
@@ -137,6 +146,14 @@ class ComparisonSettings:
             raise SettingsError("timing", f"must be one of {', '.join(TIMINGS)}, got {self.timing!r} (unknown timing).")
         if not whole(self.workers) or self.workers < 1:
             raise SettingsError("workers", f"must be at least 1, got {self.workers!r}.")
+        if self.address is None and os.environ.get("RAY_ADDRESS"):
+            object.__setattr__(self, "address", os.environ["RAY_ADDRESS"])
+        if self.address is not None and (not isinstance(self.address, str) or not self.address.strip()):
+            raise SettingsError("address", f"must be a Ray cluster's address (host:port, ray://..., auto), got {self.address!r}.")
+        from planning.compare.backends import BACKENDS
+
+        if self.backend not in BACKENDS:
+            raise SettingsError("backend", f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}.")
 
 
 def select_tasks(
@@ -530,8 +547,9 @@ def compare_planners(
     trials run, so the records are an uninterrupted run's (timing columns aside; their
     trajectories are not kept for a replay).
 
-    ``settings.workers`` > 1 runs the trials in that many worker processes, each with a
-    :class:`TextileCell` of its own from the same model folder and the same registry; every
+    ``settings.workers`` > 1 (or a cluster ``settings.address``) runs the trials on workers
+    (:mod:`planning.compare.backends`: Ray actors, or a process pool where Ray is not installed),
+    each with a :class:`TextileCell` of its own from the same model folder and the same registry; every
     trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
     (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
 
@@ -545,12 +563,23 @@ def compare_planners(
         planner_entry(name)  # fail fast on unknown names, before any work
     tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
     done = _finished_by_trial(finished, planner_names, tasks)
-    pool = _start_workers(cell, planner_names, int(seg), settings, len(planner_names) * len(tasks) - len(done))
+    remaining = len(planner_names) * len(tasks) - len(done)
+    parallel = remaining > 0 and (settings.workers > 1 or settings.address is not None)
+    stack = ExitStack()
     try:
+        run_jobs = None
+        if parallel:
+            from planning.compare.backends import parallel_trials
+
+            try:
+                run_jobs = stack.enter_context(
+                    parallel_trials(str(cell.config.model_dir), planner_names, int(seg), settings, remaining, backend=settings.backend)
+                )
+            except ValueError as exc:
+                raise SettingsError("backend", str(exc)) from None
         planners, unavailable = load_planners(cell, planner_names, int(seg))
     except BaseException:  # Ctrl-C while loading: the workers go too
-        if pool is not None:
-            pool.terminate()
+        stack.close()
         raise
     result = Comparison(
         int(seg),
@@ -578,11 +607,11 @@ def compare_planners(
             on_record(rec)
     outcomes: Iterable[tuple[tuple[str, int], tuple[TrialRecord, TimedPath | None]]]
     try:
-        if pool is not None and planners and tasks:
+        if run_jobs is not None and planners and tasks:
             # Task by task, so the slow planners' trials spread over the workers; the records are
             # put back in the serial order at the end.
             by_task = [(p.name, k) for k in range(len(tasks)) for p in planners if (p.name, k) not in done]
-            outcomes = zip(by_task, pool.imap(_worker_trial, by_task))
+            outcomes = run_jobs(by_task)
         else:
             context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
             outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)) if (p.name, k) not in done)
@@ -598,9 +627,7 @@ def compare_planners(
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
-        if pool is not None:
-            pool.terminate()
-            pool.join()
+        stack.close()
         if bar is not None:
             bar.close()
         result.wall_time = time.perf_counter() - t_start
@@ -665,37 +692,27 @@ class TrialContext:
         )
 
 
-def _start_workers(cell: TextileCell, names: list[str], segment: int, settings: ComparisonSettings, jobs: int):
-    """A pool of ``settings.workers`` spawned processes (at most one per job), each with its own
-    :class:`TrialContext`; None for one worker. Started first: the workers load their cells and
-    planners while this process loads its own."""
-    if settings.workers <= 1 or jobs == 0:
-        return None
-    import multiprocessing as mp
-
-    return mp.get_context("spawn").Pool(
-        min(int(settings.workers), jobs),
-        initializer=_worker_init,
-        initargs=(str(cell.config.model_dir), dict(registry_snapshot()), list(names), int(segment), settings),
-    )
-
-
 #: The worker process's trial context (set by :func:`_worker_init`; one per process).
 _worker_context: TrialContext | None = None
 
 
 def _worker_init(model_dir: str, entries: dict, names: list[str], segment: int, settings: ComparisonSettings) -> None:
-    """A worker process: its own cell, the parent's registry, the same tasks; Ctrl-C is the
-    parent's to handle."""
+    """A worker process of the pool: its trial context; Ctrl-C is the parent's to handle."""
     import signal
 
     global _worker_context
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _worker_context = worker_context(model_dir, entries, names, segment, settings)
+
+
+def worker_context(model_dir: str, entries: dict, names: list[str], segment: int, settings: ComparisonSettings) -> TrialContext:
+    """A worker's :class:`TrialContext`: its own cell from ``model_dir``, the parent's planner
+    registry ``entries``, the same planners and tasks."""
     restore_registry(entries)
     cell = TextileCell(model_dir)
     planners, _ = load_planners(cell, names, segment)
     tasks = select_tasks(segment, settings.trials, settings.seed, cell=cell)
-    _worker_context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
+    return TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
 
 
 def _worker_trial(job: tuple[str, int]) -> tuple[TrialRecord, TimedPath | None]:
