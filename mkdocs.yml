@@ -18,6 +18,7 @@ nav:
   - The learned planner: learned.md
   - Replays and notebooks: replays.md
   - Failure behaviour: failures.md
+  - Comparisons on a cluster: cluster.md
   - Results:
       - All three segments: results/segments.md
       - The paper's question at its budget: results/paper-grid.md
