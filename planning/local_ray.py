@@ -25,6 +25,7 @@ cluster instead, whose own network and authentication settings apply (:data:`CLU
 
 from __future__ import annotations
 
+import logging
 import os
 import secrets
 import shutil
@@ -42,6 +43,11 @@ CLUSTER_NOTICE = (
     "joining the Ray cluster at {address}: its own network binding and authentication apply "
     "(this toolkit secures only the local Ray it starts itself; see Ray's security docs)"
 )
+
+#: Ray's own log lines stay out of the command's output (warnings still reach the root logger):
+#: with Ray's handlers configured, a driver that inits Ray twice writes through the first
+#: handler's stream, which may be closed by then.
+_QUIET = {"configure_logging": False, "logging_level": logging.WARNING}
 
 #: Environment a local Ray is started with (the token is added per session). Ray starts its
 #: workers at niceness 15 by default: beside any other busy process on the machine they then
@@ -123,7 +129,7 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
         if ray.is_initialized():
             raise RuntimeError(_ALREADY)
         notice(CLUSTER_NOTICE.format(address=address))
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, **_QUIET)
         try:
             yield ray
         finally:
@@ -145,6 +151,7 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
                 include_dashboard=False,
                 log_to_driver=False,
                 _node_ip_address="127.0.0.1",
+                **_QUIET,
                 _temp_dir=temp_dir,
             )
             exposed = exposed_listeners()

@@ -52,6 +52,7 @@ class TrajectoryCheck:
     acceleration_ratio: float  # peak |qdd| / limit
     final_position_error: float  # m
     final_orientation_error: float  # rad
+    outside_limits: bool = False  # a sample is outside the joint position limits (``collides`` is set too)
 
 
 @dataclass
@@ -105,10 +106,10 @@ def check_trajectory(
         reasons.append(f"acceleration {ra:.3f}x the limit")
     if rj > 1.0 + 1e-3:
         reasons.append(f"jerk {rj:.3f}x the limit")
-    collides = False
-    if not cell.within_limits(qs.min(axis=0)) or not cell.within_limits(qs.max(axis=0)):
+    collides = outside = False
+    if not within_position_limits(cell, qs):
         reasons.append("leaves the joint position limits")
-        collides = True
+        collides = outside = True
     else:
         query = task.query(cell)
         hits = np.flatnonzero(cell.in_collision_batch(qs, query))
@@ -121,7 +122,13 @@ def check_trajectory(
     misses = dp > POSITION_TOLERANCE or dr > ORIENTATION_TOLERANCE
     if misses:
         reasons.append(f"ends {dp * 1000:.1f} mm / {np.degrees(dr):.2f} deg from the goal pose")
-    return TrajectoryCheck(not reasons, "; ".join(reasons), qs, collides, exceeds, misses, rv, ra, dp, dr)
+    return TrajectoryCheck(not reasons, "; ".join(reasons), qs, collides, exceeds, misses, rv, ra, dp, dr, outside)
+
+
+def within_position_limits(cell: TextileCell, qs: np.ndarray) -> bool:
+    """Whether every configuration of ``qs`` (n, joints; rad) lies within the joint position
+    limits (a cubic fit through a path near a limit can overshoot it)."""
+    return cell.within_limits(qs.min(axis=0)) and cell.within_limits(qs.max(axis=0))
 
 
 def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Task) -> tuple[bool, str]:

@@ -14,6 +14,7 @@ from helpers_cli import TESTS_DIR, strict_json
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import load_records, run_comparison, run_trial, write_results
+from planning.compare.harness import CERTIFICATE_DISAGREES
 from planning.failures import FailureKind
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
@@ -80,6 +81,7 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
             planner.prepare(int(task.segment))
         rec, _ = run_trial(c, planner, task, 0, 0, limit, simplify=False)
         assert not rec.success and rec.failure_kind == kind.value, (kind, rec.failure_kind, rec.failure)
+        assert CERTIFICATE_DISAGREES not in rec.failure  # a fit that leaves the limits is no collision
 
 
 def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):

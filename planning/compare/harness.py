@@ -31,7 +31,16 @@ from planning.compare.records import Comparison, TrialRecord
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
-from planning.paths import TrajectoryCheck, check_trajectory, jerk_ratio, joint_path_length, motion_metrics, path_collision_free
+from planning.paths import (
+    TrajectoryCheck,
+    check_trajectory,
+    dense_samples,
+    jerk_ratio,
+    joint_path_length,
+    motion_metrics,
+    path_collision_free,
+    within_position_limits,
+)
 from planning.planners.base import MAX_TIME_LIMIT, PathKind, Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import check_planner_names, load_planner, planner_entry, restore_registry
 from planning.shortcut import Shortcut, polyline_free, shortcut_path
@@ -388,7 +397,8 @@ def _timing_stage(
     cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord, timing: str
 ) -> tuple[TimedPath, TrajectoryCheck]:
     """Stage 4: TOPP-RA and the certificate (:func:`planning.certificate.certify_trajectory`),
-    refitting a linear path closer while its trajectory is not proven collision-free; with
+    refitting a linear path closer while its trajectory is not proven collision-free or leaves
+    the joint position limits (at the dense check's sample times); with
     ``timing="ruckig"`` the jerk-limited smoothing, certified again. Then the dense sampled
     check, a cross-check of the certificate that also checks the limits and the goal. Fails on
     the first of: limits (``timing_failed``), a collision the samples or the certificate's
@@ -411,7 +421,7 @@ def _timing_stage(
         rec.timing_time += time.perf_counter() - t0
         cert = _certify(cell, traj, query, rec)
         rec.timing_refinements = attempt
-        if cert.proven:
+        if cert.proven and within_position_limits(cell, dense_samples(cell, traj)[1]):
             break
     if rec.timing_refinements:
         rec.refinement_time = time.perf_counter() - t_first
@@ -434,7 +444,7 @@ def _timing_stage(
     if check.exceeds_limits:
         raise _TrialFailed(FailureKind.TIMING_FAILED, f"trajectory {check.reason}", traj)
     if check.collides:
-        if cert.proven:  # the certificate proved what a sample refutes: a bug, never a success
+        if cert.proven and not check.outside_limits:  # the certificate proved what a sample refutes: a bug, never a success
             raise _TrialFailed(
                 FailureKind.TIMING_COLLISION, f"{CERTIFICATE_DISAGREES}: the dense check says the trajectory {check.reason}", traj
             )
