@@ -2,8 +2,9 @@
 shortcutting, timing (TOPP-RA), the certificate (and its distance queries), the dense sampled
 cross-check, timing refinement and the total, with success and collision checks per plan, and
 the post-processing / planning ratio (shortcut + timing + certificate over planning, the
-median of the per-trial ratios); then the wall time of one 20-trial comparison run serially
-and on two worker processes, and their ratio.
+median of the per-trial ratios); then the wall time of one 100-trial comparison run serially,
+on a process pool and on a local Ray of two workers (issue 26: Ray <= 0.6x serial and no slower
+than the pool).
 
 Targets (issue 25, segment 2, rrtconnect): post-processing / planning <= 1.0, and the
 certificate no slower than the dense check beside it.
@@ -12,10 +13,10 @@ Targets (issue 4, segment 2): RRT-Connect planning median <= 10 ms, timing <= 5 
 The goal IK is what the classical planners get from the task (its configuration was solved
 when the test set was made): the harness measures it by solving each goal pose again with the
 same solver (``planning.compare.goal_ik_time``) and charges it to the planners that plan to it. Refinement is the time spent re-fitting paths
-whose first timed trajectory failed the dense check (median over the trials that needed it).
+whose first timed trajectory was not certified or left the position limits (median over the trials that needed it).
 Figures are from one run on a shared machine: compare planners within the run.
 
-    python benchmarks/bench_planning.py [--segment 2] [--trials 40] [--planners a,b] [--workers 2]
+    python benchmarks/bench_planning.py [--segment 2] [--trials 40] [--planners a,b] [--workers 2] [--parallel-trials 100]
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import time
 import numpy as np
 
 from planning.cell import TextileCell
-from planning.compare import run_comparison
+from planning.compare import ComparisonSettings, compare_planners, run_comparison
 
 
 def _ms(values) -> str:
@@ -51,7 +52,7 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=5.0)
     parser.add_argument("--planners", default="rrtconnect,rrt,prm,rrtstar,aorrtc,spline,hm-ddpg")
     parser.add_argument("--workers", type=int, default=2, help="worker processes of the parallel run")
-    parser.add_argument("--parallel-trials", type=int, default=20, help="tasks of the serial / parallel run (all planners)")
+    parser.add_argument("--parallel-trials", type=int, default=100, help="tasks of the serial / pool / Ray runs (all planners)")
     args = parser.parse_args()
     cell = TextileCell()
     names = args.planners.split(",")
@@ -75,13 +76,15 @@ def main() -> None:
               f"{np.median([r.collision_checks for r in recs]):8.0f} {_post_ratio(recs):9.2f}")
 
     walls = {}
-    for workers in (1, args.workers):
+    for label, workers, backend in (("serial", 1, "auto"), ("pool", args.workers, "pool"), ("ray", args.workers, "ray")):
         t0 = time.perf_counter()
-        run_comparison(cell, names, segment=args.segment, trials=args.parallel_trials, seed=0, time_limit=args.time_limit,
-                       simplify=True, progress=False, workers=workers)
-        walls[workers] = time.perf_counter() - t0
-    print(f"\n{args.parallel_trials}-trial run, all planners above: serial {walls[1]:.1f} s, {args.workers} workers "
-          f"{walls[args.workers]:.1f} s (worker start-up included): parallel / serial = {walls[args.workers] / walls[1]:.2f}")
+        settings = ComparisonSettings(args.parallel_trials, 0, args.time_limit, True, "toppra", workers, None, backend)
+        compare_planners(cell, names, args.segment, settings, progress=False)
+        walls[label] = time.perf_counter() - t0
+    print(f"\n{args.parallel_trials}-trial run, all planners above, segment {args.segment} (worker start-up included): "
+          f"serial {walls['serial']:.1f} s; {args.workers} workers: process pool {walls['pool']:.1f} s "
+          f"({walls['pool'] / walls['serial']:.2f}x serial), local Ray {walls['ray']:.1f} s ({walls['ray'] / walls['serial']:.2f}x serial, "
+          f"{walls['ray'] / walls['pool']:.2f}x the pool)")
 
 
 if __name__ == "__main__":
