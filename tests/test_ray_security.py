@@ -71,3 +71,30 @@ def test_a_sweeps_local_ray_listens_on_loopback_only_and_needs_its_token(tmp_pat
 
 def _text(b) -> str:
     return b.decode(errors="replace") if isinstance(b, bytes) else (b or "")
+
+
+def test_plan_compares_local_ray_listens_on_loopback_only(tmp_path):
+    """The local Ray of plan-compare --workers 2: while its actors run trials, every listener of
+    the command's process tree is on loopback; Ctrl-C stops it with the finished trials kept."""
+    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--planners", "rrtconnect,spline", "--trials", "300",
+                             "--workers", "2", "--no-progress", "--out", str(tmp_path / "run")],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seen: dict[tuple[str, int], str] = {}
+    try:
+        deadline = time.time() + 240
+        partial = tmp_path / "run" / "trials.partial.jsonl"
+        while proc.poll() is None and time.time() < deadline:
+            for addr, port, _, name in listening_sockets(process_tree(proc.pid)):
+                seen[(addr, port)] = name
+            if partial.is_file() and len(partial.read_text().splitlines()) >= 20 and any(n == "gcs_server" for n in seen.values()):
+                break
+            time.sleep(0.3)
+        assert any(n == "gcs_server" for n in seen.values()), f"no Ray seen: {seen}"
+        exposed = {k: v for k, v in seen.items() if k[0] not in LOOPBACK_ADDRESSES}
+        assert not exposed, f"Ray processes listen beyond loopback: {exposed}"
+        assert proc.poll() is None, "the run ended before the checks were done: give it more trials"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 130, out[-3000:]
+    assert "Traceback" not in out, out[-3000:]
