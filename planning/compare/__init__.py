@@ -1,13 +1,14 @@
 """The comparison of planners, in modules with one job each:
 
 - :mod:`planning.compare.harness`: runs every planner on the same tasks through the same stages
-  (plan, validate, raw check, shortcut, time, dense re-check, measure), in worker processes or
+  (plan, validate, raw check, shortcut, time, certify, dense re-check, measure), on workers (Ray or a process pool) or
   serially with the same records;
 - :mod:`planning.compare.records`: the records (:class:`TrialRecord`, :class:`Comparison`);
 - :mod:`planning.compare.writers`: their files (CSV, JSON, SQLite in OMPL's benchmark layout);
 - :mod:`planning.compare.summary`: the table of one row per planner and the paired tests;
 - :mod:`planning.compare.report`: the markdown report of a run over all segments;
-- :mod:`planning.compare.session`: a run with its files (checks, lock, streaming, Ctrl-C), as ``plan-compare`` does it.
+- :mod:`planning.compare.backends`: where the trials run when not in this process (Ray actors, or a process pool);
+- :mod:`planning.compare.session`: a run with its files (checks, lock, streaming, Ctrl-C, resume), as ``plan-compare`` does it.
 
 The names most callers need are importable from here.
 """
