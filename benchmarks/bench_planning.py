@@ -2,8 +2,8 @@
 shortcutting, timing (TOPP-RA), the certificate (and its distance queries), the dense sampled
 cross-check, timing refinement and the total, with success and collision checks per plan, and
 the post-processing / planning ratio (shortcut + timing + certificate over planning, the
-median of the per-trial ratios); then the wall time of one 100-trial comparison run serially,
-on a process pool and on a local Ray of two workers (issue 26: Ray <= 0.6x serial and no slower
+median of the per-trial ratios); then the wall time of one 100-trial comparison of every
+registered planner (``--parallel-planners``) serially, on a process pool and on a local Ray of two workers (issue 26: Ray <= 0.6x serial and no slower
 than the pool).
 
 Targets (issue 25, segment 2, rrtconnect): post-processing / planning <= 1.0, and the
@@ -17,6 +17,7 @@ whose first timed trajectory was not certified or left the position limits (medi
 Figures are from one run on a shared machine: compare planners within the run.
 
     python benchmarks/bench_planning.py [--segment 2] [--trials 40] [--planners a,b] [--workers 2] [--parallel-trials 100]
+        [--parallel-planners all] [--no-table]
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.compare import ComparisonSettings, compare_planners, run_comparison
+from planning.planners.registry import planner_names
 
 
 def _ms(values) -> str:
@@ -52,10 +54,28 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=5.0)
     parser.add_argument("--planners", default="rrtconnect,rrt,prm,rrtstar,aorrtc,spline,hm-ddpg")
     parser.add_argument("--workers", type=int, default=2, help="worker processes of the parallel run")
-    parser.add_argument("--parallel-trials", type=int, default=100, help="tasks of the serial / pool / Ray runs (all planners)")
+    parser.add_argument("--parallel-trials", type=int, default=100, help="tasks of the serial / pool / Ray runs")
+    parser.add_argument("--parallel-planners", default="all", help="planners of the serial / pool / Ray runs (default all registered)")
+    parser.add_argument("--no-table", action="store_true", help="only the serial / pool / Ray wall times")
     args = parser.parse_args()
     cell = TextileCell()
     names = args.planners.split(",")
+    if not args.no_table:
+        _table(cell, names, args)
+    parallel = planner_names(None if args.parallel_planners == "all" else args.parallel_planners)
+    walls = {}
+    for label, workers, backend in (("serial", 1, "auto"), ("pool", args.workers, "pool"), ("ray", args.workers, "ray")):
+        t0 = time.perf_counter()
+        settings = ComparisonSettings(args.parallel_trials, 0, args.time_limit, True, "toppra", workers, None, backend)
+        compare_planners(cell, parallel, args.segment, settings, progress=False)
+        walls[label] = time.perf_counter() - t0
+    print(f"\n{args.parallel_trials}-trial run, {len(parallel)} planners ({', '.join(parallel)}), segment {args.segment} "
+          f"(worker start-up included): serial {walls['serial']:.1f} s; {args.workers} workers: process pool {walls['pool']:.1f} s "
+          f"({walls['pool'] / walls['serial']:.2f}x serial), local Ray {walls['ray']:.1f} s ({walls['ray'] / walls['serial']:.2f}x serial, "
+          f"{walls['ray'] / walls['pool']:.2f}x the pool)")
+
+
+def _table(cell, names: list[str], args) -> None:
     comparison = run_comparison(cell, names, segment=args.segment, trials=args.trials, seed=0,
                                 time_limit=args.time_limit, simplify=True, progress=False)
     print(f"segment {args.segment}, {args.trials} frozen test tasks, seed 0, shortcut on; median ms per trial")
@@ -74,17 +94,6 @@ def main() -> None:
               f"{_ms([r.dense_check_time for r in recs])} "
               f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {_ms([r.total_time for r in recs if r.success])} "
               f"{np.median([r.collision_checks for r in recs]):8.0f} {_post_ratio(recs):9.2f}")
-
-    walls = {}
-    for label, workers, backend in (("serial", 1, "auto"), ("pool", args.workers, "pool"), ("ray", args.workers, "ray")):
-        t0 = time.perf_counter()
-        settings = ComparisonSettings(args.parallel_trials, 0, args.time_limit, True, "toppra", workers, None, backend)
-        compare_planners(cell, names, args.segment, settings, progress=False)
-        walls[label] = time.perf_counter() - t0
-    print(f"\n{args.parallel_trials}-trial run, all planners above, segment {args.segment} (worker start-up included): "
-          f"serial {walls['serial']:.1f} s; {args.workers} workers: process pool {walls['pool']:.1f} s "
-          f"({walls['pool'] / walls['serial']:.2f}x serial), local Ray {walls['ray']:.1f} s ({walls['ray'] / walls['serial']:.2f}x serial, "
-          f"{walls['ray'] / walls['pool']:.2f}x the pool)")
 
 
 if __name__ == "__main__":

@@ -289,6 +289,28 @@ class TextileCell:
             f"[{self.lower_limits[j]:.4f}, {self.upper_limits[j]:.4f}] rad."
         )
 
+    def check_configurations(self, qs: Iterable[ArrayLike] | np.ndarray, *, name: str = "qs") -> np.ndarray:
+        """Return ``qs`` as an ``(n, joints)`` float array after checking every row as
+        :meth:`check_configuration` does (in one pass; the message names the first bad row).
+
+        Raises:
+            ConfigurationError: a row of the wrong length, with a NaN or infinite entry, or with a
+                joint outside its position limits (rad).
+        """
+        rows = qs if isinstance(qs, np.ndarray) else list(qs)
+        try:
+            arr = np.asarray(rows, dtype=float)
+        except ValueError:  # ragged rows
+            arr = np.empty((0,))
+        if arr.ndim == 2 and arr.shape[1] == len(self._lower_tol):
+            if (arr >= self._lower_tol).all() and (arr <= self._upper_tol).all():
+                return arr
+        elif arr.size == 0 and len(rows) == 0:
+            return np.empty((0, len(self._lower_tol)))
+        for i, q in enumerate(rows):
+            self.check_configuration(q, name=f"{name}[{i}]")
+        raise AssertionError("a row failed the batch check but none alone")  # pragma: no cover
+
     def within_limits(self, q: np.ndarray) -> bool:
         """True if every joint of ``q`` (rad) lies within its position limits."""
         q = np.asarray(q, dtype=float)
@@ -423,7 +445,7 @@ class TextileCell:
 
     def in_collision_batch(self, qs: Iterable[ArrayLike], query: CellQuery, *, parallelize: bool = True) -> np.ndarray:
         """Collision flags (bool array) for many configurations; uses both cores when allowed."""
-        configs = [self.check_configuration(q, name=f"qs[{i}]") for i, q in enumerate(qs)]
+        configs = list(self.check_configurations(qs))
         with self._lock:
             self._apply(query)
             free = self._checker.CheckConfigsCollisionFree(configs, parallelize=parallelize)

@@ -18,8 +18,10 @@ their coverage: the fraction of the frozen test set's starts and goals inside th
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -155,6 +157,104 @@ def growth_domain(cell: TextileCell, seed: np.ndarray, radius: float | None) -> 
     return HPolyhedron.MakeBox(lo, hi)
 
 
+#: Seeds closer than this (rad) to a seed whose region is being grown are not grown beside it
+#: while another seed is free to grow (:func:`grow_regions` with several workers): a region
+#: rarely reaches this far from its seed (the shipped segment-2 regions held 38 % of the seeds
+#: within 0.2 rad of theirs, 10 % at 0.2-0.4 rad and 4 % beyond, 2026-12-16).
+SPECULATION_RADIUS = 0.3
+
+
+class SeedGrowth:
+    """One seed's region: grown with ``IrisZo`` from the seed, scaled by
+    :data:`CERTIFY_SHRINK` about its centre and certified (:func:`certify_region`, its sample
+    seeds drawn from the seed's index, so that a region does not depend on the regions before
+    it). A worker process holds one between seeds.
+
+    Args:
+        cell: the cell.
+        segment: the move whose regions grow (:func:`region_query` is their state).
+        domain_radius: bounds each region to the box of +- this (rad) about its seed
+            (:func:`growth_domain`); None: the joint limits.
+        certify: :func:`certify_region`'s sample counts, overridden.
+        threads: threads of IrisZo and of the certification's batch checks (None: Drake's
+            default, every core; 1: this thread alone, for a worker beside others).
+    """
+
+    def __init__(
+        self,
+        cell: TextileCell,
+        segment: int,
+        *,
+        domain_radius: float | None = None,
+        certify: dict | None = None,
+        threads: int | None = None,
+    ) -> None:
+        from pydrake.common import Parallelism
+
+        self.cell, self.segment, self.domain_radius, self.certify = cell, int(segment), domain_radius, dict(certify or {})
+        self.query = region_query(cell, segment)
+        self.options = IrisZoOptions()
+        self.options.sampled_iris_options.random_seed = SEED
+        if threads is not None:
+            self.options.sampled_iris_options.parallelism = Parallelism(int(threads))
+        self.parallelize = threads is None or threads > 1
+
+    def grow(
+        self, index: int, q: np.ndarray, seconds_left: float | None = None, cancelled: Callable[[], bool] | None = None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The certified region of seed ``index`` at ``q`` (rad) as ``(A, b)`` of ``A q <= b``, or
+        None when it could not be certified.
+
+        Raises:
+            OutOfTime: ``seconds_left`` (from this call) ran out before a certification round.
+            GrowthCancelled: ``cancelled`` said True between certification stages.
+        """
+        with self.cell.checker_for(self.query) as checker:
+            grown = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), growth_domain(self.cell, q, self.domain_radius), self.options)
+        deadline = None if seconds_left is None else time.perf_counter() + seconds_left
+        region = certify_region(
+            self.cell,
+            scaled_about_centre(grown, CERTIFY_SHRINK),
+            self.query,
+            seed=int(index),
+            deadline=deadline,
+            parallelize=self.parallelize,
+            cancelled=cancelled,
+            **self.certify,
+        )
+        return None if region is None else (region.A(), region.b())
+
+
+#: What a seed's growth came to, as :class:`SeedGrowth` workers report it: ``(A, b)``, None
+#: (not certified), :data:`OUT_OF_TIME` or :data:`CANCELLED`.
+OUT_OF_TIME, CANCELLED = "out of time", "cancelled"
+
+
+class GrowthWorkers:
+    """Seed growths run one at a time in this process (the serial growth). Workers of
+    :func:`grow_regions` have ``slots`` (growths at once), ``submit(index, q, seconds_left)``,
+    ``next()`` (waits for a growth: ``(index, outcome)``) and ``cancel(index)`` (a growth under
+    way that is no longer needed: its outcome comes back as :data:`CANCELLED` or as it is)."""
+
+    def __init__(self, growth: SeedGrowth) -> None:
+        self.growth = growth
+        self.todo: list[tuple[int, np.ndarray, float | None]] = []
+        self.slots = 1
+
+    def cancel(self, index: int) -> None:
+        """Nothing is under way between calls here."""
+
+    def submit(self, index: int, q: np.ndarray, seconds_left: float | None) -> None:
+        self.todo.append((index, q, seconds_left))
+
+    def next(self) -> tuple[int, Any]:
+        index, q, seconds_left = self.todo.pop(0)
+        try:
+            return index, self.growth.grow(index, q, seconds_left)
+        except OutOfTime:
+            return index, OUT_OF_TIME
+
+
 def grow_regions(
     cell: TextileCell,
     segment: int | Segment,
@@ -166,27 +266,36 @@ def grow_regions(
     on_region=None,
     certify: dict | None = None,
     domain_radius: float | None = None,
+    workers: int = 1,
+    address: str | None = None,
 ) -> RegionSet:
-    """Grow the segment's regions with ``IrisZo`` (seeded, so the same cell gives the same
-    regions), scale each by :data:`CERTIFY_SHRINK` about its centre and certify it
-    (:func:`certify_region`), seed after seed.
+    """Grow the segment's regions, seed after seed (:func:`seed_configurations`): a seed in
+    collision or inside an earlier seed's region is skipped, any other grows its region
+    (:class:`SeedGrowth`: IrisZo, seeded, then certification), kept if it was certified.
+
+    With ``workers`` > 1 (or a Ray cluster's ``address``) the seeds grow side by side on Ray
+    (:mod:`planning.region_workers`), each worker with its own cell: a worker takes the first seed
+    that no region holds, preferring one at least :data:`SPECULATION_RADIUS` from the seeds
+    being grown, and the outcomes are taken in the seeds' order, a seed that an earlier seed's
+    region turns out to hold being skipped as in a serial growth. So every worker count gives
+    the same regions, under the same names.
 
     It stops early once it holds ``max_regions`` regions (between seeds) or has run
-    ``time_budget`` seconds: between seeds, or between the certification rounds of the region
+    ``time_budget`` seconds: between seeds, or between the certification rounds of a region
     under way, which is then dropped and its seed tried again on resuming. An ``IrisZo`` growth
-    under way (tens of seconds on a 7-joint arm) is not cut short, and a call's first growth is
-    always finished, so that every call makes progress. ``resume`` (an earlier, incomplete
-    :class:`RegionSet` of this cell) continues at its next seed with its regions, and gives the
-    regions an uninterrupted growth gives. ``progress`` is called with (seeds tried, seeds) after each seed, ``on_region`` with
-    the growth so far after each new region (to save it as it goes). ``certify`` overrides
-    :func:`certify_region`'s sample counts (``samples``, ``chains``, ``edges``,
-    ``dense_samples``; fewer certify less strictly). ``domain_radius`` bounds each region to a
-    box about its seed (:func:`growth_domain`); a growth resumes with its own."""
+    under way (tens of seconds on a 7-joint arm) is not cut short, and the growths started
+    before one has finished have no deadline, so that every call makes progress. ``resume`` (an
+    earlier, incomplete :class:`RegionSet` of this cell) continues at its next seed with its
+    regions, and gives the regions an uninterrupted growth gives. ``progress`` is called with
+    (seeds tried, seeds) after each seed, ``on_region`` with the growth so far after each new
+    region (to save it as it goes). ``certify`` overrides :func:`certify_region`'s sample
+    counts (``samples``, ``chains``, ``edges``, ``dense_samples``; fewer certify less
+    strictly). ``domain_radius`` bounds each region to a box about its seed
+    (:func:`growth_domain`); a growth resumes with its own."""
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers!r}.")
     seg = cell.config.move(int(segment)).number
     seeds = seed_configurations(cell, seg)
-    options = IrisZoOptions()
-    sampled = options.sampled_iris_options
-    sampled.random_seed = SEED
     state = RegionSet(int(seg), {}, 0.0, 0, 0, len(seeds), domain_radius)
     if resume is not None:
         if resume.segment != int(seg) or resume.seeds != len(seeds):
@@ -197,48 +306,119 @@ def grow_regions(
                 f"{domain_words(domain_radius)}: resume it with its own, or grow afresh."
             )
         state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds), domain_radius)
-    t0, spent = time.perf_counter(), state.seconds
-    deadline = None if time_budget is None else t0 + time_budget
-    query = region_query(cell, seg)
-    grown = False  # whether this call has finished a growth: until then the deadline waits
-    for i in range(state.next_seed, len(seeds)):
-        if max_regions is not None and len(state.regions) >= max_regions:
-            break
-        if time_budget is not None and grown and time.perf_counter() - t0 >= time_budget:
-            break
-        q = seeds[i]
-        regions = state.regions
-        added = False
-        if cell.in_collision(q, query) or any(r.PointInSet(q) for r in regions.values()):
-            state.skipped_seeds += 1
-        else:
-            with cell.checker_for(query) as checker:
-                region = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), growth_domain(cell, q, domain_radius), options)
-            try:
-                region = certify_region(
-                    cell,
-                    scaled_about_centre(region, CERTIFY_SHRINK),
-                    query,
-                    seed=len(regions),
-                    deadline=deadline if grown else None,
-                    **(certify or {}),
-                )
-            except OutOfTime:
-                break  # this seed is tried again when the growth resumes
-            grown = True
-            if region is not None:
-                regions[f"segment{int(seg)}_{len(regions):02d}"] = region
-                added = True
-            else:
-                state.skipped_seeds += 1
-        state.next_seed = i + 1
-        state.seconds = spent + time.perf_counter() - t0
-        if added and on_region is not None:
-            on_region(state)
-        if progress is not None:
-            progress(i + 1, len(seeds))
-    state.seconds = spent + time.perf_counter() - t0
+    if workers == 1 and not address:
+        _grow_seeds(
+            cell,
+            seeds,
+            state,
+            GrowthWorkers(SeedGrowth(cell, seg, domain_radius=domain_radius, certify=certify)),
+            max_regions=max_regions,
+            time_budget=time_budget,
+            on_region=on_region,
+            progress=progress,
+        )
+        return state
+    from planning.region_workers import ray_growth_workers
+
+    with ray_growth_workers(
+        cell.config.model_dir, seg, workers=workers, address=address, domain_radius=domain_radius, certify=certify
+    ) as pool:
+        _grow_seeds(cell, seeds, state, pool, max_regions=max_regions, time_budget=time_budget, on_region=on_region, progress=progress)
     return state
+
+
+def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_budget, on_region, progress) -> None:
+    """:func:`grow_regions`' loop: start growths on ``workers`` (at most ``workers.slots`` at
+    once) and take their outcomes in the seeds' order into ``state``."""
+    t0, spent = time.perf_counter(), state.seconds
+    query = region_query(cell, state.segment)
+    seg = state.segment
+    colliding: dict[int, bool] = {}
+    running: set[int] = set()
+    cancelling: set[int] = set()  # running, but no longer needed
+    finished: dict[int, Any] = {}  # outcomes not yet taken
+    grown = False  # whether a growth of this call has finished: until then no deadline applies
+
+    def covered(j: int, regions) -> bool:
+        if j not in colliding:
+            colliding[j] = bool(cell.in_collision(seeds[j], query))
+        return colliding[j] or any(r.PointInSet(seeds[j]) for r in regions)
+
+    def next_to_grow(first: int) -> int | None:
+        """The first seed to grow from ``first`` on, preferring one away from those growing."""
+        ahead = [(k, HPolyhedron(*o)) for k, o in sorted(finished.items()) if isinstance(o, tuple)]
+        fallback = None
+        for j in range(first, len(seeds)):
+            if j in running or j in finished or covered(j, state.regions.values()):
+                continue
+            if any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
+                continue  # a region grown ahead, still to be taken, holds it
+            if all(np.linalg.norm(seeds[j] - seeds[k]) >= SPECULATION_RADIUS for k in running - cancelling if k < j):
+                return j
+            fallback = j if fallback is None else fallback
+        return fallback
+
+    def cancel_covered() -> None:
+        """Cancel the growths under way whose seed a region (taken, or grown ahead of it) holds."""
+        ahead = [(k, HPolyhedron(*o)) for k, o in finished.items() if isinstance(o, tuple)]
+        for j in running - cancelling:
+            if covered(j, state.regions.values()) or any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
+                workers.cancel(j)
+                cancelling.add(j)
+
+    def out_of_time() -> bool:
+        return time_budget is not None and grown and time.perf_counter() - t0 >= time_budget
+
+    i = state.next_seed
+    while i < len(seeds):
+        # Take every outcome that is due, in the seeds' order (a finished growth even when the
+        # time is up; the budget stops the seeds that have not grown).
+        while i < len(seeds) and not (max_regions is not None and len(state.regions) >= max_regions):
+            if i in running or (i not in finished and out_of_time()):
+                break
+            if i not in finished:
+                if not covered(i, state.regions.values()):
+                    break  # it grows next
+                state.skipped_seeds += 1
+            else:
+                outcome = finished.pop(i)
+                if covered(i, state.regions.values()):
+                    state.skipped_seeds += 1  # an earlier seed's region, taken after this one started, holds it
+                elif outcome == OUT_OF_TIME:
+                    state.seconds = spent + time.perf_counter() - t0
+                    return  # this seed is tried again when the growth resumes
+                elif outcome is None:
+                    state.skipped_seeds += 1
+                else:
+                    state.regions[f"segment{seg}_{len(state.regions):02d}"] = HPolyhedron(*outcome)
+                    state.next_seed, state.seconds = i + 1, spent + time.perf_counter() - t0
+                    if on_region is not None:
+                        on_region(state)
+            i = state.next_seed = i + 1
+            if progress is not None:
+                progress(i, len(seeds))
+        if i >= len(seeds) or (max_regions is not None and len(state.regions) >= max_regions):
+            break
+        if out_of_time() and i not in running:
+            break  # (a growth of seed i under way is waited for: its deadline stops it)
+        while len(running) < workers.slots and not out_of_time():
+            j = next_to_grow(i)
+            if j is None:
+                break
+            seconds_left = None if time_budget is None or not grown else max(0.0, time_budget - (time.perf_counter() - t0))
+            workers.submit(j, seeds[j], seconds_left)
+            running.add(j)
+        if not running:
+            break  # cannot happen: seed i is due and free to grow
+        j, outcome = workers.next()
+        running.discard(j)
+        cancelling.discard(j)
+        if outcome == CANCELLED:
+            continue  # (one that finished before it was told to stop is kept: it may still be needed)
+        finished[j] = outcome
+        grown = True
+        cancel_covered()
+    state.seconds = spent + time.perf_counter() - t0
 
 
 def domain_words(radius: float | None) -> str:
@@ -316,6 +496,10 @@ class OutOfTime(Exception):
     """:func:`certify_region` reached its deadline before a round passed."""
 
 
+class GrowthCancelled(Exception):
+    """:func:`certify_region` was told to stop (its ``cancelled`` said so)."""
+
+
 def certify_region(
     cell: TextileCell,
     region: HPolyhedron,
@@ -327,6 +511,8 @@ def certify_region(
     edges: int = CERTIFY_EDGES,
     dense_samples: int = CERTIFY_DENSE_SAMPLES,
     deadline: float | None = None,
+    parallelize: bool = True,
+    cancelled: Callable[[], bool] | None = None,
 ) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
     fresh seeds (no round repeats an earlier one's points), the next only if the last found no
@@ -345,7 +531,10 @@ def certify_region(
     at most :data:`MAX_CUTS` of them; None if the region is still not free or its centre
     collides. The region returned passed a whole round, all three stages, with no point or edge
     colliding. With a ``deadline`` (``time.perf_counter()`` seconds) a round that would start
-    after it raises :class:`OutOfTime` instead."""
+    after it raises :class:`OutOfTime` instead. ``parallelize``: the batch checks use every
+    core (False: this thread only, for a worker beside others); it changes no outcome.
+    ``cancelled`` is asked before each stage; when it says True, :class:`GrowthCancelled` is
+    raised (a growth that is no longer needed)."""
     centre = region.ChebyshevCenter()
     plain, with_margin = query.with_margin(0.0), query.with_margin(CERTIFY_MARGIN)
     if cell.in_collision(centre, with_margin):
@@ -357,13 +546,16 @@ def certify_region(
         if deadline is not None and round_ > 0 and time.perf_counter() >= deadline:
             raise OutOfTime(f"certification stopped at its deadline after {round_} rounds")
         first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_
+        _stop_if_cancelled(cancelled, round_)
         points = corner_samples(region, seed=first)
-        bad = list(points[cell.in_collision_batch(points, plain)])
+        bad = list(points[cell.in_collision_batch(points, plain, parallelize=parallelize)])
         if not bad:
-            bad = _colliding_samples(cell, region, with_margin, first + 1, samples, chains, pairs)
+            _stop_if_cancelled(cancelled, round_)
+            bad = _colliding_samples(cell, region, with_margin, first + 1, samples, chains, pairs, parallelize)
         if not bad and dense_chains:
+            _stop_if_cancelled(cancelled, round_)
             points = sample_chains(region, dense_chains, first + 1 + chains, AUDIT_CHAIN_POINTS)
-            bad = list(points[cell.in_collision_batch(points, plain)])
+            bad = list(points[cell.in_collision_batch(points, plain, parallelize=parallelize)])
         if not bad:
             return region
         A, b = region.A(), region.b()
@@ -382,6 +574,11 @@ def certify_region(
         if region.IsEmpty() or not region.PointInSet(centre):
             return None
     return None
+
+
+def _stop_if_cancelled(cancelled: Callable[[], bool] | None, round_: int) -> None:
+    if cancelled is not None and cancelled():
+        raise GrowthCancelled(f"certification cancelled in round {round_}")
 
 
 def corner_samples(region: HPolyhedron, *, seed: int) -> np.ndarray:
@@ -407,14 +604,22 @@ def corner_samples(region: HPolyhedron, *, seed: int) -> np.ndarray:
 
 
 def _colliding_samples(
-    cell: TextileCell, region: HPolyhedron, query: CellQuery, first_seed: int, samples: int, chains: int, pairs: np.ndarray
+    cell: TextileCell,
+    region: HPolyhedron,
+    query: CellQuery,
+    first_seed: int,
+    samples: int,
+    chains: int,
+    pairs: np.ndarray,
+    parallelize: bool = True,
 ) -> list[np.ndarray]:
     """Configurations (rad) that collide in ``query`` among ``samples`` points of ``region``
     (``chains`` chains seeded from ``first_seed``) and, for each colliding edge of ``pairs``
     (index pairs into the points), its first colliding configuration at the cell's edge step."""
     points = sample_chains(region, chains, first_seed, samples // chains)
-    bad = list(points[cell.in_collision_batch(points, query)])
-    for i, j in pairs[~cell.edges_collision_free([(points[i], points[j]) for i, j in pairs], query)]:
+    bad = list(points[cell.in_collision_batch(points, query, parallelize=parallelize)])
+    edges = [(points[i], points[j]) for i, j in pairs]
+    for i, j in pairs[~cell.edges_collision_free(edges, query, parallelize=parallelize)]:
         qs = np.linspace(points[i], points[j], max(2, int(np.ceil(np.linalg.norm(points[j] - points[i]) / cell.edge_step)) + 1))
         hits = np.flatnonzero(cell.in_collision_batch(qs, query))
         if hits.size:

@@ -28,6 +28,24 @@ def test_bad_configurations(cell, q, words):
             query(q)
 
 
+@pytest.mark.parametrize(
+    "bad, words",
+    [
+        (np.zeros(5), r"qs\[2\] must hold 6 joint angles"),
+        ([0, 0, np.nan, 0, 0, 0], r"qs\[2\] must be finite"),
+        ([0, 0, 0, 4.0, 0, 0], r"qs\[2\]\[3\] \(wrist_1_joint\)"),
+    ],
+)
+def test_a_bad_configuration_in_a_batch_is_named_by_its_row(cell, bad, words):
+    from planning.query import EMPTY_QUERY
+
+    batch = [cell.home, cell.home, np.asarray(bad, dtype=float), cell.home]
+    with pytest.raises(ConfigurationError, match=words):
+        cell.in_collision_batch(batch, EMPTY_QUERY)
+    assert cell.in_collision_batch([], EMPTY_QUERY).shape == (0,)
+    assert not cell.in_collision_batch(np.array([cell.home, cell.home]), EMPTY_QUERY).any()
+
+
 def test_unknown_segment_lists_valid_ones():
     with pytest.raises(UnknownSegmentError, match=r"1 \(A->B\), 2 \(B->C\) and 3 \(C->A\)"):
         Segment.parse(4)

@@ -4,13 +4,16 @@ Writes ``models/regions/segment_N.yaml`` (or under ``--models``) and prints each
 regions, the time they took and their coverage of the frozen test set (starts and goals
 inside their union). ``plan-compare`` never computes regions; run this after changing the
 cell's models. ``--certify-only`` certifies the regions in the folder again; ``--audit CHAINS``
-samples them and lists the regions with a colliding point (exit code 1 if any).
+samples them and lists the regions with a colliding point (exit code 1 if any). ``--workers N``
+grows N seeds at once on a local Ray, ``--address`` on a cluster's workers: the same regions.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
+import os
 import sys
 
 from planning.cli.options import add_model_dir_option
@@ -48,6 +51,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="bound each region to the box of +-RAD rad about its seed (faster growth and certification on arms "
         "of 7 joints; default: the joint limits alone, or a resumed growth's own)",
     )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="seeds grown side by side on a local Ray (loopback only), each worker with its own cell on one thread "
+        "(default 1: in this process, its checks on every core); the regions equal a serial growth's",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="grow the seeds on this running Ray cluster (host:port, ray://..., auto; default the RAY_ADDRESS "
+        "variable's): one worker per CPU it has, each with the same cell folder (see docs/cluster.md)",
+    )
     add_model_dir_option(p)
     return p
 
@@ -67,6 +83,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--time-budget must be a positive number of seconds, got {args.time_budget}")
     if args.domain_radius is not None and not (math.isfinite(args.domain_radius) and args.domain_radius > 0):
         parser.error(f"--domain-radius must be a positive angle in rad, got {args.domain_radius}")
+    if args.workers < 1:
+        parser.error(f"--workers must be at least 1, got {args.workers}")
+    address = args.address or os.environ.get("RAY_ADDRESS") or None
+    if (args.workers > 1 or address) and importlib.util.find_spec("ray") is None:
+        parser.error("--workers > 1 and --address grow the seeds on Ray, which is not installed: pip install '.[cluster]'")
     from planning.cell import TextileCell
     from planning.fingerprint import StaleArtifactError, stored_fingerprint
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
@@ -160,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
                         resume=resume,
                         on_region=save,
                         domain_radius=radius,
+                        workers=args.workers,
+                        address=address,
                     )
             except KeyboardInterrupt:
                 print(
