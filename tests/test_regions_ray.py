@@ -45,17 +45,20 @@ def serial(cell):
 
 
 def test_two_local_workers_grow_the_regions_of_a_serial_growth_and_save_each_in_order(cell, serial):
-    saved = []
+    from planning.local_ray import exposed_listeners
+
+    saved, exposed = [], []
     path = regions_path(SEGMENT, cell.config.model_dir)
-    parallel = grow_regions(
-        cell,
-        SEGMENT,
-        workers=2,
-        **ARGS,
-        on_region=lambda s: (saved.append(list(s.regions)), save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s)),
-    )
+
+    def on_region(state):
+        saved.append(list(state.regions))
+        save_regions(state.regions, path, fingerprint=cell.fingerprint, growth=state)
+        exposed.extend(exposed_listeners())  # while the workers run: the local Ray's processes on loopback only
+
+    parallel = grow_regions(cell, SEGMENT, workers=2, on_region=on_region, **ARGS)
     assert same_growth(serial, parallel)
     assert saved == [list(serial.regions)[: k + 1] for k in range(5)]  # each region saved as it was taken, in order
+    assert exposed == []
 
 
 def test_a_growth_resumed_on_ray_gives_the_regions_of_an_uninterrupted_one(cell, serial):
