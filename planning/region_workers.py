@@ -33,14 +33,7 @@ class RegionActor:
         ``CANCELLED`` when ``ray.cancel`` stopped it between certification stages."""
         import ray
 
-        from planning.regions import CANCELLED, OUT_OF_TIME, GrowthCancelled, OutOfTime
-
-        try:
-            return self.growth.grow(index, q, seconds_left, cancelled=ray.get_runtime_context().is_canceled)
-        except OutOfTime:
-            return OUT_OF_TIME
-        except GrowthCancelled:
-            return CANCELLED
+        return self.growth.outcome(index, q, seconds_left, cancelled=ray.get_runtime_context().is_canceled)
 
 
 class RayGrowthWorkers:

@@ -224,6 +224,16 @@ class SeedGrowth:
         )
         return None if region is None else (region.A(), region.b())
 
+    def outcome(self, index: int, q: np.ndarray, seconds_left: float | None = None, cancelled: Callable[[], bool] | None = None) -> Any:
+        """:meth:`grow`'s result as a worker reports it: ``(A, b)``, None, :data:`OUT_OF_TIME` or
+        :data:`CANCELLED`."""
+        try:
+            return self.grow(index, q, seconds_left, cancelled)
+        except OutOfTime:
+            return OUT_OF_TIME
+        except GrowthCancelled:
+            return CANCELLED
+
 
 #: What a seed's growth came to, as :class:`SeedGrowth` workers report it: ``(A, b)``, None
 #: (not certified), :data:`OUT_OF_TIME` or :data:`CANCELLED`.
@@ -249,10 +259,7 @@ class GrowthWorkers:
 
     def next(self) -> tuple[int, Any]:
         index, q, seconds_left = self.todo.pop(0)
-        try:
-            return index, self.growth.grow(index, q, seconds_left)
-        except OutOfTime:
-            return index, OUT_OF_TIME
+        return index, self.growth.outcome(index, q, seconds_left)
 
 
 def grow_regions(
@@ -336,7 +343,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
     colliding: dict[int, bool] = {}
     running: set[int] = set()
     cancelling: set[int] = set()  # running, but no longer needed
-    finished: dict[int, Any] = {}  # outcomes not yet taken
+    finished: dict[int, Any] = {}  # outcomes not yet taken, a region as an HPolyhedron
     grown = False  # whether a growth of this call has finished: until then no deadline applies
 
     def covered(j: int, regions) -> bool:
@@ -346,7 +353,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
 
     def next_to_grow(first: int) -> int | None:
         """The first seed to grow from ``first`` on, preferring one away from those growing."""
-        ahead = [(k, HPolyhedron(*o)) for k, o in sorted(finished.items()) if isinstance(o, tuple)]
+        ahead = [(k, o) for k, o in finished.items() if isinstance(o, HPolyhedron)]
         fallback = None
         for j in range(first, len(seeds)):
             if j in running or j in finished or covered(j, state.regions.values()):
@@ -360,7 +367,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
 
     def cancel_covered() -> None:
         """Cancel the growths under way whose seed a region (taken, or grown ahead of it) holds."""
-        ahead = [(k, HPolyhedron(*o)) for k, o in finished.items() if isinstance(o, tuple)]
+        ahead = [(k, o) for k, o in finished.items() if isinstance(o, HPolyhedron)]
         for j in running - cancelling:
             if covered(j, state.regions.values()) or any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
                 workers.cancel(j)
@@ -390,7 +397,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
                 elif outcome is None:
                     state.skipped_seeds += 1
                 else:
-                    state.regions[f"segment{seg}_{len(state.regions):02d}"] = HPolyhedron(*outcome)
+                    state.regions[f"segment{seg}_{len(state.regions):02d}"] = outcome
                     state.next_seed, state.seconds = i + 1, spent + time.perf_counter() - t0
                     if on_region is not None:
                         on_region(state)
@@ -415,7 +422,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
         cancelling.discard(j)
         if outcome == CANCELLED:
             continue  # (one that finished before it was told to stop is kept: it may still be needed)
-        finished[j] = outcome
+        finished[j] = HPolyhedron(*outcome) if isinstance(outcome, tuple) else outcome
         grown = True
         cancel_covered()
     state.seconds = spent + time.perf_counter() - t0

@@ -11,7 +11,6 @@ grows N seeds at once on a local Ray, ``--address`` on a cluster's workers: the 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import sys
@@ -86,8 +85,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers < 1:
         parser.error(f"--workers must be at least 1, got {args.workers}")
     address = args.address or os.environ.get("RAY_ADDRESS") or None
-    if (args.workers > 1 or address) and importlib.util.find_spec("ray") is None:
-        parser.error("--workers > 1 and --address grow the seeds on Ray, which is not installed: pip install '.[cluster]'")
+    if args.workers > 1 or address:
+        from planning.compare.backends import ray_installed
+
+        if not ray_installed():
+            parser.error("--workers > 1 and --address grow the seeds on Ray, which is not installed: pip install '.[cluster]'")
     from planning.cell import TextileCell
     from planning.fingerprint import StaleArtifactError, stored_fingerprint
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
