@@ -488,7 +488,8 @@ class TextileCell:
         resolution: float | None = None,
         parallelize: bool = True,
     ) -> np.ndarray:
-        """Batch of :meth:`edge_collision_free` (bool array), parallel over edges when allowed."""
+        """Batch of :meth:`edge_collision_free` (bool array), parallel over edges when allowed
+        (one edge: over its configurations)."""
         pairs = [
             (self.check_configuration(a, name=f"edges[{i}][0]"), self.check_configuration(b, name=f"edges[{i}][1]"))
             for i, (a, b) in enumerate(edges)
@@ -496,7 +497,10 @@ class TextileCell:
         with self._lock:
             self._apply(query)
             with self._edge_step(resolution):
-                free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
+                if len(pairs) == 1 and parallelize:
+                    free = [self._checker.CheckEdgeCollisionFreeParallel(*pairs[0])]
+                else:
+                    free = self._checker.CheckEdgesCollisionFree(pairs, parallelize=parallelize)
         return np.asarray(free, dtype=bool)
 
     def path_collision_free(self, path: Sequence[ArrayLike] | np.ndarray, query: CellQuery, *, resolution: float | None = None) -> bool:

@@ -20,7 +20,8 @@ pair ``p``'s distance at ``t`` is at least
 
     d_p(t) >= d_p(t_i) - delta_k(t_i, t) - delta_o(t_i, t)      (delta_o = 0 for the scene)  (2)
 
-and a pair beyond ``D`` at least ``D - 2 max_k delta_k``. The step rule: from ``t_i`` advance to
+and a pair beyond ``D`` at least ``D`` less the largest right-side closing of any pair (the
+bound summed with, in each piece, the fastest pair's rate). The step rule: from ``t_i`` advance to
 the first ``t`` where, for some pair, the right side of (2) falls to ``FLOOR / 2``, and query
 again there; every time in between keeps every pair at least ``FLOOR / 2`` apart. The bound (1)
 is summed piece by piece, so a step that ends in a later piece costs no query. The certificate
@@ -33,6 +34,7 @@ Units: s, m, rad.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +48,7 @@ from planning.timing import TimedPath
 #: certificate as not proven.
 FLOOR = 1e-4
 #: Influence distance (m) of the distance queries; pairs farther apart are not listed.
-INFLUENCE = 0.1
+INFLUENCE = 0.05
 #: Most distance queries one certificate may make.
 MAX_QUERIES = 20_000
 
@@ -94,19 +96,84 @@ def certify_trajectory(
     Raises:
         ValueError: ``floor`` or ``influence`` not positive, or ``floor >= influence``.
     """
-    if not (0.0 < floor < influence and np.isfinite(influence)):
-        raise ValueError(f"need 0 < floor < influence (m), got floor={floor!r}, influence={influence!r}.")
+    return _certify(cell, traj, query, 0.0, floor, influence, max_queries)
+
+
+@dataclass(frozen=True)
+class StraightSegment:
+    """The straight joint-space segment ``start -> goal`` (rad) as a motion along its own
+    length ``s`` (rad, 0 to :attr:`duration`): what the advancement reads of a timed path,
+    with ``s`` in place of the time. Its speed bound is exact: ``|dq_j/ds| = |u_j|``."""
+
+    start: np.ndarray
+    goal: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        """The segment's length (rad, joint-space L2)."""
+        return float(np.linalg.norm(self.goal - self.start))
+
+    def speed_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """One piece, ``[0, length]``, with ``|dq_j/ds|`` (rad per rad of ``s``)."""
+        length = self.duration
+        rate = np.abs(self.goal - self.start) / length if length > 0 else np.zeros_like(self.start)
+        return np.array([0.0, length]), rate[None, :]
+
+    def position_at(self, s: float) -> np.ndarray:
+        """The configuration (rad) at ``s`` rad along the segment (clipped to its ends)."""
+        length = self.duration
+        return self.start + (self.goal - self.start) * (min(max(float(s), 0.0), length) / length if length > 0 else 0.0)
+
+
+def certify_segment(
+    cell: TextileCell,
+    start: np.ndarray,
+    goal: np.ndarray,
+    query: CellQuery,
+    *,
+    margin: float = 0.0,
+    floor: float = FLOOR,
+    influence: float | None = None,
+    max_queries: int = MAX_QUERIES,
+) -> Certificate:
+    """Prove that every configuration of the straight joint-space segment ``start -> goal``
+    (rad) keeps at least ``margin`` (m) from everything in ``query``'s objects (its own margin
+    is not used), by the same advancement as :func:`certify_trajectory`, along the segment's
+    length instead of time (:class:`StraightSegment`): a query closer than ``margin + floor``
+    ends it as not proven. The certificate's :attr:`Certificate.time` is then the length (rad)
+    along the segment where it ended. ``influence`` (m) defaults to :data:`INFLUENCE` beyond
+    the margin.
+
+    Raises:
+        ConfigurationError: ``start`` or ``goal`` is not a configuration of the cell.
+        ValueError: ``margin`` negative, ``floor`` or ``influence`` not positive, or
+            ``margin + floor >= influence``.
+    """
+    a, b = cell.check_configuration(start, name="start"), cell.check_configuration(goal, name="goal")
+    if not (np.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"margin must be a distance >= 0 in m, got {margin!r}.")
+    reach = INFLUENCE + float(margin) if influence is None else influence
+    return _certify(cell, StraightSegment(a, b), query, float(margin), floor, reach, max_queries)
+
+
+def _certify(cell: TextileCell, motion, query: CellQuery, margin: float, floor: float, influence: float, max_queries: int) -> Certificate:
+    """The advancement of a timed path or a :class:`StraightSegment` (``motion``), each pair
+    kept at least ``margin + floor`` (m) apart at the queries."""
+    if not (0.0 < floor and margin + floor < influence and np.isfinite(influence)):
+        raise ValueError(
+            f"need 0 < floor and margin + floor < influence (m), got floor={floor!r}, margin={margin!r}, influence={influence!r}."
+        )
     bounds = motion_bounds(cell, query.attached)
-    times, w = traj.speed_bounds()
-    spans = np.diff(times)
+    times, w = motion.speed_bounds()
     if len(w) == 0:
         raise ValueError("the trajectory has no pieces to certify (its speed bounds are empty).")
+    closing = _ClosingBounds(bounds, times, w, influence)
     geometric = query.with_margin(0.0)
     with cell.checker_for(geometric) as checker:
-        return _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, influence, max_queries)
+        return _advance(cell, checker, motion, closing, geometric, margin, floor, influence, max_queries)
 
 
-def _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, influence, max_queries) -> Certificate:
+def _advance(cell, checker, traj, closing: _ClosingBounds, geometric, margin, floor, influence, max_queries) -> Certificate:
     """The advancement of :func:`certify_trajectory`, with ``checker`` holding the query.
 
     A query at ``t_q`` proves an interval around it, backwards as well as forwards: the bound
@@ -116,32 +183,31 @@ def _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, inf
     (about twice the time per query of a forward-only advancement); when it does not, the next
     query is made at the cover's end, whose interval always extends it, and the missed query's
     interval is kept for when the cover reaches it."""
-    unlisted = bounds.any_pair_coefficients
-    slack = floor / 2.0
-    excursion = np.vstack([np.zeros(w.shape[1]), np.cumsum(w * spans[:, None], axis=0)])  # (pieces + 1, joints), rad
-    duration = float(times[-1])
+    least, slack = margin + floor, margin + floor / 2.0
+    duration = closing.duration
+    lookup, stride, unlisted = closing.lookup, closing.stride, closing.unlisted
     covered, t_q, queries, closest, ahead = 0.0, 0.0, 0, float(influence), 0.0
     island: tuple[float, float] | None = None
     while True:
         c = checker.CalcRobotClearance(traj.position_at(t_q), influence)
-        dist = c.distances()
-        robot = np.fromiter(map(int, c.robot_indices()), dtype=int, count=len(dist))
-        other = np.fromiter(map(int, c.other_indices()), dtype=int, count=len(dist))
+        dist = c.distances().tolist()
         queries += 1
-        if dist.size and float(dist.min()) < floor:
-            i = int(np.argmin(dist))
-            pair = cell.body_pair_names(int(robot[i]), int(other[i]), geometric)
-            d = float(dist[i])
-            what = "in contact" if d <= 0 else f"{d * 1000:.3f} mm apart, under the {floor * 1000:g} mm floor"
-            return Certificate(False, d, queries, t_q, pair, f"at t={t_q:.4f} s {pair[0]} and {pair[1]} are {what}")
-        closest = min(closest, float(dist.min())) if dist.size else closest
-        coeff, budget = _pair_rates(bounds, robot, other, dist, unlisted, influence)
-        budget -= slack
-        piece = min(max(int(np.searchsorted(times, t_q, side="right")) - 1, 0), len(w) - 1)
-        at_q = excursion[piece] + w[piece] * (t_q - times[piece])
-        back = _reach_back(times, w, excursion, piece, t_q, at_q, coeff, budget) if t_q > covered else t_q
+        budget = {unlisted: influence - slack}  # per pair type, its smallest distance less the slack (m)
+        if dist:
+            robot, other = c.robot_indices(), c.other_indices()
+            d = min(dist)
+            if d < least:
+                i = dist.index(d)
+                pair = cell.body_pair_names(int(robot[i]), int(other[i]), geometric)
+                what = "in contact" if d <= 0 else f"{d * 1000:.3f} mm apart, under the {least * 1000:g} mm floor"
+                return Certificate(False, d, queries, t_q, pair, f"at {_where(traj, t_q)} {pair[0]} and {pair[1]} are {what}")
+            closest = min(closest, d)
+            for r, o, d in zip(robot, other, dist):
+                kind = lookup[int(r)] * stride + lookup[int(o)] + 1
+                budget[kind] = min(budget.get(kind, np.inf), d - slack)
+        back = closing.reach_back(t_q, budget) if t_q > covered else t_q
+        forward = closing.reach_forward(t_q, budget)
         if back <= covered:
-            forward = _reach_forward(times, w, excursion, piece, t_q, at_q, coeff, budget)
             ahead = forward - t_q
             covered = forward
             if island is not None and island[0] <= covered:
@@ -150,63 +216,87 @@ def _advance(cell, checker, traj, bounds, times, w, spans, geometric, floor, inf
                 return Certificate(True, closest, queries, duration, None, "")
             t_q = min(covered + 0.9 * ahead, duration)
         else:  # a gap before it: prove forwards from the cover's end, keep this interval
-            forward = _reach_forward(times, w, excursion, piece, t_q, at_q, coeff, budget)
             island = (back, forward) if island is None or back < island[0] else island
             t_q = covered
         if queries >= max_queries:
             return Certificate(
-                False, closest, queries, covered, None, f"not proven within {max_queries} distance queries (proven up to t={covered:.4f} s)"
+                False,
+                closest,
+                queries,
+                covered,
+                None,
+                f"not proven within {max_queries} distance queries (proven up to {_where(traj, covered)})",
             )
 
 
-#: Piece boundaries examined per vectorised step of a reach.
-_WINDOW = 32
+def _where(motion, x: float) -> str:
+    """A place on a trajectory (``x`` s) or along a :class:`StraightSegment` (``x`` rad)."""
+    return f"s={x:.4f} rad along the segment" if isinstance(motion, StraightSegment) else f"t={x:.4f} s"
 
 
-def _reach_forward(times, w, excursion, piece, t_q, at_q, coeff, budget) -> float:
-    """The latest time (s) up to which, from ``t_q`` on, no pair's bound (1) uses up its budget."""
-    pieces = len(w)
-    b = piece + 1
-    while b <= pieces:
-        rows = slice(b, min(b + _WINDOW, pieces + 1))
-        used = (excursion[rows] - at_q) @ coeff.T  # (boundaries, pairs): m of closing
-        over = np.flatnonzero((used > budget).any(axis=1))
-        if over.size == 0:
-            b = rows.stop
-            continue
-        end = b + int(over[0])  # the budget runs out inside piece end - 1
-        start_t = max(float(times[end - 1]), t_q)
-        start_used = coeff @ (excursion[end - 1] - at_q) if end - 1 > piece else np.zeros(len(budget))
-        rate = coeff @ w[end - 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = float(np.min(np.where(rate > 0, (budget - start_used) / rate, np.inf)))
-        return min(start_t + max(step, 0.0), float(times[end]))
-    return float(times[-1])
+class _ClosingBounds:
+    """For every body-pair type and the trajectory's speed-bound pieces, the bound (1) on how
+    far the pair's distance can have closed since t = 0: ``closed[p][b]`` (m) at piece
+    boundary ``b``, growing at ``rates[p][b]`` (m/s) through piece ``b``, so that the closing
+    between two times is the difference of the piecewise-linear, non-decreasing ``closed[p]``
+    at them.
 
+    Pair type ``k * stride + o + 1`` is robot body column ``k`` against column ``o`` (-1: the
+    environment); the last type, :attr:`unlisted`, grows at the largest rate of any type in
+    each piece and stands for the pairs a query does not list. A query lists a few types, so
+    their rows are made (as Python lists, searched with :mod:`bisect`) when first asked for."""
 
-def _reach_back(times, w, excursion, piece, t_q, at_q, coeff, budget) -> float:
-    """The earliest time (s) down from which, to ``t_q``, no pair's bound (1) uses up its budget."""
-    b = piece
-    while b >= 0:
-        rows = np.arange(b, max(b - _WINDOW, -1), -1)
-        used = (at_q - excursion[rows]) @ coeff.T
-        over = np.flatnonzero((used > budget).any(axis=1))
-        if over.size == 0:
-            b = int(rows[-1]) - 1
-            continue
-        first = int(rows[over[0]])  # the budget runs out inside piece first
-        end_t = min(float(times[first + 1]), t_q)
-        end_used = coeff @ (at_q - excursion[first + 1]) if first < piece else np.zeros(len(budget))
-        rate = coeff @ w[first]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = float(np.min(np.where(rate > 0, (budget - end_used) / rate, np.inf)))
-        return max(end_t - max(step, 0.0), float(times[first]))
-    return 0.0
+    def __init__(self, bounds, times: np.ndarray, w: np.ndarray, influence: float) -> None:
+        n = len(bounds.body_indices)
+        self._table = bounds.coefficient_table.reshape(n * (n + 1), -1)  # (types, joints), m/rad
+        self._w, self._spans = w, np.diff(times)
+        self.times = np.asarray(times, dtype=float).tolist()
+        self.duration, self.pieces = self.times[-1], len(w)
+        self.lookup = bounds.lookup.tolist()
+        self.stride, self.unlisted = n + 1, len(self._table)
+        self._rows: dict[int, tuple[list[float], list[float]]] = {}
 
+    def _row(self, kind: int) -> tuple[list[float], list[float]]:
+        row = self._rows.get(kind)
+        if row is None:
+            if kind == self.unlisted:
+                rates = (self._table @ self._w.T).max(axis=0) if len(self._table) else np.zeros(self.pieces)
+            else:
+                rates = self._w @ self._table[kind]
+            closed = np.concatenate([[0.0], np.cumsum(rates * self._spans)])
+            row = self._rows[kind] = (closed.tolist(), rates.tolist())
+        return row
 
-def _pair_rates(bounds, robot: np.ndarray, other: np.ndarray, dist: np.ndarray, unlisted: np.ndarray, influence: float):
-    """Per listed geometry pair and one row for every unlisted pair: the closing-rate
-    coefficients (pairs, joints; m/rad) and the distances (m)."""
-    rk, ok = bounds.columns(robot), bounds.columns(other)
-    coeff = np.vstack([bounds.coefficient_table[rk, ok + 1], unlisted[None, :]])
-    return coeff, np.append(dist, influence)
+    def _piece(self, t_q: float) -> int:
+        return min(max(bisect.bisect_right(self.times, t_q) - 1, 0), self.pieces - 1)
+
+    def reach_forward(self, t_q: float, budget: dict[int, float]) -> float:
+        """The latest time (s) up to which, from ``t_q`` (s) on, no pair type closes by its
+        ``budget`` (m, by type)."""
+        times, piece, reach = self.times, self._piece(t_q), self.duration
+        for kind, room in budget.items():
+            closed, rates = self._row(kind)
+            at_q = closed[piece] + rates[piece] * (t_q - times[piece])
+            limit = at_q + room
+            first = bisect.bisect_right(closed, limit)  # the first boundary past the limit
+            if first > self.pieces:
+                continue
+            e = first - 1  # crossed in piece e >= piece
+            start_t, start = (t_q, at_q) if e == piece else (times[e], closed[e])
+            reach = min(reach, start_t + max(limit - start, 0.0) / rates[e], times[first])
+        return reach
+
+    def reach_back(self, t_q: float, budget: dict[int, float]) -> float:
+        """The earliest time (s) down from which, to ``t_q`` (s), no pair type closes by its
+        ``budget`` (m, by type)."""
+        times, piece, reach = self.times, self._piece(t_q), 0.0
+        for kind, room in budget.items():
+            closed, rates = self._row(kind)
+            at_q = closed[piece] + rates[piece] * (t_q - times[piece])
+            limit = at_q - room
+            b = bisect.bisect_left(closed, limit) - 1  # the last boundary before the limit
+            if b < 0:
+                continue
+            end_t, end = (t_q, at_q) if b == piece else (times[b + 1], closed[b + 1])  # crossed in piece b <= piece
+            reach = max(reach, end_t - max(end - limit, 0.0) / rates[b], times[b])
+        return reach

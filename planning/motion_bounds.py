@@ -97,17 +97,6 @@ class MotionBounds:
             return self.r[:, body]
         return self.r[:, body] * ~self.moves[:, other] + self.r[:, other] * ~self.moves[:, body]
 
-    @property
-    def any_pair_coefficients(self) -> np.ndarray:
-        """Per joint (m/rad), at least :meth:`pair_coefficients` of every pair, environment
-        and self: the rate of the pairs a distance query does not list."""
-        c = self.__dict__.get("_any")
-        if c is None:
-            table = self.coefficient_table
-            c = table.reshape(-1, len(self.r)).max(axis=0) if table.size else np.zeros(len(self.r))
-            object.__setattr__(self, "_any", c)
-        return c
-
     def displacement_bound(self, dq: np.ndarray) -> np.ndarray:
         """Largest displacement (m) of any point of each body (column order) for a joint motion
         that changes joint ``j`` by at most ``|dq_j|`` (rad): ``sum_j r_jk |dq_j|``."""

@@ -1,15 +1,16 @@
-"""One path shortcutter for every planner: greedy line-of-sight over the cell's edge checks.
+"""One path shortcutter for every planner: greedy line-of-sight over proven edges.
 
-From each kept waypoint the shortcutter jumps to the farthest later waypoint that a straight,
-collision-free joint-space edge reaches, trying the path's end first and then halving the gap.
-New edges are checked at a quarter of the cell's edge step (:data:`SHORTCUT_RESOLUTION_FACTOR`),
-in the task's query (:class:`planning.query.CellQuery`) with a margin scaled from the cell's planning margin
-(:func:`shortcut_margin`, 2.5 mm): a long new edge that only grazes an obstacle can pass a check whose
-samples straddle the contact (seen on segment 2: the held bobbin and the tall obstacle, free
-at 0.02 rad, in contact at 0.005 rad), and the timed trajectory's dense re-check, sampled at
-other points, then finds it. No random choice and no
-clock: the same path gives the same shortcut on any machine. The result never has more
-waypoints than the input, keeps its start and goal, and every edge of it is collision-free.
+From each kept waypoint the shortcutter jumps to the farthest later waypoint that a straight
+joint-space edge reaches, trying the path's end first and then halving the gap. A new edge is
+kept only if it is proven to keep :func:`shortcut_margin` (2.5 mm) from everything in the task's
+query (:class:`planning.query.CellQuery`) at every configuration along it
+(:func:`planning.certificate.certify_segment`: distance queries and the arm's motion bounds, not
+samples). A check at samples is not enough for a long new edge that only grazes an obstacle
+(seen on segment 2: the held bobbin and the tall obstacle, free at 0.02 rad samples, in contact
+at 0.005 rad), and on the straight edges of segment 2 the proof takes fewer distance queries
+than a 0.005 rad sampled check takes collision checks. No random choice and no clock: the same
+path gives the same shortcut on any machine. The result never has more waypoints than the
+input, keeps its start and goal, and every new edge of it is proven free.
 """
 
 from __future__ import annotations
@@ -19,23 +20,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.certificate import certify_segment
 from planning.query import CellQuery
 
-#: New edges are checked at this fraction of the cell's edge step.
-SHORTCUT_RESOLUTION_FACTOR = 0.25
+#: The shortcutter's edges keep this fraction of the cell's planning margin (10 mm -> 2.5 mm).
+SHORTCUT_MARGIN_FACTOR = 0.25
 
 
 @dataclass
 class Shortcut:
-    """A shortcut path (rad) and the edge checks it took."""
+    """A shortcut path (rad) and the edges it tried (each one proof)."""
 
     path: np.ndarray
     edge_checks: int
 
 
 def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shortcut:
-    """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints) whose new
-    edges are free in ``query`` (the task's; its margin replaced by :func:`shortcut_margin`)."""
+    """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints; rad) whose
+    new edges are proven to keep :func:`shortcut_margin` in ``query``'s objects."""
     path = np.asarray(path, dtype=float)
     n = len(path)
     if n <= 2:
@@ -57,15 +59,15 @@ def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shor
 
 
 def polyline_free(cell: TextileCell, path: np.ndarray, query: CellQuery) -> bool:
-    """Whether every straight edge of ``path`` (n, joints; rad) passes the shortcutter's check:
-    free in ``query``'s objects with :func:`shortcut_margin` at a quarter of the cell's edge
-    step."""
-    return cell.path_collision_free(path, query.with_margin(shortcut_margin(cell)), resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+    """Whether every straight edge of ``path`` (n >= 2, joints; rad) is proven
+    (:func:`planning.certificate.certify_segment`) to keep :func:`shortcut_margin` from
+    everything in ``query``'s objects (its own margin is not used)."""
+    margin = shortcut_margin(cell)
+    return all(certify_segment(cell, a, b, query, margin=margin).proven for a, b in zip(path[:-1], path[1:]))
 
 
 def shortcut_margin(cell: TextileCell) -> float:
-    """The clearance (m) the shortcutter's edges keep: the cell's planning margin scaled like
-    the check step. Between two checked configurations ``step`` rad apart, no point of the
-    arm moves more than about ``step / 2`` x 1 m, so a margin of half a step's worth (10 mm
-    for OMPL's 0.02 rad, 2.5 mm for the shortcutter's 0.005 rad) keeps the whole edge free."""
-    return cell.config.planning_margin * SHORTCUT_RESOLUTION_FACTOR
+    """The clearance (m) every new edge of a shortcut keeps: a quarter of the cell's planning
+    margin (2.5 mm of the textile cell's 10 mm), room for the timing's spline to depart a
+    little from the polyline (its trajectory is certified at zero margin)."""
+    return cell.config.planning_margin * SHORTCUT_MARGIN_FACTOR

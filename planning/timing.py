@@ -6,11 +6,13 @@ densely, the acceleration overshoots between them (1.03-1.10x with ``Parametrize
 1.12-1.35x with the default parametrizer, measured here). So the acceleration limit handed to TOPP-RA is scaled by
 ``accel_margin`` and the sampled trajectory is checked against the true limits; if it still
 exceeds them the margin is tightened and TOPP-RA run again, a few times at most. A trajectory
-that cannot be made to fit is reported as such, never silently accepted.
+that cannot be made to fit is reported as such, never silently accepted. A straight path is
+timed in closed form (:func:`straight_line_trajectory`): the same optimum, without the grid.
 """
 
 from __future__ import annotations
 
+import bisect
 import functools
 import logging
 from dataclasses import dataclass
@@ -20,6 +22,7 @@ import numpy as np
 import toppra
 import toppra.algorithm
 import toppra.constraint
+from scipy.interpolate import PPoly
 from toppra.algorithm.algorithm import ParameterizationReturnCode
 
 logging.getLogger("toppra").setLevel(logging.WARNING)
@@ -75,7 +78,7 @@ class Trajectory:
     """
 
     waypoints: np.ndarray  # the geometric path's knots (rad), shape (n, 6)
-    path: toppra.SplineInterpolator  # q(s)
+    path: PPoly  # q(s), a piecewise cubic in s (rad); path(s, k) is its k-th derivative
     s_grid: np.ndarray  # grid of path positions (rad)
     sd_grid: np.ndarray  # path velocity at the grid points (rad/s)
     accel_scale: float  # fraction of the acceleration limit handed to TOPP-RA
@@ -84,8 +87,10 @@ class Trajectory:
         ds = np.diff(self.s_grid)
         self._t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / (self.sd_grid[:-1] + self.sd_grid[1:]))])
         self._sdd = 0.5 * np.diff(self.sd_grid**2) / ds
-        spline = self.path.cspl
-        self._knots, self._coef = np.asarray(spline.x), np.asarray(spline.c)  # q(s) = sum_k c[k] (s - x_i)^(3 - k)
+        self._knots, self._coef = np.asarray(self.path.x), np.asarray(self.path.c)  # q(s) = sum_k c[k] (s - x_i)^(3 - k)
+        # position_at's lookups, as Python floats and per-piece (4, joints) coefficient blocks
+        self._lists = (self._t_grid.tolist(), self.s_grid.tolist(), self.sd_grid.tolist(), self._sdd.tolist(), self._knots.tolist())
+        self._blocks = np.ascontiguousarray(np.moveaxis(self._coef, 1, 0))
 
     @property
     def duration(self) -> float:
@@ -107,14 +112,14 @@ class Trajectory:
     def position_at(self, t: float) -> np.ndarray:
         """q(t) in rad at one time ``t`` (s, clipped to [0, duration]): :meth:`positions` for
         one time, without its array overhead."""
-        t = min(max(float(t), 0.0), self.duration)
-        i = min(max(int(np.searchsorted(self._t_grid, t, side="right")) - 1, 0), len(self._sdd) - 1)
-        dt = t - self._t_grid[i]
-        s = min(max(self.s_grid[i] + self.sd_grid[i] * dt + 0.5 * self._sdd[i] * dt * dt, 0.0), self.s_grid[-1])
-        k = min(max(int(np.searchsorted(self._knots, s, side="right")) - 1, 0), len(self._knots) - 2)
-        u = s - self._knots[k]
-        c = self._coef[:, k]
-        return ((c[0] * u + c[1]) * u + c[2]) * u + c[3]
+        times, s_grid, sd_grid, sdd, knots = self._lists
+        t = min(max(float(t), 0.0), times[-1])
+        i = min(max(bisect.bisect_right(times, t) - 1, 0), len(sdd) - 1)
+        dt = t - times[i]
+        s = min(max(s_grid[i] + sd_grid[i] * dt + 0.5 * sdd[i] * dt * dt, 0.0), s_grid[-1])
+        k = min(max(bisect.bisect_right(knots, s) - 1, 0), len(knots) - 2)
+        u = s - knots[k]
+        return np.array([u * u * u, u * u, u, 1.0]) @ self._blocks[k]
 
     def velocities(self, t: np.ndarray) -> np.ndarray:
         """dq/dt in rad/s, shape (len(t), 6)."""
@@ -230,7 +235,11 @@ def time_parameterize(
     """Fastest trajectory along a cubic spline through ``waypoints`` within the joint limits.
 
     The spline (natural end conditions, so two waypoints give a straight line) is parameterised
-    by cumulative joint-space arc length (rad); the motion starts and ends at rest.
+    by cumulative joint-space arc length (rad); the motion starts and ends at rest. Waypoints
+    that all lie on one straight segment (a shortcut to two waypoints, densified or not) are
+    timed in closed form instead (:func:`straight_line_trajectory`, the optimum TOPP-RA's grid
+    approximates), within the same ``accel_margin`` fraction of the acceleration limit as
+    TOPP-RA's first attempt, so a straight path is timed as TOPP-RA would, not favoured.
 
     Args:
         waypoints: (n, 6) joint configurations (rad), n >= 2.
@@ -255,10 +264,12 @@ def time_parameterize(
     wp = _dedupe(raw)
     if len(wp) < 2:
         raise TimingError("the path has fewer than two distinct waypoints: nothing to time.")
-    path, length = spline_through(wp)
-    n_grid = gridpoints if gridpoints is not None else int(np.clip(4 * (len(wp) - 1), 100, 1000))
     v = np.asarray(velocity_limits, dtype=float)
     a = np.asarray(acceleration_limits, dtype=float)
+    if _straight(wp):
+        return straight_line_trajectory(wp[0], wp[-1], v, a * accel_margin, accel_margin)
+    path, length = spline_through(wp)
+    n_grid = gridpoints if gridpoints is not None else int(np.clip(4 * (len(wp) - 1), 100, 1000))
     scale = accel_margin
     worst = ""
     for _ in range(max_attempts):
@@ -269,7 +280,7 @@ def time_parameterize(
         data = algo.problem_data
         if data.return_code != ParameterizationReturnCode.Ok or data.sd_vec is None:
             raise TimingError(f"TOPP-RA found no feasible time parameterisation of this path ({data.return_code}).")
-        result = Trajectory(wp, path, np.asarray(data.gridpoints), np.asarray(data.sd_vec), scale)
+        result = Trajectory(wp, path.cspl, np.asarray(data.gridpoints), np.asarray(data.sd_vec), scale)
         ratio_v, ratio_a = limit_ratios(result, v, a)
         if ratio_v <= 1.0 + NUMERICAL_SLACK and ratio_a <= 1.0 + NUMERICAL_SLACK:
             return result
@@ -277,6 +288,65 @@ def time_parameterize(
         scale *= 0.85
         n_grid = min(2 * n_grid, 4000)
     raise TimingError(f"TOPP-RA result exceeds the joint limits after {max_attempts} attempts ({worst}).")
+
+
+#: Largest distance (rad) of a waypoint from the chord of the first and last for the path to
+#: count as one straight segment (timed exactly, :func:`straight_line_trajectory`).
+STRAIGHT_TOLERANCE = 1e-9
+#: Grid intervals of each acceleration ramp of :func:`straight_line_trajectory`, evenly spaced
+#: in time: the path velocity grows linearly along a ramp, so each interval's speed bound
+#: (its larger end) is within 1/16 of the speed inside it.
+RAMP_INTERVALS = 16
+
+
+def _straight(wp: np.ndarray) -> bool:
+    """Whether distinct waypoints (n, joints; rad) run along one straight segment from the
+    first to the last, in order."""
+    chord = wp[-1] - wp[0]
+    length = float(np.linalg.norm(chord))
+    along = (wp - wp[0]) @ (chord / length)
+    off = wp - wp[0] - along[:, None] * (chord / length)
+    return bool(np.all(np.diff(along) > 0.0) and np.abs(off).max() <= STRAIGHT_TOLERANCE)
+
+
+def straight_line_trajectory(
+    start: np.ndarray, goal: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray, accel_scale: float = 1.0
+) -> Trajectory:
+    """The time-optimal rest-to-rest motion along the straight joint-space segment
+    ``start -> goal`` (rad) within per-joint |dq/dt| <= ``velocity_limits`` (rad/s) and
+    |d2q/dt2| <= ``acceleration_limits`` (rad/s^2), in closed form.
+
+    Along ``q(s) = start + s u`` (``u`` the unit direction, ``s`` in rad) the limits are
+    ``sd <= V = min_j v_j / |u_j|`` and ``|sdd| <= A = min_j a_j / |u_j|``, so the fastest motion
+    accelerates at ``A``, cruises at ``V`` and brakes at ``A`` (a triangle when the segment is
+    shorter than ``V^2 / A``): the profile TOPP-RA's grid approximates, exact here, and held as
+    a :class:`Trajectory` whose grid intervals carry constant path accelerations (each ramp in
+    :data:`RAMP_INTERVALS` intervals). Since ``q''(s) = 0`` the joint accelerations are
+    ``u sdd`` exactly, with no overshoot between grid points. ``accel_scale`` is recorded as
+    the trajectory's :attr:`Trajectory.accel_scale` (the caller scales the limits).
+
+    Raises:
+        ValueError: ``start`` and ``goal`` are the same (or not finite).
+    """
+    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    length = float(np.linalg.norm(goal - start))
+    if not (np.isfinite(length) and length > 0.0):
+        raise ValueError(f"no straight segment from {start.tolist()} to {goal.tolist()}: start and goal must differ (rad).")
+    unit = (goal - start) / length
+    path = PPoly(np.stack([np.zeros_like(unit), np.zeros_like(unit), unit, start])[:, None, :], np.array([0.0, length]))
+    direction = np.abs(unit)
+    moving = direction > 0.0
+    vmax = float(np.min(np.asarray(velocity_limits, dtype=float)[moving] / direction[moving]))
+    amax = float(np.min(np.asarray(acceleration_limits, dtype=float)[moving] / direction[moving]))
+    ramp = min(vmax**2 / (2.0 * amax), length / 2.0)  # s covered by each ramp
+    peak = float(np.sqrt(2.0 * amax * ramp))
+    frac = np.linspace(0.0, 1.0, RAMP_INTERVALS + 1)  # evenly in time: sd = peak * frac
+    s_up, sd_up = ramp * frac**2, peak * frac
+    cruise = length - 2.0 * ramp > 1e-12 * length
+    s_grid = np.concatenate([s_up, (length - s_up[::-1])[0 if cruise else 1 :]])
+    sd_grid = np.concatenate([sd_up, sd_up[::-1][0 if cruise else 1 :]])
+    s_grid[-1] = length
+    return Trajectory(np.array([start, goal]), path, s_grid, sd_grid, accel_scale)
 
 
 @functools.lru_cache(maxsize=64)

@@ -70,6 +70,22 @@ def test_edge_check_finds_the_obstacle_between_free_ends(cell):
     assert batch.tolist() == [False, True, False]
 
 
+def test_one_edge_checked_on_both_threads_answers_as_serially(cell, rng):
+    """edges_collision_free of a single edge splits its configurations over the threads: the
+    answer is the serial edge check's, with and without a margin, on free and colliding edges."""
+    held = cell.bobbin_query(BobbinState(BobbinMode.HELD))
+    seen = set()
+    for query in (NONE, held, held.with_margin(0.0025)):
+        for _ in range(40):
+            a, b = rng.uniform(cell.lower_limits, cell.upper_limits, (2, 6))
+            b = a + 0.6 * (b - a) / np.linalg.norm(b - a)  # 0.6 rad edges: some free, some not
+            serial = cell.edges_collision_free([(a, b)], query, resolution=0.005, parallelize=False)
+            both = cell.edges_collision_free([(a, b)], query, resolution=0.005)
+            assert both.tolist() == serial.tolist() == [cell.edge_collision_free(a, b, query, resolution=0.005)]
+            seen.add(bool(both[0]))
+    assert seen == {True, False}
+
+
 def test_straight_move_from_a_to_b_mostly_hits_the_beam(cell):
     tasks = TaskSampler(cell, seed=2024).sample_many(Segment.A_TO_B, 50)
     collided, beam_hits = 0, 0

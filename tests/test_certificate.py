@@ -8,7 +8,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 
 from planning.cell import TextileCell
 from planning.cell_config import shipped_cell
-from planning.certificate import FLOOR, certify_trajectory
+from planning.certificate import FLOOR, certify_segment, certify_trajectory
 from planning.compare import run_comparison
 from planning.compare.harness import CERTIFICATE_DISAGREES
 from planning.jerk_timing import smooth_with_ruckig
@@ -260,3 +260,72 @@ def test_jerk_limited_trajectories_are_certified_and_the_outputs_hold_the_certif
         assert [c for (c,) in con.execute("SELECT certified FROM runs")] == [1, 1]
     finally:
         con.close()
+
+
+def test_the_reaches_use_up_a_budget_and_no_more(cell):
+    """The advancement's forward and backward reaches (the certificate's step rule): over
+    [t_q, reach] no pair type closes by more than its budget, and just past the reach one does
+    (or the reach is the trajectory's end), on a TOPP-RA trajectory through a bend and on a
+    straight one timed in closed form; the closing recomputed here from the speed bounds."""
+    from planning.certificate import _ClosingBounds
+    from planning.timing import time_parameterize
+
+    rng = np.random.default_rng(11)
+    task = load_test_set(2, cell=cell)[0]
+    bounds = motion_bounds(cell, task.query(cell).attached)
+    n = len(bounds.body_indices)
+    table = bounds.coefficient_table.reshape(n * (n + 1), -1)
+    mid = 0.5 * (task.start_q + task.goal_q) + 0.3
+    for wp in (np.array([task.start_q, mid, task.goal_q]), np.array([task.start_q, task.goal_q])):
+        traj = time_parameterize(wp, cell.velocity_limits, cell.acceleration_limits)
+        times, w = traj.speed_bounds()
+        closing = _ClosingBounds(bounds, times, w, 0.05)
+        rates = np.vstack([table @ w.T, (table @ w.T).max(axis=0)])  # the unlisted type last
+
+        def closed(kind: int, t0: float, t1: float) -> float:
+            overlap = np.clip(np.minimum(times[1:], t1) - np.maximum(times[:-1], t0), 0.0, None)
+            return float(rates[kind] @ overlap)
+
+        for _ in range(200):
+            t_q = float(rng.uniform(0.0, traj.duration))
+            kinds = [int(k) for k in rng.choice(len(rates) - 1, 3, replace=False)] + [closing.unlisted]
+            budget = {k: float(rng.uniform(1e-4, 0.05)) for k in kinds}
+            fwd, back = closing.reach_forward(t_q, budget), closing.reach_back(t_q, budget)
+            assert back <= t_q <= fwd
+            for k, room in budget.items():
+                assert closed(k, t_q, fwd) <= room + 1e-12 and closed(k, back, t_q) <= room + 1e-12
+            assert fwd == traj.duration or any(closed(k, t_q, fwd + 1e-6) > room for k, room in budget.items())
+            assert back == 0.0 or any(closed(k, back - 1e-6, t_q) > room for k, room in budget.items())
+
+
+def test_a_segment_is_proven_to_keep_its_margin_or_refused(cell):
+    """certify_segment, the shortcutter's edge check: a free straight edge is proven with a
+    2.5 mm margin and keeps it at 0.001 rad samples; an edge through the beam, and one across
+    a 1 mm wire that lies between two samples of its straight trajectory's dense check, are
+    refused with the pair named; bad input is refused."""
+    from planning.cell import ConfigurationError
+    from planning.timing import time_parameterize
+
+    margin = 0.0025
+    task = next(t for t in load_test_set(2, cell=cell)[:10] if certify_segment(cell, t.start_q, t.goal_q, t.query(cell), margin=margin).proven)
+    query, free = task.query(cell), (task.start_q, task.goal_q)
+    cert = certify_segment(cell, *free, query, margin=margin)
+    assert cert.queries > 1 and cert.clearance >= margin + FLOOR and cert.time == pytest.approx(np.linalg.norm(free[1] - free[0]))
+    n = int(np.ceil(np.linalg.norm(free[1] - free[0]) / 0.001))
+    for k in range(n + 1):
+        q = free[0] + (free[1] - free[0]) * k / n
+        assert float(np.min(cell.robot_distances(q, query.with_margin(0.0), 0.05)[2], initial=0.05)) >= margin
+
+    beam = load_test_set(1, cell=cell)[0]  # its straight move hits the beam
+    hit = certify_segment(cell, beam.start_q, beam.goal_q, beam.query(cell), margin=margin)
+    assert not hit.proven and hit.pair is not None and hit.clearance < margin + FLOOR and "along the segment" in hit.reason
+
+    traj = time_parameterize(np.array(free), cell.velocity_limits, cell.acceleration_limits)  # on the segment
+    wire, tm = _wire_across(cell, traj, query)
+    crossed = certify_segment(cell, *free, query.with_fixed(wire))
+    assert not crossed.proven and "wire" in crossed.reason, crossed
+
+    with pytest.raises(ValueError, match="margin"):
+        certify_segment(cell, *free, query, margin=-0.001)
+    with pytest.raises(ConfigurationError):
+        certify_segment(cell, free[0], cell.upper_limits + 1.0, query)

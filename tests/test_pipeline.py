@@ -19,7 +19,7 @@ from planning.failures import FailureKind
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
 from planning.planners.spline import SplinePlanner
-from planning.shortcut import SHORTCUT_RESOLUTION_FACTOR, shortcut_margin, shortcut_path
+from planning.shortcut import shortcut_margin, shortcut_path
 from planning.tasks import load_test_set
 from rl.planner import PolicyPlanner
 
@@ -109,7 +109,7 @@ def test_one_shortcutter_for_everyone_learned_rollouts_included(cell):
         assert r.waypoints <= r.raw_waypoints
         task = cmp.tasks[r.trial]
         p = np.array(r.path)
-        assert cell.path_collision_free(p, task.query(cell), resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+        assert cell.path_collision_free(p, task.query(cell, margin=shortcut_margin(cell)), resolution=0.002)  # proven: it keeps the margin
     rollouts = [r for r in cmp.records if r.planner == "hm-ddpg"]
     assert all(r.waypoints < r.raw_waypoints / 5 for r in rollouts)  # a rollout of ~60 steps becomes a few edges
     slow = np.median([r.duration for r in raw.records])
@@ -231,8 +231,7 @@ def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
             if (tuple(a), tuple(b)) in raw_edges:
                 assert cell.edge_collision_free(a, b, task.query(cell, margin=margin))
             else:
-                assert cell.edge_collision_free(a, b, task.query(cell, margin=shortcut_margin(cell)),
-                                                resolution=cell.edge_step * SHORTCUT_RESOLUTION_FACTOR)
+                assert cell.edge_collision_free(a, b, task.query(cell, margin=shortcut_margin(cell)), resolution=0.002)
 
 
 def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, tmp_path):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planning.timing import TimingError, densify, time_parameterize
+from planning.timing import RAMP_INTERVALS, TimingError, densify, limit_ratios, straight_line_trajectory, time_parameterize
 
 V = np.full(6, np.pi)
 A = np.array([4.0, 4.0, 4.0, 8.0, 8.0, 8.0])
@@ -66,3 +66,44 @@ def test_timing_rejects_nan_waypoints_instead_of_dropping_them(cell):
     h = cell.home
     with pytest.raises(ValueError, match="waypoint 2 is not finite"):
         time_parameterize(np.array([h, h + 0.2, np.full(6, np.nan), h + 0.5]), cell.velocity_limits, cell.acceleration_limits)
+
+
+@pytest.mark.parametrize("length", [0.05, 0.6, 2.5, 6.0])
+def test_a_straight_path_is_timed_in_closed_form_as_toppra_times_it(length, monkeypatch):
+    """Waypoints on one segment (densified or not) get the closed-form trapezoid or triangle:
+    the duration TOPP-RA's grid gives for the same path (forced through TOPP-RA here), the
+    limits held at every sample, the ends at rest on the waypoints, the speed bounds sound."""
+    import planning.timing as timing
+
+    rng = np.random.default_rng(int(length * 100))
+    a = rng.normal(size=6)
+    b = a + length * rng.normal(size=6) / np.sqrt(6)
+    for wp in (np.array([a, b]), densify(np.array([a, b]), 0.1)):
+        traj = time_parameterize(wp, V, A)
+        assert len(traj.s_grid) in (2 * RAMP_INTERVALS + 1, 2 * RAMP_INTERVALS + 2)  # no TOPP-RA grid
+        with monkeypatch.context() as m:
+            m.setattr(timing, "_straight", lambda _: False)
+            grid = time_parameterize(wp, V, A)
+        assert len(grid.s_grid) > 100 and traj.accel_scale == grid.accel_scale
+        assert traj.duration == pytest.approx(grid.duration, rel=1e-4)
+        ends = traj.positions(np.array([0.0, traj.duration]))
+        np.testing.assert_allclose(ends, [a, b], atol=1e-12)
+        np.testing.assert_allclose(traj.velocities(np.array([0.0, traj.duration])), 0.0, atol=1e-12)
+        rv, ra = _dense_ratios(traj, rate=20000.0)
+        assert rv.max() <= 1.0 + 1e-9 and ra.max() <= traj.accel_scale + 1e-9
+        assert max(rv.max(), ra.max() / traj.accel_scale) == pytest.approx(1.0)  # on a limit: time-optimal
+        exact = limit_ratios(traj, V, A)  # at the grid points too: the peaks themselves
+        assert rv.max() <= exact[0] <= 1.0 + 1e-9 and ra.max() <= exact[1] + 1e-12
+        times, bounds = traj.speed_bounds()
+        t = np.linspace(0.0, traj.duration, 20001)
+        piece = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(bounds) - 1)
+        assert np.all(np.abs(traj.velocities(t)) <= bounds[piece] + 1e-12)
+
+
+def test_a_path_that_turns_is_not_timed_as_straight():
+    wp = np.array([[0.0] * 6, [1.0] + [0.0] * 5, [2.0, 1e-6] + [0.0] * 4])  # a 1e-6 rad kink
+    assert len(time_parameterize(wp, V, A).s_grid) == 101
+    back = np.array([[0.0] * 6, [1.0] + [0.0] * 5, [0.5] + [0.0] * 5])  # on the line, but turning back
+    assert len(time_parameterize(back, V, A).s_grid) == 101
+    with pytest.raises(ValueError, match="no straight segment"):
+        straight_line_trajectory(np.zeros(6), np.zeros(6), V, A)

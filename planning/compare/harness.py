@@ -404,7 +404,9 @@ def _timing_stage(
     the first of: limits (``timing_failed``), a collision the samples or the certificate's
     queries found (``timing_collision``), no proof (``uncertified``), the goal
     (``goal_miss``)."""
-    steps = (DENSIFY_STEP, *REFINE_STEPS) if kind is PathKind.LINEAR else (None,)
+    # A spline's knots are timed as they are; so is one straight edge, which a denser fit
+    # would not change (it is timed in closed form, planning.timing.straight_line_trajectory).
+    steps = (DENSIFY_STEP, *REFINE_STEPS) if kind is PathKind.LINEAR and len(path) > 2 else (None,)
     query = task.query(cell)
     rec.timing_time = rec.certificate_time = 0.0
     t_first = time.perf_counter()
