@@ -88,6 +88,12 @@ def _pool(model_dir: str, entries: dict, names: list[str], segment: int, setting
         pool.join()
 
 
+#: Jobs each Ray actor holds at once: the next one waits in the actor's queue while it runs
+#: one, so it does not idle for the round trip through the driver between trials (the process
+#: pool's workers take their next job from its queue the same way).
+JOBS_IN_FLIGHT = 2
+
+
 class TrialActor:
     """A Ray actor holding one :class:`~planning.compare.harness.TrialContext`."""
 
@@ -132,8 +138,9 @@ def _ray(model_dir: str, entries: dict, names: list[str], segment: int, settings
                     job = queue.pop()
                     pending[actor.run.remote(*job)] = (actor, job)
 
-            for actor in actors:
-                submit(actor)
+            for _ in range(JOBS_IN_FLIGHT):
+                for actor in actors:
+                    submit(actor)
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=1)
                 actor, job = pending.pop(ready[0])
