@@ -29,6 +29,9 @@ ends as not proven when a pair is closer than :data:`FLOOR` at a query (with whe
 close; a negative distance is a collision), or when more than ``max_queries`` queries would be
 needed.
 
+The same advancement proves a straight joint-space segment (:func:`certify_segment`, along its
+length in place of time, with a margin): the shortcutter's edge check.
+
 Units: s, m, rad.
 """
 
@@ -62,7 +65,8 @@ class Certificate:
         clearance: the smallest signed distance (m) met at a query (``INFLUENCE`` when nothing
             came nearer); on failure, the distance that ended it.
         queries: distance queries made.
-        time: where it ended when not proven (s into the trajectory), else the duration.
+        time: where it ended when not proven (s into the trajectory; rad along a segment),
+            else the duration (the segment's length).
         pair: the closest body pair there (robot body, other), or None.
         reason: why it is not proven ("" when it is).
     """
