@@ -24,6 +24,8 @@ nav:
       - The paper's question at its budget: results/paper-grid.md
       - "Every success certified: 500 tasks of each segment": results/certified-500.md
       - "Report: certified, 500 tasks of each segment": results/certified-500/report.md
+      - "Proven shortcuts: 500 tasks of each segment again": results/proven-shortcut-500.md
+      - "Report: proven shortcuts, 500 tasks of each segment": results/proven-shortcut-500/report.md
       - "Report: 500 tasks of each segment (before the certificate)": results/plan-compare-500/report.md
       - "Report: Drake's planners, 100 tasks": results/plan-compare-drake/report.md
       - "Report: gcs on the shipped regions": results/plan-compare-gcs-shipped/seed-0/report.md
