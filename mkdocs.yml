@@ -13,6 +13,7 @@ nav:
   - The pipeline: pipeline.md
   - The cell: cell.md
   - Your own cell: own-cell.md
+  - "cell.yaml reference": cell-yaml.md
   - The machine-tending cell: machine-tending.md
   - Library: library.md
   - The learned planner: learned.md
