@@ -296,6 +296,20 @@ def test_set_path(segment: int | Segment, directory: Path | None = None) -> Path
     return (directory or TEST_SET_DIR) / f"segment_{move_number(segment)}.json"
 
 
+def test_set_fingerprint(segment: int | Segment, directory: Path | None = None) -> str:
+    """The fingerprint of the frozen test set of ``segment`` in ``directory``: a hash of its
+    file's bytes (:data:`planning.fingerprint.FINGERPRINT_LENGTH` hex digits; "" when there is
+    none). A set remade with other tasks, or for an edited cell, has another one."""
+    import hashlib
+
+    from planning.fingerprint import FINGERPRINT_LENGTH
+
+    path = test_set_path(segment, directory)
+    if not path.is_file():
+        return ""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:FINGERPRINT_LENGTH]
+
+
 def generate_test_set(
     cell: TextileCell, segment: int | Segment, n: int = TEST_SET_SIZE, seed: int | None = None, *, progress: bool = False
 ) -> list[Task]:

@@ -311,7 +311,9 @@ def run_trial(
     Never raises for a planner's failure: it is recorded with its :class:`FailureKind`.
     Ctrl-C (KeyboardInterrupt) passes.
     """
-    rec = TrialRecord(planner.name, int(task.segment), trial, task.task_id, seed, success=False, timing=timing)
+    rec = TrialRecord(
+        planner.name, int(task.segment), trial, task.task_id, seed, success=False, timing=timing, cell_fingerprint=cell.fingerprint
+    )
     if getattr(planner, "uses_task_goal", True):
         rec.ik_time = float(ik_time)
     try:
@@ -574,7 +576,7 @@ def compare_planners(
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
     tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
-    done = _finished_by_trial(finished, planner_names, tasks)
+    done = _finished_by_trial(finished, planner_names, tasks, cell.fingerprint)
     remaining = len(planner_names) * len(tasks) - len(done)
     parallel = remaining > 0 and (settings.workers > 1 or settings.address is not None)
     stack = ExitStack()
@@ -648,14 +650,23 @@ def compare_planners(
     return result
 
 
-def _finished_by_trial(finished: Iterable[TrialRecord], names: list[str], tasks: list[Task]) -> dict[tuple[str, int], TrialRecord]:
-    """``finished`` by (planner, trial), each checked to be a trial of this run.
+def _finished_by_trial(
+    finished: Iterable[TrialRecord], names: list[str], tasks: list[Task], fingerprint: str
+) -> dict[tuple[str, int], TrialRecord]:
+    """``finished`` by (planner, trial), each checked to be a trial of this run, made in the cell
+    whose fingerprint is ``fingerprint``.
 
     Raises:
-        ValueError: a record of another planner, trial or task, or one trial twice.
+        ValueError: a record of another cell, planner, trial or task, or one trial twice.
     """
     done: dict[tuple[str, int], TrialRecord] = {}
     for rec in finished:
+        if rec.cell_fingerprint != fingerprint:
+            made = f"in the cell with fingerprint {rec.cell_fingerprint}" if rec.cell_fingerprint else "before records named their cell"
+            raise ValueError(
+                f"a finished record ({rec.planner}, trial {rec.trial}) was made {made}; this cell's fingerprint is {fingerprint}: "
+                f"records of one cell are no evidence for another. Start a new run (another --out, or --overwrite)."
+            )
         key = (rec.planner, int(rec.trial))
         if rec.planner not in names or not 0 <= key[1] < len(tasks) or tasks[key[1]].task_id != rec.task_id:
             raise ValueError(
@@ -695,6 +706,7 @@ class TrialContext:
                 success=False,
                 failure_kind=FailureKind.PLANNER_ERROR.value,
                 failure="the planner could not be loaded in a worker process",
+                cell_fingerprint=self.cell.fingerprint,
             )
             return rec, None
         if k not in self.ik_times:

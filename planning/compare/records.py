@@ -54,6 +54,7 @@ class TrialRecord:
     peak_jerk_ratio: float = float("nan")  # largest |jerk| / cell.yaml's jerk limit, sampled at 200 Hz (TOPP-RA's jumps: >> 1)
     path: list = field(default_factory=list)
     progress: list = field(default_factory=list)  # [time s, best cost rad] of an anytime planner
+    cell_fingerprint: str = ""  # the fingerprint of the cell the trial ran in (planning.fingerprint)
     extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra) and its fallback, e.g. {"fallback": true}
 
     @property

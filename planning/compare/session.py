@@ -79,7 +79,8 @@ RUN_FILE = "run.json"
 
 @dataclass(frozen=True)
 class RunSpec:
-    """What a run was started with (``OUT/run.json``): enough to continue it.
+    """What a run was started with (``OUT/run.json``): enough to continue it, and the evidence of
+    what it ran on.
 
     Attributes:
         segment: its move's number, or ``"all"``.
@@ -88,6 +89,10 @@ class RunSpec:
             run may use another count).
         models: the cell folder, or None for the shipped default.
         register: ``--register`` specs the run needed (``NAME=MODULE:CLASS``).
+        cell_fingerprint: the fingerprint of the cell it runs in (:mod:`planning.fingerprint`).
+        test_sets: the fingerprint of each of its segments' test sets
+            (:func:`planning.tasks.test_set_fingerprint`), by segment number as text.
+        planning_margin: the cell's planning margin (m; not part of the fingerprint).
     """
 
     segment: int | str
@@ -95,6 +100,37 @@ class RunSpec:
     settings: ComparisonSettings
     models: str | None = None
     register: tuple[str, ...] = ()
+    cell_fingerprint: str = ""
+    test_sets: dict[str, str] = field(default_factory=dict)
+    planning_margin: float = float("nan")
+
+    @classmethod
+    def of(
+        cls,
+        segment: int | str,
+        planners: list[str],
+        settings: ComparisonSettings,
+        model_dir: Path | None,
+        register: tuple[str, ...] = (),
+    ) -> RunSpec:
+        """The spec of a run of ``segment`` (or ``"all"``) in the cell folder ``model_dir`` as it is now.
+
+        Raises:
+            SessionError: the cell cannot be read.
+        """
+        from planning.cell_config import load_cell_config
+        from planning.fingerprint import cell_fingerprint
+        from planning.tasks import test_set_fingerprint
+
+        try:
+            config = load_cell_config(model_dir)
+            fingerprint = cell_fingerprint(config)
+        except CellModelError as exc:
+            raise SessionError(str(exc)) from None
+        numbers = [m.number for m in config.moves] if segment == "all" else [int(segment)]
+        test_sets = {str(n): test_set_fingerprint(n, config.test_set_dir) for n in numbers}
+        models = str(model_dir) if model_dir is not None else None
+        return cls(segment, tuple(planners), settings, models, tuple(register), fingerprint, test_sets, config.planning_margin)
 
     def to_json(self) -> dict:
         s = self.settings
@@ -108,6 +144,9 @@ class RunSpec:
             "timing": s.timing,
             "models": self.models,
             "register": list(self.register),
+            "cell_fingerprint": self.cell_fingerprint,
+            "test_sets": dict(self.test_sets),
+            "planning_margin": self.planning_margin,
         }
 
     @classmethod
@@ -115,14 +154,32 @@ class RunSpec:
         """The spec in ``folder/run.json``.
 
         Raises:
-            SessionError: there is none, or it cannot be read.
+            SessionError: there is none, it cannot be read, or it was written before runs
+                stored their cell's fingerprint (such a run cannot be resumed safely).
         """
         path = Path(folder) / RUN_FILE
         try:
             d = json.loads(path.read_text())
+            if not isinstance(d, dict):
+                raise TypeError(f"expected a JSON object, got {type(d).__name__}")
             settings = ComparisonSettings(int(d["trials"]), int(d["seed"]), float(d["time_limit"]), bool(d["simplify"]), str(d["timing"]))
             seg = d["segment"] if d["segment"] == "all" else int(d["segment"])
-            return cls(seg, tuple(d["planners"]), settings, d.get("models"), tuple(d.get("register", ())))
+            if not d.get("cell_fingerprint"):
+                raise SessionError(
+                    f"{path} was written before runs stored the fingerprint of their cell, so nothing shows that its records "
+                    f"belong to the cell as it is now; start the run again (--overwrite, or another --out)."
+                )
+            test_sets = {str(k): str(v) for k, v in dict(d["test_sets"]).items()}
+            return cls(
+                seg,
+                tuple(d["planners"]),
+                settings,
+                d.get("models"),
+                tuple(d.get("register", ())),
+                str(d["cell_fingerprint"]),
+                test_sets,
+                float(d["planning_margin"]),
+            )
         except FileNotFoundError:
             raise SessionError(
                 f"{folder} holds no {RUN_FILE}: it is not the --out folder of a plan-compare run that can be resumed."
@@ -131,9 +188,39 @@ class RunSpec:
             raise SessionError(f"{path} cannot be read ({type(exc).__name__}: {exc}); start the run again with --overwrite.") from None
 
     def differences(self, other: RunSpec) -> list[str]:
-        """What differs between two specs (``workers`` aside), as ``name: a != b``."""
+        """What differs between two specs (``workers`` and the fingerprints aside), as ``name: a != b``."""
         a, b = self.to_json(), other.to_json()
-        return [f"{k}: {a[k]!r} != {b[k]!r}" for k in a if k != "register" and a[k] != b[k]]
+        skip = ("register", "cell_fingerprint", "test_sets")
+        return [f"{k}: {a[k]!r} != {b[k]!r}" for k in a if k not in skip and a[k] != b[k]]
+
+    def check_resumable_as(self, now: RunSpec, folder: Path) -> None:
+        """Refuse to continue this run (read from ``folder``) as ``now``, the spec of the same
+        command today, unless it is the same run in the same cell on the same test sets.
+
+        Raises:
+            SessionError: naming each difference; for an edited cell or a remade test set, both
+                fingerprints and what to do.
+        """
+        again = "start a new run (another --out, or --overwrite), or restore what changed to resume"
+        if self.cell_fingerprint != now.cell_fingerprint:
+            raise SessionError(
+                f"{folder} holds a run made in the cell with fingerprint {self.cell_fingerprint}; the cell "
+                f"{now.models or 'shipped'} has fingerprint {now.cell_fingerprint} now (it was edited since the run began). "
+                f"Its records are no evidence for the edited cell: {again}."
+            )
+        remade = [
+            f"segment {k}: {v or 'none'} then, {now.test_sets.get(k) or 'none'} now"
+            for k, v in self.test_sets.items()
+            if now.test_sets.get(k) != v
+        ]
+        if remade:
+            raise SessionError(
+                f"{folder} holds a run on other test sets than the cell's now ({'; '.join(remade)}: remade with cell-tasks "
+                f"since the run began); its trials are not the same tasks: {again}."
+            )
+        differ = self.differences(now)
+        if differ:
+            raise SessionError(f"{folder} holds a run with other settings ({'; '.join(differ)}); resume it with its own.")
 
 
 def _finished_records(out: Path) -> list[TrialRecord]:
@@ -203,11 +290,9 @@ def compare_segment(
                 f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them "
                 f"(or --resume {out} to continue an interrupted run)."
             )
-        spec = RunSpec(seg, tuple(planner_names), settings, str(model_dir) if model_dir is not None else None, tuple(register))
+        spec = RunSpec.of(seg, planner_names, settings, model_dir, tuple(register))
         if resume:
-            differ = RunSpec.read(out).differences(spec)
-            if differ:
-                raise SessionError(f"{out} holds a run with other settings ({'; '.join(differ)}); resume it with its own.")
+            RunSpec.read(out).check_resumable_as(spec, out)
         lock = RunFolder(out).acquire()
     except OutputError as exc:
         raise SessionError(str(exc)) from None
@@ -325,14 +410,9 @@ def compare_all_segments(
         segments = [m.number for m in load_cell_config(segment_options.get("model_dir")).moves]
     except CellModelError as exc:
         raise SessionError(str(exc)) from None
-    model_dir = segment_options.get("model_dir")
-    spec = RunSpec(
-        "all", tuple(planner_names), settings, str(model_dir) if model_dir is not None else None, segment_options.get("register", ())
-    )
+    spec = RunSpec.of("all", planner_names, settings, segment_options.get("model_dir"), tuple(segment_options.get("register", ())))
     if resume:
-        differ = RunSpec.read(root).differences(spec)
-        if differ:
-            raise SessionError(f"{root} holds a run with other settings ({'; '.join(differ)}); resume it with its own.")
+        RunSpec.read(root).check_resumable_as(spec, root)
     else:
         write_json_atomic(root / RUN_FILE, spec.to_json())
     for i, seg in enumerate(segments):
