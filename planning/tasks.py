@@ -15,7 +15,7 @@ from __future__ import annotations
 import enum
 import json
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -114,14 +114,25 @@ class Task:
     goal_ik_calls: int = 0
 
     def __post_init__(self) -> None:
-        """Refuse a task whose start is its goal: there is no motion to plan, and a zero-length
-        path cannot be timed, so every planner would be recorded as failing it."""
-        start, goal = np.asarray(self.start_q, dtype=float), np.asarray(self.goal_q, dtype=float)
+        """Hold read-only copies of the configurations and spots, so no planner can change the
+        task every planner shares (``task.goal_q[5] += 0.3`` raises); refuse a task whose start
+        is its goal: there is no motion to plan, and a zero-length path cannot be timed, so every
+        planner would be recorded as failing it."""
+        for name in ("start_q", "goal_q", "spots"):
+            value = np.array(getattr(self, name), dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        start, goal = self.start_q, self.goal_q
         if start.shape == goal.shape and np.all(np.abs(start - goal) <= SAME_CONFIGURATION_TOLERANCE):
             raise ValueError(
                 f"task {self.task_id}: its start configuration equals its goal configuration (within "
                 f"{SAME_CONFIGURATION_TOLERANCE:g} rad): there is nothing to plan; give a goal elsewhere."
             )
+
+    def copy(self) -> Task:
+        """The same task with a pose of its own (the arrays are read-only already): what a
+        planner is handed, so that nothing it does reaches the harness's task."""
+        return replace(self, goal_pose=RigidTransform(self.goal_pose))
 
     def query(self, cell: TextileCell, *, margin: float = 0.0) -> CellQuery:
         """The collision query this task is planned in: its move's carried and standing

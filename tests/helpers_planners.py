@@ -155,3 +155,24 @@ class GrazingPlanner(_Answer):
             else:
                 return PlanResult(path=np.array([task.start_q, q]), planning_time=1e-4)
         raise RuntimeError("no configuration 5-40 um from the first contact")
+
+
+class GoalAliasingPlanner(Planner):
+    """An ordinary aliasing bug: it nudges the goal it was handed in place, then plans to it."""
+
+    def plan(self, task, *, seed, time_limit, simplify):
+        goal = task.goal_q
+        goal[5] += 0.3
+        return PlanResult(path=np.array([task.start_q, goal]), planning_time=1e-4)
+
+
+class GoalRewritingPlanner(Planner):
+    """Moves the goal of the task it was handed to a free configuration just beside its start
+    (configuration and pose), then plans there: with the harness's own task, a wrong motion."""
+
+    def plan(self, task, *, seed, time_limit, simplify):
+        goal = task.start_q + 0.03
+        object.__setattr__(task, "goal_q", goal)
+        task.goal_pose.set_translation(self.cell.tcp_pose(goal).translation())
+        task.goal_pose.set_rotation(self.cell.tcp_pose(goal).rotation())
+        return PlanResult(path=np.array([task.start_q, goal]), planning_time=1e-4)

@@ -349,7 +349,8 @@ def _plan_stage(
     """Stage 1: plan and validate the answer; the planner's counts and notes go to ``rec``.
     Returns the path to time (rad) and its kind."""
     try:
-        res = planner.plan(task, seed=seed, time_limit=time_limit, simplify=simplify)
+        # The planner gets a copy: whatever it does to it, the harness judges on its own task.
+        res = planner.plan(task.copy(), seed=seed, time_limit=time_limit, simplify=simplify)
     except (Exception, SystemExit) as exc:  # a planner's bug must not stop the comparison
         raise _TrialFailed(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}") from None
     try:

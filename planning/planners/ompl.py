@@ -60,7 +60,7 @@ class OmplOptions(PlannerOptions):
         extend_range: the tree planners' extension range (rad); OMPL's default when None.
         resolution: motion-check step (rad); the cell's edge step when None.
         max_checks: stop after this many collision checks (or the time limit, whichever
-            comes first); None for no such budget.
+            comes first); None for no such budget (PRM takes none: see ``__post_init__``).
         margin: clearance (m) kept from the environment while planning; the cell's
             ``planning_margin`` when None.
         goal_branches: plan to every collision-free IK solution of the goal pose (all of the
@@ -80,6 +80,13 @@ class OmplOptions(PlannerOptions):
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f"unknown OMPL algorithm {self.algorithm!r}; known: {', '.join(sorted(ALGORITHMS))}.")
+        if self.algorithm == "prm" and self.max_checks is not None:
+            # OMPL's PRM asks its termination condition from its roadmap thread too; a Python
+            # condition there waits for the interpreter lock its solve() holds: a deadlock.
+            raise ValueError(
+                "prm takes no max_checks: OMPL's PRM grows its roadmap in a second thread, where a check budget "
+                "(a Python condition) deadlocks; it stops on its time limit."
+            )
         super().__post_init__()
 
 
@@ -158,14 +165,18 @@ class OmplPlanner(Planner):
         progress: list[tuple[float, float]] = []
         sample_cost = hasattr(planner, "bestCost")
         next_sample = [0.0]
+        # The condition reaches the planner through this list, emptied after the solve: a
+        # planner that keeps a copy of its condition (AORRTC) would otherwise hold itself alive
+        # through C++, where Python's collector cannot see the cycle (nanobind's "leaked" report).
+        sampled = [planner]
 
         def out_of_budget() -> bool:
             # OMPL asks this once per iteration: sample the anytime planners' best cost here,
             # which changes nothing the planner does.
             if sample_cost:
                 now = time.perf_counter() - t0
-                if now >= next_sample[0]:
-                    cost = float(planner.bestCost().value())
+                if now >= next_sample[0] and sampled:
+                    cost = float(sampled[0].bestCost().value())
                     progress.append((now, cost if np.isfinite(cost) else float("nan")))
                     next_sample[0] = now + PROGRESS_INTERVAL
             return budget is not None and checks[0] >= budget
@@ -176,7 +187,10 @@ class OmplPlanner(Planner):
             # and a Python condition there deadlocks on the interpreter lock.
             stop = ob.plannerOrTerminationCondition(stop, ob.PlannerTerminationCondition(out_of_budget))
         t0 = time.perf_counter()
-        status = setup.solve(stop)
+        try:
+            status = setup.solve(stop)
+        finally:
+            sampled.clear()
         planning_time = time.perf_counter() - t0 + ik_time
         if sample_cost:
             cost = float(planner.bestCost().value())
@@ -196,10 +210,13 @@ class OmplPlanner(Planner):
         path = _states(setup.getSolutionPath(), n) if exact else None
         if path is not None and len(path) < 2:
             path = None  # OMPL 2.0.1's AORRTC: "Zero-length path found" (see _direct_path)
-        if path is None:
+        if path is None and stopped_by == "solution":
+            # The planner ended by itself without a path: AORRTC's zero-length case. A planner
+            # stopped by its clock or budget keeps its failure: a row holds what the planner found.
             path = _direct_path(cell, task, query)
             if path is not None:
                 result.message = "the straight start-goal edge is free: OMPL reported no path for it"
+                result.extra["straight_edge"] = True
                 # AORRTC's best cost of the zero-length path reads 0: the path taken is the edge.
                 result.progress = [(t, c) for t, c in progress if not c == 0.0]
                 result.progress.append((planning_time, float(np.linalg.norm(task.goal_q - task.start_q))))
@@ -224,8 +241,10 @@ def _direct_path(cell, task: Task, query: CellQuery) -> np.ndarray | None:
         ... p.plan(t, seed=0, time_limit=1, simplify=False) without this fallback: no path
 
     The straight edge is then the shortest path there is (what an optimising planner should
-    return), so every OMPL planner falls back to it when OMPL reports no path and the edge is
-    free; the record's message says so.
+    return), so an OMPL planner that ends by itself (neither its clock nor its check budget
+    stopped it) without a path takes the edge when it is free; the record's message says so and
+    its ``extra`` holds ``straight_edge: true``. A planner stopped by its clock or its budget
+    never gets the edge: its failure is its own.
     """
     if cell.edge_collision_free(task.start_q, task.goal_q, query):
         return np.array([task.start_q, task.goal_q])
