@@ -54,14 +54,18 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=5.0)
     parser.add_argument("--planners", default="rrtconnect,rrt,prm,rrtstar,aorrtc,spline,hm-ddpg")
     parser.add_argument("--workers", type=int, default=2, help="worker processes of the parallel run")
-    parser.add_argument("--parallel-trials", type=int, default=100, help="tasks of the serial / pool / Ray runs")
+    parser.add_argument("--parallel-trials", type=int, default=100, help="tasks of the serial / pool / Ray runs (0: none of these runs)")
     parser.add_argument("--parallel-planners", default="all", help="planners of the serial / pool / Ray runs (default all registered)")
     parser.add_argument("--no-table", action="store_true", help="only the serial / pool / Ray wall times")
     args = parser.parse_args()
+    if args.trials < 1 or args.parallel_trials < 0 or args.workers < 1:
+        parser.error("--trials and --workers must be at least 1, --parallel-trials at least 0.")
     cell = TextileCell()
     names = args.planners.split(",")
     if not args.no_table:
         _table(cell, names, args)
+    if args.parallel_trials == 0:
+        return
     parallel = planner_names(None if args.parallel_planners == "all" else args.parallel_planners)
     walls = {}
     for label, workers, backend in (("serial", 1, "auto"), ("pool", args.workers, "pool"), ("ray", args.workers, "ray")):

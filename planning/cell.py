@@ -151,11 +151,15 @@ class TextileCell:
         self.arm_instance = arm
         plant.Finalize()
         n = plant.num_positions()
-        for key, values in (
+        per_joint = [
             ("home_deg", self.config.home),
             ("acceleration_limits", self.config.acceleration_limits),
             ("jerk_limits", self.config.jerk_limits),
-        ):
+            *((f"configurations_deg.{k}", v) for k, v in self.config.configurations.items() if k != "home"),
+        ]
+        if self.config.ik_nominal is not None:
+            per_joint.append(("ik.nominal_deg", self.config.ik_nominal))
+        for key, values in per_joint:
             if len(values) != n:
                 raise CellModelError(
                     f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
@@ -215,6 +219,12 @@ class TextileCell:
             self.check_configuration(self.config.home, name="home_deg")
         except ConfigurationError as exc:
             raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the home pose is unusable: {exc}") from None
+        for name, q in self.config.configurations.items():
+            if name != "home":
+                try:
+                    self.check_configuration(q, name=f"configurations_deg.{name}")
+                except ConfigurationError as exc:
+                    raise CellModelError(f"{self.config.model_dir / 'cell.yaml'}: the configuration '{name}' is unusable: {exc}") from None
         if self.in_collision(self.config.home, EMPTY_QUERY):
             raise CellModelError(
                 f"{self.config.model_dir / 'cell.yaml'}: the home pose home_deg "

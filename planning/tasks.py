@@ -187,6 +187,28 @@ def endpoint_pose(cell: TextileCell, endpoint: Endpoint, spots: dict[str, np.nda
 # ---------------------------------------------------------------------- sampling
 
 
+def _check_configuration_endpoints(cell: TextileCell, move: Move) -> None:
+    """Refuse at once a move whose start or goal is a named configuration in collision with the
+    cell or with the object it carries: no draw of its spots can free it.
+
+    Raises:
+        CellModelError: naming the configuration, the move and the colliding pairs.
+    """
+    from planning.errors import CellModelError
+
+    carried_only = cell.move_query(replace(move, standing=()), {})
+    for end, which in ((move.start, "start"), (move.goal, "goal")):
+        if end.configuration is None:
+            continue
+        q = cell.config.configurations[end.configuration]
+        if cell.in_collision(q, carried_only):
+            pairs = "; ".join(f"{a} with {b}" for a, b in cell.colliding_pairs(q, carried_only))
+            raise CellModelError(
+                f"{cell.config.model_dir / 'cell.yaml'}: the {which} of move {move.number} ({move.name}) is the configuration "
+                f"'{end.configuration}', which is in collision ({pairs}) whatever spots are drawn; choose a free configuration."
+            )
+
+
 class TaskSampler:
     """Draws tasks of any segment from one seed.
 
@@ -261,6 +283,7 @@ class TaskSampler:
         cell, cfg = self.cell, self.cell.config
         move = cfg.move(int(segment))
         seg = int(move.number)
+        _check_configuration_endpoints(cell, move)
         for _ in range(self.max_attempts):
             drawn = {name: cfg.spots[name].sample(self.rng) for name in move.spot_names}
             spots = np.vstack([drawn[name] for name in move.spot_names]) if drawn else np.zeros((0, 3))

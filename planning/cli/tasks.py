@@ -54,8 +54,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cell-tasks: interrupted; the sets written before are complete, the one being drawn was not written.", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except RuntimeError as exc:  # no reachable task in the draws
+    except (RuntimeError, CellModelError) as exc:  # no reachable task in the draws; an endpoint in collision
         return _error(str(exc))
+    except OSError as exc:  # a read-only cell folder, a full disk
+        return _error(f"cannot write the test set: {exc}. Make {cell.config.test_set_dir} writable, or copy the cell folder.")
     return 0
 
 
