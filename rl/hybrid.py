@@ -115,7 +115,7 @@ class KtoFromPolicyOptions(KtoOptions):
 
     policy: str = "hm-ddpg"
     directory: str | None = None
-    max_steps: int = count(1000, least=1)
+    max_steps: int | None = count(None, least=1, optional=True)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -26,6 +26,11 @@ if TYPE_CHECKING:  # loaded when a rollout needs them (torch)
 
 #: The folder of a cell's policies, inside its model folder.
 POLICY_FOLDER = "policies"
+#: The ``rl-train`` settings every shipped policy was trained with (docs/decisions/gamma.md):
+#: the paper's defaults (gamma 0.99, 1000 steps) did not learn these moves.
+SHIPPED_TRAINING_SETTINGS = "--gamma 0.9 --max-steps 400"
+#: A rollout's step limit when neither the options nor the policy's provenance give one (the paper's).
+DEFAULT_ROLLOUT_STEPS = 1000
 
 
 def policy_path(policy: str, segment: int | Segment, directory: Path | None = None) -> Path:
@@ -49,12 +54,13 @@ class PolicyOptions(PlannerOptions):
     Attributes:
         policy: the policy file's prefix (``<policy>-segment<N>.pt``), e.g. "hm-ddpg".
         directory: the folder of the policy files; the cell's own (``<its model folder>/policies``) when None.
-        max_steps: the rollout's step limit.
+        max_steps: the rollout's step limit; None: the limit the policy was trained with (its
+            provenance's ``max_steps``; :data:`DEFAULT_ROLLOUT_STEPS` when it records none).
     """
 
     policy: str = "hm-ddpg"
     directory: str | None = None
-    max_steps: int = count(1000, least=1)
+    max_steps: int | None = count(None, least=1, optional=True)
 
     def __post_init__(self) -> None:
         if not isinstance(self.policy, str) or not self.policy:
@@ -86,7 +92,7 @@ class PolicyPlanner(Planner):
         if not path.is_file():
             raise PlannerUnavailable(
                 f"no trained policy at {path}; train one with `rl-train --models {models} --segment {seg} --algo {o.policy} "
-                f"--export {path.with_suffix('')}`"
+                f"{SHIPPED_TRAINING_SETTINGS} --export {path.with_suffix('')}` (the settings the shipped policies were trained with)"
             )
         try:
             net = load_policy(path)
@@ -95,13 +101,15 @@ class PolicyPlanner(Planner):
             raise PlannerUnavailable(f"policy made for another cell: {exc}" if isinstance(exc, StaleArtifactError) else str(exc)) from exc
         # The straight route: the rollout needs no reward, and a taught route's IK would count
         # as planning time of a planner that uses no IK.
-        env = TextileCellEnv(seg, cell=self.cell, max_steps=o.max_steps, route="straight")
+        trained = net.meta.get("provenance", {}).get("max_steps")
+        steps = o.max_steps if o.max_steps is not None else int(trained) if trained else DEFAULT_ROLLOUT_STEPS
+        env = TextileCellEnv(seg, cell=self.cell, max_steps=steps, route="straight")
         obs, act = int(np.prod(env.observation_space.shape or (0,))), int(np.prod(env.action_space.shape or (0,)))
         if (net.obs_dim, net.action_dim) != (obs, act):
             raise PlannerUnavailable(
                 f"{path}: the policy takes {net.obs_dim} observations and gives {net.action_dim} actions; this cell's "
                 f"environment has {obs} and {act} ({self.cell.num_joints} joints): train one for it with "
-                f"`rl-train --models {self.cell.config.model_dir} --segment {seg} --algo {o.policy}`"
+                f"`rl-train --models {self.cell.config.model_dir} --segment {seg} --algo {o.policy} {SHIPPED_TRAINING_SETTINGS}`"
             )
         self._nets[seg], self._envs[seg] = net, env
 

@@ -176,6 +176,26 @@ def test_common_task_medians_and_paired_tests():
     assert rows["slow"].plan_time == pytest.approx(np.median([0.05 * (k + 1) + 0.001 * k for k in common]))
 
 
+def test_a_planner_that_solved_nothing_leaves_the_others_paired():
+    from planning.compare import Comparison, TrialRecord, common_task_medians, format_common_medians
+
+    def comparison(*names_ok):
+        recs = [TrialRecord(n, 2, k, f"t{k}", 0, ok and k != 1, planning_time=0.01 * (k + 1) * (i + 1), duration=1.0 + 0.1 * k * i)
+                for i, (n, ok) in enumerate(names_ok) for k in range(6)]
+        return Comparison(2, 0, 5.0, True, recs, {}, {}, [], {})
+
+    rows = common_task_medians(comparison(("rrtconnect", True), ("spline", True), ("broken", False)))
+    by = {r.planner: r for r in rows}
+    assert not by["broken"].paired and by["spline"].tasks == 5 and np.isfinite(by["spline"].plan_time_p)
+    text = format_common_medians(rows)
+    assert "medians over the 5 tasks every planner solved (broken solved none and is left out)" in text
+    assert "Wilcoxon p against rrtconnect" in text and "  spline" in text and "  broken" not in text
+    text = format_common_medians(common_task_medians(comparison(("spline", True), ("rrt", True))))
+    assert "Wilcoxon" not in text and "no paired test: rrtconnect, the reference, is not in this run" in text
+    text = format_common_medians(common_task_medians(comparison(("spline", True), ("rrtconnect", False))))
+    assert "Wilcoxon" not in text and "rrtconnect, the reference, solved none" in text
+
+
 @pytest.mark.slow  # seconds of planning
 def test_two_workers_give_the_records_of_a_serial_run(cell):
     from dataclasses import asdict

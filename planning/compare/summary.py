@@ -66,10 +66,12 @@ REFERENCE_PLANNER = "rrtconnect"
 
 @dataclass
 class CommonMedians:
-    """Medians of one planner over the tasks that every planner of the run solved, and the
-    p-values of Wilcoxon signed-rank tests of its planning time and duration against
-    :data:`REFERENCE_PLANNER` on those tasks (NaN for the reference itself, or when the test
-    cannot be made: fewer than 2 tasks, or all differences zero)."""
+    """Medians of one planner over the tasks that every planner of the run that solved any
+    solved, and the p-values of Wilcoxon signed-rank tests of its planning time and duration
+    against :data:`REFERENCE_PLANNER` on those tasks (NaN for the reference itself, when the
+    reference is not in the run or solved nothing, or when the test cannot be made: fewer than
+    2 tasks, or all differences zero). A planner that solved no task is left out of the pairing
+    (``paired`` False, its medians NaN), so that one planner at 0 % does not empty the block."""
 
     planner: str
     tasks: int
@@ -79,6 +81,7 @@ class CommonMedians:
     tcp_path_length: float
     plan_time_p: float = float("nan")
     duration_p: float = float("nan")
+    paired: bool = True
 
 
 def _wilcoxon_p(x: list[float], y: list[float]) -> float:
@@ -91,15 +94,22 @@ def _wilcoxon_p(x: list[float], y: list[float]) -> float:
 
 
 def common_task_medians(comparison: Comparison) -> list[CommonMedians]:
-    """Per planner, medians over the trials every planner that ran solved: the like-for-like
-    comparison (per-planner medians each cover a different, easier or harder, set of tasks)."""
+    """Per planner, medians over the trials every planner that ran and solved any solved: the
+    like-for-like comparison (per-planner medians each cover a different, easier or harder, set
+    of tasks). Planners that solved nothing get an unpaired row."""
     names = list(dict.fromkeys(r.planner for r in comparison.records))
     solved = {n: {r.trial for r in comparison.records if r.planner == n and r.success} for n in names}
-    common = set.intersection(*solved.values()) if solved else set()
-    by = {n: sorted((r for r in comparison.records if r.planner == n and r.trial in common), key=lambda r: r.trial) for n in names}
+    paired = [n for n in names if solved[n]]
+    common = set.intersection(*(solved[n] for n in paired)) if paired else set()
+    by = {n: sorted((r for r in comparison.records if r.planner == n and r.trial in common), key=lambda r: r.trial) for n in paired}
     ref = by.get(REFERENCE_PLANNER)
     out = []
-    for n, recs in by.items():
+    nan = float("nan")
+    for n in names:
+        if n not in by:
+            out.append(CommonMedians(n, 0, nan, nan, nan, nan, paired=False))
+            continue
+        recs = by[n]
         row = CommonMedians(
             n,
             len(common),
@@ -217,21 +227,29 @@ def format_table(rows: list[PlannerSummary], unavailable: dict[str, str] | None 
 
 
 def format_common_medians(rows: list[CommonMedians]) -> str:
-    """One line per planner: medians over the tasks every planner solved."""
-    if not rows or rows[0].tasks == 0:
-        return "no task was solved by every planner"
-    lines = [
-        f"medians over the {rows[0].tasks} tasks every planner solved: plan ms, dur s, joint rad, TCP m; "
-        f"Wilcoxon p against {REFERENCE_PLANNER} (plan time, duration)"
-    ]
-    w = max(len(r.planner) for r in rows)
+    """One line per paired planner: medians over the tasks every planner that solved any
+    solved; the planners left out (solved none) and whether a paired test was made, said."""
+    paired = [r for r in rows if r.paired]
+    left_out = [r.planner for r in rows if not r.paired]
+    unpaired = f" ({', '.join(left_out)} solved none and {'is' if len(left_out) == 1 else 'are'} left out)" if left_out else ""
+    if not paired or paired[0].tasks == 0:
+        return f"no task was solved by every planner{unpaired}"
+    names = [r.planner for r in paired]
+    if REFERENCE_PLANNER in names:
+        test = f"; Wilcoxon p against {REFERENCE_PLANNER} (plan time, duration)"
+    elif REFERENCE_PLANNER in left_out:
+        test = f"; no paired test: {REFERENCE_PLANNER}, the reference, solved none"
+    else:
+        test = f"; no paired test: {REFERENCE_PLANNER}, the reference, is not in this run"
+    lines = [f"medians over the {paired[0].tasks} tasks every planner solved{unpaired}: plan ms, dur s, joint rad, TCP m{test}"]
+    w = max(len(r.planner) for r in paired)
 
     def p(x: float) -> str:
         return "-" if not np.isfinite(x) else f"{x:.3g}"
 
-    for r in rows:
+    for r in paired:
+        tail = f"   p {p(r.plan_time_p):>7s}  {p(r.duration_p):>7s}" if REFERENCE_PLANNER in names else ""
         lines.append(
-            f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  "
-            f"{r.tcp_path_length:5.2f}   p {p(r.plan_time_p):>7s}  {p(r.duration_p):>7s}"
+            f"  {r.planner.ljust(w)}  {1e3 * r.plan_time:8.1f}  {r.duration:6.2f}  {r.joint_path_length:6.2f}  {r.tcp_path_length:5.2f}{tail}"
         )
     return "\n".join(lines)
