@@ -18,7 +18,9 @@ Each value names the stage of the pipeline that failed (``planning.compare``):
 - ``uncertified``: the timed trajectory passes the dense sampled check, but the certificate
   (``planning.certificate``) cannot prove it collision-free (a pair came closer than its floor,
   or it ran out of queries): never a success;
-- ``goal_miss``: the timed trajectory ends outside the goal tolerances.
+- ``goal_miss``: the timed trajectory ends outside the goal tolerances;
+- ``worker_lost``: the worker process running the trial died (killed, out of memory, a crash)
+  on its first run and on its retry on a fresh worker (``planning.compare.backends``).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ class FailureKind(str, enum.Enum):
     TIMING_COLLISION = "timing_collision"
     UNCERTIFIED = "uncertified"
     GOAL_MISS = "goal_miss"
+    WORKER_LOST = "worker_lost"
 
     def __str__(self) -> str:
         return self.value

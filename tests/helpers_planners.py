@@ -176,3 +176,28 @@ class GoalRewritingPlanner(Planner):
         task.goal_pose.set_translation(self.cell.tcp_pose(goal).translation())
         task.goal_pose.set_rotation(self.cell.tcp_pose(goal).rotation())
         return PlanResult(path=np.array([task.start_q, goal]), planning_time=1e-4)
+
+
+class WorkerKillingPlanner(Planner):
+    """Kills the process it runs in on trials whose task id is listed in the folder named by
+    ``KILL_MARKERS`` (a file ``<task_id>.kill``): once when the file says ``once`` (the file is
+    then removed), every time when it says ``always``; a straight line otherwise."""
+
+    def plan(self, task, *, seed, time_limit, simplify):
+        import os
+        import signal
+        from pathlib import Path
+
+        marker = Path(os.environ["KILL_MARKERS"]) / f"{task.task_id}.kill"
+        if marker.is_file():
+            if marker.read_text().strip() == "once":
+                marker.unlink()
+            os.kill(os.getpid(), signal.SIGKILL)
+        return PlanResult(path=np.array([task.start_q, task.goal_q]), planning_time=1e-4)
+
+
+class HugeCountPlanner(Planner):
+    """Reports more collision checks than SQLite's INTEGER holds."""
+
+    def plan(self, task, *, seed, time_limit, simplify):
+        return PlanResult(path=np.array([task.start_q, task.goal_q]), planning_time=1e-4, collision_checks=2**70)

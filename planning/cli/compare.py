@@ -10,7 +10,7 @@ import argparse
 import os
 import sys
 
-from planning.cli.options import add_meshcat_options, add_model_dir_option, path_arg
+from planning.cli.options import MAX_WORKERS, add_meshcat_options, add_model_dir_option, bounded_int_arg, path_arg, ray_address_arg
 from planning.errors import UnknownSegmentError
 
 #: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).
@@ -86,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--list-planners", action="store_true", help="list the registered planners and exit")
     p.add_argument(
         "--workers",
-        type=int,
+        type=bounded_int_arg(1, MAX_WORKERS, "workers"),
         default=DEFAULT_WORKERS,
         help=f"workers for the trials, each with its own cell: a local Ray's (a process pool's where Ray is not "
         f"installed; default {DEFAULT_WORKERS}: this machine's cores, at most 4; 1 runs them in this process); "
@@ -94,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--address",
+        type=ray_address_arg,
         default=None,
         help="run the trials on this running Ray cluster (host:port, ray://..., auto; default the RAY_ADDRESS "
         "variable's): one worker per CPU it has, each with the same models/ (see docs/cluster.md); without it, "
@@ -199,6 +200,11 @@ def _main(args) -> int:
         return _error(f"--planners: {exc}")
     from planning.compare import ComparisonSettings, SettingsError
 
+    if args.address is None and os.environ.get("RAY_ADDRESS"):
+        try:
+            args.address = ray_address_arg(os.environ["RAY_ADDRESS"])
+        except argparse.ArgumentTypeError as exc:
+            return _error(f"RAY_ADDRESS: {exc}")
     try:
         settings = ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers, args.address)
     except SettingsError as exc:

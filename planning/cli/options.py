@@ -86,3 +86,50 @@ def path_arg(text: str) -> Path:
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty path; give a file or folder path")
     return Path(text)
+
+
+#: The most workers a command starts or asks a cluster for, and the most audit chains.
+MAX_WORKERS, MAX_AUDIT_CHAINS = 1024, 1_000_000
+#: Seconds a Ray address is given to accept a connection before the command refuses it.
+ADDRESS_PROBE_TIMEOUT = 5.0
+
+
+def bounded_int_arg(least: int, most: int, what: str):
+    """An argparse ``type``: a whole number from ``least`` to ``most`` (``what`` words the error)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number of {what}") from None
+        if not least <= value <= most:
+            raise argparse.ArgumentTypeError(f"{value} {what}: give {least} to {most}")
+        return value
+
+    return parse
+
+
+def ray_address_arg(text: str) -> str:
+    """An argparse ``type`` for a Ray cluster's address: ``auto``, ``host:port`` or
+    ``ray://host:port`` (port 1-65535, a host that resolves), checked here so that a malformed one
+    fails before Ray is started; a ``host:port`` where nothing accepts a connection within
+    :data:`ADDRESS_PROBE_TIMEOUT` s is refused too (Ray would wait for minutes)."""
+    import socket
+
+    text = text.strip()
+    if text == "auto":
+        return text
+    bare = text.removeprefix("ray://")
+    host, sep, port_text = bare.rpartition(":")
+    host = host.strip("[]")
+    if not sep or not host or not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a Ray address: give host:port (port 1-65535), ray://host:port, or auto")
+    try:
+        with socket.create_connection((host, int(port_text)), timeout=ADDRESS_PROBE_TIMEOUT):
+            pass
+    except (OSError, UnicodeError) as exc:
+        raise argparse.ArgumentTypeError(
+            f"nothing accepts connections at {host}:{port_text} ({exc}); start the cluster's head there (`ray start --head`) "
+            f"or give its address"
+        ) from None
+    return text

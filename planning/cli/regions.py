@@ -15,7 +15,7 @@ import math
 import os
 import sys
 
-from planning.cli.options import add_model_dir_option
+from planning.cli.options import MAX_AUDIT_CHAINS, MAX_WORKERS, add_model_dir_option, bounded_int_arg, ray_address_arg
 from planning.errors import CellModelError, UnknownSegmentError
 
 
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--audit",
-        type=int,
+        type=bounded_int_arg(1, MAX_AUDIT_CHAINS, "chains"),
         default=None,
         metavar="CHAINS",
         help="do not grow or certify: sample CHAINS chains of 1000 points in every region in the folder and "
@@ -52,13 +52,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--workers",
-        type=int,
+        type=bounded_int_arg(1, MAX_WORKERS, "workers"),
         default=1,
         help="seeds grown side by side on a local Ray (loopback only), each worker with its own cell on one thread "
         "(default 1: in this process, its checks on every core); the regions equal a serial growth's",
     )
     p.add_argument(
         "--address",
+        type=ray_address_arg,
         default=None,
         help="grow the seeds on this running Ray cluster (host:port, ray://..., auto; default the RAY_ADDRESS "
         "variable's): one worker per CPU it has, each with the same cell folder (see docs/cluster.md)",
@@ -70,8 +71,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.audit is not None and args.audit < 1:
-        parser.error(f"--audit takes a positive number of chains, got {args.audit}")
     if args.audit is not None and args.certify_only:
         parser.error("--audit and --certify-only do not go together: audit the regions after certifying them")
     if args.seed < 0:
@@ -82,15 +81,19 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--time-budget must be a positive number of seconds, got {args.time_budget}")
     if args.domain_radius is not None and not (math.isfinite(args.domain_radius) and args.domain_radius > 0):
         parser.error(f"--domain-radius must be a positive angle in rad, got {args.domain_radius}")
-    if args.workers < 1:
-        parser.error(f"--workers must be at least 1, got {args.workers}")
-    address = args.address or os.environ.get("RAY_ADDRESS") or None
+    address = args.address
+    if address is None and os.environ.get("RAY_ADDRESS"):
+        try:
+            address = ray_address_arg(os.environ["RAY_ADDRESS"])
+        except argparse.ArgumentTypeError as exc:
+            parser.error(f"RAY_ADDRESS: {exc}")
     if args.workers > 1 or address:
         from planning.compare.backends import ray_installed
 
         if not ray_installed():
             parser.error("--workers > 1 and --address grow the seeds on Ray, which is not installed: pip install '.[cluster]'")
     from planning.cell import TextileCell
+    from planning.files import OutputError, check_writable_dir
     from planning.fingerprint import StaleArtifactError, stored_fingerprint
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
     from planning.regions import (
@@ -114,6 +117,12 @@ def main(argv: list[str] | None = None) -> int:
     except (CellModelError, FileNotFoundError, UnknownSegmentError) as exc:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
+    if args.audit is None:  # growing or certifying writes region files: a folder that cannot take them is refused first
+        try:
+            check_writable_dir(regions_path(segments[0], cell.config.model_dir).parent, what="regions folder")
+        except OutputError as exc:
+            print(f"cell-regions: error: {exc} (copy the cell folder somewhere writable)", file=sys.stderr)
+            return 2
     try:
         any_colliding = False
         for seg in segments:
@@ -201,6 +210,12 @@ def main(argv: list[str] | None = None) -> int:
                 f"{100 * goals:.1f} % of goals; {out}"
             )
         return 1 if any_colliding else 0
+    except KeyboardInterrupt:  # an audit or a certification: nothing of it was saved
+        print("cell-regions: interrupted; the region files are as they were before this run.", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:
+        print(f"cell-regions: error: cannot write the regions: {exc}", file=sys.stderr)
+        return 2
     except StaleArtifactError as exc:  # e.g. the growth's seeds avoid the cell's test sets: they must be its own
         print(f"cell-regions: error: {exc}", file=sys.stderr)
         return 2

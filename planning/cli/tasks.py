@@ -46,6 +46,12 @@ def main(argv: list[str] | None = None) -> int:
         segments = [m.number for m in moves] if str(args.segment).lower() == "all" else [cell.config.move(args.segment).number]
     except (UnknownSegmentError, CellModelError) as exc:
         return _error(str(exc))
+    from planning.files import OutputError, check_writable_dir
+
+    try:
+        check_writable_dir(cell.config.test_set_dir, what="test-set folder")
+    except OutputError as exc:
+        return _error(f"{exc} (copy the cell folder somewhere writable)")
     try:
         with interruptible():
             for seg in segments:

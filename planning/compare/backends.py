@@ -16,6 +16,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from planning.compare.records import WorkerLost
+
 #: The backends by name: ``auto`` is Ray where it is installed, else the process pool.
 BACKENDS = ("auto", "ray", "pool")
 
@@ -92,6 +94,9 @@ def _pool(model_dir: str, entries: dict, names: list[str], segment: int, setting
 #: one, so it does not idle for the round trip through the driver between trials (the process
 #: pool's workers take their next job from its queue the same way).
 JOBS_IN_FLIGHT = 2
+#: A trial whose worker died is run again on a fresh worker this many times before it is
+#: recorded as ``worker_lost`` (the run goes on either way).
+WORKER_RETRIES = 1
 
 
 class TrialActor:
@@ -124,16 +129,29 @@ def _ray(model_dir: str, entries: dict, names: list[str], segment: int, settings
         if settings.address:
             workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         actor_class = ray.remote(num_cpus=1)(TrialActor)
-        actors = [
-            actor_class.remote(model_dir, entries, list(names), int(segment), settings, list(sys.path))
-            for _ in range(max(1, min(workers, jobs)))
-        ]
+
+        def start_actor():
+            return actor_class.remote(model_dir, entries, list(names), int(segment), settings, list(sys.path))
+
+        actors = [start_actor() for _ in range(max(1, min(workers, jobs)))]
 
         def run(todo: list[Job]) -> Iterator[tuple[Job, Any]]:
             queue = list(reversed(todo))
+            retries: list[Job] = []  # jobs whose worker died: each runs again alone on a worker
             pending: dict[Any, tuple[Any, Job]] = {}
+            deaths: dict[Job, int] = {}
+            alone: set[Job] = set()
 
             def submit(actor) -> None:
+                held = [job for a, job in pending.values() if a is actor]
+                if any(job in alone for job in held) or len(held) >= JOBS_IN_FLIGHT:
+                    return  # it runs a retried job, which has it to itself, or its queue is full
+                if retries:
+                    if not held:  # a job that only shared the dead worker's queue passes alone; the one that kills its worker dies again
+                        job = retries.pop(0)
+                        alone.add(job)
+                        pending[actor.run.remote(*job)] = (actor, job)
+                    return
                 if queue:
                     job = queue.pop()
                     pending[actor.run.remote(*job)] = (actor, job)
@@ -141,11 +159,24 @@ def _ray(model_dir: str, entries: dict, names: list[str], segment: int, settings
             for _ in range(JOBS_IN_FLIGHT):
                 for actor in actors:
                     submit(actor)
-            while pending:
+            while pending:  # every completion refills the workers' queues, so a queued job always has one
                 ready, _ = ray.wait(list(pending), num_returns=1)
                 actor, job = pending.pop(ready[0])
-                outcome = ray.get(ready[0])
-                submit(actor)
+                alone.discard(job)
+                try:
+                    outcome = ray.get(ready[0])
+                except ray.exceptions.RayActorError as exc:  # its worker died (killed, out of memory, a crash)
+                    deaths[job] = deaths.get(job, 0) + 1
+                    if any(a is actor for a in actors):  # replaced once (its other jobs fail the same way)
+                        actors[next(i for i, a in enumerate(actors) if a is actor)] = actor = start_actor()
+                    if deaths[job] <= WORKER_RETRIES:
+                        retries.append(job)
+                        for a in actors:
+                            submit(a)
+                        continue
+                    outcome = WorkerLost(f"its worker died running it {deaths[job]} times ({type(exc).__name__}: {str(exc)[:200]})")
+                for a in actors:
+                    submit(a)
                 yield job, outcome
 
         try:

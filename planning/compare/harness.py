@@ -27,7 +27,7 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.certificate import Certificate, certify_trajectory
-from planning.compare.records import Comparison, TrialRecord
+from planning.compare.records import Comparison, TrialRecord, WorkerLost
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.ik import solve_ik
 from planning.jerk_timing import smooth_with_ruckig
@@ -216,8 +216,8 @@ def _count(value, name: str) -> int:
         n = int(value)
     except (TypeError, ValueError, OverflowError):
         raise PlannerOutputError(f"{name} must be a whole number, got {value!r}.") from None
-    if n < 0:
-        raise PlannerOutputError(f"{name} must not be negative, got {n}.")
+    if not 0 <= n <= MAX_SEED:
+        raise PlannerOutputError(f"{name} must be a whole number from 0 to {MAX_SEED} (it is stored in SQLite), got {n}.")
     return n
 
 
@@ -630,7 +630,14 @@ def compare_planners(
         else:
             context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
             outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)) if (p.name, k) not in done)
-        for (name, k), (rec, traj) in outcomes:
+        for (name, k), outcome in outcomes:
+            if isinstance(outcome, WorkerLost):
+                rec, traj = (
+                    failed_record(name, tasks[k], k, settings.seed, cell.fingerprint, FailureKind.WORKER_LOST, outcome.message),
+                    None,
+                )
+            else:
+                rec, traj = outcome
             result.records.append(rec)
             if traj is not None:
                 result.trajectories[(name, k)] = traj
@@ -680,6 +687,22 @@ def _finished_by_trial(
     return done
 
 
+def failed_record(name: str, task: Task, k: int, seed: int, fingerprint: str, kind: FailureKind, message: str) -> TrialRecord:
+    """The record of trial ``k`` of planner ``name`` that failed before the pipeline ran
+    (``seed`` the run's; ``fingerprint`` the cell's)."""
+    return TrialRecord(
+        name,
+        int(task.segment),
+        k,
+        task.task_id,
+        trial_seed(seed, k),
+        success=False,
+        failure_kind=kind.value,
+        failure=message,
+        cell_fingerprint=fingerprint,
+    )
+
+
 @dataclass
 class TrialContext:
     """What the trials of one comparison share, in this process or in a worker: the cell, its
@@ -698,18 +721,8 @@ class TrialContext:
         task, s = self.tasks[k], self.settings
         planner = self.planners.get(name)
         if planner is None:  # it loaded in the parent but not in this worker
-            rec = TrialRecord(
-                name,
-                int(task.segment),
-                k,
-                task.task_id,
-                trial_seed(s.seed, k),
-                success=False,
-                failure_kind=FailureKind.PLANNER_ERROR.value,
-                failure="the planner could not be loaded in a worker process",
-                cell_fingerprint=self.cell.fingerprint,
-            )
-            return rec, None
+            message = "the planner could not be loaded in a worker process"
+            return failed_record(name, task, k, s.seed, self.cell.fingerprint, FailureKind.PLANNER_ERROR, message), None
         if k not in self.ik_times:
             self.ik_times[k] = goal_ik_time(self.cell, task)
         return run_trial(

@@ -66,6 +66,8 @@ class TrialRecord:
     @classmethod
     def from_dict(cls, d: dict) -> TrialRecord:
         """A record from its JSON form (``null`` read back as NaN in the float fields)."""
+        if not isinstance(d, dict):
+            raise ValueError(f"a trial record is a JSON object, got {type(d).__name__}.")
         known = {f.name: f for f in fields(cls)}
         values: dict[str, Any] = {}
         for k, v in d.items():
@@ -94,10 +96,19 @@ class Comparison:
     cell_fingerprint: str = ""  # that cell's fingerprint (planning.fingerprint): the records are evidence for it
 
 
+@dataclass(frozen=True)
+class WorkerLost:
+    """The outcome of a trial whose worker died each time it ran it (what the backends yield
+    instead of a record; the harness records it as ``worker_lost``)."""
+
+    message: str
+
+
 def replay_items(comparison: Comparison) -> list[tuple[str, Task, TimedPath]]:
     """``(planner, task, trajectory)`` for the trial most planners solved, one per planner that
     solved it (the earliest such trial on a tie): what a replay shows side by side."""
-    ok = [r for r in comparison.records if r.success]
+    # A resumed run's earlier trials keep their records, not their trajectories: only this run's can be shown.
+    ok = [r for r in comparison.records if r.success and (r.planner, r.trial) in comparison.trajectories]
     if not ok:
         return []
     counts: dict[int, int] = {}

@@ -78,6 +78,8 @@ def write_json(comparison: Comparison, path: Path) -> None:
 def load_records(path: Path) -> tuple[dict, list[TrialRecord]]:
     """Read a ``trials.json`` written by :func:`write_json` back into records."""
     data = json.loads(Path(path).read_text())
+    if not isinstance(data, dict) or not isinstance(data.get("meta"), dict) or not isinstance(data.get("records"), list):
+        raise ValueError(f"{path} is not a plan-compare record file (an object with 'meta' and a 'records' list).")
     return data["meta"], [TrialRecord.from_dict(r) for r in data["records"]]
 
 
@@ -329,9 +331,12 @@ def read_partial_records(out_dir: Path) -> list[TrialRecord]:
     if not path.is_file():
         return []
     records = []
-    for line in path.read_text().splitlines():
+    for k, line in enumerate(path.read_text().splitlines(), 1):
         try:
-            records.append(TrialRecord.from_dict(json.loads(line)))
-        except (json.JSONDecodeError, TypeError):
+            doc = json.loads(line)
+        except json.JSONDecodeError:
             break  # the line being written when the process died
+        if not isinstance(doc, dict):
+            raise ValueError(f"{path}, line {k}: not a trial record (a JSON {type(doc).__name__}).")
+        records.append(TrialRecord.from_dict(doc))
     return records
