@@ -150,9 +150,9 @@ def stamp_artifact(path: Path, fingerprint: str) -> None:
         raise ValueError(f"{path} already stores the fingerprint {found}; an artifact is never restamped: remake it.")
     doc_path = _doc_path(path)
     if not doc_path.is_file():  # a region file from before the companion file
-        from planning.regions import load_regions
+        from pydrake.geometry.optimization import LoadIrisRegionsYamlFile
 
-        doc: dict = {"regions": len(load_regions(int(path.stem.rsplit("_", 1)[1]), path.parent.parent))}
+        doc: dict = {"regions": len(dict(LoadIrisRegionsYamlFile(path)))}
     else:
         doc = json.loads(doc_path.read_text())
     holder = doc.setdefault("meta", {}) if "tasks" in doc else doc["provenance"] if "provenance" in doc else doc

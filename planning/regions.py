@@ -694,12 +694,13 @@ class RegionFileError(ValueError):
 
 
 def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | None = None) -> dict[str, HPolyhedron]:
-    """The regions of ``segment`` in the cell folder ``model_dir``; with ``fingerprint`` (the
-    cell's, :attr:`TextileCell.fingerprint`) they must have been made for that cell.
+    """The regions of ``segment`` in the cell folder ``model_dir``, which must have been made for
+    the cell whose fingerprint is ``fingerprint`` (:attr:`TextileCell.fingerprint`), by default
+    the fingerprint of the cell in ``model_dir`` as it is now.
 
     Raises:
         FileNotFoundError: there are none; the message says how to make them.
-        planning.fingerprint.StaleArtifactError: (with ``fingerprint``) made for another cell.
+        planning.fingerprint.StaleArtifactError: made for another cell.
         RegionFileError: the file is damaged or holds no region.
     """
     path = regions_path(segment, model_dir)
@@ -707,17 +708,19 @@ def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | 
     command = f"cell-regions --models {model_dir} --segment {seg}"
     if not path.is_file():
         raise FileNotFoundError(f"no regions at {path}; compute them with `{command}`.")
-    if fingerprint is not None:
-        import json
+    import json
 
-        from planning.fingerprint import check_artifact, fingerprint_of
+    from planning.cell_config import load_cell_config
+    from planning.fingerprint import cell_fingerprint, check_artifact, fingerprint_of
 
-        meta = regions_meta_path(path)
-        try:
-            found = fingerprint_of(json.loads(meta.read_text())) if meta.is_file() else None
-        except (OSError, ValueError, AttributeError):
-            found = None
-        check_artifact(path, found, fingerprint, command, "region file")
+    if fingerprint is None:
+        fingerprint = cell_fingerprint(load_cell_config(model_dir))
+    meta = regions_meta_path(path)
+    try:
+        found = fingerprint_of(json.loads(meta.read_text())) if meta.is_file() else None
+    except (OSError, ValueError, AttributeError):
+        found = None
+    check_artifact(path, found, fingerprint, command, "region file")
     remake = f"restore the file, or grow the regions again with `{command}`"
     try:
         regions = dict(LoadIrisRegionsYamlFile(path))

@@ -398,12 +398,13 @@ def load_test_set(
     """The frozen test set of ``segment``.
 
     Read from ``path``, else from ``directory/segment_N.json``, else from ``cell``'s own folder
-    (``cell.config.test_set_dir``), else from the shipped ``models/test_sets``. With ``cell``,
-    the set must have been made for that cell (its fingerprint, :mod:`planning.fingerprint`).
+    (``cell.config.test_set_dir``), else from the shipped ``models/test_sets``. The set must have
+    been made for ``cell`` (its fingerprint, :mod:`planning.fingerprint`), or without one for the
+    cell whose folder holds it (``<cell>/test_sets/``); a file elsewhere is taken as it is.
 
     Raises:
         FileNotFoundError: no test set there (the message says how to make one).
-        planning.fingerprint.StaleArtifactError: (with ``cell``) the set was made for another cell.
+        planning.fingerprint.StaleArtifactError: the set was made for another cell.
         ValueError: the file is damaged or holds tasks of another segment.
     """
     seg = move_number(segment)
@@ -420,10 +421,18 @@ def load_test_set(
         tasks = [Task.from_dict(d) for d in doc["tasks"]]
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: not a readable test set ({type(exc).__name__}: {exc}); regenerate it.") from exc
-    if cell is not None:
-        from planning.fingerprint import check_artifact, fingerprint_of
+    from planning.fingerprint import check_artifact, fingerprint_of
 
+    if cell is not None:
         check_artifact(path, fingerprint_of(doc), cell.fingerprint, make_test_sets_command(cell.config.model_dir, seg), "test set")
+    elif (path.resolve().parent.parent / "cell.yaml").is_file():  # a set in a cell folder: checked against that cell
+        from planning.cell_config import load_cell_config
+        from planning.fingerprint import cell_fingerprint
+
+        folder = path.resolve().parent.parent
+        check_artifact(
+            path, fingerprint_of(doc), cell_fingerprint(load_cell_config(folder)), make_test_sets_command(folder, seg), "test set"
+        )
     if any(t.segment != seg for t in tasks):
         raise ValueError(f"{path} holds tasks of another segment than {int(seg)}.")
     return tasks

@@ -8,6 +8,7 @@ probability 1) to the deterministic action.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -148,8 +149,21 @@ def play_test_set(
     """Play the first ``episodes`` tasks of the segment's frozen test set, one result each.
 
     ``noise`` (a name of :mod:`rl.noise`, or "none") is added to every action, seeded by ``seed``.
+    The cell is ``cell``, else the one whose folder the policy file sits in
+    (:func:`rl.planner.policy_cell_folder`), else the one its provenance names; the policy must
+    have been trained in it.
+
+    Raises:
+        planning.fingerprint.StaleArtifactError: the policy was made for another cell.
     """
-    seg = cell.config.move(int(segment)).number if cell is not None else move_number(segment)
+    from rl.planner import check_policy_cell, policy_cell_folder
+
+    if cell is None:
+        cell = TextileCell(policy_cell_folder(policy.source) or policy.meta.get("provenance", {}).get("models"))
+    seg = cell.config.move(int(segment)).number
+    check_policy_cell(
+        policy, policy.source or Path("<policy made in memory>"), cell, seg, str(policy.meta.get("provenance", {}).get("algo", "hm-ddpg"))
+    )
     tasks = load_test_set(seg, cell=cell)
     if not 1 <= episodes <= len(tasks):
         raise ValueError(f"episodes must be from 1 to {len(tasks)} (the tasks of segment {int(seg)}'s frozen test set), got {episodes}.")

@@ -39,6 +39,17 @@ def policy_path(policy: str, segment: int | Segment, directory: Path | None = No
     return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{move_number(segment)}.pt"
 
 
+def policy_cell_folder(path: Path | None) -> Path | None:
+    """The cell folder a policy file sits in (``<cell>/policies/<name>.pt``, the folder holding a
+    ``cell.yaml``), or None when it sits elsewhere."""
+    if path is None:
+        return None
+    folder = Path(path).resolve().parent
+    if folder.name == POLICY_FOLDER and (folder.parent / "cell.yaml").is_file():
+        return folder.parent
+    return None
+
+
 def check_policy_cell(net: PolicyNet, path: Path, cell: TextileCell, segment: int, algo: str = "hm-ddpg") -> None:
     """Raise :class:`planning.fingerprint.StaleArtifactError` unless the policy in ``path`` was
     trained in ``cell`` (the fingerprint its provenance records)."""

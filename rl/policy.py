@@ -40,6 +40,8 @@ class PolicyNet:
     hidden_activation: str  # "relu" or "tanh"
     output: str  # "tanh" (squashed) or "clip"
     meta: dict
+    #: The ``.pt`` file it was loaded from (None for one made in memory).
+    source: Path | None = None
 
     @property
     def obs_dim(self) -> int:
@@ -228,7 +230,7 @@ def load_policy(path: str | Path) -> PolicyNet:
     for arr in weights + biases:
         if not np.all(np.isfinite(arr)):
             raise PolicyFileError(f"{pt}: holds non-finite weights.")
-    return PolicyNet(weights, biases, meta["hidden_activation"], meta["output"], meta)
+    return PolicyNet(weights, biases, meta["hidden_activation"], meta["output"], meta, source=pt)
 
 
 def command_line() -> str:

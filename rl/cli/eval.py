@@ -25,7 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rl-eval", description=__doc__.splitlines()[0])
     p.add_argument("--policy", type=path_arg, required=True, help="policy stem or .pt file (its .json must be beside it)")
     p.add_argument("--segment", default=None, help="segment to test on (default: the policy's own)")
-    add_model_dir_option(p, "the cell to test in", "the one the policy was trained in, else the shipped textile cell")
+    add_model_dir_option(
+        p, "the cell to test in", "the cell folder the policy file sits in (<cell>/policies/), else the one it was trained in"
+    )
     p.add_argument("--episodes", type=int, default=None, help=f"frozen test-set tasks (default: the whole set, at most {EVAL_EPISODES})")
     p.add_argument("--noise-test", action="store_true", help="also run the robustness test under each noise")
     p.add_argument(
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     from planning.files import OutputError, check_writable_file, write_json_atomic
     from planning.tasks import load_test_set
     from rl.evaluation import noise_robustness, play_test_set, success_rate_within, summarize_episodes
-    from rl.planner import check_policy_cell
+    from rl.planner import check_policy_cell, policy_cell_folder
     from rl.policy import PolicyFileError, load_policy, policy_files
 
     for name in ("episodes", "noise_episodes"):
@@ -78,7 +80,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.json is not None:
             check_writable_file(args.json, what="--json file")
         policy = load_policy(args.policy)
-        cell = TextileCell(args.models if args.models is not None else policy.meta["provenance"].get("models"))
+        folder = args.models or policy_cell_folder(policy.source) or policy.meta["provenance"].get("models")
+        cell = TextileCell(folder)
+        print(f"cell {cell.config.model_dir} (fingerprint {cell.fingerprint})", file=sys.stderr)
         seg = cell.config.move(args.segment if args.segment is not None else policy.meta["provenance"].get("segment", 2)).number
         check_policy_cell(policy, policy_files(args.policy)[0], cell, seg, str(policy.meta["provenance"].get("algo", "hm-ddpg")))
         size = len(load_test_set(seg, cell=cell))
