@@ -135,8 +135,10 @@ class TextileCell:
         self.config: CellConfig = load_cell_config(model_dir)
         builder = RobotDiagramBuilder(time_step=0.0)
         parser = builder.parser()
-        arm = self._parse(parser, self.config.arm_model)[0]
-        self._parse(parser, self.config.environment_model)
+        for name, folder in self.config.package_map.items():
+            parser.package_map().Add(name, str(folder))
+        arm = self._parse(parser, self.config.arm_model, self.config.fixed_joints)[0]
+        scene = self._parse(parser, self.config.environment_model, {})
         plant = builder.plant()
         try:
             base = plant.GetFrameByName(self.config.base_frame, arm)
@@ -146,10 +148,19 @@ class TextileCell:
                 f"{self.config.arm_model}: frames '{self.config.base_frame}' and '{self.config.tcp_frame}' "
                 f"named in cell.yaml must exist in the arm model ({exc})."
             ) from exc
-        plant.WeldFrames(plant.world_frame(), base)
+        root = self._weld_root(plant, arm, base)
+        if root is not None:
+            plant.WeldFrames(plant.world_frame(), root)
         #: The arm's model instance in the plant (its bodies are the robot's).
         self.arm_instance = arm
         plant.Finalize()
+        for instance in scene:
+            if plant.num_positions(instance) > 0:
+                raise CellModelError(
+                    f"{self.config.environment_model}: the scene's model {plant.GetModelInstanceName(instance)!r} can move "
+                    f"({plant.num_positions(instance)} positions): the scene must be static; mark it <static>true</static> "
+                    f"or weld it to the world."
+                )
         n = plant.num_positions()
         per_joint = [
             ("home_deg", self.config.home),
@@ -231,11 +242,41 @@ class TextileCell:
                 f"{np.degrees(self.config.home).round(2).tolist()} deg is in collision; choose a free one."
             )
 
-    @staticmethod
-    def _parse(parser, path: Path) -> list:
+    def _weld_root(self, plant, arm, base):
+        """The frame to weld to the world so that the base frame is W: the base's own; when the
+        model already welds the base to links above it, the body frame of the top of that chain
+        of welds; None when the chain reaches the world (a URDF's own ``world`` link is Drake's).
+
+        Raises:
+            CellModelError: a joint that is not a weld joins the base to a link above it.
+        """
+        frame = base
+        while True:
+            above = [
+                plant.get_joint(j) for j in plant.GetJointIndices(arm) if plant.get_joint(j).child_body().index() == frame.body().index()
+            ]
+            if not above:
+                return frame
+            joint = above[0]
+            if joint.type_name() == "weld" and joint.parent_body().index() == plant.world_body().index():
+                return None
+                raise CellModelError(
+                    f"{self.config.arm_model}: the base frame '{self.config.base_frame}' named in cell.yaml hangs from "
+                    f"'{joint.parent_body().name()}' by the model's joint '{joint.name()}' ({joint.type_name()}); the toolkit welds the "
+                    f"base to the world itself: name the model's root link as base_frame, or make that joint fixed."
+                )
+            frame = joint.parent_body().body_frame()
+        return frame
+
+    def _parse(self, parser, path: Path, fixed_joints: dict[str, float]) -> list:
+        """Load ``path`` as Drake's parser takes it (:func:`planning.model_files.prepared_model`:
+        package URIs resolved, STL meshes as OBJ, ``fixed_joints`` fixed)."""
+        from planning.model_files import prepared_model
+
         _check_joint_limits_xml(path)
+        loaded = prepared_model(path, self.config.package_map, fixed_joints, self.config.model_dir / ".cache" / "models")
         try:
-            return parser.AddModels(str(path))
+            return parser.AddModels(str(loaded))
         except (RuntimeError, SystemExit) as exc:  # Drake's failed assertions raise SystemExit
             raise CellModelError(f"{path}: Drake could not load this model file: {exc}") from exc
 

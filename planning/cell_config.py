@@ -25,6 +25,7 @@ from planning.cell_schema import (
     validate_cell_file,
 )
 from planning.errors import CellModelError, UnknownSegmentError
+from planning.model_files import resolve_uri
 from planning.moves import CarriedObject, Move, textile_moves
 from planning.query import ObjectPose, Shape
 
@@ -85,6 +86,10 @@ class CellConfig:
     model_dir: Path
     arm_model: Path
     environment_model: Path
+    #: Folders of the packages the models name (``package://NAME/...``), absolute.
+    package_map: dict[str, Path]
+    #: Arm joints held fixed (m for a slide, rad for a revolute joint).
+    fixed_joints: dict[str, float]
     tcp_frame: str
     base_frame: str
     home: np.ndarray
@@ -157,8 +162,18 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         raise CellModelError(f"{path}: not valid YAML ({exc}).") from exc
     spec = validate_cell_file(data, path)
 
+    package_map = {}
+    for name, folder in spec.package_map.items():
+        resolved = (model_dir / folder).resolve()
+        if not resolved.is_dir():
+            raise CellModelError(f"{path}: 'package_map.{name}' names {resolved}, which is not a folder.")
+        package_map[name] = resolved
+
     def model_file(key: str, name: str) -> Path:
-        f = model_dir / name
+        try:
+            f = resolve_uri(name, model_dir, package_map)
+        except CellModelError as exc:
+            raise CellModelError(f"{path}: '{key}': {exc}") from None
         if not f.is_file():
             raise CellModelError(f"{path}: '{key}' names {f}, which does not exist.")
         return f
@@ -169,6 +184,8 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         model_dir=model_dir,
         arm_model=model_file("arm_model", spec.arm_model),
         environment_model=model_file("environment_model", spec.environment_model),
+        package_map=package_map,
+        fixed_joints={k: float(v) for k, v in spec.fixed_joints.items()},
         tcp_frame=spec.tcp_frame,
         base_frame=spec.base_frame,
         home=np.radians(spec.home_deg),

@@ -167,8 +167,15 @@ class CellFile(KeyedMapping):
     A cell lists its ``moves`` (with ``objects`` and ``spots``), or uses the textile layout
     (``bobbin``, ``region_1``/``region_2``, the heights and ``teach_points``: segments 1-3)."""
 
-    arm_model: str = Field(description="the arm's URDF or SDF, relative to the folder")
-    environment_model: str = Field(description="the scene's SDF (static models), relative to the folder")
+    arm_model: str = Field(description="the arm's URDF or SDF, relative to the folder, or a `package://` URI of `package_map`")
+    package_map: dict[str, str] = Field(
+        default={},
+        description="folders of the packages the models name by `package://NAME/...` URIs, absolute or relative to the cell folder",
+    )
+    fixed_joints: dict[str, Number] = Field(
+        default={}, description="arm joints held fixed at a position (m for a slide, rad for a revolute joint), e.g. a gripper's fingers"
+    )
+    environment_model: str = Field(description="the scene's SDF (static models), relative to the folder, or a `package://` URI")
     tcp_frame: str = Field(description="the tool centre point's frame in the arm model")
     base_frame: str = Field(description="the arm's frame welded to W")
     home_deg: JointVector = Field(description="home configuration, one angle per joint (degrees)")

@@ -5,9 +5,10 @@ made for. The fingerprint is a hash of what decides the cell's geometry, kinemat
 and tasks, taken from the parsed content, so comments, whitespace and key order do not count:
 
 - the arm and scene model files (URDF/SDF), canonicalised XML (C14N 2.0, comments and
-  whitespace between elements dropped), and the bytes of every mesh file they name;
+  whitespace between elements dropped), and the bytes of every mesh file they name (relative
+  paths, ``file://`` and ``package://`` URIs through the cell's package map);
 - ``cell.yaml``'s parsed data, keys sorted, without ``planning_margin`` (a planner's setting:
-  changing it changes no task, region or policy).
+  changing it changes no task, region or policy) and ``package_map`` (where files lie).
 
 Every artifact stores the fingerprint of its cell; :func:`check_artifact` refuses one made for
 another cell (or made before fingerprints existed) with :class:`StaleArtifactError`, which names
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -26,11 +26,13 @@ import yaml
 
 from planning.cell_config import CellConfig
 from planning.errors import CellModelError
+from planning.model_files import referenced_files
 
 #: Hex digits of the fingerprint kept (of SHA-256): 64 bits, ample against accidental matches.
 FINGERPRINT_LENGTH = 16
-#: ``cell.yaml`` keys that are settings of the planners, not of the cell.
-NOT_FINGERPRINTED = ("planning_margin",)
+#: ``cell.yaml`` keys that are settings of the planners, not of the cell, or where files lie
+#: (the files a package map leads to are hashed themselves).
+NOT_FINGERPRINTED = ("planning_margin", "package_map")
 #: The key artifacts store their cell's fingerprint under.
 FINGERPRINT_KEY = "cell_fingerprint"
 
@@ -65,25 +67,12 @@ def _canonical_xml(path: Path) -> bytes:
         raise CellModelError(f"{path}: cannot be read as XML for the cell's fingerprint ({exc}).") from exc
 
 
-def _mesh_files(path: Path) -> list[Path]:
-    """Files a URDF/SDF names (``filename=`` attributes, ``<uri>`` texts) that exist beside it."""
-    text = path.read_text(errors="replace")
-    names = re.findall(r'filename="([^"]+)"', text) + re.findall(r"<uri>\s*([^<\s]+)\s*</uri>", text)
-    out = []
-    for name in names:
-        name = re.sub(r"^(file|package|model)://", "", name)
-        candidate = (path.parent / name).resolve()
-        if candidate.is_file():
-            out.append(candidate)
-    return sorted(set(out))
-
-
 def cell_fingerprint(config: CellConfig) -> str:
     """The fingerprint of the cell ``config`` describes (hex, :data:`FINGERPRINT_LENGTH` digits)."""
     h = hashlib.sha256()
     for model in (config.arm_model, config.environment_model):
         h.update(model.name.encode() + b"\0" + _canonical_xml(model))
-        for mesh in _mesh_files(model):
+        for mesh in referenced_files(model, config.package_map):
             h.update(mesh.name.encode() + b"\0" + mesh.read_bytes())
     data = yaml.safe_load((config.model_dir / "cell.yaml").read_text())
     kept = {k: v for k, v in data.items() if k not in NOT_FINGERPRINTED}

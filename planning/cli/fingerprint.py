@@ -24,13 +24,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from planning.cell_config import load_cell_config
+    from planning.cell import TextileCell
     from planning.errors import CellModelError
-    from planning.fingerprint import artifact_status, cell_fingerprint, stamp_artifact
+    from planning.fingerprint import artifact_status, stamp_artifact
 
     try:
-        config = load_cell_config(args.models)
-        fingerprint = cell_fingerprint(config)
+        cell = TextileCell(args.models)  # a cell that cannot load has no fingerprint worth printing
+        config, fingerprint = cell.config, cell.fingerprint
     except CellModelError as exc:
         print(f"cell-fingerprint: error: {exc}", file=sys.stderr)
         return 2
