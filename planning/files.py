@@ -141,7 +141,7 @@ def check_writable_file(path: Path, *, what: str = "output file") -> Path:
     return path
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     if pid <= 0:
         return False
     try:
@@ -176,7 +176,7 @@ class RunFolder:
                     owner = int(self.lock.read_text().strip() or "0")
                 except (OSError, ValueError):
                     owner = 0
-                if owner != os.getpid() and _pid_alive(owner):
+                if owner != os.getpid() and pid_alive(owner):
                     raise OutputError(
                         f"{self.path} is in use by another process (pid {owner}, see {self.lock}): "
                         f"wait for it to finish or choose another folder."

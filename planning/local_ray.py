@@ -34,6 +34,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from planning.files import pid_alive
+
 #: Loopback addresses a local Ray may listen on (the IPv4-mapped form is what a dual-stack v6
 #: socket bound to 127.0.0.1 shows in /proc/net/tcp6).
 LOOPBACK_ADDRESSES = ("127.0.0.1", "::1", "::ffff:127.0.0.1")
@@ -129,7 +131,10 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
         if ray.is_initialized():
             raise RuntimeError(_ALREADY)
         notice(CLUSTER_NOTICE.format(address=address))
-        ray.init(address=address, include_dashboard=False, log_to_driver=False, **_QUIET)
+        # A cluster on this machine's loopback is joined over loopback: without this, Ray's driver
+        # takes the machine's external address as its own and connects through it.
+        local = {"_node_ip_address": "127.0.0.1"} if _is_loopback_address(address) else {}
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, **_QUIET, **local)
         try:
             yield ray
         finally:
@@ -143,7 +148,10 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
         if ray.is_initialized():
             raise RuntimeError(_ALREADY)
         cluster_switch = ray_constants.ENABLE_RAY_CLUSTER
-        temp_dir = tempfile.mkdtemp(prefix="tcray-")
+        remove_stale_temp_dirs()
+        temp_dir = tempfile.mkdtemp(prefix=TEMP_PREFIX)
+        with open(os.path.join(temp_dir, DRIVER_FILE), "w") as fh:
+            fh.write(str(os.getpid()))
         try:
             _refresh_ray_settings()
             ray.init(
@@ -154,6 +162,7 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
                 **_QUIET,
                 _temp_dir=temp_dir,
             )
+            os.chmod(temp_dir, 0o700)  # Ray opens it to everyone (0777): only this user may enter it
             exposed = exposed_listeners()
             if exposed:
                 raise ExposedRayError(
@@ -166,6 +175,44 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
             ray_constants.ENABLE_RAY_CLUSTER = cluster_switch
             shutil.rmtree(temp_dir, ignore_errors=True)
     _reload_ray_config()  # Ray's cached config follows the restored environment again
+
+
+#: A local Ray's private temp folder: ``<system temp>/tcray-XXXX``, holding the driver's pid.
+TEMP_PREFIX, DRIVER_FILE = "tcray-", "driver.pid"
+
+
+def _is_loopback_address(address: str) -> bool:
+    """Whether a Ray address (``host:port``, ``ray://host:port``) names a loopback host."""
+    import ipaddress
+
+    host = address.removeprefix("ray://").rpartition(":")[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def remove_stale_temp_dirs() -> list[str]:
+    """Remove the private temp folders of local Rays whose driver is gone (killed with SIGKILL,
+    so it could not remove its own); the folders removed. A folder without a driver file, or
+    whose driver runs, is kept."""
+    removed = []
+    for folder in sorted(os.listdir(tempfile.gettempdir())):
+        path = os.path.join(tempfile.gettempdir(), folder)
+        if not folder.startswith(TEMP_PREFIX) or not os.path.isdir(path):
+            continue
+        try:
+            with open(os.path.join(path, DRIVER_FILE)) as fh:
+                pid = int(fh.read().strip())
+        except (OSError, ValueError):
+            continue
+        if pid_alive(pid):
+            continue  # its driver runs (or another user's process has that pid)
+        shutil.rmtree(path, ignore_errors=True)
+        removed.append(path)
+    return removed
 
 
 _ALREADY = (

@@ -35,8 +35,8 @@ def is_loopback(host: str) -> bool:
 
 
 def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> Meshcat:
-    """A Meshcat server bound to ``host`` (default loopback only) on ``port`` (default 7000 or
-    the next free one). Binding to any other address (``"*"``, ``0.0.0.0``, a LAN address)
+    """A Meshcat server bound to ``host`` (default loopback only) on ``port`` (1024-65535, 0 for
+    any free one; default 7000 or the next free one). Binding to any other address (``"*"``, ``0.0.0.0``, a LAN address)
     lets every machine that can reach it see and drive the viewer, without a password: that
     prints a warning on stderr."""
     if not is_loopback(host):
@@ -45,6 +45,8 @@ def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> 
             f"authentication; use the default {DEFAULT_MESHCAT_HOST} unless you mean it.",
             file=sys.stderr,
         )
+    if port is not None and not (int(port) == 0 or 1024 <= int(port) <= 65535):
+        raise ValueError(f"Meshcat port {port}: give one from 1024 to 65535, or 0 for any free one (Drake ends the process on others).")
     params = MeshcatParams()
     params.host = host
     if port is not None:

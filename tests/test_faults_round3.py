@@ -131,3 +131,17 @@ def test_a_killed_ray_worker_is_replaced_and_its_trial_retried_or_recorded(tmp_p
     assert by_trial[1].failure_kind != "worker_lost"  # retried on a fresh worker
     assert by_trial[2].failure_kind == "worker_lost" and "died running it 2 times" in by_trial[2].failure
     assert all(by_trial[k].failure_kind != "worker_lost" for k in (0, 3))
+
+
+def test_two_growths_on_one_regions_folder_are_refused(tmp_path, capsys):
+    d = tmp_path / "cell"
+    shutil.copytree(SHIPPED_CELLS["machine-tending"], d, ignore=shutil.ignore_patterns("policies"))
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (d / "regions" / ".lock").write_text(str(other.pid))  # a growth under way in another process
+        assert cell_regions(["--models", str(d), "--segment", "1", "--restart", "--max-regions", "1"]) == 2
+        assert f"is in use by another process (pid {other.pid}" in capsys.readouterr().err
+    finally:
+        other.kill()
+        other.wait()
+    assert (d / "regions" / ".lock").read_text() == str(other.pid)  # not taken from a running owner

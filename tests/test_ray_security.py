@@ -98,3 +98,39 @@ def test_plan_compares_local_ray_listens_on_loopback_only(tmp_path):
         out, _ = proc.communicate(timeout=300)
     assert proc.returncode == 130, out[-3000:]
     assert "Traceback" not in out, out[-3000:]
+
+
+@pytest.mark.slow  # a local Ray
+def test_a_local_rays_temp_folder_is_private_and_a_killed_ones_is_removed(tmp_path):
+    import tempfile
+
+    from planning.local_ray import DRIVER_FILE, TEMP_PREFIX, ray_session, remove_stale_temp_dirs
+
+    dead = tempfile.mkdtemp(prefix=TEMP_PREFIX)  # as a SIGKILLed driver leaves it
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    with open(os.path.join(dead, DRIVER_FILE), "w") as fh:
+        fh.write(str(child.pid))
+    alive = tempfile.mkdtemp(prefix=TEMP_PREFIX)
+    with open(os.path.join(alive, DRIVER_FILE), "w") as fh:
+        fh.write(str(os.getpid()))
+    try:
+        with ray_session(num_cpus=1):
+            assert not os.path.exists(dead) and os.path.isdir(alive)
+            mine = [p for p in os.listdir(tempfile.gettempdir()) if p.startswith(TEMP_PREFIX) and os.path.join(tempfile.gettempdir(), p) != alive]
+            assert len(mine) == 1
+            path = os.path.join(tempfile.gettempdir(), mine[0])
+            assert os.stat(path).st_mode & 0o777 == 0o700  # Ray opened it to everyone; only this user enters it
+        assert not os.path.exists(path)
+    finally:
+        import shutil
+
+        shutil.rmtree(alive, ignore_errors=True)
+    assert remove_stale_temp_dirs() == []
+
+
+def test_a_cluster_on_loopback_is_joined_over_loopback():
+    from planning.local_ray import _is_loopback_address
+
+    assert _is_loopback_address("127.0.0.1:6379") and _is_loopback_address("ray://localhost:10001") and _is_loopback_address("[::1]:6379")
+    assert not _is_loopback_address("10.1.2.3:6379") and not _is_loopback_address("auto")

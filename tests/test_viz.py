@@ -45,12 +45,16 @@ def test_start_meshcat_warns_when_exposed(capsys):
         start_meshcat("192.0.2.123", port=0)
     assert "reachable from other machines" in capsys.readouterr().err
     del local
+    with pytest.raises(ValueError, match="give one from 1024 to 65535"):
+        start_meshcat(port=80)  # Drake would end the process
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--port", "-1", "--html", "x.html"], "is not a port number"),
+    (["--port", "-1", "--html", "x.html"], "give a port from 1024 to 65535"),
     (["--port", "x", "--html", "x.html"], "'x' is not a port number"),
-    (["--port", "70000", "--html", "x.html"], "is not a port number"),
+    (["--port", "70000", "--html", "x.html"], "give a port from 1024 to 65535"),
+    (["--port", "1", "--html", "x.html"], "Meshcat takes no privileged port"),
+    (["--port", "1023", "--html", "x.html"], "give a port from 1024 to 65535"),
     (["--host", "256.1.1.1", "--html", "x.html"], "'256.1.1.1' is not a valid IP address"),
     (["--host", "no-such-host.invalid", "--html", "x.html"], "cannot resolve host 'no-such-host.invalid'"),
 ])

@@ -39,19 +39,22 @@ def add_meshcat_options(p: argparse.ArgumentParser) -> None:
         help="address Meshcat listens on (default 127.0.0.1, this machine only; '*' or 0.0.0.0 exposes it, unauthenticated)",
     )
     p.add_argument(
-        "--port", type=port_arg, default=None, help="Meshcat port, 1-65535, or 0 for any free one (default 7000 or the next free one)"
+        "--port", type=port_arg, default=None, help="Meshcat port, 1024-65535, or 0 for any free one (default 7000 or the next free one)"
     )
 
 
 def port_arg(text: str) -> int:
-    """An argparse ``type`` for a TCP port: a whole number from 1 to 65535, or 0 (any free port,
+    """An argparse ``type`` for Meshcat's TCP port: a whole number from 1024 to 65535 (Drake's
+    Meshcat refuses the privileged ports below, by ending the process), or 0 (any free port,
     chosen when the server starts)."""
     try:
         port = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (0-65535)") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"{port} is not a port number: give one from 1 to 65535, or 0 for any free one")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (1024-65535, or 0)") from None
+    if not (port == 0 or 1024 <= port <= 65535):
+        raise argparse.ArgumentTypeError(
+            f"{port}: give a port from 1024 to 65535 (Meshcat takes no privileged port), or 0 for any free one"
+        )
     return port
 
 

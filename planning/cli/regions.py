@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         if not ray_installed():
             parser.error("--workers > 1 and --address grow the seeds on Ray, which is not installed: pip install '.[cluster]'")
     from planning.cell import TextileCell
-    from planning.files import OutputError, check_writable_dir
+    from planning.files import OutputError, RunFolder, check_writable_dir
     from planning.fingerprint import StaleArtifactError, stored_fingerprint
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
     from planning.regions import (
@@ -117,9 +117,12 @@ def main(argv: list[str] | None = None) -> int:
     except (CellModelError, FileNotFoundError, UnknownSegmentError) as exc:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
-    if args.audit is None:  # growing or certifying writes region files: a folder that cannot take them is refused first
+    lock = None
+    if args.audit is None:  # growing or certifying writes region files: the folder is checked and held first
+        folder = regions_path(segments[0], cell.config.model_dir).parent
         try:
-            check_writable_dir(regions_path(segments[0], cell.config.model_dir).parent, what="regions folder")
+            check_writable_dir(folder, what="regions folder")
+            lock = RunFolder(folder).acquire()  # a second growth on this folder is refused while this one runs
         except OutputError as exc:
             print(f"cell-regions: error: {exc} (copy the cell folder somewhere writable)", file=sys.stderr)
             return 2
@@ -219,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     except StaleArtifactError as exc:  # e.g. the growth's seeds avoid the cell's test sets: they must be its own
         print(f"cell-regions: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if lock is not None:
+            lock.release()
 
 
 if __name__ == "__main__":
