@@ -142,6 +142,7 @@ def check_writable_file(path: Path, *, what: str = "output file") -> Path:
 
 
 def pid_alive(pid: int) -> bool:
+    """Whether a process with id ``pid`` runs on this machine (one of another user counts)."""
     if pid <= 0:
         return False
     try:
