@@ -28,12 +28,13 @@ class RegionActor:
 
         self.growth = SeedGrowth(TextileCell(model_dir), segment, domain_radius=domain_radius, certify=certify, threads=1)
 
-    def grow(self, index: int, q: np.ndarray, seconds_left: float | None) -> Any:
-        """Seed ``index``'s outcome: ``(A, b)``, None (not certified), ``OUT_OF_TIME``, or
-        ``CANCELLED`` when ``ray.cancel`` stopped it between certification stages."""
+    def grow(self, index: int, q: np.ndarray, seconds_left: float | None, partial: Any = None) -> Any:
+        """Seed ``index``'s outcome: ``(A, b)``, None (not certified), a ``PartialRegion`` (out of
+        time), or ``CANCELLED`` when ``ray.cancel`` stopped it between certification stages;
+        ``partial`` goes on with a certification a deadline stopped."""
         import ray
 
-        return self.growth.outcome(index, q, seconds_left, cancelled=ray.get_runtime_context().is_canceled)
+        return self.growth.outcome(index, q, seconds_left, cancelled=ray.get_runtime_context().is_canceled, partial=partial)
 
 
 class RayGrowthWorkers:
@@ -44,10 +45,10 @@ class RayGrowthWorkers:
         self.ray, self.idle, self.slots = ray, list(actors), len(actors)
         self.pending: dict[Any, tuple[Any, int]] = {}
 
-    def submit(self, index: int, q: np.ndarray, seconds_left: float | None) -> None:
-        """Start seed ``index`` (at ``q``, rad) on an idle actor."""
+    def submit(self, index: int, q: np.ndarray, seconds_left: float | None, partial: Any = None) -> None:
+        """Start seed ``index`` (at ``q``, rad) on an idle actor (going on with ``partial``)."""
         actor = self.idle.pop()
-        self.pending[actor.grow.remote(int(index), np.asarray(q, dtype=float), seconds_left)] = (actor, int(index))
+        self.pending[actor.grow.remote(int(index), np.asarray(q, dtype=float), seconds_left, partial)] = (actor, int(index))
 
     def cancel(self, index: int) -> None:
         """Ask seed ``index``'s growth to stop at its next certification stage."""

@@ -113,6 +113,25 @@ def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.nd
 
 
 @dataclass
+class PartialRegion:
+    """A seed's region whose certification stopped at its deadline: the polytope ``A q <= b``
+    (rad) as its cuts left it, and the round to go on with. Every round draws its samples from
+    (seed, round) alone, so going on from here gives the region an uninterrupted one gives."""
+
+    seed: int
+    A: np.ndarray
+    b: np.ndarray
+    round: int
+
+    def as_dict(self) -> dict:
+        return {"seed": self.seed, "round": self.round, "A": self.A.tolist(), "b": self.b.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PartialRegion:
+        return cls(int(d["seed"]), np.array(d["A"], dtype=float), np.array(d["b"], dtype=float), int(d["round"]))
+
+
+@dataclass
 class RegionSet:
     """A segment's regions and where their growth stands.
 
@@ -125,6 +144,8 @@ class RegionSet:
         seeds: how many seeds the growth tries (:func:`seed_configurations`).
         domain_radius: the half-width (rad) of the box about each seed that bounds its region
             (:func:`growth_domain`); None: the joint limits alone.
+        partial: the region of seed ``next_seed`` whose certification the time budget stopped,
+            to go on with when the growth resumes (None: none).
     """
 
     segment: int
@@ -134,6 +155,7 @@ class RegionSet:
     next_seed: int = 0
     seeds: int = 0
     domain_radius: float | None = None
+    partial: PartialRegion | None = None
 
     @property
     def complete(self) -> bool:
@@ -178,6 +200,7 @@ class SeedGrowth:
         certify: :func:`certify_region`'s sample counts, overridden.
         threads: threads of IrisZo and of the certification's batch checks (None: Drake's
             default, every core; 1: this thread alone, for a worker beside others).
+        on_round: called with (seed index, round) as each certification round starts.
     """
 
     def __init__(
@@ -188,9 +211,11 @@ class SeedGrowth:
         domain_radius: float | None = None,
         certify: dict | None = None,
         threads: int | None = None,
+        on_round: Callable[[int, int], None] | None = None,
     ) -> None:
         from pydrake.common import Parallelism
 
+        self.on_round = on_round
         self.cell, self.segment, self.domain_radius, self.certify = cell, int(segment), domain_radius, dict(certify or {})
         self.query = region_query(cell, segment)
         self.options = IrisZoOptions()
@@ -200,66 +225,91 @@ class SeedGrowth:
         self.parallelize = threads is None or threads > 1
 
     def grow(
-        self, index: int, q: np.ndarray, seconds_left: float | None = None, cancelled: Callable[[], bool] | None = None
+        self,
+        index: int,
+        q: np.ndarray,
+        seconds_left: float | None = None,
+        cancelled: Callable[[], bool] | None = None,
+        partial: PartialRegion | None = None,
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """The certified region of seed ``index`` at ``q`` (rad) as ``(A, b)`` of ``A q <= b``, or
-        None when it could not be certified.
+        None when it could not be certified; with ``partial`` (of this seed), its certification
+        goes on where a deadline stopped it (no IrisZo growth).
 
         Raises:
-            OutOfTime: ``seconds_left`` (from this call) ran out before a certification round.
+            OutOfTime: ``seconds_left`` (from this call) ran out before a certification round
+                (the first round of a call always runs; an IrisZo growth is not cut short:
+                Drake's IrisZo takes no stop condition).
             GrowthCancelled: ``cancelled`` said True between certification stages.
         """
-        with self.cell.checker_for(self.query) as checker:
-            grown = IrisZo(checker, Hyperellipsoid.MakeHypersphere(0.01, q), growth_domain(self.cell, q, self.domain_radius), self.options)
+        if partial is not None and partial.seed == int(index):
+            region, start = HPolyhedron(partial.A, partial.b), partial.round
+        else:
+            with self.cell.checker_for(self.query) as checker:
+                grown = IrisZo(
+                    checker, Hyperellipsoid.MakeHypersphere(0.01, q), growth_domain(self.cell, q, self.domain_radius), self.options
+                )
+            region, start = scaled_about_centre(grown, CERTIFY_SHRINK), 0
         deadline = None if seconds_left is None else time.perf_counter() + seconds_left
-        region = certify_region(
+        on_round = self.on_round
+        certified = certify_region(
             self.cell,
-            scaled_about_centre(grown, CERTIFY_SHRINK),
+            region,
             self.query,
             seed=int(index),
             deadline=deadline,
             parallelize=self.parallelize,
             cancelled=cancelled,
+            start_round=start,
+            on_round=None if on_round is None else (lambda r: on_round(int(index), r)),
             **self.certify,
         )
-        return None if region is None else (region.A(), region.b())
+        return None if certified is None else (certified.A(), certified.b())
 
-    def outcome(self, index: int, q: np.ndarray, seconds_left: float | None = None, cancelled: Callable[[], bool] | None = None) -> Any:
-        """:meth:`grow`'s result as a worker reports it: ``(A, b)``, None, :data:`OUT_OF_TIME` or
-        :data:`CANCELLED`."""
+    def outcome(
+        self,
+        index: int,
+        q: np.ndarray,
+        seconds_left: float | None = None,
+        cancelled: Callable[[], bool] | None = None,
+        partial: PartialRegion | None = None,
+    ) -> Any:
+        """:meth:`grow`'s result as a worker reports it: ``(A, b)``, None, a
+        :class:`PartialRegion` (its deadline stopped it) or :data:`CANCELLED`."""
         try:
-            return self.grow(index, q, seconds_left, cancelled)
-        except OutOfTime:
-            return OUT_OF_TIME
+            return self.grow(index, q, seconds_left, cancelled, partial)
+        except OutOfTime as stopped:
+            assert stopped.region is not None
+            return PartialRegion(int(index), stopped.region.A(), stopped.region.b(), stopped.round)
         except GrowthCancelled:
             return CANCELLED
 
 
 #: What a seed's growth came to, as :class:`SeedGrowth` workers report it: ``(A, b)``, None
-#: (not certified), :data:`OUT_OF_TIME` or :data:`CANCELLED`.
-OUT_OF_TIME, CANCELLED = "out of time", "cancelled"
+#: (not certified), a :class:`PartialRegion` (out of time) or :data:`CANCELLED`.
+CANCELLED = "cancelled"
 
 
 class GrowthWorkers:
     """Seed growths run one at a time in this process (the serial growth). Workers of
-    :func:`grow_regions` have ``slots`` (growths at once), ``submit(index, q, seconds_left)``,
+    :func:`grow_regions` have ``slots`` (growths at once), ``submit(index, q, seconds_left, partial)``,
     ``next()`` (waits for a growth: ``(index, outcome)``) and ``cancel(index)`` (a growth under
     way that is no longer needed: its outcome comes back as :data:`CANCELLED` or as it is)."""
 
     def __init__(self, growth: SeedGrowth) -> None:
         self.growth = growth
-        self.todo: list[tuple[int, np.ndarray, float | None]] = []
+        self.todo: list[tuple[int, np.ndarray, float | None, PartialRegion | None]] = []
         self.slots = 1
 
     def cancel(self, index: int) -> None:
         """Nothing is under way between calls here."""
 
-    def submit(self, index: int, q: np.ndarray, seconds_left: float | None) -> None:
-        self.todo.append((index, q, seconds_left))
+    def submit(self, index: int, q: np.ndarray, seconds_left: float | None, partial: PartialRegion | None = None) -> None:
+        self.todo.append((index, q, seconds_left, partial))
 
     def next(self) -> tuple[int, Any]:
-        index, q, seconds_left = self.todo.pop(0)
-        return index, self.growth.outcome(index, q, seconds_left)
+        index, q, seconds_left, partial = self.todo.pop(0)
+        return index, self.growth.outcome(index, q, seconds_left, partial=partial)
 
 
 def grow_regions(
@@ -275,6 +325,7 @@ def grow_regions(
     domain_radius: float | None = None,
     workers: int = 1,
     address: str | None = None,
+    on_round: Callable[[int, int], None] | None = None,
 ) -> RegionSet:
     """Grow the segment's regions, seed after seed (:func:`seed_configurations`): a seed in
     collision or inside an earlier seed's region is skipped, any other grows its region
@@ -288,10 +339,14 @@ def grow_regions(
     the same regions, under the same names.
 
     It stops early once it holds ``max_regions`` regions (between seeds) or has run
-    ``time_budget`` seconds: between seeds, or between the certification rounds of a region
-    under way, which is then dropped and its seed tried again on resuming. An ``IrisZo`` growth
-    under way (tens of seconds on a 7-joint arm) is not cut short, and the growths started
-    before one has finished have no deadline, so that every call makes progress. ``resume`` (an
+    ``time_budget`` seconds: between seeds, or between the certification rounds of the region
+    under way, which is kept (:attr:`RegionSet.partial`, saved by ``on_region``) and whose
+    certification goes on from that round on resuming, to the region an uninterrupted growth
+    gives. The budget is overrun by at most one ``IrisZo`` growth and one certification round:
+    Drake's ``IrisZo`` takes no stop condition (tens of seconds on a 7-joint arm, minutes on a
+    mesh arm), and every call runs at least one round, so that every call makes progress.
+    ``on_round`` is called with (seed index, round) as each certification round starts (in this
+    process; not on Ray workers). ``resume`` (an
     earlier, incomplete :class:`RegionSet` of this cell) continues at its next seed with its
     regions, and gives the regions an uninterrupted growth gives. ``progress`` is called with
     (seeds tried, seeds) after each seed, ``on_region`` with the growth so far after each new
@@ -312,13 +367,22 @@ def grow_regions(
                 f"the growth to resume bounds its regions to {domain_words(resume.domain_radius)}, not "
                 f"{domain_words(domain_radius)}: resume it with its own, or grow afresh."
             )
-        state = RegionSet(int(seg), dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, len(seeds), domain_radius)
+        state = RegionSet(
+            int(seg),
+            dict(resume.regions),
+            resume.seconds,
+            resume.skipped_seeds,
+            resume.next_seed,
+            len(seeds),
+            domain_radius,
+            resume.partial,
+        )
     if workers == 1 and not address:
         _grow_seeds(
             cell,
             seeds,
             state,
-            GrowthWorkers(SeedGrowth(cell, seg, domain_radius=domain_radius, certify=certify)),
+            GrowthWorkers(SeedGrowth(cell, seg, domain_radius=domain_radius, certify=certify, on_round=on_round)),
             max_regions=max_regions,
             time_budget=time_budget,
             on_region=on_region,
@@ -344,7 +408,6 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
     running: set[int] = set()
     cancelling: set[int] = set()  # running, but no longer needed
     finished: dict[int, Any] = {}  # outcomes not yet taken, a region as an HPolyhedron
-    grown = False  # whether a growth of this call has finished: until then no deadline applies
 
     def covered(j: int, regions) -> bool:
         if j not in colliding:
@@ -374,7 +437,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
                 cancelling.add(j)
 
     def out_of_time() -> bool:
-        return time_budget is not None and grown and time.perf_counter() - t0 >= time_budget
+        return time_budget is not None and time.perf_counter() - t0 >= time_budget
 
     i = state.next_seed
     while i < len(seeds):
@@ -391,9 +454,11 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
                 outcome = finished.pop(i)
                 if covered(i, state.regions.values()):
                     state.skipped_seeds += 1  # an earlier seed's region, taken after this one started, holds it
-                elif outcome == OUT_OF_TIME:
-                    state.seconds = spent + time.perf_counter() - t0
-                    return  # this seed is tried again when the growth resumes
+                elif isinstance(outcome, PartialRegion):
+                    state.partial, state.seconds = outcome, spent + time.perf_counter() - t0
+                    if on_region is not None:
+                        on_region(state)  # saved: its certification goes on when the growth resumes
+                    return
                 elif outcome is None:
                     state.skipped_seeds += 1
                 else:
@@ -412,8 +477,9 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
             j = next_to_grow(i)
             if j is None:
                 break
-            seconds_left = None if time_budget is None or not grown else max(0.0, time_budget - (time.perf_counter() - t0))
-            workers.submit(j, seeds[j], seconds_left)
+            seconds_left = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
+            partial = state.partial if state.partial is not None and state.partial.seed == j else None
+            workers.submit(j, seeds[j], seconds_left, partial)
             running.add(j)
         if not running:
             break  # cannot happen: seed i is due and free to grow
@@ -423,7 +489,8 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
         if outcome == CANCELLED:
             continue  # (one that finished before it was told to stop is kept: it may still be needed)
         finished[j] = HPolyhedron(*outcome) if isinstance(outcome, tuple) else outcome
-        grown = True
+        if state.partial is not None and state.partial.seed == j and not isinstance(outcome, PartialRegion):
+            state.partial = None  # its certification ended
         cancel_covered()
     state.seconds = spent + time.perf_counter() - t0
 
@@ -500,7 +567,12 @@ def certify_regions(
 
 
 class OutOfTime(Exception):
-    """:func:`certify_region` reached its deadline before a round passed."""
+    """:func:`certify_region` reached its deadline before a round passed: ``region`` (the
+    polytope as the cuts left it) and ``round`` (the next round), to go on with."""
+
+    def __init__(self, message: str, region: HPolyhedron | None = None, round_: int = 0) -> None:
+        super().__init__(message)
+        self.region, self.round = region, round_
 
 
 class GrowthCancelled(Exception):
@@ -520,6 +592,8 @@ def certify_region(
     deadline: float | None = None,
     parallelize: bool = True,
     cancelled: Callable[[], bool] | None = None,
+    start_round: int = 0,
+    on_round: Callable[[int], None] | None = None,
 ) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
     fresh seeds (no round repeats an earlier one's points), the next only if the last found no
@@ -538,7 +612,10 @@ def certify_region(
     at most :data:`MAX_CUTS` of them; None if the region is still not free or its centre
     collides. The region returned passed a whole round, all three stages, with no point or edge
     colliding. With a ``deadline`` (``time.perf_counter()`` seconds) a round that would start
-    after it raises :class:`OutOfTime` instead. ``parallelize``: the batch checks use every
+    after it raises :class:`OutOfTime` instead (the first round of a call always runs), which
+    holds the region and the round to go on with: ``start_round`` goes on with such a region
+    (``region`` then is the one it holds), giving what an uninterrupted call gives. ``on_round``
+    is called with each round's number as it starts. ``parallelize``: the batch checks use every
     core (False: this thread only, for a worker beside others); it changes no outcome.
     ``cancelled`` is asked before each stage; when it says True, :class:`GrowthCancelled` is
     raised (a growth that is no longer needed)."""
@@ -549,9 +626,11 @@ def certify_region(
     pairs = np.random.default_rng(seed).permutation(samples)[: 2 * edges].reshape(-1, 2)
     dense_chains = max(1, dense_samples // AUDIT_CHAIN_POINTS) if dense_samples > 0 else 0
     per_round = 1 + chains + dense_chains  # seeds a round uses
-    for round_ in range(MAX_CUTS + 1):
-        if deadline is not None and round_ > 0 and time.perf_counter() >= deadline:
-            raise OutOfTime(f"certification stopped at its deadline after {round_} rounds")
+    for round_ in range(int(start_round), MAX_CUTS + 1):
+        if deadline is not None and round_ > start_round and time.perf_counter() >= deadline:
+            raise OutOfTime(f"certification stopped at its deadline before round {round_}", region, round_)
+        if on_round is not None:
+            on_round(round_)
         first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_
         _stop_if_cancelled(cancelled, round_)
         points = corner_samples(region, seed=first)
@@ -658,6 +737,7 @@ def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: st
             "seconds": round(growth.seconds, 3),
             "complete": growth.complete,
             "domain_radius": growth.domain_radius,
+            "partial": None if growth.partial is None else growth.partial.as_dict(),
         }
     write_json_atomic(regions_meta_path(path), meta)
 
@@ -686,6 +766,7 @@ def load_growth(segment: int | Segment, model_dir: Path, *, fingerprint: str) ->
         int(growth["next_seed"]),
         int(growth["seeds"]),
         None if growth.get("domain_radius") is None else float(growth["domain_radius"]),
+        PartialRegion.from_dict(growth["partial"]) if growth.get("partial") else None,
     )
 
 

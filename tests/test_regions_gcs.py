@@ -224,28 +224,50 @@ def test_a_budgeted_growth_saves_as_it_goes_and_resumes(tmp_path, capsys):
     assert f"stopped at seed {first.next_seed}/{first.seeds}: run again to go on" in said.out
 
 
-@pytest.mark.slow  # grows a region (about a minute)
-def test_a_time_budget_stops_between_certification_rounds_and_a_call_always_progresses(tmp_path):
-    """A certification past its deadline stops before its next round (the region under way is
-    dropped, its seed tried again on resuming); a growth's first region is finished whatever
-    the budget, so a small budget still makes progress run after run."""
+@pytest.mark.slow  # grows a region (a few minutes)
+def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_for_the_resume(tmp_path):
+    """A certification past its deadline stops before its next round, holding the region as its
+    cuts left it and that round; going on from there gives the uninterrupted certification's
+    region. Run after run with a budget spent at once, a growth progresses (a region, or a round
+    further) and ends with the regions of an uninterrupted growth."""
     import time
 
-    from planning.regions import OutOfTime, certify_region, grow_regions, growth_domain, region_query
+    from planning.regions import OutOfTime, certify_region, grow_regions, growth_domain, load_growth, region_query, save_regions
 
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
     small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
-    first = grow_regions(cell, 3, time_budget=1e-9, certify=small)  # spent at once: one growth, then it stops
-    assert len(first.regions) <= 1 and 1 <= first.next_seed and not first.complete
-    again = grow_regions(cell, 3, time_budget=1e-9, certify=small, resume=first)
-    assert again.next_seed > first.next_seed and len(first.regions) <= len(again.regions) <= len(first.regions) + 1
-    assert len(again.regions) >= 1
-    # The box of +-0.6 rad about the home posture (within the limits) collides at its corners: the first round cuts,
+    # The box of +-0.6 rad about the home posture collides at its corners: the first round cuts,
     # and the second would start after the deadline.
-    box = growth_domain(cell, cell.home, 0.6)
-    with pytest.raises(OutOfTime):
-        certify_region(cell, box, region_query(cell, 3), seed=0, deadline=time.perf_counter(), **small)
+    box, query = growth_domain(cell, cell.home, 0.6), region_query(cell, 3)
+    with pytest.raises(OutOfTime) as stopped:
+        certify_region(cell, box, query, seed=0, deadline=time.perf_counter(), **small)
+    assert stopped.value.round == 1 and stopped.value.region is not None
+    whole = certify_region(cell, box, query, seed=0, **small)
+    went_on = certify_region(cell, stopped.value.region, query, seed=0, start_round=stopped.value.round, **small)
+    assert (whole is None) == (went_on is None)
+    if whole is not None:
+        assert np.array_equal(whole.A(), went_on.A()) and np.array_equal(whole.b(), went_on.b())
+
+    path = regions_path(3, models)
+    save = lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s)  # noqa: E731
+    state, marks, calls = None, [], 0
+    while calls < 40 and (state is None or not state.regions):
+        state = grow_regions(cell, 3, time_budget=1e-9, certify=small, resume=state, on_region=save)
+        calls += 1
+        mark = (state.next_seed, len(state.regions), state.partial.round if state.partial is not None else -1)
+        assert not marks or mark > marks[-1], (marks, mark)  # every call progresses
+        marks.append(mark)
+        if state.partial is not None:  # saved with the growth, and read back
+            saved = load_growth(3, models, fingerprint=cell.fingerprint)
+            assert saved is not None and saved.partial is not None and saved.partial.round == state.partial.round
+            assert np.array_equal(saved.partial.A, state.partial.A)
+            state = saved
+    assert state.regions and calls > 1
+    uninterrupted = grow_regions(cell, 3, max_regions=len(state.regions), certify=small)
+    assert list(uninterrupted.regions) == list(state.regions)
+    for name, region in state.regions.items():
+        assert np.array_equal(region.A(), uninterrupted.regions[name].A()) and np.array_equal(region.b(), uninterrupted.regions[name].b())
 
 
 @pytest.mark.slow  # grows a region

@@ -181,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
             def progress(done: int, total: int, seg=seg) -> None:
                 print(f"  segment {int(seg)}: seed {done}/{total}", file=sys.stderr, flush=True)
 
+            def rounds(index: int, round_: int, seg=seg) -> None:
+                print(f"  segment {int(seg)}: seed {index + 1}: certification round {round_ + 1}", file=sys.stderr, flush=True)
+
             def save(state, out=out) -> None:
                 save_regions(state.regions, out, fingerprint=cell.fingerprint, growth=state)
 
@@ -197,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
                         domain_radius=radius,
                         workers=args.workers,
                         address=address,
+                        on_round=rounds,
                     )
             except KeyboardInterrupt:
                 print(
