@@ -154,6 +154,13 @@ class TextileCell:
         #: The arm's model instance in the plant (its bodies are the robot's).
         self.arm_instance = arm
         plant.Finalize()
+        for j in plant.GetJointIndices(arm):
+            joint = plant.get_joint(j)
+            if joint.num_positions() > 1 or (joint.num_positions() == 1 and joint.type_name() not in ("revolute", "prismatic")):
+                raise CellModelError(
+                    f"{self.config.arm_model}: joint {joint.name()} is a {joint.type_name()} joint ({joint.num_positions()} positions): "
+                    f"the toolkit plans over revolute and prismatic joints of one position each; model it as such joints."
+                )
         for instance in scene:
             if plant.num_positions(instance) > 0:
                 raise CellModelError(

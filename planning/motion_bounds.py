@@ -22,7 +22,9 @@ along the chain: for ``k``'s nearest moving joint ``L`` (``k`` is rigid with its
     r_mk = max_p |p - o_L| + sum_{i=m+1}^{L-1} |o_{i+1} - o_i| + dist(o_{m+1}, axis_m)   (m < L)
 
 where ``o_i`` is joint ``i``'s origin (on its axis) and the moving joints of the chain are
-``m < m+1 < ... < L``: ``|o_{i+1} - o_i|`` and ``dist(o_{m+1}, axis_m)`` are constants, both
+``m < m+1 < ... < L`` (measured at home; a prismatic joint between ``m`` and the body adds its
+largest travel from home within its limits, the most it can change these distances):
+``|o_{i+1} - o_i|`` and ``dist(o_{m+1}, axis_m)`` are constants, both
 points being fixed in the body between the two joints. The points ``p`` are a body's collision
 geometry, enclosed by the vertices of a convex polytope and a radius: a box's 8 corners, a
 cylinder's or an ellipsoid's enclosing box, a capsule's two segment ends plus its radius, a
@@ -195,11 +197,16 @@ def _compute(cell: TextileCell, attached: AttachedObject | None) -> MotionBounds
         shapes = geometry[b]
         reach = max(float(np.max(np.linalg.norm(pts - origins[0], axis=1))) + rad for pts, rad in shapes)
         along = 0.0  # sum of |o_{i+1} - o_i| from the nearest joint outwards
+        slide = 0.0  # how far the prismatic joints nearer the body can move it from where it is at home (m)
         for i, joint in enumerate(chain):
             j = joint.position_start()
             moves[j, col] = True
             if joint.type_name() == "prismatic":
                 bound = 1.0
+                travel = max(float(cell.upper_limits[j] - cell.home[j]), float(cell.home[j] - cell.lower_limits[j]))
+                if not np.isfinite(travel):
+                    raise UnboundedGeometryError(f"prismatic joint {joint.name()} has no finite limits: its travel bounds no motion.")
+                slide += travel
             elif joint.type_name() != "revolute":
                 raise UnboundedGeometryError(
                     f"joint {joint.name()} is a {joint.type_name()} joint: only revolute and prismatic have bounds."
@@ -209,7 +216,8 @@ def _compute(cell: TextileCell, attached: AttachedObject | None) -> MotionBounds
             else:
                 if i >= 2:
                     along += float(np.linalg.norm(origins[i - 1] - origins[i - 2]))
-                bound = reach + along + float(_point_axis_distance(origins[i - 1][None, :], origins[i], axes[i])[0])
+                # The distances above are at home; a slide nearer the body changes them by at most its travel.
+                bound = reach + along + float(_point_axis_distance(origins[i - 1][None, :], origins[i], axes[i])[0]) + slide
             r[j, col] = bound * (1.0 + BOUND_SLACK[0]) + BOUND_SLACK[1]
     lookup = np.full(plant.num_bodies(), -1, dtype=int)
     lookup[list(bodies)] = np.arange(len(bodies))

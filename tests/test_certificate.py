@@ -329,3 +329,66 @@ def test_a_segment_is_proven_to_keep_its_margin_or_refused(cell):
         certify_segment(cell, *free, query, margin=-0.001)
     with pytest.raises(ConfigurationError):
         certify_segment(cell, free[0], cell.upper_limits + 1.0, query)
+
+
+def test_motion_bounds_hold_across_a_prismatic_joint():
+    """A revolute base with a radial slide (tests/cells/slide): turning the base moves the hand
+    by its radius with the slide run out, not at home; the bounds hold on sampled motions
+    anywhere within the limits."""
+    from pathlib import Path
+
+    c = TextileCell(Path(__file__).resolve().parent / "cells" / "slide")
+    bounds = motion_bounds(c)
+    rng = np.random.default_rng(11)
+    points = _body_points(c, None, rng)
+    cols = {b: i for i, b in enumerate(bounds.body_indices)}
+    plant = c.plant
+    context = plant.CreateDefaultContext()
+    bodies = {int(b): plant.get_body(b) for b in plant.GetBodyIndices(c.arm_instance)}
+    hand = int(plant.GetBodyByName("hand", c.arm_instance).index())
+    # The hand's corner runs out to 0.1 + 0.5 + 0.025 m from the turn axis: the turn's bound is at least that.
+    assert bounds.r[0, cols[hand]] >= np.hypot(0.625, 0.025)
+    worst = 0.0
+    for k in range(2000):
+        q = rng.uniform(c.lower_limits, c.upper_limits)
+        q2 = np.clip(q + rng.uniform(-0.4, 0.4, 2), c.lower_limits, c.upper_limits)
+        if k % 2:
+            q2[1] = q[1]  # the turn alone, at any extension
+        poses = []
+        for qq in (q, q2):
+            plant.SetPositions(context, qq)
+            poses.append({b: plant.EvalBodyPoseInWorld(context, bodies[b]) for b in points})
+        bound = bounds.displacement_bound(q2 - q)
+        for b, pts in points.items():
+            moved = np.linalg.norm(poses[1][b].multiply(pts.T).T - poses[0][b].multiply(pts.T).T, axis=1).max()
+            assert moved <= bound[cols[b]] + 1e-12, (b, moved, bound[cols[b]], q, q2)
+            worst = max(worst, moved / bound[cols[b]]) if bound[cols[b]] > 0 else worst
+    assert worst > 0.5  # not vacuous
+
+
+def test_a_joint_the_bounds_do_not_cover_is_refused_by_name(tmp_path):
+    """A universal joint (two positions) in an SDF arm is refused when the cell loads, naming the
+    joint and its type (it ended in an IndexError in the motion bounds)."""
+    import shutil
+    from pathlib import Path
+
+    d = tmp_path / "wrist"
+    shutil.copytree(Path(__file__).resolve().parent / "cells" / "slide", d)
+    (d / "wrist_arm.sdf").write_text("""<?xml version="1.0"?>
+<sdf version="1.7"><model name="wrist_arm">
+  <link name="base_link"><collision name="c"><pose>0 0 0.05 0 0 0</pose><geometry><box><size>0.1 0.1 0.1</size></box></geometry></collision></link>
+  <link name="hand"><pose>0 0 0.3 0 0 0</pose>
+    <inertial><mass>1</mass><inertia><ixx>0.01</ixx><iyy>0.01</iyy><izz>0.01</izz></inertia></inertial>
+    <collision name="c"><pose>0 0 0.05 0 0 0</pose><geometry><box><size>0.05 0.05 0.1</size></box></geometry></collision></link>
+  <frame name="tip" attached_to="hand"><pose relative_to="hand">0 0 0.1 0 0 0</pose></frame>
+  <joint name="wrist" type="universal"><parent>base_link</parent><child>hand</child>
+    <axis><xyz>1 0 0</xyz><limit><lower>-1</lower><upper>1</upper><velocity>1</velocity></limit></axis>
+    <axis2><xyz>0 1 0</xyz><limit><lower>-1</lower><upper>1</upper><velocity>1</velocity></limit></axis2></joint>
+</model></sdf>
+""")
+    yml = d / "cell.yaml"
+    yml.write_text(yml.read_text().replace("arm_model: slide_arm.urdf", "arm_model: wrist_arm.sdf").replace("out: [90.0, 0.0]", "out: [20.0, 10.0]"))
+    from planning.errors import CellModelError
+
+    with pytest.raises(CellModelError, match=r"joint wrist is a universal joint \(2 positions\)"):
+        TextileCell(d)

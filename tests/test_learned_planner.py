@@ -20,7 +20,7 @@ def test_absent_policy_is_listed_as_not_run(cell, tmp_path):
     comparison = run_comparison(cell, ["tmp-absent", "rrtconnect"], segment=2, trials=2, seed=0, time_limit=0.5,
                                 simplify=True, progress=False)
     assert "no trained policy at" in comparison.unavailable["tmp-absent"]
-    assert "--segment 2 --algo hm-ddpg --export" in comparison.unavailable["tmp-absent"]
+    assert "--segment 2 --algo hm-ddpg --gamma 0.9 --max-steps 400 --export" in comparison.unavailable["tmp-absent"]
     assert {r.planner for r in comparison.records} == {"rrtconnect"}  # no invented row
 
 
