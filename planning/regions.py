@@ -122,13 +122,21 @@ class PartialRegion:
     A: np.ndarray
     b: np.ndarray
     round: int
+    #: The Chebyshev centre of the region before its cuts (rad): every cut faces away from it.
+    centre: np.ndarray
 
     def as_dict(self) -> dict:
-        return {"seed": self.seed, "round": self.round, "A": self.A.tolist(), "b": self.b.tolist()}
+        return {"seed": self.seed, "round": self.round, "A": self.A.tolist(), "b": self.b.tolist(), "centre": self.centre.tolist()}
 
     @classmethod
     def from_dict(cls, d: dict) -> PartialRegion:
-        return cls(int(d["seed"]), np.array(d["A"], dtype=float), np.array(d["b"], dtype=float), int(d["round"]))
+        return cls(
+            int(d["seed"]),
+            np.array(d["A"], dtype=float),
+            np.array(d["b"], dtype=float),
+            int(d["round"]),
+            np.array(d["centre"], dtype=float),
+        )
 
 
 @dataclass
@@ -243,13 +251,13 @@ class SeedGrowth:
             GrowthCancelled: ``cancelled`` said True between certification stages.
         """
         if partial is not None and partial.seed == int(index):
-            region, start = HPolyhedron(partial.A, partial.b), partial.round
+            region, start, centre = HPolyhedron(partial.A, partial.b), partial.round, partial.centre
         else:
             with self.cell.checker_for(self.query) as checker:
                 grown = IrisZo(
                     checker, Hyperellipsoid.MakeHypersphere(0.01, q), growth_domain(self.cell, q, self.domain_radius), self.options
                 )
-            region, start = scaled_about_centre(grown, CERTIFY_SHRINK), 0
+            region, start, centre = scaled_about_centre(grown, CERTIFY_SHRINK), 0, None
         deadline = None if seconds_left is None else time.perf_counter() + seconds_left
         on_round = self.on_round
         certified = certify_region(
@@ -261,6 +269,7 @@ class SeedGrowth:
             parallelize=self.parallelize,
             cancelled=cancelled,
             start_round=start,
+            centre=centre,
             on_round=None if on_round is None else (lambda r: on_round(int(index), r)),
             **self.certify,
         )
@@ -279,8 +288,7 @@ class SeedGrowth:
         try:
             return self.grow(index, q, seconds_left, cancelled, partial)
         except OutOfTime as stopped:
-            assert stopped.region is not None
-            return PartialRegion(int(index), stopped.region.A(), stopped.region.b(), stopped.round)
+            return PartialRegion(int(index), stopped.region.A(), stopped.region.b(), stopped.round, stopped.centre)
         except GrowthCancelled:
             return CANCELLED
 
@@ -570,9 +578,9 @@ class OutOfTime(Exception):
     """:func:`certify_region` reached its deadline before a round passed: ``region`` (the
     polytope as the cuts left it) and ``round`` (the next round), to go on with."""
 
-    def __init__(self, message: str, region: HPolyhedron | None = None, round_: int = 0) -> None:
+    def __init__(self, message: str, region: HPolyhedron, round_: int, centre: np.ndarray) -> None:
         super().__init__(message)
-        self.region, self.round = region, round_
+        self.region, self.round, self.centre = region, round_, centre
 
 
 class GrowthCancelled(Exception):
@@ -593,6 +601,7 @@ def certify_region(
     parallelize: bool = True,
     cancelled: Callable[[], bool] | None = None,
     start_round: int = 0,
+    centre: np.ndarray | None = None,
     on_round: Callable[[int], None] | None = None,
 ) -> HPolyhedron | None:
     """``region`` with its colliding parts cut off. A round samples it in three stages, each with
@@ -613,22 +622,24 @@ def certify_region(
     collides. The region returned passed a whole round, all three stages, with no point or edge
     colliding. With a ``deadline`` (``time.perf_counter()`` seconds) a round that would start
     after it raises :class:`OutOfTime` instead (the first round of a call always runs), which
-    holds the region and the round to go on with: ``start_round`` goes on with such a region
-    (``region`` then is the one it holds), giving what an uninterrupted call gives. ``on_round``
+    holds the region, the round and the centre to go on with: ``start_round`` and ``centre`` go
+    on with such a region (``region`` then is the one it holds), giving what an uninterrupted
+    call gives. ``on_round``
     is called with each round's number as it starts. ``parallelize``: the batch checks use every
     core (False: this thread only, for a worker beside others); it changes no outcome.
     ``cancelled`` is asked before each stage; when it says True, :class:`GrowthCancelled` is
     raised (a growth that is no longer needed)."""
-    centre = region.ChebyshevCenter()
     plain, with_margin = query.with_margin(0.0), query.with_margin(CERTIFY_MARGIN)
-    if cell.in_collision(centre, with_margin):
-        return None
+    if centre is None:
+        centre = region.ChebyshevCenter()
+        if cell.in_collision(centre, with_margin):
+            return None
     pairs = np.random.default_rng(seed).permutation(samples)[: 2 * edges].reshape(-1, 2)
     dense_chains = max(1, dense_samples // AUDIT_CHAIN_POINTS) if dense_samples > 0 else 0
     per_round = 1 + chains + dense_chains  # seeds a round uses
     for round_ in range(int(start_round), MAX_CUTS + 1):
         if deadline is not None and round_ > start_round and time.perf_counter() >= deadline:
-            raise OutOfTime(f"certification stopped at its deadline before round {round_}", region, round_)
+            raise OutOfTime(f"certification stopped at its deadline before round {round_}", region, round_, centre)
         if on_round is not None:
             on_round(round_)
         first = CERTIFY_SEED_BASE + (MAX_CUTS + 1) * per_round * seed + per_round * round_

@@ -75,7 +75,8 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
         FailureKind.UNCERTIFIED: (cell, _helper(cell, "GrazingPlanner"), seg1, 0.5),  # ends 5-40 um from the beam
         FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
     }
-    assert set(cases) == set(FailureKind)
+    # worker_lost needs a worker process that dies: tests/test_faults_round3.py kills a Ray worker for it.
+    assert set(cases) == set(FailureKind) - {FailureKind.WORKER_LOST}
     for kind, (c, planner, task, limit) in cases.items():
         if hasattr(planner, "prepare") and isinstance(planner, PolicyPlanner):
             planner.prepare(int(task.segment))

@@ -244,7 +244,7 @@ def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_fo
         certify_region(cell, box, query, seed=0, deadline=time.perf_counter(), **small)
     assert stopped.value.round == 1 and stopped.value.region is not None
     whole = certify_region(cell, box, query, seed=0, **small)
-    went_on = certify_region(cell, stopped.value.region, query, seed=0, start_round=stopped.value.round, **small)
+    went_on = certify_region(cell, stopped.value.region, query, seed=0, start_round=stopped.value.round, centre=stopped.value.centre, **small)
     assert (whole is None) == (went_on is None)
     if whole is not None:
         assert np.array_equal(whole.A(), went_on.A()) and np.array_equal(whole.b(), went_on.b())
