@@ -444,8 +444,10 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
                 workers.cancel(j)
                 cancelling.add(j)
 
+    submitted = [False]  # a call starts one growth whatever its budget: every call makes progress
+
     def out_of_time() -> bool:
-        return time_budget is not None and time.perf_counter() - t0 >= time_budget
+        return time_budget is not None and submitted[0] and time.perf_counter() - t0 >= time_budget
 
     i = state.next_seed
     while i < len(seeds):
@@ -488,6 +490,7 @@ def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_bud
             seconds_left = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
             partial = state.partial if state.partial is not None and state.partial.seed == j else None
             workers.submit(j, seeds[j], seconds_left, partial)
+            submitted[0] = True
             running.add(j)
         if not running:
             break  # cannot happen: seed i is due and free to grow

@@ -423,7 +423,12 @@ def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=N
         def _take(self, timesteps: int) -> None:
             run.save_checkpoint(self.model, env, timesteps)
             run.checkpoint_due = False
-            if validator is not None:
+            # Validated where an uninterrupted run validates (every checkpoint_every-th episode and
+            # the last): the checkpoint a stop asked for is not, so a resumed run's best iterate,
+            # and the policy it exports, are an uninterrupted run's.
+            every = run.config.checkpoint_every
+            scheduled = (every > 0 and run.episodes_done % every == 0) or run.episodes_done >= run.config.episodes
+            if validator is not None and scheduled:
                 row = run.validate(self.model, validator)
                 if progress is not None:
                     progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} ({len(validator.tasks)} tasks)")

@@ -63,9 +63,11 @@ def _rows(path):
 
 
 @pytest.mark.slow  # trains
-def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path):
+@pytest.mark.parametrize("validation", [["--checkpoint-every", "1000", "--validation-tasks", "0"],
+                                        ["--checkpoint-every", "4", "--validation-tasks", "3"]])  # the best validated iterate exported
+def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path, validation):
     base = [sys.executable, "-m", "rl.cli.train", "--segment", "3", "--algo", "hm-ddpg", "--episodes", "12", "--max-steps", "30",
-            "--seed", "3", "--checkpoint-every", "1000", "--validation-tasks", "0", "--eval-episodes", "0", "--no-progress"]
+            "--seed", "3", *validation, "--eval-episodes", "0", "--no-progress"]
     whole = subprocess.run([*base, "--out", str(tmp_path / "whole")], capture_output=True, text=True, timeout=600)
     assert whole.returncode == 0, whole.stderr[-2000:]
     out = tmp_path / "cut"
@@ -87,6 +89,8 @@ def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path
     assert res.returncode == 0, res.stderr[-2000:]
     assert (out / "episodes.csv").read_text() == (tmp_path / "whole" / "episodes.csv").read_text()
     assert (out / "policy.pt").read_bytes() == (tmp_path / "whole" / "policy.pt").read_bytes()
+    if (tmp_path / "whole" / "validation.csv").is_file():  # validated where the uninterrupted run validated, and nowhere else
+        assert (out / "validation.csv").read_text() == (tmp_path / "whole" / "validation.csv").read_text()
 
 
 @pytest.mark.slow  # trains
