@@ -183,15 +183,9 @@ TEMP_PREFIX, DRIVER_FILE = "tcray-", "driver.pid"
 
 def _is_loopback_address(address: str) -> bool:
     """Whether a Ray address (``host:port``, ``ray://host:port``) names a loopback host."""
-    import ipaddress
+    from planning.sockets import is_loopback
 
-    host = address.removeprefix("ray://").rpartition(":")[0].strip("[]")
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
+    return is_loopback(address.removeprefix("ray://").rpartition(":")[0].strip("[]"))
 
 
 def remove_stale_temp_dirs() -> list[str]:

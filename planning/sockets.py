@@ -77,3 +77,15 @@ def listening_sockets(pids: list[int]) -> list[tuple[str, int, int, str]]:
                 name = "?"
             out.append((_address(addr, family), int(port, 16), pid, name))
     return out
+
+
+def is_loopback(host: str) -> bool:
+    """True if ``host`` names only this machine (127.0.0.0/8, ::1 or localhost)."""
+    import ipaddress
+
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False

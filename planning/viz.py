@@ -8,7 +8,6 @@ the ones that live outside the model files (they move with the task). Paths are 
 
 from __future__ import annotations
 
-import ipaddress
 import sys
 
 import numpy as np
@@ -18,20 +17,11 @@ from pydrake.math import RigidTransform, RotationMatrix
 from planning.cell import TextileCell
 from planning.cell_config import Region
 from planning.query import CellQuery
+from planning.sockets import is_loopback
 
 #: Meshcat's default bind address here: the loopback interface only. (Drake's own default,
 #: ``"*"``, listens on every interface, and Meshcat has no authentication.)
 DEFAULT_MESHCAT_HOST = "127.0.0.1"
-
-
-def is_loopback(host: str) -> bool:
-    """True if ``host`` names only this machine (127.0.0.0/8, ::1 or localhost)."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> Meshcat:

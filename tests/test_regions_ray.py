@@ -85,4 +85,4 @@ def test_cell_regions_refuses_a_worker_count_below_one(capsys):
 
     with pytest.raises(SystemExit) as stop:
         main(["--segment", "3", "--workers", "0"])
-    assert stop.value.code == 2 and "--workers must be at least 1, got 0" in capsys.readouterr().err
+    assert stop.value.code == 2 and "argument --workers: 0 workers: give 1 to 1024" in capsys.readouterr().err
