@@ -177,7 +177,7 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
     _reload_ray_config()  # Ray's cached config follows the restored environment again
 
 
-#: A local Ray's private temp folder: ``<system temp>/tcray-XXXX``, holding the driver's pid.
+#: A local Ray's private temp folder: ``<system temp>/tcray-<random>``, holding the driver's pid.
 TEMP_PREFIX, DRIVER_FILE = "tcray-", "driver.pid"
 
 
