@@ -161,6 +161,13 @@ class TextileCell:
                     f"{self.config.arm_model}: joint {joint.name()} is a {joint.type_name()} joint ({joint.num_positions()} positions): "
                     f"the toolkit plans over revolute and prismatic joints of one position each; model it as such joints."
                 )
+        slides = [False] * plant.num_positions()
+        for j in plant.GetJointIndices(arm):
+            joint = plant.get_joint(j)
+            if joint.num_positions() == 1 and joint.type_name() == "prismatic":
+                slides[joint.position_start()] = True
+        if any(slides):  # their entries of the _deg lists are in m
+            self.config = load_cell_config(model_dir, slides=slides)
         for instance in scene:
             if plant.num_positions(instance) > 0:
                 raise CellModelError(

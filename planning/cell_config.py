@@ -7,6 +7,7 @@ place degrees appear.
 from __future__ import annotations
 
 import importlib.resources
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -140,9 +141,13 @@ class CellConfig:
         return self.model_dir / "test_sets"
 
 
-def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.yaml") -> CellConfig:
+def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.yaml", *, slides: Sequence[bool] = ()) -> CellConfig:
     """Read ``<model_dir>/<filename>``, validate it against the schema
     (:class:`planning.cell_schema.CellFile`) and convert it to SI units and radians.
+
+    ``slides`` marks the arm's prismatic joints (in joint order; the cell knows them once its
+    model is loaded): their entries of the per-joint ``_deg`` lists are positions in m, kept as
+    they are; every other entry is an angle in degrees, converted to rad.
 
     Raises:
         CellModelError: the file is missing or is not YAML, a key is unknown (the message names
@@ -188,22 +193,32 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         fixed_joints={k: float(v) for k, v in spec.fixed_joints.items()},
         tcp_frame=spec.tcp_frame,
         base_frame=spec.base_frame,
-        home=np.radians(spec.home_deg),
+        home=_joint_values(spec.home_deg, slides),
         acceleration_limits=acceleration,
         jerk_limits=np.array(spec.jerk_limits) if spec.jerk_limits is not None else DEFAULT_JERK_FACTOR * acceleration,
         tool_down_rpy=np.radians(spec.tool_down_rpy_deg),
         planning_margin=float(spec.planning_margin),
-        ik_nominal=np.radians(ik.nominal_deg) if ik.nominal_deg is not None else None,
+        ik_nominal=_joint_values(ik.nominal_deg, slides) if ik.nominal_deg is not None else None,
         ik_seeds=ik.seeds,
         ik_seed_spread=float(ik.seed_spread),
     )
     configurations: dict[str, np.ndarray] = {"home": common["home"]}
     for name, value in spec.configurations_deg.items():
-        configurations[str(name)] = np.radians(value)
+        configurations[str(name)] = _joint_values(value, slides)
     if spec.moves is not None:
         objects, spots, moves = _moves(spec, configurations, path)
         return CellConfig(**common, moves=moves, objects=objects, spots=spots, configurations=configurations)
     return _textile_layout(spec, common, configurations)
+
+
+def _joint_values(values: Sequence[float], slides: Sequence[bool]) -> np.ndarray:
+    """A per-joint ``_deg`` list in the toolkit's units: rad for a revolute joint (from
+    degrees), m for a prismatic one (``slides[j]``: as written)."""
+    out = np.radians(np.asarray(values, dtype=float))
+    for j, slide in enumerate(slides[: len(out)]):
+        if slide:
+            out[j] = float(values[j])
+    return out
 
 
 def _region(box: Box) -> Region:

@@ -91,7 +91,7 @@ class IkSettings(KeyedMapping):
 
     nominal_deg: JointVector | None = Field(
         default=None,
-        description="posture the IK is pulled towards, one angle per joint (degrees); default: a UR5's elbow-up posture on a UR5, "
+        description="posture the IK is pulled towards, one entry per joint (degrees; m for a prismatic joint); default: a UR5's elbow-up posture on a UR5, "
         "else the middle of the joint limits",
     )
     seeds: WholeNumber = Field(default=8, ge=1, description="initial guesses tried per solve")
@@ -178,8 +178,8 @@ class CellFile(KeyedMapping):
     environment_model: str = Field(description="the scene's SDF (static models), relative to the folder, or a `package://` URI")
     tcp_frame: str = Field(description="the tool centre point's frame in the arm model")
     base_frame: str = Field(description="the arm's frame welded to W")
-    home_deg: JointVector = Field(description="home configuration, one angle per joint (degrees)")
-    configurations_deg: dict[str, JointVector] = Field(default={}, description="more named configurations (degrees)")
+    home_deg: JointVector = Field(description="home configuration, one entry per joint (degrees; m for a prismatic joint)")
+    configurations_deg: dict[str, JointVector] = Field(default={}, description="more named configurations (degrees; m for a prismatic joint)")
     acceleration_limits: JointVector = Field(description="joint acceleration limits, one per joint (rad/s^2, or m/s^2 for a slide)")
     jerk_limits: JointVector | None = Field(
         default=None, description=f"joint jerk limits (rad/s^3); default {DEFAULT_JERK_FACTOR:g} x the acceleration limits"
@@ -322,7 +322,8 @@ def schema_reference() -> str:
         "",
         "Every key a cell folder's `cell.yaml` may hold. An unknown key is refused with the nearest valid one, and every",
         "value is checked for its type, shape and range, with its key path in the message (`moves[1].carried`).",
-        "Units: metres, rad/s^2, rad/s^3, and degrees in the keys that end in `_deg`; frame W is the arm's base frame, z up.",
+        "Units: metres, rad/s^2, rad/s^3, and degrees in the keys that end in `_deg` (a prismatic joint's entry in those",
+        "per-joint lists is its position in m); frame W is the arm's base frame, z up.",
         "",
     ]
     hints = {m: typing.get_type_hints(m, include_extras=True) for m in _MODELS}

@@ -6,9 +6,10 @@ fixed objects) or another link of the arm that the cell checks against it, at an
 ``[0, duration]``: the geometry as modelled in ``models/``, not the real cell. It does not use
 the planning margin: contact is the line.
 
-How. At a time ``t_i`` Drake's signed distances (``CalcRobotClearance`` with no padding) give,
-for every body pair ``p = (k, o)`` within the influence distance ``D`` (m), its distance
-``d_p(t_i)``; pairs beyond ``D`` are at least ``D`` apart. Between ``t_i`` and ``t``, no point of
+How. At a time ``t_i`` :class:`planning.distance_bounds.DistanceBounds` gives, for every body
+pair ``p = (k, o)`` that may be within the influence distance ``D`` (m), a lower bound
+``d_p(t_i)`` on its distance that holds whatever the accuracy of Drake's distance library
+(support functions along Drake's normal); every other pair is at least ``D`` apart. Between ``t_i`` and ``t``, no point of
 robot body ``k`` moves farther than
 
     delta_k(t_i, t) = sum_j r_jk * integral_{t_i}^{t} |qd_j| dt
@@ -25,9 +26,14 @@ bound summed with, in each piece, the fastest pair's rate). The step rule: from 
 the first ``t`` where, for some pair, the right side of (2) falls to ``FLOOR / 2``, and query
 again there; every time in between keeps every pair at least ``FLOOR / 2`` apart. The bound (1)
 is summed piece by piece, so a step that ends in a later piece costs no query. The certificate
-ends as not proven when a pair is closer than :data:`FLOOR` at a query (with where and how
-close; a negative distance is a collision), or when more than ``max_queries`` queries would be
-needed.
+ends as not proven when a pair's bound is under :data:`FLOOR` at a query (with where and how
+close; when Drake finds the pair touching or penetrating, a collision), or when more than
+``max_queries`` queries would be needed.
+
+Assumptions, each met: the shapes are convex (Drake's proximity engine uses a mesh's convex
+hull); the bounds (1) hold for the cell's joints (:mod:`planning.motion_bounds`: revolute and
+prismatic, others refused by name); a query's bound is a true lower bound (3) of
+:mod:`planning.distance_bounds` (exact support functions; no error allowance is needed).
 
 The same advancement proves a straight joint-space segment (:func:`certify_segment`, along its
 length in place of time, with a margin): the shortcutter's edge check.
@@ -43,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.cell import TextileCell
+from planning.distance_bounds import DistanceBounds, PairBounds
 from planning.motion_bounds import motion_bounds
 from planning.query import CellQuery
 from planning.timing import TimedPath
@@ -62,13 +69,14 @@ class Certificate:
 
     Attributes:
         proven: every time of the trajectory is collision-free (see the module docstring).
-        clearance: the smallest signed distance (m) met at a query (``INFLUENCE`` when nothing
-            came nearer); on failure, the distance that ended it.
+        clearance: the smallest lower bound on a signed distance (m) met at a query
+            (``INFLUENCE`` when nothing came nearer); on failure, the bound that ended it.
         queries: distance queries made.
         time: where it ended when not proven (s into the trajectory; rad along a segment),
             else the duration (the segment's length).
         pair: the closest body pair there (robot body, other), or None.
         reason: why it is not proven ("" when it is).
+        contact: the query that ended it found the pair touching or penetrating.
     """
 
     proven: bool
@@ -77,11 +85,12 @@ class Certificate:
     time: float
     pair: tuple[str, str] | None
     reason: str
+    contact: bool = False
 
     @property
     def collides(self) -> bool:
-        """A query found two bodies in contact or penetration (distance <= 0)."""
-        return not self.proven and self.clearance <= 0.0
+        """A query found two bodies in contact or penetration (Drake's distance <= 0)."""
+        return not self.proven and self.contact
 
 
 def certify_trajectory(
@@ -139,6 +148,7 @@ def certify_segment(
     floor: float = FLOOR,
     influence: float | None = None,
     max_queries: int = MAX_QUERIES,
+    distances: str = "bounds",
 ) -> Certificate:
     """Prove that every configuration of the straight joint-space segment ``start -> goal``
     (rad) keeps at least ``margin`` (m) from everything in ``query``'s objects (its own margin
@@ -148,6 +158,12 @@ def certify_segment(
     along the segment where it ended. ``influence`` (m) defaults to :data:`INFLUENCE` beyond
     the margin.
 
+    ``distances="drake"`` advances on Drake's distances as they are (``CalcRobotClearance``)
+    instead of the bounds of :mod:`planning.distance_bounds`: about 3x faster, and not a proof
+    (near a curved shape Drake's distance can read up to ~1.5 mm too far). The shortcutter uses
+    it for its edges, whose margin exceeds that error, and whose trajectory is then proven by
+    :func:`certify_trajectory`.
+
     Raises:
         ConfigurationError: ``start`` or ``goal`` is not a configuration of the cell.
         ValueError: ``margin`` negative, ``floor`` or ``influence`` not positive, or
@@ -156,11 +172,28 @@ def certify_segment(
     a, b = cell.check_configuration(start, name="start"), cell.check_configuration(goal, name="goal")
     if not (np.isfinite(margin) and margin >= 0.0):
         raise ValueError(f"margin must be a distance >= 0 in m, got {margin!r}.")
+    if distances not in ("bounds", "drake"):
+        raise ValueError(f"distances must be 'bounds' or 'drake', got {distances!r}.")
     reach = INFLUENCE + float(margin) if influence is None else influence
-    return _certify(cell, StraightSegment(a, b), query, float(margin), floor, reach, max_queries)
+    return _certify(cell, StraightSegment(a, b), query, float(margin), floor, reach, max_queries, distances)
 
 
-def _certify(cell: TextileCell, motion, query: CellQuery, margin: float, floor: float, influence: float, max_queries: int) -> Certificate:
+class _DrakeDistances:
+    """Drake's distances by body pair as :class:`planning.distance_bounds.PairBounds` (not lower
+    bounds: see :func:`certify_segment`'s ``distances``)."""
+
+    def __init__(self, checker) -> None:
+        self._checker = checker
+
+    def at(self, q: np.ndarray, influence: float) -> PairBounds:
+        c = self._checker.CalcRobotClearance(q, influence)
+        d = np.asarray(c.distances(), dtype=float)
+        return PairBounds(np.asarray(c.robot_indices(), dtype=int), np.asarray(c.other_indices(), dtype=int), d, d <= 0.0)
+
+
+def _certify(
+    cell: TextileCell, motion, query: CellQuery, margin: float, floor: float, influence: float, max_queries: int, distances: str = "bounds"
+) -> Certificate:
     """The advancement of a timed path or a :class:`StraightSegment` (``motion``), each pair
     kept at least ``margin + floor`` (m) apart at the queries."""
     if not (0.0 < floor and margin + floor < influence and np.isfinite(influence)):
@@ -174,11 +207,14 @@ def _certify(cell: TextileCell, motion, query: CellQuery, margin: float, floor: 
     closing = _ClosingBounds(bounds, times, w, influence)
     geometric = query.with_margin(0.0)
     with cell.checker_for(geometric) as checker:
-        return _advance(cell, checker, motion, closing, geometric, margin, floor, influence, max_queries)
+        source = DistanceBounds(checker, bounds) if distances == "bounds" else _DrakeDistances(checker)
+        return _advance(cell, source, motion, closing, geometric, margin, floor, influence, max_queries)
 
 
-def _advance(cell, checker, traj, closing: _ClosingBounds, geometric, margin, floor, influence, max_queries) -> Certificate:
-    """The advancement of :func:`certify_trajectory`, with ``checker`` holding the query.
+def _advance(
+    cell, bounds: DistanceBounds | _DrakeDistances, traj, closing: _ClosingBounds, geometric, margin, floor, influence, max_queries
+) -> Certificate:
+    """The advancement of :func:`certify_trajectory`, with ``bounds`` made in the query.
 
     A query at ``t_q`` proves an interval around it, backwards as well as forwards: the bound
     (1) holds for ``[t, t_q]`` as for ``[t_q, t]``. The proven intervals must cover
@@ -193,21 +229,20 @@ def _advance(cell, checker, traj, closing: _ClosingBounds, geometric, margin, fl
     covered, t_q, queries, closest, ahead = 0.0, 0.0, 0, float(influence), 0.0
     island: tuple[float, float] | None = None
     while True:
-        c = checker.CalcRobotClearance(traj.position_at(t_q), influence)
-        dist = c.distances().tolist()
+        c = bounds.at(traj.position_at(t_q), influence)
         queries += 1
         budget = {unlisted: influence - slack}  # per pair type, its smallest distance less the slack (m)
-        if dist:
-            robot, other = c.robot_indices(), c.other_indices()
-            d = min(dist)
+        if len(c.lower):
+            i = int(np.argmin(c.lower))
+            d = float(c.lower[i])
             if d < least:
-                i = dist.index(d)
-                pair = cell.body_pair_names(int(robot[i]), int(other[i]), geometric)
-                what = "in contact" if d <= 0 else f"{d * 1000:.3f} mm apart, under the {least * 1000:g} mm floor"
-                return Certificate(False, d, queries, t_q, pair, f"at {_where(traj, t_q)} {pair[0]} and {pair[1]} are {what}")
+                pair = cell.body_pair_names(int(c.robot[i]), int(c.other[i]), geometric)
+                touching = bool(c.contact[i])
+                what = "in contact" if touching else f"not proven {least * 1000:g} mm apart (at least {max(d, 0.0) * 1000:.3f} mm)"
+                return Certificate(False, d, queries, t_q, pair, f"at {_where(traj, t_q)} {pair[0]} and {pair[1]} are {what}", touching)
             closest = min(closest, d)
-            for r, o, d in zip(robot, other, dist):
-                kind = lookup[int(r)] * stride + lookup[int(o)] + 1
+            for r, o, d in zip(c.robot.tolist(), c.other.tolist(), c.lower.tolist()):
+                kind = lookup[r] * stride + lookup[o] + 1
                 budget[kind] = min(budget.get(kind, np.inf), d - slack)
         back = closing.reach_back(t_q, budget) if t_q > covered else t_q
         forward = closing.reach_forward(t_q, budget)

@@ -1,16 +1,17 @@
-"""One path shortcutter for every planner: greedy line-of-sight over proven edges.
+"""One path shortcutter for every planner: greedy line-of-sight over edges that keep a margin.
 
 From each kept waypoint the shortcutter jumps to the farthest later waypoint that a straight
 joint-space edge reaches, trying the path's end first and then halving the gap. A new edge is
-kept only if it is proven to keep :func:`shortcut_margin` (2.5 mm) from everything in the task's
-query (:class:`planning.query.CellQuery`) at every configuration along it
+kept only if it keeps :func:`shortcut_margin` (2.5 mm) from everything in the task's query
+(:class:`planning.query.CellQuery`) at every configuration along it, by conservative advancement
 (:func:`planning.certificate.certify_segment`: distance queries and the arm's motion bounds, not
-samples). A check at samples is not enough for a long new edge that only grazes an obstacle
+samples; on Drake's distances, whose error near curved shapes, up to ~1.5 mm, the margin
+covers; the timed trajectory is then proven on sound bounds). A check at samples is not enough for a long new edge that only grazes an obstacle
 (seen on segment 2: the held bobbin and the tall obstacle, free at 0.02 rad samples, in contact
 at 0.005 rad), and on the straight edges of segment 2 the proof takes fewer distance queries
 than a 0.005 rad sampled check takes collision checks. No random choice and no clock: the same
 path gives the same shortcut on any machine. The result never has more waypoints than the
-input, keeps its start and goal, and every new edge of it is proven free.
+input, keeps its start and goal, and every new edge of it keeps the margin by Drake's distances.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ class Shortcut:
 
 def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shortcut:
     """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints; rad) whose
-    new edges are proven to keep :func:`shortcut_margin` in ``query``'s objects."""
+    new edges keep :func:`shortcut_margin` in ``query``'s objects (:func:`polyline_free`)."""
     path = np.asarray(path, dtype=float)
     n = len(path)
     if n <= 2:
@@ -59,11 +60,13 @@ def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shor
 
 
 def polyline_free(cell: TextileCell, path: np.ndarray, query: CellQuery) -> bool:
-    """Whether every straight edge of ``path`` (n >= 2, joints; rad) is proven
-    (:func:`planning.certificate.certify_segment`) to keep :func:`shortcut_margin` from
-    everything in ``query``'s objects (its own margin is not used)."""
+    """Whether every straight edge of ``path`` (n >= 2, joints; rad) keeps
+    :func:`shortcut_margin` from everything in ``query``'s objects (its own margin is not used):
+    :func:`planning.certificate.certify_segment` on Drake's distances (``distances="drake"``;
+    their error near curved shapes, up to ~1.5 mm, is within the margin: the trajectory made
+    from the path is then proven at zero margin on sound bounds)."""
     margin = shortcut_margin(cell)
-    return all(certify_segment(cell, a, b, query, margin=margin).proven for a, b in zip(path[:-1], path[1:]))
+    return all(certify_segment(cell, a, b, query, margin=margin, distances="drake").proven for a, b in zip(path[:-1], path[1:]))
 
 
 def shortcut_margin(cell: TextileCell) -> float:

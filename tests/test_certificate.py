@@ -392,3 +392,21 @@ def test_a_joint_the_bounds_do_not_cover_is_refused_by_name(tmp_path):
 
     with pytest.raises(CellModelError, match=r"joint wrist is a universal joint \(2 positions\)"):
         TextileCell(d)
+
+
+def test_a_slides_entries_of_the_deg_lists_are_metres(tmp_path):
+    """A prismatic joint's entry in home_deg, configurations_deg and ik.nominal_deg is its
+    position in m, not degrees converted to rad (0.3 m read as 0.0052 m before)."""
+    import shutil
+    from pathlib import Path
+
+    d = tmp_path / "slide"
+    shutil.copytree(Path(__file__).resolve().parent / "cells" / "slide", d)
+    yml = d / "cell.yaml"
+    text = yml.read_text().replace("home_deg: [0.0, 0.0]", "home_deg: [10.0, 0.3]").replace("out: [90.0, 0.0]", "out: [90.0, 0.45]")
+    yml.write_text(text + "ik:\n  nominal_deg: [45.0, 0.25]\n")
+    c = TextileCell(d)
+    assert c.home == pytest.approx([np.radians(10.0), 0.3])
+    assert c.config.configurations["out"] == pytest.approx([np.pi / 2, 0.45])
+    assert c.config.ik_nominal == pytest.approx([np.pi / 4, 0.25])
+    assert c.tcp_position(c.home)[:2] == pytest.approx(c.tcp_position(np.array([np.radians(10.0), 0.0]))[:2] + 0.3 * np.array([np.cos(np.radians(10.0)), np.sin(np.radians(10.0))]), abs=1e-9)

@@ -33,6 +33,41 @@ def test_a_bad_ray_address_is_refused_at_once(address, capsys):
         assert "argument --address:" in err and ("is not a Ray address" in err or "nothing accepts connections" in err)
 
 
+@pytest.mark.parametrize("listener", ["silent", "http"])
+def test_an_address_where_something_else_listens_is_refused_within_seconds(listener, capsys):
+    """#38 item 10: a port held by a listener that is not a Ray head (one that never answers, an
+    HTTP server) is refused before Ray is started, not waited on for minutes."""
+    import http.server
+    import socket
+    import socketserver
+    import threading
+
+    if listener == "silent":
+        server = socket.socket()
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port, stop = server.getsockname()[1], server.close
+    else:
+        httpd = socketserver.TCPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+        threading.Thread(target=httpd.serve_forever, daemon=True).start()
+        port = httpd.server_address[1]
+
+        def stop():
+            httpd.shutdown()
+            httpd.server_close()
+
+    try:
+        for main in (plan_compare, cell_regions):
+            t0 = time.monotonic()
+            with pytest.raises(SystemExit) as exit_:
+                main(["--address", f"127.0.0.1:{port}"])
+            assert exit_.value.code == 2 and time.monotonic() - t0 < 30
+            err = capsys.readouterr().err
+            assert f"127.0.0.1:{port} accepts connections but is no Ray head" in err, err
+    finally:
+        stop()
+
+
 def test_a_bad_ray_address_in_the_environment_is_refused(monkeypatch, capsys):
     monkeypatch.setenv("RAY_ADDRESS", "garbage")
     assert plan_compare(["--trials", "1", "--planners", "rrtconnect"]) == 2

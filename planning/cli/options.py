@@ -115,10 +115,9 @@ def bounded_int_arg(least: int, most: int, what: str):
 def ray_address_arg(text: str) -> str:
     """An argparse ``type`` for a Ray cluster's address: ``auto``, ``host:port`` or
     ``ray://host:port`` (port 1-65535, a host that resolves), checked here so that a malformed one
-    fails before Ray is started; a ``host:port`` where nothing accepts a connection within
-    :data:`ADDRESS_PROBE_TIMEOUT` s is refused too (Ray would wait for minutes)."""
-    import socket
-
+    fails before Ray is started; so is an address where nothing accepts a connection, or where the
+    listener does not answer within :data:`ADDRESS_PROBE_TIMEOUT` s as a Ray head's gRPC servers
+    do (Ray would wait for minutes): :func:`_answers_grpc`."""
     text = text.strip()
     if text == "auto":
         return text
@@ -128,11 +127,47 @@ def ray_address_arg(text: str) -> str:
     if not sep or not host or not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
         raise argparse.ArgumentTypeError(f"{text!r} is not a Ray address: give host:port (port 1-65535), ray://host:port, or auto")
     try:
-        with socket.create_connection((host, int(port_text)), timeout=ADDRESS_PROBE_TIMEOUT):
-            pass
+        answer = _answers_grpc(host, int(port_text))
     except (OSError, UnicodeError) as exc:
         raise argparse.ArgumentTypeError(
             f"nothing accepts connections at {host}:{port_text} ({exc}); start the cluster's head there (`ray start --head`) "
             f"or give its address"
         ) from None
+    if answer:
+        raise argparse.ArgumentTypeError(
+            f"{host}:{port_text} accepts connections but is no Ray head ({answer}); give the address `ray start --head` "
+            f"printed (its GCS port, 6379 by default, or ray://host:10001 for Ray Client)"
+        )
     return text
+
+
+#: The HTTP/2 connection preface and an empty SETTINGS frame: what a gRPC client sends first.
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def _answers_grpc(host: str, port: int) -> str:
+    """Whether the listener at ``host:port`` speaks HTTP/2 as Ray's GCS and Ray Client servers
+    (gRPC) do: sent the connection preface, such a server answers with a SETTINGS frame (type 4)
+    at once. Returns "" when it does, else what it did instead.
+
+    Raises:
+        OSError: nothing accepts a connection there within :data:`ADDRESS_PROBE_TIMEOUT` s.
+    """
+    import socket
+
+    with socket.create_connection((host, port), timeout=ADDRESS_PROBE_TIMEOUT) as conn:
+        try:
+            conn.sendall(_HTTP2_PREFACE)
+            head = b""
+            while len(head) < 9:
+                chunk = conn.recv(9 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            return f"no answer to a gRPC client's greeting within {ADDRESS_PROBE_TIMEOUT:g} s"
+        except OSError as exc:
+            return f"it dropped a gRPC client's greeting: {exc}"
+    if len(head) == 9 and head[3] == 4:
+        return ""
+    return f"it answered a gRPC client's greeting with {head[:24]!r}" if head else "it closed the connection on a gRPC client's greeting"

@@ -4,7 +4,7 @@ arm_model: slide_arm.urdf
 environment_model: scene.sdf
 tcp_frame: tip
 base_frame: base_link
-home_deg: [0.0, 0.0]          # the slide's position is in m: 0 here (a _deg list converts every entry)
+home_deg: [0.0, 0.0]          # the slide's entry is its position in m (a prismatic joint's entry in a _deg list)
 configurations_deg:
   out: [90.0, 0.0]
 acceleration_limits: [2.0, 1.0]
