@@ -24,17 +24,18 @@ browser:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) ; } || \
 	  echo "note: chromium is not installed; the browser tests will fail (install Debian's chromium package)"
 
-# Lint, format and type checks of the library (the same in CI, before the tests).
+# Lint and format checks of the whole tree (library, tests, benchmarks, experiments), type checks
+# of the library (the same in CI, before the tests).
 check: $(STAMP)
-	$(BIN)/ruff check planning rl
-	$(BIN)/ruff format --check planning rl
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/mypy planning rl
 
 # The documentation site (site/): docs/ with the README as its home page, the API from the docstrings.
 docs: $(STAMP)
 	sed 's#](docs/#](#g' README.md > docs/index.md
 	$(BIN)/python -c "from planning.cell_schema import schema_reference; print(schema_reference(), end='')" > docs/cell-yaml.md
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict  # not --quiet: with it, mkdocs 1.6 exits 0 on warnings
 
 test: $(STAMP) browser check docs
 	$(BIN)/python -m pytest -q

@@ -17,8 +17,8 @@ import numpy as np
 
 from planning.analytic_ik import ur5_ik_branches
 from planning.cell import TextileCell
-from planning.query import EMPTY_QUERY
 from planning.ik import NOMINAL_Q, solve_ik
+from planning.query import EMPTY_QUERY
 from planning.tasks import Segment, TaskSampler, load_test_set
 
 
@@ -52,26 +52,63 @@ def main() -> None:
     plant, ctx, tcp = cell.plant, cell._plant_context, cell._tcp  # raw Drake call, for reference
     rows = [
         ("FK tcp_pose (checked input)", median_us(lambda: cell.tcp_pose(pick()), n)),
-        ("FK raw Drake (SetPositions + CalcRelativeTransform)", median_us(lambda: (plant.SetPositions(ctx, pick()), plant.CalcRelativeTransform(ctx, plant.world_frame(), tcp)), n)),
+        (
+            "FK raw Drake (SetPositions + CalcRelativeTransform)",
+            median_us(lambda: (plant.SetPositions(ctx, pick()), plant.CalcRelativeTransform(ctx, plant.world_frame(), tcp)), n),
+        ),
         ("in_collision, free q", median_us(lambda: cell.in_collision(pick(), EMPTY_QUERY), n)),
         ("clearance (default influence 0.25 m)", median_us(lambda: cell.clearance(pick(), EMPTY_QUERY), n // 4)),
         ("clearance (influence 0.05 m)", median_us(lambda: cell.clearance(pick(), EMPTY_QUERY, influence_distance=0.05), n // 4)),
     ]
     batch = free[:100]
-    rows.append(("in_collision_batch, per q (100, 2 threads)", median_us(lambda: cell.in_collision_batch(batch, EMPTY_QUERY), 50, len(batch))))
-    rows.append(("in_collision_batch, per q (100, serial)", median_us(lambda: cell.in_collision_batch(batch, EMPTY_QUERY, parallelize=False), 50, len(batch))))
+    rows.append(
+        ("in_collision_batch, per q (100, 2 threads)", median_us(lambda: cell.in_collision_batch(batch, EMPTY_QUERY), 50, len(batch)))
+    )
+    rows.append(
+        (
+            "in_collision_batch, per q (100, serial)",
+            median_us(lambda: cell.in_collision_batch(batch, EMPTY_QUERY, parallelize=False), 50, len(batch)),
+        )
+    )
     a, b = task.start_q, task.goal_q
     held = task.query(cell)
-    rows.append((f"edge check B->C held bobbin ({np.linalg.norm(b - a):.2f} rad at {cell.edge_step} rad)", median_us(lambda: cell.edge_collision_free(a, b, held), n // 10)))
+    rows.append(
+        (
+            f"edge check B->C held bobbin ({np.linalg.norm(b - a):.2f} rad at {cell.edge_step} rad)",
+            median_us(lambda: cell.edge_collision_free(a, b, held), n // 10),
+        )
+    )
     short = [(q, q + 0.5 * (free[(i + 1) % 100] - q) / max(np.linalg.norm(free[(i + 1) % 100] - q), 1e-9)) for i, q in enumerate(batch)]
     short = [(p, np.clip(e, cell.lower_limits, cell.upper_limits)) for p, e in short]
-    rows.append(("edge check 0.5 rad, free start", median_us(lambda: cell.edge_collision_free(*short[next(it) % 100], EMPTY_QUERY), n // 4)))
-    rows.append(("edges_collision_free batch, per edge (100 x 0.5 rad)", median_us(lambda: cell.edges_collision_free(short, EMPTY_QUERY), 20, len(short))))
+    rows.append(
+        ("edge check 0.5 rad, free start", median_us(lambda: cell.edge_collision_free(*short[next(it) % 100], EMPTY_QUERY), n // 4))
+    )
+    rows.append(
+        (
+            "edges_collision_free batch, per edge (100 x 0.5 rad)",
+            median_us(lambda: cell.edges_collision_free(short, EMPTY_QUERY), 20, len(short)),
+        )
+    )
     poses = [t.goal_pose for t in load_test_set(1)[:20]]
     pose = iter(range(10**9))
-    rows.append(("IK closed form, all branches (ur-analytic-ik, no checks)", median_us(lambda: ur5_ik_branches(cell, poses[next(pose) % 20], NOMINAL_Q), n // 4)))
-    rows.append(("solve_ik analytic (branches + pose and collision checks)", median_us(lambda: solve_ik(cell, poses[next(pose) % 20], EMPTY_QUERY, method="analytic"), n // 10)))
-    rows.append(("solve_ik numeric (Drake InverseKinematics, 8 guesses max)", median_us(lambda: solve_ik(cell, poses[next(pose) % 20], EMPTY_QUERY, rng=0, method="numeric"), 40)))
+    rows.append(
+        (
+            "IK closed form, all branches (ur-analytic-ik, no checks)",
+            median_us(lambda: ur5_ik_branches(cell, poses[next(pose) % 20], NOMINAL_Q), n // 4),
+        )
+    )
+    rows.append(
+        (
+            "solve_ik analytic (branches + pose and collision checks)",
+            median_us(lambda: solve_ik(cell, poses[next(pose) % 20], EMPTY_QUERY, method="analytic"), n // 10),
+        )
+    )
+    rows.append(
+        (
+            "solve_ik numeric (Drake InverseKinematics, 8 guesses max)",
+            median_us(lambda: solve_ik(cell, poses[next(pose) % 20], EMPTY_QUERY, rng=0, method="numeric"), 40),
+        )
+    )
     width = max(len(r[0]) for r in rows)
     print(f"{'query':<{width}}  median us")
     for name, us in rows:

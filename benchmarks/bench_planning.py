@@ -73,18 +73,23 @@ def main() -> None:
         settings = ComparisonSettings(args.parallel_trials, 0, args.time_limit, True, "toppra", workers, None, backend)
         compare_planners(cell, parallel, args.segment, settings, progress=False)
         walls[label] = time.perf_counter() - t0
-    print(f"\n{args.parallel_trials}-trial run, {len(parallel)} planners ({', '.join(parallel)}), segment {args.segment} "
-          f"(worker start-up included): serial {walls['serial']:.1f} s; {args.workers} workers: process pool {walls['pool']:.1f} s "
-          f"({walls['pool'] / walls['serial']:.2f}x serial), local Ray {walls['ray']:.1f} s ({walls['ray'] / walls['serial']:.2f}x serial, "
-          f"{walls['ray'] / walls['pool']:.2f}x the pool)")
+    print(
+        f"\n{args.parallel_trials}-trial run, {len(parallel)} planners ({', '.join(parallel)}), segment {args.segment} "
+        f"(worker start-up included): serial {walls['serial']:.1f} s; {args.workers} workers: process pool {walls['pool']:.1f} s "
+        f"({walls['pool'] / walls['serial']:.2f}x serial), local Ray {walls['ray']:.1f} s ({walls['ray'] / walls['serial']:.2f}x serial, "
+        f"{walls['ray'] / walls['pool']:.2f}x the pool)"
+    )
 
 
 def _table(cell, names: list[str], args) -> None:
-    comparison = run_comparison(cell, names, segment=args.segment, trials=args.trials, seed=0,
-                                time_limit=args.time_limit, simplify=True, progress=False)
+    comparison = run_comparison(
+        cell, names, segment=args.segment, trials=args.trials, seed=0, time_limit=args.time_limit, simplify=True, progress=False
+    )
     print(f"segment {args.segment}, {args.trials} frozen test tasks, seed 0, shortcut on; median ms per trial")
-    print(f"{'planner':12s} {'success':>8s} {'goal IK':>9s} {'planning':>9s} {'p95':>9s} {'shortcut':>9s} {'timing':>9s} "
-          f"{'certify':>9s} {'queries':>8s} {'dense':>9s} {'refine':>9s} {'refined':>8s} {'total':>9s} {'checks':>8s} {'post/plan':>9s}")
+    print(
+        f"{'planner':12s} {'success':>8s} {'goal IK':>9s} {'planning':>9s} {'p95':>9s} {'shortcut':>9s} {'timing':>9s} "
+        f"{'certify':>9s} {'queries':>8s} {'dense':>9s} {'refine':>9s} {'refined':>8s} {'total':>9s} {'checks':>8s} {'post/plan':>9s}"
+    )
     for name in names:
         recs = [r for r in comparison.records if r.planner == name]
         if not recs:
@@ -92,12 +97,14 @@ def _table(cell, names: list[str], args) -> None:
             continue
         pt = np.array([r.planning_time for r in recs]) * 1e3
         refined = [r for r in recs if r.timing_refinements]
-        print(f"{name:12s} {np.mean([r.success for r in recs]):8.0%} {_ms([r.ik_time for r in recs])} {np.median(pt):9.2f} "
-              f"{np.percentile(pt, 95):9.2f} {_ms([r.simplify_time for r in recs if r.found_path])} {_ms([r.timing_time for r in recs])} "
-              f"{_ms([r.certificate_time for r in recs])} {np.median([r.certificate_queries for r in recs if r.found_path] or [0]):8.0f} "
-              f"{_ms([r.dense_check_time for r in recs])} "
-              f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {_ms([r.total_time for r in recs if r.success])} "
-              f"{np.median([r.collision_checks for r in recs]):8.0f} {_post_ratio(recs):9.2f}")
+        print(
+            f"{name:12s} {np.mean([r.success for r in recs]):8.0%} {_ms([r.ik_time for r in recs])} {np.median(pt):9.2f} "
+            f"{np.percentile(pt, 95):9.2f} {_ms([r.simplify_time for r in recs if r.found_path])} {_ms([r.timing_time for r in recs])} "
+            f"{_ms([r.certificate_time for r in recs])} {np.median([r.certificate_queries for r in recs if r.found_path] or [0]):8.0f} "
+            f"{_ms([r.dense_check_time for r in recs])} "
+            f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {_ms([r.total_time for r in recs if r.success])} "
+            f"{np.median([r.collision_checks for r in recs]):8.0f} {_post_ratio(recs):9.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -77,10 +77,22 @@ def make_learner(name: str, env: TextileCellEnv):
 
     from rl.noise import make_noise
 
-    return DDPG("MlpPolicy", env, learning_rate=hp.learning_rate, gamma=hp.gamma, tau=hp.tau, batch_size=hp.batch_size,
-                learning_starts=hp.learning_starts, buffer_size=1_000_000, train_freq=1, gradient_steps=1,
-                action_noise=make_noise("ou", 6, exploration=hp.exploration, seed=0),
-                policy_kwargs={"net_arch": list(hp.net_arch)}, seed=0, verbose=0)
+    return DDPG(
+        "MlpPolicy",
+        env,
+        learning_rate=hp.learning_rate,
+        gamma=hp.gamma,
+        tau=hp.tau,
+        batch_size=hp.batch_size,
+        learning_starts=hp.learning_starts,
+        buffer_size=1_000_000,
+        train_freq=1,
+        gradient_steps=1,
+        action_noise=make_noise("ou", 6, exploration=hp.exploration, seed=0),
+        policy_kwargs={"net_arch": list(hp.net_arch)},
+        seed=0,
+        verbose=0,
+    )
 
 
 def training_steps_per_s(name: str, steps: int) -> float:
@@ -120,7 +132,9 @@ def main() -> None:
     cell = TextileCell()
     us = env_step_us(TextileCellEnv(2, cell=cell, max_steps=1000), args.steps)
     print(f"env step (segment 2, no policy), median: {us:.1f} us  ({1e6 / us:.0f} steps/s)")
-    print(f"vector of two envs (SyncVectorEnv): {vector_steps_per_s(lambda: TextileCellEnv(2, max_steps=1000), args.steps // 2):.0f} env steps/s")
+    print(
+        f"vector of two envs (SyncVectorEnv): {vector_steps_per_s(lambda: TextileCellEnv(2, max_steps=1000), args.steps // 2):.0f} env steps/s"
+    )
     print(f"hierarchical replay sampling, batch 64 from 100k transitions: {sampling_us(2000):.1f} us per batch")
     alone: dict[str, list[float]] = {}
     pairs: dict[str, list[float]] = {}
@@ -131,17 +145,23 @@ def main() -> None:
             pairs.setdefault(name, []).extend(side_by_side(name, args.train_steps, processes=2))
             print(f"  ... {name}: alone {alone[name][-1]:.0f}, side by side {', '.join(f'{x:.0f}' for x in pairs[name][-2:])}", flush=True)
     for name in LEARNERS:
-        print(f"  {name:9s} alone: {np.median(alone[name]):6.0f}   two side by side: {np.median(pairs[name]):6.0f} each "
-              f"(runs: {', '.join(f'{x:.0f}' for x in pairs[name])})")
+        print(
+            f"  {name:9s} alone: {np.median(alone[name]):6.0f}   two side by side: {np.median(pairs[name]):6.0f} each "
+            f"(runs: {', '.join(f'{x:.0f}' for x in pairs[name])})"
+        )
     base_alone, base_pair = np.median(alone["sb3-ddpg"]), np.median(pairs["sb3-ddpg"])
-    print(f"speed-up of ddpg over unmodified SB3 DDPG: {np.median(alone['ddpg']) / base_alone:.2f}x alone, "
-          f"{np.median(pairs['ddpg']) / base_pair:.2f}x per run with two side by side (how sweeps run)")
-    print(f"  of which the code (both on one torch thread): {np.median(alone['ddpg']) / np.median(alone['sb3-ddpg-1t']):.2f}x alone, "
-          f"{np.median(pairs['ddpg']) / np.median(pairs['sb3-ddpg-1t']):.2f}x side by side")
-    print(f"hm-ddpg / ddpg training speed: {np.median(pairs['hm-ddpg']) / np.median(pairs['ddpg']):.3f} (side by side), "
-          f"{np.median(alone['hm-ddpg']) / np.median(alone['ddpg']):.3f} (alone)")
-
-
+    print(
+        f"speed-up of ddpg over unmodified SB3 DDPG: {np.median(alone['ddpg']) / base_alone:.2f}x alone, "
+        f"{np.median(pairs['ddpg']) / base_pair:.2f}x per run with two side by side (how sweeps run)"
+    )
+    print(
+        f"  of which the code (both on one torch thread): {np.median(alone['ddpg']) / np.median(alone['sb3-ddpg-1t']):.2f}x alone, "
+        f"{np.median(pairs['ddpg']) / np.median(pairs['sb3-ddpg-1t']):.2f}x side by side"
+    )
+    print(
+        f"hm-ddpg / ddpg training speed: {np.median(pairs['hm-ddpg']) / np.median(pairs['ddpg']):.3f} (side by side), "
+        f"{np.median(alone['hm-ddpg']) / np.median(alone['ddpg']):.3f} (alone)"
+    )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,11 @@ def test_set_table(policies: Path, arrows: dict[int, str] = ARROWS) -> str:
     for path in sorted(policies.glob("*.json")):
         prov = json.loads(path.read_text())["provenance"]
         t, sel, hp = prov["test_set"], prov.get("selected_iterate", {}), prov.get("hyperparameters", {})
-        chosen = (f"iterate of episode {sel['episode']}, the best validated on {sel['episodes']} tasks"
-                  if sel.get("rule") != "last" and "episodes" in sel else "last iterate")
+        chosen = (
+            f"iterate of episode {sel['episode']}, the best validated on {sel['episodes']} tasks"
+            if sel.get("rule") != "last" and "episodes" in sel
+            else "last iterate"
+        )
         lines.append(
             f"| `{path.stem}` | {arrows.get(prov['segment'], prov['segment'])} | **{100 * t['success_rate']:.1f} %** "
             f"({t['episodes']} tasks) | {100 * t['collision_rate']:.1f} % | {t['steps_mean']:.1f} ± {t['steps_sd']:.1f} | "
@@ -45,8 +48,12 @@ def noise_table(results: Path) -> str:
     lines = ["| policy | " + " | ".join(label for _, label in NOISES) + " |", "| --- |" + " --- |" * len(NOISES)]
     for path in sorted(results.glob("*-segment[123].json")):
         by_noise = {r["noise"]: r for r in json.loads(path.read_text())["results"]}
-        cells = [f"{100 * by_noise[n]['success_rate']:.0f} % ({by_noise[n]['steps_mean']:.0f} steps, {by_noise[n]['episodes']} ep.)"
-                 if n in by_noise else "-" for n, _ in NOISES]
+        cells = [
+            f"{100 * by_noise[n]['success_rate']:.0f} % ({by_noise[n]['steps_mean']:.0f} steps, {by_noise[n]['episodes']} ep.)"
+            if n in by_noise
+            else "-"
+            for n, _ in NOISES
+        ]
         lines.append(f"| `{path.stem}` | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -65,12 +72,16 @@ if __name__ == "__main__":
     cell = SHIPPED_CELLS["machine-tending"]
     moves = {m.number: f"{m.number} ({m.name})" for m in load_cell_config(cell).moves}
     print("## The machine-tending cell's policies\n")
-    print("From `models/machine_tending/policies/*.json` and `docs/results/machine-tending/*-segmentN.json` "
-          "([the cell](../machine-tending.md)).\n")
+    print(
+        "From `models/machine_tending/policies/*.json` and `docs/results/machine-tending/*-segmentN.json` "
+        "([the cell](../machine-tending.md)).\n"
+    )
     print(test_set_table(cell / "policies", moves) + "\n")
     noise_results = ROOT / "docs" / "results" / "machine-tending"
     if list(noise_results.glob("*-segment[123].json")):
         print(noise_table(noise_results))
     else:
-        print("Not yet tested under noise: `rl-eval --policy models/machine_tending/policies/<policy> --max-steps 400 "
-              "--noise-test --json docs/results/machine-tending/<policy>.json` adds them here.")
+        print(
+            "Not yet tested under noise: `rl-eval --policy models/machine_tending/policies/<policy> --max-steps 400 "
+            "--noise-test --json docs/results/machine-tending/<policy>.json` adds them here."
+        )

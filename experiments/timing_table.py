@@ -26,19 +26,23 @@ def table(runs: Path) -> str:
             for r in csv.DictReader(fh):
                 if r["success"] == "True":
                     rows.setdefault(r["planner"], {}).setdefault(timing, []).append(r)
-    lines = ["| planner | timing | successes | duration s | peak jerk / limit | RMS jerk rad/s^3 | timing ms |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| planner | timing | successes | duration s | peak jerk / limit | RMS jerk rad/s^3 | timing ms |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for planner, by_timing in rows.items():
         for timing, label in TIMINGS.items():
             recs = by_timing.get(timing, [])
             if not recs:
                 continue
 
-            def med(key: str, scale: float = 1.0) -> float:
+            def med(key: str, scale: float = 1.0, recs: list = recs) -> float:
                 return statistics.median(float(r[key]) * scale for r in recs)
 
-            lines.append(f"| {planner} | {label} | {len(recs)} | {med('duration'):.2f} | {med('peak_jerk_ratio'):.2f} | "
-                         f"{med('rms_jerk'):.0f} | {med('timing_time', 1e3):.1f} |")
+            lines.append(
+                f"| {planner} | {label} | {len(recs)} | {med('duration'):.2f} | {med('peak_jerk_ratio'):.2f} | "
+                f"{med('rms_jerk'):.0f} | {med('timing_time', 1e3):.1f} |"
+            )
     return "\n".join(lines) + "\n"
 
 

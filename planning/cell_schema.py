@@ -179,7 +179,9 @@ class CellFile(KeyedMapping):
     tcp_frame: str = Field(description="the tool centre point's frame in the arm model")
     base_frame: str = Field(description="the arm's frame welded to W")
     home_deg: JointVector = Field(description="home configuration, one entry per joint (degrees; m for a prismatic joint)")
-    configurations_deg: dict[str, JointVector] = Field(default={}, description="more named configurations (degrees; m for a prismatic joint)")
+    configurations_deg: dict[str, JointVector] = Field(
+        default={}, description="more named configurations (degrees; m for a prismatic joint)"
+    )
     acceleration_limits: JointVector = Field(description="joint acceleration limits, one per joint (rad/s^2, or m/s^2 for a slide)")
     jerk_limits: JointVector | None = Field(
         default=None, description=f"joint jerk limits (rad/s^3); default {DEFAULT_JERK_FACTOR:g} x the acceleration limits"

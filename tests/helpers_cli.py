@@ -25,8 +25,15 @@ def strict_json(path: Path):
 
 def tiny_config(episodes=3, **kw):
     kw.setdefault("checkpoint_every", 1)
-    return TrainConfig(segment=2, algo="hm-ddpg", episodes=episodes, max_steps=20, seed=3,
-                       hp=Hyperparameters(learning_starts=30, net_arch=[16, 16], saturation_episode=2), **kw)
+    return TrainConfig(
+        segment=2,
+        algo="hm-ddpg",
+        episodes=episodes,
+        max_steps=20,
+        seed=3,
+        hp=Hyperparameters(learning_starts=30, net_arch=[16, 16], saturation_episode=2),
+        **kw,
+    )
 
 
 def csv_rows(path):
@@ -64,8 +71,11 @@ def compare_cli(argv, capsys=None):
 def small_disk(path: Path, size: str):
     """A tmpfs of ``size`` at ``path`` (root on Linux); None where it cannot be mounted."""
     path.mkdir(parents=True, exist_ok=True)
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
-                             capture_output=True).returncode == 0 if os.geteuid() == 0 else False
+    mounted = (
+        subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True).returncode == 0
+        if os.geteuid() == 0
+        else False
+    )
     try:
         yield path if mounted else None
     finally:

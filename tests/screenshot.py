@@ -52,11 +52,24 @@ def screenshot(html: Path, png: Path, *, size: tuple[int, int] = (900, 600), bud
     png.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as profile:
         cmd = [
-            binary, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            f"--user-data-dir={profile}", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
-            f"--window-size={size[0]},{size[1]}", f"--virtual-time-budget={budget_ms}",
-            "--enable-logging=stderr", "--v=0", f"--screenshot={png}", Path(html).resolve().as_uri(),
+            binary,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={profile}",
+            "--enable-unsafe-swiftshader",
+            "--use-angle=swiftshader",
+            f"--window-size={size[0]},{size[1]}",
+            f"--virtual-time-budget={budget_ms}",
+            "--enable-logging=stderr",
+            "--v=0",
+            f"--screenshot={png}",
+            Path(html).resolve().as_uri(),
         ]
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if not png.is_file():

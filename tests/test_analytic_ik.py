@@ -40,7 +40,10 @@ def test_analytic_and_numeric_ik_agree_on_200_poses(cell):
         assert any(_same_angles(s, q) for s in branches)  # the configuration we started from is one of them
         numeric = solve_ik(cell, X, NONE, rng=poses, num_seeds=4, method="numeric")
         if numeric.success:  # its branch is found analytically
-            assert any(_same_angles(s, numeric.q, atol=2e-3) for s in branches), (numeric.q, branches)  # numeric: within its 1e-5 m, 1e-4 rad tolerances
+            assert any(_same_angles(s, numeric.q, atol=2e-3) for s in branches), (
+                numeric.q,
+                branches,
+            )  # numeric: within its 1e-5 m, 1e-4 rad tolerances
         analytic = solve_ik(cell, X, NONE, method="analytic")
         assert analytic.success and analytic.solver_calls == 1
         assert np.linalg.norm(cell.tcp_pose(analytic.q).translation() - X.translation()) < 1e-6

@@ -53,8 +53,9 @@ def test_the_numeric_ik_takes_its_settings_from_cell_yaml(models, cell):
 
 
 def test_the_viewer_draws_an_arm_of_any_name(models):
-    from planning.viz import draw_ghost, start_meshcat
     from pydrake.geometry import Rgba
+
+    from planning.viz import draw_ghost, start_meshcat
 
     urdf = models / "ur5_claw.urdf"
     urdf.write_text(urdf.read_text().replace('<robot name="ur5_claw"', '<robot name="my_arm"', 1))

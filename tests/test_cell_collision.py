@@ -10,8 +10,14 @@ from planning.query import EMPTY_QUERY as NONE
 from planning.tasks import Segment, TaskSampler
 
 ARM_BODIES = {
-    "base_link", "shoulder_link", "upper_arm_link", "forearm_link",
-    "wrist_1_link", "wrist_2_link", "wrist_3_link", "claw",
+    "base_link",
+    "shoulder_link",
+    "upper_arm_link",
+    "forearm_link",
+    "wrist_1_link",
+    "wrist_2_link",
+    "wrist_3_link",
+    "claw",
 }
 
 
@@ -165,8 +171,13 @@ def test_interleaved_queries_on_one_cell_answer_as_each_alone(cell, rng):
     any order, answer as each would alone (the same cell, the same configurations)."""
     qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(60)]
     spot = (cell.config.region_1.low + cell.config.region_1.high) / 2
-    queries = [NONE, cell.bobbin_query(BobbinState(BobbinMode.HELD)), cell.bobbin_query(BobbinState(BobbinMode.RESTING, spot)),
-               NONE.with_margin(0.05), cell.bobbin_query(BobbinState(BobbinMode.HELD), margin=0.03)]
+    queries = [
+        NONE,
+        cell.bobbin_query(BobbinState(BobbinMode.HELD)),
+        cell.bobbin_query(BobbinState(BobbinMode.RESTING, spot)),
+        NONE.with_margin(0.05),
+        cell.bobbin_query(BobbinState(BobbinMode.HELD), margin=0.03),
+    ]
     alone = {k: [cell.in_collision(q, query) for q in qs] for k, query in enumerate(queries)}
     alone_d = {k: [cell.clearance(q, query).distance for q in qs[:10]] for k, query in enumerate(queries)}
     assert len({tuple(v) for v in alone.values()}) >= 3  # the queries do differ

@@ -157,7 +157,7 @@ def _wire_across(cell, traj, query):
                     def wire_at(s, centre=where[1], n=n, rpy=rpy):
                         return FixedObject("wire", Shape("cylinder", (0.0005, 0.03)), ObjectPose(tuple(centre + s * n), rpy))
 
-                    def hit(s):
+                    def hit(s, qm=qm):
                         return cell.in_collision(qm, query.with_fixed(wire_at(s)))
 
                     lo, hi = 0.0, 0.3
@@ -226,8 +226,9 @@ def test_a_colliding_trajectory_is_not_proven(cell):
 def test_every_success_is_certified_and_free_at_fine_samples(cell, tending, name):
     c = _cells(cell, tending)[name]
     for move in c.config.moves:
-        cmp = run_comparison(c, ["rrtconnect", "spline", "prm"], segment=move.number, trials=3, seed=23, time_limit=5.0,
-                             simplify=True, progress=False)
+        cmp = run_comparison(
+            c, ["rrtconnect", "spline", "prm"], segment=move.number, trials=3, seed=23, time_limit=5.0, simplify=True, progress=False
+        )
         for r in cmp.records:
             assert CERTIFICATE_DISAGREES not in r.failure
             assert r.success <= r.certified, (r.planner, r.failure)
@@ -282,7 +283,7 @@ def test_the_reaches_use_up_a_budget_and_no_more(cell):
         closing = _ClosingBounds(bounds, times, w, 0.05)
         rates = np.vstack([table @ w.T, (table @ w.T).max(axis=0)])  # the unlisted type last
 
-        def closed(kind: int, t0: float, t1: float) -> float:
+        def closed(kind: int, t0: float, t1: float, times=times, rates=rates) -> float:
             overlap = np.clip(np.minimum(times[1:], t1) - np.maximum(times[:-1], t0), 0.0, None)
             return float(rates[kind] @ overlap)
 
@@ -307,7 +308,9 @@ def test_a_segment_is_proven_to_keep_its_margin_or_refused(cell):
     from planning.timing import time_parameterize
 
     margin = 0.0025
-    task = next(t for t in load_test_set(2, cell=cell)[:10] if certify_segment(cell, t.start_q, t.goal_q, t.query(cell), margin=margin).proven)
+    task = next(
+        t for t in load_test_set(2, cell=cell)[:10] if certify_segment(cell, t.start_q, t.goal_q, t.query(cell), margin=margin).proven
+    )
     query, free = task.query(cell), (task.start_q, task.goal_q)
     cert = certify_segment(cell, *free, query, margin=margin)
     assert cert.queries > 1 and cert.clearance >= margin + FLOOR and cert.time == pytest.approx(np.linalg.norm(free[1] - free[0]))
@@ -387,7 +390,9 @@ def test_a_joint_the_bounds_do_not_cover_is_refused_by_name(tmp_path):
 </model></sdf>
 """)
     yml = d / "cell.yaml"
-    yml.write_text(yml.read_text().replace("arm_model: slide_arm.urdf", "arm_model: wrist_arm.sdf").replace("out: [90.0, 0.0]", "out: [20.0, 10.0]"))
+    yml.write_text(
+        yml.read_text().replace("arm_model: slide_arm.urdf", "arm_model: wrist_arm.sdf").replace("out: [90.0, 0.0]", "out: [20.0, 10.0]")
+    )
     from planning.errors import CellModelError
 
     with pytest.raises(CellModelError, match=r"joint wrist is a universal joint \(2 positions\)"):
@@ -409,4 +414,7 @@ def test_a_slides_entries_of_the_deg_lists_are_metres(tmp_path):
     assert c.home == pytest.approx([np.radians(10.0), 0.3])
     assert c.config.configurations["out"] == pytest.approx([np.pi / 2, 0.45])
     assert c.config.ik_nominal == pytest.approx([np.pi / 4, 0.25])
-    assert c.tcp_position(c.home)[:2] == pytest.approx(c.tcp_position(np.array([np.radians(10.0), 0.0]))[:2] + 0.3 * np.array([np.cos(np.radians(10.0)), np.sin(np.radians(10.0))]), abs=1e-9)
+    assert c.tcp_position(c.home)[:2] == pytest.approx(
+        c.tcp_position(np.array([np.radians(10.0), 0.0]))[:2] + 0.3 * np.array([np.cos(np.radians(10.0)), np.sin(np.radians(10.0))]),
+        abs=1e-9,
+    )

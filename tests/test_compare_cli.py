@@ -20,8 +20,23 @@ from planning.planners import registry
 def test_compare_writes_records_and_sqlite(tmp_path, capsys):
     out = tmp_path / "run"
     html = tmp_path / "replay.html"
-    code = main(["--segment", "2", "--planners", "rrtconnect,spline", "--trials", "3", "--seed", "1",
-                 "--out", str(out), "--html", str(html), "--no-progress"])
+    code = main(
+        [
+            "--segment",
+            "2",
+            "--planners",
+            "rrtconnect,spline",
+            "--trials",
+            "3",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--html",
+            str(html),
+            "--no-progress",
+        ]
+    )
     assert code == 0
     text = capsys.readouterr().out
     assert "rrtconnect" in text and "spline" in text and "plan ms med" in text
@@ -35,8 +50,9 @@ def test_compare_writes_records_and_sqlite(tmp_path, capsys):
         assert con.execute("SELECT count(*) FROM experiments").fetchone()[0] == 1
         names = {n for (n,) in con.execute("SELECT name FROM plannerConfigs")}
         assert names == {"geometric_rrtconnect", "geometric_spline"}
-        solved = con.execute("SELECT solved, time FROM runs r JOIN plannerConfigs p ON r.plannerid = p.id "
-                             "WHERE p.name = 'geometric_rrtconnect'").fetchall()
+        solved = con.execute(
+            "SELECT solved, time FROM runs r JOIN plannerConfigs p ON r.plannerid = p.id WHERE p.name = 'geometric_rrtconnect'"
+        ).fetchall()
         assert len(solved) == 3 and all(t > 0 for _, t in solved)
     finally:
         con.close()
@@ -44,12 +60,15 @@ def test_compare_writes_records_and_sqlite(tmp_path, capsys):
     assert len(page) > 100_000 and "<html" in page.lower()
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--segment", "4"], "this cell's segments (moves) are 1 (A-to-B), 2 (B-to-C), 3 (C-to-A)"),
-    (["--planners", "rrtconnect,warp-drive"], "valid planners: rrtconnect"),
-    (["--trials", "0"], "--trials must be at least 1"),
-    (["--time-limit", "-1"], "--time-limit must be a positive"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--segment", "4"], "this cell's segments (moves) are 1 (A-to-B), 2 (B-to-C), 3 (C-to-A)"),
+        (["--planners", "rrtconnect,warp-drive"], "valid planners: rrtconnect"),
+        (["--trials", "0"], "--trials must be at least 1"),
+        (["--time-limit", "-1"], "--time-limit must be a positive"),
+    ],
+)
 def test_bad_arguments_exit_non_zero_with_the_valid_choices(argv, words, capsys):
     assert main(argv + ["--no-progress"]) == 2
     assert words in capsys.readouterr().err
@@ -107,8 +126,23 @@ def test_a_run_where_no_planner_could_run_writes_nothing(tmp_path, capsys):
 @pytest.mark.slow  # seconds of planning
 def test_sigint_keeps_every_finished_trial(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--planners", "rrtconnect,spline", "--trials", "300",
-                             "--no-progress", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "planning.cli.compare",
+            "--planners",
+            "rrtconnect,spline",
+            "--trials",
+            "300",
+            "--no-progress",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline:
@@ -132,12 +166,15 @@ def test_sigint_keeps_every_finished_trial(tmp_path):
         con.close()
 
 
-@pytest.mark.parametrize("make_argv, words", [
-    (lambda d: ["--out", str(d / "a-file")], "is a file, not a folder"),
-    (lambda d: ["--out", "/proc/no-such-place/run"], "cannot be written"),
-    (lambda d: ["--out", str(d / "run"), "--html", str(d / "a-file" / "replay.html")], "is a file, not a folder"),
-    (lambda d: ["--out", str(d / "run"), "--seed", str(2**63)], "--seed must be an integer from 0"),
-])
+@pytest.mark.parametrize(
+    "make_argv, words",
+    [
+        (lambda d: ["--out", str(d / "a-file")], "is a file, not a folder"),
+        (lambda d: ["--out", "/proc/no-such-place/run"], "cannot be written"),
+        (lambda d: ["--out", str(d / "run"), "--html", str(d / "a-file" / "replay.html")], "is a file, not a folder"),
+        (lambda d: ["--out", str(d / "run"), "--seed", str(2**63)], "--seed must be an integer from 0"),
+    ],
+)
 def test_plan_compare_checks_its_outputs_before_working(tmp_path, capsys, make_argv, words):
     from planning.cli.compare import main
 
@@ -168,13 +205,16 @@ def test_empty_planner_lists_are_refused(tmp_path, capsys, value):
     assert code == 2 and "names no planner" in cap.err
 
 
-@pytest.mark.parametrize("cli, argv", [
-    ("planning.cli.compare", ["--out", ""]),
-    ("rl.cli.train", ["--out", ""]),
-    ("rl.cli.sweep", ["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--out", ""]),
-    ("rl.cli.eval", ["--policy", ""]),
-    ("rl.cli.report", [""]),
-])
+@pytest.mark.parametrize(
+    "cli, argv",
+    [
+        ("planning.cli.compare", ["--out", ""]),
+        ("rl.cli.train", ["--out", ""]),
+        ("rl.cli.sweep", ["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--out", ""]),
+        ("rl.cli.eval", ["--policy", ""]),
+        ("rl.cli.report", [""]),
+    ],
+)
 def test_empty_paths_are_refused(cli, argv, capsys):
     import importlib
 
@@ -188,9 +228,25 @@ def test_sigkill_during_overwrite_leaves_the_old_set_and_marked_partial_records(
     out = tmp_path / "run"
     assert compare_cli(["--planners", "spline", "--trials", "2", "--out", str(out)])[0] == 0
     old = {name: (out / name).read_bytes() for name in ("trials.csv", "trials.json", "benchmark.db")}
-    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--planners", "rrtconnect,spline", "--trials", "300",
-                             "--no-progress", "--workers", "1", "--out", str(out), "--overwrite"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "planning.cli.compare",
+            "--planners",
+            "rrtconnect,spline",
+            "--trials",
+            "300",
+            "--no-progress",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--overwrite",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     partial = out / "trials.partial.csv"
     try:
         wait_for_rows(partial, 4)
@@ -221,9 +277,27 @@ def test_overwrite_replaces_a_symlinked_result_file_not_its_target(tmp_path):
 @pytest.mark.slow  # seconds of planning in a subprocess
 def test_an_interrupted_segment_all_report_says_so(tmp_path):
     out = tmp_path / "all"
-    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--segment", "all", "--planners", "rrtconnect,spline",
-                             "--trials", "300", "--workers", "1", "--no-progress", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "planning.cli.compare",
+            "--segment",
+            "all",
+            "--planners",
+            "rrtconnect,spline",
+            "--trials",
+            "300",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wait_for_rows(out / "segment-1" / "trials.partial.csv", 4)
         proc.send_signal(signal.SIGINT)

@@ -21,8 +21,12 @@ ARGS = ["--planners", "rrtconnect,spline,hm-ddpg", "--trials", "8", "--seed", "3
 
 
 def _start(out: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "planning.cli.compare", *ARGS, *extra, "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "planning.cli.compare", *ARGS, *extra, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_for_trials(out: Path, n: int, proc: subprocess.Popen) -> None:

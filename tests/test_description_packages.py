@@ -101,8 +101,26 @@ def test_every_classical_planner_runs_on_the_arm(tmp_path, name, capsys):
     d = cell_folder(tmp_path, name)
     assert cell_tasks(["--models", str(d), "--segment", "2", "--tasks", "8", "--no-progress"]) == 0
     out = tmp_path / "run"
-    assert plan_compare(["--models", str(d), "--segment", "2", "--planners", CLASSICAL, "--trials", "5", "--workers", "1",
-                         "--no-progress", "--out", str(out)]) == 0
+    assert (
+        plan_compare(
+            [
+                "--models",
+                str(d),
+                "--segment",
+                "2",
+                "--planners",
+                CLASSICAL,
+                "--trials",
+                "5",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "gcs: not run:" in text and "cell-regions" in text  # no regions grown for it
     _, records = load_records(out / "trials.json")

@@ -129,8 +129,12 @@ def test_route_term_follows_the_taught_route(cell):
     _, r, _, _, info = e.step(step)
     w = e.weights
     moved = np.linalg.norm(step * MAX_JOINT_STEP)
-    expected = (w.progress_route * moved + w.progress_position * (info0["position_error"] - info["position_error"])
-                + w.progress_orientation * (info0["orientation_error"] - info["orientation_error"]) - w.step_cost)
+    expected = (
+        w.progress_route * moved
+        + w.progress_position * (info0["position_error"] - info["position_error"])
+        + w.progress_orientation * (info0["orientation_error"] - info["orientation_error"])
+        - w.step_cost
+    )
     assert r == pytest.approx(expected, rel=1e-6)
     g_after = e.route.distance_to_go(e.q)
     assert g_after == pytest.approx(e.route.length - moved, rel=1e-9)
@@ -150,7 +154,8 @@ def test_joint_route_distance_to_go():
     assert route.distance_to_go(np.array([1.2, 1.0])) == pytest.approx(1.2)  # 0.2 off the second piece
     # Weight 1: from the start, cutting across to the last piece looks shorter than the route.
     assert JointRoute(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]]), off_route_weight=1.0).distance_to_go(
-        np.zeros(2)) == pytest.approx(2.0)
+        np.zeros(2)
+    ) == pytest.approx(2.0)
     weighted = JointRoute(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]]), off_route_weight=3.0)
     assert weighted.distance_to_go(np.zeros(2)) == pytest.approx(4.0)
     assert weighted.distance_to_go(np.array([0.5, 0.1])) == pytest.approx(3 * 0.1 + 3.5)

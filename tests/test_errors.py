@@ -79,7 +79,9 @@ def test_malformed_yaml(model_copy):
     (model_copy / "cell.yaml").write_text("home_deg: [1, 2\n")
     with pytest.raises(CellModelError, match="not valid YAML"):
         TextileCell(model_copy)
-    (model_copy / "cell.yaml").write_text((DEFAULT_MODEL_DIR / "cell.yaml").read_text().replace("home_deg: [150.0, -100.0, 35.0, -100.0, -90.0, 0.0]", "home_deg: [1, 2]"))
+    (model_copy / "cell.yaml").write_text(
+        (DEFAULT_MODEL_DIR / "cell.yaml").read_text().replace("home_deg: [150.0, -100.0, 35.0, -100.0, -90.0, 0.0]", "home_deg: [1, 2]")
+    )
     with pytest.raises(CellModelError, match="'home_deg' must be a list of 6"):
         TextileCell(model_copy)
 
@@ -105,12 +107,15 @@ def test_arguments_that_would_abort_drake_raise_instead(cell, tmp_path):
         TextileCell(models)
 
 
-@pytest.mark.parametrize("file, old, new, words", [
-    ("cell.yaml", "acceleration_limits: [4.0,", "acceleration_limits: [0.0,", "acceleration limit 0.0"),
-    ("ur5_claw.urdf", 'velocity="3.14159265"', 'velocity="-1"', "velocity limit -1;"),
-    ("cell.yaml", "home_deg: [150.0,", "home_deg: [200.0,", "home pose is unusable"),
-    ("cell.yaml", "home_deg: [150.0, -100.0, 35.0", "home_deg: [150.0, -80.0, 35.0", "is in collision"),
-])
+@pytest.mark.parametrize(
+    "file, old, new, words",
+    [
+        ("cell.yaml", "acceleration_limits: [4.0,", "acceleration_limits: [0.0,", "acceleration limit 0.0"),
+        ("ur5_claw.urdf", 'velocity="3.14159265"', 'velocity="-1"', "velocity limit -1;"),
+        ("cell.yaml", "home_deg: [150.0,", "home_deg: [200.0,", "home pose is unusable"),
+        ("cell.yaml", "home_deg: [150.0, -100.0, 35.0", "home_deg: [150.0, -80.0, 35.0", "is in collision"),
+    ],
+)
 def test_unusable_models_are_rejected(models_without_policies, file, old, new, words):
     edit_file(models_without_policies / file, old, new)
     with pytest.raises(CellModelError, match=words):

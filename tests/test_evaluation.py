@@ -48,8 +48,21 @@ def test_success_within_equals_episodes_played_with_the_looser_tolerance(cell, m
 
 def test_rl_eval_reports_success_within_looser_tolerances(tmp_path, capsys):
     out = tmp_path / "eval.json"
-    rc = rl_eval_main(["--policy", SHIPPED_SEGMENT1, "--episodes", "5", "--max-steps", "100", "--tolerances-mm", "10,25",
-                       "--json", str(out), "--no-progress"])
+    rc = rl_eval_main(
+        [
+            "--policy",
+            SHIPPED_SEGMENT1,
+            "--episodes",
+            "5",
+            "--max-steps",
+            "100",
+            "--tolerances-mm",
+            "10,25",
+            "--json",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     assert "success within 25 mm" in capsys.readouterr().out
     within = json.loads(out.read_text())["success_within_mm"]
@@ -61,11 +74,14 @@ def test_rl_eval_reports_success_within_looser_tolerances(tmp_path, capsys):
 # --------------------------------------------------------------------------- bad input and faults
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--episodes", "501"], "--episodes must be from 1 to 500"),
-    (["--noise-test", "--noise-episodes", "0"], "--noise-episodes must be at least 1"),
-    (["--json", "/proc/no-such-place/eval.json"], "cannot be written"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--episodes", "501"], "--episodes must be from 1 to 500"),
+        (["--noise-test", "--noise-episodes", "0"], "--noise-episodes must be at least 1"),
+        (["--json", "/proc/no-such-place/eval.json"], "cannot be written"),
+    ],
+)
 def test_rl_eval_checks_its_options_first(argv, words, capsys):
     from rl.cli.eval import main
 

@@ -88,8 +88,13 @@ def test_absurd_counts_are_refused(option, capsys):
 
 
 def test_sigint_during_an_audit_ends_cleanly():
-    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.regions", "--segment", "2", "--audit", "60"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planning.cli.regions", "--segment", "2", "--audit", "60"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
     time.sleep(6)  # the cell loaded, the audit under way
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
@@ -111,8 +116,24 @@ def test_a_cell_folder_that_cannot_take_the_files_is_refused_first(tmp_path, nam
 
 def test_a_count_too_large_for_sqlite_fails_that_trial_only(tmp_path, capsys):
     out = tmp_path / "run"
-    assert plan_compare(["--planners", "huge,rrtconnect", "--trials", "2", "--workers", "1", "--no-progress", "--out", str(out),
-                         "--register", "huge=helpers_planners:HugeCountPlanner"]) == 0
+    assert (
+        plan_compare(
+            [
+                "--planners",
+                "huge,rrtconnect",
+                "--trials",
+                "2",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(out),
+                "--register",
+                "huge=helpers_planners:HugeCountPlanner",
+            ]
+        )
+        == 0
+    )
     _, records = load_records(out / "trials.json")
     huge = [r for r in records if r.planner == "huge"]
     assert [r.failure_kind for r in huge] == ["invalid_output"] * 2 and "stored in SQLite" in huge[0].failure
@@ -121,8 +142,10 @@ def test_a_count_too_large_for_sqlite_fails_that_trial_only(tmp_path, capsys):
 
 def _killed_run(tmp_path) -> Path:
     out = tmp_path / "run"
-    assert plan_compare(["--planners", "rrtconnect", "--trials", "3", "--seed", "4", "--workers", "1", "--no-progress",
-                         "--out", str(out)]) == 0
+    assert (
+        plan_compare(["--planners", "rrtconnect", "--trials", "3", "--seed", "4", "--workers", "1", "--no-progress", "--out", str(out)])
+        == 0
+    )
     lines = [json.dumps(r) for r in json.loads((out / "trials.json").read_text())["records"][:1]]
     for f in ("trials.json", "trials.csv", "benchmark.db"):
         (out / f).unlink()

@@ -45,8 +45,21 @@ def test_an_edited_cell_refuses_the_old_test_set_until_it_is_remade(edited, caps
     from planning.cli.tasks import main as make_tasks
 
     new = TextileCell(edited).fingerprint
-    argv = ["--models", str(edited), "--segment", "2", "--planners", "rrtconnect,hm-ddpg,gcs", "--trials", "2",
-            "--workers", "1", "--no-progress", "--out", str(edited.parent / "run")]
+    argv = [
+        "--models",
+        str(edited),
+        "--segment",
+        "2",
+        "--planners",
+        "rrtconnect,hm-ddpg,gcs",
+        "--trials",
+        "2",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--out",
+        str(edited.parent / "run"),
+    ]
     assert compare(argv) == 2
     err = capsys.readouterr().err
     assert "test_sets/segment_2.json" in err and new in err and cell_fingerprint(load_cell_config()) in err
@@ -70,8 +83,9 @@ def test_stale_regions_and_policies_are_refused_by_their_commands(edited, capsys
     err = capsys.readouterr().err
     assert "regions/segment_2.yaml" in err and "made for another cell" in err and f"cell-regions --models {edited} --segment 2" in err
     assert make_tasks(["--models", str(edited), "--segment", "2", "--tasks", "3", "--no-progress"]) == 0
-    code = evaluate(["--policy", str(edited / "policies" / "hm-ddpg-segment2"), "--models", str(edited), "--episodes", "3",
-                     "--no-progress"])
+    code = evaluate(
+        ["--policy", str(edited / "policies" / "hm-ddpg-segment2"), "--models", str(edited), "--episodes", "3", "--no-progress"]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "policies/hm-ddpg-segment2.pt" in err and "made for another cell" in err and "rl-train --models" in err
 
@@ -83,8 +97,23 @@ def test_training_and_sweeps_refuse_a_stale_test_set(edited, tmp_path, capsys):
     assert train(["--models", str(edited), "--segment", "2", "--episodes", "1", "--out", str(tmp_path / "t"), "--no-progress"]) == 2
     assert "test set was made for another cell" in capsys.readouterr().err
     assert not (tmp_path / "t").exists()
-    code = sweep(["--models", str(edited), "--algos", "ddpg", "--segments", "2", "--seeds", "0", "--episodes", "1", "--no-ray",
-                  "--out", str(tmp_path / "s")])
+    code = sweep(
+        [
+            "--models",
+            str(edited),
+            "--algos",
+            "ddpg",
+            "--segments",
+            "2",
+            "--seeds",
+            "0",
+            "--episodes",
+            "1",
+            "--no-ray",
+            "--out",
+            str(tmp_path / "s"),
+        ]
+    )
     assert code == 2 and "test set was made for another cell" in capsys.readouterr().err
 
 
@@ -124,13 +153,20 @@ def test_a_policy_of_another_size_is_not_run(cell, tmp_path):
         tensors[f"layer{i}.weight"] = torch.tensor(rng.standard_normal((rows, cols)), dtype=torch.float32)
         tensors[f"layer{i}.bias"] = torch.zeros(rows)
     save_tensors(tensors, folder / "wide-segment2.pt")
-    meta = {"format": "textile-cell-policy/1", "layers": 2, "shapes": shapes, "hidden_activation": "relu", "output": "tanh",
-            "observation_dim": 17, "action_dim": 7, "action_scale_rad": float(np.radians(1.5)),
-            "provenance": {"segment": 2, "cell_fingerprint": cell.fingerprint}}
+    meta = {
+        "format": "textile-cell-policy/1",
+        "layers": 2,
+        "shapes": shapes,
+        "hidden_activation": "relu",
+        "output": "tanh",
+        "observation_dim": 17,
+        "action_dim": 7,
+        "action_scale_rad": float(np.radians(1.5)),
+        "provenance": {"segment": 2, "cell_fingerprint": cell.fingerprint},
+    }
     (folder / "wide-segment2.json").write_text(json.dumps(meta))
     register_planner("tmp-wide", "rl.planner:PolicyPlanner", policy="wide", directory=str(folder))
-    comparison = run_comparison(cell, ["tmp-wide", "spline"], segment=2, trials=1, seed=0, time_limit=1.0, simplify=True,
-                                progress=False)
+    comparison = run_comparison(cell, ["tmp-wide", "spline"], segment=2, trials=1, seed=0, time_limit=1.0, simplify=True, progress=False)
     why = comparison.unavailable["tmp-wide"]
     assert "takes 17 observations and gives 7 actions" in why and "has 16 and 6 (6 joints)" in why
     assert [r.planner for r in comparison.records] == ["spline"]
@@ -146,13 +182,53 @@ def test_a_policy_trained_in_the_edited_cell_gets_its_row(edited, capsys):
 
     assert make_tasks(["--models", str(edited), "--segment", "2", "--tasks", "4", "--no-progress"]) == 0
     stem = edited / "policies" / "hm-ddpg-segment2"
-    assert train(["--models", str(edited), "--segment", "2", "--episodes", "2", "--max-steps", "20", "--validation-tasks", "0",
-                  "--eval-episodes", "0", "--out", str(edited.parent / "train"), "--export", str(stem), "--no-progress"]) == 0
+    assert (
+        train(
+            [
+                "--models",
+                str(edited),
+                "--segment",
+                "2",
+                "--episodes",
+                "2",
+                "--max-steps",
+                "20",
+                "--validation-tasks",
+                "0",
+                "--eval-episodes",
+                "0",
+                "--out",
+                str(edited.parent / "train"),
+                "--export",
+                str(stem),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     provenance = json.loads(stem.with_suffix(".json").read_text())["provenance"]
     assert provenance["cell_fingerprint"] == TextileCell(edited).fingerprint and provenance["models"] == str(edited.resolve())
     capsys.readouterr()
-    assert compare(["--models", str(edited), "--segment", "2", "--planners", "hm-ddpg,rrtconnect", "--trials", "2", "--workers", "1",
-                    "--no-progress", "--out", str(edited.parent / "run")]) == 0
+    assert (
+        compare(
+            [
+                "--models",
+                str(edited),
+                "--segment",
+                "2",
+                "--planners",
+                "hm-ddpg,rrtconnect",
+                "--trials",
+                "2",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(edited.parent / "run"),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "not run" not in out and "hm-ddpg " in out
 
@@ -163,8 +239,23 @@ def test_a_training_is_not_resumed_in_a_changed_cell(edited, tmp_path, capsys):
     from rl.cli.train import main as train
 
     assert make_tasks(["--models", str(edited), "--segment", "2", "--tasks", "3", "--no-progress"]) == 0
-    run = ["--models", str(edited), "--segment", "2", "--max-steps", "20", "--validation-tasks", "0", "--eval-episodes", "0",
-           "--checkpoint-every", "1", "--out", str(tmp_path / "run"), "--no-progress"]
+    run = [
+        "--models",
+        str(edited),
+        "--segment",
+        "2",
+        "--max-steps",
+        "20",
+        "--validation-tasks",
+        "0",
+        "--eval-episodes",
+        "0",
+        "--checkpoint-every",
+        "1",
+        "--out",
+        str(tmp_path / "run"),
+        "--no-progress",
+    ]
     assert train([*run, "--episodes", "2"]) == 0
     config = json.loads((tmp_path / "run" / "config.json").read_text())
     assert config["cell_fingerprint"] == TextileCell(edited).fingerprint

@@ -27,8 +27,9 @@ def test_smoothing_keeps_the_limits_the_path_and_the_ends(cell):
 
 
 def test_ruckig_timing_in_the_harness(cell):
-    cmp = run_comparison(cell, ["rrtconnect", "hm-ddpg"], segment=1, trials=2, seed=4, time_limit=5.0, simplify=True,
-                         progress=False, timing="ruckig")
+    cmp = run_comparison(
+        cell, ["rrtconnect", "hm-ddpg"], segment=1, trials=2, seed=4, time_limit=5.0, simplify=True, progress=False, timing="ruckig"
+    )
     assert cmp.timing == "ruckig"
     for r in cmp.records:
         assert r.success and r.timing == "ruckig", r.failure
@@ -36,8 +37,7 @@ def test_ruckig_timing_in_the_harness(cell):
     plain = run_comparison(cell, ["rrtconnect"], segment=1, trials=2, seed=4, time_limit=5.0, simplify=True, progress=False)
     assert all(r.timing == "toppra" and r.duration == r.toppra_duration and r.peak_jerk_ratio > 1 for r in plain.records)
     with pytest.raises(ValueError, match="unknown timing"):
-        run_comparison(cell, ["rrtconnect"], segment=1, trials=1, seed=4, time_limit=5.0, simplify=True, progress=False,
-                       timing="spline")
+        run_comparison(cell, ["rrtconnect"], segment=1, trials=1, seed=4, time_limit=5.0, simplify=True, progress=False, timing="spline")
 
 
 def test_bad_limits_are_refused(cell):
@@ -54,12 +54,24 @@ def test_ruckig_timing_with_two_workers_gives_the_serial_records(cell):
     pickle: the trajectory is rebuilt from the inputs that made it) and is the same motion."""
     import pickle
 
-    serial = run_comparison(cell, ["rrtconnect", "spline"], segment=2, trials=2, seed=0, time_limit=5.0, simplify=True,
-                            progress=False, timing="ruckig")
-    parallel = run_comparison(cell, ["rrtconnect", "spline"], segment=2, trials=2, seed=0, time_limit=5.0, simplify=True,
-                              progress=False, timing="ruckig", workers=2)
-    assert [(r.planner, r.success, r.duration, r.path) for r in serial.records] == \
-           [(r.planner, r.success, r.duration, r.path) for r in parallel.records]
+    serial = run_comparison(
+        cell, ["rrtconnect", "spline"], segment=2, trials=2, seed=0, time_limit=5.0, simplify=True, progress=False, timing="ruckig"
+    )
+    parallel = run_comparison(
+        cell,
+        ["rrtconnect", "spline"],
+        segment=2,
+        trials=2,
+        seed=0,
+        time_limit=5.0,
+        simplify=True,
+        progress=False,
+        timing="ruckig",
+        workers=2,
+    )
+    assert [(r.planner, r.success, r.duration, r.path) for r in serial.records] == [
+        (r.planner, r.success, r.duration, r.path) for r in parallel.records
+    ]
     traj = serial.trajectories[("rrtconnect", 0)]
     again = pickle.loads(pickle.dumps(traj))
     t = traj.sample_times(200.0)

@@ -17,8 +17,9 @@ from rl.training import TrainConfig, train
 
 def test_absent_policy_is_listed_as_not_run(cell, tmp_path):
     register_planner("tmp-absent", "rl.planner:PolicyPlanner", policy="hm-ddpg", directory=str(tmp_path))
-    comparison = run_comparison(cell, ["tmp-absent", "rrtconnect"], segment=2, trials=2, seed=0, time_limit=0.5,
-                                simplify=True, progress=False)
+    comparison = run_comparison(
+        cell, ["tmp-absent", "rrtconnect"], segment=2, trials=2, seed=0, time_limit=0.5, simplify=True, progress=False
+    )
     assert "no trained policy at" in comparison.unavailable["tmp-absent"]
     assert "--segment 2 --algo hm-ddpg --gamma 0.9 --max-steps 400 --export" in comparison.unavailable["tmp-absent"]
     assert {r.planner for r in comparison.records} == {"rrtconnect"}  # no invented row
@@ -28,8 +29,7 @@ def test_absent_policy_is_listed_as_not_run(cell, tmp_path):
 def test_shipped_policies_solve_test_tasks_in_plan_compare(cell, planner, segment):
     """The shipped files load, and their rollouts pass the harness's timing and dense checks."""
     assert policy_path(planner, segment).is_file()
-    comparison = run_comparison(cell, [planner], segment=segment, trials=6, seed=0, time_limit=0.5, simplify=True,
-                                progress=False)
+    comparison = run_comparison(cell, [planner], segment=segment, trials=6, seed=0, time_limit=0.5, simplify=True, progress=False)
     assert not comparison.unavailable
     recs = comparison.records
     assert len(recs) == 6 and all(r.ik_calls == 0 for r in recs)
@@ -37,8 +37,15 @@ def test_shipped_policies_solve_test_tasks_in_plan_compare(cell, planner, segmen
 
 
 def test_a_policy_file_rolls_out_and_is_measured_like_any_planner(cell, tmp_path):
-    cfg = TrainConfig(segment=2, algo="ddpg", episodes=2, max_steps=30, seed=0, checkpoint_every=10,
-                      hp=Hyperparameters(learning_starts=20, net_arch=[16, 16]))
+    cfg = TrainConfig(
+        segment=2,
+        algo="ddpg",
+        episodes=2,
+        max_steps=30,
+        seed=0,
+        checkpoint_every=10,
+        hp=Hyperparameters(learning_starts=20, net_arch=[16, 16]),
+    )
     result = train(cfg, tmp_path / "run", progress=False)
     export_policy(result.model, tmp_path / "policies" / "ddpg-segment2", {"seed": 0, "cell_fingerprint": cell.fingerprint})
     register_planner("tmp-ddpg", "rl.planner:PolicyPlanner", policy="ddpg", directory=str(tmp_path / "policies"), max_steps=30)
@@ -74,8 +81,25 @@ def test_export_names_are_taken_literally(tmp_path, capsys):
     for old in ("mypol.pt", "mypol.json"):
         (tmp_path / "a" / "b" / old).write_text("an older policy that must survive")
     stem = tmp_path / "a" / "b" / "mypol.v2"
-    argv = ["--segment", "3", "--algo", "ddpg", "--episodes", "1", "--max-steps", "5", "--validation-tasks", "0",
-            "--eval-episodes", "0", "--out", str(tmp_path / "run"), "--export", str(stem), "--no-progress"]
+    argv = [
+        "--segment",
+        "3",
+        "--algo",
+        "ddpg",
+        "--episodes",
+        "1",
+        "--max-steps",
+        "5",
+        "--validation-tasks",
+        "0",
+        "--eval-episodes",
+        "0",
+        "--out",
+        str(tmp_path / "run"),
+        "--export",
+        str(stem),
+        "--no-progress",
+    ]
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert f"exported to {stem}.pt and {stem}.json" in out

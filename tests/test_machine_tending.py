@@ -70,8 +70,23 @@ def test_every_planner_runs_on_every_move_of_the_second_cell(tmp_path, capsys):
     from planning.compare.writers import load_records
 
     planners = ["rrtconnect", "spline", "kto", "gcs", "hm-ddpg", "sac", "hm-ddpg+rrtconnect"]
-    code, out = compare_cli(["--models", "machine-tending", "--segment", "all", "--planners", ",".join(planners), "--trials", "2",
-                             "--seed", "5", "--out", str(tmp_path)], capsys)
+    code, out = compare_cli(
+        [
+            "--models",
+            "machine-tending",
+            "--segment",
+            "all",
+            "--planners",
+            ",".join(planners),
+            "--trials",
+            "2",
+            "--seed",
+            "5",
+            "--out",
+            str(tmp_path),
+        ],
+        capsys,
+    )
     assert code == 0, out.err
     for n in (1, 2, 3):
         meta, records = load_records(tmp_path / f"segment-{n}" / "trials.json")
@@ -89,7 +104,11 @@ def test_rl_eval_plays_the_whole_test_set_by_default(tmp_path, capsys):
     from rl.cli.eval import main as evaluate
 
     out = tmp_path / "eval.json"
-    assert evaluate(["--policy", str(MACHINE_TENDING / "policies" / "hm-ddpg-segment1"), "--max-steps", "400", "--json", str(out),
-                     "--no-progress"]) == 0
+    assert (
+        evaluate(
+            ["--policy", str(MACHINE_TENDING / "policies" / "hm-ddpg-segment1"), "--max-steps", "400", "--json", str(out), "--no-progress"]
+        )
+        == 0
+    )
     (row,) = json.loads(out.read_text())["results"]
     assert row["noise"] == "none" and row["episodes"] == 100

@@ -23,8 +23,7 @@ ACT = spaces.Box(-1, 1, (6,), np.float32)
 
 
 def make(schedule=None, threshold=0.0, seed=0, routing=None):
-    return HierarchicalReplayBuffer(10, OBS, ACT, device="cpu", routing=routing or RewardRouting(threshold),
-                                    schedule=schedule, seed=seed)
+    return HierarchicalReplayBuffer(10, OBS, ACT, device="cpu", routing=routing or RewardRouting(threshold), schedule=schedule, seed=seed)
 
 
 def add(buf, reward, done=False, tag=0.0, success=False):
@@ -114,7 +113,9 @@ def test_bias_free_n1_first_middle_last_episode():
     assert 0 < mid < 48
     assert s.draws_from_inf(64, 750, 100, 300) == 48  # saturated: unbiased
     assert s.draws_from_inf(64, 999, 100, 300) == 48
-    assert [s.draws_from_inf(64, e, 100, 300) for e in (1, 10, 100, 500)] == sorted(s.draws_from_inf(64, e, 100, 300) for e in (1, 10, 100, 500))
+    assert [s.draws_from_inf(64, e, 100, 300) for e in (1, 10, 100, 500)] == sorted(
+        s.draws_from_inf(64, e, 100, 300) for e in (1, 10, 100, 500)
+    )
 
 
 def test_fixed_shares():
@@ -126,7 +127,7 @@ def test_fixed_shares():
 
 def test_batch_composition_is_exact_and_schedule_follows_episodes():
     buf = make(BiasFreeSchedule(saturation_episode=10))
-    for ep in range(10):
+    for _ in range(10):
         for k in range(30):
             add(buf, 1.0 if k < 10 else -1.0, done=(k == 29), tag=1.0 if k < 10 else -1.0)
     assert buf.episode == 10

@@ -69,8 +69,7 @@ def test_plan_compare_runs_a_point_to_point_cell(point_to_point, capsys):
     assert make_tasks(["--models", str(point_to_point), "--tasks", "3", "--no-progress"]) == 0
     assert len(load_test_set(1, cell=TextileCell(point_to_point))) == 3
     capsys.readouterr()
-    argv = ["--models", str(point_to_point), "--planners", "rrtconnect,spline,hm-ddpg", "--trials", "3", "--workers", "1",
-            "--no-progress"]
+    argv = ["--models", str(point_to_point), "--planners", "rrtconnect,spline,hm-ddpg", "--trials", "3", "--workers", "1", "--no-progress"]
     assert compare([*argv, "--segment", "home-to-ready", "--out", str(point_to_point.parent / "a")]) == 0
     out = capsys.readouterr().out
     assert re.search(r"rrtconnect\s+100% \(3/3\)", out)

@@ -88,8 +88,7 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
 def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(TESTS))
     registry.register_planner("straight", "helpers_planners:StraightPlanner")  # undone by conftest
-    cmp = run_comparison(cell, ["straight", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=True,
-                         progress=False)
+    cmp = run_comparison(cell, ["straight", "rrtconnect"], segment=1, trials=2, seed=0, time_limit=5.0, simplify=True, progress=False)
     paths = write_results(cmp, tmp_path)
     assert "failure_kind" in paths["csv"].read_text().splitlines()[0]
     kinds = {r["planner"]: r["failure_kind"] for r in json.loads(paths["json"].read_text())["records"]}
@@ -181,8 +180,11 @@ def test_a_planner_that_solved_nothing_leaves_the_others_paired():
     from planning.compare import Comparison, TrialRecord, common_task_medians, format_common_medians
 
     def comparison(*names_ok):
-        recs = [TrialRecord(n, 2, k, f"t{k}", 0, ok and k != 1, planning_time=0.01 * (k + 1) * (i + 1), duration=1.0 + 0.1 * k * i)
-                for i, (n, ok) in enumerate(names_ok) for k in range(6)]
+        recs = [
+            TrialRecord(n, 2, k, f"t{k}", 0, ok and k != 1, planning_time=0.01 * (k + 1) * (i + 1), duration=1.0 + 0.1 * k * i)
+            for i, (n, ok) in enumerate(names_ok)
+            for k in range(6)
+        ]
         return Comparison(2, 0, 5.0, True, recs, {}, {}, [], {})
 
     rows = common_task_medians(comparison(("rrtconnect", True), ("spline", True), ("broken", False)))
@@ -204,7 +206,17 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     names = ["rrtconnect", "rrt", "aorrtc", "spline", "hm-ddpg"]  # PRM is not seed-deterministic
     serial = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False)
     parallel = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False, workers=2)
-    timing = {"planning_time", "simplify_time", "timing_time", "refinement_time", "ik_time", "total_time", "certificate_time", "dense_check_time", "progress"}
+    timing = {
+        "planning_time",
+        "simplify_time",
+        "timing_time",
+        "refinement_time",
+        "ik_time",
+        "total_time",
+        "certificate_time",
+        "dense_check_time",
+        "progress",
+    }
 
     def comparable(r):
         return {k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in asdict(r).items() if k not in timing}
@@ -260,14 +272,17 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
     import sys
 
     registry.register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000, replace=True)
-    cmp = run_comparison(cell, ["rrtstar", "aorrtc", "rrtconnect"], segment=1, trials=2, seed=5, time_limit=5.0,
-                         simplify=True, progress=False)
+    cmp = run_comparison(
+        cell, ["rrtstar", "aorrtc", "rrtconnect"], segment=1, trials=2, seed=5, time_limit=5.0, simplify=True, progress=False
+    )
     db = write_results(cmp, tmp_path)["sqlite"]
     con = sqlite3.connect(db)
     try:
-        rows = con.execute("SELECT plannerConfigs.name, runs.id, progress.time, progress.best_cost FROM progress "
-                           "JOIN runs ON runs.id = progress.runid JOIN plannerConfigs ON plannerConfigs.id = runs.plannerid "
-                           "ORDER BY runs.id, progress.time").fetchall()
+        rows = con.execute(
+            "SELECT plannerConfigs.name, runs.id, progress.time, progress.best_cost FROM progress "
+            "JOIN runs ON runs.id = progress.runid JOIN plannerConfigs ON plannerConfigs.id = runs.plannerid "
+            "ORDER BY runs.id, progress.time"
+        ).fetchall()
     finally:
         con.close()
     by_run: dict[int, list] = {}
@@ -295,8 +310,9 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
 
 
 def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
-    cmp = run_comparison(cell, ["rrtconnect", "spline", "hm-ddpg"], segment=1, trials=2, seed=6, time_limit=5.0,
-                         simplify=True, progress=False)
+    cmp = run_comparison(
+        cell, ["rrtconnect", "spline", "hm-ddpg"], segment=1, trials=2, seed=6, time_limit=5.0, simplify=True, progress=False
+    )
     for r in cmp.records:
         assert r.success, r.failure
         assert r.certified and r.certificate_queries > 0
@@ -313,15 +329,20 @@ def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monke
     from planning.cli.compare import main
 
     monkeypatch.syspath_prepend(str(TESTS_DIR))
-    bad = {"nan-knot": "NanKnotPlanner", "huge-jump": "HugeJumpPlanner", "wrong-shape": "WrongShapePlanner",
-           "empty": "EmptyPathPlanner", "none": "NonePlanner", "negative-time": "NegativeTimePlanner",
-           "exits": "ExitingPlanner"}
+    bad = {
+        "nan-knot": "NanKnotPlanner",
+        "huge-jump": "HugeJumpPlanner",
+        "wrong-shape": "WrongShapePlanner",
+        "empty": "EmptyPathPlanner",
+        "none": "NonePlanner",
+        "negative-time": "NegativeTimePlanner",
+        "exits": "ExitingPlanner",
+    }
     argv = []
     for name, cls in bad.items():
         argv += ["--register", f"{name}=helpers_planners:{cls}"]
     out = tmp_path / "run"
-    code = main(argv + ["--planners", ",".join(["rrtconnect", *bad]), "--trials", "2", "--seed", "4",
-                        "--out", str(out), "--no-progress"])
+    code = main(argv + ["--planners", ",".join(["rrtconnect", *bad]), "--trials", "2", "--seed", "4", "--out", str(out), "--no-progress"])
     assert code == 0
     data = strict_json(out / "trials.json")  # no NaN tokens
     meta, records = load_records(out / "trials.json")
@@ -329,9 +350,15 @@ def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monke
     for r in records:
         by.setdefault(r.planner, []).append(r)
     assert all(r.success for r in by["rrtconnect"])
-    expected = {"nan-knot": "path waypoint 5 is not finite", "huge-jump": "outside its limits",
-                "wrong-shape": "shape (n, 6)", "empty": "0 waypoint(s)", "none": "returned NoneType",
-                "negative-time": "planning_time must be a finite, non-negative", "exits": "planner raised SystemExit"}
+    expected = {
+        "nan-knot": "path waypoint 5 is not finite",
+        "huge-jump": "outside its limits",
+        "wrong-shape": "shape (n, 6)",
+        "empty": "0 waypoint(s)",
+        "none": "returned NoneType",
+        "negative-time": "planning_time must be a finite, non-negative",
+        "exits": "planner raised SystemExit",
+    }
     for name, words in expected.items():
         assert len(by[name]) == 2 and not any(r.success for r in by[name]), name
         assert all(words in r.failure for r in by[name]), (name, by[name][0].failure)

@@ -37,12 +37,18 @@ def test_planning_never_names_rl_and_the_learned_planners_come_from_the_entry_po
     the learned planners join the registry through the package's entry point, and listing the
     registry imports neither ``rl``'s planners nor torch."""
     root = Path(__file__).resolve().parents[1] / "planning"
-    offenders = [f"{p.relative_to(root.parent)}:{i}" for p in sorted(root.rglob("*.py"))
-                 for i, line in enumerate(p.read_text().splitlines(), 1) if re.search(r"\brl\.|\bfrom rl\b|\bimport rl\b", line)]
+    offenders = [
+        f"{p.relative_to(root.parent)}:{i}"
+        for p in sorted(root.rglob("*.py"))
+        for i, line in enumerate(p.read_text().splitlines(), 1)
+        if re.search(r"\brl\.|\bfrom rl\b|\bimport rl\b", line)
+    ]
     assert offenders == []
     assert "rl" in {e.name for e in importlib.metadata.entry_points(group="textile_cell.planners")}
-    code = ("import sys; from planning.planners import available_planners; names = available_planners(); "
-            "print(','.join(names)); print('torch' in sys.modules, 'rl.planner' in sys.modules)")
+    code = (
+        "import sys; from planning.planners import available_planners; names = available_planners(); "
+        "print(','.join(names)); print('torch' in sys.modules, 'rl.planner' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
     assert {"hm-ddpg", "ddpg", "hm-ddpg+rrtconnect", "kto@hm-ddpg"} <= set(out[0].split(","))
     assert out[1] == "False False"
@@ -72,7 +78,9 @@ def _budget_bound(comparison) -> None:
 
 @pytest.mark.slow  # seconds of planning
 def test_every_successful_trajectory_is_free_and_within_limits(cell):
-    register_planner("rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000, replace=True)  # a smaller budget
+    register_planner(
+        "rrtstar", "planning.planners.ompl:OmplPlanner", algorithm="rrtstar", max_checks=8000, replace=True
+    )  # a smaller budget
     comparison = run_comparison(cell, CLASSICAL, segment=2, trials=4, seed=5, time_limit=60.0, simplify=True, progress=False)
     _budget_bound(comparison)
     successes = [r for r in comparison.records if r.success]
@@ -109,8 +117,9 @@ def test_same_seed_identical_classical_results(cell):
 def test_rrtconnect_solves_segment_2_at_the_default_budget(cell):
     from planning.cli.compare import DEFAULT_TIME_LIMIT
 
-    comparison = run_comparison(cell, ["rrtconnect"], segment=2, trials=60, seed=3, time_limit=DEFAULT_TIME_LIMIT,
-                                simplify=True, progress=False)
+    comparison = run_comparison(
+        cell, ["rrtconnect"], segment=2, trials=60, seed=3, time_limit=DEFAULT_TIME_LIMIT, simplify=True, progress=False
+    )
     rate = np.mean([r.success for r in comparison.records])
     assert rate >= 0.95, [r.failure for r in comparison.records if not r.success]
 
@@ -225,8 +234,19 @@ def test_ompl_clamps_a_huge_limit_given_through_the_library(cell):
 
 
 def test_registering_a_taken_name_is_refused(tmp_path, capsys):
-    code, cap = compare_cli(["--register", "rrtconnect=helpers_planners:FlakyPlanner", "--planners", "rrtconnect",
-                          "--trials", "1", "--out", str(tmp_path / "r")], capsys)
+    code, cap = compare_cli(
+        [
+            "--register",
+            "rrtconnect=helpers_planners:FlakyPlanner",
+            "--planners",
+            "rrtconnect",
+            "--trials",
+            "1",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capsys,
+    )
     assert code == 2 and "planner name 'rrtconnect' is taken" in cap.err
     assert registry.planner_entry("rrtconnect").target == "planning.planners.ompl:OmplPlanner"
     registry.register_planner("mine", "helpers_planners:FlakyPlanner")

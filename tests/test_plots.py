@@ -20,8 +20,15 @@ def _is_a_real_figure(path, min_colours=50):
 def test_learning_curves_from_training_csvs(tmp_path):
     runs = {}
     for algo in ("hm-ddpg", "ddpg"):
-        cfg = TrainConfig(segment=3, algo=algo, episodes=4, max_steps=30, seed=1, checkpoint_every=10,
-                          hp=Hyperparameters(learning_starts=40, net_arch=[32, 32], saturation_episode=3))
+        cfg = TrainConfig(
+            segment=3,
+            algo=algo,
+            episodes=4,
+            max_steps=30,
+            seed=1,
+            checkpoint_every=10,
+            hp=Hyperparameters(learning_starts=40, net_arch=[32, 32], saturation_episode=3),
+        )
         train(cfg, tmp_path / algo, progress=False)
         runs[algo] = tmp_path / algo / "episodes.csv"
     png = plot_learning_curves(runs, tmp_path / "curves.png", window=2)
@@ -32,7 +39,9 @@ def test_learning_curves_from_training_csvs(tmp_path):
 def test_comparison_and_tcp_plots_from_plan_compare(cell, tmp_path):
     from planning.cli.compare import main
 
-    assert main(["--segment", "1", "--planners", "rrtconnect,spline", "--trials", "3", "--no-progress", "--out", str(tmp_path / "run")]) == 0
+    assert (
+        main(["--segment", "1", "--planners", "rrtconnect,spline", "--trials", "3", "--no-progress", "--out", str(tmp_path / "run")]) == 0
+    )
     meta, records = load_records(tmp_path / "run" / "trials.json")
     png = plot_comparison(records, tmp_path / "cmp.png", title="test")
     assert _is_a_real_figure(png)

@@ -15,8 +15,17 @@ from planning.sockets import listening_sockets, process_tree
 
 pytestmark = pytest.mark.slow  # runs Ray and trains
 
-SPEC = {"algos": ["ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 2000, "max_steps": 40,
-        "checkpoint_every": 2, "eval_episodes": 1, "noise_episodes": 0, "learning_starts": 30}
+SPEC = {
+    "algos": ["ddpg"],
+    "segments": [3],
+    "seeds": [0, 1],
+    "episodes": 2000,
+    "max_steps": 40,
+    "checkpoint_every": 2,
+    "eval_episodes": 1,
+    "noise_episodes": 0,
+    "learning_starts": 30,
+}
 
 
 def test_a_sweeps_local_ray_listens_on_loopback_only_and_needs_its_token(tmp_path):
@@ -24,8 +33,12 @@ def test_a_sweeps_local_ray_listens_on_loopback_only_and_needs_its_token(tmp_pat
     the token refused; then Ctrl-C stops the sweep (exit 130) with checkpoints to resume from."""
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump(SPEC))
-    proc = subprocess.Popen([sys.executable, "-m", "rl.cli.sweep", "--spec", str(spec), "--out", str(tmp_path / "sweep"),
-                             "--num-cpus", "2"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "rl.cli.sweep", "--spec", str(spec), "--out", str(tmp_path / "sweep"), "--num-cpus", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     seen: dict[tuple[str, int], str] = {}
     workers_seen = False
     try:
@@ -46,9 +59,7 @@ def test_a_sweeps_local_ray_listens_on_loopback_only_and_needs_its_token(tmp_pat
         # (Ray would rewrite 127.0.0.1 to the external address, where nothing listens; the
         # switch makes the intruder knock on loopback itself.)
         env = {**{k: v for k, v in os.environ.items() if not k.startswith("RAY_")}, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
-        code = ("import ray, sys\n"
-                f"ray.init(address='127.0.0.1:{gcs_ports[0]}', log_to_driver=False)\n"
-                "print('CONNECTED'); sys.exit(0)\n")
+        code = f"import ray, sys\nray.init(address='127.0.0.1:{gcs_ports[0]}', log_to_driver=False)\nprint('CONNECTED'); sys.exit(0)\n"
         try:  # Ray's client retries a refused connection for minutes; 40 s of refusals is enough
             intruder = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=40)
             said, refused = intruder.stdout + intruder.stderr, intruder.returncode != 0
@@ -76,9 +87,25 @@ def _text(b) -> str:
 def test_plan_compares_local_ray_listens_on_loopback_only(tmp_path):
     """The local Ray of plan-compare --workers 2: while its actors run trials, every listener of
     the command's process tree is on loopback; Ctrl-C stops it with the finished trials kept."""
-    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.compare", "--planners", "rrtconnect,spline", "--trials", "300",
-                             "--workers", "2", "--no-progress", "--out", str(tmp_path / "run")],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "planning.cli.compare",
+            "--planners",
+            "rrtconnect,spline",
+            "--trials",
+            "300",
+            "--workers",
+            "2",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     seen: dict[tuple[str, int], str] = {}
     try:
         deadline = time.time() + 240
@@ -117,7 +144,11 @@ def test_a_local_rays_temp_folder_is_private_and_a_killed_ones_is_removed(tmp_pa
     try:
         with ray_session(num_cpus=1):
             assert not os.path.exists(dead) and os.path.isdir(alive)
-            mine = [p for p in os.listdir(tempfile.gettempdir()) if p.startswith(TEMP_PREFIX) and os.path.join(tempfile.gettempdir(), p) != alive]
+            mine = [
+                p
+                for p in os.listdir(tempfile.gettempdir())
+                if p.startswith(TEMP_PREFIX) and os.path.join(tempfile.gettempdir(), p) != alive
+            ]
             assert len(mine) == 1
             path = os.path.join(tempfile.gettempdir(), mine[0])
             assert os.stat(path).st_mode & 0o777 == 0o700  # Ray opened it to everyone; only this user enters it

@@ -210,12 +210,13 @@ def test_a_budgeted_growth_saves_as_it_goes_and_resumes(tmp_path, capsys):
     cell = TextileCell(models)
     path = regions_path(3, models)
     small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
-    first = grow_regions(cell, 3, max_regions=1, certify=small,
-                         on_region=lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s))
+    first = grow_regions(
+        cell, 3, max_regions=1, certify=small, on_region=lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s)
+    )
     assert len(first.regions) == 1 and not first.complete and 1 <= first.next_seed < first.seeds
     saved = load_growth(3, models, fingerprint=cell.fingerprint)
     assert saved is not None and (saved.next_seed, saved.seeds, saved.skipped_seeds) == (first.next_seed, first.seeds, first.skipped_seeds)
-    (name, region), = saved.regions.items()
+    ((name, region),) = saved.regions.items()
     assert np.array_equal(region.A(), first.regions[name].A()) and np.array_equal(region.b(), first.regions[name].b())
     assert load_growth(3, models, fingerprint="another") is None  # a growth for another cell is not resumed
     assert main(["--models", str(models), "--segment", "3", "--max-regions", "1"]) == 0
@@ -244,7 +245,9 @@ def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_fo
         certify_region(cell, box, query, seed=0, deadline=time.perf_counter(), **small)
     assert stopped.value.round == 1 and stopped.value.region is not None
     whole = certify_region(cell, box, query, seed=0, **small)
-    went_on = certify_region(cell, stopped.value.region, query, seed=0, start_round=stopped.value.round, centre=stopped.value.centre, **small)
+    went_on = certify_region(
+        cell, stopped.value.region, query, seed=0, start_round=stopped.value.round, centre=stopped.value.centre, **small
+    )
     assert (whole is None) == (went_on is None)
     if whole is not None:
         assert np.array_equal(whole.A(), went_on.A()) and np.array_equal(whole.b(), went_on.b())
@@ -284,8 +287,14 @@ def test_a_bounded_growth_keeps_its_regions_near_their_seeds_and_resumes_with_it
         growth_domain(cell, q, 0.0)
     small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
     path = regions_path(3, models)
-    first = grow_regions(cell, 3, max_regions=1, certify=small, domain_radius=0.3,
-                         on_region=lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s))
+    first = grow_regions(
+        cell,
+        3,
+        max_regions=1,
+        certify=small,
+        domain_radius=0.3,
+        on_region=lambda s: save_regions(s.regions, path, fingerprint=cell.fingerprint, growth=s),
+    )
     (region,) = first.regions.values()
     points = sample_region(region, 2000, seed=1)
     assert np.all(points.max(axis=0) - points.min(axis=0) <= 0.6 + 1e-9)

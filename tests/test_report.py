@@ -64,8 +64,7 @@ def test_intervals_do_not_depend_on_or_change_numpys_global_generator(reps):
     for seed in range(6):
         np.random.seed(seed)
         before = np.random.get_state()[1].copy()
-        seen.add((_iqm_interval(x, reps=reps), probability_of_improvement(x, y, reps=reps),
-                  probability_of_improvement(-x, -y, reps=reps)))
+        seen.add((_iqm_interval(x, reps=reps), probability_of_improvement(x, y, reps=reps), probability_of_improvement(-x, -y, reps=reps)))
         assert np.array_equal(np.random.get_state()[1], before), "the caller's global generator was moved"
     assert len(seen) == 1
 

@@ -23,8 +23,26 @@ EDITS = {
 
 
 def _run(models: Path, out: Path, *extra: str) -> int:
-    return main(["--models", str(models), "--segment", "2", "--planners", "rrtconnect", "--trials", "3", "--seed", "5",
-                 "--workers", "1", "--no-progress", "--out", str(out), *extra])
+    return main(
+        [
+            "--models",
+            str(models),
+            "--segment",
+            "2",
+            "--planners",
+            "rrtconnect",
+            "--trials",
+            "3",
+            "--seed",
+            "5",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+            *extra,
+        ]
+    )
 
 
 @pytest.fixture(params=list(EDITS))

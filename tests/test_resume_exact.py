@@ -22,10 +22,16 @@ from rl.checkpoint import CheckpointError
 from rl.training import TrainConfig, train
 
 
-
 def _config(algo, episodes):
-    return TrainConfig(segment=2, algo=algo, episodes=episodes, max_steps=30, seed=4, checkpoint_every=2,
-                       hp=Hyperparameters(learning_starts=50, net_arch=[16, 16], saturation_episode=3))
+    return TrainConfig(
+        segment=2,
+        algo=algo,
+        episodes=episodes,
+        max_steps=30,
+        seed=4,
+        checkpoint_every=2,
+        hp=Hyperparameters(learning_starts=50, net_arch=[16, 16], saturation_episode=3),
+    )
 
 
 def _flat(params, prefix=""):
@@ -63,11 +69,29 @@ def _rows(path):
 
 
 @pytest.mark.slow  # trains
-@pytest.mark.parametrize("validation", [["--checkpoint-every", "1000", "--validation-tasks", "0"],
-                                        ["--checkpoint-every", "4", "--validation-tasks", "3"]])  # the best validated iterate exported
+@pytest.mark.parametrize(
+    "validation", [["--checkpoint-every", "1000", "--validation-tasks", "0"], ["--checkpoint-every", "4", "--validation-tasks", "3"]]
+)  # the best validated iterate exported
 def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path, validation):
-    base = [sys.executable, "-m", "rl.cli.train", "--segment", "3", "--algo", "hm-ddpg", "--episodes", "12", "--max-steps", "30",
-            "--seed", "3", *validation, "--eval-episodes", "0", "--no-progress"]
+    base = [
+        sys.executable,
+        "-m",
+        "rl.cli.train",
+        "--segment",
+        "3",
+        "--algo",
+        "hm-ddpg",
+        "--episodes",
+        "12",
+        "--max-steps",
+        "30",
+        "--seed",
+        "3",
+        *validation,
+        "--eval-episodes",
+        "0",
+        "--no-progress",
+    ]
     whole = subprocess.run([*base, "--out", str(tmp_path / "whole")], capture_output=True, text=True, timeout=600)
     assert whole.returncode == 0, whole.stderr[-2000:]
     out = tmp_path / "cut"
@@ -94,19 +118,39 @@ def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path
 
 
 @pytest.mark.slow  # trains
-@pytest.mark.parametrize("argv, words", [
-    (["--gamma", "0.5"], "hp.gamma: 0.99 -> 0.5"),
-    (["--routing", "reward"], "hp.routing: 'episode-success' -> 'reward'"),
-    (["--episodes", "1"], "episodes: 3 -> 1 (a resume may only extend the budget)"),
-    (["--max-steps", "11"], "max_steps: 10 -> 11"),
-    (["--checkpoint-every", "7"], "checkpoint_every: 1 -> 7"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--gamma", "0.5"], "hp.gamma: 0.99 -> 0.5"),
+        (["--routing", "reward"], "hp.routing: 'episode-success' -> 'reward'"),
+        (["--episodes", "1"], "episodes: 3 -> 1 (a resume may only extend the budget)"),
+        (["--max-steps", "11"], "max_steps: 10 -> 11"),
+        (["--checkpoint-every", "7"], "checkpoint_every: 1 -> 7"),
+    ],
+)
 def test_resume_refuses_changed_settings_and_names_them(tmp_path, capsys, argv, words):
     from rl.cli.train import main
 
     out = tmp_path / "run"
-    first = ["--segment", "3", "--algo", "hm-ddpg", "--episodes", "3", "--max-steps", "10", "--checkpoint-every", "1",
-             "--validation-tasks", "0", "--eval-episodes", "0", "--out", str(out), "--no-progress"]
+    first = [
+        "--segment",
+        "3",
+        "--algo",
+        "hm-ddpg",
+        "--episodes",
+        "3",
+        "--max-steps",
+        "10",
+        "--checkpoint-every",
+        "1",
+        "--validation-tasks",
+        "0",
+        "--eval-episodes",
+        "0",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert main(first) == 0
     before = (out / "config.json").read_text()
     capsys.readouterr()
@@ -121,8 +165,30 @@ def test_resume_takes_the_runs_own_settings_and_may_extend_it(tmp_path, capsys):
     from rl.cli.train import main
 
     out = tmp_path / "run"
-    assert main(["--segment", "3", "--algo", "ddpg", "--episodes", "2", "--max-steps", "10", "--gamma", "0.9",
-                 "--validation-tasks", "0", "--eval-episodes", "0", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "--segment",
+                "3",
+                "--algo",
+                "ddpg",
+                "--episodes",
+                "2",
+                "--max-steps",
+                "10",
+                "--gamma",
+                "0.9",
+                "--validation-tasks",
+                "0",
+                "--eval-episodes",
+                "0",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert main(["--out", str(out), "--resume", "--episodes", "3", "--eval-episodes", "0", "--no-progress"]) == 0
     saved = json.loads((out / "config.json").read_text())
     assert saved["hp"]["gamma"] == 0.9 and saved["max_steps"] == 10 and saved["episodes"] == 3
@@ -137,8 +203,25 @@ def test_resume_names_a_damaged_config_a_misshapen_memory_and_a_missing_noise(tm
     from rl.cli.train import main
 
     out = tmp_path / "run"
-    argv = ["--segment", "3", "--algo", "hm-ddpg", "--episodes", "2", "--max-steps", "10", "--checkpoint-every", "1",
-            "--validation-tasks", "0", "--eval-episodes", "0", "--out", str(out), "--no-progress"]
+    argv = [
+        "--segment",
+        "3",
+        "--algo",
+        "hm-ddpg",
+        "--episodes",
+        "2",
+        "--max-steps",
+        "10",
+        "--checkpoint-every",
+        "1",
+        "--validation-tasks",
+        "0",
+        "--eval-episodes",
+        "0",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert main(argv) == 0
     resume = ["--out", str(out), "--resume", "--episodes", "3", "--eval-episodes", "0", "--no-progress"]
     good = tmp_path / "good"

@@ -43,14 +43,56 @@ def test_a_seven_joint_policy_is_trained_rolled_out_and_tested(seven, capsys):
 
     assert make_tasks(["--models", str(seven), "--segment", "1", "--tasks", "3", "--no-progress"]) == 0
     stem = seven / "policies" / "hm-ddpg-segment1"
-    assert train(["--models", str(seven), "--segment", "1", "--episodes", "2", "--max-steps", "15", "--validation-tasks", "0",
-                  "--eval-episodes", "0", "--out", str(seven.parent / "train"), "--export", str(stem), "--no-progress"]) == 0
+    assert (
+        train(
+            [
+                "--models",
+                str(seven),
+                "--segment",
+                "1",
+                "--episodes",
+                "2",
+                "--max-steps",
+                "15",
+                "--validation-tasks",
+                "0",
+                "--eval-episodes",
+                "0",
+                "--out",
+                str(seven.parent / "train"),
+                "--export",
+                str(stem),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert evaluate(["--policy", str(stem), "--episodes", "3", "--noise-test", "--noise-episodes", "2", "--max-steps", "15",
-                     "--no-progress"]) == 0
+    assert (
+        evaluate(["--policy", str(stem), "--episodes", "3", "--noise-test", "--noise-episodes", "2", "--max-steps", "15", "--no-progress"])
+        == 0
+    )
     out = capsys.readouterr().out
     assert all(noise in out for noise in ("none", "ou", "ou-large", "gaussian"))
-    assert compare(["--models", str(seven), "--segment", "1", "--planners", "rrtconnect,hm-ddpg", "--trials", "2", "--workers", "1",
-                    "--no-progress", "--out", str(seven.parent / "run")]) == 0
+    assert (
+        compare(
+            [
+                "--models",
+                str(seven),
+                "--segment",
+                "1",
+                "--planners",
+                "rrtconnect,hm-ddpg",
+                "--trials",
+                "2",
+                "--workers",
+                "1",
+                "--no-progress",
+                "--out",
+                str(seven.parent / "run"),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "not run" not in out and "hm-ddpg" in out and "rrtconnect" in out

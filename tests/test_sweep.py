@@ -14,10 +14,18 @@ from helpers_cli import wait_for_rows
 from rl.report import load_sweep, table4, table5, write_report
 from rl.sweep import SweepSpec, run_sweep
 
-
-TINY = {"algos": ["ddpg", "hm-ddpg"], "segments": [3], "seeds": [0, 1], "episodes": 3, "max_steps": 20,
-        "checkpoint_every": 2, "eval_episodes": 2, "noise_episodes": 1, "learning_starts": 30,
-        "gamma": 0.9}
+TINY = {
+    "algos": ["ddpg", "hm-ddpg"],
+    "segments": [3],
+    "seeds": [0, 1],
+    "episodes": 3,
+    "max_steps": 20,
+    "checkpoint_every": 2,
+    "eval_episodes": 2,
+    "noise_episodes": 1,
+    "learning_starts": 30,
+    "gamma": 0.9,
+}
 
 
 def _sweep_cmd(spec_path, out):
@@ -40,8 +48,7 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "sweep"
-    proc = subprocess.Popen(_sweep_cmd(spec_path, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(_sweep_cmd(spec_path, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     deadline = time.time() + 400
     finished = []
     while time.time() < deadline and proc.poll() is None:
@@ -72,8 +79,12 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     assert header[:3] == ["Method", "1-2", "3-3"] and [r[0] for r in rows] == ["ORI", "HM"]
     header5, rows5 = table5(runs)
     assert [r[2] for r in rows5] == ["ORI", "HM"] and "ou: steps (SD)" in header5
-    res = subprocess.run([sys.executable, "-m", "rl.cli.report", str(out), "--window", "2", "--out", str(tmp_path / "report")],
-                         capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", "rl.cli.report", str(out), "--window", "2", "--out", str(tmp_path / "report")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     assert "Table 4" in res.stdout and "IQM" in res.stdout and "P(> ORI)" in res.stdout
     stats = (tmp_path / "report" / "stats_segment3.md").read_text()
@@ -161,19 +172,39 @@ def test_a_sweep_with_another_budget_does_not_count_old_runs(tmp_path, capsys):
     (tmp_path / cell.name).mkdir()
     (tmp_path / cell.name / "config.json").write_text(json.dumps(cell_config(cell, old).to_dict()))
     (tmp_path / cell.name / "result.json").write_text(json.dumps({"episodes": 200}))
-    code = main(["--algos", "ddpg", "--segments", "2", "--seeds", "0", "--episodes", "1000", "--max-steps", "400",
-                 "--gamma", "0.9", "--no-ray", "--out", str(tmp_path)])
+    code = main(
+        [
+            "--algos",
+            "ddpg",
+            "--segments",
+            "2",
+            "--seeds",
+            "0",
+            "--episodes",
+            "1000",
+            "--max-steps",
+            "400",
+            "--gamma",
+            "0.9",
+            "--no-ray",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert code == 2
     err = capsys.readouterr().err
     assert "episodes 200 (asked 1000)" in err and "saturation_episode 150 (asked 750)" in err
 
 
-@pytest.mark.parametrize("text, words", [
-    ("algos: [ddpg]\nsegments: [2]\nseeds: 3\n", "seeds must be a list of whole numbers"),
-    ("algos: [ddpg]\nsegments: [2]\nseeds: [0]\nepisodes: '1000'\n", "episodes must be a whole number"),
-    ("algos: ddpg\nsegments: [2]\nseeds: [0]\n", "algos must be a list of names"),
-    ("algos: [ddpg]\nsegments: [2]\nseeds: [0]\ngamma: high\n", "gamma must be a number"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("algos: [ddpg]\nsegments: [2]\nseeds: 3\n", "seeds must be a list of whole numbers"),
+        ("algos: [ddpg]\nsegments: [2]\nseeds: [0]\nepisodes: '1000'\n", "episodes must be a whole number"),
+        ("algos: ddpg\nsegments: [2]\nseeds: [0]\n", "algos must be a list of names"),
+        ("algos: [ddpg]\nsegments: [2]\nseeds: [0]\ngamma: high\n", "gamma must be a number"),
+    ],
+)
 def test_sweep_spec_fields_of_the_wrong_type(tmp_path, text, words):
     from rl.sweep import SweepSpec
 
@@ -211,9 +242,33 @@ def test_a_sweep_rerun_with_other_per_run_settings_is_refused(tmp_path, capsys):
 @pytest.mark.slow  # trains
 def test_ctrl_c_stops_an_in_process_sweep_with_checkpoints(tmp_path):
     out = tmp_path / "s"
-    proc = subprocess.Popen([sys.executable, "-m", "rl.cli.sweep", "--algos", "ddpg", "--segments", "3", "--seeds", "0,1",
-                             "--episodes", "3000", "--max-steps", "20", "--eval-episodes", "1", "--noise-episodes", "0",
-                             "--out", str(out), "--no-ray"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "rl.cli.sweep",
+            "--algos",
+            "ddpg",
+            "--segments",
+            "3",
+            "--seeds",
+            "0,1",
+            "--episodes",
+            "3000",
+            "--max-steps",
+            "20",
+            "--eval-episodes",
+            "1",
+            "--noise-episodes",
+            "0",
+            "--out",
+            str(out),
+            "--no-ray",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         wait_for_rows(out / "ddpg-segment3-seed0-ou" / "episodes.csv", 4)
         proc.send_signal(signal.SIGINT)

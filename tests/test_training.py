@@ -20,15 +20,22 @@ from rl.policy import PolicyFileError, export_policy, load_policy
 from rl.training import TrainConfig, TrainingRun, train
 
 
-
 def _rows(path):
     with open(path) as fh:
         return list(csv.DictReader(fh))
 
 
 def _config(algo="hm-ddpg", episodes=4, **kw):
-    return TrainConfig(segment=2, algo=algo, episodes=episodes, max_steps=40, seed=5, checkpoint_every=2,
-                       hp=Hyperparameters(learning_starts=50, net_arch=[32, 32], saturation_episode=3), **kw)
+    return TrainConfig(
+        segment=2,
+        algo=algo,
+        episodes=episodes,
+        max_steps=40,
+        seed=5,
+        checkpoint_every=2,
+        hp=Hyperparameters(learning_starts=50, net_arch=[32, 32], saturation_episode=3),
+        **kw,
+    )
 
 
 @pytest.mark.slow  # trains
@@ -37,8 +44,19 @@ def test_train_checkpoint_resume_export(tmp_path):
     train(_config(episodes=4, command="rl-train --episodes 4"), out, progress=False)
     rows = _rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == [1, 2, 3, 4]
-    assert set(rows[0]) == {"episode", "steps", "return", "success", "collision", "n1", "n_pri", "n_inf", "timesteps",
-                            "final_position_error", "final_orientation_error"}
+    assert set(rows[0]) == {
+        "episode",
+        "steps",
+        "return",
+        "success",
+        "collision",
+        "n1",
+        "n_pri",
+        "n_inf",
+        "timesteps",
+        "final_position_error",
+        "final_orientation_error",
+    }
     assert int(rows[0]["n1"]) == 0  # Bias-Free: the first episode draws only from B_Pri
     assert int(rows[-1]["n_pri"]) + int(rows[-1]["n_inf"]) > 0
     latest = json.loads((out / "checkpoints" / "latest.json").read_text())
@@ -96,8 +114,28 @@ def test_resume_refuses_a_different_run(tmp_path):
 @pytest.mark.slow  # trains
 def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "rl.cli.train", "--segment", "1", "--algo", "hm-ddpg", "--episodes", "40",
-           "--max-steps", "30", "--seed", "2", "--out", str(out), "--checkpoint-every", "1000", "--eval-episodes", "0", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl.cli.train",
+        "--segment",
+        "1",
+        "--algo",
+        "hm-ddpg",
+        "--episodes",
+        "40",
+        "--max-steps",
+        "30",
+        "--seed",
+        "2",
+        "--out",
+        str(out),
+        "--checkpoint-every",
+        "1000",
+        "--eval-episodes",
+        "0",
+        "--no-progress",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
     while time.time() < deadline:
@@ -157,8 +195,26 @@ def test_train_cli_gamma(tmp_path, capsys):
     assert main(["--gamma", "1.5", "--out", str(tmp_path / "bad")]) == 2
     assert "gamma must be in (0, 1]" in capsys.readouterr().err
     out = tmp_path / "run"
-    assert main(["--segment", "3", "--episodes", "1", "--max-steps", "5", "--gamma", "0.9", "--eval-episodes", "0",
-                 "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "--segment",
+                "3",
+                "--episodes",
+                "1",
+                "--max-steps",
+                "5",
+                "--gamma",
+                "0.9",
+                "--eval-episodes",
+                "0",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert json.loads((out / "config.json").read_text())["hp"]["gamma"] == 0.9
     assert json.loads((out / "policy.json").read_text())["provenance"]["hyperparameters"]["gamma"] == 0.9
 
@@ -229,15 +285,18 @@ def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
         noise, seen = model.action_noise, [[]]
 
         class Recorded:
+            def __init__(self, noise, seen):
+                self.noise, self.seen = noise, seen
+
             def __call__(self):
-                seen[-1].append(noise())
-                return seen[-1][-1]
+                self.seen[-1].append(self.noise())
+                return self.seen[-1][-1]
 
             def reset(self):
-                noise.reset()
-                seen.append([])
+                self.noise.reset()
+                self.seen.append([])
 
-        model.action_noise = Recorded()
+        model.action_noise = Recorded(noise, seen)
         model.learn(total_timesteps=200)  # past learning_starts: the memories sample batches meanwhile
         episodes[algo] = [np.array(e) for e in seen if e]
     n_episodes = min(len(e) for e in episodes.values())
@@ -260,8 +319,17 @@ def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
     from rl.fast_ddpg import FastDDPG
 
     env = TextileCellEnv(2, max_steps=30)
-    kw = dict(learning_rate=1e-3, gamma=0.9, tau=0.05, batch_size=16, learning_starts=0, buffer_size=1000,
-              policy_kwargs={"net_arch": [32, 32]}, seed=0, verbose=0)
+    kw = dict(
+        learning_rate=1e-3,
+        gamma=0.9,
+        tau=0.05,
+        batch_size=16,
+        learning_starts=0,
+        buffer_size=1000,
+        policy_kwargs={"net_arch": [32, 32]},
+        seed=0,
+        verbose=0,
+    )
     ref, fast = DDPG("MlpPolicy", env, **kw), FastDDPG("MlpPolicy", env, **kw)
     fast.set_parameters(ref.get_parameters(), exact_match=False)
     rng = np.random.default_rng(0)
@@ -277,8 +345,10 @@ def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
     for name in ("actor", "critic", "actor_target", "critic_target"):
         for a, b in zip(getattr(ref, name).parameters(), getattr(fast, name).parameters()):
             np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), rtol=1e-5, atol=1e-6, err_msg=name)
-    assert any(not np.allclose(a.detach().numpy(), b.detach().numpy())
-               for a, b in zip(ref.actor.parameters(), DDPG("MlpPolicy", env, **kw).actor.parameters()))  # it did learn
+    assert any(
+        not np.allclose(a.detach().numpy(), b.detach().numpy())
+        for a, b in zip(ref.actor.parameters(), DDPG("MlpPolicy", env, **kw).actor.parameters())
+    )  # it did learn
 
 
 def _same(a, b, where="") -> None:
@@ -410,8 +480,21 @@ def test_rl_train_cli_refuses_an_existing_run(tmp_path, capsys):
     from rl.cli.train import main
 
     out = tmp_path / "run"
-    argv = ["--segment", "2", "--episodes", "1", "--max-steps", "10", "--validation-tasks", "0", "--eval-episodes", "0",
-            "--out", str(out), "--no-progress"]
+    argv = [
+        "--segment",
+        "2",
+        "--episodes",
+        "1",
+        "--max-steps",
+        "10",
+        "--validation-tasks",
+        "0",
+        "--eval-episodes",
+        "0",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert main(argv) == 0
     csv_before = (out / "episodes.csv").read_text()
     assert main(argv) == 2
@@ -420,11 +503,14 @@ def test_rl_train_cli_refuses_an_existing_run(tmp_path, capsys):
     assert (out / "episodes.csv").read_text() == csv_before
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--eval-episodes", "501"], "eval_episodes must be from 0 to 500"),
-    (["--validation-tasks", "100000"], "validation_tasks must be a whole number from 0 to 1000"),
-    (["--seed", str(2**32)], "seed must be a whole number from 0 to 4294967295"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--eval-episodes", "501"], "eval_episodes must be from 0 to 500"),
+        (["--validation-tasks", "100000"], "validation_tasks must be a whole number from 0 to 1000"),
+        (["--seed", str(2**32)], "seed must be a whole number from 0 to 4294967295"),
+    ],
+)
 def test_rl_train_checks_its_options_before_training(tmp_path, capsys, argv, words):
     from rl.cli.train import main
 
@@ -452,8 +538,25 @@ def test_rl_train_on_a_full_disk_says_so_and_keeps_its_checkpoint(tmp_path, caps
 
     with small_disk(tmp_path / "disk", "12m") as disk:
         out = (disk or tmp_path) / "run"
-        argv = ["--segment", "3", "--algo", "ddpg", "--episodes", "2", "--max-steps", "10", "--checkpoint-every", "1",
-                "--validation-tasks", "0", "--eval-episodes", "0", "--out", str(out), "--no-progress"]
+        argv = [
+            "--segment",
+            "3",
+            "--algo",
+            "ddpg",
+            "--episodes",
+            "2",
+            "--max-steps",
+            "10",
+            "--checkpoint-every",
+            "1",
+            "--validation-tasks",
+            "0",
+            "--eval-episodes",
+            "0",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
         assert main(argv) == 0
         if disk is not None:
             fill_disk(disk, leave=64 * 1024)
@@ -474,11 +577,14 @@ def test_rl_train_on_a_full_disk_says_so_and_keeps_its_checkpoint(tmp_path, caps
         assert run.latest_checkpoint() is not None and run.latest_checkpoint().name == "ep000002"
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--routing-threshold", "nan"], "routing_threshold must be a finite number"),
-    (["--routing-quantile", "nan"], "routing_quantile must be in (0, 1]"),
-    (["--gamma", "nan"], "gamma must be in (0, 1]"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--routing-threshold", "nan"], "routing_threshold must be a finite number"),
+        (["--routing-quantile", "nan"], "routing_quantile must be in (0, 1]"),
+        (["--gamma", "nan"], "gamma must be in (0, 1]"),
+    ],
+)
 def test_rl_train_refuses_nan_options(argv, words, tmp_path, capsys):
     from rl.cli.train import main
 

@@ -13,8 +13,9 @@ from helpers_cli import listening_addresses, run_module
 
 
 def test_cell_view_serves_on_loopback_only():
-    proc = subprocess.Popen([sys.executable, "-m", "planning.cli.cell_view", "--port", "0"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planning.cli.cell_view", "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
     try:
         url = ""
         deadline = time.monotonic() + 120
@@ -49,15 +50,18 @@ def test_start_meshcat_warns_when_exposed(capsys):
         start_meshcat(port=80)  # Drake would end the process
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--port", "-1", "--html", "x.html"], "give a port from 1024 to 65535"),
-    (["--port", "x", "--html", "x.html"], "'x' is not a port number"),
-    (["--port", "70000", "--html", "x.html"], "give a port from 1024 to 65535"),
-    (["--port", "1", "--html", "x.html"], "Meshcat takes no privileged port"),
-    (["--port", "1023", "--html", "x.html"], "give a port from 1024 to 65535"),
-    (["--host", "256.1.1.1", "--html", "x.html"], "'256.1.1.1' is not a valid IP address"),
-    (["--host", "no-such-host.invalid", "--html", "x.html"], "cannot resolve host 'no-such-host.invalid'"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--port", "-1", "--html", "x.html"], "give a port from 1024 to 65535"),
+        (["--port", "x", "--html", "x.html"], "'x' is not a port number"),
+        (["--port", "70000", "--html", "x.html"], "give a port from 1024 to 65535"),
+        (["--port", "1", "--html", "x.html"], "Meshcat takes no privileged port"),
+        (["--port", "1023", "--html", "x.html"], "give a port from 1024 to 65535"),
+        (["--host", "256.1.1.1", "--html", "x.html"], "'256.1.1.1' is not a valid IP address"),
+        (["--host", "no-such-host.invalid", "--html", "x.html"], "cannot resolve host 'no-such-host.invalid'"),
+    ],
+)
 def test_cell_view_checks_its_server_address(argv, words, tmp_path):
     code, said = run_module("planning.cli.cell_view", argv, timeout=60)
     assert code == 2 and words in said and "Traceback" not in said

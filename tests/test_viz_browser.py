@@ -27,8 +27,26 @@ def replay_html(request, tmp_path_factory):
     """A replay of segment 2 (rrtconnect and spline) on each shipped cell."""
     d = tmp_path_factory.mktemp("replay")
     html = d / f"replay-{request.param}.html"
-    assert plan_compare(["--models", request.param, "--segment", "2", "--planners", "rrtconnect,spline", "--trials", "2",
-                         "--no-progress", "--out", str(d / "run"), "--html", str(html)]) == 0
+    assert (
+        plan_compare(
+            [
+                "--models",
+                request.param,
+                "--segment",
+                "2",
+                "--planners",
+                "rrtconnect,spline",
+                "--trials",
+                "2",
+                "--no-progress",
+                "--out",
+                str(d / "run"),
+                "--html",
+                str(html),
+            ]
+        )
+        == 0
+    )
     return html
 
 
