@@ -24,6 +24,7 @@ from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from planning.cell_config import CellConfig, load_cell_config
 from planning.errors import CellModelError, ConfigurationError
+from planning.fingerprint import cell_fingerprint
 from planning.moves import Move
 from planning.query import EMPTY_QUERY, CellQuery
 
@@ -311,8 +312,6 @@ class TextileCell:
         """The cell's fingerprint (:func:`planning.fingerprint.cell_fingerprint`): what its test
         sets, regions, policies and records are bound to."""
         if self._fingerprint is None:
-            from planning.fingerprint import cell_fingerprint
-
             self._fingerprint = cell_fingerprint(self.config)
         return self._fingerprint
 

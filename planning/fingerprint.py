@@ -97,10 +97,14 @@ def artifact_files(model_dir: Path) -> list[Path]:
     )
 
 
+def regions_meta_path(path: Path) -> Path:
+    """The file beside a region file that says which cell its regions were made for (Drake's
+    region YAML has no room for it): ``segment_N.json`` beside ``segment_N.yaml``."""
+    return Path(path).with_suffix(".json")
+
+
 def _doc_path(path: Path) -> Path:
     """The JSON that holds an artifact's fingerprint: itself, or a region file's companion."""
-    from planning.regions import regions_meta_path
-
     return regions_meta_path(path) if path.suffix == ".yaml" else path
 
 

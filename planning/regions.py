@@ -29,6 +29,7 @@ from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisR
 from pydrake.planning import IrisZo, IrisZoOptions
 
 from planning.cell import TextileCell
+from planning.fingerprint import FINGERPRINT_KEY, cell_fingerprint, check_artifact, fingerprint_of, regions_meta_path
 from planning.query import CellQuery, FixedObject, ObjectPose, Shape
 from planning.route import taught_route
 from planning.tasks import Segment, Task, TaskSampler, load_test_set, move_number
@@ -187,13 +188,6 @@ def growth_domain(cell: TextileCell, seed: np.ndarray, radius: float | None) -> 
     return HPolyhedron.MakeBox(lo, hi)
 
 
-#: Seeds closer than this (rad) to a seed whose region is being grown are not grown beside it
-#: while another seed is free to grow (:func:`grow_regions` with several workers): a region
-#: rarely reaches this far from its seed (the shipped segment-2 regions held 38 % of the seeds
-#: within 0.2 rad of theirs, 10 % at 0.2-0.4 rad and 4 % beyond, 2026-12-16).
-SPECULATION_RADIUS = 0.3
-
-
 class SeedGrowth:
     """One seed's region: grown with ``IrisZo`` from the seed, scaled by
     :data:`CERTIFY_SHRINK` about its centre and certified (:func:`certify_region`, its sample
@@ -296,214 +290,6 @@ class SeedGrowth:
 #: What a seed's growth came to, as :class:`SeedGrowth` workers report it: ``(A, b)``, None
 #: (not certified), a :class:`PartialRegion` (out of time) or :data:`CANCELLED`.
 CANCELLED = "cancelled"
-
-
-class GrowthWorkers:
-    """Seed growths run one at a time in this process (the serial growth). Workers of
-    :func:`grow_regions` have ``slots`` (growths at once), ``submit(index, q, seconds_left, partial)``,
-    ``next()`` (waits for a growth: ``(index, outcome)``) and ``cancel(index)`` (a growth under
-    way that is no longer needed: its outcome comes back as :data:`CANCELLED` or as it is)."""
-
-    def __init__(self, growth: SeedGrowth) -> None:
-        self.growth = growth
-        self.todo: list[tuple[int, np.ndarray, float | None, PartialRegion | None]] = []
-        self.slots = 1
-
-    def cancel(self, index: int) -> None:
-        """Nothing is under way between calls here."""
-
-    def submit(self, index: int, q: np.ndarray, seconds_left: float | None, partial: PartialRegion | None = None) -> None:
-        self.todo.append((index, q, seconds_left, partial))
-
-    def next(self) -> tuple[int, Any]:
-        index, q, seconds_left, partial = self.todo.pop(0)
-        return index, self.growth.outcome(index, q, seconds_left, partial=partial)
-
-
-def grow_regions(
-    cell: TextileCell,
-    segment: int | Segment,
-    *,
-    progress=None,
-    max_regions: int | None = None,
-    time_budget: float | None = None,
-    resume: RegionSet | None = None,
-    on_region=None,
-    certify: dict | None = None,
-    domain_radius: float | None = None,
-    workers: int = 1,
-    address: str | None = None,
-    on_round: Callable[[int, int], None] | None = None,
-) -> RegionSet:
-    """Grow the segment's regions, seed after seed (:func:`seed_configurations`): a seed in
-    collision or inside an earlier seed's region is skipped, any other grows its region
-    (:class:`SeedGrowth`: IrisZo, seeded, then certification), kept if it was certified.
-
-    With ``workers`` > 1 (or a Ray cluster's ``address``) the seeds grow side by side on Ray
-    (:mod:`planning.region_workers`), each worker with its own cell: a worker takes the first seed
-    that no region holds, preferring one at least :data:`SPECULATION_RADIUS` from the seeds
-    being grown, and the outcomes are taken in the seeds' order, a seed that an earlier seed's
-    region turns out to hold being skipped as in a serial growth. So every worker count gives
-    the same regions, under the same names.
-
-    It stops early once it holds ``max_regions`` regions (between seeds) or has run
-    ``time_budget`` seconds: between seeds, or between the certification rounds of the region
-    under way, which is kept (:attr:`RegionSet.partial`, saved by ``on_region``) and whose
-    certification goes on from that round on resuming, to the region an uninterrupted growth
-    gives. The budget is overrun by at most one ``IrisZo`` growth and one certification round:
-    Drake's ``IrisZo`` takes no stop condition (tens of seconds on a 7-joint arm, minutes on a
-    mesh arm), and every call runs at least one round, so that every call makes progress.
-    ``on_round`` is called with (seed index, round) as each certification round starts (in this
-    process; not on Ray workers). ``resume`` (an
-    earlier, incomplete :class:`RegionSet` of this cell) continues at its next seed with its
-    regions, and gives the regions an uninterrupted growth gives. ``progress`` is called with
-    (seeds tried, seeds) after each seed, ``on_region`` with the growth so far after each new
-    region (to save it as it goes). ``certify`` overrides :func:`certify_region`'s sample
-    counts (``samples``, ``chains``, ``edges``, ``dense_samples``; fewer certify less
-    strictly). ``domain_radius`` bounds each region to a box about its seed
-    (:func:`growth_domain`); a growth resumes with its own."""
-    if workers < 1:
-        raise ValueError(f"workers must be at least 1, got {workers!r}.")
-    seg = cell.config.move(int(segment)).number
-    seeds = seed_configurations(cell, seg)
-    state = RegionSet(int(seg), {}, 0.0, 0, 0, len(seeds), domain_radius)
-    if resume is not None:
-        if resume.segment != int(seg) or resume.seeds != len(seeds):
-            raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
-        if resume.domain_radius != domain_radius:
-            raise ValueError(
-                f"the growth to resume bounds its regions to {domain_words(resume.domain_radius)}, not "
-                f"{domain_words(domain_radius)}: resume it with its own, or grow afresh."
-            )
-        state = RegionSet(
-            int(seg),
-            dict(resume.regions),
-            resume.seconds,
-            resume.skipped_seeds,
-            resume.next_seed,
-            len(seeds),
-            domain_radius,
-            resume.partial,
-        )
-    if workers == 1 and not address:
-        _grow_seeds(
-            cell,
-            seeds,
-            state,
-            GrowthWorkers(SeedGrowth(cell, seg, domain_radius=domain_radius, certify=certify, on_round=on_round)),
-            max_regions=max_regions,
-            time_budget=time_budget,
-            on_region=on_region,
-            progress=progress,
-        )
-        return state
-    from planning.region_workers import ray_growth_workers
-
-    with ray_growth_workers(
-        cell.config.model_dir, seg, workers=workers, address=address, domain_radius=domain_radius, certify=certify
-    ) as pool:
-        _grow_seeds(cell, seeds, state, pool, max_regions=max_regions, time_budget=time_budget, on_region=on_region, progress=progress)
-    return state
-
-
-def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_budget, on_region, progress) -> None:
-    """:func:`grow_regions`' loop: start growths on ``workers`` (at most ``workers.slots`` at
-    once) and take their outcomes in the seeds' order into ``state``."""
-    t0, spent = time.perf_counter(), state.seconds
-    query = region_query(cell, state.segment)
-    seg = state.segment
-    colliding: dict[int, bool] = {}
-    running: set[int] = set()
-    cancelling: set[int] = set()  # running, but no longer needed
-    finished: dict[int, Any] = {}  # outcomes not yet taken, a region as an HPolyhedron
-
-    def covered(j: int, regions) -> bool:
-        if j not in colliding:
-            colliding[j] = bool(cell.in_collision(seeds[j], query))
-        return colliding[j] or any(r.PointInSet(seeds[j]) for r in regions)
-
-    def next_to_grow(first: int) -> int | None:
-        """The first seed to grow from ``first`` on, preferring one away from those growing."""
-        ahead = [(k, o) for k, o in finished.items() if isinstance(o, HPolyhedron)]
-        fallback = None
-        for j in range(first, len(seeds)):
-            if j in running or j in finished or covered(j, state.regions.values()):
-                continue
-            if any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
-                continue  # a region grown ahead, still to be taken, holds it
-            if all(np.linalg.norm(seeds[j] - seeds[k]) >= SPECULATION_RADIUS for k in running - cancelling if k < j):
-                return j
-            fallback = j if fallback is None else fallback
-        return fallback
-
-    def cancel_covered() -> None:
-        """Cancel the growths under way whose seed a region (taken, or grown ahead of it) holds."""
-        ahead = [(k, o) for k, o in finished.items() if isinstance(o, HPolyhedron)]
-        for j in running - cancelling:
-            if covered(j, state.regions.values()) or any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
-                workers.cancel(j)
-                cancelling.add(j)
-
-    submitted = [False]  # a call starts one growth whatever its budget: every call makes progress
-
-    def out_of_time() -> bool:
-        return time_budget is not None and submitted[0] and time.perf_counter() - t0 >= time_budget
-
-    i = state.next_seed
-    while i < len(seeds):
-        # Take every outcome that is due, in the seeds' order (a finished growth even when the
-        # time is up; the budget stops the seeds that have not grown).
-        while i < len(seeds) and not (max_regions is not None and len(state.regions) >= max_regions):
-            if i in running or (i not in finished and out_of_time()):
-                break
-            if i not in finished:
-                if not covered(i, state.regions.values()):
-                    break  # it grows next
-                state.skipped_seeds += 1
-            else:
-                outcome = finished.pop(i)
-                if covered(i, state.regions.values()):
-                    state.skipped_seeds += 1  # an earlier seed's region, taken after this one started, holds it
-                elif isinstance(outcome, PartialRegion):
-                    state.partial, state.seconds = outcome, spent + time.perf_counter() - t0
-                    if on_region is not None:
-                        on_region(state)  # saved: its certification goes on when the growth resumes
-                    return
-                elif outcome is None:
-                    state.skipped_seeds += 1
-                else:
-                    state.regions[f"segment{seg}_{len(state.regions):02d}"] = outcome
-                    state.next_seed, state.seconds = i + 1, spent + time.perf_counter() - t0
-                    if on_region is not None:
-                        on_region(state)
-            i = state.next_seed = i + 1
-            if progress is not None:
-                progress(i, len(seeds))
-        if i >= len(seeds) or (max_regions is not None and len(state.regions) >= max_regions):
-            break
-        if out_of_time() and i not in running:
-            break  # (a growth of seed i under way is waited for: its deadline stops it)
-        while len(running) < workers.slots and not out_of_time():
-            j = next_to_grow(i)
-            if j is None:
-                break
-            seconds_left = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
-            partial = state.partial if state.partial is not None and state.partial.seed == j else None
-            workers.submit(j, seeds[j], seconds_left, partial)
-            submitted[0] = True
-            running.add(j)
-        if not running:
-            break  # cannot happen: seed i is due and free to grow
-        j, outcome = workers.next()
-        running.discard(j)
-        cancelling.discard(j)
-        if outcome == CANCELLED:
-            continue  # (one that finished before it was told to stop is kept: it may still be needed)
-        finished[j] = HPolyhedron(*outcome) if isinstance(outcome, tuple) else outcome
-        if state.partial is not None and state.partial.seed == j and not isinstance(outcome, PartialRegion):
-            state.partial = None  # its certification ended
-        cancel_covered()
-    state.seconds = spent + time.perf_counter() - t0
 
 
 def domain_words(radius: float | None) -> str:
@@ -727,18 +513,11 @@ def _colliding_samples(
     return bad
 
 
-def regions_meta_path(path: Path) -> Path:
-    """The file beside a region file that says which cell its regions were made for (Drake's
-    region YAML has no room for it): ``segment_N.json`` beside ``segment_N.yaml``."""
-    return Path(path).with_suffix(".json")
-
-
 def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: str, growth: RegionSet | None = None) -> None:
     """Write ``regions`` as Drake's IRIS-regions YAML and, beside it, the fingerprint of the
     cell they were made for (:func:`regions_meta_path`) and, for a growth, where it stands (so
     an interrupted or budgeted growth resumes: :func:`load_growth`), both atomically."""
     from planning.files import atomic_path, write_json_atomic
-    from planning.fingerprint import FINGERPRINT_KEY
 
     with atomic_path(path) as tmp:
         SaveIrisRegionsYamlFile(tmp, regions)
@@ -765,7 +544,6 @@ def load_growth(segment: int | Segment, model_dir: Path, *, fingerprint: str) ->
     meta_path = regions_meta_path(path)
     if not (path.is_file() and meta_path.is_file()):
         return None
-    from planning.fingerprint import FINGERPRINT_KEY
 
     meta = json.loads(meta_path.read_text())
     growth = meta.get("growth")
@@ -806,7 +584,6 @@ def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | 
     import json
 
     from planning.cell_config import load_cell_config
-    from planning.fingerprint import cell_fingerprint, check_artifact, fingerprint_of
 
     if fingerprint is None:
         fingerprint = cell_fingerprint(load_cell_config(model_dir))

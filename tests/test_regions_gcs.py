@@ -204,7 +204,8 @@ def test_a_budgeted_growth_saves_as_it_goes_and_resumes(tmp_path, capsys):
     where it stands; the next run resumes there. (A growth resumed after one region gave the
     same two regions as an uninterrupted one, checked once, 2026-12-16: 229 s here.)"""
     from planning.cli.regions import main
-    from planning.regions import grow_regions, load_growth, save_regions
+    from planning.region_growth import grow_regions
+    from planning.regions import load_growth, save_regions
 
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
@@ -233,7 +234,8 @@ def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_fo
     further) and ends with the regions of an uninterrupted growth."""
     import time
 
-    from planning.regions import OutOfTime, certify_region, grow_regions, growth_domain, load_growth, region_query, save_regions
+    from planning.region_growth import grow_regions
+    from planning.regions import OutOfTime, certify_region, growth_domain, load_growth, region_query, save_regions
 
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)
@@ -276,7 +278,8 @@ def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_fo
 @pytest.mark.slow  # grows a region
 def test_a_bounded_growth_keeps_its_regions_near_their_seeds_and_resumes_with_its_own_bound(tmp_path, capsys):
     from planning.cli.regions import main
-    from planning.regions import grow_regions, growth_domain, load_growth, sample_region, save_regions
+    from planning.region_growth import grow_regions
+    from planning.regions import growth_domain, load_growth, sample_region, save_regions
 
     models = _models_without_regions(tmp_path)
     cell = TextileCell(models)

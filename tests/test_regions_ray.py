@@ -8,7 +8,8 @@ import pytest
 
 from planning.cell import TextileCell
 from planning.cell_config import SHIPPED_CELLS
-from planning.regions import grow_regions, regions_path, save_regions
+from planning.region_growth import grow_regions
+from planning.regions import regions_path, save_regions
 
 pytest.importorskip("ray")
 pytestmark = pytest.mark.slow  # grows regions and starts Ray

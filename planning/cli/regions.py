@@ -96,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     from planning.files import OutputError, RunFolder, check_writable_dir
     from planning.fingerprint import StaleArtifactError, stored_fingerprint
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
+    from planning.region_growth import grow_regions
     from planning.regions import (
         AUDIT_CHAIN_POINTS,
         RegionFileError,
@@ -103,7 +104,6 @@ def main(argv: list[str] | None = None) -> int:
         certify_regions,
         domain_words,
         frozen_set_coverage,
-        grow_regions,
         load_growth,
         load_regions,
         regions_path,
