@@ -25,11 +25,13 @@ browser:
 	  echo "note: chromium is not installed; the browser tests will fail (install Debian's chromium package)"
 
 # Lint and format checks of the whole tree (library, tests, benchmarks, experiments), type checks
-# of the library (the same in CI, before the tests).
+# of the library, and its layers and import circles (import-linter's contracts in pyproject.toml);
+# the same in CI, before the tests.
 check: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy planning rl
+	$(BIN)/lint-imports
 
 # The documentation site (site/): docs/ with the README as its home page, the API from the docstrings.
 docs: $(STAMP)

@@ -111,9 +111,10 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
     """The ``ray`` module, initialised for the duration of the ``with`` block.
 
     Args:
-        address: a running cluster to join (``host:port``, ``ray://...`` or ``auto``; the
-            ``RAY_ADDRESS`` variable is the default); its security settings apply and ``notice``
-            says so. ``None``: start a local Ray on loopback only, with token authentication.
+        address: a running cluster to join (``host:port``, ``ray://...`` or ``auto``); its
+            security settings apply and ``notice`` says so. ``None``: start a local Ray on
+            loopback only, with token authentication, whatever ``RAY_ADDRESS`` says (the
+            command-line tools read that variable as their ``--address``; the library reads none).
         num_cpus: CPUs of a local Ray (default: this machine's cores). Ignored with ``address``.
         notice: where the cluster notice goes.
 
@@ -124,7 +125,6 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
         ExposedRayError: the local Ray listened on an address other than loopback once started
             (checked on Linux); it is shut down first.
     """
-    address = address or os.environ.get("RAY_ADDRESS") or None
     if address:
         import ray
 
@@ -155,6 +155,7 @@ def ray_session(*, address: str | None = None, num_cpus: int | None = None, noti
         try:
             _refresh_ray_settings()
             ray.init(
+                address="local",  # a new local Ray, not the cluster an exported RAY_ADDRESS names
                 num_cpus=num_cpus or os.cpu_count(),
                 include_dashboard=False,
                 log_to_driver=False,

@@ -89,3 +89,33 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host).is_loopback
     except ValueError:
         return False
+
+
+#: The HTTP/2 connection preface and an empty SETTINGS frame: what a gRPC client sends first.
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def grpc_answer(host: str, port: int, timeout: float) -> str:
+    """Whether the listener at ``host:port`` speaks HTTP/2 as Ray's GCS and Ray Client servers
+    (gRPC) do: sent the connection preface, such a server answers with a SETTINGS frame (type 4)
+    at once. Returns "" when it does, else what it did instead.
+
+    Raises:
+        OSError: nothing accepts a connection there within ``timeout`` s.
+    """
+    with socket.create_connection((host, port), timeout=timeout) as conn:
+        try:
+            conn.sendall(_HTTP2_PREFACE)
+            head = b""
+            while len(head) < 9:
+                chunk = conn.recv(9 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            return f"no answer to a gRPC client's greeting within {timeout:g} s"
+        except OSError as exc:
+            return f"it dropped a gRPC client's greeting: {exc}"
+    if len(head) == 9 and head[3] == 4:
+        return ""
+    return f"it answered a gRPC client's greeting with {head[:24]!r}" if head else "it closed the connection on a gRPC client's greeting"

@@ -150,13 +150,13 @@ def play_test_set(
 
     ``noise`` (a name of :mod:`rl.noise`, or "none") is added to every action, seeded by ``seed``.
     The cell is ``cell``, else the one whose folder the policy file sits in
-    (:func:`rl.planner.policy_cell_folder`), else the one its provenance names; the policy must
+    (:func:`rl.policy_files.policy_cell_folder`), else the one its provenance names; the policy must
     have been trained in it.
 
     Raises:
         planning.fingerprint.StaleArtifactError: the policy was made for another cell.
     """
-    from rl.planner import check_policy_cell, policy_cell_folder
+    from rl.policy_files import check_policy_cell, policy_cell_folder
 
     if cell is None:
         cell = TextileCell(policy_cell_folder(policy.source) or policy.meta.get("provenance", {}).get("models"))

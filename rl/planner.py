@@ -15,47 +15,20 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.fingerprint import FINGERPRINT_KEY, StaleArtifactError, check_artifact
+from planning.fingerprint import StaleArtifactError
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count
-from planning.tasks import Segment, Task, move_number
+from planning.tasks import Segment, Task
+from rl.policy_files import POLICY_FOLDER, check_policy_cell, policy_path
 
 if TYPE_CHECKING:  # loaded when a rollout needs them (torch)
     from rl.env import TextileCellEnv
     from rl.policy import PolicyNet
 
-#: The folder of a cell's policies, inside its model folder.
-POLICY_FOLDER = "policies"
 #: The ``rl-train`` settings every shipped policy was trained with (docs/decisions/gamma.md):
 #: the paper's defaults (gamma 0.99, 1000 steps) did not learn these moves.
 SHIPPED_TRAINING_SETTINGS = "--gamma 0.9 --max-steps 400"
 #: A rollout's step limit when neither the options nor the policy's provenance give one (the paper's).
 DEFAULT_ROLLOUT_STEPS = 1000
-
-
-def policy_path(policy: str, segment: int | Segment, directory: Path | None = None) -> Path:
-    """Where the policy ``policy`` for ``segment`` lives (the ``.pt`` file): in ``directory``,
-    by default the shipped cell's ``models/policies``."""
-    return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{move_number(segment)}.pt"
-
-
-def policy_cell_folder(path: Path | None) -> Path | None:
-    """The cell folder a policy file sits in (``<cell>/policies/<name>.pt``, the folder holding a
-    ``cell.yaml``), or None when it sits elsewhere."""
-    if path is None:
-        return None
-    folder = Path(path).resolve().parent
-    if folder.name == POLICY_FOLDER and (folder.parent / "cell.yaml").is_file():
-        return folder.parent
-    return None
-
-
-def check_policy_cell(net: PolicyNet, path: Path, cell: TextileCell, segment: int, algo: str = "hm-ddpg") -> None:
-    """Raise :class:`planning.fingerprint.StaleArtifactError` unless the policy in ``path`` was
-    trained in ``cell`` (the fingerprint its provenance records)."""
-    found = net.meta.get("provenance", {}).get(FINGERPRINT_KEY)
-    remake = f"rl-train --models {cell.config.model_dir} --segment {segment} --algo {algo} --export {Path(path).with_suffix('')}"
-    check_artifact(Path(path), found, cell.fingerprint, remake, "policy")
 
 
 @dataclass(frozen=True)

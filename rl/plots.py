@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from planning.plots import save_figure
+from planning.compare.plots import save_figure
 from rl.training import read_episodes
 
 

@@ -338,7 +338,7 @@ def plot_band_curves(runs: list[RunData], segment: int, noise: str, path: Path, 
     episodes), seed mean as a line and lowest-to-highest seed as a band."""
     from matplotlib.figure import Figure
 
-    from planning.plots import save_figure
+    from planning.compare.plots import save_figure
 
     runs = _select(runs, segment, noise)
     fig = Figure(figsize=(12, 3.8))

@@ -174,7 +174,7 @@ def test_a_damaged_record_file_is_refused_on_resume(tmp_path, capsys):
 @pytest.mark.slow  # a local Ray
 def test_a_killed_ray_worker_is_replaced_and_its_trial_retried_or_recorded(tmp_path, monkeypatch):
     from planning.cell import TextileCell
-    from planning.compare.harness import ComparisonSettings, compare_planners, select_tasks
+    from planning.compare import ComparisonSettings, compare_planners, select_tasks
 
     cell = TextileCell()
     monkeypatch.setenv("KILL_MARKERS", str(tmp_path))
@@ -203,3 +203,12 @@ def test_two_growths_on_one_regions_folder_are_refused(tmp_path, capsys):
         other.kill()
         other.wait()
     assert (d / "regions" / ".lock").read_text() == str(other.pid)  # not taken from a running owner
+
+
+def test_the_library_reads_no_ray_address_from_the_environment(monkeypatch):
+    """#34 item 2: environment variables are read at the edge only: an exported RAY_ADDRESS is
+    plan-compare's --address, not a setting the library picks up by itself."""
+    from planning.compare import ComparisonSettings
+
+    monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")
+    assert ComparisonSettings(trials=1).address is None

@@ -10,8 +10,8 @@ from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.compare import run_comparison
 from planning.planners import register_planner
 from rl.algorithms import Hyperparameters
-from rl.planner import policy_path
 from rl.policy import PolicyFileError, export_policy, load_policy
+from rl.policy_files import policy_path
 from rl.training import TrainConfig, train
 
 

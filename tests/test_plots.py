@@ -5,7 +5,7 @@ import pytest
 from PIL import Image
 
 from planning.compare import load_records
-from planning.plots import plot_comparison, plot_tcp_paths
+from planning.compare.plots import plot_comparison, plot_tcp_paths
 from rl.algorithms import Hyperparameters
 from rl.plots import plot_learning_curves
 from rl.training import TrainConfig, train

@@ -6,7 +6,7 @@ import pytest
 
 from planning.cell import TextileCell
 from planning.cell_config import SHIPPED_CELLS
-from planning.compare.harness import ComparisonSettings, compare_planners
+from planning.compare import ComparisonSettings, compare_planners
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
 from planning.tasks import load_test_set

@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.cli.options import add_meshcat_options, add_model_dir_option, path_arg
+from planning.cli.meshcat_options import add_meshcat_options
+from planning.cli.options import add_model_dir_option, path_arg
 from planning.errors import CellModelError, UnknownSegmentError
 
 

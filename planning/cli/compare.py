@@ -10,7 +10,8 @@ import argparse
 import os
 import sys
 
-from planning.cli.options import MAX_WORKERS, add_meshcat_options, add_model_dir_option, bounded_int_arg, path_arg, ray_address_arg
+from planning.cli.meshcat_options import add_meshcat_options
+from planning.cli.options import MAX_WORKERS, add_model_dir_option, bounded_int_arg, path_arg, ray_address_arg
 from planning.errors import UnknownSegmentError
 
 #: Worker processes by default: one per core, at most 4 (each loads its own cell and policies).

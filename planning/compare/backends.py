@@ -17,9 +17,9 @@ from contextlib import contextmanager
 from typing import Any
 
 from planning.compare.records import WorkerLost
+from planning.compare.settings import BACKENDS
 
 #: The backends by name: ``auto`` is Ray where it is installed, else the process pool.
-BACKENDS = ("auto", "ray", "pool")
 
 Job = tuple[str, int]
 Outcomes = Callable[[list[Job]], Iterator[tuple[Job, Any]]]
@@ -76,7 +76,7 @@ def parallel_trials(model_dir: str, names: list[str], segment: int, settings, jo
 def _pool(model_dir: str, entries: dict, names: list[str], segment: int, settings, jobs: int) -> Iterator[Outcomes]:
     import multiprocessing as mp
 
-    from planning.compare import harness
+    import planning.compare.harness as harness
 
     pool = mp.get_context("spawn").Pool(
         max(1, min(int(settings.workers), jobs)),

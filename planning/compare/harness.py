@@ -14,12 +14,9 @@ validated before it is timed. Ctrl-C stops the run between trials and keeps the 
 from __future__ import annotations
 
 import math
-import os
 import time
 import traceback
 import zlib
-from collections.abc import Callable, Iterable
-from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,10 +24,10 @@ import numpy as np
 
 from planning.cell import TextileCell
 from planning.certificate import Certificate, certify_trajectory
-from planning.compare.records import Comparison, TrialRecord, WorkerLost
+from planning.compare.records import TrialRecord
+from planning.compare.settings import MAX_SEED, TIMINGS, ComparisonSettings
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.ik import solve_ik
-from planning.jerk_timing import smooth_with_ruckig
 from planning.paths import (
     TrajectoryCheck,
     check_trajectory,
@@ -41,8 +38,8 @@ from planning.paths import (
     path_collision_free,
     within_position_limits,
 )
-from planning.planners.base import MAX_TIME_LIMIT, PathKind, Planner, PlannerUnavailable, PlanResult
-from planning.planners.registry import check_planner_names, load_planner, planner_entry, restore_registry
+from planning.planners.base import PathKind, Planner, PlannerUnavailable, PlanResult
+from planning.planners.registry import load_planner, restore_registry
 from planning.shortcut import Shortcut, polyline_free, shortcut_path
 from planning.tasks import Segment, Task, load_test_set
 from planning.timing import TimedPath, TimingError, densify, time_parameterize
@@ -55,8 +52,6 @@ REFINE_STEPS = (0.03, 0.01)
 #: Most knots a path may hand to timing (after densifying): bounds the memory and time of one
 #: trial whatever a planner returns (a 1000-step rollout has 1001).
 MAX_TIMED_KNOTS = 20_000
-#: Seeds must fit SQLite's signed 64-bit INTEGER (the benchmark database stores them).
-MAX_SEED = 2**63 - 1
 
 
 class PlannerOutputError(ValueError):
@@ -66,103 +61,6 @@ class PlannerOutputError(ValueError):
 def trial_seed(seed: int, trial: int) -> int:
     """The planner seed of trial ``trial`` in a run seeded with ``seed``."""
     return int(np.random.SeedSequence([int(seed), int(trial)]).generate_state(1)[0])
-
-
-class SettingsError(ValueError):
-    """A comparison setting is unusable: ``field`` names it, the message says what it must be."""
-
-    def __init__(self, field: str, requirement: str) -> None:
-        super().__init__(f"{field} {requirement}")
-        self.field, self.requirement = field, requirement
-
-
-@dataclass(frozen=True)
-class TimingStage:
-    """One way ``run_trial`` times a path: TOPP-RA always, then ``smooth`` (if any) turns its
-    trajectory into another under the cell's jerk limits, which is re-checked the same way,
-    jerk included."""
-
-    name: str
-    description: str
-    smooth: Callable[[TimedPath, TextileCell], TimedPath] | None = None
-
-
-def _ruckig(traj: TimedPath, cell: TextileCell) -> TimedPath:
-    return smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
-
-
-#: The timings by name (``plan-compare --timing``): a stage added here is a valid timing of
-#: the settings, the CLI and the records.
-TIMINGS: dict[str, TimingStage] = {
-    "toppra": TimingStage("toppra", "time-optimal TOPP-RA within the velocity and acceleration limits"),
-    "ruckig": TimingStage("ruckig", "TOPP-RA, then Ruckig's jerk-limited smoothing within cell.yaml's jerk_limits", _ruckig),
-}
-
-
-@dataclass(frozen=True)
-class ComparisonSettings:
-    """How a comparison runs, checked here once for the library and the CLI alike.
-
-    Attributes:
-        trials: tasks drawn from the frozen test set (at least 1; at most the set's size,
-            which :func:`select_tasks` checks against the set).
-        seed: fixes the tasks and every planner's randomness; 0 .. 2^63 - 1 (SQLite's INTEGER).
-        time_limit: wall-clock safety net per plan (s, > 0 and at most :data:`MAX_TIME_LIMIT`:
-            OMPL's timed termination overflows near 1e10 s and then ends a plan at once).
-        simplify: shortcut every path with the one shortcutter before timing.
-        timing: one of :data:`TIMINGS`.
-        workers: worker processes (1: in this process).
-        address: a Ray cluster to run the trials on (``host:port``, ``ray://...``, ``auto``;
-            None: the ``RAY_ADDRESS`` variable's, else a local Ray with ``workers`` CPUs when
-            ``workers`` > 1).
-        backend: ``auto`` (Ray where it is installed, else a process pool), ``ray`` or
-            ``pool`` (:mod:`planning.compare.backends`).
-
-    Raises:
-        SettingsError: a value outside these ranges (its ``field`` names which).
-    """
-
-    trials: int
-    seed: int = 0
-    time_limit: float = 5.0
-    simplify: bool = True
-    timing: str = "toppra"
-    workers: int = 1
-    address: str | None = None
-    backend: str = "auto"
-
-    def __post_init__(self) -> None:
-        def whole(v) -> bool:
-            return not isinstance(v, bool) and isinstance(v, (int, np.integer))
-
-        if not whole(self.trials) or self.trials < 1:
-            raise SettingsError("trials", f"must be at least 1, got {self.trials!r}.")
-        if not whole(self.seed) or not 0 <= int(self.seed) <= MAX_SEED:
-            raise SettingsError("seed", f"must be an integer from 0 to {MAX_SEED} (it is stored in SQLite), got {self.seed!r}.")
-        try:
-            limit_ok = math.isfinite(float(self.time_limit)) and float(self.time_limit) > 0
-        except (TypeError, ValueError):
-            limit_ok = False
-        if not limit_ok:
-            raise SettingsError("time_limit", f"must be a positive number of seconds, got {self.time_limit!r}.")
-        if float(self.time_limit) > MAX_TIME_LIMIT:
-            raise SettingsError(
-                "time_limit",
-                f"must be at most {MAX_TIME_LIMIT:g} s (one day), got {self.time_limit!r}: "
-                f"it is a safety net, the planners stop on their check budgets.",
-            )
-        if self.timing not in TIMINGS:
-            raise SettingsError("timing", f"must be one of {', '.join(TIMINGS)}, got {self.timing!r} (unknown timing).")
-        if not whole(self.workers) or self.workers < 1:
-            raise SettingsError("workers", f"must be at least 1, got {self.workers!r}.")
-        if self.address is None and os.environ.get("RAY_ADDRESS"):
-            object.__setattr__(self, "address", os.environ["RAY_ADDRESS"])
-        if self.address is not None and (not isinstance(self.address, str) or not self.address.strip()):
-            raise SettingsError("address", f"must be a Ray cluster's address (host:port, ray://..., auto), got {self.address!r}.")
-        from planning.compare.backends import BACKENDS
-
-        if self.backend not in BACKENDS:
-            raise SettingsError("backend", f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}.")
 
 
 def select_tasks(
@@ -513,178 +411,6 @@ def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[li
         except (Exception, SystemExit) as exc:  # a plug-in's failure is that planner's only
             unavailable[name] = f"could not be loaded: {type(exc).__name__}: {exc}{_where(exc)}"
     return planners, unavailable
-
-
-def run_comparison(
-    cell: TextileCell,
-    planner_names: list[str],
-    *,
-    segment: int | Segment,
-    trials: int,
-    seed: int,
-    time_limit: float,
-    simplify: bool,
-    progress: bool = True,
-    on_record: Callable[[TrialRecord], None] | None = None,
-    workers: int = 1,
-    timing: str = "toppra",
-) -> Comparison:
-    """Run every named planner on the same ``trials`` tasks of ``segment``: the settings as
-    keywords, checked as a :class:`ComparisonSettings` (see :func:`compare_planners`).
-
-    Raises:
-        KeyError: a planner name is not registered (the message lists the valid ones).
-        SettingsError: a setting out of range (:class:`ComparisonSettings`); ValueError: more
-            trials than the test set holds, no planner named, or a name given twice (its
-            trials would count twice).
-    """
-    settings = ComparisonSettings(trials, seed, time_limit, simplify, timing, workers)
-    return compare_planners(cell, planner_names, segment, settings, progress=progress, on_record=on_record)
-
-
-def compare_planners(
-    cell: TextileCell,
-    planner_names: list[str],
-    segment: int | Segment,
-    settings: ComparisonSettings,
-    *,
-    progress: bool = True,
-    on_record: Callable[[TrialRecord], None] | None = None,
-    finished: Iterable[TrialRecord] = (),
-) -> Comparison:
-    """Run every named planner on the same ``settings.trials`` tasks of ``segment``.
-
-    ``on_record`` is called with each record as its trial finishes (e.g.
-    :meth:`ResultWriter.append`). Ctrl-C between or during trials ends the run early with the
-    finished trials kept and :attr:`Comparison.interrupted` set. ``finished`` holds the records
-    of trials an interrupted run of the same settings already made (``plan-compare
-    --resume``): they are kept as they are (handed to ``on_record`` first) and only the other
-    trials run, so the records are an uninterrupted run's (timing columns aside; their
-    trajectories are not kept for a replay).
-
-    ``settings.workers`` > 1 (or a cluster ``settings.address``) runs the trials on workers
-    (:mod:`planning.compare.backends`: Ray actors, or a process pool where Ray is not installed),
-    each with a :class:`TextileCell` of its own from the same model folder and the same registry; every
-    trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
-    (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
-
-    Raises:
-        KeyError: a planner name is not registered (the message lists the valid ones).
-        ValueError: more trials than the test set holds, no planner named, or a name given twice.
-    """
-    seg = cell.config.move(int(segment)).number  # UnknownSegmentError lists the cell's moves
-    check_planner_names(planner_names)
-    for name in planner_names:
-        planner_entry(name)  # fail fast on unknown names, before any work
-    tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
-    done = _finished_by_trial(finished, planner_names, tasks, cell.fingerprint)
-    remaining = len(planner_names) * len(tasks) - len(done)
-    parallel = remaining > 0 and (settings.workers > 1 or settings.address is not None)
-    stack = ExitStack()
-    try:
-        run_jobs = None
-        if parallel:
-            from planning.compare.backends import parallel_trials
-
-            try:
-                run_jobs = stack.enter_context(
-                    parallel_trials(str(cell.config.model_dir), planner_names, int(seg), settings, remaining, backend=settings.backend)
-                )
-            except ValueError as exc:
-                raise SettingsError("backend", str(exc)) from None
-        planners, unavailable = load_planners(cell, planner_names, int(seg))
-    except BaseException:  # Ctrl-C while loading: the workers go too
-        stack.close()
-        raise
-    result = Comparison(
-        int(seg),
-        int(settings.seed),
-        float(settings.time_limit),
-        bool(settings.simplify),
-        [],
-        unavailable,
-        {p.name: p.describe() for p in planners},
-        tasks,
-        {},
-        timing=settings.timing,
-        models=str(cell.config.model_dir),
-        cell_fingerprint=cell.fingerprint,
-    )
-    t_start = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(planners) * len(tasks), initial=len(done), desc=f"segment {int(seg)}", unit="trial", leave=False)
-    for rec in done.values():
-        result.records.append(rec)
-        if on_record is not None:
-            on_record(rec)
-    outcomes: Iterable[tuple[tuple[str, int], tuple[TrialRecord, TimedPath | None]]]
-    try:
-        if run_jobs is not None and planners and tasks:
-            # Task by task, so the slow planners' trials spread over the workers; the records are
-            # put back in the serial order at the end.
-            by_task = [(p.name, k) for k in range(len(tasks)) for p in planners if (p.name, k) not in done]
-            outcomes = run_jobs(by_task)
-        else:
-            context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
-            outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)) if (p.name, k) not in done)
-        for (name, k), outcome in outcomes:
-            if isinstance(outcome, WorkerLost):
-                rec, traj = (
-                    failed_record(name, tasks[k], k, settings.seed, cell.fingerprint, FailureKind.WORKER_LOST, outcome.message),
-                    None,
-                )
-            else:
-                rec, traj = outcome
-            result.records.append(rec)
-            if traj is not None:
-                result.trajectories[(name, k)] = traj
-            if on_record is not None:
-                on_record(rec)
-            if bar is not None:
-                bar.set_postfix_str(name)
-                bar.update(1)
-    except KeyboardInterrupt:
-        result.interrupted = True
-    finally:
-        stack.close()
-        if bar is not None:
-            bar.close()
-        result.wall_time = time.perf_counter() - t_start
-        order = {p.name: i for i, p in enumerate(planners)}
-        result.records.sort(key=lambda r: (order.get(r.planner, len(order)), r.trial))
-    return result
-
-
-def _finished_by_trial(
-    finished: Iterable[TrialRecord], names: list[str], tasks: list[Task], fingerprint: str
-) -> dict[tuple[str, int], TrialRecord]:
-    """``finished`` by (planner, trial), each checked to be a trial of this run, made in the cell
-    whose fingerprint is ``fingerprint``.
-
-    Raises:
-        ValueError: a record of another cell, planner, trial or task, or one trial twice.
-    """
-    done: dict[tuple[str, int], TrialRecord] = {}
-    for rec in finished:
-        if rec.cell_fingerprint != fingerprint:
-            made = f"in the cell with fingerprint {rec.cell_fingerprint}" if rec.cell_fingerprint else "before records named their cell"
-            raise ValueError(
-                f"a finished record ({rec.planner}, trial {rec.trial}) was made {made}; this cell's fingerprint is {fingerprint}: "
-                f"records of one cell are no evidence for another. Start a new run (another --out, or --overwrite)."
-            )
-        key = (rec.planner, int(rec.trial))
-        if rec.planner not in names or not 0 <= key[1] < len(tasks) or tasks[key[1]].task_id != rec.task_id:
-            raise ValueError(
-                f"a finished record ({rec.planner}, trial {rec.trial}, task {rec.task_id}) is not a trial of this run: "
-                f"the records to resume were made with other settings."
-            )
-        if key in done:
-            raise ValueError(f"two finished records of {rec.planner} trial {rec.trial}.")
-        done[key] = rec
-    return done
 
 
 def failed_record(name: str, task: Task, k: int, seed: int, fingerprint: str, kind: FailureKind, message: str) -> TrialRecord:

@@ -6,15 +6,55 @@ interruption cut short and which it left unrun. The caller prints or writes them
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from planning.compare.records import Comparison
 from planning.compare.summary import common_task_medians, format_common_medians, format_table, summarize
+from planning.interrupts import EXIT_INTERRUPTED
 
 if TYPE_CHECKING:
-    from planning.compare.session import SegmentRun
+    from planning.cell import TextileCell
+
+
+@dataclass
+class SegmentRun:
+    """What :func:`planning.compare.session.compare_segment` did.
+
+    Attributes:
+        segment: the segment.
+        out: the folder of its records.
+        comparison: the records, or None when the run was interrupted before a trial finished.
+        files: the record files written (csv, json, sqlite), empty when none were.
+        write_error: why the record files could not be written (the table is still complete).
+        cell: the cell it ran on (for a replay).
+        error: for :func:`planning.compare.session.compare_all_segments`, the ``SessionError`` that stopped the segment.
+        note: what happened when nothing was written (interrupted before the start or before a trial).
+    """
+
+    segment: int
+    out: Path
+    comparison: Comparison | None = None
+    files: dict[str, Path] = field(default_factory=dict)
+    write_error: Exception | None = None
+    cell: TextileCell | None = None
+    error: str = ""
+    note: str = ""
+
+    @property
+    def interrupted(self) -> bool:
+        """Ctrl-C ended it (before the first trial, or during the trials)."""
+        return not self.error and (self.comparison is None or self.comparison.interrupted)
+
+    @property
+    def exit_status(self) -> int:
+        """``plan-compare``'s exit status for it: 2 refused, 130 interrupted, 1 records not written, else 0."""
+        if self.error:
+            return 2
+        if self.interrupted:
+            return EXIT_INTERRUPTED
+        return 1 if self.write_error is not None else 0
 
 
 @dataclass
@@ -59,7 +99,7 @@ def all_segments_report(
 
 
 def run_summary(run: SegmentRun) -> tuple[list[str], list[str]]:
-    """The report of one segment's run (:class:`planning.compare.session.SegmentRun`): the
+    """The report of one segment's run (:class:`SegmentRun`): the
     lines for stdout (settings, table, common-task medians, the record files) and for stderr
     (why it was refused, an interruption, records that could not be written)."""
     if run.error:

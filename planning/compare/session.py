@@ -19,58 +19,20 @@ from datetime import datetime
 from pathlib import Path
 
 from planning.cell import TextileCell
-from planning.compare.harness import ComparisonSettings, compare_planners
-from planning.compare.records import Comparison, TrialRecord, replay_items
-from planning.compare.report import SegmentOutcome, all_segments_report
+from planning.compare.comparison import compare_planners
+from planning.compare.records import TrialRecord, replay_items
+from planning.compare.report import SegmentOutcome, SegmentRun, all_segments_report
+from planning.compare.settings import ComparisonSettings
 from planning.compare.writers import RESULT_FILES, ResultWriter, existing_results, load_records, read_partial_records
 from planning.errors import CellModelError
 from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file, write_atomic, write_json_atomic
-from planning.interrupts import EXIT_INTERRUPTED, interruptible
+from planning.interrupts import interruptible
 from planning.tasks import Segment, move_number
 
 
 class SessionError(Exception):
     """A run that cannot start, or whose planners could not run: the message says what was
     wrong and what to do (``plan-compare`` exits 2 with it)."""
-
-
-@dataclass
-class SegmentRun:
-    """What :func:`compare_segment` did.
-
-    Attributes:
-        segment: the segment.
-        out: the folder of its records.
-        comparison: the records, or None when the run was interrupted before a trial finished.
-        files: the record files written (csv, json, sqlite), empty when none were.
-        write_error: why the record files could not be written (the table is still complete).
-        cell: the cell it ran on (for a replay).
-        error: for :func:`compare_all_segments`, the :class:`SessionError` that stopped the segment.
-        note: what happened when nothing was written (interrupted before the start or before a trial).
-    """
-
-    segment: int
-    out: Path
-    comparison: Comparison | None = None
-    files: dict[str, Path] = field(default_factory=dict)
-    write_error: Exception | None = None
-    cell: TextileCell | None = None
-    error: str = ""
-    note: str = ""
-
-    @property
-    def interrupted(self) -> bool:
-        """Ctrl-C ended it (before the first trial, or during the trials)."""
-        return not self.error and (self.comparison is None or self.comparison.interrupted)
-
-    @property
-    def exit_status(self) -> int:
-        """``plan-compare``'s exit status for it: 2 refused, 130 interrupted, 1 records not written, else 0."""
-        if self.error:
-            return 2
-        if self.interrupted:
-            return EXIT_INTERRUPTED
-        return 1 if self.write_error is not None else 0
 
 
 #: The settings of a run, written into its folder when it starts: what ``--resume`` continues.
@@ -395,7 +357,7 @@ def compare_all_segments(
     Raises:
         SessionError: ``root`` is not a writable folder.
     """
-    from planning.plots import plot_comparison
+    from planning.compare.plots import plot_comparison
 
     try:
         check_writable_dir(root, what="--out folder")

@@ -56,8 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     from planning.files import OutputError, check_writable_file, write_json_atomic
     from planning.tasks import load_test_set
     from rl.evaluation import noise_robustness, play_test_set, success_rate_within, summarize_episodes
-    from rl.planner import check_policy_cell, policy_cell_folder
     from rl.policy import PolicyFileError, load_policy, policy_files
+    from rl.policy_files import check_policy_cell, policy_cell_folder
 
     for name in ("episodes", "noise_episodes"):
         if getattr(args, name) is not None and getattr(args, name) < 1:

@@ -1,0 +1,115 @@
+"""How a comparison runs: :class:`ComparisonSettings`, checked once at the edge (the CLI or a
+notebook), frozen, stored in a run's ``run.json`` and handed whole to every worker; the timings
+a trial may use (:data:`TIMINGS`) and where trials may run (:data:`BACKENDS`)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.cell import TextileCell
+from planning.jerk_timing import smooth_with_ruckig
+from planning.planners.base import MAX_TIME_LIMIT
+from planning.timing import TimedPath
+
+#: Where trials run when not in this process (:mod:`planning.compare.backends`): ``auto`` (Ray
+#: where it is installed, else a process pool), ``ray`` or ``pool``.
+BACKENDS = ("auto", "ray", "pool")
+#: Seeds must fit SQLite's signed 64-bit INTEGER (the benchmark database stores them).
+MAX_SEED = 2**63 - 1
+
+
+class SettingsError(ValueError):
+    """A comparison setting is unusable: ``field`` names it, the message says what it must be."""
+
+    def __init__(self, field: str, requirement: str) -> None:
+        super().__init__(f"{field} {requirement}")
+        self.field, self.requirement = field, requirement
+
+
+@dataclass(frozen=True)
+class TimingStage:
+    """One way ``run_trial`` times a path: TOPP-RA always, then ``smooth`` (if any) turns its
+    trajectory into another under the cell's jerk limits, which is re-checked the same way,
+    jerk included."""
+
+    name: str
+    description: str
+    smooth: Callable[[TimedPath, TextileCell], TimedPath] | None = None
+
+
+def _ruckig(traj: TimedPath, cell: TextileCell) -> TimedPath:
+    return smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
+
+
+#: The timings by name (``plan-compare --timing``): a stage added here is a valid timing of
+#: the settings, the CLI and the records.
+TIMINGS: dict[str, TimingStage] = {
+    "toppra": TimingStage("toppra", "time-optimal TOPP-RA within the velocity and acceleration limits"),
+    "ruckig": TimingStage("ruckig", "TOPP-RA, then Ruckig's jerk-limited smoothing within cell.yaml's jerk_limits", _ruckig),
+}
+
+
+@dataclass(frozen=True)
+class ComparisonSettings:
+    """How a comparison runs, checked here once for the library and the CLI alike.
+
+    Attributes:
+        trials: tasks drawn from the frozen test set (at least 1; at most the set's size,
+            which :func:`select_tasks` checks against the set).
+        seed: fixes the tasks and every planner's randomness; 0 .. 2^63 - 1 (SQLite's INTEGER).
+        time_limit: wall-clock safety net per plan (s, > 0 and at most :data:`MAX_TIME_LIMIT`:
+            OMPL's timed termination overflows near 1e10 s and then ends a plan at once).
+        simplify: shortcut every path with the one shortcutter before timing.
+        timing: one of :data:`TIMINGS`.
+        workers: worker processes (1: in this process).
+        address: a Ray cluster to run the trials on (``host:port``, ``ray://...``, ``auto``;
+            None: a local Ray with ``workers`` CPUs when ``workers`` > 1). The settings read no
+            environment variable: ``plan-compare`` takes ``RAY_ADDRESS`` as its ``--address``.
+        backend: ``auto`` (Ray where it is installed, else a process pool), ``ray`` or
+            ``pool`` (:mod:`planning.compare.backends`).
+
+    Raises:
+        SettingsError: a value outside these ranges (its ``field`` names which).
+    """
+
+    trials: int
+    seed: int = 0
+    time_limit: float = 5.0
+    simplify: bool = True
+    timing: str = "toppra"
+    workers: int = 1
+    address: str | None = None
+    backend: str = "auto"
+
+    def __post_init__(self) -> None:
+        def whole(v) -> bool:
+            return not isinstance(v, bool) and isinstance(v, (int, np.integer))
+
+        if not whole(self.trials) or self.trials < 1:
+            raise SettingsError("trials", f"must be at least 1, got {self.trials!r}.")
+        if not whole(self.seed) or not 0 <= int(self.seed) <= MAX_SEED:
+            raise SettingsError("seed", f"must be an integer from 0 to {MAX_SEED} (it is stored in SQLite), got {self.seed!r}.")
+        try:
+            limit_ok = math.isfinite(float(self.time_limit)) and float(self.time_limit) > 0
+        except (TypeError, ValueError):
+            limit_ok = False
+        if not limit_ok:
+            raise SettingsError("time_limit", f"must be a positive number of seconds, got {self.time_limit!r}.")
+        if float(self.time_limit) > MAX_TIME_LIMIT:
+            raise SettingsError(
+                "time_limit",
+                f"must be at most {MAX_TIME_LIMIT:g} s (one day), got {self.time_limit!r}: "
+                f"it is a safety net, the planners stop on their check budgets.",
+            )
+        if self.timing not in TIMINGS:
+            raise SettingsError("timing", f"must be one of {', '.join(TIMINGS)}, got {self.timing!r} (unknown timing).")
+        if not whole(self.workers) or self.workers < 1:
+            raise SettingsError("workers", f"must be at least 1, got {self.workers!r}.")
+        if self.address is not None and (not isinstance(self.address, str) or not self.address.strip()):
+            raise SettingsError("address", f"must be a Ray cluster's address (host:port, ray://..., auto), got {self.address!r}.")
+        if self.backend not in BACKENDS:
+            raise SettingsError("backend", f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}.")
