@@ -134,63 +134,9 @@ class TextileCell:
         if not (np.isfinite(edge_step) and edge_step > 0):
             raise ValueError(f"edge_step must be a positive step in rad, got {edge_step!r}.")
         self.config: CellConfig = load_cell_config(model_dir)
-        builder = RobotDiagramBuilder(time_step=0.0)
-        parser = builder.parser()
-        for name, folder in self.config.package_map.items():
-            parser.package_map().Add(name, str(folder))
-        arm = self._parse(parser, self.config.arm_model, self.config.fixed_joints)[0]
-        scene = self._parse(parser, self.config.environment_model, {})
-        plant = builder.plant()
-        try:
-            base = plant.GetFrameByName(self.config.base_frame, arm)
-            plant.GetFrameByName(self.config.tcp_frame, arm)
-        except RuntimeError as exc:
-            raise CellModelError(
-                f"{self.config.arm_model}: frames '{self.config.base_frame}' and '{self.config.tcp_frame}' "
-                f"named in cell.yaml must exist in the arm model ({exc})."
-            ) from exc
-        root = self._weld_root(plant, arm, base)
-        if root is not None:
-            plant.WeldFrames(plant.world_frame(), root)
+        builder, arm = self._build_plant(model_dir)
         #: The arm's model instance in the plant (its bodies are the robot's).
         self.arm_instance = arm
-        plant.Finalize()
-        for j in plant.GetJointIndices(arm):
-            joint = plant.get_joint(j)
-            if joint.num_positions() > 1 or (joint.num_positions() == 1 and joint.type_name() not in ("revolute", "prismatic")):
-                raise CellModelError(
-                    f"{self.config.arm_model}: joint {joint.name()} is a {joint.type_name()} joint ({joint.num_positions()} positions): "
-                    f"the toolkit plans over revolute and prismatic joints of one position each; model it as such joints."
-                )
-        slides = [False] * plant.num_positions()
-        for j in plant.GetJointIndices(arm):
-            joint = plant.get_joint(j)
-            if joint.num_positions() == 1 and joint.type_name() == "prismatic":
-                slides[joint.position_start()] = True
-        if any(slides):  # their entries of the _deg lists are in m
-            self.config = load_cell_config(model_dir, slides=slides)
-        for instance in scene:
-            if plant.num_positions(instance) > 0:
-                raise CellModelError(
-                    f"{self.config.environment_model}: the scene's model {plant.GetModelInstanceName(instance)!r} can move "
-                    f"({plant.num_positions(instance)} positions): the scene must be static; mark it <static>true</static> "
-                    f"or weld it to the world."
-                )
-        n = plant.num_positions()
-        per_joint = [
-            ("home_deg", self.config.home),
-            ("acceleration_limits", self.config.acceleration_limits),
-            ("jerk_limits", self.config.jerk_limits),
-            *((f"configurations_deg.{k}", v) for k, v in self.config.configurations.items() if k != "home"),
-        ]
-        if self.config.ik_nominal is not None:
-            per_joint.append(("ik.nominal_deg", self.config.ik_nominal))
-        for key, values in per_joint:
-            if len(values) != n:
-                raise CellModelError(
-                    f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
-                    f"joint of {self.config.arm_model.name} ({n} joints), got {len(values)}."
-                )
         self._meshcat = meshcat
         if meshcat is not None:  # the diagram owns the visualizer
             MeshcatVisualizer.AddToBuilder(
@@ -228,6 +174,75 @@ class TextileCell:
         self.jerk_limits = self.config.jerk_limits.copy()
         self.tool_down = RotationMatrix(RollPitchYaw(self.config.tool_down_rpy))
         self._validate_model()
+
+    def _build_plant(self, model_dir: str | Path | None) -> tuple[RobotDiagramBuilder, object]:
+        """The diagram builder with the arm (welded at its base frame) and the scene, its plant
+        finalised and checked: joints the toolkit plans over, a static scene, and every
+        per-joint list of ``cell.yaml`` one entry a joint (a slide's entries of the ``_deg`` lists
+        read as m). Returns the builder and the arm's model instance."""
+        builder = RobotDiagramBuilder(time_step=0.0)
+        parser = builder.parser()
+        for name, folder in self.config.package_map.items():
+            parser.package_map().Add(name, str(folder))
+        arm = self._parse(parser, self.config.arm_model, self.config.fixed_joints)[0]
+        scene = self._parse(parser, self.config.environment_model, {})
+        plant = builder.plant()
+        try:
+            base = plant.GetFrameByName(self.config.base_frame, arm)
+            plant.GetFrameByName(self.config.tcp_frame, arm)
+        except RuntimeError as exc:
+            raise CellModelError(
+                f"{self.config.arm_model}: frames '{self.config.base_frame}' and '{self.config.tcp_frame}' "
+                f"named in cell.yaml must exist in the arm model ({exc})."
+            ) from exc
+        root = self._weld_root(plant, arm, base)
+        if root is not None:
+            plant.WeldFrames(plant.world_frame(), root)
+        plant.Finalize()
+        slides = self._check_joints(plant, arm)
+        if any(slides):  # their entries of the _deg lists are in m
+            self.config = load_cell_config(model_dir, slides=slides)
+        for instance in scene:
+            if plant.num_positions(instance) > 0:
+                raise CellModelError(
+                    f"{self.config.environment_model}: the scene's model {plant.GetModelInstanceName(instance)!r} can move "
+                    f"({plant.num_positions(instance)} positions): the scene must be static; mark it <static>true</static> "
+                    f"or weld it to the world."
+                )
+        self._check_joint_lists(plant.num_positions())
+        return builder, arm
+
+    def _check_joints(self, plant, arm) -> list[bool]:
+        """Refuse a joint that is not revolute or prismatic of one position; which positions are
+        a prismatic joint's."""
+        slides = [False] * plant.num_positions()
+        for j in plant.GetJointIndices(arm):
+            joint = plant.get_joint(j)
+            if joint.num_positions() > 1 or (joint.num_positions() == 1 and joint.type_name() not in ("revolute", "prismatic")):
+                raise CellModelError(
+                    f"{self.config.arm_model}: joint {joint.name()} is a {joint.type_name()} joint ({joint.num_positions()} positions): "
+                    f"the toolkit plans over revolute and prismatic joints of one position each; model it as such joints."
+                )
+            if joint.num_positions() == 1 and joint.type_name() == "prismatic":
+                slides[joint.position_start()] = True
+        return slides
+
+    def _check_joint_lists(self, n: int) -> None:
+        """Refuse a per-joint list of ``cell.yaml`` that does not hold ``n`` entries."""
+        per_joint = [
+            ("home_deg", self.config.home),
+            ("acceleration_limits", self.config.acceleration_limits),
+            ("jerk_limits", self.config.jerk_limits),
+            *((f"configurations_deg.{k}", v) for k, v in self.config.configurations.items() if k != "home"),
+        ]
+        if self.config.ik_nominal is not None:
+            per_joint.append(("ik.nominal_deg", self.config.ik_nominal))
+        for key, values in per_joint:
+            if len(values) != n:
+                raise CellModelError(
+                    f"{self.config.model_dir / 'cell.yaml'}: '{key}' must be a list of {n} numbers, one per "
+                    f"joint of {self.config.arm_model.name} ({n} joints), got {len(values)}."
+                )
 
     def _validate_model(self) -> None:
         """Limits and home pose that Drake would accept but the toolkit cannot work with."""

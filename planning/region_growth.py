@@ -100,142 +100,166 @@ def grow_regions(
         raise ValueError(f"workers must be at least 1, got {workers!r}.")
     seg = cell.config.move(int(segment)).number
     seeds = seed_configurations(cell, seg)
-    state = RegionSet(int(seg), {}, 0.0, 0, 0, len(seeds), domain_radius)
-    if resume is not None:
-        if resume.segment != int(seg) or resume.seeds != len(seeds):
-            raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
-        if resume.domain_radius != domain_radius:
-            raise ValueError(
-                f"the growth to resume bounds its regions to {domain_words(resume.domain_radius)}, not "
-                f"{domain_words(domain_radius)}: resume it with its own, or grow afresh."
-            )
-        state = RegionSet(
-            int(seg),
-            dict(resume.regions),
-            resume.seconds,
-            resume.skipped_seeds,
-            resume.next_seed,
-            len(seeds),
-            domain_radius,
-            resume.partial,
-        )
+    state = _starting_state(int(seg), len(seeds), domain_radius, resume)
+    stops = dict(max_regions=max_regions, time_budget=time_budget, on_region=on_region, progress=progress)
     if workers == 1 and not address:
-        _grow_seeds(
-            cell,
-            seeds,
-            state,
-            GrowthWorkers(SeedGrowth(cell, seg, domain_radius=domain_radius, certify=certify, on_round=on_round)),
-            max_regions=max_regions,
-            time_budget=time_budget,
-            on_region=on_region,
-            progress=progress,
-        )
+        serial = GrowthWorkers(SeedGrowth(cell, seg, domain_radius=domain_radius, certify=certify, on_round=on_round))
+        _grow_seeds(cell, seeds, state, serial, **stops)
         return state
     with ray_growth_workers(
         cell.config.model_dir, seg, workers=workers, address=address, domain_radius=domain_radius, certify=certify
     ) as pool:
-        _grow_seeds(cell, seeds, state, pool, max_regions=max_regions, time_budget=time_budget, on_region=on_region, progress=progress)
+        _grow_seeds(cell, seeds, state, pool, **stops)
     return state
+
+
+def _starting_state(segment: int, seeds: int, domain_radius: float | None, resume: RegionSet | None) -> RegionSet:
+    """A fresh growth of ``seeds`` seeds, or ``resume`` to go on with.
+
+    Raises:
+        ValueError: ``resume`` is another segment's, of another seed count, or bounds its
+            regions otherwise than ``domain_radius`` (rad).
+    """
+    if resume is None:
+        return RegionSet(segment, {}, 0.0, 0, 0, seeds, domain_radius)
+    if resume.segment != segment or resume.seeds != seeds:
+        raise ValueError(f"the growth to resume is of segment {resume.segment} with {resume.seeds} seeds, not this one's.")
+    if resume.domain_radius != domain_radius:
+        raise ValueError(
+            f"the growth to resume bounds its regions to {domain_words(resume.domain_radius)}, not "
+            f"{domain_words(domain_radius)}: resume it with its own, or grow afresh."
+        )
+    return RegionSet(
+        segment, dict(resume.regions), resume.seconds, resume.skipped_seeds, resume.next_seed, seeds, domain_radius, resume.partial
+    )
 
 
 def _grow_seeds(cell, seeds, state: RegionSet, workers, *, max_regions, time_budget, on_region, progress) -> None:
     """:func:`grow_regions`' loop: start growths on ``workers`` (at most ``workers.slots`` at
     once) and take their outcomes in the seeds' order into ``state``."""
-    t0, spent = time.perf_counter(), state.seconds
-    query = region_query(cell, state.segment)
-    seg = state.segment
-    colliding: dict[int, bool] = {}
-    running: set[int] = set()
-    cancelling: set[int] = set()  # running, but no longer needed
-    finished: dict[int, Any] = {}  # outcomes not yet taken, a region as an HPolyhedron
+    _SeedSchedule(cell, seeds, state, workers, max_regions, time_budget, on_region, progress).run()
 
-    def covered(j: int, regions) -> bool:
-        if j not in colliding:
-            colliding[j] = bool(cell.in_collision(seeds[j], query))
-        return colliding[j] or any(r.PointInSet(seeds[j]) for r in regions)
 
-    def next_to_grow(first: int) -> int | None:
+class _SeedSchedule:
+    """The state of :func:`_grow_seeds`: which seeds collide, which grow, which growths are no
+    longer needed, and the outcomes not yet taken (a region as an ``HPolyhedron``)."""
+
+    def __init__(self, cell, seeds, state: RegionSet, workers, max_regions, time_budget, on_region, progress) -> None:
+        self.cell, self.seeds, self.state, self.workers = cell, seeds, state, workers
+        self.max_regions, self.time_budget, self.on_region, self.progress = max_regions, time_budget, on_region, progress
+        self.t0, self.spent = time.perf_counter(), state.seconds
+        self.query = region_query(cell, state.segment)
+        self.colliding: dict[int, bool] = {}
+        self.running: set[int] = set()
+        self.cancelling: set[int] = set()  # running, but no longer needed
+        self.finished: dict[int, Any] = {}
+        self.submitted = False  # a call starts one growth whatever its budget: every call makes progress
+
+    def covered(self, j: int) -> bool:
+        """Seed ``j`` collides or a region taken holds it."""
+        if j not in self.colliding:
+            self.colliding[j] = bool(self.cell.in_collision(self.seeds[j], self.query))
+        return self.colliding[j] or any(r.PointInSet(self.seeds[j]) for r in self.state.regions.values())
+
+    def _held_ahead(self, j: int) -> bool:
+        """A region grown ahead of seed ``j``, still to be taken, holds it."""
+        return any(k < j and isinstance(r, HPolyhedron) and r.PointInSet(self.seeds[j]) for k, r in self.finished.items())
+
+    def next_to_grow(self, first: int) -> int | None:
         """The first seed to grow from ``first`` on, preferring one away from those growing."""
-        ahead = [(k, o) for k, o in finished.items() if isinstance(o, HPolyhedron)]
         fallback = None
-        for j in range(first, len(seeds)):
-            if j in running or j in finished or covered(j, state.regions.values()):
+        for j in range(first, len(self.seeds)):
+            if j in self.running or j in self.finished or self.covered(j) or self._held_ahead(j):
                 continue
-            if any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
-                continue  # a region grown ahead, still to be taken, holds it
-            if all(np.linalg.norm(seeds[j] - seeds[k]) >= SPECULATION_RADIUS for k in running - cancelling if k < j):
+            near = (k for k in self.running - self.cancelling if k < j)
+            if all(np.linalg.norm(self.seeds[j] - self.seeds[k]) >= SPECULATION_RADIUS for k in near):
                 return j
             fallback = j if fallback is None else fallback
         return fallback
 
-    def cancel_covered() -> None:
+    def cancel_covered(self) -> None:
         """Cancel the growths under way whose seed a region (taken, or grown ahead of it) holds."""
-        ahead = [(k, o) for k, o in finished.items() if isinstance(o, HPolyhedron)]
-        for j in running - cancelling:
-            if covered(j, state.regions.values()) or any(k < j and r.PointInSet(seeds[j]) for k, r in ahead):
-                workers.cancel(j)
-                cancelling.add(j)
+        for j in self.running - self.cancelling:
+            if self.covered(j) or self._held_ahead(j):
+                self.workers.cancel(j)
+                self.cancelling.add(j)
 
-    submitted = [False]  # a call starts one growth whatever its budget: every call makes progress
+    def out_of_time(self) -> bool:
+        return self.time_budget is not None and self.submitted and time.perf_counter() - self.t0 >= self.time_budget
 
-    def out_of_time() -> bool:
-        return time_budget is not None and submitted[0] and time.perf_counter() - t0 >= time_budget
+    def full(self) -> bool:
+        return self.max_regions is not None and len(self.state.regions) >= self.max_regions
 
-    i = state.next_seed
-    while i < len(seeds):
-        # Take every outcome that is due, in the seeds' order (a finished growth even when the
-        # time is up; the budget stops the seeds that have not grown).
-        while i < len(seeds) and not (max_regions is not None and len(state.regions) >= max_regions):
-            if i in running or (i not in finished and out_of_time()):
+    def take_due(self, i: int) -> int | None:
+        """Take every outcome that is due from seed ``i`` on, in the seeds' order (a finished
+        growth even when the time is up; the budget stops the seeds that have not grown): the
+        next seed, or None when a partial region (out of time) ends the call."""
+        state = self.state
+        while i < len(self.seeds) and not self.full():
+            if i in self.running or (i not in self.finished and self.out_of_time()):
                 break
-            if i not in finished:
-                if not covered(i, state.regions.values()):
+            if i not in self.finished:
+                if not self.covered(i):
                     break  # it grows next
                 state.skipped_seeds += 1
             else:
-                outcome = finished.pop(i)
-                if covered(i, state.regions.values()):
+                outcome = self.finished.pop(i)
+                if self.covered(i):
                     state.skipped_seeds += 1  # an earlier seed's region, taken after this one started, holds it
                 elif isinstance(outcome, PartialRegion):
-                    state.partial, state.seconds = outcome, spent + time.perf_counter() - t0
-                    if on_region is not None:
-                        on_region(state)  # saved: its certification goes on when the growth resumes
-                    return
+                    state.partial, state.seconds = outcome, self.spent + time.perf_counter() - self.t0
+                    if self.on_region is not None:
+                        self.on_region(state)  # saved: its certification goes on when the growth resumes
+                    return None
                 elif outcome is None:
                     state.skipped_seeds += 1
                 else:
-                    state.regions[f"segment{seg}_{len(state.regions):02d}"] = outcome
-                    state.next_seed, state.seconds = i + 1, spent + time.perf_counter() - t0
-                    if on_region is not None:
-                        on_region(state)
+                    state.regions[f"segment{state.segment}_{len(state.regions):02d}"] = outcome
+                    state.next_seed, state.seconds = i + 1, self.spent + time.perf_counter() - self.t0
+                    if self.on_region is not None:
+                        self.on_region(state)
             i = state.next_seed = i + 1
-            if progress is not None:
-                progress(i, len(seeds))
-        if i >= len(seeds) or (max_regions is not None and len(state.regions) >= max_regions):
-            break
-        if out_of_time() and i not in running:
-            break  # (a growth of seed i under way is waited for: its deadline stops it)
-        while len(running) < workers.slots and not out_of_time():
-            j = next_to_grow(i)
+            if self.progress is not None:
+                self.progress(i, len(self.seeds))
+        return i
+
+    def submit_free(self, i: int) -> None:
+        """Start growths on the free workers, the seeds :meth:`next_to_grow` picks from ``i`` on."""
+        state = self.state
+        while len(self.running) < self.workers.slots and not self.out_of_time():
+            j = self.next_to_grow(i)
             if j is None:
                 break
-            seconds_left = None if time_budget is None else max(0.0, time_budget - (time.perf_counter() - t0))
+            seconds_left = None if self.time_budget is None else max(0.0, self.time_budget - (time.perf_counter() - self.t0))
             partial = state.partial if state.partial is not None and state.partial.seed == j else None
-            workers.submit(j, seeds[j], seconds_left, partial)
-            submitted[0] = True
-            running.add(j)
-        if not running:
-            break  # cannot happen: seed i is due and free to grow
-        j, outcome = workers.next()
-        running.discard(j)
-        cancelling.discard(j)
-        if outcome == CANCELLED:
-            continue  # (one that finished before it was told to stop is kept: it may still be needed)
-        finished[j] = HPolyhedron(*outcome) if isinstance(outcome, tuple) else outcome
-        if state.partial is not None and state.partial.seed == j and not isinstance(outcome, PartialRegion):
-            state.partial = None  # its certification ended
-        cancel_covered()
-    state.seconds = spent + time.perf_counter() - t0
+            self.workers.submit(j, self.seeds[j], seconds_left, partial)
+            self.submitted = True
+            self.running.add(j)
+
+    def run(self) -> None:
+        state, i = self.state, self.state.next_seed
+        while i < len(self.seeds):
+            taken = self.take_due(i)
+            if taken is None:
+                return
+            i = taken
+            if i >= len(self.seeds) or self.full():
+                break
+            if self.out_of_time() and i not in self.running:
+                break  # (a growth of seed i under way is waited for: its deadline stops it)
+            self.submit_free(i)
+            if not self.running:
+                break  # cannot happen: seed i is due and free to grow
+            j, outcome = self.workers.next()
+            self.running.discard(j)
+            self.cancelling.discard(j)
+            if outcome == CANCELLED:
+                continue  # (one that finished before it was told to stop is kept: it may still be needed)
+            self.finished[j] = HPolyhedron(*outcome) if isinstance(outcome, tuple) else outcome
+            if state.partial is not None and state.partial.seed == j and not isinstance(outcome, PartialRegion):
+                state.partial = None  # its certification ended
+            self.cancel_covered()
+        state.seconds = self.spent + time.perf_counter() - self.t0
 
 
 class RegionActor:

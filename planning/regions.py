@@ -444,22 +444,31 @@ def certify_region(
             bad = list(points[cell.in_collision_batch(points, plain, parallelize=parallelize)])
         if not bad:
             return region
-        A, b = region.A(), region.b()
-        rows: list[np.ndarray] = []
-        rhs: list[float] = []
-        for x in sorted(bad, key=lambda x: float(np.linalg.norm(x - centre))):
-            if any(row @ x > limit for row, limit in zip(rows, rhs)):
-                continue  # an earlier cut of this round (nearer the centre) removed it already
-            a = x - centre
-            n = float(np.linalg.norm(a))
-            if n < 1e-9:
-                return None
-            rows.append(a / n)
-            rhs.append(float(a @ x) / n - CUT_BACKOFF)
-        region = HPolyhedron(np.vstack([A, rows]), np.concatenate([b, rhs]))
-        if region.IsEmpty() or not region.PointInSet(centre):
+        cut = _cut_off(region, bad, centre)
+        if cut is None:
             return None
+        region = cut
     return None
+
+
+def _cut_off(region: HPolyhedron, bad: list[np.ndarray], centre: np.ndarray) -> HPolyhedron | None:
+    """``region`` with each colliding configuration of ``bad`` cut off by the plane through it
+    facing away from ``centre`` (nearest first; one an earlier cut removed adds none), less
+    :data:`CUT_BACKOFF`; None when a point is the centre, or the cut region is empty or loses
+    the centre."""
+    rows: list[np.ndarray] = []
+    rhs: list[float] = []
+    for x in sorted(bad, key=lambda x: float(np.linalg.norm(x - centre))):
+        if any(row @ x > limit for row, limit in zip(rows, rhs)):
+            continue  # an earlier cut of this round (nearer the centre) removed it already
+        a = x - centre
+        n = float(np.linalg.norm(a))
+        if n < 1e-9:
+            return None
+        rows.append(a / n)
+        rhs.append(float(a @ x) / n - CUT_BACKOFF)
+    cut = HPolyhedron(np.vstack([region.A(), rows]), np.concatenate([region.b(), rhs]))
+    return None if cut.IsEmpty() or not cut.PointInSet(centre) else cut
 
 
 def _stop_if_cancelled(cancelled: Callable[[], bool] | None, round_: int) -> None:

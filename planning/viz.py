@@ -44,6 +44,19 @@ def start_meshcat(host: str = DEFAULT_MESHCAT_HOST, port: int | None = None) -> 
     return Meshcat(params)
 
 
+def deliver_replay(meshcat: Meshcat, what: str, *, html=None, serve: bool = False, say=print) -> None:
+    """Write the replay recorded in ``meshcat`` to the HTML file ``html`` (atomically) and/or
+    serve it live until Ctrl-C; ``say`` gets a line for each, naming ``what`` was replayed."""
+    if html is not None:
+        from planning.files import write_atomic
+
+        write_atomic(html, meshcat.StaticHtml())
+        say(f"{what}: {html}")
+    if serve:
+        say(f"{what} served at {meshcat.web_url()}  (open Controls > Animation to play; Ctrl-C to stop)")
+        serve_until_interrupted()
+
+
 def serve_until_interrupted(poll: float = 1.0) -> None:
     """Keep this process (and the Meshcat servers it holds) alive until Ctrl-C or SIGTERM."""
     import time

@@ -113,18 +113,7 @@ def read(folder: Path, model, env) -> Counters:
     folder = Path(folder)
 
     def load(name: str, loader):
-        f = folder / name
-        if not f.is_file():
-            raise CheckpointError(
-                f"{f} is missing: the checkpoint is incomplete. Resume from an older one (delete {folder}) or start again with --overwrite."
-            )
-        try:
-            return loader(f)
-        except Exception as exc:  # torch, numpy and json raise several types on damaged files
-            raise CheckpointError(
-                f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older "
-                f"checkpoint (delete {folder}) or start again with --overwrite."
-            ) from exc
+        return _load_file(folder, name, loader)
 
     state = load("state.json", lambda f: json.loads(f.read_text()))
     version = state.get("format", 1) if isinstance(state, dict) else None
@@ -143,14 +132,7 @@ def read(folder: Path, model, env) -> Counters:
     except (KeyError, TypeError, RuntimeError) as exc:
         raise CheckpointError(f"{folder / 'rng.pt'} is damaged ({type(exc).__name__}: {exc}).") from exc
     buf = getattr(model, "replay_buffer", None)
-    data = None
-    if buf is not None:
-
-        def load_arrays(f):
-            with np.load(f, allow_pickle=False) as arrays:
-                return {k: arrays[k] for k in arrays.files}
-
-        data = load("memory.npz", load_arrays)
+    data = load("memory.npz", _load_arrays) if buf is not None else None
     try:
         model.num_timesteps = int(state["timesteps"])
         model._n_updates = int(state["n_updates"])
@@ -172,22 +154,45 @@ def read(folder: Path, model, env) -> Counters:
             f"(delete {folder}) or start again with --overwrite."
         ) from exc
     if data is not None:
-        try:
-            if isinstance(buf, HierarchicalReplayBuffer):
-                buf.load_state_arrays(data)
-            else:
-                n = len(data["rewards"])
-                for k in _BUFFER_ARRAYS:
-                    getattr(buf, k)[:n] = data[k]
-                assert buf is not None
-                buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise CheckpointError(
-                f"{folder / 'memory.npz'} does not fit this run's replay memory ({type(exc).__name__}: "
-                f"{exc}). Resume from an older checkpoint (delete {folder}) or start again with "
-                f"--overwrite."
-            ) from exc
+        _restore_memory(buf, data, folder)
     return counters
+
+
+def _load_file(folder: Path, name: str, loader):
+    """``loader(folder / name)``, a missing or damaged file a :class:`CheckpointError` saying what to do."""
+    f = folder / name
+    if not f.is_file():
+        raise CheckpointError(
+            f"{f} is missing: the checkpoint is incomplete. Resume from an older one (delete {folder}) or start again with --overwrite."
+        )
+    try:
+        return loader(f)
+    except Exception as exc:  # torch, numpy and json raise several types on damaged files
+        raise CheckpointError(
+            f"{f} is damaged ({type(exc).__name__}: {exc}). Resume from an older checkpoint (delete {folder}) or start again with --overwrite."
+        ) from exc
+
+
+def _load_arrays(f: Path) -> dict[str, np.ndarray]:
+    with np.load(f, allow_pickle=False) as arrays:
+        return {k: arrays[k] for k in arrays.files}
+
+
+def _restore_memory(buf, data: dict[str, np.ndarray], folder: Path) -> None:
+    """Put a checkpoint's replay memory (``memory.npz``'s arrays) back into ``buf``."""
+    try:
+        if isinstance(buf, HierarchicalReplayBuffer):
+            buf.load_state_arrays(data)
+        else:
+            n = len(data["rewards"])
+            for k in _BUFFER_ARRAYS:
+                getattr(buf, k)[:n] = data[k]
+            buf.pos, buf.full = n % buf.buffer_size, n >= buf.buffer_size
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise CheckpointError(
+            f"{folder / 'memory.npz'} does not fit this run's replay memory ({type(exc).__name__}: "
+            f"{exc}). Resume from an older checkpoint (delete {folder}) or start again with --overwrite."
+        ) from exc
 
 
 def load_parameters(model, path: Path) -> None:

@@ -10,12 +10,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from planning.cell import TextileCell
+from rl.defaults import EVAL_EPISODES
 from rl.evaluation import EvalSummary, evaluate, noise_robustness
 from rl.policy import export_policy, load_policy, update_provenance
-from rl.training import TrainConfig, TrainingRun, TrainResult, current_fingerprint, train
-
-#: Test-set episodes a training's policy is evaluated on by default (at most the set's size).
-EVAL_EPISODES = 500
+from rl.training import TrainConfig, TrainingRun, TrainResult, config_from_options, current_fingerprint, load_config, train
 
 #: Which iterate a job exports: ``best``, the best validated one (the last where the run has
 #: no validation or none was recorded); ``last``, the final one.
@@ -32,6 +30,23 @@ class JobResult:
     selected_iterate: dict
     test_set: EvalSummary | None = None
     noise_robustness: list[EvalSummary] = field(default_factory=list)
+
+    def summary_lines(self, out: Path, segment: int) -> list[str]:
+        """What ``rl-train`` prints of it: the training, the iterate exported, the test set, the files."""
+        t, selected, stem = self.training, self.selected_iterate, self.policy_stem
+        lines = [f"trained {t.episodes} episodes ({t.timesteps} steps this session, {t.seconds:.0f} s); run folder {out}"]
+        if selected.get("rule") != "last":
+            lines.append(
+                f"exported the best validated iterate: episode {selected['episode']}, "
+                f"validation success {selected['success_rate']:.1%} on {selected['episodes']} tasks"
+            )
+        if self.test_set is not None:
+            s = self.test_set
+            lines.append(
+                f"test set (segment {segment}, {s.episodes} tasks): success {s.success_rate:.1%}, steps {s.steps_mean:.1f} +- {s.steps_sd:.1f}"
+            )
+        lines.append(f"policy: {stem}.pt, {stem}.json")
+        return lines
 
 
 def test_set_size(config: TrainConfig, cell: TextileCell | None = None) -> int:
@@ -69,6 +84,30 @@ def check_job(
     for name, n in (("eval_episodes", eval_episodes), ("noise_episodes", noise_episodes)):
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= size:
             raise ValueError(f"{name} must be from 0 to {size} (the test set's size), got {n!r}.")
+
+
+def resolve_job(
+    given: dict, out: Path, *, resume: bool = False, overwrite: bool = False, eval_episodes: int | None = None, command: str = ""
+) -> tuple[TrainConfig, int]:
+    """The job ``rl-train`` asks for, checked before any work: the run's :class:`TrainConfig`
+    (a new run's from ``given``, options of :data:`rl.training.RUN_OPTIONS`; a resumed run's
+    own, from ``out/config.json``, which ``given`` must agree with but for a larger episode
+    budget) and the test-set episodes to evaluate the exported policy on (``None``: the whole
+    set, at most :data:`EVAL_EPISODES`).
+
+    Raises:
+        ValueError: as :func:`check_job`, or a setting :func:`rl.training.config_from_options` refuses.
+        FileNotFoundError: a resumed run without its config, or a cell without a test set.
+    """
+    check_job(resume=resume, overwrite=overwrite)  # before the run's files are read
+    saved = load_config(out / "config.json") if resume else None
+    config = config_from_options(given, saved=saved, command=command)
+    size = None
+    if eval_episodes is None or eval_episodes > 0:
+        size = test_set_size(config)
+        eval_episodes = min(EVAL_EPISODES, size) if eval_episodes is None else eval_episodes
+    check_job(resume=resume, overwrite=overwrite, eval_episodes=eval_episodes, test_set_size=size)
+    return config, eval_episodes
 
 
 def train_and_export(

@@ -52,7 +52,7 @@ class SweepSpec:
     models: str | None = None  # the cell folder every run trains in (absolute); None: the shipped cell
 
     def __post_init__(self) -> None:
-        from rl.training import MAX_SEED
+        from rl.defaults import MAX_SEED
 
         def is_int(v) -> bool:
             return isinstance(v, int) and not isinstance(v, bool)

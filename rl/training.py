@@ -41,10 +41,13 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from planning.files import OutputError, RunFolder, atomic_path, write_atomic
 from rl import checkpoint
 from rl.algorithms import Hyperparameters, algorithm_spec, default_saturation_episode, make_model
+from rl.defaults import MAX_SEED
 from rl.env import MAX_STEPS, TextileCellEnv
 from rl.memory import HierarchicalReplayBuffer
 from rl.noise import NOISES
@@ -63,8 +66,6 @@ CSV_FIELDS = [
     "final_orientation_error",
 ]
 KEEP_CHECKPOINTS = 2
-#: Seeds go to numpy's legacy global generator (via SB3), which takes 0 .. 2^32 - 1.
-MAX_SEED = 2**32 - 1
 #: Validation tasks are sampled (with IK) when a run starts: more than this takes many minutes.
 MAX_VALIDATION_TASKS = 1000
 #: What a run folder holds; a folder with any of these holds a run.
@@ -405,85 +406,101 @@ def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=N
     due checkpoint (and validation), stop once the budget's episodes are done (or a stop was
     asked for), log the episode that ended. Episode return and length are SB3's ``Monitor``
     data (``info["episode"]``)."""
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+    return CallbackList([_Checkpoints(run, env, progress, validator), _Budget(run), _EpisodeLog(run, progress)])
 
-    class Checkpoints(BaseCallback):
-        """Checkpoints (and validates) at an episode boundary, after every ``checkpoint_every``-th
-        episode, after the last and when a stop was asked for.
 
-        Off-policy learners (the DDPG family, SAC) are checkpointed when their next step's
-        rollout starts: the ended episode's last transition is stored, its gradient step done,
-        the env reset for the next episode and no action drawn yet. That is a state the run
-        passes through whether or not it is interrupted, so a run resumed from any checkpoint
-        continues exactly as the uninterrupted run does (:func:`rl.checkpoint.write` saves the
-        rest). PPO collects rollouts of many steps and is checkpointed at the first step after
-        the episode instead; its partial rollout is not saved, so its resume is not exact."""
+class _Checkpoints(BaseCallback):
+    """Checkpoints (and validates) at an episode boundary, after every ``checkpoint_every``-th
+    episode, after the last and when a stop was asked for.
 
-        def _take(self, timesteps: int) -> None:
-            run.save_checkpoint(self.model, env, timesteps)
-            run.checkpoint_due = False
-            # Validated where an uninterrupted run validates (every checkpoint_every-th episode and
-            # the last): the checkpoint a stop asked for is not, so a resumed run's best iterate,
-            # and the policy it exports, are an uninterrupted run's.
-            every = run.config.checkpoint_every
-            scheduled = (every > 0 and run.episodes_done % every == 0) or run.episodes_done >= run.config.episodes
-            if validator is not None and scheduled:
-                row = run.validate(self.model, validator)
-                if progress is not None:
-                    progress.write(f"episode {row['episode']}: validation success {row['success_rate']:.0%} ({len(validator.tasks)} tasks)")
+    Off-policy learners (the DDPG family, SAC) are checkpointed when their next step's
+    rollout starts: the ended episode's last transition is stored, its gradient step done,
+    the env reset for the next episode and no action drawn yet. That is a state the run
+    passes through whether or not it is interrupted, so a run resumed from any checkpoint
+    continues exactly as the uninterrupted run does (:func:`rl.checkpoint.write` saves the
+    rest). PPO collects rollouts of many steps and is checkpointed at the first step after
+    the episode instead; its partial rollout is not saved, so its resume is not exact."""
 
-        def _on_rollout_start(self) -> None:
-            if run.checkpoint_due and isinstance(self.model, OffPolicyAlgorithm):
-                self._take(self.model.num_timesteps)
+    def __init__(self, run: TrainingRun, env: TextileCellEnv, progress, validator) -> None:
+        super().__init__()
+        self.run, self.env, self.progress, self.validator = run, env, progress, validator
 
-        def _on_step(self) -> bool:
-            if run.checkpoint_due and not isinstance(self.model, OffPolicyAlgorithm):
-                self._take(self.model.num_timesteps - 1)
+    def _take(self, timesteps: int) -> None:
+        run, validator = self.run, self.validator
+        run.save_checkpoint(self.model, self.env, timesteps)
+        run.checkpoint_due = False
+        # Validated where an uninterrupted run validates (every checkpoint_every-th episode and
+        # the last): the checkpoint a stop asked for is not, so a resumed run's best iterate,
+        # and the policy it exports, are an uninterrupted run's.
+        every = run.config.checkpoint_every
+        scheduled = (every > 0 and run.episodes_done % every == 0) or run.episodes_done >= run.config.episodes
+        if validator is not None and scheduled:
+            row = run.validate(self.model, validator)
+            if self.progress is not None:
+                self.progress.write(
+                    f"episode {row['episode']}: validation success {row['success_rate']:.0%} ({len(validator.tasks)} tasks)"
+                )
+
+    def _on_rollout_start(self) -> None:
+        if self.run.checkpoint_due and isinstance(self.model, OffPolicyAlgorithm):
+            self._take(self.model.num_timesteps)
+
+    def _on_step(self) -> bool:
+        if self.run.checkpoint_due and not isinstance(self.model, OffPolicyAlgorithm):
+            self._take(self.model.num_timesteps - 1)
+        return True
+
+
+class _Budget(BaseCallback):
+    """Ends training at the first step after the checkpoint of the last episode (the
+    budget's, or the one that ended after a stop was asked for)."""
+
+    def __init__(self, run: TrainingRun) -> None:
+        super().__init__()
+        self.run = run
+
+    def _on_step(self) -> bool:
+        return not (self.run.budget_reached and not self.run.checkpoint_due)
+
+
+class _EpisodeLog(BaseCallback):
+    """One ``episodes.csv`` row per finished episode, and the progress bar."""
+
+    def __init__(self, run: TrainingRun, progress) -> None:
+        super().__init__()
+        self.run, self.progress = run, progress
+
+    def _on_step(self) -> bool:
+        run, info = self.run, self.locals["infos"][0]
+        if run.budget_reached or "episode" not in info:
             return True
-
-    class Budget(BaseCallback):
-        """Ends training at the first step after the checkpoint of the last episode (the
-        budget's, or the one that ended after a stop was asked for)."""
-
-        def _on_step(self) -> bool:
-            return not (run.budget_reached and not run.checkpoint_due)
-
-    class EpisodeLog(BaseCallback):
-        """One ``episodes.csv`` row per finished episode, and the progress bar."""
-
-        def _on_step(self) -> bool:
-            info = self.locals["infos"][0]
-            if run.budget_reached or "episode" not in info:
-                return True
-            run.episodes_done += 1
-            buf = getattr(self.model, "replay_buffer", None)
-            run.log_episode(
-                {
-                    "episode": run.episodes_done,
-                    "steps": int(info["episode"]["l"]),
-                    "return": round(float(info["episode"]["r"]), 6),
-                    "success": int(bool(info.get("success"))),
-                    "collision": int(bool(info.get("collision"))),
-                    "n1": buf.n1 if isinstance(buf, HierarchicalReplayBuffer) else "",
-                    "n_pri": buf.n_pri if isinstance(buf, HierarchicalReplayBuffer) else "",
-                    "n_inf": buf.n_inf if isinstance(buf, HierarchicalReplayBuffer) else "",
-                    "timesteps": self.model.num_timesteps,
-                    "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
-                    "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
-                }
-            )
-            if progress is not None:
-                progress.update(1)
-                progress.set_postfix(success_last_50=f"{np.mean(run.recent):.0%}")
-            every = run.config.checkpoint_every
-            if every > 0 and run.episodes_done % every == 0:
-                run.checkpoint_due = True
-            if run.episodes_done >= run.config.episodes or run.stop_requested:
-                run.checkpoint_due = run.budget_reached = True
-            return True
-
-    return CallbackList([Checkpoints(), Budget(), EpisodeLog()])
+        run.episodes_done += 1
+        buf = getattr(self.model, "replay_buffer", None)
+        n1, n_pri, n_inf = (buf.n1, buf.n_pri, buf.n_inf) if isinstance(buf, HierarchicalReplayBuffer) else ("", "", "")
+        run.log_episode(
+            {
+                "episode": run.episodes_done,
+                "steps": int(info["episode"]["l"]),
+                "return": round(float(info["episode"]["r"]), 6),
+                "success": int(bool(info.get("success"))),
+                "collision": int(bool(info.get("collision"))),
+                "n1": n1,
+                "n_pri": n_pri,
+                "n_inf": n_inf,
+                "timesteps": self.model.num_timesteps,
+                "final_position_error": round(float(info.get("position_error", float("nan"))), 6),
+                "final_orientation_error": round(float(info.get("orientation_error", float("nan"))), 6),
+            }
+        )
+        if self.progress is not None:
+            self.progress.update(1)
+            self.progress.set_postfix(success_last_50=f"{np.mean(run.recent):.0%}")
+        every = run.config.checkpoint_every
+        if every > 0 and run.episodes_done % every == 0:
+            run.checkpoint_due = True
+        if run.episodes_done >= run.config.episodes or run.stop_requested:
+            run.checkpoint_due = run.budget_reached = True
+        return True
 
 
 class _GracefulStop:

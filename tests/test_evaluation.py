@@ -78,23 +78,31 @@ def test_rl_eval_reports_success_within_looser_tolerances(tmp_path, capsys):
     "argv, words",
     [
         (["--episodes", "501"], "--episodes must be from 1 to 500"),
-        (["--noise-test", "--noise-episodes", "0"], "--noise-episodes must be at least 1"),
+        (["--noise-test", "--noise-episodes", "0"], "argument --noise-episodes: 0 episodes: give 1 to"),
         (["--json", "/proc/no-such-place/eval.json"], "cannot be written"),
     ],
 )
 def test_rl_eval_checks_its_options_first(argv, words, capsys):
     from rl.cli.eval import main
 
-    assert main(["--policy", str(DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment2"), "--no-progress", *argv]) == 2
+    assert _exit_code(main, ["--policy", str(DEFAULT_MODEL_DIR / "policies" / "hm-ddpg-segment2"), "--no-progress", *argv]) == 2
     assert words in capsys.readouterr().err
+
+
+def _exit_code(main, argv) -> int:
+    """A command's exit code, whether it returns it or argparse exits with it (bad options)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
 
 
 def test_rl_eval_refuses_a_negative_seed_and_a_policy_without_provenance(tmp_path, capsys):
     from rl.cli.eval import main
 
     policies = Path(__file__).resolve().parents[1] / "models" / "policies"
-    assert main(["--policy", str(policies / "hm-ddpg-segment2"), "--seed", "-1"]) == 2
-    assert "--seed must be from 0" in capsys.readouterr().err
+    assert _exit_code(main, ["--policy", str(policies / "hm-ddpg-segment2"), "--seed", "-1"]) == 2
+    assert "argument --seed: -1 seed: give 0 to" in capsys.readouterr().err
     for suffix in (".pt", ".json"):
         (tmp_path / f"p{suffix}").write_bytes((policies / f"hm-ddpg-segment2{suffix}").read_bytes())
     meta = json.loads((tmp_path / "p.json").read_text())

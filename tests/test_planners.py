@@ -115,7 +115,7 @@ def test_same_seed_identical_classical_results(cell):
 
 @pytest.mark.slow  # seconds of planning
 def test_rrtconnect_solves_segment_2_at_the_default_budget(cell):
-    from planning.cli.compare import DEFAULT_TIME_LIMIT
+    from planning.cli.compare_options import DEFAULT_TIME_LIMIT
 
     comparison = run_comparison(
         cell, ["rrtconnect"], segment=2, trials=60, seed=3, time_limit=DEFAULT_TIME_LIMIT, simplify=True, progress=False

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
 from planning.cell_config import SHIPPED_CELLS
@@ -74,6 +75,22 @@ def bounded_int_arg(least: int, most: int, what: str):
         return value
 
     return parse
+
+
+def address_or_environment(given: str | None) -> str | None:
+    """``--address`` as given, else the ``RAY_ADDRESS`` variable's (checked as
+    :func:`ray_address_arg` checks an option), else None: the one place the commands read it.
+
+    Raises:
+        argparse.ArgumentTypeError: ``RAY_ADDRESS`` is not a reachable Ray address (the message
+            begins with the variable's name).
+    """
+    if given is not None or not os.environ.get("RAY_ADDRESS"):
+        return given
+    try:
+        return ray_address_arg(os.environ["RAY_ADDRESS"])
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"RAY_ADDRESS: {exc}") from None
 
 
 def ray_address_arg(text: str) -> str:

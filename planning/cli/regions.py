@@ -11,10 +11,17 @@ grows N seeds at once on a local Ray, ``--address`` on a cluster's workers: the 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
-from planning.cli.options import MAX_AUDIT_CHAINS, MAX_WORKERS, add_model_dir_option, bounded_int_arg, positive_float_arg, ray_address_arg
+from planning.cli.options import (
+    MAX_AUDIT_CHAINS,
+    MAX_WORKERS,
+    add_model_dir_option,
+    address_or_environment,
+    bounded_int_arg,
+    positive_float_arg,
+    ray_address_arg,
+)
 from planning.errors import CellModelError, UnknownSegmentError
 
 #: The options (flag, argparse keywords), in the order of ``--help``.
@@ -52,11 +59,10 @@ def _checked(parser: argparse.ArgumentParser, argv: list[str] | None) -> argpars
     args = parser.parse_args(argv)
     if args.audit is not None and args.certify_only:
         parser.error("--audit and --certify-only do not go together: audit the regions after certifying them")
-    if args.address is None and os.environ.get("RAY_ADDRESS"):
-        try:
-            args.address = ray_address_arg(os.environ["RAY_ADDRESS"])
-        except argparse.ArgumentTypeError as exc:
-            parser.error(f"RAY_ADDRESS: {exc}")
+    try:
+        args.address = address_or_environment(args.address)
+    except argparse.ArgumentTypeError as exc:
+        parser.error(str(exc))
     if args.workers > 1 or args.address:
         from planning.compare.backends import ray_installed
 

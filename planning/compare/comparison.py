@@ -87,38 +87,18 @@ def compare_planners(
     parallel = remaining > 0 and (settings.workers > 1 or settings.address is not None)
     stack = ExitStack()
     try:
-        run_jobs = None
-        if parallel:
-            try:
-                run_jobs = stack.enter_context(
-                    parallel_trials(str(cell.config.model_dir), planner_names, int(seg), settings, remaining, backend=settings.backend)
-                )
-            except ValueError as exc:
-                raise SettingsError("backend", str(exc)) from None
+        run_jobs = _open_workers(stack, cell, planner_names, int(seg), settings, remaining) if parallel else None
         planners, unavailable = load_planners(cell, planner_names, int(seg))
     except BaseException:  # Ctrl-C while loading: the workers go too
         stack.close()
         raise
     result = Comparison(
-        int(seg),
-        int(settings.seed),
-        float(settings.time_limit),
-        bool(settings.simplify),
-        [],
-        unavailable,
-        {p.name: p.describe() for p in planners},
-        tasks,
-        {},
-        timing=settings.timing,
-        models=str(cell.config.model_dir),
+        int(seg), int(settings.seed), float(settings.time_limit), bool(settings.simplify), [], unavailable,
+        {p.name: p.describe() for p in planners}, tasks, {}, timing=settings.timing, models=str(cell.config.model_dir),
         cell_fingerprint=cell.fingerprint,
-    )
+    )  # fmt: skip
     t_start = time.perf_counter()
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(planners) * len(tasks), initial=len(done), desc=f"segment {int(seg)}", unit="trial", leave=False)
+    bar = _progress_bar(len(planners) * len(tasks), len(done), int(seg)) if progress else None
     for rec in done.values():
         result.records.append(rec)
         if on_record is not None:
@@ -133,22 +113,7 @@ def compare_planners(
         else:
             context = TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
             outcomes = (((p.name, k), context.run(p.name, k)) for p in planners for k in range(len(tasks)) if (p.name, k) not in done)
-        for (name, k), outcome in outcomes:
-            if isinstance(outcome, WorkerLost):
-                rec, traj = (
-                    failed_record(name, tasks[k], k, settings.seed, cell.fingerprint, FailureKind.WORKER_LOST, outcome.message),
-                    None,
-                )
-            else:
-                rec, traj = outcome
-            result.records.append(rec)
-            if traj is not None:
-                result.trajectories[(name, k)] = traj
-            if on_record is not None:
-                on_record(rec)
-            if bar is not None:
-                bar.set_postfix_str(name)
-                bar.update(1)
+        _take_outcomes(result, outcomes, settings, on_record, bar)
     except KeyboardInterrupt:
         result.interrupted = True
     finally:
@@ -159,6 +124,39 @@ def compare_planners(
         order = {p.name: i for i, p in enumerate(planners)}
         result.records.sort(key=lambda r: (order.get(r.planner, len(order)), r.trial))
     return result
+
+
+def _progress_bar(total: int, done: int, segment: int):
+    """The run's progress bar (tqdm), started at the trials already done."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, desc=f"segment {segment}", unit="trial", leave=False)
+
+
+def _open_workers(stack: ExitStack, cell: TextileCell, names: list[str], segment: int, settings: ComparisonSettings, jobs: int):
+    """The workers for ``jobs`` trials (:func:`planning.compare.backends.parallel_trials`), closed with ``stack``."""
+    try:
+        return stack.enter_context(parallel_trials(str(cell.config.model_dir), names, segment, settings, jobs, backend=settings.backend))
+    except ValueError as exc:
+        raise SettingsError("backend", str(exc)) from None
+
+
+def _take_outcomes(result: Comparison, outcomes: Iterable, settings: ComparisonSettings, on_record, bar) -> None:
+    """Add each trial's record (a failed one for a worker lost) and trajectory to ``result`` as it comes."""
+    for (name, k), outcome in outcomes:
+        if isinstance(outcome, WorkerLost):
+            task = result.tasks[k]
+            rec, traj = failed_record(name, task, k, settings.seed, result.cell_fingerprint, FailureKind.WORKER_LOST, outcome.message), None
+        else:
+            rec, traj = outcome
+        result.records.append(rec)
+        if traj is not None:
+            result.trajectories[(name, k)] = traj
+        if on_record is not None:
+            on_record(rec)
+        if bar is not None:
+            bar.set_postfix_str(name)
+            bar.update(1)
 
 
 def _finished_by_trial(

@@ -242,22 +242,9 @@ def compare_segment(
             unusable, or no planner could run.
     """
     seg = move_number(segment)
-    try:
-        check_writable_dir(out, what="--out folder")
-        for path in also_writes:
-            check_writable_file(path, what="output file")
-        old = existing_results(out)
-        if old and not overwrite and not resume:
-            raise SessionError(
-                f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them "
-                f"(or --resume {out} to continue an interrupted run)."
-            )
-        spec = RunSpec.of(seg, planner_names, settings, model_dir, tuple(register))
-        if resume:
-            RunSpec.read(out).check_resumable_as(spec, out)
-        lock = RunFolder(out).acquire()
-    except OutputError as exc:
-        raise SessionError(str(exc)) from None
+    lock, spec = _claim_out(
+        out, lambda: RunSpec.of(seg, planner_names, settings, model_dir, tuple(register)), also_writes, overwrite, resume
+    )
     run = SegmentRun(seg, out)
     writer = ResultWriter(out)
     try:
@@ -300,6 +287,32 @@ def compare_segment(
             with contextlib.suppress(OSError):
                 out.rmdir()  # the run's own new folder, left empty: nothing to keep
     return run
+
+
+def _claim_out(out: Path, make_spec: Callable[[], RunSpec], also_writes: tuple[Path, ...], overwrite: bool, resume: bool):
+    """Check ``out`` and ``also_writes`` before any work (writable; no results in ``out`` unless
+    replaced or resumed; a resumed run's settings those ``make_spec`` makes) and hold ``out``'s
+    lock; the lock and the run's settings.
+
+    Raises:
+        SessionError: as :func:`compare_segment` says.
+    """
+    try:
+        check_writable_dir(out, what="--out folder")
+        for path in also_writes:
+            check_writable_file(path, what="output file")
+        old = existing_results(out)
+        if old and not overwrite and not resume:
+            raise SessionError(
+                f"{out} already holds results ({', '.join(p.name for p in old)}); give another --out, or --overwrite to replace them "
+                f"(or --resume {out} to continue an interrupted run)."
+            )
+        spec = make_spec()
+        if resume:
+            RunSpec.read(out).check_resumable_as(spec, out)
+        return RunFolder(out).acquire(), spec
+    except OutputError as exc:
+        raise SessionError(str(exc)) from None
 
 
 def record_replay_of(run: SegmentRun, meshcat) -> str | None:

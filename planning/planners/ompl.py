@@ -123,12 +123,11 @@ class OmplPlanner(Planner):
         goals = sorted([task.goal_q, *others], key=lambda q: float(np.linalg.norm(q - task.start_q)))
         return goals, task.goal_ik_calls + ik.solver_calls
 
-    def _plan(self, task: Task, query: CellQuery, seed: int, time_limit: float) -> PlanResult:
-        """Plan ``task`` with every state checked in ``query`` (the task's, with the margin)."""
-        cell = self.cell
-        # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
-        ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
-        n = cell.num_joints
+    def _setup(self, task: Task, query: CellQuery, checks: list[int]):
+        """OMPL's problem: the joint-limit box, the validity checker (counting into ``checks``) at
+        the edge resolution, the start, the goal configurations (IK; their count and time), and
+        the planner. Returns ``(setup, planner, goals, ik_calls, ik_time)``."""
+        cell, n = self.cell, self.cell.num_joints
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
         for i in range(n):
@@ -136,7 +135,6 @@ class OmplPlanner(Planner):
             bounds.setHigh(i, float(cell.upper_limits[i]))
         space.setBounds(bounds)
         setup = og.SimpleSetup(space)
-        checks = [0]
 
         def is_valid(state) -> bool:
             checks[0] += 1
@@ -160,6 +158,15 @@ class OmplPlanner(Planner):
         setup.setGoal(goal_states)
         planner = self._make(si)
         setup.setPlanner(planner)
+        return setup, planner, goals, ik_calls, ik_time
+
+    def _plan(self, task: Task, query: CellQuery, seed: int, time_limit: float) -> PlanResult:
+        """Plan ``task`` with every state checked in ``query`` (the task's, with the margin)."""
+        cell, n = self.cell, self.cell.num_joints
+        # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
+        ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
+        checks = [0]
+        setup, planner, goals, ik_calls, ik_time = self._setup(task, query, checks)
 
         budget = self.options.max_checks
         progress: list[tuple[float, float]] = []
