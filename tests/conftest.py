@@ -1,5 +1,7 @@
 """Shared fixtures: one real Drake cell per test session (loading it takes ~0.2 s); copies of the
-shipped model folder; every test's planner registrations undone after it."""
+shipped model folder; every test's planner registrations undone after it. A test marked by its
+cost (``ray``, ``training``, ``browser``, ``notebook``) is ``slow`` too, so the unit layer is
+``pytest -m "not slow"`` and ``pytest -m ray`` (say) picks the Ray tests alone."""
 
 import shutil
 
@@ -9,6 +11,15 @@ import pytest
 from planning.cell import TextileCell
 from planning.cell_config import DEFAULT_MODEL_DIR
 from planning.planners.registry import registry_snapshot, restore_registry
+
+#: The markers of costly tests, each of which makes a test slow as well (pyproject.toml lists them).
+COSTLY = ("ray", "training", "browser", "notebook")
+
+
+def pytest_collection_modifyitems(items) -> None:
+    for item in items:
+        if any(item.get_closest_marker(name) for name in COSTLY):
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(autouse=True)

@@ -173,6 +173,7 @@ def _wire_across(cell, traj, query):
     raise AssertionError("no placement of the wire between two samples")
 
 
+@pytest.mark.slow  # times and certifies for seconds
 def test_a_thin_wire_between_the_dense_samples_is_refused_and_a_near_sphere_is_proven(cell):
     traj, task = _trajectory(cell, 1)
     query = task.query(cell)
@@ -299,6 +300,7 @@ def test_the_reaches_use_up_a_budget_and_no_more(cell):
             assert back == 0.0 or any(closed(k, back - 1e-6, t_q) > room for k, room in budget.items())
 
 
+@pytest.mark.slow  # certifies segments for seconds
 def test_a_segment_is_proven_to_keep_its_margin_or_refused(cell):
     """certify_segment, the shortcutter's edge check: a free straight edge is proven with a
     2.5 mm margin and keeps it at 0.001 rad samples; an edge through the beam, and one across

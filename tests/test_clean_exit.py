@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # runs a benchmark in a subprocess
 def test_bench_planning_without_the_parallel_runs_ends_cleanly():
     run = subprocess.run(
         [

@@ -17,6 +17,7 @@ from planning.compare import load_records, run_comparison
 from planning.planners import registry
 
 
+@pytest.mark.slow  # runs plan-compare end to end
 def test_compare_writes_records_and_sqlite(tmp_path, capsys):
     out = tmp_path / "run"
     html = tmp_path / "replay.html"
@@ -111,6 +112,7 @@ def test_plan_compare_never_replaces_results_silently(tmp_path, monkeypatch, cap
     assert load_records(out / "trials.json")[1][0].planner == "spline"
 
 
+@pytest.mark.slow  # runs plan-compare end to end
 def test_a_run_where_no_planner_could_run_writes_nothing(tmp_path, capsys):
     from planning.cli.compare import main
 
@@ -262,6 +264,7 @@ def test_sigkill_during_overwrite_leaves_the_old_set_and_marked_partial_records(
     assert not partial.exists() and len(load_records(out / "trials.json")[1]) == 1
 
 
+@pytest.mark.slow  # runs plan-compare end to end
 def test_overwrite_replaces_a_symlinked_result_file_not_its_target(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
@@ -312,6 +315,7 @@ def test_an_interrupted_segment_all_report_says_so(tmp_path):
     assert "(incomplete: interrupted)" in stdout
 
 
+@pytest.mark.slow  # runs plan-compare end to end
 def test_plan_compare_on_a_full_disk_prints_its_table_and_keeps_the_old_files(tmp_path, capsys, monkeypatch):
     with small_disk(tmp_path / "disk", "2m") as disk:
         out = (disk or tmp_path) / "run"

@@ -9,7 +9,7 @@ import pytest
 from planning.cli.compare import main
 
 pytest.importorskip("ray")
-pytestmark = pytest.mark.slow  # starts Ray clusters
+pytestmark = pytest.mark.ray  # starts Ray clusters
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "experiments"))

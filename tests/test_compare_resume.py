@@ -73,6 +73,7 @@ def test_an_interrupted_run_resumes_to_the_records_of_an_uninterrupted_one(tmp_p
     assert differences(uninterrupted, out) == []
 
 
+@pytest.mark.slow  # runs plan-compare end to end
 def test_a_resume_with_other_settings_or_no_run_is_refused(tmp_path, uninterrupted, capsys):
     assert main(["--resume", str(uninterrupted), "--trials", "9"]) == 2
     assert "--trials 9 differs from the run's 8" in capsys.readouterr().err

@@ -7,6 +7,7 @@ from planning.compare.report import SegmentOutcome, all_segments_report
 from planning.compare.session import SessionError, compare_all_segments, compare_segment
 
 
+@pytest.mark.slow  # runs comparisons for seconds
 def test_a_segment_run_writes_its_records_and_refuses_to_replace_them(tmp_path):
     settings = ComparisonSettings(trials=2, seed=4, time_limit=5.0, workers=1)
     run = compare_segment(["spline", "rrtconnect"], 3, settings, tmp_path / "run", progress=False)
@@ -32,6 +33,7 @@ def _no_regions(tmp_path):
     return models
 
 
+@pytest.mark.slow  # runs comparisons for seconds
 def test_all_segments_write_one_report(tmp_path):
     settings = ComparisonSettings(trials=1, seed=2, time_limit=5.0, workers=1)
     seen = []

@@ -274,6 +274,7 @@ def test_a_rim_driven_into_a_cube_corner_is_never_certified(cells, name):
 
 
 @pytest.mark.parametrize("name", ["textile", "machine-tending"])
+@pytest.mark.slow  # 600 certificates
 def test_a_randomised_rim_search_finds_no_certified_collision(cells, name):
     """300 cases a cell (600 in all): gaps 1 um to 2 mm, each pushed from half to three times its gap
     into the corner, or to 0.15-1 mm short of it."""

@@ -37,6 +37,7 @@ def _build(folder: Path) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.skipif(not MKDOCS.exists(), reason="mkdocs is a dev dependency: install '.[dev]'")
+@pytest.mark.slow  # two documentation builds
 def test_the_docs_build_fails_on_a_broken_link_and_passes_on_the_tree(tmp_path):
     assert "--quiet" not in _docs_command() and "--strict" in _docs_command()
     good = _build(_copy_site(tmp_path / "good"))

@@ -34,6 +34,7 @@ def test_a_bad_ray_address_is_refused_at_once(address, capsys):
 
 
 @pytest.mark.parametrize("listener", ["silent", "http"])
+@pytest.mark.slow  # waits out a 5 s probe
 def test_an_address_where_something_else_listens_is_refused_within_seconds(listener, capsys):
     """#38 item 10: a port held by a listener that is not a Ray head (one that never answers, an
     HTTP server) is refused before Ray is started, not waited on for minutes."""
@@ -87,6 +88,7 @@ def test_absurd_counts_are_refused(option, capsys):
     assert "give 1 to 1024" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # runs cell-regions in a subprocess
 def test_sigint_during_an_audit_ends_cleanly():
     proc = subprocess.Popen(
         [sys.executable, "-m", "planning.cli.regions", "--segment", "2", "--audit", "60"],
@@ -153,6 +155,7 @@ def _killed_run(tmp_path) -> Path:
     return out
 
 
+@pytest.mark.slow  # runs plan-compare end to end
 def test_a_resumed_run_replays_what_it_ran(tmp_path, capsys):
     out = _killed_run(tmp_path)
     html = tmp_path / "replay.html"
@@ -171,7 +174,7 @@ def test_a_damaged_record_file_is_refused_on_resume(tmp_path, capsys):
     assert "is not a plan-compare record file" in capsys.readouterr().err
 
 
-@pytest.mark.slow  # a local Ray
+@pytest.mark.ray  # a local Ray
 def test_a_killed_ray_worker_is_replaced_and_its_trial_retried_or_recorded(tmp_path, monkeypatch):
     from planning.cell import TextileCell
     from planning.compare import ComparisonSettings, compare_planners, select_tasks

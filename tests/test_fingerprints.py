@@ -172,7 +172,7 @@ def test_a_policy_of_another_size_is_not_run(cell, tmp_path):
     assert [r.planner for r in comparison.records] == ["spline"]
 
 
-@pytest.mark.slow  # trains (a few seconds)
+@pytest.mark.training  # trains (a few seconds)
 def test_a_policy_trained_in_the_edited_cell_gets_its_row(edited, capsys):
     """The edited cell's own test set, a policy trained there (a tiny budget), and the learned
     row is run, no longer 'made for another cell'."""
@@ -233,7 +233,7 @@ def test_a_policy_trained_in_the_edited_cell_gets_its_row(edited, capsys):
     assert "not run" not in out and "hm-ddpg " in out
 
 
-@pytest.mark.slow  # trains (a few seconds)
+@pytest.mark.training  # trains (a few seconds)
 def test_a_training_is_not_resumed_in_a_changed_cell(edited, tmp_path, capsys):
     from planning.cli.tasks import main as make_tasks
     from rl.cli.train import main as train

@@ -1,12 +1,14 @@
 """Learned-plus-classical planners: the rollout, and a classical planner where it fails."""
 
 import numpy as np
+import pytest
 
 from planning.compare import Comparison, format_table, run_trial, summarize
 from planning.planners.registry import load_planner
 from planning.tasks import load_test_set
 
 
+@pytest.mark.slow  # plans for seconds
 def test_rrtconnect_takes_over_where_the_rollout_collides(cell):
     tasks = {t.task_id: t for t in load_test_set(1)}
     hybrid = load_planner("hm-ddpg+rrtconnect", cell)

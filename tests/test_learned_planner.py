@@ -73,7 +73,7 @@ def test_unknown_activation_in_a_policy_file_is_rejected(tmp_path):
         load_policy(tmp_path / "hm-ddpg-segment2")
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_export_names_are_taken_literally(tmp_path, capsys):
     from rl.cli.train import main
 

@@ -242,6 +242,7 @@ def test_margin_is_part_of_the_query(cell):
         query.with_margin(-0.01)
 
 
+@pytest.mark.slow  # plans for seconds
 def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
     """AORRTC's shortest paths hugged the beam on segment 1 (its timed trajectories collided on
     a third of the tasks, e.g. these three): with the margin they are valid and their
@@ -267,6 +268,7 @@ def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
                 assert cell.edge_collision_free(a, b, task.query(cell, margin=shortcut_margin(cell)), resolution=0.002)
 
 
+@pytest.mark.slow  # plans for seconds
 def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, tmp_path):
     import subprocess
     import sys
@@ -325,6 +327,7 @@ def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
 # --------------------------------------------------------------------------- bad input and faults
 
 
+@pytest.mark.slow  # runs comparisons for seconds
 def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monkeypatch, capsys):
     from planning.cli.compare import main
 

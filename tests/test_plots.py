@@ -16,7 +16,7 @@ def _is_a_real_figure(path, min_colours=50):
     return img.shape[0] > 200 and img.shape[1] > 300 and len(np.unique(img.reshape(-1, 3), axis=0)) >= min_colours
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_learning_curves_from_training_csvs(tmp_path):
     runs = {}
     for algo in ("hm-ddpg", "ddpg"):

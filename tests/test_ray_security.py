@@ -13,7 +13,7 @@ import yaml
 from planning.local_ray import LOOPBACK_ADDRESSES
 from planning.sockets import listening_sockets, process_tree
 
-pytestmark = pytest.mark.slow  # runs Ray and trains
+pytestmark = [pytest.mark.ray, pytest.mark.training]  # runs Ray and trains
 
 SPEC = {
     "algos": ["ddpg"],
@@ -127,7 +127,7 @@ def test_plan_compares_local_ray_listens_on_loopback_only(tmp_path):
     assert "Traceback" not in out, out[-3000:]
 
 
-@pytest.mark.slow  # a local Ray
+@pytest.mark.ray  # a local Ray
 def test_a_local_rays_temp_folder_is_private_and_a_killed_ones_is_removed(tmp_path):
     import tempfile
 

@@ -115,6 +115,7 @@ def _chain(a: np.ndarray, b: np.ndarray, half: float = 0.04, step: float = 0.05)
     return [HPolyhedron.MakeBox(q - half, q + half) for q in np.linspace(a, b, n + 1)]
 
 
+@pytest.mark.slow  # plans for seconds
 def test_gcs_leaves_out_a_region_whose_piece_collides(cell, tmp_path):
     """Two chains of boxes from A to a segment-1 goal: along the straight move, which the beam
     crosses (its boxes hold colliding configurations), and along the taught route, which is

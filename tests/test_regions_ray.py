@@ -12,7 +12,7 @@ from planning.region_growth import grow_regions
 from planning.regions import regions_path, save_regions
 
 pytest.importorskip("ray")
-pytestmark = pytest.mark.slow  # grows regions and starts Ray
+pytestmark = pytest.mark.ray  # grows regions and starts Ray
 
 #: Few certification samples and small regions (about their seeds): a second a region; the
 #: textile cell's segment 3 then skips 2 of its first 7 seeds, inside earlier regions.

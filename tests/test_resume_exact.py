@@ -49,7 +49,7 @@ def _same_parameters(a, b) -> bool:
     return fa.keys() == fb.keys() and all(torch.equal(fa[k], fb[k]) if torch.is_tensor(fa[k]) else fa[k] == fb[k] for k in fa)
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 @pytest.mark.parametrize("algo", ["hm-ddpg", "ddpg", "sac"])
 def test_resume_from_every_checkpoint_equals_the_uninterrupted_run(tmp_path, algo):
     whole = train(_config(algo, 6), tmp_path / "whole", progress=False)
@@ -68,7 +68,7 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 @pytest.mark.parametrize(
     "validation", [["--checkpoint-every", "1000", "--validation-tasks", "0"], ["--checkpoint-every", "4", "--validation-tasks", "3"]]
 )  # the best validated iterate exported
@@ -117,7 +117,7 @@ def test_ctrl_c_stops_at_the_end_of_the_episode_and_the_resume_is_exact(tmp_path
         assert (out / "validation.csv").read_text() == (tmp_path / "whole" / "validation.csv").read_text()
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 @pytest.mark.parametrize(
     "argv, words",
     [
@@ -160,7 +160,7 @@ def test_resume_refuses_changed_settings_and_names_them(tmp_path, capsys, argv, 
     assert (out / "config.json").read_text() == before  # nothing recorded
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_resume_takes_the_runs_own_settings_and_may_extend_it(tmp_path, capsys):
     from rl.cli.train import main
 
@@ -196,7 +196,7 @@ def test_resume_takes_the_runs_own_settings_and_may_extend_it(tmp_path, capsys):
     assert len(_rows(out / "episodes.csv")) == 3
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_resume_names_a_damaged_config_a_misshapen_memory_and_a_missing_noise(tmp_path, capsys):
     import numpy as np
 
@@ -261,7 +261,7 @@ def test_resume_names_a_damaged_config_a_misshapen_memory_and_a_missing_noise(tm
 # --------------------------------------------------------------------------- bad input and faults
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_resume_without_memory_names_the_missing_file(tmp_path):
     out = trained_run(tmp_path)
     (out / "checkpoints" / "ep000003" / "memory.npz").unlink()
@@ -271,7 +271,7 @@ def test_resume_without_memory_names_the_missing_file(tmp_path):
     assert (out / "config.json").read_text() == config_before  # the failed resume is not in the provenance
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_resume_names_a_damaged_file(tmp_path):
     out = trained_run(tmp_path)
     (out / "checkpoints" / "ep000003" / "params.pt").write_bytes(b"not a tensor file")
@@ -279,7 +279,7 @@ def test_resume_names_a_damaged_file(tmp_path):
         train(tiny_config(episodes=5), out, resume=True, progress=False)
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_resume_falls_back_to_the_older_checkpoint(tmp_path):
     out = trained_run(tmp_path)
     shutil.rmtree(out / "checkpoints" / "ep000003")  # latest.json now dangles

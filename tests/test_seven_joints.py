@@ -34,7 +34,7 @@ def test_a_seven_joint_environment_passes_the_checker(seven):
     check_env(env, skip_render_check=True)
 
 
-@pytest.mark.slow  # trains a policy (seconds) and rolls it out
+@pytest.mark.training  # trains a policy (seconds) and rolls it out
 def test_a_seven_joint_policy_is_trained_rolled_out_and_tested(seven, capsys):
     from planning.cli.compare import main as compare
     from planning.cli.tasks import main as make_tasks

@@ -43,7 +43,8 @@ def _wait_until_stable(out, quiet=6.0, limit=60.0):
         time.sleep(0.5)
 
 
-@pytest.mark.slow  # trains, and runs Ray
+@pytest.mark.ray
+@pytest.mark.training  # trains, and runs Ray
 def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(TINY))
@@ -95,7 +96,8 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     assert (tmp_path / "report" / "curves_segment3.png").is_file()
 
 
-@pytest.mark.slow  # trains, and runs Ray
+@pytest.mark.ray
+@pytest.mark.training  # trains, and runs Ray
 def test_a_two_noise_sweep_is_reported_noise_by_noise(tmp_path):
     spec = SweepSpec(**{**TINY, "algos": ["ddpg"], "seeds": [0], "noises": ["ou", "gaussian"], "noise_episodes": 0})
     out = tmp_path / "sweep"
@@ -111,7 +113,8 @@ def test_a_two_noise_sweep_is_reported_noise_by_noise(tmp_path):
     assert "| 3 | ou | ORI |" in summary and "| 3 | gaussian | ORI |" in summary
 
 
-@pytest.mark.slow  # trains, and runs Ray
+@pytest.mark.ray
+@pytest.mark.training  # trains, and runs Ray
 def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):
     spec = SweepSpec(**{**TINY, "algos": ["hm-ddpg"], "seeds": [0, 1, 2], "noise_episodes": 0})
     out = tmp_path / "sweep"
@@ -130,7 +133,8 @@ def test_a_failed_run_is_reported_and_the_others_finish(tmp_path):
     assert any("1 failed" in line for line in lines)
 
 
-@pytest.mark.slow  # trains, and runs Ray
+@pytest.mark.ray
+@pytest.mark.training  # trains, and runs Ray
 def test_sequential_fallback_gives_the_same_outputs(tmp_path):
     spec = SweepSpec(**{**TINY, "algos": ["hm-ddpg"], "seeds": [0], "noise_episodes": 0})
     outcome = run_sweep(spec, tmp_path / "seq", use_ray=False, progress=lambda line: None)
@@ -139,7 +143,8 @@ def test_sequential_fallback_gives_the_same_outputs(tmp_path):
     assert {p.name for p in folder.iterdir()} >= {"config.json", "episodes.csv", "checkpoints", "policy.pt", "policy.json", "result.json"}
 
 
-@pytest.mark.slow  # trains, and runs Ray
+@pytest.mark.ray
+@pytest.mark.training  # trains, and runs Ray
 def test_bad_specs_are_rejected(tmp_path):
     with pytest.raises(ValueError, match="valid algorithms"):
         SweepSpec(algos=["dqn"], segments=[2], seeds=[0])
@@ -239,7 +244,7 @@ def test_a_sweep_rerun_with_other_per_run_settings_is_refused(tmp_path, capsys):
     assert (out / "sweep.json").read_text() == before
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_ctrl_c_stops_an_in_process_sweep_with_checkpoints(tmp_path):
     out = tmp_path / "s"
     proc = subprocess.Popen(

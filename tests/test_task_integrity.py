@@ -28,6 +28,7 @@ def test_a_task_is_read_only(any_cell):
 
 
 @pytest.mark.parametrize("bug", ["GoalAliasingPlanner", "GoalRewritingPlanner"])
+@pytest.mark.slow  # runs comparisons for seconds
 def test_a_planner_that_changes_its_task_changes_no_other_planners_trials(any_cell, bug):
     registry.register_planner("buggy", f"helpers_planners:{bug}")  # undone by conftest
     settings = ComparisonSettings(trials=3, seed=7)

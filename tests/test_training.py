@@ -38,7 +38,7 @@ def _config(algo="hm-ddpg", episodes=4, **kw):
     )
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_train_checkpoint_resume_export(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=4, command="rl-train --episodes 4"), out, progress=False)
@@ -87,7 +87,7 @@ def test_train_checkpoint_resume_export(tmp_path):
     assert meta["provenance"]["commit"]
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 @pytest.mark.parametrize("algo", ["ddpg", "sac", "ppo"])
 def test_baselines_train_and_export_identical_actions(tmp_path, algo):
     result = train(_config(algo=algo, episodes=2), tmp_path / algo, progress=False)
@@ -99,7 +99,7 @@ def test_baselines_train_and_export_identical_actions(tmp_path, algo):
     np.testing.assert_allclose(net.act(obs), expected, atol=1e-5)
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_resume_refuses_a_different_run(tmp_path):
     out = tmp_path / "run"
     train(_config(episodes=2), out, progress=False)
@@ -111,7 +111,7 @@ def test_resume_refuses_a_different_run(tmp_path):
         train(_config(), tmp_path / "empty", resume=True, progress=False)
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     out = tmp_path / "run"
     cmd = [
@@ -155,7 +155,7 @@ def test_ctrl_c_writes_a_checkpoint_and_the_run_resumes(tmp_path):
     assert (out / "policy.pt").is_file() and (out / "policy.json").is_file()
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_damaged_or_mismatched_policy_files(tmp_path):
     result = train(_config(algo="ddpg", episodes=1), tmp_path / "r", progress=False)
     stem = tmp_path / "p"
@@ -188,7 +188,7 @@ def test_damaged_or_mismatched_policy_files(tmp_path):
         load_policy(tmp_path / "missing")
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_train_cli_gamma(tmp_path, capsys):
     from rl.cli.train import main
 
@@ -219,7 +219,7 @@ def test_train_cli_gamma(tmp_path, capsys):
     assert json.loads((out / "policy.json").read_text())["provenance"]["hyperparameters"]["gamma"] == 0.9
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
     plain = train(_config(episodes=4), tmp_path / "plain", progress=False)
     cfg = _config(episodes=4)
@@ -245,7 +245,7 @@ def test_validation_keeps_the_best_iterate_and_leaves_training_alone(tmp_path):
     assert not (tmp_path / "plain" / "best").exists() and TrainingRun(tmp_path / "plain", _config()).best() is None
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_validation_tasks_are_not_test_tasks(cell):
     from planning.tasks import TEST_SET_EXCLUSION_RADIUS, load_test_set
     from rl.validation import validation_tasks
@@ -258,7 +258,7 @@ def test_validation_tasks_are_not_test_tasks(cell):
     np.testing.assert_array_equal(validation_tasks(cell, 2, 3, seed=0)[2].goal_q, tasks[2].goal_q)
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_validation_results_compare_on_the_same_task_count():
     from rl.validation import better
 
@@ -270,7 +270,7 @@ def test_validation_results_compare_on_the_same_task_count():
     assert better(a, {"episodes": 200, "success_rate": 0.96, "steps_mean": 90.0})
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
     """Step j of episode k gets the same exploration noise under every method of the DDPG
     family for one seed, whatever their replay memories draw and however long their earlier
@@ -308,7 +308,7 @@ def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
     assert not np.array_equal(episodes["ddpg"][0][:5], episodes["ddpg"][1][:5])  # episodes differ from each other
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
     """rl.fast_ddpg removes overhead, not maths: from the same parameters and the same batches,
     three gradient steps give the same actor, critic and targets as stable-baselines3's DDPG."""
@@ -367,7 +367,7 @@ def _same(a, b, where="") -> None:
         assert a == b, where
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 @pytest.mark.parametrize("algo", ["hm-ddpg", "sac"])
 def test_checkpoint_adapter_round_trip(tmp_path, algo):
     """Every piece of SB3 state the adapter keeps comes back exactly into a freshly built model:
@@ -420,7 +420,7 @@ def test_checkpoint_adapter_round_trip(tmp_path, algo):
 # --------------------------------------------------------------------------- bad input and faults
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_training_into_a_folder_with_a_run_is_refused_and_keeps_it(tmp_path):
     out = tmp_path / "run"
     train(tiny_config(episodes=2, validation_tasks=1, checkpoint_every=2, command="first"), out, progress=False)
@@ -431,7 +431,7 @@ def test_training_into_a_folder_with_a_run_is_refused_and_keeps_it(tmp_path):
     assert after == before  # episodes.csv, checkpoints, best/, validation.csv untouched
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_overwrite_replaces_the_whole_previous_run(tmp_path):
     out = tmp_path / "run"
     train(tiny_config(episodes=2, validation_tasks=1, checkpoint_every=2, command="first"), out, progress=False)
@@ -444,7 +444,7 @@ def test_overwrite_replaces_the_whole_previous_run(tmp_path):
     assert run.latest_checkpoint().name == "ep000002"
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_checkpoints_keep_the_newest_two(tmp_path):
     out = tmp_path / "run"
     train(tiny_config(episodes=4), out, progress=False)
@@ -453,7 +453,7 @@ def test_checkpoints_keep_the_newest_two(tmp_path):
     assert json.loads((out / "checkpoints" / "latest.json").read_text())["checkpoint"] == "ep000004"
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_a_folder_in_use_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
@@ -475,7 +475,7 @@ def test_a_folder_in_use_is_refused_and_a_stale_lock_is_taken_over(tmp_path):
         assert res.returncode != 0 and f"in use by another process (pid {os.getpid()}" in res.stderr
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_rl_train_cli_refuses_an_existing_run(tmp_path, capsys):
     from rl.cli.train import main
 
@@ -531,7 +531,7 @@ def test_best_iterate_without_successes_is_not_the_one_that_collides_soonest():
     assert better(fast, slow)
 
 
-@pytest.mark.slow  # trains
+@pytest.mark.training  # trains
 def test_rl_train_on_a_full_disk_says_so_and_keeps_its_checkpoint(tmp_path, capsys, monkeypatch):
     from rl.cli.train import main
     from rl.training import TrainConfig, TrainingRun

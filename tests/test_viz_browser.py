@@ -10,7 +10,7 @@ from screenshot import find_chromium, screenshot
 
 from planning.cli.compare import main as plan_compare
 
-pytestmark = pytest.mark.slow  # drives headless Chromium
+pytestmark = pytest.mark.browser  # drives headless Chromium
 
 #: Screenshots go to $TEST_ARTIFACTS when set (to look at them), else to a temporary folder.
 ARTIFACTS_ENV = "TEST_ARTIFACTS"
