@@ -45,6 +45,7 @@ test: $(STAMP) browser check docs
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_cell.py
 	$(BIN)/python benchmarks/bench_planning.py
+	$(BIN)/python benchmarks/bench_distance_bounds.py
 	$(BIN)/python benchmarks/bench_rl.py
 
 clean:

@@ -150,7 +150,7 @@ def test_the_bound_never_exceeds_the_closed_form_distance(kind):
     shape, feature = _features(kind, rng)
     query = _scene(shape)
     support_cube, support_shape = Support(Box(CUBE, CUBE, CUBE)), Support(shape)
-    bounds, drake = [], []
+    bounds = []
     for _ in range(500):
         p, u = feature()
         gap = 10 ** rng.uniform(-6, -1.7)  # 1 um to 2 cm
@@ -161,7 +161,6 @@ def test_the_bound_never_exceeds_the_closed_form_distance(kind):
         s = {g: support_cube if inspector.GetName(g).endswith("cube") else support_shape for g in X}
         bound = slab_bound(s[pair.id_A], X[pair.id_A], s[pair.id_B], X[pair.id_B], pair.nhat_BA_W)
         bounds.append(bound - gap)
-        drake.append(pair.distance - gap)
     bounds = np.array(bounds)
     assert bounds.max() <= 1e-9, f"{kind}: the bound exceeds the true distance by {bounds.max() * 1e6:.3f} um"
     if kind in ("box", "sphere"):  # Drake is exact on these, and so is the bound along its normal
