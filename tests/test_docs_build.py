@@ -36,7 +36,6 @@ def _build(folder: Path) -> subprocess.CompletedProcess:
     return subprocess.run([*_docs_command(), "-d", str(folder / "site")], cwd=folder, env=env, capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.skipif(not MKDOCS.exists(), reason="mkdocs is a dev dependency: install '.[dev]'")
 @pytest.mark.slow  # two documentation builds
 def test_the_docs_build_fails_on_a_broken_link_and_passes_on_the_tree(tmp_path):
     assert "--quiet" not in _docs_command() and "--strict" in _docs_command()

@@ -11,8 +11,6 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LINT = Path(sys.executable).parent / "lint-imports"
 
-pytestmark = pytest.mark.skipif(not LINT.exists(), reason="import-linter is a dev dependency: install '.[dev]'")
-
 
 def _lint(folder: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
