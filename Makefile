@@ -36,7 +36,7 @@ check: $(STAMP)
 # The documentation site (site/): docs/ with the README as its home page, the API from the docstrings.
 docs: $(STAMP)
 	sed 's#](docs/#](#g' README.md > docs/index.md
-	$(BIN)/python -c "from planning.cell_schema import schema_reference; print(schema_reference(), end='')" > docs/cell-yaml.md
+	$(BIN)/python -c "from planning.cell.schema import schema_reference; print(schema_reference(), end='')" > docs/cell-yaml.md
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict  # not --quiet: with it, mkdocs 1.6 exits 0 on warnings
 
 test: $(STAMP) browser check docs

@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
-from planning.analytic_ik import ur5_ik_branches
-from planning.cell import TextileCell
-from planning.ik import NOMINAL_Q, solve_ik
-from planning.query import EMPTY_QUERY
-from planning.tasks import Segment, TaskSampler, load_test_set
+from planning.cell.analytic_ik import ur5_ik_branches
+from planning.cell.ik import NOMINAL_Q, solve_ik
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY
+from planning.tasks import TaskSampler, load_test_set
 
 
 def median_us(fn, repeats: int, inner: int = 1) -> float:
@@ -36,14 +36,14 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2000)
     args = parser.parse_args()
     n = args.repeats
-    cell = TextileCell()
+    cell = Cell()
     rng = np.random.default_rng(0)
     free = []
     while len(free) < 200:
         q = rng.uniform(cell.lower_limits, cell.upper_limits)
         if not cell.in_collision(q, EMPTY_QUERY):
             free.append(q)
-    task = TaskSampler(cell, 0).sample(Segment.B_TO_C)
+    task = TaskSampler(cell, 0).sample(2)
     it = iter(range(10**9))
 
     def pick():

@@ -1,4 +1,4 @@
-"""How far Drake's signed distance, and the certificate's lower bound (:mod:`planning.distance_bounds`),
+"""How far Drake's signed distance, and the certificate's lower bound (:mod:`planning.pipeline.distance_bounds`),
 are from the true distance, shape by shape, and what each costs.
 
 A cube's corner is put at a known gap from a feature of the shape (a cylinder's rim, a capsule, a
@@ -24,7 +24,7 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from scipy.spatial import ConvexHull
 
-from planning.distance_bounds import Support, slab_bound
+from planning.pipeline.distance_bounds import Support, slab_bound
 
 CUBE = 0.1  # m
 #: The true gaps drawn (m, log-uniform): set by --gaps-mm.

@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.compare import ComparisonSettings, compare_planners, run_comparison
 from planning.planners.registry import planner_names
 
@@ -60,7 +60,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.trials < 1 or args.parallel_trials < 0 or args.workers < 1:
         parser.error("--trials and --workers must be at least 1, --parallel-trials at least 0.")
-    cell = TextileCell()
+    cell = Cell()
     names = args.planners.split(",")
     if not args.no_table:
         _table(cell, names, args)

@@ -16,11 +16,11 @@ import time
 
 import numpy as np
 
-from planning.cell import TextileCell
-from rl.env import TextileCellEnv
+from planning.cell.model import Cell
+from rl.env import CellEnv
 
 
-def env_step_us(env: TextileCellEnv, steps: int) -> float:
+def env_step_us(env: CellEnv, steps: int) -> float:
     env.reset(seed=0)
     a = np.zeros(6)
     times = []
@@ -63,7 +63,7 @@ def sampling_us(batches: int) -> float:
 LEARNERS = ("sb3-ddpg", "sb3-ddpg-1t", "ddpg", "hm-ddpg")
 
 
-def make_learner(name: str, env: TextileCellEnv):
+def make_learner(name: str, env: CellEnv):
     """``sb3-ddpg``: stable-baselines3's DDPG exactly as it ships (its replay buffer, torch's
     default thread count), with the project's hyperparameters and noise; ``sb3-ddpg-1t``: the
     same on one torch thread (the code's share of the speed-up); ``ddpg`` and ``hm-ddpg``: the
@@ -101,7 +101,7 @@ def training_steps_per_s(name: str, steps: int) -> float:
 
     if name != "sb3-ddpg":
         torch.set_num_threads(1)
-    env = TextileCellEnv(2, max_steps=200)
+    env = CellEnv(2, max_steps=200)
     model = make_learner(name, env)
     model.learn(total_timesteps=300)  # warm-up: learning has started
     t0 = time.perf_counter()
@@ -129,12 +129,10 @@ def main() -> None:
     if args.worker is not None:
         print(training_steps_per_s(args.worker, args.train_steps))
         return
-    cell = TextileCell()
-    us = env_step_us(TextileCellEnv(2, cell=cell, max_steps=1000), args.steps)
+    cell = Cell()
+    us = env_step_us(CellEnv(2, cell=cell, max_steps=1000), args.steps)
     print(f"env step (segment 2, no policy), median: {us:.1f} us  ({1e6 / us:.0f} steps/s)")
-    print(
-        f"vector of two envs (SyncVectorEnv): {vector_steps_per_s(lambda: TextileCellEnv(2, max_steps=1000), args.steps // 2):.0f} env steps/s"
-    )
+    print(f"vector of two envs (SyncVectorEnv): {vector_steps_per_s(lambda: CellEnv(2, max_steps=1000), args.steps // 2):.0f} env steps/s")
     print(f"hierarchical replay sampling, batch 64 from 100k transitions: {sampling_us(2000):.1f} us per batch")
     alone: dict[str, list[float]] = {}
     pairs: dict[str, list[float]] = {}

@@ -67,7 +67,7 @@ if __name__ == "__main__":
     print(test_set_table(ROOT / "models" / "policies") + "\n")
     print("## Under exploration noise (the paper's Table 5)\n")
     print(noise_table(ROOT / "docs" / "results") + "\n")
-    from planning.cell_config import SHIPPED_CELLS, load_cell_config
+    from planning.cell.config import SHIPPED_CELLS, load_cell_config
 
     cell = SHIPPED_CELLS["machine-tending"]
     moves = {m.number: f"{m.number} ({m.name})" for m in load_cell_config(cell).moves}

@@ -6,8 +6,9 @@ left its behaviour alone.
 ``RUN_A`` and ``RUN_B`` are ``--out`` folders of two runs with the same options (a single
 segment's folder with ``trials.json``, or a ``--segment all`` folder with ``segment-N/``). Every
 record field is compared except those that measure the wall clock (times, the progress series);
-PRM's records are compared by task only, since OMPL's PRM is not seed-deterministic. Prints each
-difference and exits 1 if there is one, 0 if the records are the same.
+PRM's records are compared by task only, since OMPL's PRM is not seed-deterministic. Records
+written before the record format changed (:func:`current_format`) are read as they are written
+now. Prints each difference and exits 1 if there is one, 0 if the records are the same.
 """
 
 from __future__ import annotations
@@ -38,6 +39,22 @@ def _runs(root: Path) -> dict[str, Path]:
     return {p.parent.name: p for p in sorted(root.glob("segment-*/trials.json"))}
 
 
+def current_format(record: dict) -> dict:
+    """A record as the toolkit writes it now: before #34, a hybrid's fallback flag was the note
+    ``extra["fallback"]`` (now the field ``fallback``, None for a planner without one) and a
+    certificate that a dense sample refuted was a ``timing_collision`` whose message began
+    "BUG: certified collision-free" (now the kind ``certificate_disagrees``)."""
+    r = dict(record)
+    extra = dict(r.get("extra") or {})
+    if "fallback" not in r:
+        r["fallback"] = extra.pop("fallback", None)
+        r["extra"] = extra
+    if r.get("failure_kind") == "timing_collision" and str(r.get("failure", "")).startswith("BUG: certified collision-free"):
+        r["failure_kind"] = "certificate_disagrees"
+        r["failure"] = "certified collision-free, but the dense check says it" + r["failure"].split("the trajectory", 1)[-1]
+    return r
+
+
 def differences(a: Path, b: Path) -> list[str]:
     """Every difference between the records of runs ``a`` and ``b`` (empty: the same)."""
     runs_a, runs_b = _runs(a), _runs(b)
@@ -56,7 +73,7 @@ def differences(a: Path, b: Path) -> list[str]:
         if keys_a != keys_b:
             out.append(f"{name}: the records are of different planners or trials")
             continue
-        for x, y in zip(ra["records"], rb["records"]):
+        for x, y in zip(map(current_format, ra["records"]), map(current_format, rb["records"])):
             fields = {"planner", "trial", "task_id", "seed"} if x["planner"] in NOT_SEED_DETERMINISTIC else set(x) - TIMING_FIELDS
             for k in sorted(fields):
                 if x.get(k) != y.get(k):

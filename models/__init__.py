@@ -2,6 +2,6 @@
 
 This folder is the textile cell's (``cell.yaml``, the arm URDF, the scene SDF, its test sets,
 regions and policies); ``machine_tending/`` is the second shipped cell's, laid out the same way.
-``planning.cell_config.DEFAULT_MODEL_DIR`` points here and ``SHIPPED_CELLS`` names both, in an
+``planning.cell.config.DEFAULT_MODEL_DIR`` points here and ``SHIPPED_CELLS`` names both, in an
 editable checkout and in an installed package alike.
 """

@@ -1,14 +1,14 @@
-"""Planning toolkit for the textile cell: the Drake cell model, tasks, IK, planners and metrics."""
+"""Planning toolkit for robot cells: the Drake cell model, tasks, IK, planners, the pipeline
+every planner's path goes through, and the comparison of planners."""
 
-from planning.cell import BobbinMode, BobbinState, Clearance, TextileCell
-from planning.errors import CellModelError, ConfigurationError, UnknownSegmentError
-from planning.query import EMPTY_QUERY, AttachedObject, CellQuery, FixedObject, ObjectPose, Shape
+from planning.cell.model import Cell, Clearance
+from planning.cell.query import EMPTY_QUERY, AttachedObject, CellQuery, FixedObject, ObjectPose, Shape
+from planning.errors import CellModelError, ConfigurationError, UnknownMoveError
 
 __all__ = [
     "EMPTY_QUERY",
     "AttachedObject",
-    "BobbinMode",
-    "BobbinState",
+    "Cell",
     "CellModelError",
     "CellQuery",
     "Clearance",
@@ -16,6 +16,5 @@ __all__ = [
     "FixedObject",
     "ObjectPose",
     "Shape",
-    "TextileCell",
-    "UnknownSegmentError",
+    "UnknownMoveError",
 ]

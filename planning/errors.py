@@ -9,5 +9,5 @@ class ConfigurationError(ValueError):
     """A joint configuration is unusable (wrong length, not finite, or outside the limits)."""
 
 
-class UnknownSegmentError(ValueError):
+class UnknownMoveError(ValueError):
     """A segment number or name that the cell does not define."""

@@ -9,14 +9,17 @@ Each value names the stage of the pipeline that failed (``planning.compare``):
   of the goal: the kind any such planner reports, not only ``rl``'s), ``planner_error`` (it raised), ``invalid_output`` (it returned something
   that is not a finite path of the right shape within the limits from the task's start);
 - ``raw_path_invalid``: the planner's own path collides, checked with no margin at a
-  fraction (``planning.paths.RAW_CHECK_FACTOR``) of the cell's edge step, finer than the step
+  fraction (``planning.pipeline.metrics.RAW_CHECK_FACTOR``) of the cell's edge step, finer than the step
   the planners check with (a planner bug, never blamed on the harness);
 - ``timing_failed``: TOPP-RA found no parameterisation within the limits;
 - ``timing_collision``: the path was valid but its timed trajectory still collides (at a dense
   sample, or at one of the certificate's queries between them) or leaves the position limits
   after the harness's bounded refinements;
+- ``certificate_disagrees``: the certificate proved the timed trajectory collision-free and a
+  dense sample found it in collision: a bug of the certificate or of the model's queries, never
+  the planner's and never a success;
 - ``uncertified``: the timed trajectory passes the dense sampled check, but the certificate
-  (``planning.certificate``) cannot prove it collision-free (a pair came closer than its floor,
+  (``planning.pipeline.certificate``) cannot prove it collision-free (a pair came closer than its floor,
   or it ran out of queries): never a success;
 - ``goal_miss``: the timed trajectory ends outside the goal tolerances;
 - ``worker_lost``: the worker process running the trial died (killed, out of memory, a crash)
@@ -41,6 +44,7 @@ class FailureKind(str, enum.Enum):
     RAW_PATH_INVALID = "raw_path_invalid"
     TIMING_FAILED = "timing_failed"
     TIMING_COLLISION = "timing_collision"
+    CERTIFICATE_DISAGREES = "certificate_disagrees"
     UNCERTIFIED = "uncertified"
     GOAL_MISS = "goal_miss"
     WORKER_LOST = "worker_lost"

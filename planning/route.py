@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.math import RigidTransform
 
-from planning.cell import TextileCell
-from planning.ik import solve_ik
+from planning.cell.ik import solve_ik
+from planning.cell.model import Cell
 from planning.tasks import Task
 
 
@@ -36,7 +36,7 @@ class TaughtRoute:
     message: str = ""
 
 
-def taught_route(cell: TextileCell, task: Task, *, seed: int = 0) -> TaughtRoute:
+def taught_route(cell: Cell, task: Task, *, seed: int = 0) -> TaughtRoute:
     """The knots start -> IK(teach points) -> goal of ``task`` (rad), in the task's bobbin state.
 
     ``seed`` seeds the IK's initial guesses (teach point k uses ``seed + k``), so a seed gives

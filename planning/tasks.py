@@ -1,5 +1,5 @@
 """Planning tasks of a cell: one task is a start and a goal of one of its moves (its
-"segments", :mod:`planning.moves`), drawn by a seeded sampler; the frozen test sets.
+"segments", :mod:`planning.cell.moves`), drawn by a seeded sampler; the frozen test sets.
 
 The textile cell's segments: 1, A -> B (home to the approach pose above a bobbin on the table,
 spot B in Region 1); 2, B -> C (the bobbin held in the claw, to the placing approach above the
@@ -12,7 +12,6 @@ the move's query (its carried and standing objects). Success of any planner is j
 
 from __future__ import annotations
 
-import enum
 import json
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
@@ -21,13 +20,13 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform
 
-from planning.cell import BobbinMode, BobbinState, TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.errors import UnknownSegmentError
-from planning.ik import solve_ik
-from planning.moves import Endpoint, Move
-from planning.poses import pose_from_dict, pose_to_dict
-from planning.query import CellQuery
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.ik import solve_ik
+from planning.cell.model import Cell
+from planning.cell.moves import Endpoint, Move
+from planning.cell.poses import pose_from_dict, pose_to_dict
+from planning.cell.query import CellQuery
+from planning.errors import UnknownMoveError
 
 #: Success: TCP within this distance of the goal position (m). Same for every planner.
 POSITION_TOLERANCE = 0.01
@@ -41,44 +40,18 @@ TEST_SET_DIR = DEFAULT_MODEL_DIR / "test_sets"
 TEST_SET_EXCLUSION_RADIUS = 0.005
 
 
-class Segment(enum.IntEnum):
-    """The three segments of the pick-and-place cycle."""
-
-    A_TO_B = 1
-    B_TO_C = 2
-    C_TO_A = 3
-
-    @classmethod
-    def parse(cls, value: int | str | Segment) -> Segment:
-        """Segment from 1/2/3 (int or string). Raises UnknownSegmentError listing the valid ones."""
-        try:
-            return cls(move_number(value))
-        except (UnknownSegmentError, ValueError):
-            raise UnknownSegmentError(f"unknown segment {value!r}: valid segments are 1 (A->B), 2 (B->C) and 3 (C->A).") from None
-
-
 def move_number(value: int | str) -> int:
     """A move (segment) number from an int or its text, at least 1 (which moves a cell has,
-    :meth:`planning.cell_config.CellConfig.move` says). Raises UnknownSegmentError."""
+    :meth:`planning.cell.config.CellConfig.move` says). Raises UnknownMoveError."""
     try:
         if isinstance(value, bool) or (isinstance(value, float) and not float(value).is_integer()):
             raise ValueError(value)
         n = int(value)
     except (TypeError, ValueError, OverflowError):
-        raise UnknownSegmentError(f"unknown segment {value!r}: a segment is a move's number, 1, 2, ...") from None
+        raise UnknownMoveError(f"unknown segment {value!r}: a segment is a move's number, 1, 2, ...") from None
     if n < 1:
-        raise UnknownSegmentError(f"unknown segment {value!r}: a segment is a move's number, 1, 2, ...")
+        raise UnknownMoveError(f"unknown segment {value!r}: a segment is a move's number, 1, 2, ...")
     return n
-
-
-def summary_bobbin(move: Move, spots: dict[str, np.ndarray]) -> BobbinState:
-    """Where the move's object is, as the task files record it: held when the move carries one,
-    standing on the spot of its first standing object, else absent."""
-    if move.carried is not None:
-        return BobbinState(BobbinMode.HELD)
-    if move.standing:
-        return BobbinState(BobbinMode.RESTING, spots[move.standing[0][1]])
-    return BobbinState(BobbinMode.ABSENT)
 
 
 #: Joint angles closer than this (rad) are the same configuration: a task from one to the
@@ -91,13 +64,11 @@ class Task:
     """One planning query.
 
     Attributes:
-        segment: the number of the cell's move (:mod:`planning.moves`) it is a task of, from 1.
+        segment: the number of the cell's move (:mod:`planning.cell.moves`) it is a task of, from 1.
         task_id: a stable name, e.g. ``"test-s2-0007"``.
         start_q: start configuration (rad).
         goal_pose: goal pose X_WT of the TCP (W).
         goal_q: a collision-free IK solution of ``goal_pose`` (rad); home A for segment 3.
-        bobbin: a summary, kept in the files, of where the move's object is (held, standing
-            on its first spot, absent); the query comes from the move and the spots.
         spots: the drawn spots (W, m), in the order the move names them: the textile cell's B
             for segment 1, B and C for segment 2, C for segment 3.
         goal_ik_calls: IK solver calls it took to find ``goal_q`` (0 when the goal is a joint
@@ -109,7 +80,6 @@ class Task:
     start_q: np.ndarray
     goal_pose: RigidTransform
     goal_q: np.ndarray
-    bobbin: BobbinState
     spots: np.ndarray
     goal_ik_calls: int = 0
 
@@ -134,9 +104,9 @@ class Task:
         planner is handed, so that nothing it does reaches the harness's task."""
         return replace(self, goal_pose=RigidTransform(self.goal_pose))
 
-    def query(self, cell: TextileCell, *, margin: float = 0.0) -> CellQuery:
+    def query(self, cell: Cell, *, margin: float = 0.0) -> CellQuery:
         """The collision query this task is planned in: its move's carried and standing
-        objects on its spots (:meth:`TextileCell.move_query`), with clearance ``margin`` (m)
+        objects on its spots (:meth:`Cell.move_query`), with clearance ``margin`` (m)
         from the environment."""
         return cell.move_query(cell.config.move(int(self.segment)), self.spots, margin=margin)
 
@@ -148,10 +118,6 @@ class Task:
             "start_q": self.start_q.tolist(),
             "goal_pose": pose_to_dict(self.goal_pose),
             "goal_q": self.goal_q.tolist(),
-            "bobbin": {
-                "mode": self.bobbin.mode.value,
-                "base_center": None if self.bobbin.base_center is None else self.bobbin.base_center.tolist(),
-            },
             "spots": self.spots.tolist(),
             "goal_ik_calls": self.goal_ik_calls,
         }
@@ -159,15 +125,12 @@ class Task:
     @classmethod
     def from_dict(cls, d: dict) -> Task:
         """Inverse of :meth:`to_dict`."""
-        b = d["bobbin"]
-        center = None if b["base_center"] is None else np.asarray(b["base_center"], dtype=float)
         return cls(
             segment=move_number(d["segment"]),
             task_id=str(d["task_id"]),
             start_q=np.asarray(d["start_q"], dtype=float),
             goal_pose=pose_from_dict(d["goal_pose"]),
             goal_q=np.asarray(d["goal_q"], dtype=float),
-            bobbin=BobbinState(BobbinMode(b["mode"]), center),
             spots=np.asarray(d["spots"], dtype=float),
             goal_ik_calls=int(d.get("goal_ik_calls", 0)),
         )
@@ -176,7 +139,7 @@ class Task:
 # ---------------------------------------------------------------------- named goal poses
 
 
-def endpoint_pose(cell: TextileCell, endpoint: Endpoint, spots: dict[str, np.ndarray]) -> RigidTransform:
+def endpoint_pose(cell: Cell, endpoint: Endpoint, spots: dict[str, np.ndarray]) -> RigidTransform:
     """The TCP pose X_WT of a pose endpoint of a move with its spots drawn (by name, W, m): its
     spot plus its offsets, with the cell's tool orientation."""
     if endpoint.spot is None:
@@ -187,7 +150,7 @@ def endpoint_pose(cell: TextileCell, endpoint: Endpoint, spots: dict[str, np.nda
 # ---------------------------------------------------------------------- sampling
 
 
-def _check_configuration_endpoints(cell: TextileCell, move: Move) -> None:
+def _check_configuration_endpoints(cell: Cell, move: Move) -> None:
     """Refuse at once a move whose start or goal is a named configuration in collision with the
     cell or with the object it carries: no draw of its spots can free it.
 
@@ -222,7 +185,7 @@ class TaskSampler:
             draw whose spots lie within :data:`TEST_SET_EXCLUSION_RADIUS` of one is redrawn.
         max_attempts: draws per task before giving up with an error.
         id_prefix: prefix of the generated task ids.
-        ik_method: the IK of the start and goal poses (:func:`planning.ik.solve_ik`):
+        ik_method: the IK of the start and goal poses (:func:`planning.cell.ik.solve_ik`):
             ``"numeric"`` by default, the IK that made the frozen test sets and the training
             tasks of the shipped policies, so both regenerate bit-for-bit; ``"auto"`` takes the
             closed form on a UR5 (a few of its goal configurations may then lie on another
@@ -231,7 +194,7 @@ class TaskSampler:
 
     def __init__(
         self,
-        cell: TextileCell,
+        cell: Cell,
         seed: int,
         *,
         exclude: Iterable[Task] | None = None,
@@ -274,8 +237,8 @@ class TaskSampler:
         res = solve_ik(self.cell, pose, query, rng=self.rng, method=self.ik_method)
         return res.q, res.solver_calls
 
-    def sample(self, segment: int | Segment) -> Task:
-        """Draw one task of move ``segment`` (:mod:`planning.moves`): its spots in the order
+    def sample(self, segment: int) -> Task:
+        """Draw one task of move ``segment`` (:mod:`planning.cell.moves`): its spots in the order
         the move names them, then the IK of its start pose and of its goal pose, each
         collision-free in the move's query and keeping the cell's planning margin (a start or
         goal the searching planners would call invalid is drawn again); a configuration
@@ -309,7 +272,7 @@ class TaskSampler:
                 if goal_ik is None or cell.in_collision(goal_ik, keeps_margin):
                     continue
                 goal_q = goal_ik
-            task = Task(seg, f"{self.id_prefix}-s{seg}-{self.drawn:04d}", start_q, goal, goal_q, summary_bobbin(move, drawn), spots, calls)
+            task = Task(seg, f"{self.id_prefix}-s{seg}-{self.drawn:04d}", start_q, goal, goal_q, spots, calls)
             self.drawn += 1
             return task
         raise RuntimeError(
@@ -317,7 +280,7 @@ class TaskSampler:
             "check its spots and offsets in cell.yaml."
         )
 
-    def sample_many(self, segment: int | Segment, n: int) -> list[Task]:
+    def sample_many(self, segment: int, n: int) -> list[Task]:
         """``n`` tasks of one segment, in draw order."""
         return [self.sample(segment) for _ in range(n)]
 
@@ -325,18 +288,18 @@ class TaskSampler:
 # ---------------------------------------------------------------------- frozen test sets
 
 
-def test_set_path(segment: int | Segment, directory: Path | None = None) -> Path:
+def test_set_path(segment: int, directory: Path | None = None) -> Path:
     """Where the frozen test set of ``segment`` is stored."""
     return (directory or TEST_SET_DIR) / f"segment_{move_number(segment)}.json"
 
 
-def test_set_fingerprint(segment: int | Segment, directory: Path | None = None) -> str:
+def test_set_fingerprint(segment: int, directory: Path | None = None) -> str:
     """The fingerprint of the frozen test set of ``segment`` in ``directory``: a hash of its
-    file's bytes (:data:`planning.fingerprint.FINGERPRINT_LENGTH` hex digits; "" when there is
+    file's bytes (:data:`planning.cell.fingerprint.FINGERPRINT_LENGTH` hex digits; "" when there is
     none). A set remade with other tasks, or for an edited cell, has another one."""
     import hashlib
 
-    from planning.fingerprint import FINGERPRINT_LENGTH
+    from planning.cell.fingerprint import FINGERPRINT_LENGTH
 
     path = test_set_path(segment, directory)
     if not path.is_file():
@@ -344,9 +307,7 @@ def test_set_fingerprint(segment: int | Segment, directory: Path | None = None) 
     return hashlib.sha256(path.read_bytes()).hexdigest()[:FINGERPRINT_LENGTH]
 
 
-def generate_test_set(
-    cell: TextileCell, segment: int | Segment, n: int = TEST_SET_SIZE, seed: int | None = None, *, progress: bool = False
-) -> list[Task]:
+def generate_test_set(cell: Cell, segment: int, n: int = TEST_SET_SIZE, seed: int | None = None, *, progress: bool = False) -> list[Task]:
     """Regenerate a frozen test set: ``n`` tasks from the segment's fixed seed, or ``seed``
     (bit-for-bit the same for the same cell); a progress bar with ``progress``."""
     seg = cell.config.move(move_number(segment)).number
@@ -361,12 +322,10 @@ def generate_test_set(
     return [sampler.sample(seg) for _ in draws]
 
 
-def write_test_set(
-    cell: TextileCell, segment: int | Segment, *, n: int = TEST_SET_SIZE, seed: int | None = None, progress: bool = False
-) -> Path:
+def write_test_set(cell: Cell, segment: int, *, n: int = TEST_SET_SIZE, seed: int | None = None, progress: bool = False) -> Path:
     """Draw ``n`` tasks of ``segment`` (from its fixed test-set seed, or ``seed``) and write them
     as the cell's frozen test set, with the cell's fingerprint (``cell-tasks``); its path."""
-    from planning.fingerprint import FINGERPRINT_KEY
+    from planning.cell.fingerprint import FINGERPRINT_KEY
 
     seg = cell.config.move(move_number(segment)).number
     seed = cell.config.move(seg).test_set_seed if seed is None else int(seed)
@@ -385,26 +344,24 @@ def save_tasks(tasks: list[Task], path: Path, **meta) -> None:
     write_atomic(path, json.dumps({"meta": meta, "tasks": [t.to_dict() for t in tasks]}, indent=1))
 
 
-def make_test_sets_command(model_dir: Path | None, segment: int | Segment | None = None) -> str:
+def make_test_sets_command(model_dir: Path | None, segment: int | None = None) -> str:
     """The command that makes the frozen test set(s) of the cell in ``model_dir``."""
     models = f" --models {model_dir}" if model_dir is not None else ""
     seg = f" --segment {move_number(segment)}" if segment is not None else ""
     return f"cell-tasks{models}{seg}"
 
 
-def load_test_set(
-    segment: int | Segment, path: Path | None = None, *, directory: Path | None = None, cell: TextileCell | None = None
-) -> list[Task]:
+def load_test_set(segment: int, path: Path | None = None, *, directory: Path | None = None, cell: Cell | None = None) -> list[Task]:
     """The frozen test set of ``segment``.
 
     Read from ``path``, else from ``directory/segment_N.json``, else from ``cell``'s own folder
     (``cell.config.test_set_dir``), else from the shipped ``models/test_sets``. The set must have
-    been made for ``cell`` (its fingerprint, :mod:`planning.fingerprint`), or without one for the
+    been made for ``cell`` (its fingerprint, :mod:`planning.cell.fingerprint`), or without one for the
     cell whose folder holds it (``<cell>/test_sets/``); a file elsewhere is taken as it is.
 
     Raises:
         FileNotFoundError: no test set there (the message says how to make one).
-        planning.fingerprint.StaleArtifactError: the set was made for another cell.
+        planning.cell.fingerprint.StaleArtifactError: the set was made for another cell.
         ValueError: the file is damaged or holds tasks of another segment.
     """
     seg = move_number(segment)
@@ -421,13 +378,13 @@ def load_test_set(
         tasks = [Task.from_dict(d) for d in doc["tasks"]]
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: not a readable test set ({type(exc).__name__}: {exc}); regenerate it.") from exc
-    from planning.fingerprint import check_artifact, fingerprint_of
+    from planning.cell.fingerprint import check_artifact, fingerprint_of
 
     if cell is not None:
         check_artifact(path, fingerprint_of(doc), cell.fingerprint, make_test_sets_command(cell.config.model_dir, seg), "test set")
     elif (path.resolve().parent.parent / "cell.yaml").is_file():  # a set in a cell folder: checked against that cell
-        from planning.cell_config import load_cell_config
-        from planning.fingerprint import cell_fingerprint
+        from planning.cell.config import load_cell_config
+        from planning.cell.fingerprint import cell_fingerprint
 
         folder = path.resolve().parent.parent
         check_artifact(

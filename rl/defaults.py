@@ -7,3 +7,5 @@ MAX_SEED = 2**32 - 1
 EVAL_EPISODES = 500
 #: Episodes per noise in the noise-robustness test by default (Table 5's 100), at most the set's size.
 NOISE_EPISODES = 100
+#: Episodes between a training run's checkpoints by default.
+CHECKPOINT_EVERY = 50

@@ -2,7 +2,7 @@
 
 Observation (Eq. 11), 10 + n floats for an arm of n joints (16 for the 6-joint arm): TCP position
 in W (3, m), joint angles (n, rad), pose offset to the goal S = [dx, dy, dz, d_alpha, d_beta,
-d_gamma] (6; m, then rad: see :func:`planning.poses.pose_offset`), done flag (1: 1.0 once the
+d_gamma] (6; m, then rad: see :func:`planning.cell.poses.pose_offset`), done flag (1: 1.0 once the
 TCP is within the success tolerances).
 
 Action (Eq. 13): joint increments, normalised to [-1, 1]^n and scaled by ``max_step``
@@ -14,7 +14,7 @@ TCP travel); a rolled-out path is re-checked densely, like every planner's, by
 Episode: starts at a task's start configuration (tasks from a seeded sampler, or a frozen test
 set in order). It terminates on success (TCP within ``POSITION_TOLERANCE`` and
 ``ORIENTATION_TOLERANCE`` of the goal pose) or on collision, and is truncated after
-``max_steps``. Only the shared :class:`~planning.cell.TextileCell` answers FK and collision.
+``max_steps``. Only the shared :class:`~planning.cell.model.Cell` answers FK and collision.
 
 Reward (dense; each term is a field of :class:`RewardWeights`):
     r = progress_route * (g_prev - g)           g: joint-space distance still to go along the
@@ -50,10 +50,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from planning.cell import TextileCell
-from planning.poses import pose_error, pose_offset
+from planning.cell.model import Cell
+from planning.cell.poses import pose_error, pose_offset
 from planning.route import JointRoute, taught_route
-from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, TaskSampler, load_test_set, move_number
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task, TaskSampler, load_test_set, move_number
 
 #: Largest joint increment per step (rad): 1.5 degrees, as in the paper.
 MAX_JOINT_STEP = float(np.radians(1.5))
@@ -113,7 +113,7 @@ def compute_reward(
     return float(r)
 
 
-class TextileCellEnv(gym.Env):
+class CellEnv(gym.Env):
     """One segment of the pick-and-place cycle as a Gymnasium environment.
 
     Args:
@@ -133,9 +133,9 @@ class TextileCellEnv(gym.Env):
 
     def __init__(
         self,
-        segment: int | Segment = 2,
+        segment: int = 2,
         *,
-        cell: TextileCell | None = None,
+        cell: Cell | None = None,
         max_steps: int = MAX_STEPS,
         max_step: float = MAX_JOINT_STEP,
         task_source: TaskSource | str = TaskSource.SAMPLER,
@@ -143,8 +143,8 @@ class TextileCellEnv(gym.Env):
         route: RouteKind | str | None = None,
     ) -> None:
         super().__init__()
-        self.cell = cell if cell is not None else TextileCell()
-        self.segment = self.cell.config.move(move_number(segment)).number  # UnknownSegmentError lists the cell's moves
+        self.cell = cell if cell is not None else Cell()
+        self.segment = self.cell.config.move(move_number(segment)).number  # UnknownMoveError lists the cell's moves
         try:
             source = TaskSource(task_source)
             route_kind = RouteKind(self.cell.config.move(self.segment).reward_route if route is None else route)
@@ -294,11 +294,12 @@ class TextileCellEnv(gym.Env):
 
 
 def register_envs() -> None:
-    """Register ``TextileCell-Segment{1,2,3}-v0`` with Gymnasium (idempotent)."""
-    for seg in Segment:
-        env_id = f"TextileCell-Segment{int(seg)}-v0"
+    """Register ``Cell-Move{1,2,3}-v0``, the shipped default cell's three moves, with Gymnasium
+    (idempotent); another cell's environment is ``CellEnv(segment=N, cell=Cell(folder))``."""
+    for seg in (1, 2, 3):
+        env_id = f"Cell-Move{seg}-v0"
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="rl.env:TextileCellEnv", kwargs={"segment": int(seg)}, max_episode_steps=None)
+            gym.register(id=env_id, entry_point="rl.env:CellEnv", kwargs={"segment": seg}, max_episode_steps=None)
 
 
 register_envs()

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.tasks import POSITION_TOLERANCE, load_test_set
 from rl.defaults import EVAL_EPISODES, NOISE_EPISODES
 from rl.evaluation import EvalSummary, noise_robustness, play_test_set, success_rate_within, summarize_episodes
@@ -86,13 +86,13 @@ def evaluate_policy_file(request: EvalRequest, *, notice: Callable[[str], None] 
     under each noise); ``notice`` is told which cell (folder and fingerprint) before it plays.
 
     Raises:
-        rl.policy.PolicyFileError, planning.errors.CellModelError, planning.errors.UnknownSegmentError,
-        FileNotFoundError, planning.fingerprint.StaleArtifactError: a policy, cell or test set
+        rl.policy.PolicyFileError, planning.errors.CellModelError, planning.errors.UnknownMoveError,
+        FileNotFoundError, planning.cell.fingerprint.StaleArtifactError: a policy, cell or test set
             that cannot be used; ValueError: more episodes than the test set holds.
     """
     policy = load_policy(request.policy)
     provenance = policy.meta["provenance"]
-    cell = TextileCell(request.models or policy_cell_folder(policy.source) or provenance.get("models"))
+    cell = Cell(request.models or policy_cell_folder(policy.source) or provenance.get("models"))
     notice(f"cell {cell.config.model_dir} (fingerprint {cell.fingerprint})")
     seg = cell.config.move(request.segment if request.segment is not None else provenance.get("segment", 2)).number
     check_policy_cell(policy, policy_files(request.policy)[0], cell, seg, str(provenance.get("algo", "hm-ddpg")))

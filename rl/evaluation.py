@@ -13,9 +13,10 @@ from typing import Protocol
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Segment, Task, load_test_set, move_number
-from rl.env import MAX_STEPS, TextileCellEnv
+from planning.cell.model import Cell
+from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task, load_test_set, move_number
+from rl.defaults import EVAL_EPISODES
+from rl.env import MAX_STEPS, CellEnv
 from rl.noise import NOISES, make_noise
 from rl.policy import PolicyNet
 
@@ -46,7 +47,7 @@ class Actor(Protocol):
     def act(self, obs: np.ndarray) -> np.ndarray: ...
 
 
-def run_episode(env: TextileCellEnv, policy: Actor, task: Task, *, noise=None, keep_path: bool = False) -> EpisodeResult:
+def run_episode(env: CellEnv, policy: Actor, task: Task, *, noise=None, keep_path: bool = False) -> EpisodeResult:
     """Play ``task`` with the policy's deterministic actions (plus ``noise()`` if given)."""
     obs, info = env.reset(options={"task": task})
     if noise is not None:
@@ -137,13 +138,13 @@ def summarize_episodes(segment: int, noise: str, results: list[EpisodeResult]) -
 
 def play_test_set(
     policy: PolicyNet,
-    segment: int | Segment,
+    segment: int,
     *,
-    episodes: int = 500,
+    episodes: int = EVAL_EPISODES,
     noise: str = "none",
     seed: int = 0,
     max_steps: int = MAX_STEPS,
-    cell: TextileCell | None = None,
+    cell: Cell | None = None,
     progress: bool = False,
 ) -> list[EpisodeResult]:
     """Play the first ``episodes`` tasks of the segment's frozen test set, one result each.
@@ -154,12 +155,12 @@ def play_test_set(
     have been trained in it.
 
     Raises:
-        planning.fingerprint.StaleArtifactError: the policy was made for another cell.
+        planning.cell.fingerprint.StaleArtifactError: the policy was made for another cell.
     """
     from rl.policy_files import check_policy_cell, policy_cell_folder
 
     if cell is None:
-        cell = TextileCell(policy_cell_folder(policy.source) or policy.meta.get("provenance", {}).get("models"))
+        cell = Cell(policy_cell_folder(policy.source) or policy.meta.get("provenance", {}).get("models"))
     seg = cell.config.move(int(segment)).number
     check_policy_cell(
         policy, policy.source or Path("<policy made in memory>"), cell, seg, str(policy.meta.get("provenance", {}).get("algo", "hm-ddpg"))
@@ -167,7 +168,7 @@ def play_test_set(
     tasks = load_test_set(seg, cell=cell)
     if not 1 <= episodes <= len(tasks):
         raise ValueError(f"episodes must be from 1 to {len(tasks)} (the tasks of segment {int(seg)}'s frozen test set), got {episodes}.")
-    env = TextileCellEnv(seg, cell=cell, max_steps=max_steps, task_source="test")
+    env = CellEnv(seg, cell=cell, max_steps=max_steps, task_source="test")
     env.reset(seed=seed)
     act_noise = None if noise == "none" else make_noise(noise, env.cell.num_joints, exploration=1.0, seed=seed)
     it = tasks[:episodes]
@@ -180,13 +181,13 @@ def play_test_set(
 
 def evaluate(
     policy: PolicyNet,
-    segment: int | Segment,
+    segment: int,
     *,
-    episodes: int = 500,
+    episodes: int = EVAL_EPISODES,
     noise: str = "none",
     seed: int = 0,
     max_steps: int = MAX_STEPS,
-    cell: TextileCell | None = None,
+    cell: Cell | None = None,
     progress: bool = False,
 ) -> EvalSummary:
     """Play the first ``episodes`` tasks of the segment's frozen test set and summarise them."""
@@ -196,12 +197,12 @@ def evaluate(
 
 def noise_robustness(
     policy: PolicyNet,
-    segment: int | Segment,
+    segment: int,
     *,
     episodes: int = 100,
     seed: int = 0,
     max_steps: int = MAX_STEPS,
-    cell: TextileCell | None = None,
+    cell: Cell | None = None,
     progress: bool = False,
 ) -> list[EvalSummary]:
     """The paper's Table 5 test: ``episodes`` test tasks under each noise (and none)."""

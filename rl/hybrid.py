@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.planners.base import Planner, PlanResult, count
 from planning.planners.kto import KtoOptions, KtoPlanner
 from planning.planners.ompl import OmplOptions, OmplPlanner
@@ -28,7 +28,7 @@ from planning.tasks import Task
 from rl.planner import PolicyOptions, PolicyPlanner
 
 
-def free_prefix(cell: TextileCell, task: Task, path: np.ndarray) -> int:
+def free_prefix(cell: Cell, task: Task, path: np.ndarray) -> int:
     """How many configurations of ``path`` (rad), from its start, the rollout reaches along
     collision-free edges (cell's edge step, the task's query): ``len(path)`` if all."""
     free = np.concatenate([[True], cell.edges_collision_free(list(zip(path[:-1], path[1:])), task.query(cell))])
@@ -56,7 +56,7 @@ class PolicyThenPlanner(Planner):
     options_class = PolicyThenPlannerOptions
     options: PolicyThenPlannerOptions
 
-    def __init__(self, cell: TextileCell, **options) -> None:
+    def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         o = self.options
         self.policy = PolicyPlanner(cell, policy=o.policy, directory=o.directory, max_steps=o.max_steps)
@@ -134,7 +134,7 @@ class KtoFromPolicy(KtoPlanner):
     options_class = KtoFromPolicyOptions
     options: KtoFromPolicyOptions
 
-    def __init__(self, cell: TextileCell, **options) -> None:
+    def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         o = self.options
         self.policy = PolicyPlanner(cell, policy=o.policy, directory=o.directory, max_steps=o.max_steps)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from rl.defaults import EVAL_EPISODES
 from rl.evaluation import EvalSummary, evaluate, noise_robustness
 from rl.policy import export_policy, load_policy, update_provenance
@@ -49,13 +49,13 @@ class JobResult:
         return lines
 
 
-def test_set_size(config: TrainConfig, cell: TextileCell | None = None) -> int:
+def test_set_size(config: TrainConfig, cell: Cell | None = None) -> int:
     """How many tasks the frozen test set of the run's cell and segment holds (``cell``: that
     cell, when it is built already).
 
     Raises:
         FileNotFoundError: the cell has no test set for the segment (the message says how to make one).
-        planning.fingerprint.StaleArtifactError: its test set was made for another cell.
+        planning.cell.fingerprint.StaleArtifactError: its test set was made for another cell.
     """
     from planning.tasks import load_test_set
 

@@ -14,14 +14,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.fingerprint import StaleArtifactError
+from planning.cell.fingerprint import StaleArtifactError
+from planning.cell.model import Cell
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count
-from planning.tasks import Segment, Task
+from planning.tasks import Task
 from rl.policy_files import POLICY_FOLDER, check_policy_cell, policy_path
 
 if TYPE_CHECKING:  # loaded when a rollout needs them (torch)
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
     from rl.policy import PolicyNet
 
 #: The ``rl-train`` settings every shipped policy was trained with (docs/decisions/gamma.md):
@@ -60,13 +60,13 @@ class PolicyPlanner(Planner):
     options_class = PolicyOptions
     options: PolicyOptions
 
-    def __init__(self, cell: TextileCell, **options) -> None:
+    def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         self._nets: dict[int, PolicyNet] = {}
-        self._envs: dict[int, TextileCellEnv] = {}
+        self._envs: dict[int, CellEnv] = {}
 
-    def prepare(self, segment: int | Segment) -> None:
-        from rl.env import TextileCellEnv
+    def prepare(self, segment: int) -> None:
+        from rl.env import CellEnv
         from rl.policy import PolicyFileError, load_policy
 
         seg = self.cell.config.move(int(segment)).number
@@ -87,7 +87,7 @@ class PolicyPlanner(Planner):
         # as planning time of a planner that uses no IK.
         trained = net.meta.get("provenance", {}).get("max_steps")
         steps = o.max_steps if o.max_steps is not None else int(trained) if trained else DEFAULT_ROLLOUT_STEPS
-        env = TextileCellEnv(seg, cell=self.cell, max_steps=steps, route="straight")
+        env = CellEnv(seg, cell=self.cell, max_steps=steps, route="straight")
         obs, act = int(np.prod(env.observation_space.shape or (0,))), int(np.prod(env.action_space.shape or (0,)))
         if (net.obs_dim, net.action_dim) != (obs, act):
             raise PlannerUnavailable(

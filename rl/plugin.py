@@ -1,6 +1,6 @@
 """Registers the learned planners with ``planning``'s planner registry.
 
-Called through the ``textile_cell.planners`` entry point (``pyproject.toml``) the first time the
+Called through the ``planning.planners`` entry point (``pyproject.toml``) the first time the
 registry is read, so ``planning`` never names ``rl``. Only import strings are registered: torch
 is imported when one of these planners is loaded, not when the registry is listed.
 """

@@ -1,24 +1,24 @@
 """Where a cell's policies live, and whether a policy file belongs to a cell: a policy is
-evidence only for the cell it was trained in (:mod:`planning.fingerprint`)."""
+evidence only for the cell it was trained in (:mod:`planning.cell.fingerprint`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.fingerprint import FINGERPRINT_KEY, check_artifact
-from planning.tasks import Segment, move_number
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.fingerprint import FINGERPRINT_KEY, check_artifact
+from planning.tasks import move_number
 
 if TYPE_CHECKING:
-    from planning.cell import TextileCell
+    from planning.cell.model import Cell
     from rl.policy import PolicyNet
 
 #: The folder of a cell's policies, inside its model folder.
 POLICY_FOLDER = "policies"
 
 
-def policy_path(policy: str, segment: int | Segment, directory: Path | None = None) -> Path:
+def policy_path(policy: str, segment: int, directory: Path | None = None) -> Path:
     """Where the policy ``policy`` for ``segment`` lives (the ``.pt`` file): in ``directory``,
     by default the shipped cell's ``models/policies``."""
     return (directory or DEFAULT_MODEL_DIR / POLICY_FOLDER) / f"{policy}-segment{move_number(segment)}.pt"
@@ -35,8 +35,8 @@ def policy_cell_folder(path: Path | None) -> Path | None:
     return None
 
 
-def check_policy_cell(net: PolicyNet, path: Path, cell: TextileCell, segment: int, algo: str = "hm-ddpg") -> None:
-    """Raise :class:`planning.fingerprint.StaleArtifactError` unless the policy in ``path`` was
+def check_policy_cell(net: PolicyNet, path: Path, cell: Cell, segment: int, algo: str = "hm-ddpg") -> None:
+    """Raise :class:`planning.cell.fingerprint.StaleArtifactError` unless the policy in ``path`` was
     trained in ``cell`` (the fingerprint its provenance records)."""
     found = net.meta.get("provenance", {}).get(FINGERPRINT_KEY)
     remake = f"rl-train --models {cell.config.model_dir} --segment {segment} --algo {algo} --export {Path(path).with_suffix('')}"

@@ -28,7 +28,9 @@ from pathlib import Path
 import yaml
 
 from planning.files import write_json_atomic
-from rl.algorithms import ALGORITHMS
+from rl.algorithms import ALGORITHMS, Hyperparameters
+from rl.defaults import CHECKPOINT_EVERY, EVAL_EPISODES, NOISE_EPISODES
+from rl.env import MAX_STEPS
 from rl.noise import NOISES
 
 
@@ -41,12 +43,12 @@ class SweepSpec:
     seeds: list[int]
     noises: list[str] = field(default_factory=lambda: ["ou"])
     episodes: int = 1000
-    max_steps: int = 1000
-    checkpoint_every: int = 50
-    eval_episodes: int = 500
-    noise_episodes: int = 100
-    learning_starts: int = 1000
-    gamma: float = 0.99
+    max_steps: int = MAX_STEPS
+    checkpoint_every: int = CHECKPOINT_EVERY
+    eval_episodes: int = EVAL_EPISODES
+    noise_episodes: int = NOISE_EPISODES
+    learning_starts: int = Hyperparameters.learning_starts
+    gamma: float = Hyperparameters.gamma
     routings: list[str] = field(default_factory=lambda: ["episode-success"])
     saturation_episode: int | None = None  # Bias-Free N1 reaches N1max here; None: 0.75 x episodes
     models: str | None = None  # the cell folder every run trains in (absolute); None: the shipped cell
@@ -78,7 +80,7 @@ class SweepSpec:
 
         size = None
         if self.eval_episodes > 0 or self.noise_episodes > 0:
-            from planning.fingerprint import StaleArtifactError
+            from planning.cell.fingerprint import StaleArtifactError
             from rl.training import TrainConfig
 
             try:  # the smallest test set of the grid's segments in its cell; one made for another cell is refused
@@ -102,7 +104,7 @@ class SweepSpec:
         bad = [n for n in self.noises if n not in NOISES]
         if bad:
             raise ValueError(f"unknown noise(s) {', '.join(bad)}; valid noises: {', '.join(NOISES)}.")
-        from planning.cell_config import load_cell_config
+        from planning.cell.config import load_cell_config
         from planning.errors import CellModelError
 
         try:

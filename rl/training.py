@@ -47,8 +47,8 @@ from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from planning.files import OutputError, RunFolder, atomic_path, write_atomic
 from rl import checkpoint
 from rl.algorithms import Hyperparameters, algorithm_spec, default_saturation_episode, make_model
-from rl.defaults import MAX_SEED
-from rl.env import MAX_STEPS, TextileCellEnv
+from rl.defaults import CHECKPOINT_EVERY, MAX_SEED
+from rl.env import MAX_STEPS, CellEnv
 from rl.memory import HierarchicalReplayBuffer
 from rl.noise import NOISES
 
@@ -94,12 +94,12 @@ class TrainConfig:
     max_steps: int = MAX_STEPS
     seed: int = 0
     noise: str = "ou"
-    checkpoint_every: int = 50
+    checkpoint_every: int = CHECKPOINT_EVERY
     validation_tasks: int = 0
     hp: Hyperparameters = field(default_factory=Hyperparameters)
     #: The cell folder (``cell.yaml`` and its models) trained in, as an absolute path; None: the shipped cell.
     models: str | None = None
-    #: The fingerprint of that cell when the run began (:mod:`planning.fingerprint`; "" for runs
+    #: The fingerprint of that cell when the run began (:mod:`planning.cell.fingerprint`; "" for runs
     #: made before fingerprints): a resume in a changed cell is refused.
     cell_fingerprint: str = ""
     command: str = ""
@@ -115,7 +115,7 @@ class TrainConfig:
                 rng = f"from {low} to {high}" if high is not None else f"at least {low}"
                 raise ValueError(f"{name} must be a whole number {rng}, got {v!r}.")
 
-        from planning.cell_config import load_cell_config
+        from planning.cell.config import load_cell_config
         from planning.errors import CellModelError
 
         try:
@@ -148,10 +148,10 @@ class TrainConfig:
             raise ValueError(f"models {self.models!r} is no cell folder: it holds no cell.yaml (give the folder of your cell).")
 
     def make_cell(self):
-        """The :class:`planning.cell.TextileCell` of :attr:`models`."""
-        from planning.cell import TextileCell
+        """The :class:`planning.cell.model.Cell` of :attr:`models`."""
+        from planning.cell.model import Cell
 
-        return TextileCell(self.models)
+        return Cell(self.models)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -223,8 +223,8 @@ def config_from_options(given: dict, *, saved: TrainConfig | None = None, comman
 
 def current_fingerprint(models: str | None) -> str:
     """The fingerprint of the cell in the folder ``models`` (the shipped cell for None) now."""
-    from planning.cell_config import load_cell_config
-    from planning.fingerprint import cell_fingerprint
+    from planning.cell.config import load_cell_config
+    from planning.cell.fingerprint import cell_fingerprint
 
     return cell_fingerprint(load_cell_config(models))
 
@@ -312,7 +312,7 @@ class TrainingRun:
 
     # ------------------------------------------------------------------ checkpoints
 
-    def save_checkpoint(self, model, env: TextileCellEnv, timesteps: int) -> Path:
+    def save_checkpoint(self, model, env: CellEnv, timesteps: int) -> Path:
         """Write checkpoint ``ep<episodes done>`` atomically, point ``latest.json`` at it and
         keep the newest :data:`KEEP_CHECKPOINTS`. Returns its folder."""
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
@@ -393,7 +393,7 @@ class TrainingRun:
             checkpoint.load_parameters(model, self.best_dir / "params.pt")
         return best
 
-    def load_checkpoint(self, model, env: TextileCellEnv, path: Path) -> int:
+    def load_checkpoint(self, model, env: CellEnv, path: Path) -> int:
         """Restore a checkpoint into a freshly built model (:func:`rl.checkpoint.read`).
         Returns its timestep count."""
         counters = checkpoint.read(path, model, env)
@@ -401,7 +401,7 @@ class TrainingRun:
         return counters.timesteps
 
 
-def _make_callbacks(run: TrainingRun, env: TextileCellEnv, progress, validator=None):
+def _make_callbacks(run: TrainingRun, env: CellEnv, progress, validator=None):
     """The training loop's callbacks, composed in SB3's ``CallbackList`` in this order: take a
     due checkpoint (and validation), stop once the budget's episodes are done (or a stop was
     asked for), log the episode that ended. Episode return and length are SB3's ``Monitor``
@@ -421,7 +421,7 @@ class _Checkpoints(BaseCallback):
     rest). PPO collects rollouts of many steps and is checkpointed at the first step after
     the episode instead; its partial rollout is not saved, so its resume is not exact."""
 
-    def __init__(self, run: TrainingRun, env: TextileCellEnv, progress, validator) -> None:
+    def __init__(self, run: TrainingRun, env: CellEnv, progress, validator) -> None:
         super().__init__()
         self.run, self.env, self.progress, self.validator = run, env, progress, validator
 
@@ -605,7 +605,7 @@ def _train_owned(config: TrainConfig, out: Path, *, resume: bool, overwrite: boo
     ckpt = run.latest_checkpoint() if resume else None
     if resume and ckpt is None:
         raise FileNotFoundError(f"nothing to resume in {out}: no complete checkpoint in {run.ckpt_dir} (start again with --overwrite).")
-    env = TextileCellEnv(config.segment, cell=config.make_cell(), max_steps=config.max_steps)
+    env = CellEnv(config.segment, cell=config.make_cell(), max_steps=config.max_steps)
     model = make_model(config.algo, env, seed=config.seed, noise=config.noise, hp=config.hp, device=device)
     start_steps = 0
     if ckpt is not None:

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.tasks import Segment, Task, TaskSampler, move_number
-from rl.env import TextileCellEnv
+from planning.cell.model import Cell
+from planning.tasks import Task, TaskSampler, move_number
+from rl.env import CellEnv
 from rl.evaluation import EvalSummary, run_episode, summarize_episodes
 
 #: Added to the run's seed for the validation sampler (training draws from the env's own sampler).
@@ -33,7 +33,7 @@ class ModelActor:
         return np.asarray(action, dtype=float)
 
 
-def validation_tasks(cell: TextileCell, segment: int | Segment, n: int, seed: int) -> list[Task]:
+def validation_tasks(cell: Cell, segment: int, n: int, seed: int) -> list[Task]:
     """``n`` tasks of ``segment`` from the training distribution, never test-set tasks."""
     return TaskSampler(cell, VALIDATION_SEED_OFFSET + int(seed), id_prefix="val").sample_many(segment, n)
 
@@ -42,12 +42,12 @@ class Validator:
     """Plays a model deterministically on fixed validation tasks, with an environment of its
     own over ``cell`` (the training env's cell can serve: every query states its bobbin)."""
 
-    def __init__(self, segment: int | Segment, n_tasks: int, seed: int, max_steps: int, *, cell: TextileCell | None = None) -> None:
+    def __init__(self, segment: int, n_tasks: int, seed: int, max_steps: int, *, cell: Cell | None = None) -> None:
         if n_tasks < 1:
             raise ValueError(f"validation needs at least one task, got {n_tasks}.")
         self.segment = move_number(segment)
-        self.cell = cell if cell is not None else TextileCell()
-        self.env = TextileCellEnv(self.segment, cell=self.cell, max_steps=max_steps)
+        self.cell = cell if cell is not None else Cell()
+        self.env = CellEnv(self.segment, cell=self.cell, max_steps=max_steps)
         self.tasks = validation_tasks(self.cell, self.segment, n_tasks, seed)
 
     def __call__(self, model) -> EvalSummary:

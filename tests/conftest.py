@@ -8,8 +8,8 @@ import shutil
 import numpy as np
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.model import Cell
 from planning.planners.registry import registry_snapshot, restore_registry
 
 #: The markers of costly tests, each of which makes a test slow as well (pyproject.toml lists them).
@@ -31,8 +31,8 @@ def _undo_planner_registrations():
 
 
 @pytest.fixture(scope="session")
-def cell() -> TextileCell:
-    return TextileCell()
+def cell() -> Cell:
+    return Cell()
 
 
 @pytest.fixture()

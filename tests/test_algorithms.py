@@ -10,9 +10,9 @@ from rl.report import RunData, method_label
 
 @pytest.fixture(scope="module")
 def env(cell):
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
 
-    return TextileCellEnv(2, cell=cell, max_steps=10)
+    return CellEnv(2, cell=cell, max_steps=10)
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)

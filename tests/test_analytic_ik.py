@@ -5,11 +5,11 @@ import shutil
 import numpy as np
 import pytest
 
-from planning.analytic_ik import ur5_ik_branches, ur5_tcp_offset
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.ik import solve_ik
-from planning.query import EMPTY_QUERY as NONE
+from planning.cell.analytic_ik import ur5_ik_branches, ur5_tcp_offset
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.ik import solve_ik
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY as NONE
 
 
 def _same_angles(a: np.ndarray, b: np.ndarray, atol: float = 1e-4) -> bool:
@@ -57,7 +57,7 @@ def test_solve_ik_picks_the_closed_form_for_a_ur5_and_numeric_otherwise(cell, tm
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies", "test_sets"))
     urdf = models / "ur5_claw.urdf"
     urdf.write_text(urdf.read_text().replace('<origin xyz="-0.425 0 0" rpy="0 0 0"/>', '<origin xyz="-0.45 0 0" rpy="0 0 0"/>'))
-    longer = TextileCell(models)  # an upper arm 25 mm longer: not a UR5
+    longer = Cell(models)  # an upper arm 25 mm longer: not a UR5
     assert ur5_tcp_offset(longer) is None
     X_longer = longer.tcp_pose([0.3, -1.2, 1.4, -1.6, -1.5, 0.2])
     res = solve_ik(longer, X_longer, NONE, rng=0)  # auto: numeric

@@ -4,10 +4,24 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from planning.cell import BOBBIN_HELD, BobbinMode, BobbinState
-from planning.ik import solve_ik
-from planning.query import EMPTY_QUERY as NONE
-from planning.tasks import Segment, TaskSampler
+from planning.cell.ik import solve_ik
+from planning.cell.query import EMPTY_QUERY as NONE
+from planning.cell.query import CellQuery
+from planning.tasks import TaskSampler
+
+#: The name under which the carried bobbin is reported in body pairs.
+HELD = "bobbin(held)"
+
+
+def held_query(cell, margin: float = 0.0) -> CellQuery:
+    """The bobbin in the claw (segment 2's object), clearance ``margin`` (m)."""
+    return CellQuery(attached=cell.config.objects["bobbin"].held(), margin=margin)
+
+
+def resting_query(cell, spot) -> CellQuery:
+    """The bobbin standing with its base centre at ``spot`` (W, m)."""
+    return CellQuery(fixed=(cell.config.objects["bobbin"].standing_at(spot),))
+
 
 ARM_BODIES = {
     "base_link",
@@ -52,8 +66,7 @@ def test_self_collision_is_between_arm_bodies(cell):
 def test_single_and_batch_checks_agree(cell, rng):
     """in_collision (SceneGraph) and the checker's batch agree, with and without the bobbin."""
     qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(400)]
-    for state in (BobbinState(BobbinMode.ABSENT), BobbinState(BobbinMode.HELD)):
-        query = cell.bobbin_query(state)
+    for query in (NONE, held_query(cell)):
         single = np.array([cell.in_collision(q, query) for q in qs])
         assert 0 < single.sum() < len(qs)
         np.testing.assert_array_equal(single, cell.in_collision_batch(qs, query))
@@ -79,7 +92,7 @@ def test_edge_check_finds_the_obstacle_between_free_ends(cell):
 def test_one_edge_checked_on_both_threads_answers_as_serially(cell, rng):
     """edges_collision_free of a single edge splits its configurations over the threads: the
     answer is the serial edge check's, with and without a margin, on free and colliding edges."""
-    held = cell.bobbin_query(BobbinState(BobbinMode.HELD))
+    held = held_query(cell)
     seen = set()
     for query in (NONE, held, held.with_margin(0.0025)):
         for _ in range(40):
@@ -93,7 +106,7 @@ def test_one_edge_checked_on_both_threads_answers_as_serially(cell, rng):
 
 
 def test_straight_move_from_a_to_b_mostly_hits_the_beam(cell):
-    tasks = TaskSampler(cell, seed=2024).sample_many(Segment.A_TO_B, 50)
+    tasks = TaskSampler(cell, seed=2024).sample_many(1, 50)
     collided, beam_hits = 0, 0
     for t in tasks:
         query = t.query(cell)
@@ -112,7 +125,7 @@ def test_straight_move_from_a_to_b_mostly_hits_the_beam(cell):
 
 def test_ik_goals_reach_their_pose_tool_down_and_free(cell, rng):
     for _ in range(10):
-        spot = cell.config.region_1.sample(rng)
+        spot = cell.config.textile.region_1.sample(rng)
         X = RigidTransform(cell.tool_down, spot + [0, 0, 0.17])
         res = solve_ik(cell, X, NONE, rng=rng)
         assert res.success
@@ -123,19 +136,19 @@ def test_ik_goals_reach_their_pose_tool_down_and_free(cell, rng):
 
 
 def test_held_bobbin_alone_touching_the_platform_collides(cell):
-    b = cell.config.bobbin
-    platform_top = cell.config.region_2.low[2]
-    spot = (cell.config.region_2.low + cell.config.region_2.high) / 2
+    b = cell.config.textile
+    platform_top = cell.config.textile.region_2.low[2]
+    spot = (cell.config.textile.region_2.low + cell.config.textile.region_2.high) / 2
     # TCP so that the held bobbin's base is 5 mm inside the platform while the claw tip is 75 mm above it.
-    tip_z = platform_top + (b.height - b.grip_depth) - 0.005
+    tip_z = platform_top + (b.bobbin_height - b.grip_depth) - 0.005
     X = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z])
     res = solve_ik(cell, X, NONE, rng=0)
     assert res.success and not cell.in_collision(res.q, NONE)
-    held = cell.bobbin_query(BobbinState(BobbinMode.HELD))
-    assert held.attached is not None and held.attached.name == BOBBIN_HELD
+    held = held_query(cell)
+    assert held.attached is not None and held.attached.name == HELD
     assert cell.in_collision(res.q, held)
-    assert cell.colliding_pairs(res.q, held) == [(BOBBIN_HELD, "platform")]
-    assert cell.clearance(res.q, held).body_a == BOBBIN_HELD
+    assert cell.colliding_pairs(res.q, held) == [(HELD, "platform")]
+    assert cell.clearance(res.q, held).body_a == HELD
     # Raised by 1 cm the same bobbin is clear again.
     X_up = RigidTransform(cell.tool_down, [spot[0], spot[1], tip_z + 0.01])
     res_up = solve_ik(cell, X_up, held, rng=0)
@@ -144,16 +157,16 @@ def test_held_bobbin_alone_touching_the_platform_collides(cell):
 
 
 def test_resting_bobbin_is_an_obstacle(cell):
-    spot = (cell.config.region_1.low + cell.config.region_1.high) / 2
+    spot = (cell.config.textile.region_1.low + cell.config.textile.region_1.high) / 2
     # The claw tip 2 cm inside where the bobbin's top will be.
-    X = RigidTransform(cell.tool_down, spot + [0, 0, cell.config.bobbin.height - 0.02])
+    X = RigidTransform(cell.tool_down, spot + [0, 0, cell.config.textile.bobbin_height - 0.02])
     res = solve_ik(cell, X, NONE, rng=0)
     assert res.success and not cell.in_collision(res.q, NONE)
-    resting = cell.bobbin_query(BobbinState(BobbinMode.RESTING, spot))
+    resting = resting_query(cell, spot)
     assert ("claw", "bobbin") in cell.colliding_pairs(res.q, resting)
     assert not cell.colliding_pairs(res.q, NONE)
-    with pytest.raises(ValueError, match="base_center"):
-        cell.bobbin_query(BobbinState(BobbinMode.RESTING, np.array([np.nan, 0.0, 0.0])))
+    with pytest.raises(ValueError, match="finite"):
+        resting_query(cell, np.array([np.nan, 0.0, 0.0]))
 
 
 def test_batch_clearance_and_paths(cell):
@@ -170,13 +183,13 @@ def test_interleaved_queries_on_one_cell_answer_as_each_alone(cell, rng):
     """No query state lives on the cell: queries with different objects and margins, made in
     any order, answer as each would alone (the same cell, the same configurations)."""
     qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(60)]
-    spot = (cell.config.region_1.low + cell.config.region_1.high) / 2
+    spot = (cell.config.textile.region_1.low + cell.config.textile.region_1.high) / 2
     queries = [
         NONE,
-        cell.bobbin_query(BobbinState(BobbinMode.HELD)),
-        cell.bobbin_query(BobbinState(BobbinMode.RESTING, spot)),
+        held_query(cell),
+        resting_query(cell, spot),
         NONE.with_margin(0.05),
-        cell.bobbin_query(BobbinState(BobbinMode.HELD), margin=0.03),
+        held_query(cell, 0.03),
     ]
     alone = {k: [cell.in_collision(q, query) for q in qs] for k, query in enumerate(queries)}
     alone_d = {k: [cell.clearance(q, query).distance for q in qs[:10]] for k, query in enumerate(queries)}
@@ -197,7 +210,7 @@ def test_a_cell_shared_between_threads_answers_as_in_one(cell, rng):
     import threading
 
     qs = [rng.uniform(cell.lower_limits, cell.upper_limits) for _ in range(300)]
-    held, empty = cell.bobbin_query(BobbinState(BobbinMode.HELD), margin=0.02), NONE
+    held, empty = held_query(cell, 0.02), NONE
     expect = {id(held): [cell.in_collision(q, held) for q in qs], id(empty): [cell.in_collision(q, empty) for q in qs]}
     expect_tcp = [cell.tcp_position(q) for q in qs]
     got: dict[int, list[bool]] = {}
@@ -216,7 +229,7 @@ def test_a_cell_shared_between_threads_answers_as_in_one(cell, rng):
 
 
 def test_checker_for_keeps_its_state_for_the_block(cell):
-    held = cell.bobbin_query(BobbinState(BobbinMode.HELD))
+    held = held_query(cell)
     with cell.checker_for(held) as checker:
         assert cell.in_collision(cell.home, held) is False  # the same query inside: allowed
         with pytest.raises(RuntimeError, match="checker_for"):
@@ -226,10 +239,10 @@ def test_checker_for_keeps_its_state_for_the_block(cell):
 
 
 def test_queries_refuse_what_is_not_a_query(cell):
-    from planning.query import CellQuery, FixedObject, ObjectPose, Shape
+    from planning.cell.query import CellQuery, FixedObject, ObjectPose, Shape
 
     with pytest.raises(TypeError, match="CellQuery"):
-        cell.in_collision(cell.home, BobbinState(BobbinMode.HELD))
+        cell.in_collision(cell.home, cell.config.objects["bobbin"])
     with pytest.raises(ValueError, match="margin"):
         CellQuery(margin=-0.01)
     with pytest.raises(ValueError, match="margin"):

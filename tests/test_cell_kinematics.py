@@ -3,7 +3,7 @@
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from planning.poses import rotation_angle
+from planning.cell.poses import rotation_angle
 
 # UR5 standard DH (Universal Robots' published values), written out here independently of the model.
 D = [0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823]

@@ -6,8 +6,8 @@ import shutil
 
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
+from planning.cell.model import Cell
 from planning.cli.tasks import main as cell_tasks
 from planning.errors import CellModelError
 
@@ -38,7 +38,7 @@ def test_a_wrong_joint_count_names_the_key(folder, key, capsys):
     _set(d, key, f"{{parked: {short}}}" if key == "configurations_deg" else f"{{nominal_deg: {short}}}")
     want = "'configurations_deg.parked' must be a list of" if key == "configurations_deg" else "'ik.nominal_deg' must be a list of"
     with pytest.raises(CellModelError, match=want):
-        TextileCell(d)
+        Cell(d)
     assert cell_tasks(["--models", str(d), "--segment", "1", "--tasks", "2", "--no-progress"]) == 2
     assert want in capsys.readouterr().err
 
@@ -48,7 +48,7 @@ def test_a_named_configuration_outside_the_limits_is_refused_at_load(folder):
     far = EXTRA[name].replace("[", "[400.0, ", 1).replace(", 0.0]", "]", 1)
     _set(d, "configurations_deg", f"{{parked: {far}}}")
     with pytest.raises(CellModelError, match="the configuration 'parked' is unusable: .*outside its limits"):
-        TextileCell(d)
+        Cell(d)
 
 
 def test_a_goal_configuration_in_collision_is_refused_at_once_with_its_pairs(tmp_path, capsys):

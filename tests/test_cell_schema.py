@@ -1,4 +1,4 @@
-"""``cell.yaml`` against its schema (planning.cell_schema): typo'd keys refused with the nearest
+"""``cell.yaml`` against its schema (planning.cell.schema): typo'd keys refused with the nearest
 valid one, values checked with their key path, the reference page made from the schema."""
 
 from pathlib import Path
@@ -6,8 +6,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from planning.cell_config import SHIPPED_CELLS, load_cell_config
-from planning.cell_schema import schema_reference, validate_cell_file
+from planning.cell.config import SHIPPED_CELLS, load_cell_config
+from planning.cell.schema import schema_reference, validate_cell_file
 from planning.errors import CellModelError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,21 +6,20 @@ import numpy as np
 import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from planning.cell import TextileCell
-from planning.cell_config import shipped_cell
-from planning.certificate import FLOOR, certify_segment, certify_trajectory
+from planning.cell.config import shipped_cell
+from planning.cell.model import Cell
+from planning.cell.query import FixedObject, ObjectPose, Shape
 from planning.compare import run_comparison
-from planning.compare.harness import CERTIFICATE_DISAGREES
-from planning.jerk_timing import smooth_with_ruckig
-from planning.motion_bounds import _shape_vertices, motion_bounds
-from planning.paths import dense_samples
-from planning.query import FixedObject, ObjectPose, Shape
+from planning.pipeline.certificate import FLOOR, certify_segment, certify_trajectory
+from planning.pipeline.jerk_timing import smooth_with_ruckig
+from planning.pipeline.metrics import dense_samples
+from planning.pipeline.motion_bounds import _shape_vertices, motion_bounds
 from planning.tasks import load_test_set
 
 
 @pytest.fixture(scope="module")
 def tending():
-    return TextileCell(shipped_cell("machine-tending"))
+    return Cell(shipped_cell("machine-tending"))
 
 
 def _cells(cell, tending):
@@ -214,7 +213,7 @@ def test_a_thin_wire_between_the_dense_samples_is_refused_and_a_near_sphere_is_p
 
 
 def test_a_colliding_trajectory_is_not_proven(cell):
-    from planning.timing import time_parameterize
+    from planning.pipeline.timing import time_parameterize
 
     task = load_test_set(1, cell=cell)[0]
     traj = time_parameterize(np.array([task.start_q, task.goal_q]), cell.velocity_limits, cell.acceleration_limits)
@@ -231,7 +230,7 @@ def test_every_success_is_certified_and_free_at_fine_samples(cell, tending, name
             c, ["rrtconnect", "spline", "prm"], segment=move.number, trials=3, seed=23, time_limit=5.0, simplify=True, progress=False
         )
         for r in cmp.records:
-            assert CERTIFICATE_DISAGREES not in r.failure
+            assert r.failure_kind != "certificate_disagrees"
             assert r.success <= r.certified, (r.planner, r.failure)
             if r.success:
                 assert 0.0 < r.certified_clearance and r.certificate_queries > 0
@@ -269,8 +268,8 @@ def test_the_reaches_use_up_a_budget_and_no_more(cell):
     [t_q, reach] no pair type closes by more than its budget, and just past the reach one does
     (or the reach is the trajectory's end), on a TOPP-RA trajectory through a bend and on a
     straight one timed in closed form; the closing recomputed here from the speed bounds."""
-    from planning.certificate import _ClosingBounds
-    from planning.timing import time_parameterize
+    from planning.pipeline.certificate import _ClosingBounds
+    from planning.pipeline.timing import time_parameterize
 
     rng = np.random.default_rng(11)
     task = load_test_set(2, cell=cell)[0]
@@ -306,8 +305,8 @@ def test_a_segment_is_proven_to_keep_its_margin_or_refused(cell):
     2.5 mm margin and keeps it at 0.001 rad samples; an edge through the beam, and one across
     a 1 mm wire that lies between two samples of its straight trajectory's dense check, are
     refused with the pair named; bad input is refused."""
-    from planning.cell import ConfigurationError
-    from planning.timing import time_parameterize
+    from planning.cell.model import ConfigurationError
+    from planning.pipeline.timing import time_parameterize
 
     margin = 0.0025
     task = next(
@@ -342,7 +341,7 @@ def test_motion_bounds_hold_across_a_prismatic_joint():
     anywhere within the limits."""
     from pathlib import Path
 
-    c = TextileCell(Path(__file__).resolve().parent / "cells" / "slide")
+    c = Cell(Path(__file__).resolve().parent / "cells" / "slide")
     bounds = motion_bounds(c)
     rng = np.random.default_rng(11)
     points = _body_points(c, None, rng)
@@ -398,7 +397,7 @@ def test_a_joint_the_bounds_do_not_cover_is_refused_by_name(tmp_path):
     from planning.errors import CellModelError
 
     with pytest.raises(CellModelError, match=r"joint wrist is a universal joint \(2 positions\)"):
-        TextileCell(d)
+        Cell(d)
 
 
 def test_a_slides_entries_of_the_deg_lists_are_metres(tmp_path):
@@ -412,7 +411,7 @@ def test_a_slides_entries_of_the_deg_lists_are_metres(tmp_path):
     yml = d / "cell.yaml"
     text = yml.read_text().replace("home_deg: [0.0, 0.0]", "home_deg: [10.0, 0.3]").replace("out: [90.0, 0.0]", "out: [90.0, 0.45]")
     yml.write_text(text + "ik:\n  nominal_deg: [45.0, 0.25]\n")
-    c = TextileCell(d)
+    c = Cell(d)
     assert c.home == pytest.approx([np.radians(10.0), 0.3])
     assert c.config.configurations["out"] == pytest.approx([np.pi / 2, 0.45])
     assert c.config.ik_nominal == pytest.approx([np.pi / 4, 0.25])

@@ -26,7 +26,7 @@ def test_a_segment_run_writes_its_records_and_refuses_to_replace_them(tmp_path):
 def _no_regions(tmp_path):
     import shutil
 
-    from planning.cell_config import DEFAULT_MODEL_DIR
+    from planning.cell.config import DEFAULT_MODEL_DIR
 
     models = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies", "regions"))

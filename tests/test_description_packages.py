@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY
 from planning.errors import CellModelError
-from planning.query import EMPTY_QUERY
 
 CELLS = Path(__file__).resolve().parent / "cells"
 CLASSICAL = "rrtconnect,rrt,rrtstar,prm,aorrtc,spline,kto,gcs"
@@ -38,27 +38,27 @@ def cell_folder(tmp_path: Path, name: str) -> Path:
 @pytest.mark.parametrize("name, joints", [("ur10", 6), ("panda", 7)])
 def test_the_arm_loads_with_its_meshes_converted_once(tmp_path, name, joints):
     d = cell_folder(tmp_path, name)
-    cell = TextileCell(d)
+    cell = Cell(d)
     assert cell.num_joints == joints and not cell.in_collision(cell.home, EMPTY_QUERY)
     cached = sorted((d / ".cache" / "models").glob("*/meshes/*.obj"))
     assert cached, "the STL collision meshes were converted to OBJ in the cell's cache"
     stamp = {p: p.stat().st_mtime_ns for p in cached}
-    again = TextileCell(d)
+    again = Cell(d)
     assert again.fingerprint == cell.fingerprint
     assert {p: p.stat().st_mtime_ns for p in sorted((d / ".cache" / "models").glob("*/meshes/*.obj"))} == stamp  # reused
 
 
 def test_the_package_meshes_are_part_of_the_fingerprint(tmp_path):
     d = cell_folder(tmp_path, "ur10")
-    before = TextileCell(d).fingerprint
+    before = Cell(d).fingerprint
     copy = tmp_path / "erd"
     shutil.copytree(_share() / "robots" / "ur_description", copy / "robots" / "ur_description")
     yml = d / "cell.yaml"
     yml.write_text(yml.read_text().replace(str(_share()), str(copy)))
-    assert TextileCell(d).fingerprint == before  # the same files elsewhere: the same cell
+    assert Cell(d).fingerprint == before  # the same files elsewhere: the same cell
     mesh = copy / "robots" / "ur_description" / "meshes" / "ur10" / "collision" / "forearm.stl"
     mesh.write_bytes(mesh.read_bytes()[:-50] + bytes(50))
-    assert TextileCell(d).fingerprint != before  # a mesh changed: another cell
+    assert Cell(d).fingerprint != before  # a mesh changed: another cell
 
 
 def test_what_a_description_package_gets_wrong_is_named(tmp_path):
@@ -67,18 +67,18 @@ def test_what_a_description_package_gets_wrong_is_named(tmp_path):
     text = yml.read_text()
     yml.write_text(text.replace("package_map: {example-robot-data: ", "package_map: {robot-data: "))
     with pytest.raises(CellModelError, match="the package 'example-robot-data' is not in cell.yaml's package_map"):
-        TextileCell(d)
+        Cell(d)
     yml.write_text(text.replace("panda_finger_joint2: 0.02", "panda_finger_joint3: 0.02"))
     with pytest.raises(CellModelError, match="fixed_joints names 'panda_finger_joint3'"):
-        TextileCell(d)
+        Cell(d)
     yml.write_text(text.replace("fixed_joints: {panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}", ""))
     with pytest.raises(CellModelError, match="must be a list of 9 numbers"):  # the fingers count as joints then
-        TextileCell(d)
+        Cell(d)
     yml.write_text(text)
     scene = d / "scene.sdf"
     scene.write_text(scene.read_text().replace("<static>true</static>", ""))
     with pytest.raises(CellModelError, match="the scene's model 'panda_cell' can move"):
-        TextileCell(d)
+        Cell(d)
 
 
 def test_cell_fingerprint_fails_for_a_cell_that_cannot_load(tmp_path, capsys):

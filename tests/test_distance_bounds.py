@@ -20,12 +20,12 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from planning.cell import BobbinMode, BobbinState, TextileCell
-from planning.cell_config import shipped_cell
-from planning.certificate import FLOOR, certify_segment, certify_trajectory
-from planning.distance_bounds import Support, slab_bound
-from planning.query import EMPTY_QUERY, FixedObject, ObjectPose, Shape
-from planning.timing import straight_line_trajectory
+from planning.cell.config import shipped_cell
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY, CellQuery, FixedObject, ObjectPose, Shape
+from planning.pipeline.certificate import FLOOR, certify_segment, certify_trajectory
+from planning.pipeline.distance_bounds import Support, slab_bound
+from planning.pipeline.timing import straight_line_trajectory
 
 CUBE = 0.01  # m, the cube's edge
 
@@ -186,7 +186,7 @@ def test_a_half_space_bound_is_its_exact_distance():
 
 @pytest.fixture(scope="module")
 def cells():
-    return {"textile": TextileCell(), "machine-tending": TextileCell(shipped_cell("machine-tending"))}
+    return {"textile": Cell(), "machine-tending": Cell(shipped_cell("machine-tending"))}
 
 
 def _rim_case(cell, rng):
@@ -194,7 +194,7 @@ def _rim_case(cell, rng):
     last cylinder link otherwise), that cylinder's pose, radius and half length at the
     configuration, and the query that holds it."""
     if "bobbin" in cell.config.objects:
-        query = cell.bobbin_query(BobbinState(BobbinMode.HELD))
+        query = CellQuery(attached=cell.config.objects["bobbin"].held())
     else:
         query = EMPTY_QUERY
     for _ in range(200):

@@ -6,27 +6,27 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-from planning.poses import pose_error
+from planning.cell.poses import pose_error
 from planning.route import JointRoute
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, load_test_set
-from rl.env import MAX_JOINT_STEP, RewardWeights, TextileCellEnv, compute_reward
+from rl.env import MAX_JOINT_STEP, CellEnv, RewardWeights, compute_reward
 
 
 @pytest.fixture()
 def env(cell):
-    return TextileCellEnv(2, cell=cell, max_steps=50)
+    return CellEnv(2, cell=cell, max_steps=50)
 
 
 @pytest.mark.parametrize("segment", [1, 2, 3])
 def test_checkers_pass(cell, segment):
-    e = TextileCellEnv(segment, cell=cell, max_steps=20)
+    e = CellEnv(segment, cell=cell, max_steps=20)
     check_env(e, skip_render_check=True)
     sb3_check_env(e)
 
 
 def test_registered_ids():
     for s in (1, 2, 3):
-        e = gym.make(f"TextileCell-Segment{s}-v0", max_steps=5)
+        e = gym.make(f"Cell-Move{s}-v0", max_steps=5)
         obs, _ = e.reset(seed=0)
         assert obs.shape == (16,)
         e.close()
@@ -67,14 +67,14 @@ def test_bad_actions_raise(env, bad):
 
 
 def test_truncation_at_the_step_limit(cell):
-    e = TextileCellEnv(2, cell=cell, max_steps=3)
+    e = CellEnv(2, cell=cell, max_steps=3)
     e.reset(seed=0)
     out = [e.step(np.zeros(6)) for _ in range(3)]
     assert [o[3] for o in out] == [False, False, True] and not any(o[2] for o in out)
 
 
 def test_collision_terminates_with_the_penalty(cell):
-    e = TextileCellEnv(2, cell=cell, max_steps=400)
+    e = CellEnv(2, cell=cell, max_steps=400)
     e.reset(seed=0)
     # Shoulder lift down drives the held bobbin into the table.
     for _ in range(400):
@@ -89,7 +89,7 @@ def test_collision_terminates_with_the_penalty(cell):
 def test_success_terminates(cell):
     """Walking the straight joint path to the goal configuration reaches the goal pose."""
     task = next(t for t in load_test_set(2) if _straight_is_free(cell, t))
-    e = TextileCellEnv(2, cell=cell, max_steps=1000)
+    e = CellEnv(2, cell=cell, max_steps=1000)
     e.reset(options={"task": task})
     for _ in range(1000):
         delta = (task.goal_q - e.q) / MAX_JOINT_STEP
@@ -116,10 +116,10 @@ def test_reward_terms():
 
 def test_route_term_follows_the_taught_route(cell):
     """The route term rewards progress along the knots start -> teach points -> goal."""
-    e = TextileCellEnv(1, cell=cell, max_steps=5, task_source="test")
+    e = CellEnv(1, cell=cell, max_steps=5, task_source="test")
     _, info0 = e.reset(seed=0)
     knots = e.route.knots
-    assert len(knots) == 2 + len(cell.config.teach_points[1])
+    assert len(knots) == 2 + len(cell.config.move(1).teach_points)
     np.testing.assert_allclose(knots[0], e.task.start_q)
     np.testing.assert_allclose(knots[-1], e.task.goal_q)
     assert e.route.distance_to_go(e.task.start_q) == pytest.approx(e.route.length)
@@ -139,7 +139,7 @@ def test_route_term_follows_the_taught_route(cell):
     g_after = e.route.distance_to_go(e.q)
     assert g_after == pytest.approx(e.route.length - moved, rel=1e-9)
     # The straight route of segment 3 is the straight joint move.
-    e3 = TextileCellEnv(3, cell=cell, max_steps=5, task_source="test")
+    e3 = CellEnv(3, cell=cell, max_steps=5, task_source="test")
     e3.reset(seed=0)
     assert len(e3.route.knots) == 2
     assert e3.route.length == pytest.approx(np.linalg.norm(e3.task.goal_q - e3.task.start_q))
@@ -166,7 +166,7 @@ def test_joint_route_distance_to_go():
 
 
 def test_test_set_mode_plays_tasks_in_order(cell):
-    e = TextileCellEnv(1, cell=cell, max_steps=5, task_source="test")
+    e = CellEnv(1, cell=cell, max_steps=5, task_source="test")
     e.reset(seed=0)
     first = e.task.task_id
     e.reset()

@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 from helpers_cli import edit_file
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.errors import CellModelError, ConfigurationError, UnknownSegmentError
-from planning.tasks import Segment
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.model import Cell
+from planning.errors import CellModelError, ConfigurationError, UnknownMoveError
 
 
 @pytest.mark.parametrize(
@@ -21,7 +20,7 @@ from planning.tasks import Segment
     ],
 )
 def test_bad_configurations(cell, q, words):
-    from planning.query import EMPTY_QUERY
+    from planning.cell.query import EMPTY_QUERY
 
     for query in (lambda q: cell.in_collision(q, EMPTY_QUERY), cell.tcp_pose, lambda q: cell.clearance(q, EMPTY_QUERY)):
         with pytest.raises(ConfigurationError, match=words):
@@ -37,7 +36,7 @@ def test_bad_configurations(cell, q, words):
     ],
 )
 def test_a_bad_configuration_in_a_batch_is_named_by_its_row(cell, bad, words):
-    from planning.query import EMPTY_QUERY
+    from planning.cell.query import EMPTY_QUERY
 
     batch = [cell.home, cell.home, np.asarray(bad, dtype=float), cell.home]
     with pytest.raises(ConfigurationError, match=words):
@@ -46,12 +45,13 @@ def test_a_bad_configuration_in_a_batch_is_named_by_its_row(cell, bad, words):
     assert not cell.in_collision_batch(np.array([cell.home, cell.home]), EMPTY_QUERY).any()
 
 
-def test_unknown_segment_lists_valid_ones():
-    with pytest.raises(UnknownSegmentError, match=r"1 \(A->B\), 2 \(B->C\) and 3 \(C->A\)"):
-        Segment.parse(4)
-    with pytest.raises(UnknownSegmentError):
-        Segment.parse("two")
-    assert Segment.parse("2") is Segment.B_TO_C
+def test_unknown_segment_lists_the_cells_moves(cell):
+    with pytest.raises(UnknownMoveError, match=r"1 \(A-to-B\), 2 \(B-to-C\), 3 \(C-to-A\)"):
+        cell.config.move(4)
+    with pytest.raises(UnknownMoveError):
+        cell.config.move("two")
+    assert cell.config.move("2").number == 2
+    assert cell.config.move("B-to-C").number == 2
 
 
 @pytest.fixture()
@@ -63,27 +63,27 @@ def model_copy(tmp_path):
 
 def test_missing_folder_or_file(tmp_path, model_copy):
     with pytest.raises(CellModelError, match="cell data file not found"):
-        TextileCell(tmp_path / "nowhere")
+        Cell(tmp_path / "nowhere")
     (model_copy / "textile_cell.sdf").unlink()
     with pytest.raises(CellModelError, match="does not exist"):
-        TextileCell(model_copy)
+        Cell(model_copy)
 
 
 def test_malformed_files(model_copy):
     (model_copy / "ur5_claw.urdf").write_text("<robot name='x'><link name='a'>")
     with pytest.raises(CellModelError, match="could not load"):
-        TextileCell(model_copy)
+        Cell(model_copy)
 
 
 def test_malformed_yaml(model_copy):
     (model_copy / "cell.yaml").write_text("home_deg: [1, 2\n")
     with pytest.raises(CellModelError, match="not valid YAML"):
-        TextileCell(model_copy)
+        Cell(model_copy)
     (model_copy / "cell.yaml").write_text(
         (DEFAULT_MODEL_DIR / "cell.yaml").read_text().replace("home_deg: [150.0, -100.0, 35.0, -100.0, -90.0, 0.0]", "home_deg: [1, 2]")
     )
     with pytest.raises(CellModelError, match="'home_deg' must be a list of 6"):
-        TextileCell(model_copy)
+        Cell(model_copy)
 
 
 # --------------------------------------------------------------------------- bad input and faults
@@ -92,8 +92,8 @@ def test_malformed_yaml(model_copy):
 def test_arguments_that_would_abort_drake_raise_instead(cell, tmp_path):
     from pydrake.math import RigidTransform
 
-    from planning.ik import solve_ik
-    from planning.query import EMPTY_QUERY
+    from planning.cell.ik import solve_ik
+    from planning.cell.query import EMPTY_QUERY
 
     with pytest.raises(ValueError, match="influence_distance must be a positive"):
         cell.clearance(cell.home, EMPTY_QUERY, influence_distance=-1)
@@ -104,7 +104,7 @@ def test_arguments_that_would_abort_drake_raise_instead(cell, tmp_path):
     urdf = models / "ur5_claw.urdf"
     urdf.write_text(urdf.read_text().replace('lower="-3.14159265" upper="3.14159265"', 'lower="3.1" upper="-3.1"', 1))
     with pytest.raises(CellModelError, match="lower limit 3.1 > upper limit -3.1"):
-        TextileCell(models)
+        Cell(models)
 
 
 @pytest.mark.parametrize(
@@ -119,4 +119,4 @@ def test_arguments_that_would_abort_drake_raise_instead(cell, tmp_path):
 def test_unusable_models_are_rejected(models_without_policies, file, old, new, words):
     edit_file(models_without_policies / file, old, new)
     with pytest.raises(CellModelError, match=words):
-        TextileCell(models_without_policies)
+        Cell(models_without_policies)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import rl.env
-from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.cell.config import DEFAULT_MODEL_DIR
 from planning.tasks import POSITION_TOLERANCE
 from rl.cli.eval import main as rl_eval_main
 from rl.evaluation import EpisodeResult, play_test_set, success_rate_within

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
 from planning.cli.compare import main as plan_compare
 from planning.cli.regions import main as cell_regions
 from planning.cli.tasks import main as cell_tasks
@@ -176,10 +176,10 @@ def test_a_damaged_record_file_is_refused_on_resume(tmp_path, capsys):
 
 @pytest.mark.ray  # a local Ray
 def test_a_killed_ray_worker_is_replaced_and_its_trial_retried_or_recorded(tmp_path, monkeypatch):
-    from planning.cell import TextileCell
+    from planning.cell.model import Cell
     from planning.compare import ComparisonSettings, compare_planners, select_tasks
 
-    cell = TextileCell()
+    cell = Cell()
     monkeypatch.setenv("KILL_MARKERS", str(tmp_path))
     registry.register_planner("killer", "helpers_planners:WorkerKillingPlanner")
     settings = ComparisonSettings(trials=4, seed=2, workers=2)

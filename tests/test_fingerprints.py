@@ -7,9 +7,9 @@ import shutil
 import numpy as np
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR, load_cell_config
-from planning.fingerprint import StaleArtifactError, artifact_status, cell_fingerprint
+from planning.cell.config import DEFAULT_MODEL_DIR, load_cell_config
+from planning.cell.fingerprint import StaleArtifactError, artifact_status, cell_fingerprint
+from planning.cell.model import Cell
 from planning.tasks import load_test_set
 
 SMALL_OBSTACLE = "<pose>-0.76 -0.62 0.06 0 0 0</pose>"
@@ -44,7 +44,7 @@ def test_an_edited_cell_refuses_the_old_test_set_until_it_is_remade(edited, caps
     from planning.cli.compare import main as compare
     from planning.cli.tasks import main as make_tasks
 
-    new = TextileCell(edited).fingerprint
+    new = Cell(edited).fingerprint
     argv = [
         "--models",
         str(edited),
@@ -66,7 +66,7 @@ def test_an_edited_cell_refuses_the_old_test_set_until_it_is_remade(edited, caps
     assert f"cell-tasks --models {edited} --segment 2" in err
     assert make_tasks(["--models", str(edited), "--segment", "2", "--tasks", "4", "--no-progress"]) == 0
     capsys.readouterr()
-    assert len(load_test_set(2, cell=TextileCell(edited))) == 4
+    assert len(load_test_set(2, cell=Cell(edited))) == 4
     assert compare(argv) == 0
     out = capsys.readouterr().out
     assert "hm-ddpg" in out and "policy made for another cell" in out and "region file was made for another cell" in out
@@ -126,7 +126,7 @@ def test_an_unstamped_artifact_is_refused_and_can_be_stamped(tmp_path, capsys):
     doc = json.loads(path.read_text())
     del doc["meta"]["cell_fingerprint"]
     path.write_text(json.dumps(doc, indent=1))
-    cell = TextileCell(models)
+    cell = Cell(models)
     with pytest.raises(StaleArtifactError, match="made before cells had fingerprints.*--stamp"):
         load_test_set(3, cell=cell)
     assert fingerprint(["--models", str(models)]) == 1
@@ -207,7 +207,7 @@ def test_a_policy_trained_in_the_edited_cell_gets_its_row(edited, capsys):
         == 0
     )
     provenance = json.loads(stem.with_suffix(".json").read_text())["provenance"]
-    assert provenance["cell_fingerprint"] == TextileCell(edited).fingerprint and provenance["models"] == str(edited.resolve())
+    assert provenance["cell_fingerprint"] == Cell(edited).fingerprint and provenance["models"] == str(edited.resolve())
     capsys.readouterr()
     assert (
         compare(
@@ -258,7 +258,7 @@ def test_a_training_is_not_resumed_in_a_changed_cell(edited, tmp_path, capsys):
     ]
     assert train([*run, "--episodes", "2"]) == 0
     config = json.loads((tmp_path / "run" / "config.json").read_text())
-    assert config["cell_fingerprint"] == TextileCell(edited).fingerprint
+    assert config["cell_fingerprint"] == Cell(edited).fingerprint
     sdf = edited / "textile_cell.sdf"
     sdf.write_text(sdf.read_text().replace("<pose>-0.71 -0.62 0.06 0 0 0</pose>", "<pose>-0.66 -0.62 0.06 0 0 0</pose>"))
     capsys.readouterr()

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from planning.compare import run_comparison
-from planning.jerk_timing import smooth_with_ruckig
-from planning.paths import jerk_ratio
-from planning.timing import limit_ratios, time_parameterize
+from planning.pipeline.jerk_timing import smooth_with_ruckig
+from planning.pipeline.metrics import jerk_ratio
+from planning.pipeline.timing import limit_ratios, time_parameterize
 
 
 def test_smoothing_keeps_the_limits_the_path_and_the_ends(cell):

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from planning.compare import run_comparison, run_trial
+from planning.compare import ComparisonSettings, run_comparison, run_trial
 from planning.planners.kto import KtoPlanner
 from planning.planners.registry import load_planner
 from planning.tasks import load_test_set
@@ -22,7 +22,7 @@ def test_kto_solves_and_its_path_keeps_the_margin(cell):
         assert cell.path_collision_free(res.path, task.query(cell, margin=planner.options.margin))
         again = planner.plan(task, seed=0, time_limit=10.0, simplify=True)
         assert np.array_equal(again.path, res.path)  # no random choice
-        rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)
+        rec, _ = run_trial(cell, planner, task, 0, ComparisonSettings(1, seed=0, time_limit=10.0, simplify=True))
         assert rec.success and rec.extra["solver"] == "SNOPT", rec.failure
 
 
@@ -30,7 +30,7 @@ def test_kto_from_the_rollout(cell):
     planner = load_planner("kto@hm-ddpg", cell)
     planner.prepare(1)
     task = load_test_set(1)[0]
-    rec, _ = run_trial(cell, planner, task, 0, 0, 10.0, simplify=True)
+    rec, _ = run_trial(cell, planner, task, 0, ComparisonSettings(1, seed=0, time_limit=10.0, simplify=True))
     assert rec.success and rec.extra["initial_guess"].startswith("rollout"), rec.failure
 
 

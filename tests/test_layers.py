@@ -39,9 +39,10 @@ def test_the_tree_keeps_every_contract(tmp_path):
 @pytest.mark.parametrize(
     "module, planted, broken",
     [
-        ("planning/query.py", "import planning.cell", "planning's layers"),  # the bottom layer importing one above
+        ("planning/errors.py", "import planning.cell.model", "planning's layers"),  # the bottom layer importing one above
+        ("planning/cell/query.py", "import planning.cell.model", "The cell's layers"),
         ("planning/compare/records.py", "import planning.compare.session", "The comparison's layers"),
-        ("planning/cell.py", "import rl.env", "planning never imports rl"),
+        ("planning/cell/model.py", "import rl.env", "planning never imports rl"),
         ("rl/memory.py", "import rl.training", "rl's layers"),
     ],
 )

@@ -6,7 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
-from planning.cell_config import DEFAULT_MODEL_DIR
+from planning.cell.config import DEFAULT_MODEL_DIR
 from planning.compare import run_comparison
 from planning.planners import register_planner
 from rl.algorithms import Hyperparameters

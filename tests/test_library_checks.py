@@ -5,10 +5,10 @@ import shutil
 
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import SHIPPED_CELLS
-from planning.fingerprint import StaleArtifactError
-from planning.regions import load_regions
+from planning.cell.config import SHIPPED_CELLS
+from planning.cell.fingerprint import StaleArtifactError
+from planning.cell.model import Cell
+from planning.regions.iris import load_regions
 from planning.tasks import load_test_set
 from rl.evaluation import play_test_set
 from rl.policy import load_policy
@@ -59,4 +59,4 @@ def test_a_policy_plays_in_the_cell_whose_folder_holds_it(name, capsys):
     played = play_test_set(policy, 2, episodes=2, max_steps=5)  # no cell named: the folder's
     assert len(played) == 2 and all(r.task_id.startswith("test-s2-") for r in played)
     assert rl_eval(["--policy", str(folder / "policies" / "hm-ddpg-segment2"), "--episodes", "2", "--max-steps", "5", "--no-progress"]) == 0
-    assert f"cell {folder} (fingerprint {TextileCell(folder).fingerprint})" in capsys.readouterr().err
+    assert f"cell {folder} (fingerprint {Cell(folder).fingerprint})" in capsys.readouterr().err

@@ -9,12 +9,12 @@ import json
 import numpy as np
 import pytest
 
-from planning.analytic_ik import ur5_tcp_offset
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR, SHIPPED_CELLS, shipped_cell
+from planning.cell.analytic_ik import ur5_tcp_offset
+from planning.cell.config import DEFAULT_MODEL_DIR, SHIPPED_CELLS, shipped_cell
+from planning.cell.fingerprint import artifact_status
+from planning.cell.model import Cell
 from planning.cli.options import cell_folder_arg
 from planning.errors import CellModelError
-from planning.fingerprint import artifact_status
 
 MACHINE_TENDING = SHIPPED_CELLS["machine-tending"]
 #: The learned policies the cell ships: HM-DDPG for every move, SAC for the carrying move.
@@ -23,7 +23,7 @@ SHIPPED_POLICIES = {"hm-ddpg-segment1", "hm-ddpg-segment2", "hm-ddpg-segment3", 
 
 @pytest.fixture(scope="module")
 def cell():
-    return TextileCell(MACHINE_TENDING)
+    return Cell(MACHINE_TENDING)
 
 
 def test_shipped_cells_are_found_by_name_and_a_folder_wins(tmp_path, monkeypatch):
@@ -39,7 +39,7 @@ def test_shipped_cells_are_found_by_name_and_a_folder_wins(tmp_path, monkeypatch
 
 
 def test_it_differs_from_the_textile_cell_in_arm_layout_and_task(cell):
-    textile = TextileCell()
+    textile = Cell()
     assert cell.num_joints == 7 and textile.num_joints == 6
     assert ur5_tcp_offset(cell) is None  # numeric IK: no closed form for this arm
     assert [m.name for m in cell.config.moves] == ["pick-approach", "load-machine", "retreat"]
@@ -96,7 +96,7 @@ def test_every_planner_runs_on_every_move_of_the_second_cell(tmp_path, capsys):
             if r.success:  # the same stages for every planner: a success was re-checked and timed
                 assert r.duration > 0 and np.isfinite(r.min_clearance) and r.min_clearance >= 0
         assert all(r.success for r in records if r.planner == "rrtconnect")
-        assert meta["cell_fingerprint"] == TextileCell(MACHINE_TENDING).fingerprint
+        assert meta["cell_fingerprint"] == Cell(MACHINE_TENDING).fingerprint
 
 
 def test_rl_eval_plays_the_whole_test_set_by_default(tmp_path, capsys):

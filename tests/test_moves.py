@@ -7,10 +7,10 @@ import shutil
 import numpy as np
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR, load_cell_config
-from planning.errors import CellModelError, UnknownSegmentError
-from planning.query import EMPTY_QUERY
+from planning.cell.config import DEFAULT_MODEL_DIR, load_cell_config
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY
+from planning.errors import CellModelError, UnknownMoveError
 from planning.tasks import TaskSampler, load_test_set
 
 CELL_YAML = """
@@ -50,9 +50,9 @@ def test_a_cell_of_point_to_point_moves(point_to_point):
     config = load_cell_config(point_to_point)
     assert [m.name for m in config.moves] == ["home-to-ready", "ready-to-table"] and config.objects == {}
     assert config.move("ready-to-table").number == 2 and config.move("2").name == "ready-to-table"
-    with pytest.raises(UnknownSegmentError, match=r"1 \(home-to-ready\), 2 \(ready-to-table\)"):
+    with pytest.raises(UnknownMoveError, match=r"1 \(home-to-ready\), 2 \(ready-to-table\)"):
         config.move(3)
-    cell = TextileCell(point_to_point)
+    cell = Cell(point_to_point)
     tasks = TaskSampler(cell, 0).sample_many(2, 5)
     for t in tasks:
         assert t.segment == 2 and t.query(cell) == EMPTY_QUERY and t.spots.shape == (1, 3)
@@ -67,7 +67,7 @@ def test_plan_compare_runs_a_point_to_point_cell(point_to_point, capsys):
     from planning.cli.tasks import main as make_tasks
 
     assert make_tasks(["--models", str(point_to_point), "--tasks", "3", "--no-progress"]) == 0
-    assert len(load_test_set(1, cell=TextileCell(point_to_point))) == 3
+    assert len(load_test_set(1, cell=Cell(point_to_point))) == 3
     capsys.readouterr()
     argv = ["--models", str(point_to_point), "--planners", "rrtconnect,spline,hm-ddpg", "--trials", "3", "--workers", "1", "--no-progress"]
     assert compare([*argv, "--segment", "home-to-ready", "--out", str(point_to_point.parent / "a")]) == 0
@@ -103,9 +103,9 @@ def test_cell_yaml_names_every_move_field_it_refuses(point_to_point):
 def test_the_environment_plays_a_point_to_point_move(point_to_point):
     from gymnasium.utils.env_checker import check_env
 
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
 
-    env = TextileCellEnv(2, cell=TextileCell(point_to_point), max_steps=20)
+    env = CellEnv(2, cell=Cell(point_to_point), max_steps=20)
     check_env(env, skip_render_check=True)
     obs, info = env.reset(seed=3)
     assert obs.shape == (16,) and info["task_id"].endswith("-s2-0000")

@@ -11,15 +11,14 @@ import pytest
 import torch
 from helpers_cli import TESTS_DIR, strict_json
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.compare import load_records, run_comparison, run_trial, write_results
-from planning.compare.harness import CERTIFICATE_DISAGREES
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.model import Cell
+from planning.compare import ComparisonSettings, load_records, run_comparison, run_trial, write_results
 from planning.failures import FailureKind
+from planning.pipeline.shortcut import shortcut_margin, shortcut_path
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
 from planning.planners.spline import SplinePlanner
-from planning.shortcut import shortcut_margin, shortcut_path
 from planning.tasks import load_test_set
 from rl.planner import PolicyPlanner
 
@@ -58,7 +57,7 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
     shutil.copytree(DEFAULT_MODEL_DIR, models, ignore=shutil.ignore_patterns("policies"))
     yaml_path = models / "cell.yaml"
     yaml_path.write_text(yaml_path.read_text().replace("[-0.30, 0.10, 0.65]]", "[-0.10, 0.30, 0.70]]"))  # out of reach
-    far_cell = TextileCell(models)
+    far_cell = Cell(models)
     stall = _named(PolicyPlanner(cell, policy="hm-ddpg", max_steps=3), "stall")
     crash = _named(PolicyPlanner(cell, policy="lift", directory=str(constant_policy), max_steps=400), "crash")
     cases = {
@@ -75,14 +74,38 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
         FailureKind.UNCERTIFIED: (cell, _helper(cell, "GrazingPlanner"), seg1, 0.5),  # ends 5-40 um from the beam
         FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
     }
-    # worker_lost needs a worker process that dies: tests/test_faults_round3.py kills a Ray worker for it.
-    assert set(cases) == set(FailureKind) - {FailureKind.WORKER_LOST}
+    # worker_lost needs a worker process that dies: tests/test_faults_round3.py kills a Ray worker for it;
+    # certificate_disagrees needs a wrong certificate: the test below plants one.
+    assert set(cases) == set(FailureKind) - {FailureKind.WORKER_LOST, FailureKind.CERTIFICATE_DISAGREES}
     for kind, (c, planner, task, limit) in cases.items():
         if hasattr(planner, "prepare") and isinstance(planner, PolicyPlanner):
             planner.prepare(int(task.segment))
-        rec, _ = run_trial(c, planner, task, 0, 0, limit, simplify=False)
+        rec, _ = run_trial(c, planner, task, 0, ComparisonSettings(1, seed=0, time_limit=limit, simplify=False))
         assert not rec.success and rec.failure_kind == kind.value, (kind, rec.failure_kind, rec.failure)
-        assert CERTIFICATE_DISAGREES not in rec.failure  # a fit that leaves the limits is no collision
+        assert rec.failure_kind != "certificate_disagrees"  # a fit that leaves the limits is no collision
+
+
+def test_a_proven_trajectory_that_a_sample_refutes_is_a_certificate_bug(cell, monkeypatch):
+    """A certificate that proves what the dense check finds in collision is recorded as
+    ``certificate_disagrees`` (a bug of the certificate, never a success and never blamed on the
+    planner). Planted: the dense check reports a collision on a trajectory the real certificate
+    proves."""
+    import dataclasses
+
+    import planning.compare.harness as harness
+
+    real = harness.check_trajectory
+
+    def refuting(*args, **kwargs):
+        check = real(*args, **kwargs)
+        return dataclasses.replace(check, ok=False, collides=True, reason="collides at t=0.1 s (planted)")
+
+    monkeypatch.setattr(harness, "check_trajectory", refuting)
+    task = load_test_set(1)[0]
+    rec, traj = run_trial(cell, _named(OmplPlanner(cell, algorithm="rrtconnect"), "rrtconnect"), task, 0, ComparisonSettings(1))
+    assert rec.certified and not rec.success and traj is not None
+    assert rec.failure_kind == FailureKind.CERTIFICATE_DISAGREES.value, (rec.failure_kind, rec.failure)
+    assert "certified collision-free" in rec.failure and "planted" in rec.failure
 
 
 def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):
@@ -257,7 +280,7 @@ def test_ompl_paths_and_shortcuts_keep_the_planning_margin(cell):
         task = tasks[task_id]
         raw = planner.plan(task, seed=1, time_limit=5.0, simplify=True)
         assert cell.path_collision_free(raw.path, task.query(cell, margin=margin))
-        rec, _ = run_trial(cell, planner, task, 0, 1, 5.0, simplify=True)
+        rec, _ = run_trial(cell, planner, task, 0, ComparisonSettings(1, seed=1, time_limit=5.0, simplify=True))
         assert rec.success, rec.failure
         raw_edges = {(tuple(a), tuple(b)) for a, b in zip(raw.path[:-1], raw.path[1:])}
         short = np.array(rec.path)

@@ -13,12 +13,12 @@ import pytest
 import yaml
 from helpers_cli import TESTS_DIR, compare_cli
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.compare import run_comparison, run_trial, select_tasks, trial_seed
-from planning.paths import check_trajectory
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.model import Cell
+from planning.compare import ComparisonSettings, run_comparison, run_trial, select_tasks
+from planning.pipeline.metrics import check_trajectory
 from planning.planners import available_planners, load_planner, register_planner, registry
-from planning.tasks import Segment, load_test_set
+from planning.tasks import load_test_set
 
 CLASSICAL = ["rrtconnect", "rrt", "rrtstar", "prm", "aorrtc", "spline"]
 
@@ -44,7 +44,7 @@ def test_planning_never_names_rl_and_the_learned_planners_come_from_the_entry_po
         if re.search(r"\brl\.|\bfrom rl\b|\bimport rl\b", line)
     ]
     assert offenders == []
-    assert "rl" in {e.name for e in importlib.metadata.entry_points(group="textile_cell.planners")}
+    assert "rl" in {e.name for e in importlib.metadata.entry_points(group="planning.planners")}
     code = (
         "import sys; from planning.planners import available_planners; names = available_planners(); "
         "print(','.join(names)); print('torch' in sys.modules, 'rl.planner' in sys.modules)"
@@ -132,16 +132,16 @@ def cell_with_bad_teach_point(tmp_path):
     data = yaml.safe_load((d / "cell.yaml").read_text())
     data["teach_points"][2] = [[-0.50, 0.06, 0.22]]  # the held bobbin's base is below the obstacle's top
     (d / "cell.yaml").write_text(yaml.safe_dump(data))
-    return TextileCell(d)
+    return Cell(d)
 
 
 def test_spline_failures_are_reported_as_failures(cell_with_bad_teach_point):
     cell = cell_with_bad_teach_point
     planner = load_planner("spline", cell)
-    tasks = [t for t in select_tasks(Segment.B_TO_C, 30, seed=0) if t.spots[0][1] < -0.30][:3]
+    tasks = [t for t in select_tasks(2, 30, seed=0) if t.spots[0][1] < -0.30][:3]
     assert tasks
     for k, task in enumerate(tasks):
-        rec, _ = run_trial(cell, planner, task, k, trial_seed(0, k), 0.5, True)
+        rec, _ = run_trial(cell, planner, task, k, ComparisonSettings(1, seed=0, time_limit=0.5, simplify=True))
         assert not rec.success
         assert rec.failure_kind in ("raw_path_invalid", "no_path"), rec.failure
 
@@ -162,7 +162,7 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
     branch, it ends on a nearer one, at the same goal pose."""
     import dataclasses
 
-    from planning.ik import solve_ik
+    from planning.cell.ik import solve_ik
 
     task = select_tasks(2, 1, 3)[0]
     branches = solve_ik(cell, task.goal_pose, task.query(cell, margin=cell.config.planning_margin), rng=0).solutions
@@ -174,7 +174,7 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
     res = planner.plan(far_task, seed=0, time_limit=60.0, simplify=False)
     assert res.found and res.extra["goal_states"] == len(branches)
     assert np.allclose(res.path[-1], near) and not np.allclose(res.path[-1], far)
-    rec, _ = run_trial(cell, planner, far_task, 0, 0, 60.0, simplify=True)
+    rec, _ = run_trial(cell, planner, far_task, 0, ComparisonSettings(1, seed=0, time_limit=60.0, simplify=True))
     assert rec.success, rec.failure  # the harness checks the goal pose, which every branch reaches
 
 
@@ -186,7 +186,7 @@ def test_prm_shares_the_cell_between_its_two_threads(cell):
 
     planner = OmplPlanner(cell, algorithm="prm")
     probe = np.random.default_rng(5).uniform(cell.lower_limits, cell.upper_limits, size=(200, cell.num_joints))
-    from planning.query import EMPTY_QUERY
+    from planning.cell.query import EMPTY_QUERY
 
     before = cell.in_collision_batch(probe, EMPTY_QUERY)
     for task in select_tasks(2, 3, 4):  # the held bobbin, the planning margin
@@ -215,7 +215,7 @@ def test_broken_plugins_and_policy_files_cost_only_their_own_rows(tmp_path, monk
     registry.register_planner("bad-prepare", "helpers_planners:BrokenPreparePlanner")
     registry.register_planner("damaged-policy", "rl.planner:PolicyPlanner", policy="damaged", directory=str(policies))
     names = ["no-import", "rrtconnect", "no-class", "bad-init", "bad-prepare", "damaged-policy"]
-    cmp = run_comparison(TextileCell(), names, segment=2, trials=2, seed=0, time_limit=0.5, simplify=True, progress=False)
+    cmp = run_comparison(Cell(), names, segment=2, trials=2, seed=0, time_limit=0.5, simplify=True, progress=False)
     assert [r.planner for r in cmp.records] == ["rrtconnect", "rrtconnect"]
     assert set(cmp.unavailable) == {"no-import", "no-class", "bad-init", "bad-prepare", "damaged-policy"}
     assert "a_module_that_is_not_there" in cmp.unavailable["no-import"]

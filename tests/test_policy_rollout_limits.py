@@ -5,15 +5,15 @@ import shutil
 
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
+from planning.cell.model import Cell
 from planning.planners.base import PlannerUnavailable
 from rl.planner import SHIPPED_TRAINING_SETTINGS, PolicyPlanner
 
 
 @pytest.mark.parametrize("name", list(SHIPPED_CELLS))
 def test_a_rollout_runs_to_the_policys_own_step_limit(name):
-    cell = TextileCell(SHIPPED_CELLS[name])
+    cell = Cell(SHIPPED_CELLS[name])
     planner = PolicyPlanner(cell, policy="hm-ddpg")
     planner.prepare(2)
     trained = planner._nets[2].meta["provenance"]["max_steps"]
@@ -27,6 +27,6 @@ def test_a_missing_policy_names_the_settings_the_shipped_ones_needed(tmp_path):
     d = tmp_path / "cell"
     shutil.copytree(SHIPPED_CELLS["machine-tending"], d, ignore=shutil.ignore_patterns("policies", "regions"))
     with pytest.raises(PlannerUnavailable) as err:
-        PolicyPlanner(TextileCell(d), policy="hm-ddpg").prepare(1)
+        PolicyPlanner(Cell(d), policy="hm-ddpg").prepare(1)
     assert SHIPPED_TRAINING_SETTINGS == "--gamma 0.9 --max-steps 400"
     assert f"--algo hm-ddpg {SHIPPED_TRAINING_SETTINGS} --export" in str(err.value)

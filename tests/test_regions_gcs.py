@@ -1,4 +1,4 @@
-"""Convex regions (``planning.regions``) and the ``gcs`` planner that reads them."""
+"""Convex regions (``planning.regions.iris``) and the ``gcs`` planner that reads them."""
 
 import shutil
 
@@ -7,13 +7,13 @@ import pytest
 from helpers_cli import run_module
 from pydrake.geometry.optimization import HPolyhedron
 
-from planning.cell import TextileCell
-from planning.cell_config import DEFAULT_MODEL_DIR
-from planning.compare import run_trial
+from planning.cell.config import DEFAULT_MODEL_DIR
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY as NONE
+from planning.compare import ComparisonSettings, run_trial
 from planning.planners.base import PlannerUnavailable
 from planning.planners.registry import load_planner
-from planning.query import EMPTY_QUERY as NONE
-from planning.regions import (
+from planning.regions.iris import (
     CORNER_CHAIN_POINTS,
     CORNER_RAY_FRACTIONS,
     audit_regions,
@@ -25,7 +25,7 @@ from planning.regions import (
     save_regions,
     scaled_about_centre,
 )
-from planning.tasks import Segment, load_test_set
+from planning.tasks import load_test_set
 
 
 def _models_without_regions(tmp_path):
@@ -52,12 +52,12 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     n = int(np.ceil(np.linalg.norm(task.goal_q - task.start_q) / 0.08))
     boxes = {f"box{k:03d}": HPolyhedron.MakeBox(q - 0.06, q + 0.06) for k, q in enumerate(np.linspace(task.start_q, task.goal_q, n + 1))}
     models = _models_without_regions(tmp_path)
-    save_regions(boxes, regions_path(Segment.C_TO_A, models), fingerprint=cell.fingerprint)
+    save_regions(boxes, regions_path(3, models), fingerprint=cell.fingerprint)
     assert len(load_regions(3, models)) == len(boxes)
-    local = TextileCell(models)
+    local = Cell(models)
     planner = load_planner("gcs", local)
     planner.prepare(3)
-    rec, _ = run_trial(local, planner, task, 0, 0, 10.0, simplify=True)
+    rec, _ = run_trial(local, planner, task, 0, ComparisonSettings(1, seed=0, time_limit=10.0, simplify=True))
     assert rec.success, rec.failure
     assert 2 <= rec.extra["regions"] <= len(boxes)  # the chain's regions on the shortest sequences
     assert rec.extra["joined_ends"] == 0
@@ -67,11 +67,11 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     # Without the boxes at the two ends, start and goal lie outside every region: each is joined
     # to the nearest region by a straight edge that keeps the margin.
     inner = dict(list(boxes.items())[2:-2])
-    save_regions(inner, regions_path(Segment.C_TO_A, models), fingerprint=cell.fingerprint)
-    planner = load_planner("gcs", TextileCell(models))
+    save_regions(inner, regions_path(3, models), fingerprint=cell.fingerprint)
+    planner = load_planner("gcs", Cell(models))
     planner.prepare(3)
     assert not any(r.PointInSet(task.start_q) or r.PointInSet(task.goal_q) for r in inner.values())
-    rec, _ = run_trial(local, planner, task, 0, 0, 10.0, simplify=False)
+    rec, _ = run_trial(local, planner, task, 0, ComparisonSettings(1, seed=0, time_limit=10.0, simplify=False))
     assert rec.success, rec.failure
     assert rec.extra["joined_ends"] == 2
     path = np.array(rec.path)
@@ -80,17 +80,17 @@ def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
 
 
 def test_gcs_without_regions_is_not_run(tmp_path):
-    bare = TextileCell(_models_without_regions(tmp_path))
+    bare = Cell(_models_without_regions(tmp_path))
     with pytest.raises(PlannerUnavailable, match=r"cell-regions --models \S+ --segment 2"):
         load_planner("gcs", bare).prepare(2)
 
 
 @pytest.mark.slow  # 1000 collision checks a region
-@pytest.mark.parametrize("segment", list(Segment))
+@pytest.mark.parametrize("segment", [1, 2, 3])
 def test_every_shipped_region_is_collision_free_on_1000_points(cell, segment):
     """The shipped regions hold what gcs assumes: 1000 points drawn in each (a seed that
     certification never used), in the segment's bobbin envelope, none in collision."""
-    from planning.regions import region_query
+    from planning.regions.iris import region_query
 
     # A segment without shipped regions has nothing to check (gcs lists itself as not run there);
     # issue 12 ships regions once candidates pass this check, and from then on it runs.
@@ -127,10 +127,10 @@ def test_gcs_leaves_out_a_region_whose_piece_collides(cell, tmp_path):
     knots = taught_route(cell, task).knots
     boxes = _chain(task.start_q, task.goal_q) + [box for a, b in zip(knots[:-1], knots[1:]) for box in _chain(a, b)]
     models = _models_without_regions(tmp_path)
-    save_regions({f"box{k:03d}": box for k, box in enumerate(boxes)}, regions_path(Segment.A_TO_B, models), fingerprint=cell.fingerprint)
-    local = TextileCell(models)
+    save_regions({f"box{k:03d}": box for k, box in enumerate(boxes)}, regions_path(1, models), fingerprint=cell.fingerprint)
+    local = Cell(models)
     planner = load_planner("gcs", local)
-    rec, _ = run_trial(local, planner, task, 0, 0, 30.0, simplify=True)
+    rec, _ = run_trial(local, planner, task, 0, ComparisonSettings(1, seed=0, time_limit=30.0, simplify=True))
     assert rec.success, rec.failure
     assert rec.extra["regions_left_out"] >= 1
 
@@ -154,7 +154,7 @@ def test_the_audit_reports_colliding_regions_and_exits_1(tmp_path, capsys):
     from planning.cli.regions import main
 
     models = _models_without_regions(tmp_path)
-    cell = TextileCell(models)
+    cell = Cell(models)
     box = HPolyhedron.MakeBox(cell.home - 0.4, cell.home + 0.4)  # home sits just behind the beam
     save_regions({"segment2_00": box}, regions_path(2, models), fingerprint=cell.fingerprint)
     assert main(["--segment", "2", "--audit", "1", "--models", str(models)]) == 1
@@ -179,7 +179,7 @@ def test_certify_only_rewrites_the_regions_and_shows_progress(tmp_path, capsys):
     from planning.cli.regions import main
 
     models = _models_without_regions(tmp_path)
-    cell = TextileCell(models)
+    cell = Cell(models)
     tiny = HPolyhedron.MakeBox(cell.home - 0.01, cell.home + 0.01)  # free: home clears everything
     save_regions({"segment2_00": tiny}, regions_path(2, models), fingerprint=cell.fingerprint)
     assert main(["--segment", "2", "--certify-only", "--models", str(models)]) == 0
@@ -205,11 +205,11 @@ def test_a_budgeted_growth_saves_as_it_goes_and_resumes(tmp_path, capsys):
     where it stands; the next run resumes there. (A growth resumed after one region gave the
     same two regions as an uninterrupted one, checked once, 2026-12-16: 229 s here.)"""
     from planning.cli.regions import main
-    from planning.region_growth import grow_regions
-    from planning.regions import load_growth, save_regions
+    from planning.regions.growth import grow_regions
+    from planning.regions.iris import load_growth, save_regions
 
     models = _models_without_regions(tmp_path)
-    cell = TextileCell(models)
+    cell = Cell(models)
     path = regions_path(3, models)
     small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
     first = grow_regions(
@@ -235,11 +235,11 @@ def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_fo
     further) and ends with the regions of an uninterrupted growth."""
     import time
 
-    from planning.region_growth import grow_regions
-    from planning.regions import OutOfTime, certify_region, growth_domain, load_growth, region_query, save_regions
+    from planning.regions.growth import grow_regions
+    from planning.regions.iris import OutOfTime, certify_region, growth_domain, load_growth, region_query, save_regions
 
     models = _models_without_regions(tmp_path)
-    cell = TextileCell(models)
+    cell = Cell(models)
     small = dict(samples=2000, chains=4, edges=50, dense_samples=2000)
     # The box of +-0.6 rad about the home posture collides at its corners: the first round cuts,
     # and the second would start after the deadline.
@@ -279,11 +279,11 @@ def test_a_time_budget_stops_between_certification_rounds_and_keeps_the_round_fo
 @pytest.mark.slow  # grows a region
 def test_a_bounded_growth_keeps_its_regions_near_their_seeds_and_resumes_with_its_own_bound(tmp_path, capsys):
     from planning.cli.regions import main
-    from planning.region_growth import grow_regions
-    from planning.regions import growth_domain, load_growth, sample_region, save_regions
+    from planning.regions.growth import grow_regions
+    from planning.regions.iris import growth_domain, load_growth, sample_region, save_regions
 
     models = _models_without_regions(tmp_path)
-    cell = TextileCell(models)
+    cell = Cell(models)
     q = cell.home
     box = growth_domain(cell, q, 0.3)
     assert box.PointInSet(q + 0.29) and not box.PointInSet(q + 0.31)

@@ -6,10 +6,10 @@ import shutil
 import numpy as np
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import SHIPPED_CELLS
-from planning.region_growth import grow_regions
-from planning.regions import regions_path, save_regions
+from planning.cell.config import SHIPPED_CELLS
+from planning.cell.model import Cell
+from planning.regions.growth import grow_regions
+from planning.regions.iris import regions_path, save_regions
 
 pytest.importorskip("ray")
 pytestmark = pytest.mark.ray  # grows regions and starts Ray
@@ -35,7 +35,7 @@ def same_growth(a, b) -> bool:
 def cell(tmp_path_factory):
     models = tmp_path_factory.mktemp("cell") / "textile"
     shutil.copytree(SHIPPED_CELLS["textile"], models, ignore=shutil.ignore_patterns("policies", "regions", "machine_tending"))
-    return TextileCell(models)
+    return Cell(models)
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
 from planning.cli.compare import main
 from planning.cli.tasks import main as cell_tasks
 from planning.compare import load_records

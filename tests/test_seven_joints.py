@@ -8,8 +8,8 @@ import shutil
 
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
+from planning.cell.model import Cell
 
 
 @pytest.fixture()
@@ -25,11 +25,11 @@ def seven(tmp_path):
 def test_a_seven_joint_environment_passes_the_checker(seven):
     from gymnasium.utils.env_checker import check_env
 
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
 
-    cell = TextileCell(seven)
+    cell = Cell(seven)
     assert cell.num_joints == 7
-    env = TextileCellEnv(1, cell=cell, max_steps=15)
+    env = CellEnv(1, cell=cell, max_steps=15)
     assert env.observation_space.shape == (17,) and env.action_space.shape == (7,)
     check_env(env, skip_render_check=True)
 

@@ -4,8 +4,8 @@ and no planner's row holds a path it did not find."""
 import numpy as np
 import pytest
 
-from planning.cell import TextileCell
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
+from planning.cell.model import Cell
 from planning.compare import ComparisonSettings, compare_planners
 from planning.planners import registry
 from planning.planners.ompl import OmplPlanner
@@ -14,7 +14,7 @@ from planning.tasks import load_test_set
 
 @pytest.fixture(scope="module", params=list(SHIPPED_CELLS))
 def any_cell(request):
-    return TextileCell(SHIPPED_CELLS[request.param])
+    return Cell(SHIPPED_CELLS[request.param])
 
 
 def test_a_task_is_read_only(any_cell):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planning.timing import RAMP_INTERVALS, TimingError, densify, limit_ratios, straight_line_trajectory, time_parameterize
+from planning.pipeline.timing import RAMP_INTERVALS, TimingError, densify, limit_ratios, straight_line_trajectory, time_parameterize
 
 V = np.full(6, np.pi)
 A = np.array([4.0, 4.0, 4.0, 8.0, 8.0, 8.0])
@@ -73,7 +73,7 @@ def test_a_straight_path_is_timed_in_closed_form_as_toppra_times_it(length, monk
     """Waypoints on one segment (densified or not) get the closed-form trapezoid or triangle:
     the duration TOPP-RA's grid gives for the same path (forced through TOPP-RA here), the
     limits held at every sample, the ends at rest on the waypoints, the speed bounds sound."""
-    import planning.timing as timing
+    import planning.pipeline.timing as timing
 
     rng = np.random.default_rng(int(length * 100))
     a = rng.normal(size=6)

@@ -276,11 +276,11 @@ def test_hm_and_ori_see_the_same_noise_for_a_seed(tmp_path):
     family for one seed, whatever their replay memories draw and however long their earlier
     episodes were."""
     from rl.algorithms import make_model
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
 
     episodes = {}
     for algo in ("hm-ddpg", "ddpg", "hm1"):
-        env = TextileCellEnv(2, max_steps=30)
+        env = CellEnv(2, max_steps=30)
         model = make_model(algo, env, seed=11, hp=Hyperparameters(learning_starts=40, net_arch=[16, 16]))
         noise, seen = model.action_noise, [[]]
 
@@ -315,10 +315,10 @@ def test_fast_ddpg_makes_the_same_update_as_sb3_ddpg():
     from stable_baselines3 import DDPG
     from stable_baselines3.common.logger import configure
 
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
     from rl.fast_ddpg import FastDDPG
 
-    env = TextileCellEnv(2, max_steps=30)
+    env = CellEnv(2, max_steps=30)
     kw = dict(
         learning_rate=1e-3,
         gamma=0.9,
@@ -374,11 +374,11 @@ def test_checkpoint_adapter_round_trip(tmp_path, algo):
     tensors (policy and optimisers), counters, the replay memory, the noise, the generators."""
     from rl import checkpoint
     from rl.algorithms import make_model
-    from rl.env import TextileCellEnv
+    from rl.env import CellEnv
 
     config = _config(algo=algo, episodes=3)
     trained = train(config, tmp_path / "run", progress=False).model
-    env = TextileCellEnv(2, max_steps=40)
+    env = CellEnv(2, max_steps=40)
     env.reset(seed=3)
     folder = tmp_path / "ckpt"
     folder.mkdir()
@@ -386,7 +386,7 @@ def test_checkpoint_adapter_round_trip(tmp_path, algo):
     checkpoint.write(folder, trained, env, counters)
     np_state, torch_state = np.random.get_state(), torch.get_rng_state()
 
-    fresh_env = TextileCellEnv(2, max_steps=40)
+    fresh_env = CellEnv(2, max_steps=40)
     fresh = make_model(algo, fresh_env, seed=99, noise=config.noise, hp=config.hp)
     np.random.seed(1)
     torch.manual_seed(1)

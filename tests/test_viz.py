@@ -35,7 +35,7 @@ def test_cell_view_serves_on_loopback_only():
 
 
 def test_start_meshcat_warns_when_exposed(capsys):
-    from planning.viz import start_meshcat
+    from planning.cell.viz import start_meshcat
 
     local = start_meshcat(port=0)
     assert local.port() > 0 and listening_addresses(local.port()) == {"127.0.0.1"}

@@ -11,7 +11,7 @@ import sys
 
 from planning.cli.meshcat_options import add_meshcat_options
 from planning.cli.options import add_model_dir_option, path_arg
-from planning.errors import CellModelError, UnknownSegmentError
+from planning.errors import CellModelError, UnknownMoveError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,18 +32,18 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        from planning.cell import TextileCell
+        from planning.cell.model import Cell
+        from planning.cell.viz import draw_cell_data, draw_frame, draw_task_objects, set_overview_camera, start_meshcat
         from planning.files import OutputError, check_writable_file
         from planning.tasks import TaskSampler
-        from planning.viz import draw_cell_data, draw_frame, draw_task_objects, set_overview_camera, start_meshcat
 
         if args.html is not None:
             check_writable_file(args.html, what="--html file")
         meshcat = start_meshcat(args.host, args.port)
-        cell = TextileCell(args.models, meshcat=meshcat)
+        cell = Cell(args.models, meshcat=meshcat)
         segment = cell.config.move(args.segment).number
         task = TaskSampler(cell, args.seed).sample(segment)
-    except (CellModelError, UnknownSegmentError, OutputError, ValueError, RuntimeError) as exc:
+    except (CellModelError, UnknownMoveError, OutputError, ValueError, RuntimeError) as exc:
         print(f"cell-view: error: {exc}", file=sys.stderr)
         return 2
     q = task.start_q if args.at == "start" else task.goal_q
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.html} (open it in a browser; it needs no server)")
         return 0
     print(f"Meshcat is serving the cell at {meshcat.web_url()}  (Ctrl-C to stop)")
-    from planning.viz import serve_until_interrupted
+    from planning.cell.viz import serve_until_interrupted
 
     serve_until_interrupted()
     return 0

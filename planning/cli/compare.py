@@ -9,7 +9,7 @@ import sys
 
 from planning.cli.compare_options import build_parser, take_resumed_settings
 from planning.cli.options import address_or_environment
-from planning.errors import UnknownSegmentError
+from planning.errors import UnknownMoveError
 
 
 def _error(msg: str) -> int:
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(args) -> int:
-    from planning.cell_config import load_cell_config
+    from planning.cell.config import load_cell_config
     from planning.errors import CellModelError
     from planning.planners.registry import available_planners, planner_entry, planner_names, register_from_spec
 
@@ -54,7 +54,7 @@ def _main(args) -> int:
         segment = None if every else config.move(args.segment).number
     except CellModelError as exc:
         return _error(str(exc))
-    except UnknownSegmentError as exc:
+    except UnknownMoveError as exc:
         return _error(f"{exc} Or 'all' for every one in one run.")
     if every and (args.html is not None or args.meshcat):
         return _error("--html and --meshcat replay one segment: give a segment's number with them.")
@@ -69,7 +69,7 @@ def _main(args) -> int:
     except argparse.ArgumentTypeError as exc:
         return _error(str(exc))
     try:
-        settings = ComparisonSettings(args.trials, args.seed, args.time_limit, args.simplify, args.timing, args.workers, args.address)
+        settings = ComparisonSettings.from_json(vars(args), workers=args.workers, address=args.address)
     except SettingsError as exc:
         return _error(f"--{exc.field.replace('_', '-')} {exc.requirement}")
     if every:
@@ -108,7 +108,7 @@ def _compare_segment(args, names: list[str], settings, segment) -> int:
     out = args.out or default_out(int(segment), args.seed)
     meshcat = None
     if args.html is not None or args.meshcat:
-        from planning.viz import start_meshcat
+        from planning.cell.viz import start_meshcat
 
         meshcat = start_meshcat(args.host, args.port)
     also = (args.html,) if args.html is not None else ()
@@ -125,7 +125,7 @@ def _compare_segment(args, names: list[str], settings, segment) -> int:
     if what is None:
         print("no successful trajectory to replay")
         return 0
-    from planning.viz import deliver_replay
+    from planning.cell.viz import deliver_replay
 
     deliver_replay(meshcat, what, html=args.html, serve=args.meshcat)
     return 0

@@ -24,12 +24,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from planning.cell import TextileCell
+    from planning.cell.fingerprint import artifact_status, stamp_artifact
+    from planning.cell.model import Cell
     from planning.errors import CellModelError
-    from planning.fingerprint import artifact_status, stamp_artifact
 
     try:
-        cell = TextileCell(args.models)  # a cell that cannot load has no fingerprint worth printing
+        cell = Cell(args.models)  # a cell that cannot load has no fingerprint worth printing
         config, fingerprint = cell.config, cell.fingerprint
     except CellModelError as exc:
         print(f"cell-fingerprint: error: {exc}", file=sys.stderr)

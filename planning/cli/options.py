@@ -7,7 +7,7 @@ import math
 import os
 from pathlib import Path
 
-from planning.cell_config import SHIPPED_CELLS
+from planning.cell.config import SHIPPED_CELLS
 from planning.sockets import grpc_answer
 
 
@@ -22,7 +22,7 @@ def add_model_dir_option(
 
 def cell_folder_arg(text: str) -> Path:
     """An argparse ``type`` for a cell: a folder that exists, else a shipped cell's name
-    (:data:`planning.cell_config.SHIPPED_CELLS`). Anything else is refused here, naming both."""
+    (:data:`planning.cell.config.SHIPPED_CELLS`). Anything else is refused here, naming both."""
     path = path_arg(text)
     if path.is_dir():
         return path

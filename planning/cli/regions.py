@@ -22,7 +22,7 @@ from planning.cli.options import (
     positive_float_arg,
     ray_address_arg,
 )
-from planning.errors import CellModelError, UnknownSegmentError
+from planning.errors import CellModelError, UnknownMoveError
 
 #: The options (flag, argparse keywords), in the order of ``--help``.
 _OPTIONS: list[tuple[str, dict]] = [
@@ -78,7 +78,7 @@ def _say(line: str) -> None:  # progress and notices go to stderr
 def _run(cell, seg: int, args: argparse.Namespace) -> int:
     """One move: audit, certify again or grow; 0, or 1 for an audit that found a collision."""
     from planning.interrupts import interruptible
-    from planning.region_jobs import GrowthSettings, audit_move, certify_move, grow_move
+    from planning.regions.jobs import GrowthSettings, audit_move, certify_move, grow_move
 
     if args.audit is not None:
         audit = audit_move(cell, seg, chains=args.audit, seed=args.seed)
@@ -103,17 +103,17 @@ def _run(cell, seg: int, args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _checked(build_parser(), argv)
-    from planning.cell import TextileCell
+    from planning.cell.fingerprint import StaleArtifactError
+    from planning.cell.model import Cell
     from planning.files import OutputError, RunFolder, check_writable_dir
-    from planning.fingerprint import StaleArtifactError
     from planning.interrupts import EXIT_INTERRUPTED
-    from planning.region_jobs import GrowthRefused
-    from planning.regions import RegionFileError, regions_path
+    from planning.regions.iris import RegionFileError, regions_path
+    from planning.regions.jobs import GrowthRefused
 
     try:
-        cell = TextileCell(args.models)
+        cell = Cell(args.models)
         segments = [m.number for m in cell.config.moves] if str(args.segment).lower() == "all" else [cell.config.move(args.segment).number]
-    except (CellModelError, FileNotFoundError, UnknownSegmentError) as exc:
+    except (CellModelError, FileNotFoundError, UnknownMoveError) as exc:
         print(f"cell-regions: {exc}", file=sys.stderr)
         return 2
     lock, growing, folder = None, args.audit is None and not args.certify_only, regions_path(segments[0], cell.config.model_dir).parent

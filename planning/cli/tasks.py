@@ -31,8 +31,8 @@ def _error(msg: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from planning.cell import TextileCell
-    from planning.errors import CellModelError, UnknownSegmentError
+    from planning.cell.model import Cell
+    from planning.errors import CellModelError, UnknownMoveError
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
     from planning.tasks import write_test_set
 
@@ -41,10 +41,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.seed is not None and args.seed < 0:
         return _error(f"--seed must be a whole number >= 0, got {args.seed}.")
     try:
-        cell = TextileCell(args.models)
+        cell = Cell(args.models)
         moves = cell.config.moves
         segments = [m.number for m in moves] if str(args.segment).lower() == "all" else [cell.config.move(args.segment).number]
-    except (UnknownSegmentError, CellModelError) as exc:
+    except (UnknownMoveError, CellModelError) as exc:
         return _error(str(exc))
     from planning.files import OutputError, check_writable_dir
 

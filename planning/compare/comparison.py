@@ -9,22 +9,22 @@ import time
 from collections.abc import Callable, Iterable
 from contextlib import ExitStack
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.compare.backends import parallel_trials
 from planning.compare.harness import TrialContext, failed_record, load_planners, select_tasks
 from planning.compare.records import Comparison, TrialRecord, WorkerLost
 from planning.compare.settings import ComparisonSettings, SettingsError
 from planning.failures import FailureKind
+from planning.pipeline.timing import TimedPath
 from planning.planners.registry import check_planner_names, planner_entry
-from planning.tasks import Segment, Task
-from planning.timing import TimedPath
+from planning.tasks import Task
 
 
 def run_comparison(
-    cell: TextileCell,
+    cell: Cell,
     planner_names: list[str],
     *,
-    segment: int | Segment,
+    segment: int,
     trials: int,
     seed: int,
     time_limit: float,
@@ -43,14 +43,14 @@ def run_comparison(
             trials than the test set holds, no planner named, or a name given twice (its
             trials would count twice).
     """
-    settings = ComparisonSettings(trials, seed, time_limit, simplify, timing, workers)
+    settings = ComparisonSettings(trials=trials, seed=seed, time_limit=time_limit, simplify=simplify, timing=timing, workers=workers)
     return compare_planners(cell, planner_names, segment, settings, progress=progress, on_record=on_record)
 
 
 def compare_planners(
-    cell: TextileCell,
+    cell: Cell,
     planner_names: list[str],
-    segment: int | Segment,
+    segment: int,
     settings: ComparisonSettings,
     *,
     progress: bool = True,
@@ -69,7 +69,7 @@ def compare_planners(
 
     ``settings.workers`` > 1 (or a cluster ``settings.address``) runs the trials on workers
     (:mod:`planning.compare.backends`: Ray actors, or a process pool where Ray is not installed),
-    each with a :class:`TextileCell` of its own from the same model folder and the same registry; every
+    each with a :class:`Cell` of its own from the same model folder and the same registry; every
     trial's seed comes from ``(seed, trial)`` alone, so the records are those of a serial run
     (apart from the timing columns, and PRM, which is not seed-deterministic), in the same order.
 
@@ -77,7 +77,7 @@ def compare_planners(
         KeyError: a planner name is not registered (the message lists the valid ones).
         ValueError: more trials than the test set holds, no planner named, or a name given twice.
     """
-    seg = cell.config.move(int(segment)).number  # UnknownSegmentError lists the cell's moves
+    seg = cell.config.move(int(segment)).number  # UnknownMoveError lists the cell's moves
     check_planner_names(planner_names)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
@@ -133,7 +133,7 @@ def _progress_bar(total: int, done: int, segment: int):
     return tqdm(total=total, initial=done, desc=f"segment {segment}", unit="trial", leave=False)
 
 
-def _open_workers(stack: ExitStack, cell: TextileCell, names: list[str], segment: int, settings: ComparisonSettings, jobs: int):
+def _open_workers(stack: ExitStack, cell: Cell, names: list[str], segment: int, settings: ComparisonSettings, jobs: int):
     """The workers for ``jobs`` trials (:func:`planning.compare.backends.parallel_trials`), closed with ``stack``."""
     try:
         return stack.enter_context(parallel_trials(str(cell.config.model_dir), names, segment, settings, jobs, backend=settings.backend))

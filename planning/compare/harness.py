@@ -22,13 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.certificate import Certificate, certify_trajectory
+from planning.cell.ik import solve_ik
+from planning.cell.model import Cell
 from planning.compare.records import TrialRecord
 from planning.compare.settings import MAX_SEED, TIMINGS, ComparisonSettings
 from planning.failures import FailureKind, StopReason, parse_enum
-from planning.ik import solve_ik
-from planning.paths import (
+from planning.pipeline.certificate import Certificate, certify_trajectory
+from planning.pipeline.metrics import (
     TrajectoryCheck,
     check_trajectory,
     dense_samples,
@@ -38,11 +38,11 @@ from planning.paths import (
     path_collision_free,
     within_position_limits,
 )
+from planning.pipeline.shortcut import Shortcut, polyline_free, shortcut_path
+from planning.pipeline.timing import TimedPath, TimingError, densify, time_parameterize
 from planning.planners.base import PathKind, Planner, PlannerUnavailable, PlanResult
 from planning.planners.registry import load_planner, restore_registry
-from planning.shortcut import Shortcut, polyline_free, shortcut_path
-from planning.tasks import Segment, Task, load_test_set
-from planning.timing import TimedPath, TimingError, densify, time_parameterize
+from planning.tasks import Task, load_test_set
 
 #: Straight segments of linear paths are densified to this step (rad) before the spline fit.
 DENSIFY_STEP = 0.1
@@ -63,9 +63,7 @@ def trial_seed(seed: int, trial: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(trial)]).generate_state(1)[0])
 
 
-def select_tasks(
-    segment: int | Segment, trials: int, seed: int, *, directory: Path | None = None, cell: TextileCell | None = None
-) -> list[Task]:
+def select_tasks(segment: int, trials: int, seed: int, *, directory: Path | None = None, cell: Cell | None = None) -> list[Task]:
     """``trials`` distinct tasks of the frozen test set (in ``directory``, else ``cell``'s own,
     checked to be made for it; default the shipped ``models/test_sets``), chosen by ``seed``."""
     tasks = load_test_set(segment, directory=directory, cell=cell)
@@ -75,7 +73,7 @@ def select_tasks(
     return [tasks[i] for i in idx]
 
 
-def _joint_array(cell: TextileCell, value, name: str) -> np.ndarray:
+def _joint_array(cell: Cell, value, name: str) -> np.ndarray:
     """``value`` as an (n >= 2, joints) array of finite joint angles within the limits (rad)."""
     try:
         arr = np.asarray(value, dtype=float)
@@ -119,7 +117,7 @@ def _count(value, name: str) -> int:
     return n
 
 
-def validate_plan(cell: TextileCell, task: Task, res: object) -> tuple[np.ndarray, np.ndarray, PathKind] | None:
+def validate_plan(cell: Cell, task: Task, res: object) -> tuple[np.ndarray, np.ndarray, PathKind] | None:
     """Check a planner's answer before anything is done with it.
 
     Returns ``(path, raw_path, path_kind)``, the paths as arrays (rad), when a path was found,
@@ -159,8 +157,8 @@ def _where(exc: BaseException) -> str:
     return f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
 
 
-def goal_ik_time(cell: TextileCell, task: Task) -> float:
-    """Seconds the cell's IK (:func:`planning.ik.solve_ik`, the closed form for a UR5) takes to
+def goal_ik_time(cell: Cell, task: Task) -> float:
+    """Seconds the cell's IK (:func:`planning.cell.ik.solve_ik`, the closed form for a UR5) takes to
     solve ``task``'s goal pose on this machine now, in the task's query; 0 when the goal
     is a joint configuration (``goal_ik_calls`` 0: segment 3's home A). The test set stores the
     goal configuration that IK found when the set was made; this re-solve (seeded by the task,
@@ -174,29 +172,22 @@ def goal_ik_time(cell: TextileCell, task: Task) -> float:
 
 
 def run_trial(
-    cell: TextileCell,
-    planner: Planner,
-    task: Task,
-    trial: int,
-    seed: int,
-    time_limit: float,
-    simplify: bool,
-    *,
-    ik_time: float = 0.0,
-    timing: str = "toppra",
+    cell: Cell, planner: Planner, task: Task, trial: int, settings: ComparisonSettings, *, ik_time: float = 0.0
 ) -> tuple[TrialRecord, TimedPath | None]:
-    """One task through the pipeline every planner shares, stage by stage:
+    """Trial number ``trial`` of a comparison run with ``settings``: ``task`` through the
+    pipeline every planner shares, the planner seeded with ``trial_seed(settings.seed, trial)``
+    and stopped at ``settings.time_limit`` (s) at the latest, stage by stage:
 
     1. plan, and validate the answer (:func:`validate_plan`);
-    2. check the raw path as the planner meant it (:func:`planning.paths.path_collision_free`);
-    3. with ``simplify``, shortcut it (:func:`planning.shortcut.shortcut_path`; a spline's
+    2. check the raw path as the planner meant it (:func:`planning.pipeline.metrics.path_collision_free`);
+    3. with ``settings.simplify``, shortcut it (:func:`planning.pipeline.shortcut.shortcut_path`; a spline's
        knots too, kept as a polyline only if that polyline is collision-free);
     4. time it (TOPP-RA) and certify it collision-free
-       (:func:`planning.certificate.certify_trajectory`); if a valid linear path's trajectory
+       (:func:`planning.pipeline.certificate.certify_trajectory`); if a valid linear path's trajectory
        is not proven, fit it closer (:data:`REFINE_STEPS`) and time again; with
-       ``timing="ruckig"``, smooth the trajectory with jerk limits
-       (:func:`planning.jerk_timing.smooth_with_ruckig`) and certify that one; then re-check
-       the final trajectory densely (:func:`planning.paths.check_trajectory`: limits, jerk
+       ``settings.timing == "ruckig"``, smooth the trajectory with jerk limits
+       (:func:`planning.pipeline.jerk_timing.smooth_with_ruckig`) and certify that one; then re-check
+       the final trajectory densely (:func:`planning.pipeline.metrics.check_trajectory`: limits, jerk
        with Ruckig, collisions at samples, the goal), the certificate's cross-check;
     5. measure.
 
@@ -209,15 +200,16 @@ def run_trial(
     Never raises for a planner's failure: it is recorded with its :class:`FailureKind`.
     Ctrl-C (KeyboardInterrupt) passes.
     """
+    seed, timing = trial_seed(settings.seed, trial), settings.timing
     rec = TrialRecord(
         planner.name, int(task.segment), trial, task.task_id, seed, success=False, timing=timing, cell_fingerprint=cell.fingerprint
     )
     if getattr(planner, "uses_task_goal", True):
         rec.ik_time = float(ik_time)
     try:
-        path, kind = _plan_stage(cell, planner, task, rec, seed=seed, time_limit=time_limit, simplify=simplify)
+        path, kind = _plan_stage(cell, planner, task, rec, seed=seed, time_limit=settings.time_limit, simplify=settings.simplify)
         _raw_check_stage(cell, task, path, kind, rec)
-        if simplify:
+        if settings.simplify:
             path, kind = _shortcut_stage(cell, task, path, kind, rec)
         rec.waypoints = len(path)
         rec.path = path.tolist()
@@ -242,7 +234,7 @@ class _TrialFailed(Exception):
 
 
 def _plan_stage(
-    cell: TextileCell, planner: Planner, task: Task, rec: TrialRecord, *, seed: int, time_limit: float, simplify: bool
+    cell: Cell, planner: Planner, task: Task, rec: TrialRecord, *, seed: int, time_limit: float, simplify: bool
 ) -> tuple[np.ndarray, PathKind]:
     """Stage 1: plan and validate the answer; the planner's counts and notes go to ``rec``.
     Returns the path to time (rad) and its kind."""
@@ -263,7 +255,8 @@ def _plan_stage(
     rec.stopped_by = stopped_by.value if stopped_by is not None else ""
     rec.progress = [[float(t), float(c)] for t, c in (res.progress or [])]
     notes = {str(k): v for k, v in (res.extra or {}).items() if isinstance(v, (bool, int, float, str))}
-    rec.extra = ({"fallback": bool(res.fallback)} if res.fallback is not None else {}) | notes
+    rec.fallback = bool(res.fallback) if res.fallback is not None else None
+    rec.extra = notes
     if checked is None:
         raise _TrialFailed(failure_kind or FailureKind.NO_PATH, res.message or "no path found")
     path, raw, kind = checked
@@ -273,7 +266,7 @@ def _plan_stage(
     return path, kind
 
 
-def _raw_check_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord) -> None:
+def _raw_check_stage(cell: Cell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord) -> None:
     """Stage 2: the raw path, as the planner meant it, is collision-free in the task's query."""
     ok, where = path_collision_free(cell, path, kind, task)
     if not ok:
@@ -281,7 +274,7 @@ def _raw_check_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: Path
         raise _TrialFailed(FailureKind.RAW_PATH_INVALID, f"the planner's path collides: {where}")
 
 
-def _shortcut_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord) -> tuple[np.ndarray, PathKind]:
+def _shortcut_stage(cell: Cell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord) -> tuple[np.ndarray, PathKind]:
     """Stage 3: the one shortcutter; a spline's knots become a polyline only if it is free."""
     t0 = time.perf_counter()
     query = task.query(cell)
@@ -295,9 +288,9 @@ def _shortcut_stage(cell: TextileCell, task: Task, path: np.ndarray, kind: PathK
 
 
 def _timing_stage(
-    cell: TextileCell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord, timing: str
+    cell: Cell, task: Task, path: np.ndarray, kind: PathKind, rec: TrialRecord, timing: str
 ) -> tuple[TimedPath, TrajectoryCheck]:
-    """Stage 4: TOPP-RA and the certificate (:func:`planning.certificate.certify_trajectory`),
+    """Stage 4: TOPP-RA and the certificate (:func:`planning.pipeline.certificate.certify_trajectory`),
     refitting a linear path closer while its trajectory is not proven collision-free or leaves
     the joint position limits (at the dense check's sample times); with
     ``timing="ruckig"`` the jerk-limited smoothing, certified again. Then the dense sampled
@@ -306,7 +299,7 @@ def _timing_stage(
     queries found (``timing_collision``), no proof (``uncertified``), the goal
     (``goal_miss``)."""
     # A spline's knots are timed as they are; so is one straight edge, which a denser fit
-    # would not change (it is timed in closed form, planning.timing.straight_line_trajectory).
+    # would not change (it is timed in closed form, planning.pipeline.timing.straight_line_trajectory).
     steps = (DENSIFY_STEP, *REFINE_STEPS) if kind is PathKind.LINEAR and len(path) > 2 else (None,)
     query = task.query(cell)
     rec.timing_time = rec.certificate_time = 0.0
@@ -349,7 +342,7 @@ def _timing_stage(
     if check.collides:
         if cert.proven and not check.outside_limits:  # the certificate proved what a sample refutes: a bug, never a success
             raise _TrialFailed(
-                FailureKind.TIMING_COLLISION, f"{CERTIFICATE_DISAGREES}: the dense check says the trajectory {check.reason}", traj
+                FailureKind.CERTIFICATE_DISAGREES, f"certified collision-free, but the dense check says it {check.reason}", traj
             )
         raise _TrialFailed(FailureKind.TIMING_COLLISION, f"trajectory {check.reason}", traj)
     if cert.collides:
@@ -361,12 +354,7 @@ def _timing_stage(
     return traj, check
 
 
-#: The failure message of a trajectory that the certificate proved free and a dense sample
-#: found in collision: a bug of the certificate (or of the model's queries); tests look for it.
-CERTIFICATE_DISAGREES = "BUG: certified collision-free"
-
-
-def _certify(cell: TextileCell, traj: TimedPath, query, rec: TrialRecord) -> Certificate:
+def _certify(cell: Cell, traj: TimedPath, query, rec: TrialRecord) -> Certificate:
     """The certificate of ``traj`` in ``query``; its time and queries added to ``rec``."""
     t0 = time.perf_counter()
     cert = certify_trajectory(cell, traj, query)
@@ -375,7 +363,7 @@ def _certify(cell: TextileCell, traj: TimedPath, query, rec: TrialRecord) -> Cer
     return cert
 
 
-def _measure_stage(cell: TextileCell, task: Task, traj: TimedPath, check: TrajectoryCheck, rec: TrialRecord) -> None:
+def _measure_stage(cell: Cell, task: Task, traj: TimedPath, check: TrajectoryCheck, rec: TrialRecord) -> None:
     """Stage 5: the motion metrics of the checked trajectory."""
     m = motion_metrics(cell, traj, check, task)
     rec.joint_path_length, rec.tcp_path_length = m.joint_path_length, m.tcp_path_length
@@ -393,7 +381,7 @@ def _total(rec: TrialRecord) -> None:
     rec.total_time = float(sum(parts)) if np.isfinite(rec.planning_time) else float("nan")
 
 
-def load_planners(cell: TextileCell, names: list[str], segment: int) -> tuple[list[Planner], dict[str, str]]:
+def load_planners(cell: Cell, names: list[str], segment: int) -> tuple[list[Planner], dict[str, str]]:
     """Load and prepare the named planners. One that cannot (its module does not import, its
     constructor or ``prepare`` raises, it is no :class:`Planner`) is returned in the second
     value with the reason, and the others still load."""
@@ -435,7 +423,7 @@ class TrialContext:
     loaded planners by name, the tasks, the settings, and each task's goal-IK time (measured
     once per task, :func:`goal_ik_time`)."""
 
-    cell: TextileCell
+    cell: Cell
     planners: dict[str, Planner]
     tasks: list[Task]
     settings: ComparisonSettings
@@ -451,9 +439,7 @@ class TrialContext:
             return failed_record(name, task, k, s.seed, self.cell.fingerprint, FailureKind.PLANNER_ERROR, message), None
         if k not in self.ik_times:
             self.ik_times[k] = goal_ik_time(self.cell, task)
-        return run_trial(
-            self.cell, planner, task, k, trial_seed(s.seed, k), s.time_limit, s.simplify, ik_time=self.ik_times[k], timing=s.timing
-        )
+        return run_trial(self.cell, planner, task, k, s, ik_time=self.ik_times[k])
 
 
 #: The worker process's trial context (set by :func:`_worker_init`; one per process).
@@ -473,7 +459,7 @@ def worker_context(model_dir: str, entries: dict, names: list[str], segment: int
     """A worker's :class:`TrialContext`: its own cell from ``model_dir``, the parent's planner
     registry ``entries``, the same planners and tasks."""
     restore_registry(entries)
-    cell = TextileCell(model_dir)
+    cell = Cell(model_dir)
     planners, _ = load_planners(cell, names, segment)
     tasks = select_tasks(segment, settings.trials, settings.seed, cell=cell)
     return TrialContext(cell, {p.name: p for p in planners}, tasks, settings)

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from planning.pipeline.timing import TimedPath
 from planning.tasks import Task
-from planning.timing import TimedPath
 
 
 @dataclass
@@ -36,7 +36,7 @@ class TrialRecord:
     collision_checks: int = 0
     timing_refinements: int = 0  # re-fits of the timed path after its certificate failed
     refinement_time: float = 0.0  # s spent on those re-fits (timing and their certificates)
-    certified: bool = False  # the final trajectory is proven collision-free (planning.certificate)
+    certified: bool = False  # the final trajectory is proven collision-free (planning.pipeline.certificate)
     certified_clearance: float = float("nan")  # smallest distance (m) the certificate's queries met; on failure, the one that ended it
     certificate_queries: int = 0  # distance queries of the trial's certificates (refits included)
     certificate_time: float = float("nan")  # s spent certifying (refits included)
@@ -54,14 +54,9 @@ class TrialRecord:
     peak_jerk_ratio: float = float("nan")  # largest |jerk| / cell.yaml's jerk limit, sampled at 200 Hz (TOPP-RA's jumps: >> 1)
     path: list = field(default_factory=list)
     progress: list = field(default_factory=list)  # [time s, best cost rad] of an anytime planner
-    cell_fingerprint: str = ""  # the fingerprint of the cell the trial ran in (planning.fingerprint)
-    extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra) and its fallback, e.g. {"fallback": true}
-
-    @property
-    def fallback(self) -> bool | None:
-        """Whether a hybrid planner's fallback ran in this trial (None: the planner has none)."""
-        value = self.extra.get("fallback")
-        return None if value is None else bool(value)
+    cell_fingerprint: str = ""  # the fingerprint of the cell the trial ran in (planning.cell.fingerprint)
+    fallback: bool | None = None  # whether a hybrid planner's fallback ran (None: the planner has none)
+    extra: dict = field(default_factory=dict)  # the planner's own notes (PlanResult.extra)
 
     @classmethod
     def from_dict(cls, d: dict) -> TrialRecord:
@@ -69,6 +64,9 @@ class TrialRecord:
         if not isinstance(d, dict):
             raise ValueError(f"a trial record is a JSON object, got {type(d).__name__}.")
         known = {f.name: f for f in fields(cls)}
+        extra = d.get("extra")
+        if "fallback" not in d and isinstance(extra, dict) and "fallback" in extra:  # written before records had the field
+            d = d | {"fallback": bool(extra["fallback"]), "extra": {k: v for k, v in extra.items() if k != "fallback"}}
         values: dict[str, Any] = {}
         for k, v in d.items():
             if k in known:
@@ -93,7 +91,7 @@ class Comparison:
     timing: str = "toppra"
     interrupted: bool = False  # Ctrl-C stopped the run; ``records`` holds the finished trials
     models: str = ""  # the cell folder the run planned in
-    cell_fingerprint: str = ""  # that cell's fingerprint (planning.fingerprint): the records are evidence for it
+    cell_fingerprint: str = ""  # that cell's fingerprint (planning.cell.fingerprint): the records are evidence for it
 
 
 @dataclass(frozen=True)

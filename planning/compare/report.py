@@ -15,7 +15,7 @@ from planning.compare.summary import common_task_medians, format_common_medians,
 from planning.interrupts import EXIT_INTERRUPTED
 
 if TYPE_CHECKING:
-    from planning.cell import TextileCell
+    from planning.cell.model import Cell
 
 
 @dataclass
@@ -38,7 +38,7 @@ class SegmentRun:
     comparison: Comparison | None = None
     files: dict[str, Path] = field(default_factory=dict)
     write_error: Exception | None = None
-    cell: TextileCell | None = None
+    cell: Cell | None = None
     error: str = ""
     note: str = ""
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.compare.comparison import compare_planners
 from planning.compare.records import TrialRecord, replay_items
 from planning.compare.report import SegmentOutcome, SegmentRun, all_segments_report
@@ -27,7 +27,7 @@ from planning.compare.writers import RESULT_FILES, ResultWriter, existing_result
 from planning.errors import CellModelError
 from planning.files import OutputError, RunFolder, check_writable_dir, check_writable_file, write_atomic, write_json_atomic
 from planning.interrupts import interruptible
-from planning.tasks import Segment, move_number
+from planning.tasks import move_number
 
 
 class SessionError(Exception):
@@ -51,7 +51,7 @@ class RunSpec:
             run may use another count).
         models: the cell folder, or None for the shipped default.
         register: ``--register`` specs the run needed (``NAME=MODULE:CLASS``).
-        cell_fingerprint: the fingerprint of the cell it runs in (:mod:`planning.fingerprint`).
+        cell_fingerprint: the fingerprint of the cell it runs in (:mod:`planning.cell.fingerprint`).
         test_sets: the fingerprint of each of its segments' test sets
             (:func:`planning.tasks.test_set_fingerprint`), by segment number as text.
         planning_margin: the cell's planning margin (m; not part of the fingerprint).
@@ -80,8 +80,8 @@ class RunSpec:
         Raises:
             SessionError: the cell cannot be read.
         """
-        from planning.cell_config import load_cell_config
-        from planning.fingerprint import cell_fingerprint
+        from planning.cell.config import load_cell_config
+        from planning.cell.fingerprint import cell_fingerprint
         from planning.tasks import test_set_fingerprint
 
         try:
@@ -95,15 +95,10 @@ class RunSpec:
         return cls(segment, tuple(planners), settings, models, tuple(register), fingerprint, test_sets, config.planning_margin)
 
     def to_json(self) -> dict:
-        s = self.settings
         return {
             "segment": self.segment,
             "planners": list(self.planners),
-            "trials": s.trials,
-            "seed": s.seed,
-            "time_limit": s.time_limit,
-            "simplify": s.simplify,
-            "timing": s.timing,
+            **self.settings.to_json(),
             "models": self.models,
             "register": list(self.register),
             "cell_fingerprint": self.cell_fingerprint,
@@ -124,7 +119,7 @@ class RunSpec:
             d = json.loads(path.read_text())
             if not isinstance(d, dict):
                 raise TypeError(f"expected a JSON object, got {type(d).__name__}")
-            settings = ComparisonSettings(int(d["trials"]), int(d["seed"]), float(d["time_limit"]), bool(d["simplify"]), str(d["timing"]))
+            settings = ComparisonSettings.from_json(d)
             seg = d["segment"] if d["segment"] == "all" else int(d["segment"])
             if not d.get("cell_fingerprint"):
                 raise SessionError(
@@ -210,7 +205,7 @@ def default_out(segment: int | str, seed: int) -> Path:
 
 def compare_segment(
     planner_names: list[str],
-    segment: int | Segment,
+    segment: int,
     settings: ComparisonSettings,
     out: Path,
     *,
@@ -258,7 +253,7 @@ def compare_segment(
             writer.append(record)
 
         with interruptible():
-            run.cell = TextileCell(model_dir, meshcat=meshcat)
+            run.cell = Cell(model_dir, meshcat=meshcat)
             comparison = compare_planners(run.cell, planner_names, seg, settings, progress=progress, on_record=on_record, finished=finished)
             if not comparison.records:
                 writer.discard()
@@ -319,7 +314,7 @@ def record_replay_of(run: SegmentRun, meshcat) -> str | None:
     """Record in ``meshcat`` the trial most planners solved, every planner that solved it side
     by side (:func:`planning.compare.records.replay_items`); what it shows, or None when no
     trajectory succeeded."""
-    from planning.viz import REPLAY_CAMERA, record_replay, set_overview_camera
+    from planning.cell.viz import REPLAY_CAMERA, record_replay, set_overview_camera
 
     if run.comparison is None or run.cell is None:
         return None
@@ -379,7 +374,7 @@ def compare_all_segments(
     runs: list[SegmentRun] = []
     outcomes: list[SegmentOutcome] = []
     not_run: list[int] = []
-    from planning.cell_config import load_cell_config
+    from planning.cell.config import load_cell_config
 
     try:
         segments = [m.number for m in load_cell_config(segment_options.get("model_dir")).moves]

@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.jerk_timing import smooth_with_ruckig
+from planning.cell.model import Cell
+from planning.pipeline.jerk_timing import smooth_with_ruckig
+from planning.pipeline.timing import TimedPath
 from planning.planners.base import MAX_TIME_LIMIT
-from planning.timing import TimedPath
 
 #: Where trials run when not in this process (:mod:`planning.compare.backends`): ``auto`` (Ray
 #: where it is installed, else a process pool), ``ray`` or ``pool``.
@@ -38,10 +38,10 @@ class TimingStage:
 
     name: str
     description: str
-    smooth: Callable[[TimedPath, TextileCell], TimedPath] | None = None
+    smooth: Callable[[TimedPath, Cell], TimedPath] | None = None
 
 
-def _ruckig(traj: TimedPath, cell: TextileCell) -> TimedPath:
+def _ruckig(traj: TimedPath, cell: Cell) -> TimedPath:
     return smooth_with_ruckig(traj, cell.velocity_limits, cell.acceleration_limits, cell.jerk_limits)
 
 
@@ -51,6 +51,11 @@ TIMINGS: dict[str, TimingStage] = {
     "toppra": TimingStage("toppra", "time-optimal TOPP-RA within the velocity and acceleration limits"),
     "ruckig": TimingStage("ruckig", "TOPP-RA, then Ruckig's jerk-limited smoothing within cell.yaml's jerk_limits", _ruckig),
 }
+
+
+#: The settings a run's records depend on: what ``run.json`` stores and a resumed run must
+#: match. ``workers``, ``address`` and ``backend`` say where trials run, not what they are.
+RECORDED_SETTINGS = ("trials", "seed", "time_limit", "simplify", "timing")
 
 
 @dataclass(frozen=True)
@@ -113,3 +118,21 @@ class ComparisonSettings:
             raise SettingsError("address", f"must be a Ray cluster's address (host:port, ray://..., auto), got {self.address!r}.")
         if self.backend not in BACKENDS:
             raise SettingsError("backend", f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}.")
+
+    def to_json(self) -> dict:
+        """The recorded settings (:data:`RECORDED_SETTINGS`) as JSON values."""
+        return {name: getattr(self, name) for name in RECORDED_SETTINGS}
+
+    @classmethod
+    def from_json(cls, data: dict, **where) -> ComparisonSettings:
+        """The settings :meth:`to_json` wrote (other keys ignored), run where ``where`` says
+        (``workers``, ``address``, ``backend``).
+
+        Raises:
+            SettingsError: a value outside the ranges; KeyError: a recorded setting is missing.
+        """
+        known = {f.name for f in fields(cls)}
+        unknown = set(where) - known
+        if unknown:
+            raise TypeError(f"unknown settings {sorted(unknown)}; the settings are {sorted(known)}.")
+        return cls(**{name: data[name] for name in RECORDED_SETTINGS}, **where)

@@ -13,6 +13,7 @@ path is replaced, never followed.
 from __future__ import annotations
 
 import csv
+import importlib.metadata
 import io
 import json
 import os
@@ -111,6 +112,7 @@ _RUN_COLUMNS = [
     ("certificate_time", "REAL", lambda r: r.certificate_time),
     ("dense_check_time", "REAL", lambda r: r.dense_check_time),
     ("stopped_by", "VARCHAR(16)", lambda r: r.stopped_by),
+    ("fallback", "BOOLEAN", lambda r: None if r.fallback is None else int(r.fallback)),
     ("task_id", "VARCHAR(128)", lambda r: r.task_id),
     ("failure_kind", "VARCHAR(32)", lambda r: r.failure_kind),
     ("failure", "TEXT", lambda r: r.failure),
@@ -165,12 +167,12 @@ def _fill_sqlite(comparison: Comparison, path: Path) -> None:
             "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname, cpuinfo, date, seed, setup) "
             "VALUES (?,?,?,?,?,?,?,?,?,?,?)",
             (
-                f"textile-cell segment {comparison.segment}",
+                f"{Path(comparison.models).name or 'cell'} segment {comparison.segment}",
                 comparison.wall_time,
                 comparison.time_limit,
                 0.0,
                 len(comparison.tasks),
-                "textile-cell-planning 0.1.0",
+                f"cell-planning {importlib.metadata.version('cell-planning')}",
                 platform.node(),
                 platform.processor(),
                 datetime.now(UTC).isoformat(timespec="seconds"),

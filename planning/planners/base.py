@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.tasks import Task
 
@@ -103,7 +103,7 @@ class Planner(abc.ABC):
     #: This planner's options: an ``options_class`` instance (subclasses narrow the type).
     options: Any
 
-    def __init__(self, cell: TextileCell, **options) -> None:
+    def __init__(self, cell: Cell, **options) -> None:
         self.cell = cell
         if self.options_class is None:
             self.options = dict(options)
@@ -123,7 +123,7 @@ class Planner(abc.ABC):
         """Plan ``task`` within ``time_limit`` seconds, seeded by ``seed``.
 
         ``simplify`` says whether the harness will shortcut the result: it applies one
-        shortcutter to every planner's path (:mod:`planning.shortcut`), so a planner need not
+        shortcutter to every planner's path (:mod:`planning.pipeline.shortcut`), so a planner need not
         simplify its own, and one that does is compared on its raw path's length too."""
 
     def describe(self) -> str:

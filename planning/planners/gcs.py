@@ -1,6 +1,6 @@
 """``gcs``: Drake's ``GcsTrajectoryOptimization`` over the shipped collision-free regions.
 
-The regions (:mod:`planning.regions`, ``models/regions/segment_N.yaml``) are read once per
+The regions (:mod:`planning.regions.iris`, ``models/regions/segment_N.yaml``) are read once per
 segment in :meth:`GcsPlanner.prepare`, with which of them intersect; nothing is computed at run
 time. A plan is the shortest path in a graph of convex sets from the task's start to its goal:
 piecewise-linear (``order`` 1) inside the regions, so every piece lies in one convex
@@ -37,12 +37,12 @@ from pydrake.geometry.optimization import GraphOfConvexSetsOptions, Point
 from pydrake.planning import GcsTrajectoryOptimization
 from pydrake.solvers import ClarabelSolver
 
-from planning.cell import TextileCell
-from planning.fingerprint import StaleArtifactError
-from planning.paths import RAW_CHECK_FACTOR
+from planning.cell.fingerprint import StaleArtifactError
+from planning.cell.model import Cell
+from planning.cell.query import CellQuery
+from planning.pipeline.metrics import RAW_CHECK_FACTOR
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, weight
-from planning.query import CellQuery
-from planning.regions import RegionFileError, load_regions
+from planning.regions.iris import RegionFileError, load_regions
 from planning.tasks import Task
 
 #: Regions, nearest first, whose nearest point a start or goal outside every region may be joined to.
@@ -84,7 +84,7 @@ class GcsPlanner(Planner):
     options_class = GcsOptions
     options: GcsOptions
 
-    def __init__(self, cell: TextileCell, **options) -> None:
+    def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
         self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)

@@ -36,7 +36,7 @@ from pydrake.planning import KinematicTrajectoryOptimization
 from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 from pydrake.trajectories import BsplineTrajectory
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, seconds
 from planning.route import taught_route
 from planning.tasks import Task
@@ -104,7 +104,7 @@ class KtoPlanner(Planner):
     options_class = KtoOptions
     options: KtoOptions
 
-    def __init__(self, cell: TextileCell, **options) -> None:
+    def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
         self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)

@@ -1,7 +1,7 @@
 """OMPL planners (RRT, RRT-Connect, RRT*, PRM, AORRTC) over the cell's Drake collision model.
 
 The state space is the six joint angles within the model's limits. A state is valid when
-:meth:`TextileCell.in_collision` says it is free, in the task's bobbin state (``cell.holding``) and with the
+:meth:`Cell.in_collision` says it is free, in the task's bobbin state (``cell.holding``) and with the
 cell's planning margin kept from the environment (``planning_margin`` in ``cell.yaml``, 10 mm
 shipped; option ``margin``). Motions are checked by OMPL's discrete motion validator at the
 cell's edge step (rad, L2 over the joints; OMPL takes it as a fraction of the space's extent):
@@ -15,7 +15,7 @@ each), or at the time limit, a safety net: stopped by the clock a result would d
 machine's speed, so the budgets bind well before it and a seed fixes the plan; the result
 says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) always use their
 whole budget. Paths are returned raw: the harness shortcuts every planner's path the same way
-(:mod:`planning.shortcut`).
+(:mod:`planning.pipeline.shortcut`).
 
 PRM is the exception to seed-determinism: OMPL's PRM grows its roadmap in one thread while
 another looks for a solution, so the roadmap it stops with depends on thread timing.
@@ -31,9 +31,9 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from planning.ik import solve_ik
+from planning.cell.ik import solve_ik
+from planning.cell.query import CellQuery
 from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
-from planning.query import CellQuery
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -243,7 +243,7 @@ def _direct_path(cell, task: Task, query: CellQuery) -> np.ndarray | None:
     bidirectional trees meet at once, it logs "Zero-length path found" and ``solve`` reports
     no exact solution. Reproducer (segment 3, whose straight move C -> A is free)::
 
-        p = OmplPlanner(TextileCell(), algorithm="aorrtc", max_checks=10000)
+        p = OmplPlanner(Cell(), algorithm="aorrtc", max_checks=10000)
         t = load_test_set(3)[0]
         ... p.plan(t, seed=0, time_limit=1, simplify=False) without this fallback: no path
 

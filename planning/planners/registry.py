@@ -10,7 +10,7 @@ or, for every run, from an installed package's entry point in the group
 :data:`ENTRY_POINT_GROUP`, as Gymnasium loads plug-in environments (the learned planners of
 this project's ``rl`` package register that way, so ``planning`` never names ``rl``)::
 
-    [project.entry-points."textile_cell.planners"]
+    [project.entry-points."planning.planners"]
     my_package = "my_package.plugin:register"   # a function that calls register_planner(...)
 
 The registry holds the built-in planners, then those of the entry points (in the order of
@@ -25,11 +25,11 @@ import importlib.metadata
 import warnings
 from dataclasses import dataclass, field
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.planners.base import Planner
 
 #: The entry-point group whose functions register planners (each is called once, with no arguments).
-ENTRY_POINT_GROUP = "textile_cell.planners"
+ENTRY_POINT_GROUP = "planning.planners"
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ def planner_entry(name: str) -> PlannerEntry:
     return _REGISTRY[name]
 
 
-def load_planner(name: str, cell: TextileCell) -> Planner:
+def load_planner(name: str, cell: Cell) -> Planner:
     """Import and construct the planner registered as ``name``.
 
     Raises:

@@ -48,7 +48,7 @@ def _error(msg: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from planning.errors import CellModelError, UnknownSegmentError
+    from planning.errors import CellModelError, UnknownMoveError
     from planning.files import OutputError, check_writable_file, write_json_atomic
     from rl.eval_job import EvalRequest, evaluate_policy_file, parse_tolerances_mm
     from rl.policy import PolicyFileError
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.json is not None:
             check_writable_file(args.json, what="--json file")
         report = evaluate_policy_file(request, notice=lambda line: print(line, file=sys.stderr), progress=not args.no_progress)
-    except (PolicyFileError, UnknownSegmentError, OutputError, CellModelError, FileNotFoundError, ValueError) as exc:
+    except (PolicyFileError, UnknownMoveError, OutputError, CellModelError, FileNotFoundError, ValueError) as exc:
         return _error(str(exc))
     print("\n".join(report.table_lines()))
     if args.json is not None:

@@ -12,6 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from planning.cli.options import add_model_dir_option, path_arg
+from rl.defaults import EVAL_EPISODES
 
 
 def _ints(text: str) -> list[int]:
@@ -41,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="Bias-Free schedule: episode at which N1 reaches N1max (default 0.75 x episodes)",
     )
-    p.add_argument("--eval-episodes", type=int, default=None, help="test-set episodes per run (default 500)")
+    p.add_argument("--eval-episodes", type=int, default=None, help=f"test-set episodes per run (default {EVAL_EPISODES})")
     p.add_argument(
         "--noise-episodes",
         type=int,

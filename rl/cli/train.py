@@ -11,13 +11,14 @@ import argparse
 import sys
 
 from planning.cli.options import add_model_dir_option, bounded_int_arg, path_arg
+from rl.defaults import CHECKPOINT_EVERY, EVAL_EPISODES
 
 
 def _options() -> list[tuple[str, dict]]:
     """The options (flag, argparse keywords) after ``--noise``, in the order of ``--help``."""
     return [
         ("--out", dict(type=path_arg, help="run folder (default runs/train/<algo>-segment<N>-seed<S>)")),
-        ("--checkpoint-every", dict(type=int, help="episodes between checkpoints (default 50)")),
+        ("--checkpoint-every", dict(type=int, help=f"episodes between checkpoints (default {CHECKPOINT_EVERY})")),
         ("--resume", dict(action="store_true", help="continue the run in --out from its newest checkpoint, with its own settings "
                           "(a setting given that differs from the run's is refused; only a larger --episodes is allowed)")),
         ("--overwrite", dict(action="store_true", help="delete the run already in --out and start afresh")),
@@ -29,7 +30,7 @@ def _options() -> list[tuple[str, dict]]:
         ("--validation-tasks", dict(type=int, help="validation tasks played at every checkpoint; the best iterate is exported "
                                     "(0: export the last; default 100)")),
         ("--eval-episodes", dict(type=int, help="frozen test-set episodes played after training for the policy's JSON (0: none; "
-                                 "default the whole set, at most 500)")),
+                                 f"default the whole set, at most {EVAL_EPISODES})")),
         ("--export", dict(type=path_arg, help="also copy the exported policy to this stem (e.g. models/policies/hm-ddpg-segment2)")),
         ("--threads", dict(type=bounded_int_arg(1, 1024, "threads"), default=1, help="torch threads (default 1: on small CPUs one "
                            "thread per run, runs side by side, is fastest)")),
@@ -63,7 +64,7 @@ def _error(msg: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from planning.errors import UnknownSegmentError
+    from planning.errors import UnknownMoveError
     from planning.files import OutputError, check_writable_dir
     from planning.interrupts import EXIT_INTERRUPTED, interruptible
     from planning.tasks import move_number
@@ -82,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.export is not None:
             check_writable_dir(args.export.parent, what="folder of --export")
-    except (FileNotFoundError, OutputError, UnknownSegmentError) as exc:
+    except (FileNotFoundError, OutputError, UnknownMoveError) as exc:
         return _error(str(exc))
     except ValueError as exc:
         return _error(f"{exc} (see rl-train --help)")

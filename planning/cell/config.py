@@ -15,20 +15,20 @@ from typing import Any
 import numpy as np
 import yaml
 
-from planning.cell_schema import (
+from planning.cell.model_files import resolve_uri
+from planning.cell.moves import CarriedObject, Move, SpotBox
+from planning.cell.query import ObjectPose, Shape
+from planning.cell.schema import (
     DEFAULT_JERK_FACTOR,
     DEFAULT_PLANNING_MARGIN,
-    Box,
     CellFile,
     EndpointSpec,
     IkSettings,
     Pose,
     validate_cell_file,
 )
-from planning.errors import CellModelError, UnknownSegmentError
-from planning.model_files import resolve_uri
-from planning.moves import CarriedObject, Move, textile_moves
-from planning.query import ObjectPose, Shape
+from planning.cell.textile import TextileLayout, read_layout
+from planning.errors import CellModelError, UnknownMoveError
 
 #: The folder of the shipped textile cell: the package ``cell_models`` (the repository's
 #: models/, installed as package data).
@@ -54,33 +54,6 @@ def shipped_cell(name: str) -> Path:
 
 
 @dataclass(frozen=True)
-class Region:
-    """An axis-aligned box in the world frame W (m). A flat region has ``low[2] == high[2]``."""
-
-    low: np.ndarray
-    high: np.ndarray
-
-    def contains(self, point: np.ndarray, tol: float = 1e-9) -> bool:
-        """True if ``point`` (W, m) lies inside the box (boundary included)."""
-        p = np.asarray(point, dtype=float)
-        return bool(np.all(p >= self.low - tol) and np.all(p <= self.high + tol))
-
-    def sample(self, rng: np.random.Generator) -> np.ndarray:
-        """A uniformly drawn point of the box (W, m)."""
-        return self.low + rng.random(3) * (self.high - self.low)
-
-
-@dataclass(frozen=True)
-class BobbinSpec:
-    """The yarn bobbin: a cylinder with a central bore (m)."""
-
-    radius: float
-    height: float
-    bore_radius: float
-    grip_depth: float
-
-
-@dataclass(frozen=True)
 class CellConfig:
     """Named data of the cell, in SI units and radians, frame W."""
 
@@ -97,23 +70,16 @@ class CellConfig:
     acceleration_limits: np.ndarray
     jerk_limits: np.ndarray
     tool_down_rpy: np.ndarray
-    #: The cell's tasks (:mod:`planning.moves`): its moves, numbered from 1, the objects they
+    #: The cell's tasks (:mod:`planning.cell.moves`): its moves, numbered from 1, the objects they
     #: carry or have standing, the spot boxes (W, m) their endpoints are drawn in, and the
     #: named configurations (rad; ``home`` among them).
     moves: tuple[Move, ...]
     objects: dict[str, CarriedObject]
-    spots: dict[str, Region]
+    spots: dict[str, SpotBox]
     configurations: dict[str, np.ndarray]
-    #: The textile layout's own keys (None for a cell that defines its moves directly): the
-    #: bobbin (the viewer draws its bore), Regions 1 and 2 (spots B and C), the heights, the
-    #: teach points by segment.
-    bobbin: BobbinSpec | None = None
-    region_1: Region | None = None
-    region_2: Region | None = None
-    approach_height_b: float | None = None
-    approach_height_c: float | None = None
-    retreat_height_c: float | None = None
-    teach_points: dict[int, np.ndarray] | None = None
+    #: The textile cell's own layout (:mod:`planning.cell.textile`; None for a cell that lists
+    #: its moves): the carried object's bore the viewer draws, Regions 1 and 2, the teach points.
+    textile: TextileLayout | None = None
     planning_margin: float = DEFAULT_PLANNING_MARGIN
     #: The numeric IK's settings (``ik:`` in cell.yaml): the posture it is pulled towards (rad;
     #: None: the UR5's elbow-up posture on a UR5, the middle of the joint limits otherwise),
@@ -127,13 +93,13 @@ class CellConfig:
         named ``key``.
 
         Raises:
-            UnknownSegmentError: no such move; the message lists the cell's moves.
+            UnknownMoveError: no such move; the message lists the cell's moves.
         """
         for m in self.moves:
             if str(key).strip() in (str(m.number), m.name) and not isinstance(key, bool):
                 return m
         listed = ", ".join(f"{m.number} ({m.name})" for m in self.moves)
-        raise UnknownSegmentError(f"unknown segment {key!r}: this cell's segments (moves) are {listed}.")
+        raise UnknownMoveError(f"unknown segment {key!r}: this cell's segments (moves) are {listed}.")
 
     @property
     def test_set_dir(self) -> Path:
@@ -143,7 +109,7 @@ class CellConfig:
 
 def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.yaml", *, slides: Sequence[bool] = ()) -> CellConfig:
     """Read ``<model_dir>/<filename>``, validate it against the schema
-    (:class:`planning.cell_schema.CellFile`) and convert it to SI units and radians.
+    (:class:`planning.cell.schema.CellFile`) and convert it to SI units and radians.
 
     ``slides`` marks the arm's prismatic joints (in joint order; the cell knows them once its
     model is loaded): their entries of the per-joint ``_deg`` lists are positions in m, kept as
@@ -208,7 +174,8 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
     if spec.moves is not None:
         objects, spots, moves = _moves(spec, configurations, path)
         return CellConfig(**common, moves=moves, objects=objects, spots=spots, configurations=configurations)
-    return _textile_layout(spec, common, configurations)
+    textile, objects, spots, moves = read_layout(spec)
+    return CellConfig(**common, moves=moves, objects=objects, spots=spots, configurations=configurations, textile=textile)
 
 
 def _joint_values(values: Sequence[float], slides: Sequence[bool]) -> np.ndarray:
@@ -221,49 +188,6 @@ def _joint_values(values: Sequence[float], slides: Sequence[bool]) -> np.ndarray
     return out
 
 
-def _region(box: Box) -> Region:
-    return Region(low=np.array(box.low), high=np.array(box.high))
-
-
-def _textile_layout(spec: CellFile, common: dict, configurations: dict) -> CellConfig:
-    """The original layout: one bobbin, Regions 1 and 2, the approach heights and the teach
-    points by segment, read as the three moves of :func:`planning.moves.textile_moves`."""
-    assert spec.bobbin and spec.region_1 and spec.region_2 and spec.teach_points  # the schema's layout check
-    assert spec.approach_height_b and spec.approach_height_c and spec.retreat_height_c
-    b = spec.bobbin
-    bobbin = BobbinSpec(radius=b.radius, height=b.height, bore_radius=b.bore_radius, grip_depth=b.grip_depth)
-    teach = {seg: np.array(spec.teach_points[seg], dtype=float).reshape(-1, 3) for seg in (1, 2, 3)}
-    region_1, region_2 = _region(spec.region_1), _region(spec.region_2)
-    shape = Shape("cylinder", (bobbin.radius, bobbin.height))
-    objects = {
-        "bobbin": CarriedObject(
-            "bobbin", shape, ObjectPose((0.0, 0.0, bobbin.height / 2)), ObjectPose((0.0, 0.0, bobbin.height / 2 - bobbin.grip_depth))
-        )
-    }
-    moves = textile_moves(
-        bobbin_height=bobbin.height,
-        grip_depth=bobbin.grip_depth,
-        approach_b=spec.approach_height_b,
-        approach_c=spec.approach_height_c,
-        retreat_c=spec.retreat_height_c,
-        teach_points=teach,
-    )
-    return CellConfig(
-        **common,
-        moves=moves,
-        objects=objects,
-        spots={"B": region_1, "C": region_2},
-        configurations=configurations,
-        bobbin=bobbin,
-        region_1=region_1,
-        region_2=region_2,
-        teach_points=teach,
-        approach_height_b=spec.approach_height_b,
-        approach_height_c=spec.approach_height_c,
-        retreat_height_c=spec.retreat_height_c,
-    )
-
-
 def _pose(pose: Pose | None) -> ObjectPose:
     if pose is None:
         return ObjectPose()
@@ -273,9 +197,9 @@ def _pose(pose: Pose | None) -> ObjectPose:
 
 
 def _moves(spec: CellFile, configurations: dict, path: Path) -> tuple[dict, dict, tuple]:
-    """``objects``, ``spots`` and ``moves`` of a cell that lists its moves (:mod:`planning.moves`),
+    """``objects``, ``spots`` and ``moves`` of a cell that lists its moves (:mod:`planning.cell.moves`),
     each name a move uses checked against the cell's."""
-    from planning.moves import Endpoint
+    from planning.cell.moves import Endpoint
 
     objects: dict[str, CarriedObject] = {}
     for name, o in spec.objects.items():
@@ -284,7 +208,7 @@ def _moves(spec: CellFile, configurations: dict, path: Path) -> tuple[dict, dict
         except ValueError as exc:
             raise CellModelError(f"{path}: 'objects.{name}': {exc}") from None
         objects[str(name)] = CarriedObject(str(name), shape, _pose(o.base_to_centre), _pose(o.grasp))
-    spots = {str(k): _region(v) for k, v in spec.spots.items()}
+    spots = {str(k): SpotBox(np.array(v.low), np.array(v.high)) for k, v in spec.spots.items()}
 
     def endpoint(e: EndpointSpec, key: str) -> Endpoint:
         if e.configuration is not None:

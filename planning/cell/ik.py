@@ -3,13 +3,13 @@
 Two solvers behind one call, :func:`solve_ik`:
 
 - ``analytic`` (the default for a UR5 arm, as the shipped cell's is): the closed form of
-  :mod:`planning.analytic_ik`, every branch at once in microseconds; deterministic.
+  :mod:`planning.cell.analytic_ik`, every branch at once in microseconds; deterministic.
 - ``numeric`` (any arm): Drake's ``InverseKinematics`` from several initial guesses drawn from
   a seeded generator (the first is the nominal configuration), so the same seed gives the same
   solutions; about 9 ms per guess here.
 
 A solution is kept only if it reaches the pose within the tolerances below, lies within the
-joint limits and is collision-free in the query it is asked in (a :class:`planning.query.CellQuery`).
+joint limits and is collision-free in the query it is asked in (a :class:`planning.cell.query.CellQuery`).
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 
-from planning.analytic_ik import ur5_ik_branches, ur5_tcp_offset
-from planning.cell import TextileCell
-from planning.poses import pose_error
-from planning.query import CellQuery
+from planning.cell.analytic_ik import ur5_ik_branches, ur5_tcp_offset
+from planning.cell.model import Cell
+from planning.cell.poses import pose_error
+from planning.cell.query import CellQuery
 
 #: Accepted TCP position error of an IK solution (m).
 IK_POSITION_TOLERANCE = 1e-5
@@ -35,7 +35,7 @@ IK_ORIENTATION_TOLERANCE = 1e-4
 NOMINAL_Q = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
 
 
-def nominal_configuration(cell: TextileCell) -> np.ndarray:
+def nominal_configuration(cell: Cell) -> np.ndarray:
     """The posture (rad) IK is pulled towards: ``cell.yaml``'s ``ik.nominal_deg``; else
     :data:`NOMINAL_Q` for an arm with the UR5's kinematics; else the middle of the joint limits
     (each limit taken at most pi from 0, for joints without one)."""
@@ -85,7 +85,7 @@ def check_pose(X: RigidTransform, *, name: str = "pose") -> RigidTransform:
 
 
 def solve_ik(
-    cell: TextileCell,
+    cell: Cell,
     X_WT: RigidTransform,
     query: CellQuery,
     *,
@@ -112,7 +112,7 @@ def solve_ik(
         stop_at_first: return after the first accepted solution (numeric; the closed form
             returns every collision-free branch).
         method: ``"analytic"`` (UR5 arms only), ``"numeric"``, or ``"auto"``: analytic when the
-            arm is a UR5 (:func:`planning.analytic_ik.ur5_tcp_offset`), else numeric. The
+            arm is a UR5 (:func:`planning.cell.analytic_ik.ur5_tcp_offset`), else numeric. The
             closed form ignores ``rng``, ``num_seeds`` and ``seed_spread``; it counts as one
             solver call.
 
@@ -157,14 +157,14 @@ def solve_ik(
     return _choose(cell, result, X_WT, q_nom)
 
 
-def _solve_analytic(cell: TextileCell, X_WT: RigidTransform, query: CellQuery, q_nom: np.ndarray) -> IkResult:
+def _solve_analytic(cell: Cell, X_WT: RigidTransform, query: CellQuery, q_nom: np.ndarray) -> IkResult:
     result = IkResult(q=None, solver_calls=1)
     for q in ur5_ik_branches(cell, X_WT, q_nom):
         _accept(cell, result, q, X_WT, query)
     return _choose(cell, result, X_WT, q_nom)
 
 
-def _accept(cell: TextileCell, result: IkResult, q: np.ndarray, X_WT: RigidTransform, query: CellQuery) -> bool:
+def _accept(cell: Cell, result: IkResult, q: np.ndarray, X_WT: RigidTransform, query: CellQuery) -> bool:
     """Add ``q`` to ``result.solutions`` if it reaches ``X_WT`` within the tolerances and is
     collision-free in ``query`` (counting it as rejected if it collides); whether it was added."""
     dp, dr = pose_error(cell.tcp_pose(q), X_WT)
@@ -177,7 +177,7 @@ def _accept(cell: TextileCell, result: IkResult, q: np.ndarray, X_WT: RigidTrans
     return True
 
 
-def _choose(cell: TextileCell, result: IkResult, X_WT: RigidTransform, q_nom: np.ndarray) -> IkResult:
+def _choose(cell: Cell, result: IkResult, X_WT: RigidTransform, q_nom: np.ndarray) -> IkResult:
     """Sort the accepted solutions by distance to ``q_nom`` and take the closest as ``q``."""
     if result.solutions:
         result.solutions.sort(key=lambda s: float(np.linalg.norm(s - q_nom)))

@@ -1,7 +1,7 @@
 """Growing a move's regions, seed after seed: in this process, or side by side on Ray workers.
 
-:func:`grow_regions` takes the seeds of :func:`planning.regions.seed_configurations` in order and
-grows each one that no region holds (:class:`planning.regions.SeedGrowth`). With several workers
+:func:`grow_regions` takes the seeds of :func:`planning.regions.iris.seed_configurations` in order and
+grows each one that no region holds (:class:`planning.regions.iris.SeedGrowth`). With several workers
 each is a Ray actor (:class:`RegionActor`) that holds its own cell (built from the cell folder,
 which must be the same on every node of a cluster) and grows one seed's region at a time; the
 driver decides which seeds grow and takes their outcomes in the seeds' order, so the regions are
@@ -20,10 +20,19 @@ from typing import Any
 import numpy as np
 from pydrake.geometry.optimization import HPolyhedron
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 from planning.local_ray import ray_session
-from planning.regions import CANCELLED, PartialRegion, RegionSet, SeedGrowth, domain_words, region_query, seed_configurations
-from planning.tasks import Segment
+from planning.regions.iris import (
+    GrownRegion,
+    GrowthEnd,
+    PartialRegion,
+    RegionSet,
+    SeedGrowth,
+    SeedOutcome,
+    domain_words,
+    region_query,
+    seed_configurations,
+)
 
 #: Seeds closer than this (rad) to a seed whose region is being grown are not grown beside it
 #: while another seed is free to grow (:func:`grow_regions` with several workers): a region
@@ -36,7 +45,7 @@ class GrowthWorkers:
     """Seed growths run one at a time in this process (the serial growth). Workers of
     :func:`grow_regions` have ``slots`` (growths at once), ``submit(index, q, seconds_left, partial)``,
     ``next()`` (waits for a growth: ``(index, outcome)``) and ``cancel(index)`` (a growth under
-    way that is no longer needed: its outcome comes back as :data:`CANCELLED` or as it is)."""
+    way that is no longer needed: its outcome comes back as ``GrowthEnd.CANCELLED`` or as it is)."""
 
     def __init__(self, growth: SeedGrowth) -> None:
         self.growth = growth
@@ -49,14 +58,14 @@ class GrowthWorkers:
     def submit(self, index: int, q: np.ndarray, seconds_left: float | None, partial: PartialRegion | None = None) -> None:
         self.todo.append((index, q, seconds_left, partial))
 
-    def next(self) -> tuple[int, Any]:
+    def next(self) -> tuple[int, SeedOutcome]:
         index, q, seconds_left, partial = self.todo.pop(0)
         return index, self.growth.outcome(index, q, seconds_left, partial=partial)
 
 
 def grow_regions(
-    cell: TextileCell,
-    segment: int | Segment,
+    cell: Cell,
+    segment: int,
     *,
     progress=None,
     max_regions: int | None = None,
@@ -152,7 +161,7 @@ class _SeedSchedule:
         self.colliding: dict[int, bool] = {}
         self.running: set[int] = set()
         self.cancelling: set[int] = set()  # running, but no longer needed
-        self.finished: dict[int, Any] = {}
+        self.finished: dict[int, HPolyhedron | PartialRegion | GrowthEnd] = {}
         self.submitted = False  # a call starts one growth whatever its budget: every call makes progress
 
     def covered(self, j: int) -> bool:
@@ -211,7 +220,7 @@ class _SeedSchedule:
                     if self.on_region is not None:
                         self.on_region(state)  # saved: its certification goes on when the growth resumes
                     return None
-                elif outcome is None:
+                elif outcome is GrowthEnd.NOT_CERTIFIED:
                     state.skipped_seeds += 1
                 else:
                     state.regions[f"segment{state.segment}_{len(state.regions):02d}"] = outcome
@@ -253,9 +262,9 @@ class _SeedSchedule:
             j, outcome = self.workers.next()
             self.running.discard(j)
             self.cancelling.discard(j)
-            if outcome == CANCELLED:
+            if outcome is GrowthEnd.CANCELLED:
                 continue  # (one that finished before it was told to stop is kept: it may still be needed)
-            self.finished[j] = HPolyhedron(*outcome) if isinstance(outcome, tuple) else outcome
+            self.finished[j] = outcome.polyhedron() if isinstance(outcome, GrownRegion) else outcome
             if state.partial is not None and state.partial.seed == j and not isinstance(outcome, PartialRegion):
                 state.partial = None  # its certification ended
             self.cancel_covered()
@@ -263,17 +272,16 @@ class _SeedSchedule:
 
 
 class RegionActor:
-    """A Ray actor that grows and certifies seeds' regions (:class:`planning.regions.SeedGrowth`, one thread)."""
+    """A Ray actor that grows and certifies seeds' regions (:class:`planning.regions.iris.SeedGrowth`, one thread)."""
 
     def __init__(self, model_dir: str, segment: int, domain_radius: float | None, certify: dict | None, sys_path: list[str]) -> None:
         # Where the driver imports from, as a spawned process would (paths this node lacks are skipped by Python's import).
         sys.path[:0] = [p for p in sys_path if p not in sys.path]
-        self.growth = SeedGrowth(TextileCell(model_dir), segment, domain_radius=domain_radius, certify=certify, threads=1)
+        self.growth = SeedGrowth(Cell(model_dir), segment, domain_radius=domain_radius, certify=certify, threads=1)
 
-    def grow(self, index: int, q: np.ndarray, seconds_left: float | None, partial: Any = None) -> Any:
-        """Seed ``index``'s outcome: ``(A, b)``, None (not certified), a ``PartialRegion`` (out of
-        time), or ``CANCELLED`` when ``ray.cancel`` stopped it between certification stages;
-        ``partial`` goes on with a certification a deadline stopped."""
+    def grow(self, index: int, q: np.ndarray, seconds_left: float | None, partial: Any = None) -> SeedOutcome:
+        """Seed ``index``'s outcome (``GrowthEnd.CANCELLED`` when ``ray.cancel`` stopped it
+        between certification stages); ``partial`` goes on with a certification a deadline stopped."""
         import ray
 
         return self.growth.outcome(index, q, seconds_left, cancelled=ray.get_runtime_context().is_canceled, partial=partial)
@@ -298,8 +306,8 @@ class RayGrowthWorkers:
             if k == index:
                 self.ray.cancel(ref)
 
-    def next(self) -> tuple[int, Any]:
-        """``(index, outcome)`` of the first growth to finish (``CANCELLED`` for a cancelled one)."""
+    def next(self) -> tuple[int, SeedOutcome]:
+        """``(index, outcome)`` of the first growth to finish (``GrowthEnd.CANCELLED`` for a cancelled one)."""
         from ray.exceptions import TaskCancelledError
 
         ready, _ = self.ray.wait(list(self.pending), num_returns=1)
@@ -308,7 +316,7 @@ class RayGrowthWorkers:
         try:
             return index, self.ray.get(ready[0])
         except TaskCancelledError:
-            return index, CANCELLED
+            return index, GrowthEnd.CANCELLED
 
 
 @contextmanager

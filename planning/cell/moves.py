@@ -8,9 +8,10 @@ transform) and have objects standing on its spots (obstacles). Its teach points 
 Cartesian via points a route through it follows (the spline planner, kto's initial guess, the
 learned planner's route reward).
 
-The textile cell's segments 1-3 are three moves (:func:`textile_moves`, read from the keys of
-the original ``cell.yaml`` layout): home to above a bobbin standing on spot B; the bobbin carried
-from above B to above spot C; from above the placed bobbin back home. Moves are numbered from 1
+The textile cell's segments 1-3 are three moves (:mod:`planning.cell.textile` reads them from
+the keys of the original ``cell.yaml`` layout): home to above a bobbin standing on spot B; the
+bobbin carried from above B to above spot C; from above the placed bobbin back home. A segment
+is a move: the command line's ``--segment`` (the paper's word) names a move. Moves are numbered from 1
 in the order ``cell.yaml`` lists them; ``--segment N`` picks move N.
 """
 
@@ -20,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planning.query import AttachedObject, FixedObject, ObjectPose, Shape
+from planning.cell.query import AttachedObject, FixedObject, ObjectPose, Shape
 
 Vector3 = tuple[float, float, float]
 
@@ -128,48 +129,19 @@ class Move:
         }
 
 
-#: The textile cell's frozen test sets' seeds, by segment (move number).
-TEXTILE_TEST_SET_SEEDS = {1: 1_000_001, 2: 1_000_002, 3: 1_000_003}
+@dataclass(frozen=True)
+class SpotBox:
+    """The axis-aligned box in the world frame W (m) a spot is drawn in. A flat box has
+    ``low[2] == high[2]``."""
 
+    low: np.ndarray
+    high: np.ndarray
 
-def textile_moves(
-    *, bobbin_height: float, grip_depth: float, approach_b: float, approach_c: float, retreat_c: float, teach_points: dict[int, np.ndarray]
-) -> tuple[Move, ...]:
-    """The textile cell's three segments as moves: the bobbin's spot B in Region 1 and C in
-    Region 2; B is the TCP ``approach_b`` above the standing bobbin's top, C puts the carried
-    bobbin's base ``approach_c`` above its spot, and segment 3 starts ``retreat_c`` above the
-    placed bobbin's top."""
-    above_top_b = ((0.0, 0.0, bobbin_height), (0.0, 0.0, approach_b))
-    carried_at_c = ((0.0, 0.0, approach_c + bobbin_height - grip_depth),)
-    above_top_c = ((0.0, 0.0, bobbin_height), (0.0, 0.0, retreat_c))
-    home = Endpoint(configuration="home")
-    return (
-        Move(
-            1,
-            "A-to-B",
-            home,
-            Endpoint(spot="B", offsets=above_top_b),
-            standing=(("bobbin", "B"),),
-            teach_points=teach_points[1],
-            test_set_seed=TEXTILE_TEST_SET_SEEDS[1],
-        ),
-        Move(
-            2,
-            "B-to-C",
-            Endpoint(spot="B", offsets=above_top_b),
-            Endpoint(spot="C", offsets=carried_at_c),
-            carried="bobbin",
-            teach_points=teach_points[2],
-            test_set_seed=TEXTILE_TEST_SET_SEEDS[2],
-        ),
-        Move(
-            3,
-            "C-to-A",
-            Endpoint(spot="C", offsets=above_top_c),
-            home,
-            standing=(("bobbin", "C"),),
-            teach_points=teach_points[3],
-            test_set_seed=TEXTILE_TEST_SET_SEEDS[3],
-            reward_route="straight",
-        ),
-    )
+    def contains(self, point: np.ndarray, tol: float = 1e-9) -> bool:
+        """True if ``point`` (W, m) lies inside the box (boundary included)."""
+        p = np.asarray(point, dtype=float)
+        return bool(np.all(p >= self.low - tol) and np.all(p <= self.high + tol))
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly drawn point of the box (W, m)."""
+        return self.low + rng.random(3) * (self.high - self.low)

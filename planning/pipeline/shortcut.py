@@ -3,8 +3,8 @@
 From each kept waypoint the shortcutter jumps to the farthest later waypoint that a straight
 joint-space edge reaches, trying the path's end first and then halving the gap. A new edge is
 kept only if it keeps :func:`shortcut_margin` (2.5 mm) from everything in the task's query
-(:class:`planning.query.CellQuery`) at every configuration along it, by conservative advancement
-(:func:`planning.certificate.certify_segment`: distance queries and the arm's motion bounds, not
+(:class:`planning.cell.query.CellQuery`) at every configuration along it, by conservative advancement
+(:func:`planning.pipeline.certificate.certify_segment`: distance queries and the arm's motion bounds, not
 samples; on Drake's distances, whose error near curved shapes, up to ~1.5 mm, the margin
 covers; the timed trajectory is then proven on sound bounds). A check at samples is not enough for a long new edge that only grazes an obstacle
 (seen on segment 2: the held bobbin and the tall obstacle, free at 0.02 rad samples, in contact
@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.certificate import certify_segment
-from planning.query import CellQuery
+from planning.cell.model import Cell
+from planning.cell.query import CellQuery
+from planning.pipeline.certificate import certify_segment
 
 #: The shortcutter's edges keep this fraction of the cell's planning margin (10 mm -> 2.5 mm).
 SHORTCUT_MARGIN_FACTOR = 0.25
@@ -36,7 +36,7 @@ class Shortcut:
     edge_checks: int
 
 
-def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shortcut:
+def shortcut_path(cell: Cell, path: np.ndarray, query: CellQuery) -> Shortcut:
     """Greedy line-of-sight shortcut of a piecewise-linear joint path (n, joints; rad) whose
     new edges keep :func:`shortcut_margin` in ``query``'s objects (:func:`polyline_free`)."""
     path = np.asarray(path, dtype=float)
@@ -59,17 +59,17 @@ def shortcut_path(cell: TextileCell, path: np.ndarray, query: CellQuery) -> Shor
     return Shortcut(path[keep], checks)
 
 
-def polyline_free(cell: TextileCell, path: np.ndarray, query: CellQuery) -> bool:
+def polyline_free(cell: Cell, path: np.ndarray, query: CellQuery) -> bool:
     """Whether every straight edge of ``path`` (n >= 2, joints; rad) keeps
     :func:`shortcut_margin` from everything in ``query``'s objects (its own margin is not used):
-    :func:`planning.certificate.certify_segment` on Drake's distances (``distances="drake"``;
+    :func:`planning.pipeline.certificate.certify_segment` on Drake's distances (``distances="drake"``;
     their error near curved shapes, up to ~1.5 mm, is within the margin: the trajectory made
     from the path is then proven at zero margin on sound bounds)."""
     margin = shortcut_margin(cell)
     return all(certify_segment(cell, a, b, query, margin=margin, distances="drake").proven for a, b in zip(path[:-1], path[1:]))
 
 
-def shortcut_margin(cell: TextileCell) -> float:
+def shortcut_margin(cell: Cell) -> float:
     """The clearance (m) every new edge of a shortcut keeps: a quarter of the cell's planning
     margin (2.5 mm of the textile cell's 10 mm), room for the timing's spline to depart a
     little from the polyline (its trajectory is certified at zero margin)."""

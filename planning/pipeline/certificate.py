@@ -6,7 +6,7 @@ fixed objects) or another link of the arm that the cell checks against it, at an
 ``[0, duration]``: the geometry as modelled in ``models/``, not the real cell. It does not use
 the planning margin: contact is the line.
 
-How. At a time ``t_i`` :class:`planning.distance_bounds.DistanceBounds` gives, for every body
+How. At a time ``t_i`` :class:`planning.pipeline.distance_bounds.DistanceBounds` gives, for every body
 pair ``p = (k, o)`` that may be within the influence distance ``D`` (m), a lower bound
 ``d_p(t_i)`` on its distance that holds whatever the accuracy of Drake's distance library
 (support functions along Drake's normal); every other pair is at least ``D`` apart. Between ``t_i`` and ``t``, no point of
@@ -15,8 +15,8 @@ robot body ``k`` moves farther than
     delta_k(t_i, t) = sum_j r_jk * integral_{t_i}^{t} |qd_j| dt
                    <= sum_j r_jk * sum_pieces w_mj * |piece_m  n  [t_i, t]|          (1)
 
-(``r_jk``: :mod:`planning.motion_bounds`; ``w_mj``: the trajectory's speed bound on its piece
-``m``, :meth:`planning.timing.Trajectory.speed_bounds`), and the environment does not move, so
+(``r_jk``: :mod:`planning.pipeline.motion_bounds`; ``w_mj``: the trajectory's speed bound on its piece
+``m``, :meth:`planning.pipeline.timing.Trajectory.speed_bounds`), and the environment does not move, so
 pair ``p``'s distance at ``t`` is at least
 
     d_p(t) >= d_p(t_i) - delta_k(t_i, t) - delta_o(t_i, t)      (delta_o = 0 for the scene)  (2)
@@ -31,9 +31,9 @@ close; when Drake finds the pair touching or penetrating, a collision), or when 
 ``max_queries`` queries would be needed.
 
 Assumptions, each met: the shapes are convex (Drake's proximity engine uses a mesh's convex
-hull); the bounds (1) hold for the cell's joints (:mod:`planning.motion_bounds`: revolute and
+hull); the bounds (1) hold for the cell's joints (:mod:`planning.pipeline.motion_bounds`: revolute and
 prismatic, others refused by name); a query's bound is a true lower bound (3) of
-:mod:`planning.distance_bounds` (exact support functions; no error allowance is needed).
+:mod:`planning.pipeline.distance_bounds` (exact support functions; no error allowance is needed).
 
 The same advancement proves a straight joint-space segment (:func:`certify_segment`, along its
 length in place of time, with a margin): the shortcutter's edge check.
@@ -48,11 +48,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.distance_bounds import DistanceBounds, PairBounds
-from planning.motion_bounds import motion_bounds
-from planning.query import CellQuery
-from planning.timing import TimedPath
+from planning.cell.model import Cell
+from planning.cell.query import CellQuery
+from planning.pipeline.distance_bounds import DistanceBounds, PairBounds
+from planning.pipeline.motion_bounds import motion_bounds
+from planning.pipeline.timing import TimedPath
 
 #: Closest distance (m) a certified trajectory may come to anything; closer at a query ends the
 #: certificate as not proven.
@@ -94,7 +94,7 @@ class Certificate:
 
 
 def certify_trajectory(
-    cell: TextileCell,
+    cell: Cell,
     traj: TimedPath,
     query: CellQuery,
     *,
@@ -139,7 +139,7 @@ class StraightSegment:
 
 
 def certify_segment(
-    cell: TextileCell,
+    cell: Cell,
     start: np.ndarray,
     goal: np.ndarray,
     query: CellQuery,
@@ -159,7 +159,7 @@ def certify_segment(
     the margin.
 
     ``distances="drake"`` advances on Drake's distances as they are (``CalcRobotClearance``)
-    instead of the bounds of :mod:`planning.distance_bounds`: about 3x faster, and not a proof
+    instead of the bounds of :mod:`planning.pipeline.distance_bounds`: about 3x faster, and not a proof
     (near a curved shape Drake's distance can read up to ~1.5 mm too far). The shortcutter uses
     it for its edges, whose margin exceeds that error, and whose trajectory is then proven by
     :func:`certify_trajectory`.
@@ -179,7 +179,7 @@ def certify_segment(
 
 
 class _DrakeDistances:
-    """Drake's distances by body pair as :class:`planning.distance_bounds.PairBounds` (not lower
+    """Drake's distances by body pair as :class:`planning.pipeline.distance_bounds.PairBounds` (not lower
     bounds: see :func:`certify_segment`'s ``distances``)."""
 
     def __init__(self, checker) -> None:
@@ -192,7 +192,7 @@ class _DrakeDistances:
 
 
 def _certify(
-    cell: TextileCell, motion, query: CellQuery, margin: float, floor: float, influence: float, max_queries: int, distances: str = "bounds"
+    cell: Cell, motion, query: CellQuery, margin: float, floor: float, influence: float, max_queries: int, distances: str = "bounds"
 ) -> Certificate:
     """The advancement of a timed path or a :class:`StraightSegment` (``motion``), each pair
     kept at least ``margin + floor`` (m) apart at the queries."""

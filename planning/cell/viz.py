@@ -1,7 +1,7 @@
-"""Drawing the cell's named data in Drake's Meshcat: regions, the bobbin, goal frames.
+"""Drawing the cell's named data in Drake's Meshcat: spot boxes, objects, goal frames.
 
 The arm and the static cell are drawn by the ``MeshcatVisualizer`` inside the
-:class:`~planning.cell.TextileCell` diagram (``TextileCell(meshcat=...)``); the objects here are
+:class:`~planning.cell.model.Cell` diagram (``Cell(meshcat=...)``); the objects here are
 the ones that live outside the model files (they move with the task). Paths are under
 ``/cell/``.
 """
@@ -14,9 +14,10 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatParams, Rgba, Role
 from pydrake.math import RigidTransform, RotationMatrix
 
-from planning.cell import TextileCell
-from planning.cell_config import Region
-from planning.query import CellQuery
+from planning.cell import textile
+from planning.cell.model import Cell
+from planning.cell.moves import SpotBox
+from planning.cell.query import CellQuery
 from planning.sockets import is_loopback
 
 #: Meshcat's default bind address here: the loopback interface only. (Drake's own default,
@@ -77,21 +78,21 @@ OBJECT_COLOR = Rgba(0.95, 0.92, 0.75, 1.0)
 BORE_COLOR = Rgba(0.1, 0.1, 0.1, 1.0)
 
 
-def draw_region(meshcat: Meshcat, path: str, region: Region, rgba: Rgba, thickness: float = 0.004) -> None:
-    """A translucent box for a region (a flat region is drawn ``thickness`` m tall, on top)."""
-    size = np.maximum(region.high - region.low, [1e-3, 1e-3, thickness])
-    center = (region.low + region.high) / 2 + [0.0, 0.0, size[2] / 2]
+def draw_spot_box(meshcat: Meshcat, path: str, box: SpotBox, rgba: Rgba, thickness: float = 0.004) -> None:
+    """A translucent box for a spot's box (a flat one is drawn ``thickness`` m tall, on top)."""
+    size = np.maximum(box.high - box.low, [1e-3, 1e-3, thickness])
+    center = (box.low + box.high) / 2 + [0.0, 0.0, size[2] / 2]
     meshcat.SetObject(path, Box(*size), rgba)
     meshcat.SetTransform(path, RigidTransform(center))
 
 
-def draw_object(meshcat: Meshcat, path: str, cell: TextileCell, name: str, X_WO: RigidTransform) -> None:
+def draw_object(meshcat: Meshcat, path: str, cell: Cell, name: str, X_WO: RigidTransform) -> None:
     """The cell's object ``name`` (its collision shape) with its frame at ``X_WO``; the
     textile cell's bobbin with its bore drawn darker."""
     meshcat.SetObject(f"{path}/body", cell.config.objects[name].shape.drake(), OBJECT_COLOR)
-    spec = cell.config.bobbin
-    if name == "bobbin" and spec is not None:
-        meshcat.SetObject(f"{path}/bore", Cylinder(spec.bore_radius, spec.height * 1.01), BORE_COLOR)
+    layout = cell.config.textile
+    if name == textile.OBJECT and layout is not None:
+        meshcat.SetObject(f"{path}/bore", Cylinder(layout.bore_radius, layout.bobbin_height * 1.01), BORE_COLOR)
     meshcat.SetTransform(path, X_WO)
 
 
@@ -120,13 +121,13 @@ def set_overview_camera(meshcat: Meshcat, camera: tuple[np.ndarray, np.ndarray] 
     meshcat.SetCameraPose(*camera)
 
 
-def draw_cell_data(cell: TextileCell, meshcat: Meshcat) -> None:
+def draw_cell_data(cell: Cell, meshcat: Meshcat) -> None:
     """The cell's spot boxes (where its moves' endpoints and objects are drawn)."""
     for k, (name, box) in enumerate(cell.config.spots.items()):
-        draw_region(meshcat, f"/cell/spot_{name}", box, SPOT_COLORS[k % len(SPOT_COLORS)])
+        draw_spot_box(meshcat, f"/cell/spot_{name}", box, SPOT_COLORS[k % len(SPOT_COLORS)])
 
 
-def object_poses(cell: TextileCell, query: CellQuery, q: np.ndarray) -> dict[str, tuple[str, RigidTransform]]:
+def object_poses(cell: Cell, query: CellQuery, q: np.ndarray) -> dict[str, tuple[str, RigidTransform]]:
     """The objects of a task's query at configuration ``q`` (rad): path name -> (the cell's
     object name, X_WO): each standing object where it stands, a carried one in the tool."""
     out = {}
@@ -138,7 +139,7 @@ def object_poses(cell: TextileCell, query: CellQuery, q: np.ndarray) -> dict[str
     return out
 
 
-def draw_task_objects(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, task) -> None:
+def draw_task_objects(cell: Cell, meshcat: Meshcat, q: np.ndarray, task) -> None:
     """The objects of ``task`` (its move's standing and carried ones) with the arm at ``q`` (rad)."""
     meshcat.Delete("/cell/objects")
     for path, (name, X_WO) in object_poses(cell, task.query(cell), q).items():
@@ -158,7 +159,7 @@ TRACE_COLORS = [
 ]
 
 
-def draw_ghost(cell: TextileCell, meshcat: Meshcat, path: str, q: np.ndarray, rgba: Rgba) -> None:
+def draw_ghost(cell: Cell, meshcat: Meshcat, path: str, q: np.ndarray, rgba: Rgba) -> None:
     """A translucent copy of the arm (its illustration geometry) at configuration ``q``.
 
     The geometry comes from the cell's own SceneGraph, so the ghost is the same model as the
@@ -177,14 +178,14 @@ def draw_ghost(cell: TextileCell, meshcat: Meshcat, path: str, q: np.ndarray, rg
         meshcat.SetTransform(f"{path}/g{k}", X_WG)
 
 
-def draw_tcp_trace(cell: TextileCell, meshcat: Meshcat, path: str, qs: np.ndarray, rgba: Rgba, width: float = 3.0) -> np.ndarray:
+def draw_tcp_trace(cell: Cell, meshcat: Meshcat, path: str, qs: np.ndarray, rgba: Rgba, width: float = 3.0) -> np.ndarray:
     """The TCP's path (W, m) through configurations ``qs`` as a line; returns its points (n, 3)."""
     points = np.array([cell.tcp_position(q) for q in qs])
     meshcat.SetLine(path, points.T, width, rgba)
     return points
 
 
-def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: float = 0.5, ghosts: tuple[float, ...] = (0.5,)) -> float:
+def record_replay(cell: Cell, items: list, *, fps: float = 30.0, pause: float = 0.5, ghosts: tuple[float, ...] = (0.5,)) -> float:
     """Record the trajectories ``items`` one after the other as a Meshcat animation.
 
     ``items`` are ``(label, task, trajectory)`` triples; each planner's TCP trace is drawn as a
@@ -195,7 +196,7 @@ def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: f
     """
     meshcat = cell.meshcat
     if meshcat is None:
-        raise RuntimeError("record_replay needs a TextileCell built with meshcat=.")
+        raise RuntimeError("record_replay needs a Cell built with meshcat=.")
     draw_cell_data(cell, meshcat)
     meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     t0 = 0.0
@@ -218,7 +219,7 @@ def record_replay(cell: TextileCell, items: list, *, fps: float = 30.0, pause: f
     return t0
 
 
-def _record_objects(cell: TextileCell, meshcat: Meshcat, q: np.ndarray, t: float, query: CellQuery) -> None:
+def _record_objects(cell: Cell, meshcat: Meshcat, q: np.ndarray, t: float, query: CellQuery) -> None:
     for path, (name, X_WO) in object_poses(cell, query, q).items():
         full = f"/cell/objects/{path}"
         if not meshcat.HasPath(f"{full}/body"):

@@ -3,7 +3,7 @@
 A :class:`CellQuery` says which extra objects are present and how much clearance the arm must
 keep from the environment: an object carried by the tool (:class:`AttachedObject`, moving with
 the TCP frame T), objects standing in the world (:class:`FixedObject`, W), and a margin (m).
-Every collision, clearance and IK query of :class:`planning.cell.TextileCell` takes one; the
+Every collision, clearance and IK query of :class:`planning.cell.model.Cell` takes one; the
 cell keeps no query state between calls, so a result depends only on ``(q, query)``::
 
     query = task.query(cell)                       # the task's held or resting bobbin

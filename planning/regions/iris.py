@@ -17,6 +17,7 @@ their coverage: the fraction of the frozen test set's starts and goals inside th
 
 from __future__ import annotations
 
+import enum
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,11 +29,11 @@ from pydrake.common import RandomGenerator
 from pydrake.geometry.optimization import HPolyhedron, Hyperellipsoid, LoadIrisRegionsYamlFile, SaveIrisRegionsYamlFile, VPolytope
 from pydrake.planning import IrisZo, IrisZoOptions
 
-from planning.cell import TextileCell
-from planning.fingerprint import FINGERPRINT_KEY, cell_fingerprint, check_artifact, fingerprint_of, regions_meta_path
-from planning.query import CellQuery, FixedObject, ObjectPose, Shape
+from planning.cell.fingerprint import FINGERPRINT_KEY, cell_fingerprint, check_artifact, fingerprint_of, regions_meta_path
+from planning.cell.model import Cell
+from planning.cell.query import CellQuery, FixedObject, ObjectPose, Shape
 from planning.route import taught_route
-from planning.tasks import Segment, Task, TaskSampler, load_test_set, move_number
+from planning.tasks import Task, TaskSampler, load_test_set, move_number
 
 #: Joint-space distance (rad) between seeds along a taught route.
 ROUTE_SEED_STEP = 0.35
@@ -68,12 +69,12 @@ CORNER_CHAIN_POINTS, CORNER_MAX_VERTICES = 8, 20_000
 CERTIFY_SEED_BASE = 1_000_000_000
 
 
-def regions_path(segment: int | Segment, model_dir: Path) -> Path:
+def regions_path(segment: int, model_dir: Path) -> Path:
     """Where segment ``segment``'s regions live: ``<model_dir>/regions/segment_N.yaml``."""
     return Path(model_dir) / "regions" / f"segment_{move_number(segment)}.yaml"
 
 
-def region_query(cell: TextileCell, segment: int | Segment) -> CellQuery:
+def region_query(cell: Cell, segment: int) -> CellQuery:
     """The query a move's regions are grown and certified in, so that they hold for any task of
     the move: the object it carries held, and each object standing on a spot as a box (a fixed
     object named ``"<object> envelope"``) around every placement in the spot's box, its full
@@ -93,7 +94,7 @@ def region_query(cell: TextileCell, segment: int | Segment) -> CellQuery:
     return CellQuery(attached=attached, fixed=tuple(fixed))
 
 
-def seed_configurations(cell: TextileCell, segment: int | Segment) -> list[np.ndarray]:
+def seed_configurations(cell: Cell, segment: int) -> list[np.ndarray]:
     """Seeds (rad) along the taught routes of :data:`SEED_TASKS` tasks of the segment, then the
     starts and goals of :data:`END_SEED_TASKS` more."""
     seg = cell.config.move(int(segment)).number
@@ -172,7 +173,7 @@ class RegionSet:
         return self.next_seed >= self.seeds
 
 
-def growth_domain(cell: TextileCell, seed: np.ndarray, radius: float | None) -> HPolyhedron:
+def growth_domain(cell: Cell, seed: np.ndarray, radius: float | None) -> HPolyhedron:
     """The set a seed's region may grow in (rad): the joint limits, intersected with the box
     ``seed +- radius`` on every joint when ``radius`` is given.
 
@@ -207,7 +208,7 @@ class SeedGrowth:
 
     def __init__(
         self,
-        cell: TextileCell,
+        cell: Cell,
         segment: int,
         *,
         domain_radius: float | None = None,
@@ -277,19 +278,39 @@ class SeedGrowth:
         cancelled: Callable[[], bool] | None = None,
         partial: PartialRegion | None = None,
     ) -> Any:
-        """:meth:`grow`'s result as a worker reports it: ``(A, b)``, None, a
-        :class:`PartialRegion` (its deadline stopped it) or :data:`CANCELLED`."""
+        """:meth:`grow`'s result as a worker reports it (:data:`SeedOutcome`)."""
         try:
-            return self.grow(index, q, seconds_left, cancelled, partial)
+            grown = self.grow(index, q, seconds_left, cancelled, partial)
         except OutOfTime as stopped:
             return PartialRegion(int(index), stopped.region.A(), stopped.region.b(), stopped.round, stopped.centre)
         except GrowthCancelled:
-            return CANCELLED
+            return GrowthEnd.CANCELLED
+        return GrowthEnd.NOT_CERTIFIED if grown is None else GrownRegion(*grown)
 
 
-#: What a seed's growth came to, as :class:`SeedGrowth` workers report it: ``(A, b)``, None
-#: (not certified), a :class:`PartialRegion` (out of time) or :data:`CANCELLED`.
-CANCELLED = "cancelled"
+@dataclass(frozen=True)
+class GrownRegion:
+    """A seed's certified region, ``{q : A q <= b}`` (rad), as plain arrays a worker can send."""
+
+    A: np.ndarray
+    b: np.ndarray
+
+    def polyhedron(self) -> HPolyhedron:
+        """The region as Drake's ``HPolyhedron``."""
+        return HPolyhedron(self.A, self.b)
+
+
+class GrowthEnd(enum.Enum):
+    """How a seed's growth ended without a region."""
+
+    NOT_CERTIFIED = "not certified"  # certification cut it below the size kept, or it held no seed
+    CANCELLED = "cancelled"  # stopped between certification stages: another seed's region covers it
+
+
+#: What a seed's growth came to, as :class:`SeedGrowth` workers report it: a certified region,
+#: a :class:`PartialRegion` (its deadline stopped its certification: it goes on when the
+#: growth resumes) or how it ended without one.
+SeedOutcome = GrownRegion | PartialRegion | GrowthEnd
 
 
 def domain_words(radius: float | None) -> str:
@@ -329,7 +350,7 @@ def sample_chains(region: HPolyhedron, chains: int, first_seed: int, points: int
 AUDIT_CHAIN_POINTS = 1000
 
 
-def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *, chains: int, seed: int) -> dict[str, int]:
+def audit_regions(cell: Cell, segment: int, regions: dict[str, HPolyhedron], *, chains: int, seed: int) -> dict[str, int]:
     """Colliding points (no margin) per region of ``segment``, in its bobbin envelope, among
     ``chains`` hit-and-run chains of :data:`AUDIT_CHAIN_POINTS` points from each region's centre
     (chain c of the k-th region seeded ``seed + chains * k + c``); regions with none are left
@@ -346,9 +367,7 @@ def audit_regions(cell: TextileCell, segment: int | Segment, regions: dict[str, 
     return colliding
 
 
-def certify_regions(
-    cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron], *, seed: int = 0, progress=None
-) -> dict[str, HPolyhedron]:
+def certify_regions(cell: Cell, segment: int, regions: dict[str, HPolyhedron], *, seed: int = 0, progress=None) -> dict[str, HPolyhedron]:
     """:func:`certify_region` every region of ``segment`` again (in its bobbin envelope) with
     sample seeds offset by ``seed``; the regions that could not be certified are left out.
     ``progress`` is called with (done, regions) after each region."""
@@ -377,7 +396,7 @@ class GrowthCancelled(Exception):
 
 
 def certify_region(
-    cell: TextileCell,
+    cell: Cell,
     region: HPolyhedron,
     query: CellQuery,
     *,
@@ -499,7 +518,7 @@ def corner_samples(region: HPolyhedron, *, seed: int) -> np.ndarray:
 
 
 def _colliding_samples(
-    cell: TextileCell,
+    cell: Cell,
     region: HPolyhedron,
     query: CellQuery,
     first_seed: int,
@@ -544,7 +563,7 @@ def save_regions(regions: dict[str, HPolyhedron], path: Path, *, fingerprint: st
     write_json_atomic(regions_meta_path(path), meta)
 
 
-def load_growth(segment: int | Segment, model_dir: Path, *, fingerprint: str) -> RegionSet | None:
+def load_growth(segment: int, model_dir: Path, *, fingerprint: str) -> RegionSet | None:
     """The growth saved in ``model_dir`` for ``segment`` if it was made for this cell and left
     incomplete (budget, Ctrl-C), to resume; None otherwise."""
     import json
@@ -575,14 +594,14 @@ class RegionFileError(ValueError):
     """A region file cannot be used; the message names it and says how to remake it."""
 
 
-def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | None = None) -> dict[str, HPolyhedron]:
+def load_regions(segment: int, model_dir: Path, *, fingerprint: str | None = None) -> dict[str, HPolyhedron]:
     """The regions of ``segment`` in the cell folder ``model_dir``, which must have been made for
-    the cell whose fingerprint is ``fingerprint`` (:attr:`TextileCell.fingerprint`), by default
+    the cell whose fingerprint is ``fingerprint`` (:attr:`Cell.fingerprint`), by default
     the fingerprint of the cell in ``model_dir`` as it is now.
 
     Raises:
         FileNotFoundError: there are none; the message says how to make them.
-        planning.fingerprint.StaleArtifactError: made for another cell.
+        planning.cell.fingerprint.StaleArtifactError: made for another cell.
         RegionFileError: the file is damaged or holds no region.
     """
     path = regions_path(segment, model_dir)
@@ -592,7 +611,7 @@ def load_regions(segment: int | Segment, model_dir: Path, *, fingerprint: str | 
         raise FileNotFoundError(f"no regions at {path}; compute them with `{command}`.")
     import json
 
-    from planning.cell_config import load_cell_config
+    from planning.cell.config import load_cell_config
 
     if fingerprint is None:
         fingerprint = cell_fingerprint(load_cell_config(model_dir))
@@ -625,6 +644,6 @@ def coverage(regions: dict[str, HPolyhedron], tasks: list[Task]) -> tuple[float,
     return (float(np.mean([inside(t.start_q) for t in tasks])), float(np.mean([inside(t.goal_q) for t in tasks])))
 
 
-def frozen_set_coverage(cell: TextileCell, segment: int | Segment, regions: dict[str, HPolyhedron]) -> tuple[float, float]:
+def frozen_set_coverage(cell: Cell, segment: int, regions: dict[str, HPolyhedron]) -> tuple[float, float]:
     """:func:`coverage` over the segment's frozen test set."""
     return coverage(regions, load_test_set(segment, cell=cell))

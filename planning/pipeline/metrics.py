@@ -22,11 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.cell import TextileCell
-from planning.poses import pose_error
-from planning.query import CellQuery
+from planning.cell.model import Cell
+from planning.cell.poses import pose_error
+from planning.cell.query import CellQuery
+from planning.pipeline.timing import TimedPath, limit_ratios
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task
-from planning.timing import TimedPath, limit_ratios
 
 #: Clearance queries look this far (m); farther is reported as this value.
 CLEARANCE_INFLUENCE = 0.25
@@ -66,7 +66,7 @@ class MotionMetrics:
     rms_jerk: float
 
 
-def dense_samples(cell: TextileCell, traj: TimedPath, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def dense_samples(cell: Cell, traj: TimedPath, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and configurations of ``traj`` no more than ``resolution`` rad apart (L2).
 
     Uses the velocity-limit bound: at most |v_max|_2 rad/s of joint-space speed, so a time step
@@ -90,7 +90,7 @@ def jerk_ratio(traj: TimedPath, jerk_limits: np.ndarray, rate: float = JERK_RATE
 
 
 def check_trajectory(
-    cell: TextileCell, traj: TimedPath, task: Task, *, resolution: float | None = None, jerk_limits: np.ndarray | None = None
+    cell: Cell, traj: TimedPath, task: Task, *, resolution: float | None = None, jerk_limits: np.ndarray | None = None
 ) -> TrajectoryCheck:
     """Re-check a trajectory densely: limits (velocity, acceleration, and jerk when
     ``jerk_limits``, rad/s^3, are given), collisions (task's bobbin state) and the goal."""
@@ -125,16 +125,16 @@ def check_trajectory(
     return TrajectoryCheck(not reasons, "; ".join(reasons), qs, collides, exceeds, misses, rv, ra, dp, dr, outside)
 
 
-def within_position_limits(cell: TextileCell, qs: np.ndarray) -> bool:
+def within_position_limits(cell: Cell, qs: np.ndarray) -> bool:
     """Whether every configuration of ``qs`` (n, joints; rad) lies within the joint position
     limits (a cubic fit through a path near a limit can overshoot it)."""
     return cell.within_limits(qs.min(axis=0)) and cell.within_limits(qs.max(axis=0))
 
 
-def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Task) -> tuple[bool, str]:
+def path_collision_free(cell: Cell, path: np.ndarray, kind: str, task: Task) -> tuple[bool, str]:
     """Whether a planner's path is collision-free as the planner meant it, in the task's
     bobbin state, with no margin: a ``"linear"`` path edge by edge, a ``"spline"`` path (knots
-    of a natural cubic spline in arc length, as :func:`planning.timing.time_parameterize` fits
+    of a natural cubic spline in arc length, as :func:`planning.pipeline.timing.time_parameterize` fits
     it) sampled along the spline, both at :data:`RAW_CHECK_FACTOR` x the cell's edge step.
 
     Finer than the edge step the planners check with: an edge free at its 0.02 rad samples can
@@ -147,7 +147,7 @@ def path_collision_free(cell: TextileCell, path: np.ndarray, kind: str, task: Ta
         free = cell.edges_collision_free(list(zip(path[:-1], path[1:])), task.query(cell), resolution=step)
         bad = np.flatnonzero(~free)
         return (True, "") if bad.size == 0 else (False, f"edge {int(bad[0])} of {len(path) - 1} collides")
-    from planning.timing import spline_through
+    from planning.pipeline.timing import spline_through
 
     spline, length = spline_through(path)
     qs = spline(np.linspace(0.0, length, max(2, int(np.ceil(length / step)) + 1)))
@@ -163,7 +163,7 @@ def joint_path_length(qs: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(qs, axis=0), axis=1).sum()) if len(qs) > 1 else 0.0
 
 
-def tcp_path_length(cell: TextileCell, qs: np.ndarray) -> float:
+def tcp_path_length(cell: Cell, qs: np.ndarray) -> float:
     """Length of the TCP's polyline in W over a sampled path (m)."""
     p = np.array([cell.tcp_position(q) for q in qs])
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
@@ -178,7 +178,7 @@ def rms_jerk(traj: TimedPath, rate: float = JERK_RATE) -> float:
     return float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
 
 
-def min_clearance(cell: TextileCell, qs: np.ndarray, query: CellQuery, max_samples: int = CLEARANCE_SAMPLES) -> float:
+def min_clearance(cell: Cell, qs: np.ndarray, query: CellQuery, max_samples: int = CLEARANCE_SAMPLES) -> float:
     """Smallest signed distance (m) over (a uniform subset of) the sampled configurations, in
     ``query``'s objects (e.g. ``task.query(cell)``)."""
     idx = np.unique(np.linspace(0, len(qs) - 1, min(len(qs), max_samples)).round().astype(int))
@@ -186,7 +186,7 @@ def min_clearance(cell: TextileCell, qs: np.ndarray, query: CellQuery, max_sampl
     return float(min(d, CLEARANCE_INFLUENCE))
 
 
-def motion_metrics(cell: TextileCell, traj: TimedPath, check: TrajectoryCheck, task: Task) -> MotionMetrics:
+def motion_metrics(cell: Cell, traj: TimedPath, check: TrajectoryCheck, task: Task) -> MotionMetrics:
     """All metrics of ``task``'s checked trajectory; the clearance in the task's bobbin state."""
     qs = check.samples
     clearance = min_clearance(cell, qs, task.query(cell))

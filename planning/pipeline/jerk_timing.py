@@ -24,7 +24,7 @@ import numpy as np
 from ruckig import InputParameter, Result, Ruckig, RuckigError
 from ruckig import Trajectory as RuckigTrajectory
 
-from planning.timing import CHECK_RATE, TimedPath, TimingError
+from planning.pipeline.timing import CHECK_RATE, TimedPath, TimingError
 
 #: Seconds of the TOPP-RA trajectory between two Ruckig targets.
 TARGET_INTERVAL = 0.1
@@ -40,7 +40,7 @@ _INSIDE = 1.0 - 1e-6
 
 class JerkLimitedTrajectory:
     """A chain of Ruckig state-to-state motions: positions, velocities and accelerations of
-    q(t), t in [0, duration] (s), with the interface of :class:`planning.timing.Trajectory`
+    q(t), t in [0, duration] (s), with the interface of :class:`planning.pipeline.timing.Trajectory`
     that the harness's checks and metrics use."""
 
     def __init__(
@@ -111,7 +111,7 @@ class JerkLimitedTrajectory:
 
     def speed_bounds(self, piece: float = SPEED_BOUND_PIECE) -> tuple[np.ndarray, np.ndarray]:
         """Sound bounds on every joint's speed, piece by piece: ``(times, bounds)`` as
-        :meth:`planning.timing.Trajectory.speed_bounds`. Each Ruckig motion is cut into pieces of
+        :meth:`planning.pipeline.timing.Trajectory.speed_bounds`. Each Ruckig motion is cut into pieces of
         at most ``piece`` s; on a piece ``[a, b]`` with ``|qdd_j| <= A_j`` (the acceleration limit
         Ruckig's profiles keep), ``qd_j(t) <= qd_j(a) + A_j (t - a)`` and
         ``qd_j(t) <= qd_j(b) + A_j (b - t)``, so ``|qd_j| <= |qd_j(a) + qd_j(b)| / 2 + A_j (b - a) / 2``."""

@@ -5,7 +5,7 @@ units, validated with pydantic.
 every problem into one :class:`~planning.errors.CellModelError` that names the file and each
 key's path (``moves[1].carried``); an unknown key is refused with the nearest valid one ("did
 you mean ``carried``?"). Values stay in the file's units here (degrees in the ``_deg`` keys, m,
-rad/s^2, rad/s^3); :mod:`planning.cell_config` converts them to SI units and radians.
+rad/s^2, rad/s^3); :mod:`planning.cell.config` converts them to SI units and radians.
 
 :func:`schema_reference` writes the reference page of the docs (``docs/cell-yaml.md``) from the
 same classes, so the page cannot drift from what is checked.
@@ -98,7 +98,7 @@ class IkSettings(KeyedMapping):
     seed_spread: PositiveNumber = Field(default=0.6, description="spread of the initial guesses around the nominal posture (rad)")
 
 
-class Bobbin(KeyedMapping):
+class BoredCylinder(KeyedMapping):
     """The textile layout's yarn bobbin: a cylinder with a central bore (m)."""
 
     radius: PositiveNumber = Field(description="outer radius (m); the collision geometry is the solid envelope")
@@ -197,7 +197,7 @@ class CellFile(KeyedMapping):
     objects: dict[str, ObjectSpec] = Field(default={}, description="objects the moves carry or have standing")
     spots: dict[str, Box] = Field(default={}, description="boxes in W (m) the moves' endpoints are drawn in")
     moves: list[MoveSpec] | None = Field(default=None, min_length=1, description="the cell's moves, numbered from 1 in this order")
-    bobbin: Bobbin | None = Field(default=None, description="textile layout: the bobbin")
+    bobbin: BoredCylinder | None = Field(default=None, description="textile layout: the bobbin")
     region_1: Box | None = Field(default=None, description="textile layout: where the bobbin's base centre lies on the table (W, m)")
     region_2: Box | None = Field(default=None, description="textile layout: where the bobbin's base centre is placed (W, m)")
     approach_height_b: PositiveNumber | None = Field(default=None, description="textile layout: TCP above the bobbin's top at B (m)")
@@ -272,7 +272,7 @@ def validate_cell_file(data: Any, path: Path) -> CellFile:
 
 # --------------------------------------------------------------------------- the reference page
 
-_MODELS: tuple[type[BaseModel], ...] = (CellFile, IkSettings, Box, Bobbin, ObjectSpec, Pose, MoveSpec, EndpointSpec, Standing)
+_MODELS: tuple[type[BaseModel], ...] = (CellFile, IkSettings, Box, BoredCylinder, ObjectSpec, Pose, MoveSpec, EndpointSpec, Standing)
 
 
 def _type_name(annotation: Any) -> str:
@@ -320,7 +320,7 @@ def schema_reference() -> str:
     out = [
         "# cell.yaml reference",
         "",
-        "<!-- Generated from planning/cell_schema.py by `make docs` (planning.cell_schema.schema_reference); a test checks it. -->",
+        "<!-- Generated from planning/cell/schema.py by `make docs` (planning.cell.schema.schema_reference); a test checks it. -->",
         "",
         "Every key a cell folder's `cell.yaml` may hold. An unknown key is refused with the nearest valid one, and every",
         "value is checked for its type, shape and range, with its key path in the message (`moves[1].carried`).",

@@ -1,5 +1,5 @@
 """How far any point of a robot body can move per unit of joint motion: the ``r_jk`` bounds of
-the collision certificate (:mod:`planning.certificate`).
+the collision certificate (:mod:`planning.pipeline.certificate`).
 
 For a serial chain of revolute (and prismatic) joints, the velocity of a point ``p`` fixed in
 body ``k`` is, in the world frame W,
@@ -42,8 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, Mesh, Sphere
 
-from planning.cell import TextileCell
-from planning.query import AttachedObject
+from planning.cell.model import Cell
+from planning.cell.query import AttachedObject
 
 #: Extra relative and absolute slack (m) on every bound: round-off of the frames' products.
 BOUND_SLACK = (1e-9, 1e-9)
@@ -135,7 +135,7 @@ def _point_axis_distance(points: np.ndarray, origin: np.ndarray, axis: np.ndarra
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def motion_bounds(cell: TextileCell, attached: AttachedObject | None = None) -> MotionBounds:
+def motion_bounds(cell: Cell, attached: AttachedObject | None = None) -> MotionBounds:
     """The ``r_jk`` bounds of ``cell``'s arm (see the module docstring), with ``attached``
     carried by the TCP frame's body; computed from the model at the home configuration (any
     configuration gives the same constants), cached per cell and attached object.
@@ -149,7 +149,7 @@ def motion_bounds(cell: TextileCell, attached: AttachedObject | None = None) -> 
     return per_cell[attached]
 
 
-def _compute(cell: TextileCell, attached: AttachedObject | None) -> MotionBounds:
+def _compute(cell: Cell, attached: AttachedObject | None) -> MotionBounds:
     plant = cell.plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, cell.home)

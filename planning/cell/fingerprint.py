@@ -24,9 +24,9 @@ from pathlib import Path
 
 import yaml
 
-from planning.cell_config import CellConfig
+from planning.cell.config import CellConfig
+from planning.cell.model_files import referenced_files
 from planning.errors import CellModelError
-from planning.model_files import referenced_files
 
 #: Hex digits of the fingerprint kept (of SHA-256): 64 bits, ample against accidental matches.
 FINGERPRINT_LENGTH = 16

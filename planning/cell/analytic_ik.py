@@ -6,7 +6,7 @@ uses it when its arm *is* a UR5: :func:`ur5_tcp_offset` compares the package's f
 kinematics with the cell's own at a few configurations and returns the fixed flange-to-TCP
 transform (0.13 m along the tool's z for the shipped claw) only if they agree everywhere, so
 an arm with other link lengths never gets a wrong answer; it falls back to numeric IK
-(:func:`planning.ik.solve_ik`).
+(:func:`planning.cell.ik.solve_ik`).
 
 Frames: W is the arm's base frame (the DH base of the UR5, as ``cell.yaml`` defines it);
 poses are X_WT of the cell's TCP frame, in metres.
@@ -19,7 +19,7 @@ import weakref
 import numpy as np
 from pydrake.math import RigidTransform
 
-from planning.cell import TextileCell
+from planning.cell.model import Cell
 
 try:  # an optional speed-up: without the package every arm uses numeric IK
     from ur_analytic_ik import ur5 as _ur5
@@ -35,10 +35,10 @@ FK_MATCH_TOLERANCE = 1e-9
 PROBES = 6
 _FIRST_PROBE = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
 
-_OFFSETS: weakref.WeakKeyDictionary[TextileCell, np.ndarray | None] = weakref.WeakKeyDictionary()
+_OFFSETS: weakref.WeakKeyDictionary[Cell, np.ndarray | None] = weakref.WeakKeyDictionary()
 
 
-def ur5_tcp_offset(cell: TextileCell) -> np.ndarray | None:
+def ur5_tcp_offset(cell: Cell) -> np.ndarray | None:
     """The flange-to-TCP transform (4x4, m) if ``cell``'s arm has the UR5's kinematics, else None.
 
     Computed once per cell: X_FT = X_WF(q)^-1 X_WT(q) at one configuration, then the cell's TCP
@@ -61,7 +61,7 @@ def ur5_tcp_offset(cell: TextileCell) -> np.ndarray | None:
     return offset
 
 
-def ur5_ik_branches(cell: TextileCell, X_WT: RigidTransform, q_nominal: np.ndarray) -> list[np.ndarray]:
+def ur5_ik_branches(cell: Cell, X_WT: RigidTransform, q_nominal: np.ndarray) -> list[np.ndarray]:
     """Every closed-form solution (rad) of TCP pose ``X_WT`` within the cell's joint limits, with
     each joint moved by whole turns to lie closest to ``q_nominal`` (joints of range above 2 pi
     reach the same pose at several angles); collisions are not checked. Empty when the pose is
@@ -72,7 +72,7 @@ def ur5_ik_branches(cell: TextileCell, X_WT: RigidTransform, q_nominal: np.ndarr
     """
     offset = ur5_tcp_offset(cell)
     if offset is None:
-        raise ValueError("the cell's arm does not have the UR5's kinematics: use planning.ik.solve_ik's numeric IK.")
+        raise ValueError("the cell's arm does not have the UR5's kinematics: use planning.cell.ik.solve_ik's numeric IK.")
     lo, hi = cell.lower_limits, cell.upper_limits
     branches = []
     for q in _ur5.inverse_kinematics_with_tcp(X_WT.GetAsMatrix4(), offset):

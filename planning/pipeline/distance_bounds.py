@@ -1,5 +1,5 @@
 """Lower bounds on the distances between the cell's collision geometries that hold whatever the
-accuracy of the distance library: the certificate's queries (:mod:`planning.certificate`).
+accuracy of the distance library: the certificate's queries (:mod:`planning.pipeline.certificate`).
 
 Drake's signed distance between two shapes that are not both boxes or spheres comes from FCL's
 GJK, which stops when its steps get small, not when it has found the closest points: measured
@@ -125,12 +125,12 @@ _NOTHING_NEAR = PairBounds(np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.ze
 
 class DistanceBounds:
     """The bounds (3) of every unfiltered geometry pair of a collision checker with at least one
-    robot side, at configurations of its robot. Made inside :meth:`planning.cell.TextileCell.
+    robot side, at configurations of its robot. Made inside :meth:`planning.cell.model.Cell.
     checker_for` (the geometry of one query, the attached and fixed objects included) and used
     only inside that block, with the checker it was made from.
 
     Successive queries reuse what earlier ones proved, by the motion bounds ``motion`` (the
-    certificate's, :mod:`planning.motion_bounds`): a pair's bound at ``q'`` less the most its
+    certificate's, :mod:`planning.pipeline.motion_bounds`): a pair's bound at ``q'`` less the most its
     distance can close between ``q'`` and ``q`` (``sum_j c_j |q_j - q'_j|``, ``c`` the pair's
     closing coefficients per rad) bounds it at ``q``. A pair is looked at again only when that
     falls under the influence distance: first by its bounding boxes at ``q`` (which contain the

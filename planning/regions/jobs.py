@@ -10,10 +10,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from planning.cell import TextileCell
-from planning.fingerprint import stored_fingerprint
-from planning.region_growth import grow_regions
-from planning.regions import (
+from planning.cell.fingerprint import stored_fingerprint
+from planning.cell.model import Cell
+from planning.regions.growth import grow_regions
+from planning.regions.iris import (
     AUDIT_CHAIN_POINTS,
     RegionSet,
     audit_regions,
@@ -49,13 +49,13 @@ class AuditOutcome:
         return f"segment {self.segment}: {self.regions} regions, {self.points:,} points sampled, colliding: {listed}"
 
 
-def audit_move(cell: TextileCell, segment: int, *, chains: int, seed: int) -> AuditOutcome:
-    """Sample ``chains`` chains of :data:`planning.regions.AUDIT_CHAIN_POINTS` points in each of
+def audit_move(cell: Cell, segment: int, *, chains: int, seed: int) -> AuditOutcome:
+    """Sample ``chains`` chains of :data:`planning.regions.iris.AUDIT_CHAIN_POINTS` points in each of
     the move's saved regions (checked against the cell's fingerprint) and count the colliding
     ones.
 
     Raises:
-        FileNotFoundError, planning.regions.RegionFileError, planning.fingerprint.StaleArtifactError:
+        FileNotFoundError, planning.regions.iris.RegionFileError, planning.cell.fingerprint.StaleArtifactError:
             no usable region file.
     """
     regions = load_regions(segment, cell.config.model_dir, fingerprint=cell.fingerprint)
@@ -77,8 +77,8 @@ class CertifyOutcome:
         return f"segment {self.segment}: {self.regions} regions certified again; {_coverage_words(self.starts, self.goals)}; {self.path}"
 
 
-def certify_move(cell: TextileCell, segment: int, *, progress: Callable[[int, int], None] | None = None) -> CertifyOutcome:
-    """Certify the move's saved regions again (:func:`planning.regions.certify_regions`, fresh
+def certify_move(cell: Cell, segment: int, *, progress: Callable[[int, int], None] | None = None) -> CertifyOutcome:
+    """Certify the move's saved regions again (:func:`planning.regions.iris.certify_regions`, fresh
     samples) and save them; ``progress`` gets (regions done, regions).
 
     Raises:
@@ -130,7 +130,7 @@ class GrowthSettings:
 
 
 def grow_move(
-    cell: TextileCell,
+    cell: Cell,
     segment: int,
     settings: GrowthSettings,
     *,
@@ -138,14 +138,14 @@ def grow_move(
     progress: Callable[[int, int], None] | None = None,
     on_round: Callable[[int, int], None] | None = None,
 ) -> GrowthOutcome:
-    """Grow the move's regions (:func:`planning.region_growth.grow_regions`), each certified
+    """Grow the move's regions (:func:`planning.regions.growth.grow_regions`), each certified
     region saved as it comes: a growth under way is resumed (``notice`` says so), a complete one
     is left alone unless ``settings.restart``. Ctrl-C (KeyboardInterrupt) leaves what was saved,
     from which the same call goes on.
 
     Raises:
         GrowthRefused: ``settings.domain_radius`` differs from the growth under way's.
-        planning.fingerprint.StaleArtifactError, OSError: as :func:`planning.region_growth.grow_regions`
+        planning.cell.fingerprint.StaleArtifactError, OSError: as :func:`planning.regions.growth.grow_regions`
             and the region file's writing.
     """
     out = regions_path(segment, cell.config.model_dir)

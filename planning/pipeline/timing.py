@@ -42,7 +42,7 @@ class TimingError(RuntimeError):
 
 class TimedPath(Protocol):
     """What the checks, the metrics and the viewer read of a timed joint trajectory: TOPP-RA's
-    :class:`Trajectory` and Ruckig's :class:`planning.jerk_timing.JerkLimitedTrajectory` both
+    :class:`Trajectory` and Ruckig's :class:`planning.pipeline.jerk_timing.JerkLimitedTrajectory` both
     have it (t in s, q in rad)."""
 
     waypoints: np.ndarray
@@ -359,7 +359,7 @@ def _constraints(velocity: tuple[float, ...], acceleration: tuple[float, ...]) -
 
 def limit_ratios(traj: TimedPath, velocity_limits: np.ndarray, acceleration_limits: np.ndarray) -> tuple[float, float]:
     """Largest |qd|/v_max and |qdd|/a_max of any timed trajectory (TOPP-RA's :class:`Trajectory`
-    or :class:`planning.jerk_timing.JerkLimitedTrajectory`), at its
+    or :class:`planning.pipeline.jerk_timing.JerkLimitedTrajectory`), at its
     :meth:`~Trajectory.limit_check_times` and, where the acceleration jumps, at the left limits
     (:meth:`~Trajectory.interval_end_accelerations`)."""
     t = traj.limit_check_times()

@@ -1,7 +1,7 @@
-"""The textile cell as one Drake model: forward kinematics, collision and clearance queries.
+"""A cell as one Drake model: forward kinematics, collision and clearance queries.
 
 Every part of the toolkit (tasks, IK, planners, the RL environment, metrics, the viewer) asks
-the same :class:`TextileCell`; there is no second kinematic or collision model anywhere.
+the same :class:`Cell`; there is no second kinematic or collision model anywhere.
 
 Frames: W is the world frame, which is the arm's DH base frame (z up). The TCP frame T sits at
 the claw tip with z pointing out of the tool. Units: metres, radians, seconds.
@@ -9,7 +9,6 @@ the claw tip with z pointing out of the tool. Units: metres, radians, seconds.
 
 from __future__ import annotations
 
-import enum
 import threading
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -22,11 +21,11 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
-from planning.cell_config import CellConfig, load_cell_config
+from planning.cell.config import CellConfig, load_cell_config
+from planning.cell.fingerprint import cell_fingerprint
+from planning.cell.moves import Move
+from planning.cell.query import EMPTY_QUERY, CellQuery
 from planning.errors import CellModelError, ConfigurationError
-from planning.fingerprint import cell_fingerprint
-from planning.moves import Move
-from planning.query import EMPTY_QUERY, CellQuery
 
 #: Default joint-space step (rad, L2 norm over the six joints) between collision checks along
 #: an edge. At the arm's full reach (~1 m lever) that is at most ~2 cm of TCP travel.
@@ -34,26 +33,6 @@ DEFAULT_EDGE_STEP = 0.02
 
 #: Name of the collision group that holds a query's objects.
 _OBJECT_GROUP = "query objects"
-
-#: The name under which the carried bobbin is reported in body pairs (a carried object's
-#: ``<name>(held)``, :meth:`planning.moves.CarriedObject.held`).
-BOBBIN_HELD = "bobbin(held)"
-
-
-class BobbinMode(enum.Enum):
-    """Where the bobbin is, for collision checking (:meth:`TextileCell.bobbin_query`)."""
-
-    ABSENT = "absent"
-    RESTING = "resting"  # standing on a surface at a given base centre (an obstacle)
-    HELD = "held"  # in the claw: it moves with the TCP and is collision-checked with the arm
-
-
-@dataclass(frozen=True)
-class BobbinState:
-    """The bobbin's placement. ``base_center`` (W, m) is set only when RESTING."""
-
-    mode: BobbinMode
-    base_center: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -109,11 +88,12 @@ def _check_joint_limits_xml(path: Path) -> None:
                 raise CellModelError(f"{path}: joint {joint.get('name')!r} has lower limit {lo_f} > upper limit {hi_f}; swap them (rad).")
 
 
-class TextileCell:
-    """The cell: a UR5-kinematics arm with a claw, the table, obstacles, platform, beam and person.
+class Cell:
+    """A robot cell: an arm with its tool, the scene around it and the objects its moves carry
+    or have standing (the shipped default: the paper's textile cell).
 
-    Loads ``models/`` once. Collision queries use Drake's ``SceneGraphCollisionChecker`` over the
-    whole plant. Each takes the state it is made in as a value, a :class:`planning.query.CellQuery`
+    Loads the cell folder once. Collision queries use Drake's ``SceneGraphCollisionChecker`` over the
+    whole plant. Each takes the state it is made in as a value, a :class:`planning.cell.query.CellQuery`
     (an attached object, fixed objects, a margin): the cell keeps none between calls, and one
     cell may be shared between threads (its queries take turns; see the collision section).
 
@@ -299,9 +279,9 @@ class TextileCell:
         return frame
 
     def _parse(self, parser, path: Path, fixed_joints: dict[str, float]) -> list:
-        """Load ``path`` as Drake's parser takes it (:func:`planning.model_files.prepared_model`:
+        """Load ``path`` as Drake's parser takes it (:func:`planning.cell.model_files.prepared_model`:
         package URIs resolved, STL meshes as OBJ, ``fixed_joints`` fixed)."""
-        from planning.model_files import prepared_model
+        from planning.cell.model_files import prepared_model
 
         _check_joint_limits_xml(path)
         loaded = prepared_model(path, self.config.package_map, fixed_joints, self.config.model_dir / ".cache" / "models")
@@ -324,7 +304,7 @@ class TextileCell:
 
     @property
     def fingerprint(self) -> str:
-        """The cell's fingerprint (:func:`planning.fingerprint.cell_fingerprint`): what its test
+        """The cell's fingerprint (:func:`planning.cell.fingerprint.cell_fingerprint`): what its test
         sets, regions, policies and records are bound to."""
         if self._fingerprint is None:
             self._fingerprint = cell_fingerprint(self.config)
@@ -429,29 +409,6 @@ class TextileCell:
         attached = objects[move.carried].held() if move.carried is not None else None
         fixed = tuple(objects[name].standing_at(spots[spot]) for name, spot in move.standing)
         return CellQuery(attached=attached, fixed=fixed, margin=margin)
-
-    def bobbin_query(self, state: BobbinState, *, margin: float = 0.0) -> CellQuery:
-        """The :class:`CellQuery` of a textile-cell bobbin state: no bobbin, the bobbin standing
-        at its base centre (a fixed object named ``"bobbin"``), or in the claw (attached to T,
-        named ``"bobbin(held)"``); ``margin`` (m) as :class:`CellQuery`'s.
-
-        Raises:
-            ValueError: the cell has no object named "bobbin", or a RESTING state without 3
-                finite base-centre coordinates (W, m).
-        """
-        if not isinstance(state, BobbinState):
-            raise TypeError(f"bobbin_query() takes a BobbinState, got {type(state).__name__}.")
-        bobbin = self.config.objects.get("bobbin")
-        if bobbin is None:
-            raise ValueError(f"this cell has no object named 'bobbin' (its objects: {', '.join(self.config.objects) or 'none'}).")
-        if state.mode is BobbinMode.HELD:
-            return CellQuery(attached=bobbin.held(), margin=margin)
-        if state.mode is BobbinMode.RESTING:
-            c = np.asarray(state.base_center, dtype=float) if state.base_center is not None else None
-            if c is None or c.shape != (3,) or not np.all(np.isfinite(c)):
-                raise ValueError(f"a resting bobbin needs base_center = 3 finite coordinates in W (m), got {state.base_center!r}.")
-            return CellQuery(fixed=(bobbin.standing_at(c),), margin=margin)
-        return CellQuery(margin=margin)
 
     def _apply(self, query: CellQuery) -> None:
         """Make the checker's collision model hold ``query``'s objects and margin (the caller
@@ -665,7 +622,7 @@ class TextileCell:
         ``time`` (s) is the context time; while Meshcat is recording it is the frame's time.
         """
         if self._meshcat is None:
-            raise RuntimeError("this TextileCell was built without meshcat=; pass a pydrake.geometry.Meshcat to draw.")
+            raise RuntimeError("this Cell was built without meshcat=; pass a pydrake.geometry.Meshcat to draw.")
         q = self.check_configuration(q)
         with self._lock:
             self.plant.SetPositions(self._plant_context, q)
