@@ -23,10 +23,11 @@ def test_shipped_arm_is_a_ur5_with_the_claws_offset(cell):
     assert np.allclose(offset[:3, 3], [0.0, 0.0, 0.13], atol=1e-9) and np.allclose(offset[:3, :3], np.eye(3), atol=1e-9)
 
 
-def test_analytic_and_numeric_ik_agree_on_200_poses(cell):
+@pytest.mark.parametrize("n", [30, pytest.param(200, marks=pytest.mark.slow)])
+def test_analytic_and_numeric_ik_agree_on_random_poses(cell, n):
     rng = np.random.default_rng(7)
     poses = 0
-    while poses < 200:
+    while poses < n:
         q = rng.uniform(cell.lower_limits, cell.upper_limits)
         if cell.in_collision(q, NONE):
             continue

@@ -32,6 +32,7 @@ def test_success_within_counts_the_closest_oriented_pose():
         success_rate_within([], 0.02)
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_success_within_equals_episodes_played_with_the_looser_tolerance(cell, monkeypatch):
     # 100 steps cut the shipped segment-1 policy's approach short on some tasks, so the test
     # set holds episodes that end 10-25 mm from the goal (measured: 15 of 20 succeed at 10 mm).

@@ -26,6 +26,7 @@ def test_smoothing_keeps_the_limits_the_path_and_the_ends(cell):
             assert np.min(np.linalg.norm(ref - q, axis=1)) < 0.01
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_ruckig_timing_in_the_harness(cell):
     cmp = run_comparison(
         cell, ["rrtconnect", "hm-ddpg"], segment=1, trials=2, seed=4, time_limit=5.0, simplify=True, progress=False, timing="ruckig"

@@ -12,6 +12,7 @@ from planning.planners.registry import load_planner
 from planning.tasks import load_test_set
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_kto_solves_and_its_path_keeps_the_margin(cell):
     planner = load_planner("kto", cell)
     for task in (load_test_set(1)[0], load_test_set(3)[0]):
@@ -34,6 +35,7 @@ def test_kto_from_the_rollout(cell):
     assert rec.success and rec.extra["initial_guess"].startswith("rollout"), rec.failure
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_kto_reports_no_path_when_out_of_time(cell):
     """Only its own safety net stops kto on the wall clock: the harness's time limit does not
     decide its outcome (fault round 2, item 13)."""

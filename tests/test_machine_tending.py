@@ -99,6 +99,7 @@ def test_every_planner_runs_on_every_move_of_the_second_cell(tmp_path, capsys):
         assert meta["cell_fingerprint"] == Cell(MACHINE_TENDING).fingerprint
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_rl_eval_plays_the_whole_test_set_by_default(tmp_path, capsys):
     """The default episode count is the cell's test set (100 tasks here), not the textile cell's 500."""
     from rl.cli.eval import main as evaluate

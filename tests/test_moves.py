@@ -62,6 +62,7 @@ def test_a_cell_of_point_to_point_moves(point_to_point):
     assert np.allclose(first.goal_q, config.configurations["ready"]) and first.goal_ik_calls == 0
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_plan_compare_runs_a_point_to_point_cell(point_to_point, capsys):
     from planning.cli.compare import main as compare
     from planning.cli.tasks import main as make_tasks

@@ -124,6 +124,7 @@ def test_failure_kinds_are_in_every_output(cell, tmp_path, monkeypatch):
         con.close()
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_one_shortcutter_for_everyone_learned_rollouts_included(cell):
     cmp = run_comparison(cell, ["hm-ddpg", "rrtconnect"], segment=2, trials=3, seed=2, time_limit=5.0, simplify=True, progress=False)
     raw = run_comparison(cell, ["hm-ddpg"], segment=2, trials=3, seed=2, time_limit=5.0, simplify=False, progress=False)
@@ -143,6 +144,7 @@ def test_one_shortcutter_for_everyone_learned_rollouts_included(cell):
     assert np.array_equal(shortcut_path(cell, np.array(raw.records[0].path), query).path, again.path)  # deterministic
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_aorrtc_and_the_spline_solve_segment_3(cell):
     cmp = run_comparison(cell, ["aorrtc", "spline"], segment=3, trials=6, seed=4, time_limit=5.0, simplify=True, progress=False)
     assert all(r.success for r in cmp.records), [(r.planner, r.failure) for r in cmp.records if not r.success]
@@ -334,6 +336,7 @@ def test_progress_table_for_anytime_planners_and_ompls_statistics_script(cell, t
     assert all(c != 0.0 for _, c in res.progress)
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_totals_charge_the_goal_ik_to_the_planners_that_use_it(cell):
     cmp = run_comparison(
         cell, ["rrtconnect", "spline", "hm-ddpg"], segment=1, trials=2, seed=6, time_limit=5.0, simplify=True, progress=False

@@ -46,6 +46,7 @@ def test_certification_cuts_the_colliding_parts_off(cell):
     assert certified.A().shape[0] > box.A().shape[0]  # by cutting planes, not by shrinking
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_gcs_plans_through_regions_read_from_the_model_folder(cell, tmp_path):
     task = load_test_set(3)[0]  # its straight move back home is free
     assert cell.edge_collision_free(task.start_q, task.goal_q, task.query(cell))
@@ -192,6 +193,7 @@ def test_certify_only_rewrites_the_regions_and_shows_progress(tmp_path, capsys):
 # --------------------------------------------------------------------------- bad input and faults
 
 
+@pytest.mark.slow  # seconds of planning or rollouts: make test runs it
 def test_a_damaged_region_file_is_named(models_without_policies_or_test_sets):
     (models_without_policies_or_test_sets / "regions" / "segment_2.yaml").write_text("iris_regions: [this is: not, a region")
     for extra in (["--audit", "1"], ["--certify-only"]):

@@ -10,7 +10,7 @@ from rl.report import BOOTSTRAP_REPS, RunData, episodes_to_learn, episodes_to_le
 
 #: Bootstrap resamples: fewer in the fast layer (the point estimates do not depend on them, the
 #: intervals' properties tested here hold at any count); the report's full count in the slow one.
-REPS = [200, pytest.param(BOOTSTRAP_REPS, marks=pytest.mark.slow, id="full")]
+REPS = [50, pytest.param(BOOTSTRAP_REPS, marks=pytest.mark.slow, id="full")]
 
 
 def _run(algo: str, seed: int, learnt_at: int | None, test_success: float, episodes: int = 300) -> RunData:

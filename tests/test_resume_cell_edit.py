@@ -45,13 +45,35 @@ def _run(models: Path, out: Path, *extra: str) -> int:
     )
 
 
+@pytest.fixture(scope="module")
+def made_runs(tmp_path_factory):
+    """For each shipped cell, once per module: a copy of the cell (no policies) and a finished
+    3-trial run made in it."""
+    made: dict[str, tuple[Path, Path]] = {}
+
+    def make(name: str) -> tuple[Path, Path]:
+        if name not in made:
+            base = tmp_path_factory.mktemp(name)
+            models, out = base / "cell", base / "run"
+            shutil.copytree(SHIPPED_CELLS[name], models, ignore=shutil.ignore_patterns("policies", "machine_tending"))
+            assert _run(models, out) == 0
+            made[name] = models, out
+        return made[name]
+
+    return make
+
+
 @pytest.fixture(params=list(EDITS))
-def finished(request, tmp_path):
-    """A copy of the cell (no policies), and a finished 3-trial run of it."""
-    models = tmp_path / "cell"
-    shutil.copytree(SHIPPED_CELLS[request.param], models, ignore=shutil.ignore_patterns("policies", "machine_tending"))
-    out = tmp_path / "run"
-    assert _run(models, out) == 0
+def finished(request, tmp_path, made_runs):
+    """A test's own copy of a cell and of the finished run made in it (its ``run.json`` naming
+    the copy's folder, as a run made there would)."""
+    models, out = tmp_path / "cell", tmp_path / "run"
+    made_models, made_out = made_runs(request.param)
+    shutil.copytree(made_models, models)
+    shutil.copytree(made_out, out)
+    spec = json.loads((out / RUN_FILE).read_text())
+    assert spec["models"] == str(made_models)
+    (out / RUN_FILE).write_text(json.dumps(spec | {"models": str(models)}, indent=1))
     return request.param, models, out
 
 

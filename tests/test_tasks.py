@@ -61,10 +61,10 @@ def test_frozen_test_set_is_stored_and_regenerates_bit_for_bit(cell, segment):
 
 
 @pytest.mark.parametrize("segment", [1, 2, 3])
-@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow)])
-def test_training_sampler_never_draws_test_tasks(cell, segment, seed):
+@pytest.mark.parametrize("seed, n", [(0, 40), pytest.param(1, 100, marks=pytest.mark.slow)])
+def test_training_sampler_never_draws_test_tasks(cell, segment, seed, n):
     test_spots = np.array([t.spots.ravel() for t in load_test_set(segment)])
-    for t in TaskSampler(cell, seed).sample_many(segment, 100):
+    for t in TaskSampler(cell, seed).sample_many(segment, n):
         d = np.linalg.norm(test_spots - t.spots.ravel(), axis=1).min()
         assert d >= TEST_SET_EXCLUSION_RADIUS
 

@@ -7,7 +7,7 @@ import sys
 import time
 
 import pytest
-from helpers_cli import listening_addresses, run_module
+from helpers_cli import listening_addresses
 
 # --------------------------------------------------------------------------- bad input and faults
 
@@ -62,6 +62,12 @@ def test_start_meshcat_warns_when_exposed(capsys):
         (["--host", "no-such-host.invalid", "--html", "x.html"], "cannot resolve host 'no-such-host.invalid'"),
     ],
 )
-def test_cell_view_checks_its_server_address(argv, words, tmp_path):
-    code, said = run_module("planning.cli.cell_view", argv, timeout=60)
+def test_cell_view_checks_its_server_address(argv, words, capsys):
+    from planning.cli.cell_view import main
+
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse's refusal
+        code = exit_.code
+    said = capsys.readouterr().err
     assert code == 2 and words in said and "Traceback" not in said

@@ -7,10 +7,11 @@ Plain data: times in s, lengths in rad (joint space) and m (TCP), clearance in m
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from planning.pipeline.timing import TimedPath
-from planning.tasks import Task
+if TYPE_CHECKING:  # for the annotations only: the records are read without loading TOPP-RA
+    from planning.pipeline.timing import TimedPath
+    from planning.tasks import Task
 
 
 @dataclass
