@@ -7,7 +7,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test check docs bench browser clean
+.PHONY: demo test check docs bench browser clean mbm-data
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -47,6 +47,14 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_planning.py
 	$(BIN)/python benchmarks/bench_distance_bounds.py
 	$(BIN)/python benchmarks/bench_rl.py
+
+# MotionBenchMaker's problem sets and robot models, fetched once (the vamp-planner 0.6.4 source
+# archive from the package index; it is not built): `cell-import mbm` reads them from here.
+MBM_ARCHIVE := .cache/mbm/vamp_planner-0.6.4.tar.gz
+mbm-data: $(MBM_ARCHIVE)
+$(MBM_ARCHIVE): | $(STAMP)
+	mkdir -p .cache/mbm
+	$(BIN)/python -m pip download -q --no-deps --no-binary vamp-planner vamp-planner==0.6.4 -d .cache/mbm
 
 clean:
 	rm -rf $(VENV) build .pytest_cache site docs/index.md

@@ -15,6 +15,7 @@ nav:
   - Your own cell: own-cell.md
   - "cell.yaml reference": cell-yaml.md
   - The machine-tending cell: machine-tending.md
+  - "MotionBenchMaker's problems": motionbenchmaker.md
   - Library: library.md
   - The learned planner: learned.md
   - Replays and notebooks: replays.md

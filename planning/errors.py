@@ -11,3 +11,8 @@ class ConfigurationError(ValueError):
 
 class UnknownMoveError(ValueError):
     """A segment number or name that the cell does not define."""
+
+
+class PublishedTasksError(ValueError):
+    """New tasks were asked of a move whose tasks are the published problems of its test set (a
+    benchmark's): they are loaded (``load_test_set``), never drawn."""

@@ -2,6 +2,9 @@
 
 Each value names the stage of the pipeline that failed (``planning.compare``):
 
+- the task: ``invalid_start`` / ``invalid_goal``: the start or goal configuration is in
+  collision in the task's query (contact, no margin), checked before any planner runs (the pair
+  and its depth named): a problem no planner can solve, never blamed on one;
 - planning: ``no_path`` (the planner found none), ``budget_exhausted`` (it stopped on its
   collision-check budget), ``time_limit`` (it stopped on the wall clock, the safety net),
   ``rollout_collision`` / ``rollout_stalled`` (a planner that executes its motion step by step,
@@ -34,6 +37,8 @@ import enum
 class FailureKind(str, enum.Enum):
     """Why a trial failed (the value is what the CSV, JSON and SQLite files hold)."""
 
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
     NO_PATH = "no_path"
     BUDGET_EXHAUSTED = "budget_exhausted"
     TIME_LIMIT = "time_limit"

@@ -25,8 +25,8 @@ from planning.cell.ik import solve_ik
 from planning.cell.model import Cell
 from planning.cell.moves import Endpoint, Move
 from planning.cell.poses import pose_from_dict, pose_to_dict
-from planning.cell.query import CellQuery
-from planning.errors import UnknownMoveError
+from planning.cell.query import CellQuery, FixedObject
+from planning.errors import PublishedTasksError, UnknownMoveError
 
 #: Success: TCP within this distance of the goal position (m). Same for every planner.
 POSITION_TOLERANCE = 0.01
@@ -73,6 +73,8 @@ class Task:
             for segment 1, B and C for segment 2, C for segment 3.
         goal_ik_calls: IK solver calls it took to find ``goal_q`` (0 when the goal is a joint
             configuration, as home A is); planners that plan to ``goal_q`` report them.
+        obstacles: the task's own fixed objects (W), beside its move's: a published problem's
+            scene (an imported benchmark's); none for a drawn task.
     """
 
     segment: int
@@ -82,6 +84,7 @@ class Task:
     goal_q: np.ndarray
     spots: np.ndarray
     goal_ik_calls: int = 0
+    obstacles: tuple[FixedObject, ...] = ()
 
     def __post_init__(self) -> None:
         """Hold read-only copies of the configurations and spots, so no planner can change the
@@ -106,9 +109,10 @@ class Task:
 
     def query(self, cell: Cell, *, margin: float = 0.0) -> CellQuery:
         """The collision query this task is planned in: its move's carried and standing
-        objects on its spots (:meth:`Cell.move_query`), with clearance ``margin`` (m)
-        from the environment."""
-        return cell.move_query(cell.config.move(int(self.segment)), self.spots, margin=margin)
+        objects on its spots (:meth:`Cell.move_query`) and its own obstacles, with clearance
+        ``margin`` (m) from the environment."""
+        query = cell.move_query(cell.config.move(int(self.segment)), self.spots, margin=margin)
+        return replace(query, fixed=query.fixed + self.obstacles) if self.obstacles else query
 
     def to_dict(self) -> dict:
         """JSON-friendly form; floats round-trip exactly."""
@@ -120,6 +124,7 @@ class Task:
             "goal_q": self.goal_q.tolist(),
             "spots": self.spots.tolist(),
             "goal_ik_calls": self.goal_ik_calls,
+            **({"obstacles": [o.to_dict() for o in self.obstacles]} if self.obstacles else {}),
         }
 
     @classmethod
@@ -133,6 +138,7 @@ class Task:
             goal_q=np.asarray(d["goal_q"], dtype=float),
             spots=np.asarray(d["spots"], dtype=float),
             goal_ik_calls=int(d.get("goal_ik_calls", 0)),
+            obstacles=tuple(FixedObject.from_dict(o) for o in d.get("obstacles", ())),
         )
 
 
@@ -161,7 +167,7 @@ def _check_configuration_endpoints(cell: Cell, move: Move) -> None:
 
     carried_only = cell.move_query(replace(move, standing=()), {})
     for end, which in ((move.start, "start"), (move.goal, "goal")):
-        if end.configuration is None:
+        if end is None or end.configuration is None:
             continue
         q = cell.config.configurations[end.configuration]
         if cell.in_collision(q, carried_only):
@@ -246,6 +252,12 @@ class TaskSampler:
         cell, cfg = self.cell, self.cell.config
         move = cfg.move(int(segment))
         seg = int(move.number)
+        if move.start is None or move.goal is None:
+            raise PublishedTasksError(
+                f"move {seg} ({move.name}) of {cfg.model_dir} has published tasks: its problems are its test set "
+                f"({test_set_path(seg, cfg.test_set_dir)}), and no new ones can be drawn; load them with load_test_set."
+            )
+        start_end, goal_end = move.start, move.goal
         _check_configuration_endpoints(cell, move)
         for _ in range(self.max_attempts):
             drawn = {name: cfg.spots[name].sample(self.rng) for name in move.spot_names}
@@ -254,20 +266,20 @@ class TaskSampler:
                 continue
             query = cell.move_query(move, drawn)
             keeps_margin = query.with_margin(cfg.planning_margin)
-            if move.start.configuration is not None:
-                start_q = cfg.configurations[move.start.configuration]
+            if start_end.configuration is not None:
+                start_q = cfg.configurations[start_end.configuration]
             else:
-                start, _ = self._ik(endpoint_pose(cell, move.start, drawn), query)
+                start, _ = self._ik(endpoint_pose(cell, start_end, drawn), query)
                 if start is None or cell.in_collision(start, keeps_margin):
                     continue
                 start_q = start
-            if move.goal.configuration is not None:
-                goal_q, calls = cfg.configurations[move.goal.configuration], 0
+            if goal_end.configuration is not None:
+                goal_q, calls = cfg.configurations[goal_end.configuration], 0
                 goal = cell.tcp_pose(goal_q)
                 if cell.in_collision(goal_q, query):
                     continue
             else:
-                goal = endpoint_pose(cell, move.goal, drawn)
+                goal = endpoint_pose(cell, goal_end, drawn)
                 goal_ik, calls = self._ik(goal, query)
                 if goal_ik is None or cell.in_collision(goal_ik, keeps_margin):
                     continue

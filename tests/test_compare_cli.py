@@ -2,6 +2,7 @@
 
 import csv
 import errno
+import io
 import json
 import signal
 import sqlite3
@@ -41,7 +42,7 @@ def test_compare_writes_records_and_sqlite(tmp_path, capsys):
     assert code == 0
     text = capsys.readouterr().out
     assert "rrtconnect" in text and "spline" in text and "plan ms med" in text
-    rows = list(csv.DictReader((out / "trials.csv").open()))
+    rows = list(csv.DictReader(io.StringIO((out / "trials.csv").read_text())))
     assert len(rows) == 6 and {r["planner"] for r in rows} == {"rrtconnect", "spline"}
     meta, records = load_records(out / "trials.json")
     assert meta["segment"] == 2 and len(records) == 6 and records[0].path

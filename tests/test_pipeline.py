@@ -75,8 +75,10 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
         FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
     }
     # worker_lost needs a worker process that dies: tests/test_faults_round3.py kills a Ray worker for it;
-    # certificate_disagrees needs a wrong certificate: the test below plants one.
-    assert set(cases) == set(FailureKind) - {FailureKind.WORKER_LOST, FailureKind.CERTIFICATE_DISAGREES}
+    # certificate_disagrees needs a wrong certificate: the test below plants one; invalid_start and
+    # invalid_goal, a task blocked at its ends: tests/test_import_mbm.py blocks one.
+    others = {FailureKind.WORKER_LOST, FailureKind.CERTIFICATE_DISAGREES, FailureKind.INVALID_START, FailureKind.INVALID_GOAL}
+    assert set(cases) == set(FailureKind) - others
     for kind, (c, planner, task, limit) in cases.items():
         if hasattr(planner, "prepare") and isinstance(planner, PolicyPlanner):
             planner.prepare(int(task.segment))
@@ -398,7 +400,7 @@ def test_bad_paths_are_failed_trials_and_records_are_strict_json(tmp_path, monke
 def test_unknown_failure_kinds_and_stop_reasons_are_refused_by_name(cell):
     from planning.planners.base import PlanResult
 
-    with pytest.raises(ValueError, match="unknown failure kind 'gave_up'; known: no_path"):
+    with pytest.raises(ValueError, match="unknown failure kind 'gave_up'; known: invalid_start, invalid_goal, no_path"):
         PlanResult(path=None, planning_time=0.0, failure_kind="gave_up")
     with pytest.raises(ValueError, match="unknown stop reason 'tired'; known: solution, budget, time"):
         PlanResult(path=None, planning_time=0.0, stopped_by="tired")

@@ -49,17 +49,18 @@ def test_sweep_killed_part_way_resumes_and_reports(tmp_path):
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "sweep"
-    proc = subprocess.Popen(_sweep_cmd(spec_path, out), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    deadline = time.time() + 400
-    finished = []
-    while time.time() < deadline and proc.poll() is None:
-        finished = sorted(out.glob("*/result.json"))
-        if finished:
-            break
-        time.sleep(0.5)
-    assert finished, "no run finished before the deadline"
-    os.killpg(proc.pid, signal.SIGKILL)  # the sweep's driver and its process group
-    proc.wait(timeout=60)
+    with open(tmp_path / "sweep.log", "w") as log:  # a file, not a pipe nobody reads (it would fill and block the sweep)
+        proc = subprocess.Popen(_sweep_cmd(spec_path, out), stdout=log, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        deadline = time.time() + 400
+        finished = []
+        while time.time() < deadline and proc.poll() is None:
+            finished = sorted(out.glob("*/result.json"))
+            if finished:
+                break
+            time.sleep(0.5)
+        assert finished, "no run finished before the deadline: " + (tmp_path / "sweep.log").read_text()[-3000:]
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep's driver and its process group
+        proc.wait(timeout=60)
     # Ray's own daemons notice the dead driver and stop its workers; let that settle.
     _wait_until_stable(out)
     done_before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("*/result.json")}

@@ -31,7 +31,7 @@ def test_cell_view_serves_on_loopback_only():
         assert listening_addresses(port, proc.pid) == {"127.0.0.1"}
     finally:
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=60)
+        proc.communicate(timeout=60)  # waits, and closes its output pipe
 
 
 def test_start_meshcat_warns_when_exposed(capsys):

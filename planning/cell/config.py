@@ -210,7 +210,9 @@ def _moves(spec: CellFile, configurations: dict, path: Path) -> tuple[dict, dict
         objects[str(name)] = CarriedObject(str(name), shape, _pose(o.base_to_centre), _pose(o.grasp))
     spots = {str(k): SpotBox(np.array(v.low), np.array(v.high)) for k, v in spec.spots.items()}
 
-    def endpoint(e: EndpointSpec, key: str) -> Endpoint:
+    def endpoint(e: EndpointSpec | None, key: str) -> Endpoint | None:
+        if e is None:
+            return None  # a published move's
         if e.configuration is not None:
             if e.configuration not in configurations:
                 raise CellModelError(
@@ -245,6 +247,7 @@ def _moves(spec: CellFile, configurations: dict, path: Path) -> tuple[dict, dict
                 teach_points=np.array(m.teach_points, dtype=float).reshape(-1, 3),
                 test_set_seed=m.test_set_seed if m.test_set_seed is not None else 1_000_000 + i,
                 reward_route=m.reward_route,
+                published=m.tasks == "published",
             )
         )
     names = [m.name for m in moves]

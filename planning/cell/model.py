@@ -565,10 +565,15 @@ class Cell:
             c = self._checker.CalcRobotClearance(q, float(influence_distance))
         return np.array(list(map(int, c.robot_indices())), dtype=int), np.array(list(map(int, c.other_indices())), dtype=int), c.distances()
 
-    def body_pair_names(self, robot_body: int, other_body: int, query: CellQuery) -> tuple[str, str]:
-        """The names of a pair of :meth:`robot_distances` (an attached object by its name, the
-        world body by ``query``'s fixed objects' names or ``"world"``)."""
-        return (self._body_name(robot_body, query, robot_side=True), self._body_name(other_body, query, robot_side=False))
+    def body_pair_names(self, robot_body: int, other_body: int, query: CellQuery, q: ArrayLike | None = None) -> tuple[str, str]:
+        """The names of a pair of :meth:`robot_distances` (an attached object by its name; the
+        world body, which holds ``query``'s fixed objects, by the name of the one nearest the
+        robot body at ``q`` (rad), or by all their names joined with ``+`` when ``q`` is not
+        given; ``"world"`` when it holds none)."""
+        other = self._body_name(other_body, query, robot_side=False)
+        if q is not None and int(other_body) == int(self._world_body_index) and len(query.fixed) > 1:
+            other = self._nearest_fixed(np.asarray(q, dtype=float), int(robot_body), query) or other
+        return (self._body_name(robot_body, query, robot_side=True), other)
 
     def _body_name(self, index, query: CellQuery, *, robot_side: bool) -> str:
         if robot_side and int(index) == int(self._tcp_body_index) and query.attached is not None:
@@ -577,9 +582,34 @@ class Cell:
             return "+".join(obj.name for obj in query.fixed) or self.plant.world_body().name()
         return self.plant.get_body(type(self._world_body_index)(int(index))).name()
 
-    def _pairs(self, q: np.ndarray, query: CellQuery, influence_distance: float) -> list[tuple[float, str, str]]:
+    def _nearest_fixed(self, q: np.ndarray, robot_body: int, query: CellQuery) -> str | None:
+        """The name of ``query``'s fixed object nearest to the robot body at ``q`` (the checker
+        reports them all as the world body); None when no distance between them is defined."""
+        from pydrake.multibody.tree import BodyIndex
+
+        with self._lock:
+            self._apply(query)
+            self.plant.SetPositions(self._plant_context, q)
+            qo = self._context.GetQueryObject()
+            inspector = qo.inspector()
+            body = self.plant.get_body(BodyIndex(robot_body))
+            mine = inspector.GetGeometries(self.plant.GetBodyFrameIdOrThrow(body.index()), Role.kProximity)
+            best, name = np.inf, None
+            for g in inspector.GetGeometries(inspector.world_frame_id(), Role.kProximity):
+                at = inspector.GetPoseInFrame(g).translation()
+                match = [o.name for o in query.fixed if np.allclose(o.X_WO.xyz, at, atol=1e-9)]
+                for mg in mine if match else ():
+                    try:
+                        d = qo.ComputeSignedDistancePairClosestPoints(mg, g).distance
+                    except RuntimeError:  # a shape pair Drake has no signed distance for
+                        continue
+                    if d < best:
+                        best, name = d, match[0]
+        return name
+
+    def _pairs(self, q: np.ndarray, query: CellQuery, influence_distance: float) -> list[tuple[float, int, int]]:
         robot, other, dist = self.robot_distances(q, query, influence_distance)
-        return [(float(d), *self.body_pair_names(int(r), int(o), query)) for r, o, d in zip(robot, other, dist)]
+        return [(float(d), int(r), int(o)) for r, o, d in zip(robot, other, dist)]
 
     def clearance(self, q: ArrayLike, query: CellQuery, *, influence_distance: float = 0.25) -> Clearance:
         """Minimum signed distance (m) between the arm (and an attached object) and everything
@@ -591,11 +621,12 @@ class Cell:
         d = float(influence_distance)
         if not (np.isfinite(d) and d > 0):
             raise ValueError(f"influence_distance must be a positive distance in m, got {influence_distance!r}.")
-        pairs = self._pairs(self.check_configuration(q), query.with_margin(0.0), d)
+        q = self.check_configuration(q)
+        pairs = self._pairs(q, query.with_margin(0.0), d)
         if not pairs:
             return Clearance(float("inf"), None, None)
-        d, a, b = min(pairs)
-        return Clearance(d, a, b)
+        d, r, o = min(pairs)
+        return Clearance(d, *self.body_pair_names(r, o, query, q))
 
     def clearance_batch(self, qs: Iterable[ArrayLike], query: CellQuery, *, influence_distance: float = 0.25) -> np.ndarray:
         """Minimum signed distance (m) for each configuration (``inf`` where nothing is near)."""
@@ -607,11 +638,13 @@ class Cell:
         Query objects are named by their ``name`` (the bobbin ``"bobbin"`` when resting and
         ``"bobbin(held)"`` when in the claw).
         """
-        pairs = sorted(p for p in self._pairs(self.check_configuration(q), query.with_margin(0.0), 1e-9) if p[0] <= 0.0)
+        q = self.check_configuration(q)
+        pairs = sorted(p for p in self._pairs(q, query.with_margin(0.0), 1e-9) if p[0] <= 0.0)
         seen: list[tuple[str, str]] = []
-        for _, a, b in pairs:
-            if (a, b) not in seen:
-                seen.append((a, b))
+        for _, r, o in pairs:
+            named = self.body_pair_names(r, o, query, q)
+            if named not in seen:
+                seen.append(named)
         return seen
 
     # ------------------------------------------------------------------ viewer

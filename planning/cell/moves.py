@@ -93,8 +93,8 @@ class Move:
 
     number: int
     name: str
-    start: Endpoint
-    goal: Endpoint
+    start: Endpoint | None  # None for a published move
+    goal: Endpoint | None
     carried: str | None = None
     standing: tuple[tuple[str, str], ...] = ()  # (object, spot)
     teach_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -103,24 +103,37 @@ class Move:
     #: The route the learned planner's reward follows: "taught" (start, IK of the teach points,
     #: goal) or "straight" (the straight joint move).
     reward_route: str = "taught"
+    #: Its tasks are the problems of its test set (a benchmark's), not drawn: it has no start or
+    #: goal endpoint, and each task brings its own obstacles.
+    published: bool = False
+
+    def __post_init__(self) -> None:
+        if self.published != (self.start is None and self.goal is None) or (self.start is None) != (self.goal is None):
+            raise ValueError("a move has a start and a goal endpoint, unless its tasks are published (then neither).")
 
     @property
     def spot_names(self) -> tuple[str, ...]:
         """The spots the move draws, in the order they are drawn: its start's, its goal's, then
-        those its standing objects use."""
+        those its standing objects use (none for a published move)."""
         names: list[str] = []
-        for name in (self.start.spot, self.goal.spot, *(spot for _, spot in self.standing)):
+        ends = () if self.start is None or self.goal is None else (self.start.spot, self.goal.spot)
+        for name in (*ends, *(spot for _, spot in self.standing)):
             if name is not None and name not in names:
                 names.append(name)
         return tuple(names)
 
     def describe(self) -> dict:
         """Everything that defines the move, as plain data (the cell's fingerprint hashes it)."""
+
+        def end(e: Endpoint | None) -> dict | None:
+            return None if e is None else {"configuration": e.configuration, "spot": e.spot, "offsets": list(e.offsets)}
+
         return {
             "number": self.number,
             "name": self.name,
-            "start": {"configuration": self.start.configuration, "spot": self.start.spot, "offsets": list(self.start.offsets)},
-            "goal": {"configuration": self.goal.configuration, "spot": self.goal.spot, "offsets": list(self.goal.offsets)},
+            **({"tasks": "published"} if self.published else {}),
+            "start": end(self.start),
+            "goal": end(self.goal),
             "carried": self.carried,
             "standing": [list(s) for s in self.standing],
             "teach_points": np.asarray(self.teach_points, dtype=float).tolist(),

@@ -121,6 +121,24 @@ class FixedObject:
     shape: Shape
     X_WO: ObjectPose = field(default_factory=ObjectPose)
 
+    def to_dict(self) -> dict:
+        """JSON-friendly form: name, shape kind and size (m), pose xyz (W, m) and rpy (rad)."""
+        return {
+            "name": self.name,
+            "shape": self.shape.kind,
+            "size": list(self.shape.size),
+            "xyz": list(self.X_WO.xyz),
+            "rpy": list(self.X_WO.rpy),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> FixedObject:
+        """Inverse of :meth:`to_dict`. Raises ValueError for a malformed object."""
+        try:
+            return cls(str(d["name"]), Shape(str(d["shape"]), tuple(d["size"])), ObjectPose(tuple(d["xyz"]), tuple(d["rpy"])))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"a fixed object needs name, shape, size, xyz and rpy, got {d!r} ({exc}).") from None
+
 
 @dataclass(frozen=True)
 class CellQuery:

@@ -145,13 +145,28 @@ class MoveSpec(KeyedMapping):
     """One move: the unit of a task (``--segment N`` picks the N-th)."""
 
     name: str | None = Field(default=None, description="its name (default `move-N`); names differ")
-    start: EndpointSpec = Field(description="where it starts")
-    goal: EndpointSpec = Field(description="where it ends")
+    tasks: Literal["drawn", "published"] = Field(
+        default="drawn",
+        description="drawn: its tasks are drawn from `start` and `goal`; published: its tasks are the problems of its test set "
+        "(each with its start, goal and obstacles, e.g. an imported benchmark's), and it has no `start`, `goal` or `standing`",
+    )
+    start: EndpointSpec | None = Field(default=None, description="where it starts (a drawn move's)")
+    goal: EndpointSpec | None = Field(default=None, description="where it ends (a drawn move's)")
     carried: str | None = Field(default=None, description="a key of `objects`: carried in the tool by its grasp")
     standing: list[Standing] = Field(default=[], description="objects standing on spots during the move")
     teach_points: list[Vector3] = Field(default=[], description="Cartesian via points of a taught route, W (m)")
     test_set_seed: WholeNumber | None = Field(default=None, ge=0, description="seed of the frozen test set (default 1,000,000 + N)")
     reward_route: Literal["taught", "straight"] = Field(default="taught", description="the route the learned planner's reward follows")
+
+    @model_validator(mode="after")
+    def _endpoints_of_its_kind(self) -> MoveSpec:
+        if self.tasks == "drawn" and (self.start is None or self.goal is None):
+            raise ValueError("a move with drawn tasks needs a start and a goal (or say `tasks: published`)")
+        if self.tasks == "published" and (self.start is not None or self.goal is not None or self.standing):
+            raise ValueError(
+                "a move with published tasks takes its starts, goals and obstacles from its test set: give no start, goal or standing"
+            )
+        return self
 
 
 #: The keys of the textile layout (the shipped textile cell's): a cell with ``moves`` has none of them.

@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planning.cli.compare_options import build_parser, take_resumed_settings
+from planning.cli.compare_options import build_parser, planner_options, take_resumed_settings
 from planning.cli.options import address_or_environment
 from planning.errors import UnknownMoveError
 
@@ -69,7 +69,11 @@ def _main(args) -> int:
     except argparse.ArgumentTypeError as exc:
         return _error(str(exc))
     try:
-        settings = ComparisonSettings.from_json(vars(args), workers=args.workers, address=args.address)
+        options = planner_options(args.planner_option)
+    except ValueError as exc:
+        return _error(str(exc))
+    try:
+        settings = ComparisonSettings.from_json(vars(args) | {"planner_options": options}, workers=args.workers, address=args.address)
     except SettingsError as exc:
         return _error(f"--{exc.field.replace('_', '-')} {exc.requirement}")
     if every:

@@ -40,6 +40,9 @@ _OPTIONS: list[tuple[str, dict]] = [
                       "columns aside). Other options that differ from the run's are refused (--workers, --no-progress may differ)")),
     ("--html", dict(type=path_arg, help="also write a Meshcat replay of one task, every planner that solved it, to this HTML file")),
     ("--meshcat", dict(action="store_true", help="serve the replay live in Meshcat (prints the URL; Ctrl-C ends)")),
+    ("--planner-option", dict(action="append", default=[], metavar="PLANNER.OPTION=VALUE", help="an option of one planner over its "
+                              "registered ones, e.g. rrtconnect.max_checks=200000 (repeatable; recorded in run.json; a planner's "
+                              "options: --list-planners)")),
     ("--register", dict(action="append", default=[], metavar="NAME=MODULE:CLASS", help="register a planner of your own for this run (repeatable)")),
     ("--list-planners", dict(action="store_true", help="list the registered planners and exit")),
     ("--workers", dict(type=bounded_int_arg(1, MAX_WORKERS, "workers"), default=DEFAULT_WORKERS, help=f"workers for the trials, each "
@@ -107,5 +110,36 @@ def take_resumed_settings(args) -> str | None:
     for dest, key in _RESUMED:
         value = spec[key]
         setattr(args, dest, wanted[dest](value) if dest in wanted and value is not None else value)
+    theirs = spec.get("planner_options", {})
+    try:
+        given = planner_options(args.planner_option)
+    except ValueError as exc:
+        return str(exc)
+    if args.planner_option and given != theirs:
+        return f"--planner-option {' '.join(args.planner_option)} differs from the run's {theirs} ({args.resume}/run.json); leave it out to resume."
+    args.planner_option = [f"{name}.{key}={value}" for name, options in theirs.items() for key, value in options.items()]
     args.out = args.resume
     return None
+
+
+def planner_options(given: list[str]) -> dict[str, dict]:
+    """``--planner-option`` values as options by planner (a value read as YAML: 200000, 0.5,
+    true, a word).
+
+    Raises:
+        ValueError: a value that is not ``PLANNER.OPTION=VALUE``, or an option given twice.
+    """
+    import yaml
+
+    out: dict[str, dict] = {}
+    for text in given:
+        head, eq, value = text.partition("=")
+        planner, dot, option = head.strip().partition(".")
+        if not (eq and dot and planner and option.strip() and value.strip()):
+            raise ValueError(f"--planner-option takes PLANNER.OPTION=VALUE (e.g. rrtconnect.max_checks=200000), got {text!r}.")
+        options = out.setdefault(planner, {})
+        if option.strip() in options:
+            raise ValueError(f"--planner-option {planner}.{option.strip()} is given twice.")
+        parsed = yaml.safe_load(value)
+        options[option.strip()] = parsed if isinstance(parsed, (bool, int, float)) else value.strip()
+    return out

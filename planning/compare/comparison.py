@@ -16,7 +16,7 @@ from planning.compare.records import Comparison, TrialRecord, WorkerLost
 from planning.compare.settings import ComparisonSettings, SettingsError
 from planning.failures import FailureKind
 from planning.pipeline.timing import TimedPath
-from planning.planners.registry import check_planner_names, planner_entry
+from planning.planners.registry import check_planner_names, check_planner_options, planner_entry
 from planning.tasks import Task
 
 
@@ -75,12 +75,20 @@ def compare_planners(
 
     Raises:
         KeyError: a planner name is not registered (the message lists the valid ones).
-        ValueError: more trials than the test set holds, no planner named, or a name given twice.
+        ValueError: more trials than the test set holds, no planner named, a name given twice, or
+            options for a planner the run does not plan with.
     """
     seg = cell.config.move(int(segment)).number  # UnknownMoveError lists the cell's moves
     check_planner_names(planner_names)
     for name in planner_names:
         planner_entry(name)  # fail fast on unknown names, before any work
+    strays = sorted(set(settings.planner_options) - set(planner_names))
+    if strays:
+        raise ValueError(
+            f"options are given for {', '.join(strays)}, which this run does not plan with (it plans with {', '.join(planner_names)})."
+        )
+    for name, options in settings.planner_options.items():
+        check_planner_options(name, options)
     tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
     done = _finished_by_trial(finished, planner_names, tasks, cell.fingerprint)
     remaining = len(planner_names) * len(tasks) - len(done)
@@ -88,7 +96,7 @@ def compare_planners(
     stack = ExitStack()
     try:
         run_jobs = _open_workers(stack, cell, planner_names, int(seg), settings, remaining) if parallel else None
-        planners, unavailable = load_planners(cell, planner_names, int(seg))
+        planners, unavailable = load_planners(cell, planner_names, int(seg), settings.planner_options)
     except BaseException:  # Ctrl-C while loading: the workers go too
         stack.close()
         raise

@@ -178,6 +178,7 @@ def run_trial(
     pipeline every planner shares, the planner seeded with ``trial_seed(settings.seed, trial)``
     and stopped at ``settings.time_limit`` (s) at the latest, stage by stage:
 
+    0. the start and goal are free (:func:`_ends_stage`: ``invalid_start``/``invalid_goal``);
     1. plan, and validate the answer (:func:`validate_plan`);
     2. check the raw path as the planner meant it (:func:`planning.pipeline.metrics.path_collision_free`);
     3. with ``settings.simplify``, shortcut it (:func:`planning.pipeline.shortcut.shortcut_path`; a spline's
@@ -207,6 +208,7 @@ def run_trial(
     if getattr(planner, "uses_task_goal", True):
         rec.ik_time = float(ik_time)
     try:
+        _ends_stage(cell, task)
         path, kind = _plan_stage(cell, planner, task, rec, seed=seed, time_limit=settings.time_limit, simplify=settings.simplify)
         _raw_check_stage(cell, task, path, kind, rec)
         if settings.simplify:
@@ -231,6 +233,19 @@ class _TrialFailed(Exception):
     def __init__(self, kind: FailureKind, message: str, trajectory: TimedPath | None = None) -> None:
         super().__init__(message)
         self.kind, self.message, self.trajectory = kind, message, trajectory
+
+
+def _ends_stage(cell: Cell, task: Task) -> None:
+    """Stage 0: the task's start and goal configurations are free in its query (contact, no
+    margin); else no planner can solve it, and it fails as ``invalid_start``/``invalid_goal``
+    naming the deepest pair, before any planner is asked."""
+    query = task.query(cell)
+    for q, kind, which in ((task.start_q, FailureKind.INVALID_START, "start"), (task.goal_q, FailureKind.INVALID_GOAL, "goal")):
+        if cell.in_collision(q, query):
+            pairs = cell.colliding_pairs(q, query)
+            depth = cell.clearance(q, query).distance
+            named = f"{pairs[0][0]} with {pairs[0][1]}" if pairs else "a pair"
+            raise _TrialFailed(kind, f"the task's {which} configuration is in collision: {named} ({1e3 * depth:.1f} mm)")
 
 
 def _plan_stage(
@@ -381,15 +396,18 @@ def _total(rec: TrialRecord) -> None:
     rec.total_time = float(sum(parts)) if np.isfinite(rec.planning_time) else float("nan")
 
 
-def load_planners(cell: Cell, names: list[str], segment: int) -> tuple[list[Planner], dict[str, str]]:
-    """Load and prepare the named planners. One that cannot (its module does not import, its
-    constructor or ``prepare`` raises, it is no :class:`Planner`) is returned in the second
-    value with the reason, and the others still load."""
+def load_planners(
+    cell: Cell, names: list[str], segment: int, options: dict[str, dict] | None = None
+) -> tuple[list[Planner], dict[str, str]]:
+    """Load and prepare the named planners, each with its ``options`` (by name, over its
+    registered ones). One that cannot (its module does not import, its constructor, its options
+    or ``prepare`` raise, it is no :class:`Planner`) is returned in the second value with the
+    reason, and the others still load."""
     planners: list[Planner] = []
     unavailable: dict[str, str] = {}
     for name in names:
         try:
-            planner = load_planner(name, cell)
+            planner = load_planner(name, cell, **(options or {}).get(name, {}))
             if not callable(getattr(planner, "plan", None)):
                 raise TypeError(f"{type(planner).__name__} has no plan() method; subclass planning.planners.Planner")
             planner.prepare(int(segment))
@@ -460,7 +478,7 @@ def worker_context(model_dir: str, entries: dict, names: list[str], segment: int
     registry ``entries``, the same planners and tasks."""
     restore_registry(entries)
     cell = Cell(model_dir)
-    planners, _ = load_planners(cell, names, segment)
+    planners, _ = load_planners(cell, names, segment, settings.planner_options)
     tasks = select_tasks(segment, settings.trials, settings.seed, cell=cell)
     return TrialContext(cell, {p.name: p for p in planners}, tasks, settings)
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +56,7 @@ TIMINGS: dict[str, TimingStage] = {
 
 #: The settings a run's records depend on: what ``run.json`` stores and a resumed run must
 #: match. ``workers``, ``address`` and ``backend`` say where trials run, not what they are.
-RECORDED_SETTINGS = ("trials", "seed", "time_limit", "simplify", "timing")
+RECORDED_SETTINGS = ("trials", "seed", "time_limit", "simplify", "timing", "planner_options")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,9 @@ class ComparisonSettings:
             environment variable: ``plan-compare`` takes ``RAY_ADDRESS`` as its ``--address``.
         backend: ``auto`` (Ray where it is installed, else a process pool), ``ray`` or
             ``pool`` (:mod:`planning.compare.backends`).
+        planner_options: options by planner name, over its registered ones (e.g.
+            ``{"rrtconnect": {"max_checks": 200000}}``; ``plan-compare --planner-option
+            rrtconnect.max_checks=200000``); each planner's options class checks them.
 
     Raises:
         SettingsError: a value outside these ranges (its ``field`` names which).
@@ -89,6 +93,7 @@ class ComparisonSettings:
     workers: int = 1
     address: str | None = None
     backend: str = "auto"
+    planner_options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         def whole(v) -> bool:
@@ -118,10 +123,21 @@ class ComparisonSettings:
             raise SettingsError("address", f"must be a Ray cluster's address (host:port, ray://..., auto), got {self.address!r}.")
         if self.backend not in BACKENDS:
             raise SettingsError("backend", f"must be one of {', '.join(BACKENDS)}, got {self.backend!r}.")
+        options = self.planner_options
+        if not isinstance(options, dict) or not all(isinstance(k, str) and isinstance(v, dict) for k, v in options.items()):
+            raise SettingsError("planner_options", f"must map planner names to their options, got {options!r}.")
+        for name, given in options.items():
+            for key, value in given.items():
+                if not isinstance(key, str) or not isinstance(value, (bool, int, float, str)) or value != value:
+                    raise SettingsError("planner_options", f"{name}.{key} must be a number, a truth value or a word, got {value!r}.")
 
     def to_json(self) -> dict:
         """The recorded settings (:data:`RECORDED_SETTINGS`) as JSON values."""
         return {name: getattr(self, name) for name in RECORDED_SETTINGS}
+
+    def options_of(self, planner: str) -> dict[str, Any]:
+        """The options given for ``planner`` (none: its registered ones)."""
+        return dict(self.planner_options.get(planner, {}))
 
     @classmethod
     def from_json(cls, data: dict, **where) -> ComparisonSettings:
@@ -135,4 +151,8 @@ class ComparisonSettings:
         unknown = set(where) - known
         if unknown:
             raise TypeError(f"unknown settings {sorted(unknown)}; the settings are {sorted(known)}.")
-        return cls(**{name: data[name] for name in RECORDED_SETTINGS}, **where)
+        optional: dict[str, Any] = {"planner_options": {}}  # recorded since #35: an older run.json ran with none
+        recorded: dict[str, Any] = {
+            name: data[name] if name in data or name not in optional else optional[name] for name in RECORDED_SETTINGS
+        }
+        return cls(**recorded, **where)

@@ -236,7 +236,7 @@ def _advance(
             i = int(np.argmin(c.lower))
             d = float(c.lower[i])
             if d < least:
-                pair = cell.body_pair_names(int(c.robot[i]), int(c.other[i]), geometric)
+                pair = cell.body_pair_names(int(c.robot[i]), int(c.other[i]), geometric, traj.position_at(t_q))
                 touching = bool(c.contact[i])
                 what = "in contact" if touching else f"not proven {least * 1000:g} mm apart (at least {max(d, 0.0) * 1000:.3f} mm)"
                 return Certificate(False, d, queries, t_q, pair, f"at {_where(traj, t_q)} {pair[0]} and {pair[1]} are {what}", touching)

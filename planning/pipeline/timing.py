@@ -230,7 +230,7 @@ def time_parameterize(
     *,
     gridpoints: int | None = None,
     accel_margin: float = 0.9,
-    max_attempts: int = 4,
+    max_attempts: int = 8,
 ) -> Trajectory:
     """Fastest trajectory along a cubic spline through ``waypoints`` within the joint limits.
 
@@ -248,7 +248,9 @@ def time_parameterize(
         gridpoints: TOPP-RA grid intervals; default 4 per waypoint interval, 100 to 1000.
         accel_margin: first fraction of the acceleration limit given to TOPP-RA.
         max_attempts: how many times TOPP-RA is run; after a result that exceeds a limit the
-            margin is tightened (x0.85) and the grid doubled (up to 4000 intervals).
+            grid is doubled (up to 4000 intervals) and the limit it exceeds tightened: the
+            acceleration margin x0.85, the velocity given to TOPP-RA by the overshoot and 1 %
+            more (a cubic spline between grid points peaks above the velocity TOPP-RA set there).
 
     Raises:
         ValueError: ``waypoints`` is not an (n, joints) array of finite numbers.
@@ -270,10 +272,10 @@ def time_parameterize(
         return straight_line_trajectory(wp[0], wp[-1], v, a * accel_margin, accel_margin)
     path, length = spline_through(wp)
     n_grid = gridpoints if gridpoints is not None else int(np.clip(4 * (len(wp) - 1), 100, 1000))
-    scale = accel_margin
+    scale, v_scale = accel_margin, 1.0
     worst = ""
     for _ in range(max_attempts):
-        constraints = _constraints(tuple(v.tolist()), tuple((a * scale).tolist()))
+        constraints = _constraints(tuple((v * v_scale).tolist()), tuple((a * scale).tolist()))
         grid = np.linspace(0.0, length, n_grid + 1)
         algo = toppra.algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper="seidel")
         algo.compute_parameterization(0.0, 0.0)
@@ -284,8 +286,11 @@ def time_parameterize(
         ratio_v, ratio_a = limit_ratios(result, v, a)
         if ratio_v <= 1.0 + NUMERICAL_SLACK and ratio_a <= 1.0 + NUMERICAL_SLACK:
             return result
-        worst = f"peak velocity {ratio_v:.3f}x, acceleration {ratio_a:.3f}x the limit"
-        scale *= 0.85
+        worst = f"peak velocity {ratio_v:.4f}x, acceleration {ratio_a:.4f}x the limit"
+        if ratio_a > 1.0 + NUMERICAL_SLACK:
+            scale *= 0.85
+        if ratio_v > 1.0 + NUMERICAL_SLACK:
+            v_scale *= 0.99 / ratio_v
         n_grid = min(2 * n_grid, 4000)
     raise TimingError(f"TOPP-RA result exceeds the joint limits after {max_attempts} attempts ({worst}).")
 

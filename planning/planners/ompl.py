@@ -1,9 +1,11 @@
 """OMPL planners (RRT, RRT-Connect, RRT*, PRM, AORRTC) over the cell's Drake collision model.
 
-The state space is the six joint angles within the model's limits. A state is valid when
-:meth:`Cell.in_collision` says it is free, in the task's bobbin state (``cell.holding``) and with the
-cell's planning margin kept from the environment (``planning_margin`` in ``cell.yaml``, 10 mm
-shipped; option ``margin``). Motions are checked by OMPL's discrete motion validator at the
+The state space is the arm's joint positions within the model's limits. A state is valid when
+:meth:`Cell.in_collision` says it is free in the task's query (its carried, standing and own
+objects) with the cell's planning margin kept from the environment (``planning_margin`` in
+``cell.yaml``, 10 mm shipped; option ``margin``). An end that is free but closer than the margin
+(a benchmark's goal beside an obstacle) would make every plan fail; within
+:data:`END_RELAX_RADIUS` of such an end a state need only be free of contact. Motions are checked by OMPL's discrete motion validator at the
 cell's edge step (rad, L2 over the joints; OMPL takes it as a fraction of the space's extent):
 without the margin, a path that is free at every sample can still graze an obstacle between
 two of them, which the harness's dense re-check of the timed trajectory then finds (AORRTC's
@@ -38,6 +40,9 @@ from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
 
+#: Around a start or goal that is free but inside the margin, states this close (rad, L2 over
+#: the joints) need only be free of contact: room to leave it (at a 1 m lever, 25 cm of travel).
+END_RELAX_RADIUS = 0.25
 #: Seconds between two samples of an anytime planner's best cost (the benchmark's progress).
 PROGRESS_INTERVAL = 0.02
 
@@ -136,17 +141,27 @@ class OmplPlanner(Planner):
         space.setBounds(bounds)
         setup = og.SimpleSetup(space)
 
+        t_ik = time.perf_counter()
+        goals, ik_calls = self._goal_configurations(task, query)
+        ik_time = time.perf_counter() - t_ik
+        # Ends free at contact but inside the margin (a benchmark's goal beside an obstacle) keep
+        # a ball of END_RELAX_RADIUS where contact is all a state must avoid; with none (every
+        # end keeps the margin, as drawn tasks do) every state keeps the margin.
+        inside = np.array([q for q in (task.start_q, *goals) if cell.in_collision(q, query)]).reshape(-1, n)
+        contact = query.with_margin(0.0)
+
         def is_valid(state) -> bool:
             checks[0] += 1
-            return not cell.in_collision(np.array(state[0:n]), query)
+            q = np.array(state[0:n])
+            if not cell.in_collision(q, query):
+                return True
+            near_end = len(inside) > 0 and float(np.min(np.linalg.norm(inside - q, axis=1))) <= END_RELAX_RADIUS
+            return near_end and not cell.in_collision(q, contact)
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
         step = float(self.options.resolution or cell.edge_step)
         si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
-        t_ik = time.perf_counter()
-        goals, ik_calls = self._goal_configurations(task, query)
-        ik_time = time.perf_counter() - t_ik
         start = space.allocState()
         start[0:n] = task.start_q.tolist()
         setup.setStartState(start)

@@ -178,8 +178,37 @@ def planner_entry(name: str) -> PlannerEntry:
     return _REGISTRY[name]
 
 
-def load_planner(name: str, cell: Cell) -> Planner:
-    """Import and construct the planner registered as ``name``.
+def check_planner_options(name: str, options: dict) -> None:
+    """Refuse ``options`` the planner registered as ``name`` does not take, before any work: its
+    options class is built with them over the registered ones (a planner without one takes any).
+
+    Raises:
+        KeyError: ``name`` is not registered; ValueError: its class cannot be imported, an
+            unknown option (the message lists the planner's options) or a bad value.
+    """
+    from dataclasses import fields
+
+    entry = planner_entry(name)
+    module_name, _, class_name = entry.target.partition(":")
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f"planner {name!r}: cannot import {entry.target} ({exc}), so its options cannot be checked.") from exc
+    options_class = getattr(cls, "options_class", None)
+    if options_class is None:
+        return
+    try:
+        options_class(**(entry.options | options))
+    except TypeError as exc:
+        known = ", ".join(f.name for f in fields(options_class))
+        raise ValueError(f"planner {name!r}: {exc} (its options: {known}).") from None
+    except ValueError as exc:
+        raise ValueError(f"planner {name!r}: {exc}") from None
+
+
+def load_planner(name: str, cell: Cell, **options) -> Planner:
+    """Import and construct the planner registered as ``name``, with ``options`` over its
+    registered ones.
 
     Raises:
         KeyError: ``name`` is not registered (the message lists the valid names).
@@ -192,6 +221,6 @@ def load_planner(name: str, cell: Cell) -> Planner:
         cls = getattr(importlib.import_module(module_name), class_name)
     except (ImportError, AttributeError) as exc:
         raise ImportError(f"planner {name!r}: cannot import {entry.target} ({exc}).") from exc
-    planner = cls(cell, **entry.options)
+    planner = cls(cell, **(entry.options | options))
     planner.name = name
     return planner
