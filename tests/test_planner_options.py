@@ -22,7 +22,9 @@ def test_an_option_reaches_the_planner_and_is_recorded(tmp_path):
     meta, records = load_records(out / "trials.json")
     rrt = [r for r in records if r.planner == "rrtconnect"]
     # 3 checks end the search after its first extension (one that connects the trees at once succeeds)
-    assert any(r.failure_kind == "budget_exhausted" and "3 checks" in r.failure for r in rrt), [(r.failure, r.collision_checks) for r in rrt]
+    assert any(r.failure_kind == "budget_exhausted" and "3 checks" in r.failure for r in rrt), [
+        (r.failure, r.collision_checks) for r in rrt
+    ]
     assert all(r.success for r in records if r.planner == "spline")  # its own options untouched
     assert "3" in str(meta["planner_settings"]["rrtconnect"])
     assert json.loads((out / "run.json").read_text())["planner_options"] == {"rrtconnect": {"max_checks": 3}}
