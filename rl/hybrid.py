@@ -39,10 +39,11 @@ def free_prefix(cell: Cell, task: Task, path: np.ndarray) -> int:
 class PolicyThenPlannerOptions(PolicyOptions):
     """Options of :class:`PolicyThenPlanner`: the rollout's (:class:`rl.planner.PolicyOptions`),
     and the fallback's: ``fallback``, an OMPL algorithm; ``max_checks``, its collision-check
-    budget. The fallback keeps the cell's planning margin."""
+    budget (the ``rrtconnect`` row's, so the fallback is as strong as the classical planner). The
+    fallback keeps the cell's planning margin."""
 
     fallback: str = "rrtconnect"
-    max_checks: int = count(20000, least=1)
+    max_checks: int = count(100000, least=1)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -96,6 +96,7 @@ def test_the_srdf_disabled_pairs_are_drake_collision_filters(imported):
         assert not checker.IsCollisionFilteredBetween(c, d)
 
 
+@pytest.mark.slow  # plan-compare on the imported cell, end to end
 def test_published_moves_are_planned_and_never_drawn(imported, tmp_path):
     cell = Cell(imported)
     with pytest.raises(PublishedTasksError, match="published tasks"):

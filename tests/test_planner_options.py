@@ -16,6 +16,7 @@ def _run(out, *extra):
     )
 
 
+@pytest.mark.slow  # runs plan-compare twice over: make test runs it
 def test_an_option_reaches_the_planner_and_is_recorded(tmp_path):
     out = tmp_path / "run"
     assert _run(out, "--planner-option", "rrtconnect.max_checks=3") == 0

@@ -14,8 +14,9 @@ generator before any of its samplers are made, so a seed fixes the plan.
 
 Every planner stops after ``max_checks`` collision checks (the registry sets a budget for
 each), or at the time limit, a safety net: stopped by the clock a result would depend on the
-machine's speed, so the budgets bind well before it and a seed fixes the plan; the result
-says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) always use their
+machine's speed, so the clock is given at least :data:`SECONDS_PER_CHECK` a check of the budget
+(the larger of that and the time limit), the budgets bind well before it and a seed fixes the
+plan; the result says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) always use their
 whole budget. Paths are returned raw: the harness shortcuts every planner's path the same way
 (:mod:`planning.pipeline.shortcut`).
 
@@ -43,6 +44,10 @@ ou.setLogLevel(ou.LOG_NONE)
 #: Around a start or goal that is free but inside the margin, states this close (rad, L2 over
 #: the joints) need only be free of contact: room to leave it (at a 1 m lever, 25 cm of travel).
 END_RELAX_RADIUS = 0.25
+#: A planner with a check budget gets at least this many seconds a check of it on the clock
+#: (the time limit is raised to it): a check and the planner's work around it take 25-50 us on
+#: this 2-core machine quiet, so the budget ends a search before the clock even ten times slower.
+SECONDS_PER_CHECK = 1e-3
 #: Seconds between two samples of an anytime planner's best cost (the benchmark's progress).
 PROGRESS_INTERVAL = 0.02
 
@@ -203,7 +208,9 @@ class OmplPlanner(Planner):
                     next_sample[0] = now + PROGRESS_INTERVAL
             return budget is not None and checks[0] >= budget
 
-        stop = ob.timedPlannerTerminationCondition(min(float(time_limit), MAX_TIME_LIMIT))  # no overflow
+        # The clock is a safety net the budget reaches first: at least SECONDS_PER_CHECK a check.
+        time_limit = max(float(time_limit), budget * SECONDS_PER_CHECK) if budget is not None else float(time_limit)
+        stop = ob.timedPlannerTerminationCondition(min(time_limit, MAX_TIME_LIMIT))  # no overflow
         if budget is not None or sample_cost:
             # Not for PRM (no budget, no cost): it asks its condition from a second thread,
             # and a Python condition there deadlocks on the interpreter lock.

@@ -43,12 +43,12 @@ class PlannerEntry:
 
 _REGISTRY: dict[str, PlannerEntry] = {
     "rrtconnect": PlannerEntry(
-        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 20000}, "OMPL RRT-Connect (20k checks)"
+        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 100000}, "OMPL RRT-Connect (100k checks)"
     ),
     "rrtconnect-ik": PlannerEntry(
         "planning.planners.ompl:OmplPlanner",
-        {"algorithm": "rrtconnect", "max_checks": 20000, "goal_branches": True},
-        "OMPL RRT-Connect to every collision-free IK branch of the goal pose (20k checks)",
+        {"algorithm": "rrtconnect", "max_checks": 100000, "goal_branches": True},
+        "OMPL RRT-Connect to every collision-free IK branch of the goal pose (100k checks)",
     ),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
     "rrtstar": PlannerEntry(
