@@ -16,8 +16,16 @@ same solver (``planning.compare.goal_ik_time``) and charges it to the planners t
 whose first timed trajectory was not certified or left the position limits (median over the trials that needed it).
 Figures are from one run on a shared machine: compare planners within the run.
 
-    python benchmarks/bench_planning.py [--segment 2] [--trials 40] [--planners a,b] [--workers 2] [--parallel-trials 100]
-        [--parallel-planners all] [--no-table]
+On an imported MotionBenchMaker cell (``cell-import mbm``), the table is the plan time per problem
+and the pipeline's time per trial, printed beside VAMP's published anchor (its RRT-Connect's
+median on MotionBenchMaker's Panda problems, 35 us on one Ryzen 9 7950X core: another machine,
+another collision model; compare ratios, not the figures):
+
+    python benchmarks/bench_planning.py --models cells/mbm-panda --segment table_pick --trials 100 \
+        --planners rrtconnect,aorrtc --parallel-trials 0
+
+    python benchmarks/bench_planning.py [--models DIR] [--segment 2] [--trials 40] [--planners a,b] [--workers 2]
+        [--parallel-trials 100] [--parallel-planners all] [--no-table]
 """
 
 from __future__ import annotations
@@ -28,8 +36,12 @@ import time
 import numpy as np
 
 from planning.cell.model import Cell
+from planning.cli.options import cell_folder_arg
 from planning.compare import ComparisonSettings, compare_planners, run_comparison
 from planning.planners.registry import planner_names
+
+#: VAMP's published median planning time (us) of its RRT-Connect on MotionBenchMaker's Panda problems.
+VAMP_ANCHOR_US = 35.0
 
 
 def _ms(values) -> str:
@@ -49,7 +61,8 @@ def _post_ratio(recs) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--segment", type=int, default=2)
+    parser.add_argument("--models", type=cell_folder_arg, default=None, help="a cell folder or a shipped cell's name (default textile)")
+    parser.add_argument("--segment", default="2", help="a move's number or name")
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--time-limit", type=float, default=5.0)
     parser.add_argument("--planners", default="rrtconnect,rrt,prm,rrtstar,aorrtc,spline,hm-ddpg")
@@ -60,7 +73,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.trials < 1 or args.parallel_trials < 0 or args.workers < 1:
         parser.error("--trials and --workers must be at least 1, --parallel-trials at least 0.")
-    cell = Cell()
+    cell = Cell(args.models)
+    args.segment = cell.config.move(args.segment).number
     names = args.planners.split(",")
     if not args.no_table:
         _table(cell, names, args)
@@ -85,7 +99,10 @@ def _table(cell, names: list[str], args) -> None:
     comparison = run_comparison(
         cell, names, segment=args.segment, trials=args.trials, seed=0, time_limit=args.time_limit, simplify=True, progress=False
     )
-    print(f"segment {args.segment}, {args.trials} frozen test tasks, seed 0, shortcut on; median ms per trial")
+    move = cell.config.move(args.segment)
+    print(
+        f"{cell.config.model_dir.name}: segment {args.segment} ({move.name}), {args.trials} frozen test tasks, seed 0, shortcut on; median ms per trial"
+    )
     print(
         f"{'planner':12s} {'success':>8s} {'goal IK':>9s} {'planning':>9s} {'p95':>9s} {'shortcut':>9s} {'timing':>9s} "
         f"{'certify':>9s} {'queries':>8s} {'dense':>9s} {'refine':>9s} {'refined':>8s} {'total':>9s} {'checks':>8s} {'post/plan':>9s}"
@@ -105,6 +122,10 @@ def _table(cell, names: list[str], args) -> None:
             f"{_ms([r.refinement_time for r in refined])} {len(refined):8d} {_ms([r.total_time for r in recs if r.success])} "
             f"{np.median([r.collision_checks for r in recs]):8.0f} {_post_ratio(recs):9.2f}"
         )
+    print(
+        f"anchor: VAMP's RRT-Connect, MotionBenchMaker's Panda problems, median {VAMP_ANCHOR_US:g} us planning per problem "
+        "(its resources/README.md: one Ryzen 9 7950X core, sphere model, no certificate)"
+    )
 
 
 if __name__ == "__main__":

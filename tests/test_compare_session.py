@@ -34,10 +34,21 @@ def _no_regions(tmp_path):
 
 
 @pytest.mark.slow  # runs comparisons for seconds
-def test_all_segments_write_one_report(tmp_path):
+def test_all_segments_write_one_report(tmp_path, monkeypatch):
+    import planning.compare.session as session
+
+    built = []
+
+    class CountedCell(session.Cell):
+        def __init__(self, *args, **kwargs):
+            built.append(args)
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(session, "Cell", CountedCell)
     settings = ComparisonSettings(trials=1, seed=2, time_limit=5.0, workers=1)
     seen = []
     done = compare_all_segments(["spline"], settings, tmp_path / "all", on_segment=lambda r: seen.append(r.segment), progress=False)
+    assert len(built) == 1  # the cell is loaded once for every move
     assert seen == [1, 2, 3] and done.exit_status == 0 and not done.interrupted and done.not_run == []
     text = done.report.read_text()
     assert text.startswith("# plan-compare --segment all: 1 tasks per segment, seed 2, timing toppra")

@@ -47,6 +47,21 @@ def run_comparison(
     return compare_planners(cell, planner_names, segment, settings, progress=progress, on_record=on_record)
 
 
+def _check_planners(planner_names: list[str], settings: ComparisonSettings) -> None:
+    """Fail fast, before any work: unknown or repeated names (KeyError, ValueError), options for
+    a planner the run does not plan with, or options a planner does not take (ValueError)."""
+    check_planner_names(planner_names)
+    for name in planner_names:
+        planner_entry(name)
+    strays = sorted(set(settings.planner_options) - set(planner_names))
+    if strays:
+        raise ValueError(
+            f"options are given for {', '.join(strays)}, which this run does not plan with (it plans with {', '.join(planner_names)})."
+        )
+    for name, options in settings.planner_options.items():
+        check_planner_options(name, options)
+
+
 def compare_planners(
     cell: Cell,
     planner_names: list[str],
@@ -79,16 +94,7 @@ def compare_planners(
             options for a planner the run does not plan with.
     """
     seg = cell.config.move(int(segment)).number  # UnknownMoveError lists the cell's moves
-    check_planner_names(planner_names)
-    for name in planner_names:
-        planner_entry(name)  # fail fast on unknown names, before any work
-    strays = sorted(set(settings.planner_options) - set(planner_names))
-    if strays:
-        raise ValueError(
-            f"options are given for {', '.join(strays)}, which this run does not plan with (it plans with {', '.join(planner_names)})."
-        )
-    for name, options in settings.planner_options.items():
-        check_planner_options(name, options)
+    _check_planners(planner_names, settings)
     tasks = select_tasks(seg, settings.trials, settings.seed, cell=cell)
     done = _finished_by_trial(finished, planner_names, tasks, cell.fingerprint)
     remaining = len(planner_names) * len(tasks) - len(done)

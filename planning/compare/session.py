@@ -74,8 +74,11 @@ class RunSpec:
         settings: ComparisonSettings,
         model_dir: Path | None,
         register: tuple[str, ...] = (),
+        *,
+        cell: Cell | None = None,
     ) -> RunSpec:
-        """The spec of a run of ``segment`` (or ``"all"``) in the cell folder ``model_dir`` as it is now.
+        """The spec of a run of ``segment`` (or ``"all"``) in the cell folder ``model_dir`` as it
+        is now (``cell``, when given, is that folder's cell, loaded once for a run of every move).
 
         Raises:
             SessionError: the cell cannot be read.
@@ -85,8 +88,8 @@ class RunSpec:
         from planning.tasks import test_set_fingerprint
 
         try:
-            config = load_cell_config(model_dir)
-            fingerprint = cell_fingerprint(config)
+            config = cell.config if cell is not None else load_cell_config(model_dir)
+            fingerprint = cell.fingerprint if cell is not None else cell_fingerprint(config)
         except CellModelError as exc:
             raise SessionError(str(exc)) from None
         numbers = [m.number for m in config.moves] if segment == "all" else [int(segment)]
@@ -217,6 +220,7 @@ def compare_segment(
     progress: bool = True,
     resume: bool = False,
     register: tuple[str, ...] = (),
+    cell: Cell | None = None,
 ) -> SegmentRun:
     """Run the comparison of one segment into ``out`` (trials.csv, trials.json, benchmark.db).
 
@@ -226,11 +230,10 @@ def compare_segment(
     others run, so the files end as an uninterrupted run's (timing columns aside). ``register``
     (``NAME=MODULE:CLASS`` specs already registered) is written into ``run.json`` for a resume.
 
-    ``out`` and every path of ``also_writes`` (e.g. a replay's HTML file) are checked before any
-    work, so nothing is computed that cannot be written; results already in ``out`` are
-    replaced only with ``overwrite``. ``remove_if_empty`` removes ``out`` afterwards if it holds
-    no results (a folder made for this run). The cell is built from ``model_dir`` (the
-    shipped cell by default), with ``meshcat`` for a replay.
+    ``out`` and every path of ``also_writes`` (a replay's HTML file) are checked before any work;
+    results in ``out`` are replaced only with ``overwrite``. ``remove_if_empty`` removes an
+    ``out`` left with no results. The cell is built from ``model_dir`` (default: shipped), with
+    ``meshcat`` for a replay, unless ``cell`` is that folder's cell loaded already.
 
     Raises:
         SessionError: ``out`` is not writable or holds results, the cell or the settings are
@@ -238,7 +241,7 @@ def compare_segment(
     """
     seg = move_number(segment)
     lock, spec = _claim_out(
-        out, lambda: RunSpec.of(seg, planner_names, settings, model_dir, tuple(register)), also_writes, overwrite, resume
+        out, lambda: RunSpec.of(seg, planner_names, settings, model_dir, tuple(register), cell=cell), also_writes, overwrite, resume
     )
     run = SegmentRun(seg, out)
     writer = ResultWriter(out)
@@ -253,7 +256,7 @@ def compare_segment(
             writer.append(record)
 
         with interruptible():
-            run.cell = Cell(model_dir, meshcat=meshcat)
+            run.cell = cell if cell is not None and meshcat is None else Cell(model_dir, meshcat=meshcat)
             comparison = compare_planners(run.cell, planner_names, seg, settings, progress=progress, on_record=on_record, finished=finished)
             if not comparison.records:
                 writer.discard()
@@ -354,8 +357,8 @@ def compare_all_segments(
     resume: bool = False,
     **segment_options,
 ) -> AllSegmentsRun:
-    """Segments 1, 2 and 3 into ``root/segment-N/`` (:func:`compare_segment` with
-    ``segment_options``), a plot of each and ``root/report.md``. A segment that is refused is
+    """Every move of the cell into ``root/segment-N/`` (:func:`compare_segment` with
+    ``segment_options``, the cell loaded once for all of them), a plot of each and ``root/report.md``. A segment that is refused is
     reported "not run" and the next runs; an interruption stops the run, and the report says
     which segment it cut short and which it left out. ``on_segment`` is called with each
     segment's run as it ends. The run's settings go to ``root/run.json``; with ``resume``, the
@@ -378,9 +381,12 @@ def compare_all_segments(
 
     try:
         segments = [m.number for m in load_cell_config(segment_options.get("model_dir")).moves]
+        shared = Cell(segment_options.get("model_dir"))  # loaded once for every move
     except CellModelError as exc:
         raise SessionError(str(exc)) from None
-    spec = RunSpec.of("all", planner_names, settings, segment_options.get("model_dir"), tuple(segment_options.get("register", ())))
+    spec = RunSpec.of(
+        "all", planner_names, settings, segment_options.get("model_dir"), tuple(segment_options.get("register", ())), cell=shared
+    )
     if resume:
         RunSpec.read(root).check_resumable_as(spec, root)
     else:
@@ -388,7 +394,9 @@ def compare_all_segments(
     for i, seg in enumerate(segments):
         out = root / f"segment-{int(seg)}"
         try:
-            run = compare_segment(planner_names, seg, settings, out, resume=resume and (out / RUN_FILE).is_file(), **segment_options)
+            run = compare_segment(
+                planner_names, seg, settings, out, resume=resume and (out / RUN_FILE).is_file(), cell=shared, **segment_options
+            )
         except SessionError as exc:
             run = SegmentRun(int(seg), out, error=str(exc))
         runs.append(run)
