@@ -17,18 +17,8 @@ import json
 import sys
 from pathlib import Path
 
-#: Record fields that depend on the machine's speed, not on what the planners did.
-TIMING_FIELDS = {
-    "ik_time",
-    "planning_time",
-    "simplify_time",
-    "timing_time",
-    "total_time",
-    "refinement_time",
-    "certificate_time",
-    "dense_check_time",
-    "progress",
-}
+from planning.compare.records import TIMING_FIELDS  # the fields that measure the wall clock
+
 #: Planners whose records depend on thread timing (only their keys are compared).
 NOT_SEED_DETERMINISTIC = {"prm"}
 

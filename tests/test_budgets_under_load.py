@@ -11,25 +11,13 @@ import pytest
 from planning.cell.config import SHIPPED_CELLS
 from planning.cell.model import Cell
 from planning.compare import ComparisonSettings, compare_planners
-
-#: Fields that measure the wall clock, not what a planner did.
-TIMES = {
-    "ik_time",
-    "planning_time",
-    "simplify_time",
-    "timing_time",
-    "total_time",
-    "refinement_time",
-    "certificate_time",
-    "dense_check_time",
-    "progress",
-}
+from planning.compare.records import TIMING_FIELDS
 
 
 def _records(cell):
     settings = ComparisonSettings(trials=2, seed=11, workers=1)
     comparison = compare_planners(cell, ["rrt", "rrtconnect"], 2, settings, progress=False)
-    return [{k: v for k, v in vars(r).items() if k not in TIMES} for r in comparison.records]
+    return [{k: v for k, v in vars(r).items() if k not in TIMING_FIELDS} for r in comparison.records]
 
 
 @pytest.mark.slow  # plans with 40k-check budgets twice, once on a loaded machine

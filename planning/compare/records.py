@@ -14,6 +14,23 @@ if TYPE_CHECKING:  # for the annotations only: the records are read without load
     from planning.tasks import Task
 
 
+#: Record fields that measure the wall clock (s, or a cost over time), not what a planner did:
+#: two runs of the same settings agree on every other field (PRM aside).
+TIMING_FIELDS = frozenset(
+    {
+        "ik_time",
+        "planning_time",
+        "simplify_time",
+        "timing_time",
+        "total_time",
+        "refinement_time",
+        "certificate_time",
+        "dense_check_time",
+        "progress",
+    }
+)
+
+
 @dataclass
 class TrialRecord:
     """One planner on one task. Lengths in rad / m, times in s, clearance in m."""

@@ -178,6 +178,20 @@ def planner_entry(name: str) -> PlannerEntry:
     return _REGISTRY[name]
 
 
+def _planner_class(name: str) -> tuple[PlannerEntry, type]:
+    """The entry registered as ``name`` and the class it names.
+
+    Raises:
+        KeyError: ``name`` is not registered; ImportError: the class cannot be imported.
+    """
+    entry = planner_entry(name)
+    module_name, _, class_name = entry.target.partition(":")
+    try:
+        return entry, getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError) as exc:
+        raise ImportError(f"planner {name!r}: cannot import {entry.target} ({exc}).") from exc
+
+
 def check_planner_options(name: str, options: dict) -> None:
     """Refuse ``options`` the planner registered as ``name`` does not take, before any work: its
     options class is built with them over the registered ones (a planner without one takes any).
@@ -188,12 +202,10 @@ def check_planner_options(name: str, options: dict) -> None:
     """
     from dataclasses import fields
 
-    entry = planner_entry(name)
-    module_name, _, class_name = entry.target.partition(":")
     try:
-        cls = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f"planner {name!r}: cannot import {entry.target} ({exc}), so its options cannot be checked.") from exc
+        entry, cls = _planner_class(name)
+    except ImportError as exc:
+        raise ValueError(f"{exc} Its options cannot be checked.") from None
     options_class = getattr(cls, "options_class", None)
     if options_class is None:
         return
@@ -215,12 +227,7 @@ def load_planner(name: str, cell: Cell, **options) -> Planner:
         PlannerUnavailable: the planner cannot run here (e.g. its policy file is absent).
         ImportError: the target's module or class cannot be imported.
     """
-    entry = planner_entry(name)
-    module_name, _, class_name = entry.target.partition(":")
-    try:
-        cls = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError) as exc:
-        raise ImportError(f"planner {name!r}: cannot import {entry.target} ({exc}).") from exc
+    entry, cls = _planner_class(name)
     planner = cls(cell, **(entry.options | options))
     planner.name = name
     return planner
