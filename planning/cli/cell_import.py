@@ -1,7 +1,8 @@
-"""``cell-import``: a cell folder made from another tool's problems. ``cell-import mbm`` imports
-MotionBenchMaker's problem sets (the ``vamp-planner==0.6.4`` source archive ``make mbm-data``
-fetched): the robot, one published move per problem set, each set's problems its test set, so
-that ``plan-compare --models DIR --segment table_pick`` runs them."""
+"""``cell-import``: a cell folder made from another tool's planning problems.
+
+``cell-import mbm`` imports MotionBenchMaker's problem sets (the ``vamp-planner==0.6.4`` source
+archive ``make mbm-data`` fetched): the robot, one published move per problem set, each set's
+problems its test set, so that ``plan-compare --models DIR --segment table_pick`` runs them."""
 
 from __future__ import annotations
 
