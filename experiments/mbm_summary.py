@@ -40,7 +40,8 @@ def _table(robot: str, run: Path) -> list[str]:
     ]
     totals: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0])
     times: dict[str, list[float]] = collections.defaultdict(list)
-    for folder in sorted(run.glob("segment-*"), key=lambda p: int(p.name.split("-")[1])):
+    done = [p for p in run.glob("segment-*") if p.is_dir() and (p / "trials.json").is_file()]
+    for folder in sorted(done, key=lambda p: int(p.name.split("-")[1])):
         _, records = load_records(folder / "trials.json")
         move = _move_name(run, int(folder.name.split("-")[1]))
         for planner in spec["planners"]:
