@@ -141,14 +141,12 @@ def test_a_local_rays_temp_folder_is_private_and_a_killed_ones_is_removed(tmp_pa
     alive = tempfile.mkdtemp(prefix=TEMP_PREFIX)
     with open(os.path.join(alive, DRIVER_FILE), "w") as fh:
         fh.write(str(os.getpid()))
+    # Another live Ray's folder (another test run's, say) is no concern of this session's.
+    others = {p for p in os.listdir(tempfile.gettempdir()) if p.startswith(TEMP_PREFIX)} - {os.path.basename(dead)}
     try:
         with ray_session(num_cpus=1):
             assert not os.path.exists(dead) and os.path.isdir(alive)
-            mine = [
-                p
-                for p in os.listdir(tempfile.gettempdir())
-                if p.startswith(TEMP_PREFIX) and os.path.join(tempfile.gettempdir(), p) != alive
-            ]
+            mine = [p for p in os.listdir(tempfile.gettempdir()) if p.startswith(TEMP_PREFIX) and p not in others]
             assert len(mine) == 1
             path = os.path.join(tempfile.gettempdir(), mine[0])
             assert os.stat(path).st_mode & 0o777 == 0o700  # Ray opened it to everyone; only this user enters it
