@@ -35,6 +35,8 @@ nav:
       - "Report: the grid (rl-report)": results/grid-report/report.md
       - The shipped policies: results/policies.md
       - "Report: the machine-tending cell, 100 tasks a move": results/machine-tending/report.md
+      - "MotionBenchMaker: the classical planners": results/motionbenchmaker.md
+      - "Report: MotionBenchMaker, the Panda's 700 problems": results/motionbenchmaker/panda/report.md
   - Benchmarks: benchmarks.md
   - Architecture: ARCHITECTURE.md
   - Decisions:

@@ -23,13 +23,23 @@ from planning.compare.summary import wilson_interval
 #: solved, valid, total problems over the seven sets, and the median planning time (us).
 VAMP = {"panda": (699, 699, 700, 35.0), "ur5": (608, 608, 700, 39.0)}
 INVALID = {"invalid_start", "invalid_goal"}
+#: Where the page is written (its links are relative to it).
+PAGE_DIR = Path("docs/results")
 
 
 def _table(robot: str, run: Path) -> list[str]:
     spec = json.loads((run / "run.json").read_text())
+    import os
+
+    report = run / "report.md"
     lines = [
         f"## {robot}",
         "",
+        *(
+            [f"[The run's report]({os.path.relpath(report, PAGE_DIR)}): each set's table, its common-task medians and plot.", ""]
+            if report.is_file()
+            else []
+        ),
         f"`plan-compare --models <cell-import mbm --robot {robot}> --segment all --trials {spec['trials']} --seed {spec['seed']} "
         f"--planners {','.join(spec['planners'])}` (cell fingerprint {spec['cell_fingerprint']}); per set: the planner's successes "
         "among the problems whose start and goal are free, every success certified; the problems invalid in the imported geometry; "
@@ -69,12 +79,14 @@ def _table(robot: str, run: Path) -> list[str]:
 
 
 def _move_name(run: Path, number: int) -> str:
-    spec = json.loads((run / "run.json").read_text())
-    models = Path(spec["models"]) if spec.get("models") else None
-    if models is not None and (models / "cell.yaml").is_file():
-        import yaml
+    """Move ``number``'s name, from a copy of the cell's ``cell.yaml`` kept beside the run, else
+    from the cell folder the run names."""
+    import yaml
 
-        return str(yaml.safe_load((models / "cell.yaml").read_text())["moves"][number - 1]["name"])
+    spec = json.loads((run / "run.json").read_text())
+    for folder in (run, Path(spec["models"]) if spec.get("models") else None):
+        if folder is not None and (folder / "cell.yaml").is_file():
+            return str(yaml.safe_load((folder / "cell.yaml").read_text())["moves"][number - 1]["name"])
     return f"segment {number}"
 
 
