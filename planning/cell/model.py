@@ -630,7 +630,11 @@ class Cell:
 
     def clearance_batch(self, qs: Iterable[ArrayLike], query: CellQuery, *, influence_distance: float = 0.25) -> np.ndarray:
         """Minimum signed distance (m) for each configuration (``inf`` where nothing is near)."""
-        return np.array([self.clearance(q, query, influence_distance=influence_distance).distance for q in qs])
+        d, geometric = float(influence_distance), query.with_margin(0.0)
+        if not (np.isfinite(d) and d > 0):
+            raise ValueError(f"influence_distance must be a positive distance in m, got {influence_distance!r}.")
+        # Distances only: the pairs are not named (naming a task's obstacles costs a query each).
+        return np.array([min((p[0] for p in self._pairs(self.check_configuration(q), geometric, d)), default=np.inf) for q in qs])
 
     def colliding_pairs(self, q: ArrayLike, query: CellQuery) -> list[tuple[str, str]]:
         """Body pairs (robot body, other body) in contact or penetration at ``q``, deepest first.

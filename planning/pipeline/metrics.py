@@ -182,7 +182,7 @@ def min_clearance(cell: Cell, qs: np.ndarray, query: CellQuery, max_samples: int
     """Smallest signed distance (m) over (a uniform subset of) the sampled configurations, in
     ``query``'s objects (e.g. ``task.query(cell)``)."""
     idx = np.unique(np.linspace(0, len(qs) - 1, min(len(qs), max_samples)).round().astype(int))
-    d = min(cell.clearance(qs[i], query, influence_distance=CLEARANCE_INFLUENCE).distance for i in idx)
+    d = float(np.min(cell.clearance_batch(qs[idx], query, influence_distance=CLEARANCE_INFLUENCE)))
     return float(min(d, CLEARANCE_INFLUENCE))
 
 
