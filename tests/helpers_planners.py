@@ -201,3 +201,23 @@ class HugeCountPlanner(Planner):
 
     def plan(self, task, *, seed, time_limit, simplify):
         return PlanResult(path=np.array([task.start_q, task.goal_q]), planning_time=1e-4, collision_checks=2**70)
+
+
+def configuration_at_clearance(cell, a, b, query, low: float, high: float) -> tuple[np.ndarray, float]:
+    """The first configuration on the straight joint-space move ``a -> b`` (rad) whose clearance
+    in ``query`` lies in ``[low, high]`` (m), by a grid and bisection, and that clearance: an end
+    as close to an obstacle as a benchmark's grasp. ``a`` keeps more than ``high``."""
+
+    def clearance(s: float) -> float:
+        return cell.clearance(a + s * (b - a), query).distance
+
+    grid = np.linspace(0.0, 1.0, 201)
+    first = next(i for i, s in enumerate(grid) if clearance(s) < high)
+    lo, hi = grid[first - 1], grid[first]
+    for _ in range(60):
+        s = 0.5 * (lo + hi)
+        d = clearance(s)
+        if low <= d <= high:
+            return a + s * (b - a), d
+        lo, hi = (s, hi) if d > high else (lo, s)
+    raise AssertionError(f"no configuration at {low}-{high} m on the move")

@@ -419,3 +419,22 @@ def test_a_slides_entries_of_the_deg_lists_are_metres(tmp_path):
         c.tcp_position(np.array([np.radians(10.0), 0.0]))[:2] + 0.3 * np.array([np.cos(np.radians(10.0)), np.sin(np.radians(10.0))]),
         abs=1e-9,
     )
+
+
+def test_an_end_closer_than_the_floor_is_proven_at_half_its_clearance(cell):
+    """A motion that ends 0.03-0.07 mm from the beam (as a benchmark's grasp ends beside its
+    object) is proven: the floor falls to half the end's clearance; at FLOOR it never could be."""
+    from helpers_planners import configuration_at_clearance
+
+    from planning.pipeline.certificate import end_floor
+    from planning.pipeline.timing import time_parameterize
+
+    task = load_test_set(1, cell=cell)[0]
+    query = task.query(cell)
+    a = task.start_q  # the straight move to the goal hits the beam
+    end, d = configuration_at_clearance(cell, a, task.goal_q, query, 3e-5, 7e-5)
+    assert end_floor(cell, a, end, query) == pytest.approx(0.5 * d, rel=1e-6)
+    traj = time_parameterize(np.array([a, end]), cell.velocity_limits, cell.acceleration_limits)
+    cert = certify_trajectory(cell, traj, query)
+    assert cert.proven and 0.0 < cert.clearance <= d + 1e-9, cert
+    assert not certify_trajectory(cell, traj, query, floor=FLOOR).proven

@@ -1,5 +1,6 @@
 """Classical planners and the registry, on the real cell, OMPL and TOPP-RA."""
 
+import dataclasses
 import importlib.metadata
 import json
 import re
@@ -68,6 +69,21 @@ def test_planner_options_are_typed_and_checked(cell):
         OmplPlanner(cell, algorithm="rrt", max_checks=0)
     with pytest.raises(ValueError, match="margin must be a non-negative"):
         load_planner("kto", cell).__class__(cell, margin=-1.0)
+
+
+def test_an_anytime_planner_refines_for_its_refine_checks_after_the_first_solution(cell):
+    from planning.planners.ompl import OmplPlanner
+
+    task = select_tasks(1, 1, 0)[0]  # around the beam: no straight edge
+    whole = OmplPlanner(cell, algorithm="aorrtc", max_checks=6000).plan(task, seed=3, time_limit=60.0, simplify=False)
+    refined = OmplPlanner(cell, algorithm="aorrtc", max_checks=6000, refine_checks=500).plan(task, seed=3, time_limit=60.0, simplify=False)
+    assert whole.found and refined.found and whole.stopped_by == refined.stopped_by == "budget"
+    first = next(t for t, c in refined.progress if np.isfinite(c))  # the first solution's time
+    assert refined.collision_checks < 6000 <= whole.collision_checks  # stopped by the refinement
+    assert refined.planning_time < whole.planning_time and first <= refined.planning_time
+    assert load_planner("aorrtc", cell).options.refine_checks == 10000  # the registry's budget
+    with pytest.raises(ValueError, match="refine_checks is for the anytime planners"):
+        OmplPlanner(cell, algorithm="rrtconnect", refine_checks=10)
 
 
 def _budget_bound(comparison) -> None:
@@ -160,7 +176,6 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
     """With ``goal_branches`` RRT-Connect plans to every collision-free IK branch of the goal
     pose, nearest to the start first: given a task whose goal configuration is the farthest
     branch, it ends on a nearer one, at the same goal pose."""
-    import dataclasses
 
     from planning.cell.ik import solve_ik
 
@@ -176,6 +191,29 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
     assert np.allclose(res.path[-1], near) and not np.allclose(res.path[-1], far)
     rec, _ = run_trial(cell, planner, far_task, 0, ComparisonSettings(1, seed=0, time_limit=60.0, simplify=True))
     assert rec.success, rec.failure  # the harness checks the goal pose, which every branch reaches
+
+
+@pytest.mark.slow  # plans and certifies around the beam, at a quarter of the edge step
+def test_a_goal_inside_the_margin_is_planned_at_contact_near_it_and_certified(cell):
+    """A goal 4-6 mm from the beam (inside the 10 mm margin, as a benchmark's grasp lies beside
+    its object): RRT-Connect plans at contact within END_RELAX_RADIUS of it, checks the problem's
+    edges at the raw check's step, and the trial is a certified success; a task whose ends keep
+    the margin is checked at the edge step, with no such note."""
+    from helpers_planners import configuration_at_clearance
+
+    from planning.pipeline.metrics import RAW_CHECK_FACTOR
+
+    task = load_test_set(1, cell=cell)[0]
+    query = task.query(cell)
+    goal, _ = configuration_at_clearance(cell, task.start_q, task.goal_q, query, 0.004, 0.006)
+    near = dataclasses.replace(task, goal_q=goal, goal_pose=cell.tcp_pose(goal))
+    assert cell.in_collision(goal, task.query(cell, margin=cell.config.planning_margin))  # inside the margin
+    planner = load_planner("rrtconnect", cell)
+    res = planner.plan(near, seed=0, time_limit=60.0, simplify=False)
+    assert res.found and res.extra == {"ends_inside_margin": 1, "check_step": pytest.approx(cell.edge_step * RAW_CHECK_FACTOR)}
+    assert "check_step" not in planner.plan(task, seed=0, time_limit=60.0, simplify=False).extra
+    rec, _ = run_trial(cell, planner, near, 0, ComparisonSettings(1, seed=0, time_limit=60.0, simplify=True))
+    assert rec.success and rec.certified, rec.failure
 
 
 def test_prm_shares_the_cell_between_its_two_threads(cell):

@@ -98,7 +98,7 @@ def certify_trajectory(
     traj: TimedPath,
     query: CellQuery,
     *,
-    floor: float = FLOOR,
+    floor: float | None = None,
     influence: float = INFLUENCE,
     max_queries: int = MAX_QUERIES,
 ) -> Certificate:
@@ -106,10 +106,27 @@ def certify_trajectory(
     conservative advancement (module docstring). Never samples: a ``proven`` certificate holds
     for every time in ``[0, traj.duration]``, with respect to the collision geometry as modelled.
 
+    ``floor`` (m) defaults to :func:`end_floor`: :data:`FLOOR`, or less where the trajectory
+    starts or ends closer than that to something (a benchmark's grasp beside its object).
+
     Raises:
         ValueError: ``floor`` or ``influence`` not positive, or ``floor >= influence``.
     """
+    if floor is None:
+        floor = end_floor(cell, traj.position_at(0.0), traj.position_at(traj.duration), query)
+        if floor <= 0.0:
+            return Certificate(False, floor, 1, 0.0, None, "an end of the trajectory touches or penetrates", contact=True)
     return _certify(cell, traj, query, 0.0, floor, influence, max_queries)
+
+
+def end_floor(cell: Cell, start: np.ndarray, end: np.ndarray, query: CellQuery) -> float:
+    """The certificate's floor (m) for a motion from ``start`` to ``end`` (rad): :data:`FLOOR`,
+    or half the smaller clearance of the two ends where that is less. A motion must reach its
+    ends, so an end 0.09 mm from an object (MotionBenchMaker's UR5 grasps) could never be
+    proven at a 0.1 mm floor; half its clearance still proves a positive distance everywhere.
+    An end in contact gives its signed distance (<= 0): no floor, the motion collides there."""
+    ends = cell.clearance_batch([start, end], query.with_margin(0.0), influence_distance=FLOOR)
+    return float(min(FLOOR, 0.5 * float(np.min(ends))))
 
 
 @dataclass(frozen=True)

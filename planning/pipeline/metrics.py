@@ -133,7 +133,7 @@ def within_position_limits(cell: Cell, qs: np.ndarray) -> bool:
 
 def path_collision_free(cell: Cell, path: np.ndarray, kind: str, task: Task) -> tuple[bool, str]:
     """Whether a planner's path is collision-free as the planner meant it, in the task's
-    bobbin state, with no margin: a ``"linear"`` path edge by edge, a ``"spline"`` path (knots
+    query, with no margin: a ``"linear"`` path edge by edge, a ``"spline"`` path (knots
     of a natural cubic spline in arc length, as :func:`planning.pipeline.timing.time_parameterize` fits
     it) sampled along the spline, both at :data:`RAW_CHECK_FACTOR` x the cell's edge step.
 

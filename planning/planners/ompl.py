@@ -5,8 +5,11 @@ The state space is the arm's joint positions within the model's limits. A state 
 objects) with the cell's planning margin kept from the environment (``planning_margin`` in
 ``cell.yaml``, 10 mm shipped; option ``margin``). An end that is free but closer than the margin
 (a benchmark's goal beside an obstacle) would make every plan fail; within
-:data:`END_RELAX_RADIUS` of such an end a state need only be free of contact. Motions are checked by OMPL's discrete motion validator at the
-cell's edge step (rad, L2 over the joints; OMPL takes it as a fraction of the space's extent):
+:data:`END_RELAX_RADIUS` of such an end a state need only be free of contact. Motions are
+checked by OMPL's discrete motion validator at the cell's edge step (rad, L2 over the joints;
+OMPL takes it as a fraction of the space's extent), or, in a problem with an end inside the
+margin, at the harness's finer raw-path step (with no margin near that end, 0.02 rad let 5 of
+100 of MotionBenchMaker's UR5 table_pick paths touch the can between two samples):
 without the margin, a path that is free at every sample can still graze an obstacle between
 two of them, which the harness's dense re-check of the timed trajectory then finds (AORRTC's
 shortest paths around the beam did, on a third of segment 1's tasks). Each plan reseeds OMPL's
@@ -16,8 +19,8 @@ Every planner stops after ``max_checks`` collision checks (the registry sets a b
 each), or at the time limit, a safety net: stopped by the clock a result would depend on the
 machine's speed, so the clock is given at least :data:`SECONDS_PER_CHECK` a check of the budget
 (the larger of that and the time limit), the budgets bind well before it and a seed fixes the
-plan; the result says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) always use their
-whole budget. Paths are returned raw: the harness shortcuts every planner's path the same way
+plan; the result says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) use their
+whole budget, or with ``refine_checks`` stop that many checks after their first solution. Paths are returned raw: the harness shortcuts every planner's path the same way
 (:mod:`planning.pipeline.shortcut`).
 
 PRM is the exception to seed-determinism: OMPL's PRM grows its roadmap in one thread while
@@ -36,6 +39,7 @@ from ompl import util as ou
 
 from planning.cell.ik import solve_ik
 from planning.cell.query import CellQuery
+from planning.pipeline.metrics import RAW_CHECK_FACTOR
 from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
 from planning.tasks import Task
 
@@ -59,6 +63,8 @@ ALGORITHMS = {
     "prm": og.PRM,
     "aorrtc": og.AORRTC,
 }
+#: The anytime planners: they improve a solution until their budget ends.
+ANYTIME = frozenset({"rrtstar", "aorrtc"})
 
 
 @dataclass(frozen=True)
@@ -68,9 +74,15 @@ class OmplOptions(PlannerOptions):
     Attributes:
         algorithm: OMPL planner, a key of :data:`ALGORITHMS`.
         extend_range: the tree planners' extension range (rad); OMPL's default when None.
-        resolution: motion-check step (rad); the cell's edge step when None.
+        resolution: motion-check step (rad); when None the cell's edge step, or where an end is
+            inside the margin (its neighbourhood planned at contact) the raw-path check's finer
+            step (:data:`planning.pipeline.metrics.RAW_CHECK_FACTOR` x the edge step).
         max_checks: stop after this many collision checks (or the time limit, whichever
             comes first); None for no such budget (PRM takes none: see ``__post_init__``).
+        refine_checks: anytime planners (RRT*, AORRTC) only: once a first solution is found,
+            refine it for this many more checks, then stop (never past ``max_checks``); None to
+            refine until ``max_checks``. A hard problem gets the whole budget to find a path,
+            an easy one stops soon after.
         margin: clearance (m) kept from the environment while planning; the cell's
             ``planning_margin`` when None.
         goal_branches: plan to every collision-free IK solution of the goal pose (all of the
@@ -84,6 +96,7 @@ class OmplOptions(PlannerOptions):
     extend_range: float | None = step()
     resolution: float | None = step()
     max_checks: int | None = count(None, least=1, optional=True)
+    refine_checks: int | None = count(None, least=1, optional=True)
     margin: float | None = distance()
     goal_branches: bool = False
 
@@ -96,6 +109,10 @@ class OmplOptions(PlannerOptions):
             raise ValueError(
                 "prm takes no max_checks: OMPL's PRM grows its roadmap in a second thread, where a check budget "
                 "(a Python condition) deadlocks; it stops on its time limit."
+            )
+        if self.refine_checks is not None and self.algorithm not in ANYTIME:
+            raise ValueError(
+                f"refine_checks is for the anytime planners ({', '.join(sorted(ANYTIME))}); {self.algorithm} stops at its first solution."
             )
         super().__post_init__()
 
@@ -136,7 +153,8 @@ class OmplPlanner(Planner):
     def _setup(self, task: Task, query: CellQuery, checks: list[int]):
         """OMPL's problem: the joint-limit box, the validity checker (counting into ``checks``) at
         the edge resolution, the start, the goal configurations (IK; their count and time), and
-        the planner. Returns ``(setup, planner, goals, ik_calls, ik_time)``."""
+        the planner. Returns ``(setup, planner, goals, ik_calls, ik_time, notes)``, the notes
+        for the result's ``extra`` (the ends inside the margin and the finer step, when any)."""
         cell, n = self.cell, self.cell.num_joints
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
@@ -165,7 +183,9 @@ class OmplPlanner(Planner):
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
-        step = float(self.options.resolution or cell.edge_step)
+        # Near an end planned at contact no margin absorbs the motion between two samples: such a
+        # problem's edges are checked at the harness's raw-check step, as its raw path is judged.
+        step = float(self.options.resolution or (cell.edge_step * RAW_CHECK_FACTOR if len(inside) else cell.edge_step))
         si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
         start = space.allocState()
         start[0:n] = task.start_q.tolist()
@@ -178,7 +198,8 @@ class OmplPlanner(Planner):
         setup.setGoal(goal_states)
         planner = self._make(si)
         setup.setPlanner(planner)
-        return setup, planner, goals, ik_calls, ik_time
+        notes = {"ends_inside_margin": len(inside), "check_step": step} if len(inside) else {}
+        return setup, planner, goals, ik_calls, ik_time, notes
 
     def _plan(self, task: Task, query: CellQuery, seed: int, time_limit: float) -> PlanResult:
         """Plan ``task`` with every state checked in ``query`` (the task's, with the margin)."""
@@ -186,7 +207,7 @@ class OmplPlanner(Planner):
         # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
         ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
         checks = [0]
-        setup, planner, goals, ik_calls, ik_time = self._setup(task, query, checks)
+        setup, planner, goals, ik_calls, ik_time, notes = self._setup(task, query, checks)
 
         budget = self.options.max_checks
         progress: list[tuple[float, float]] = []
@@ -197,6 +218,10 @@ class OmplPlanner(Planner):
         # through C++, where Python's collector cannot see the cycle (nanobind's "leaked" report).
         sampled = [planner]
 
+        refine = self.options.refine_checks
+        # The checks made when the first solution was known (the refinement's start).
+        first_solution: list[int] = []
+
         def out_of_budget() -> bool:
             # OMPL asks this once per iteration: sample the anytime planners' best cost here,
             # which changes nothing the planner does.
@@ -206,6 +231,11 @@ class OmplPlanner(Planner):
                     cost = float(sampled[0].bestCost().value())
                     progress.append((now, cost if np.isfinite(cost) else float("nan")))
                     next_sample[0] = now + PROGRESS_INTERVAL
+            if refine is not None and sampled:
+                if not first_solution and np.isfinite(float(sampled[0].bestCost().value())):
+                    first_solution.append(checks[0])
+                if first_solution and checks[0] >= first_solution[0] + refine:
+                    return True
             return budget is not None and checks[0] >= budget
 
         # The clock is a safety net the budget reaches first: at least SECONDS_PER_CHECK a check.
@@ -225,7 +255,8 @@ class OmplPlanner(Planner):
             cost = float(planner.bestCost().value())
             progress.append((planning_time, cost if np.isfinite(cost) else float("nan")))
         exact = bool(status) and setup.haveExactSolutionPath()
-        by_budget = budget is not None and checks[0] >= budget
+        refined = refine is not None and bool(first_solution) and checks[0] >= first_solution[0] + refine
+        by_budget = refined or (budget is not None and checks[0] >= budget)
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
         result = PlanResult(
             path=None,
@@ -234,7 +265,7 @@ class OmplPlanner(Planner):
             ik_calls=ik_calls,
             stopped_by=stopped_by,
             progress=progress,
-            extra={"goal_states": len(goals)} if self.options.goal_branches else {},
+            extra={**notes, "goal_states": len(goals)} if self.options.goal_branches else notes,
         )
         path = _states(setup.getSolutionPath(), n) if exact else None
         if path is not None and len(path) < 2:

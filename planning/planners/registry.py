@@ -62,7 +62,9 @@ _REGISTRY: dict[str, PlannerEntry] = {
         "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)",
     ),
     "aorrtc": PlannerEntry(
-        "planning.planners.ompl:OmplPlanner", {"algorithm": "aorrtc", "max_checks": 10000}, "OMPL AORRTC (anytime: 10k checks)"
+        "planning.planners.ompl:OmplPlanner",
+        {"algorithm": "aorrtc", "max_checks": 100000, "refine_checks": 10000},
+        "OMPL AORRTC (anytime: a first solution within 100k checks, then 10k checks of refinement)",
     ),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
     "gcs": PlannerEntry(
