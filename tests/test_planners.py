@@ -194,18 +194,18 @@ def test_goal_branches_plan_to_the_nearest_collision_free_ik_branch(cell):
 
 
 @pytest.mark.slow  # plans and certifies around the beam, at a quarter of the edge step
-def test_a_goal_inside_the_margin_is_planned_at_contact_near_it_and_certified(cell):
+def test_a_goal_inside_the_margin_is_planned_at_half_its_clearance_near_it_and_certified(cell):
     """A goal 4-6 mm from the beam (inside the 10 mm margin, as a benchmark's grasp lies beside
-    its object): RRT-Connect plans at contact within END_RELAX_RADIUS of it, checks the problem's
-    edges at the raw check's step, and the trial is a certified success; a task whose ends keep
-    the margin is checked at the edge step, with no such note."""
+    its object): RRT-Connect keeps half the goal's clearance within END_RELAX_RADIUS of it, checks
+    the problem's edges at the raw check's step, and the trial is a certified success that keeps
+    that half; a task whose ends keep the margin is checked at the edge step, with no such note."""
     from helpers_planners import configuration_at_clearance
 
     from planning.pipeline.metrics import RAW_CHECK_FACTOR
 
     task = load_test_set(1, cell=cell)[0]
     query = task.query(cell)
-    goal, _ = configuration_at_clearance(cell, task.start_q, task.goal_q, query, 0.004, 0.006)
+    goal, gap = configuration_at_clearance(cell, task.start_q, task.goal_q, query, 0.004, 0.006)
     near = dataclasses.replace(task, goal_q=goal, goal_pose=cell.tcp_pose(goal))
     assert cell.in_collision(goal, task.query(cell, margin=cell.config.planning_margin))  # inside the margin
     planner = load_planner("rrtconnect", cell)
@@ -214,6 +214,7 @@ def test_a_goal_inside_the_margin_is_planned_at_contact_near_it_and_certified(ce
     assert "check_step" not in planner.plan(task, seed=0, time_limit=60.0, simplify=False).extra
     rec, _ = run_trial(cell, planner, near, 0, ComparisonSettings(1, seed=0, time_limit=60.0, simplify=True))
     assert rec.success and rec.certified, rec.failure
+    assert rec.min_clearance >= 0.5 * gap - 1e-3  # the shortcut keeps no margin: 1 mm of slack
 
 
 def test_prm_shares_the_cell_between_its_two_threads(cell):
