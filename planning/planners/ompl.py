@@ -20,9 +20,10 @@ Every planner stops after ``max_checks`` collision checks (the registry sets a b
 each), or at the time limit, a safety net: stopped by the clock a result would depend on the
 machine's speed, so the clock is given at least :data:`SECONDS_PER_CHECK` a check of the budget
 (the larger of that and the time limit), the budgets bind well before it and a seed fixes the
-plan; the result says which ended the search (``stopped_by``). Anytime planners (RRT*, AORRTC) use their
-whole budget, or with ``refine_checks`` stop that many checks after their first solution. Paths are returned raw: the harness shortcuts every planner's path the same way
-(:mod:`planning.pipeline.shortcut`).
+plan; the result says which ended the search (``stopped_by``). Anytime planners (RRT*,
+AORRTC) use their whole budget, or with ``refine_checks`` stop that many checks after their
+first solution. Paths are returned raw: the harness shortcuts every planner's path the same
+way (:mod:`planning.pipeline.shortcut`).
 
 PRM is the exception to seed-determinism: OMPL's PRM grows its roadmap in one thread while
 another looks for a solution, so the roadmap it stops with depends on thread timing.
@@ -79,8 +80,9 @@ class OmplOptions(PlannerOptions):
         algorithm: OMPL planner, a key of :data:`ALGORITHMS`.
         extend_range: the tree planners' extension range (rad); OMPL's default when None.
         resolution: motion-check step (rad); when None the cell's edge step, or where an end is
-            inside the margin (its neighbourhood planned closer than the margin) the raw-path check's finer
-            step (:data:`planning.pipeline.metrics.RAW_CHECK_FACTOR` x the edge step).
+            inside the margin (its neighbourhood planned closer than the margin) the raw-path
+            check's finer step (:data:`planning.pipeline.metrics.RAW_CHECK_FACTOR` x the edge
+            step).
         max_checks: stop after this many collision checks (or the time limit, whichever
             comes first); None for no such budget (PRM takes none: see ``__post_init__``).
         refine_checks: anytime planners (RRT*, AORRTC) only: once a first solution is found,
