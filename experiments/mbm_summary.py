@@ -4,7 +4,9 @@ from ``plan-compare --segment all`` runs of imported cells, beside VAMP's publis
     python experiments/mbm_summary.py ROBOT=RUN_DIR [ROBOT=RUN_DIR ...] > docs/results/motionbenchmaker.md
 
 ``RUN_DIR`` is a ``--segment all`` output folder (``segment-N/trials.json`` and ``run.json``) of
-a cell made by ``cell-import mbm --robot ROBOT``.
+a cell made by ``cell-import mbm --robot ROBOT``; a robot may have several (the budgeted tree
+planners on every problem, the slower ones on a few), each a table of its own. Planners a run
+could not run are listed with their reason.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ def _table(robot: str, run: Path) -> list[str]:
 
     report = run / "report.md"
     lines = [
-        f"## {robot}",
+        f"## {robot}: {', '.join(spec['planners'])}, {spec['trials']} problems a set",
         "",
         *(
             [f"[The run's report]({os.path.relpath(report, PAGE_DIR)}): each set's table, its common-task medians and plot.", ""]
@@ -50,11 +52,16 @@ def _table(robot: str, run: Path) -> list[str]:
     ]
     totals: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0])
     times: dict[str, list[float]] = collections.defaultdict(list)
+    unavailable: dict[str, str] = {}
     done = [p for p in run.glob("segment-*") if p.is_dir() and (p / "trials.json").is_file()]
     for folder in sorted(done, key=lambda p: int(p.name.split("-")[1])):
-        _, records = load_records(folder / "trials.json")
+        meta, records = load_records(folder / "trials.json")
         move = _move_name(run, int(folder.name.split("-")[1]))
+        for planner, reason in (meta.get("unavailable") or {}).items():
+            unavailable.setdefault(planner, reason)
         for planner in spec["planners"]:
+            if planner in (meta.get("unavailable") or {}):
+                continue
             rs = [r for r in records if r.planner == planner]
             invalid = sum(r.failure_kind in INVALID for r in rs)
             valid = [r for r in rs if r.failure_kind not in INVALID]
@@ -73,8 +80,12 @@ def _table(robot: str, run: Path) -> list[str]:
     solved, valid, total, median = VAMP[robot]
     lines += ["", "| all sets | planner | solved / valid | plan ms median |", "|---|---|---|---|"]
     for planner, (ok, n) in totals.items():
-        lines.append(f"| {robot} | {planner} | {ok} / {n} ({ok / max(n, 1):.1%}) | {np.median(times[planner]):.1f} |")
+        median_ms = np.median(times[planner]) if times[planner] else float("nan")
+        lines.append(f"| {robot} | {planner} | {ok} / {n} ({ok / max(n, 1):.1%}) | {median_ms:.1f} |")
     lines.append(f"| {robot} | VAMP's RRT-Connect (published) | {solved} / {valid} of {total} | {median / 1e3:.3f} |")
+    if unavailable:
+        lines += ["", "Not run (the first set's reason):", ""]
+        lines += [f"- `{planner}`: {reason}" for planner, reason in unavailable.items()]
     return lines + [""]
 
 
