@@ -135,9 +135,10 @@ class UnknownKindPlanner(_Answer):
 
 
 class GrazingPlanner(_Answer):
-    """Along the straight joint move start -> goal (which hits the beam on segment 1), stops
-    where the arm is 5-40 um from its first contact: a free path that every sample passes and
-    that comes closer than the certificate's floor (0.1 mm)."""
+    """Along the straight joint move start -> goal (which hits the beam on segment 1), goes to
+    where the arm is 5-40 um from its first contact and back halfway: a free path that every
+    sample passes and that comes closer than the certificate's floor (0.1 mm) between two ends
+    that keep more (an end that close would lower the floor: ``end_floor``)."""
 
     def answer(self, task):
         query = task.query(self.cell)
@@ -153,7 +154,8 @@ class GrazingPlanner(_Answer):
             elif d > 4e-5:
                 lo = mid
             else:
-                return PlanResult(path=np.array([task.start_q, q]), planning_time=1e-4)
+                back = task.start_q + 0.5 * mid * (task.goal_q - task.start_q)
+                return PlanResult(path=np.array([task.start_q, q, back]), planning_time=1e-4)
         raise RuntimeError("no configuration 5-40 um from the first contact")
 
 

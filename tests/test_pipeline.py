@@ -71,7 +71,7 @@ def test_each_failure_kind_happens(cell, tmp_path, constant_policy, monkeypatch)
         FailureKind.RAW_PATH_INVALID: (cell, _helper(cell, "StraightPlanner"), seg1, 0.5),  # through the beam
         FailureKind.TIMING_FAILED: (cell, _helper(cell, "StandStillPlanner"), seg1, 0.5),
         FailureKind.TIMING_COLLISION: (cell, _helper(cell, "CornerAtLimitPlanner"), seg1, 0.5),  # the fit leaves the limits
-        FailureKind.UNCERTIFIED: (cell, _helper(cell, "GrazingPlanner"), seg1, 0.5),  # ends 5-40 um from the beam
+        FailureKind.UNCERTIFIED: (cell, _helper(cell, "GrazingPlanner"), seg1, 0.5),  # passes 5-40 um from the beam
         FailureKind.GOAL_MISS: (cell, _helper(cell, "ShortMovePlanner"), seg1, 0.5),
     }
     # worker_lost needs a worker process that dies: tests/test_faults_round3.py kills a Ray worker for it;
