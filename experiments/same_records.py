@@ -1,14 +1,16 @@
 """Whether two ``plan-compare`` runs made the same records: the check that a change to the code
 left its behaviour alone.
 
-    python experiments/same_records.py RUN_A RUN_B
+    python experiments/same_records.py RUN_A RUN_B [--planners a,b]
 
 ``RUN_A`` and ``RUN_B`` are ``--out`` folders of two runs with the same options (a single
 segment's folder with ``trials.json``, or a ``--segment all`` folder with ``segment-N/``). Every
 record field is compared except those that measure the wall clock (times, the progress series);
 PRM's records are compared by task only, since OMPL's PRM is not seed-deterministic. Records
 written before the record format changed (:func:`current_format`) are read as they are written
-now. Prints each difference and exits 1 if there is one, 0 if the records are the same.
+now. With ``--planners`` only those planners' records are compared (a run of a few planners
+against a baseline of all). Prints each difference and exits 1 if there is one, 0 if the
+records are the same.
 """
 
 from __future__ import annotations
@@ -45,8 +47,9 @@ def current_format(record: dict) -> dict:
     return r
 
 
-def differences(a: Path, b: Path) -> list[str]:
-    """Every difference between the records of runs ``a`` and ``b`` (empty: the same)."""
+def differences(a: Path, b: Path, planners: set[str] | None = None) -> list[str]:
+    """Every difference between the records of runs ``a`` and ``b`` (empty: the same), of
+    ``planners`` only when given."""
     runs_a, runs_b = _runs(a), _runs(b)
     if not runs_a or set(runs_a) != set(runs_b):
         return [f"the runs hold different segments: {sorted(runs_a)} and {sorted(runs_b)}"]
@@ -56,14 +59,15 @@ def differences(a: Path, b: Path) -> list[str]:
         rb = json.loads(runs_b[name].read_text())
         if ra["meta"]["task_ids"] != rb["meta"]["task_ids"]:
             out.append(f"{name}: different tasks")
-        if set(ra["meta"]["unavailable"]) != set(rb["meta"]["unavailable"]):
-            out.append(f"{name}: planners not run differ: {sorted(ra['meta']['unavailable'])} and {sorted(rb['meta']['unavailable'])}")
-        keys_a = [(r["planner"], r["trial"]) for r in ra["records"]]
-        keys_b = [(r["planner"], r["trial"]) for r in rb["records"]]
-        if keys_a != keys_b:
+        kept_a = [r for r in ra["records"] if planners is None or r["planner"] in planners]
+        kept_b = [r for r in rb["records"] if planners is None or r["planner"] in planners]
+        not_run_a, not_run_b = ({p for p in run["meta"]["unavailable"] if planners is None or p in planners} for run in (ra, rb))
+        if not_run_a != not_run_b:
+            out.append(f"{name}: planners not run differ: {sorted(not_run_a)} and {sorted(not_run_b)}")
+        if [(r["planner"], r["trial"]) for r in kept_a] != [(r["planner"], r["trial"]) for r in kept_b]:
             out.append(f"{name}: the records are of different planners or trials")
             continue
-        for x, y in zip(map(current_format, ra["records"]), map(current_format, rb["records"])):
+        for x, y in zip(map(current_format, kept_a), map(current_format, kept_b)):
             fields = {"planner", "trial", "task_id", "seed"} if x["planner"] in NOT_SEED_DETERMINISTIC else set(x) - TIMING_FIELDS
             for k in sorted(fields):
                 if x.get(k) != y.get(k):
@@ -72,15 +76,21 @@ def differences(a: Path, b: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 2:
+    args = list(sys.argv[1:] if argv is None else argv)
+    planners = None
+    if "--planners" in args:
+        i = args.index("--planners")
+        planners = set(args[i + 1].split(",")) if i + 1 < len(args) else set()
+        del args[i : i + 2]
+    if len(args) != 2 or planners == set():
         print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         return 2
     a, b = Path(args[0]), Path(args[1])
-    diffs = differences(a, b)
+    diffs = differences(a, b, planners)
     for d in diffs:
         print(d)
-    n = sum(len(json.loads(p.read_text())["records"]) for p in _runs(a).values())
+    records = (json.loads(p.read_text())["records"] for p in _runs(a).values())
+    n = sum(1 for run in records for r in run if planners is None or r["planner"] in planners)
     print(f"{n} records: {'the same' if not diffs else f'{len(diffs)} differences'}")
     return 1 if diffs else 0
 
