@@ -97,9 +97,18 @@ def test_sigint_during_an_audit_ends_cleanly():
         text=True,
         cwd=ROOT,
     )
-    time.sleep(6)  # the cell loaded, the audit under way
+    # The cell loaded (Drake reports its checker's contexts), then the audit under way: waiting on
+    # the line, not a fixed sleep, so a loaded machine still sends the signal during the audit.
+    head = []
+    while not any("Allocating contexts" in line for line in head):
+        line = proc.stderr.readline()
+        if not line:
+            break
+        head.append(line)
+    time.sleep(2)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
+    err = "".join(head) + err
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err and "interrupted" in err
 
