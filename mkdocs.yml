@@ -37,6 +37,7 @@ nav:
       - "Report: the machine-tending cell, 100 tasks a move": results/machine-tending/report.md
       - "MotionBenchMaker: the classical planners": results/motionbenchmaker.md
       - "Report: MotionBenchMaker, the Panda's 700 problems": results/motionbenchmaker/panda/report.md
+      - "Report: MotionBenchMaker, the UR5's problems": results/motionbenchmaker/ur5/report.md
   - Benchmarks: benchmarks.md
   - Architecture: ARCHITECTURE.md
   - Decisions:
