@@ -80,15 +80,15 @@ def _run(cell, seg: int, args: argparse.Namespace) -> int:
     from planning.interrupts import interruptible
     from planning.regions.jobs import GrowthSettings, audit_move, certify_move, grow_move
 
-    if args.audit is not None:
-        audit = audit_move(cell, seg, chains=args.audit, seed=args.seed)
-        print(audit.line())
-        return 1 if audit.colliding else 0
-    if args.certify_only:
-        print(certify_move(cell, seg, progress=lambda done, n: _say(f"  segment {seg}: region {done}/{n} certified")).line())
-        return 0
-    settings = GrowthSettings(args.restart, args.domain_radius, args.max_regions, args.time_budget, args.workers, args.address)
-    with interruptible():
+    with interruptible():  # Ctrl-C and SIGTERM stop each job, even where SIGINT came in ignored (a background job)
+        if args.audit is not None:
+            audit = audit_move(cell, seg, chains=args.audit, seed=args.seed)
+            print(audit.line())
+            return 1 if audit.colliding else 0
+        if args.certify_only:
+            print(certify_move(cell, seg, progress=lambda done, n: _say(f"  segment {seg}: region {done}/{n} certified")).line())
+            return 0
+        settings = GrowthSettings(args.restart, args.domain_radius, args.max_regions, args.time_budget, args.workers, args.address)
         grown = grow_move(
             cell,
             seg,
