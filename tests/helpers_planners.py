@@ -141,22 +141,9 @@ class GrazingPlanner(_Answer):
     that keep more (an end that close would lower the floor: ``end_floor``)."""
 
     def answer(self, task):
-        query = task.query(self.cell)
-        line = np.linspace(0.0, 1.0, 4001)
-        hit = next(k for k, x in enumerate(line) if self.cell.in_collision(task.start_q + x * (task.goal_q - task.start_q), query))
-        lo, hi = line[hit - 1], line[hit]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            q = task.start_q + mid * (task.goal_q - task.start_q)
-            d = self.cell.clearance(q, query, influence_distance=0.01).distance
-            if self.cell.in_collision(q, query) or d < 5e-6:
-                hi = mid
-            elif d > 4e-5:
-                lo = mid
-            else:
-                back = task.start_q + 0.5 * mid * (task.goal_q - task.start_q)
-                return PlanResult(path=np.array([task.start_q, q, back]), planning_time=1e-4)
-        raise RuntimeError("no configuration 5-40 um from the first contact")
+        q, _ = configuration_at_clearance(self.cell, task.start_q, task.goal_q, task.query(self.cell), 5e-6, 4e-5)
+        back = 0.5 * (task.start_q + q)
+        return PlanResult(path=np.array([task.start_q, q, back]), planning_time=1e-4)
 
 
 class GoalAliasingPlanner(Planner):

@@ -232,6 +232,9 @@ class OmplPlanner(Planner):
         # The checks made when the first solution was known (the refinement's start).
         first_solution: list[int] = []
 
+        def refined() -> bool:
+            return refine is not None and bool(first_solution) and checks[0] >= first_solution[0] + refine
+
         def out_of_budget() -> bool:
             # OMPL asks this once per iteration: sample the anytime planners' best cost here,
             # which changes nothing the planner does.
@@ -244,9 +247,7 @@ class OmplPlanner(Planner):
             if refine is not None and sampled:
                 if not first_solution and np.isfinite(float(sampled[0].bestCost().value())):
                     first_solution.append(checks[0])
-                if first_solution and checks[0] >= first_solution[0] + refine:
-                    return True
-            return budget is not None and checks[0] >= budget
+            return refined() or (budget is not None and checks[0] >= budget)
 
         # The clock is a safety net the budget reaches first: at least SECONDS_PER_CHECK a check.
         time_limit = max(float(time_limit), budget * SECONDS_PER_CHECK) if budget is not None else float(time_limit)
@@ -265,8 +266,7 @@ class OmplPlanner(Planner):
             cost = float(planner.bestCost().value())
             progress.append((planning_time, cost if np.isfinite(cost) else float("nan")))
         exact = bool(status) and setup.haveExactSolutionPath()
-        refined = refine is not None and bool(first_solution) and checks[0] >= first_solution[0] + refine
-        by_budget = refined or (budget is not None and checks[0] >= budget)
+        by_budget = refined() or (budget is not None and checks[0] >= budget)
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
         result = PlanResult(
             path=None,
