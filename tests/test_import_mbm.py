@@ -3,10 +3,8 @@ repository ships (tests/data/mbm), packed as the vamp-planner 0.6.4 archive lays
 what the imported problems need of the pipeline: a task's own obstacles, published moves,
 start and goal validity, a TOPP-RA retry that handles a velocity overshoot."""
 
-import io
 import json
 import shutil
-import tarfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -14,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from helpers_cli import TESTS_DIR
+from helpers_mbm import pack_mbm_archive
 
 from planning.cell.model import Cell
 from planning.cell.query import FixedObject, ObjectPose, Shape
@@ -25,32 +24,12 @@ from planning.planners.registry import load_planner
 from planning.tasks import TaskSampler, load_test_set
 
 DATA = TESTS_DIR / "data" / "mbm"
-TOP = "vamp_planner-0.6.4/resources/panda"
-
-
-def _pack(into: Path, problems: Path = DATA / "problems") -> Path:
-    """The shipped files as the archive holds them (the collision meshes standing in for the
-    visual ones the URDF names)."""
-    inner = io.BytesIO()
-    with tarfile.open(fileobj=inner, mode="w:bz2") as t:
-        t.add(problems, arcname="problems")
-    archive = into / "vamp_planner-0.6.4.tar.gz"
-    with tarfile.open(archive, "w:gz") as t:
-        for name in ("panda.urdf", "panda.srdf"):
-            t.add(DATA / "panda" / name, arcname=f"{TOP}/{name}")
-        for mesh in sorted((DATA / "panda" / "meshes" / "collision").iterdir()):
-            for kind in ("collision", "visual"):
-                t.add(mesh, arcname=f"{TOP}/meshes/{kind}/{mesh.name}")
-        info = tarfile.TarInfo(f"{TOP}/problems.tar.bz2")
-        info.size = len(inner.getvalue())
-        t.addfile(info, io.BytesIO(inner.getvalue()))
-    return archive
 
 
 @pytest.fixture(scope="module")
 def imported(tmp_path_factory) -> Path:
     tmp = tmp_path_factory.mktemp("mbm")
-    archive = _pack(tmp)
+    archive = pack_mbm_archive(tmp)
     out = tmp / "panda-cell"
     assert (
         cell_import(["mbm", "--robot", "panda", "--archive", str(archive), "--out", str(out), "--sets", "table_pick,bookshelf_small"]) == 0
@@ -126,7 +105,7 @@ def test_published_moves_are_planned_and_never_drawn(imported, tmp_path):
 
 
 def test_an_import_never_writes_over_a_folder_and_refuses_what_it_cannot_read(tmp_path, capsys):
-    archive = _pack(tmp_path)
+    archive = pack_mbm_archive(tmp_path)
     (tmp_path / "taken").mkdir()
     (tmp_path / "taken" / "keep.txt").write_text("mine")
     assert cell_import(["mbm", "--robot", "panda", "--archive", str(archive), "--out", str(tmp_path / "taken")]) == 2
@@ -144,7 +123,17 @@ def test_an_import_never_writes_over_a_folder_and_refuses_what_it_cannot_read(tm
     bad.mkdir()
     assert (
         cell_import(
-            ["mbm", "--robot", "panda", "--archive", str(_pack(bad, problems)), "--out", str(tmp_path / "b"), "--sets", "table_pick"]
+            [
+                "mbm",
+                "--robot",
+                "panda",
+                "--archive",
+                str(pack_mbm_archive(bad, problems)),
+                "--out",
+                str(tmp_path / "b"),
+                "--sets",
+                "table_pick",
+            ]
         )
         == 2
     )

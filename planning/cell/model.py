@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
 from planning.cell.config import CellConfig, load_cell_config
@@ -387,6 +388,17 @@ class Cell:
     def tcp_position(self, q: ArrayLike) -> np.ndarray:
         """Position of the TCP in W (m)."""
         return self.tcp_pose(q).translation()
+
+    def tcp_jacobian(self, q: ArrayLike) -> np.ndarray:
+        """The TCP position's Jacobian (3, n) at ``q``: d p_WT / d q (m/rad), in W."""
+        q = self.check_configuration(q)
+        with self._lock:
+            self.plant.SetPositions(self._plant_context, q)
+            return np.asarray(
+                self.plant.CalcJacobianTranslationalVelocity(
+                    self._plant_context, JacobianWrtVariable.kQDot, self._tcp, np.zeros(3), self._world, self._world
+                )
+            )
 
     def frame_pose(self, q: ArrayLike, frame_name: str) -> RigidTransform:
         """Pose X_WF of any named frame of the model (W, m)."""

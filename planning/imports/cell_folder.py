@@ -6,7 +6,7 @@ A problem is valid as the benchmark's is: its start and goal free of contact. A 
 start or goal is in collision in the imported geometry is kept as it is published; the
 comparison reports it as ``invalid_start`` or ``invalid_goal``. The searching planners keep the
 toolkit's planning margin (:data:`IMPORTED_PLANNING_MARGIN`) everywhere else, and near an end
-that is free but closer than that (:data:`planning.planners.ompl.END_RELAX_RADIUS`) contact alone.
+that is free but closer than that (:data:`planning.planners.validity.END_RELAX_RADIUS`) contact alone.
 """
 
 from __future__ import annotations

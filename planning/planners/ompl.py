@@ -1,16 +1,11 @@
 """OMPL planners (RRT, RRT-Connect, RRT*, PRM, AORRTC) over the cell's Drake collision model.
 
-The state space is the arm's joint positions within the model's limits. A state is valid when
-:meth:`Cell.in_collision` says it is free in the task's query (its carried, standing and own
-objects) with the cell's planning margin kept from the environment (``planning_margin`` in
-``cell.yaml``, 10 mm shipped; option ``margin``). An end that is free but closer than the margin
-(a benchmark's goal beside an obstacle) would make every plan fail; within
-:data:`END_RELAX_RADIUS` of such an end a state need only keep half the end's own clearance
-(:data:`RELAXED_CLEARANCE`, as the certificate's floor does near it). Motions are
-checked by OMPL's discrete motion validator at the cell's edge step (rad, L2 over the joints;
-OMPL takes it as a fraction of the space's extent), or, in a problem with an end inside the
-margin, at the harness's finer raw-path step (planned at contact near such ends, 0.02 rad let
-5 of 100 of MotionBenchMaker's UR5 table_pick paths touch the can between two samples):
+The state space is the arm's joint positions within the model's limits. A state is valid as
+:class:`planning.planners.validity.EndRelaxedValidity` says: free in the task's query (its
+carried, standing and own objects) with the cell's planning margin kept from the environment
+(``planning_margin`` in ``cell.yaml``, 10 mm shipped; option ``margin``), relaxed near an end
+that is itself inside the margin. Motions are checked by OMPL's discrete motion validator at
+that rule's step (rad, L2 over the joints; OMPL takes it as a fraction of the space's extent):
 without the margin, a path that is free at every sample can still graze an obstacle between
 two of them, which the harness's dense re-check of the timed trajectory then finds (AORRTC's
 shortest paths around the beam did, on a third of segment 1's tasks). Each plan reseeds OMPL's
@@ -41,18 +36,12 @@ from ompl import util as ou
 
 from planning.cell.ik import solve_ik
 from planning.cell.query import CellQuery
-from planning.pipeline.metrics import RAW_CHECK_FACTOR
 from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
+from planning.planners.validity import EndRelaxedValidity
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
 
-#: Around a start or goal that is free but inside the margin, states this close (rad, L2 over
-#: the joints) keep a smaller clearance: room to leave it (at a 1 m lever, 25 cm of travel).
-END_RELAX_RADIUS = 0.25
-#: Within END_RELAX_RADIUS of such an end a state keeps this fraction of the end's own clearance
-#: (the certificate's floor near it: :func:`planning.pipeline.certificate.end_floor`).
-RELAXED_CLEARANCE = 0.5
 #: A planner with a check budget gets at least this many seconds a check of it on the clock
 #: (the time limit is raised to it): a check and the planner's work around it take 25-50 us on
 #: this 2-core machine quiet, so the budget ends a search before the clock even ten times slower.
@@ -173,29 +162,15 @@ class OmplPlanner(Planner):
         t_ik = time.perf_counter()
         goals, ik_calls = self._goal_configurations(task, query)
         ik_time = time.perf_counter() - t_ik
-        # Ends free at contact but inside the margin (a benchmark's goal beside an obstacle) keep
-        # a ball of END_RELAX_RADIUS where a state need only keep half that end's own clearance
-        # (what the certificate's floor asks near it); with none (every end keeps the margin, as
-        # drawn tasks do) every state keeps the margin.
-        inside = np.array([q for q in (task.start_q, *goals) if cell.in_collision(q, query)]).reshape(-1, n)
-        near_query = [query.with_margin(RELAXED_CLEARANCE * cell.clearance(q, query).distance) for q in inside]
+        validity = EndRelaxedValidity(cell, query, [task.start_q, *goals])
 
         def is_valid(state) -> bool:
             checks[0] += 1
-            q = np.array(state[0:n])
-            if not cell.in_collision(q, query):
-                return True
-            if not len(inside):
-                return False
-            gaps = np.linalg.norm(inside - q, axis=1)
-            nearest = int(np.argmin(gaps))
-            return bool(gaps[nearest] <= END_RELAX_RADIUS) and not cell.in_collision(q, near_query[nearest])
+            return validity(np.array(state[0:n]))
 
         setup.setStateValidityChecker(is_valid)
         si = setup.getSpaceInformation()
-        # Near an end inside the margin less margin absorbs the motion between two samples: such a
-        # problem's edges are checked at the harness's raw-check step, as its raw path is judged.
-        step = float(self.options.resolution or (cell.edge_step * RAW_CHECK_FACTOR if len(inside) else cell.edge_step))
+        step = validity.step(self.options.resolution)
         si.setStateValidityCheckingResolution(step / si.getMaximumExtent())
         start = space.allocState()
         start[0:n] = task.start_q.tolist()
@@ -208,8 +183,7 @@ class OmplPlanner(Planner):
         setup.setGoal(goal_states)
         planner = self._make(si)
         setup.setPlanner(planner)
-        notes = {"ends_inside_margin": len(inside), "check_step": step} if len(inside) else {}
-        return setup, planner, goals, ik_calls, ik_time, notes
+        return setup, planner, goals, ik_calls, ik_time, validity.notes(step)
 
     def _plan(self, task: Task, query: CellQuery, seed: int, time_limit: float) -> PlanResult:
         """Plan ``task`` with every state checked in ``query`` (the task's, with the margin)."""

@@ -50,6 +50,11 @@ _REGISTRY: dict[str, PlannerEntry] = {
         {"algorithm": "rrtconnect", "max_checks": 100000, "goal_branches": True},
         "OMPL RRT-Connect to every collision-free IK branch of the goal pose (100k checks)",
     ),
+    "rrtconnect-fast": PlannerEntry(
+        "planning.planners.sphere_rrtconnect:SphereRrtConnect",
+        {"max_checks": 100000},
+        "RRT-Connect over the cell's sphere model, compiled (numba; 100k checks); proven on the Drake geometry",
+    ),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
     "rrtstar": PlannerEntry(
         "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"

@@ -1,0 +1,212 @@
+"""RRT-Connect searched over the cell's sphere model, compiled: ``rrtconnect-fast``.
+
+The search loop (sampling, nearest neighbours by a linear scan, extension and greedy connection,
+as OMPL's RRTConnect does) and its edge checks run compiled with numba over a
+:class:`planning.spheres.model.SphereScene`: the robot as conservative spheres, the scene and the
+task's objects as primitives, the planning margin kept from the environment. A state the
+spheres call free is free for Drake, so the search never needs the Python callback per state
+that OMPL's bindings cost (:mod:`planning.spheres`).
+
+An end the spheres cannot call free (the spheres are larger than the links, or the end is a
+benchmark's grasp inside the margin) is left first along a short straight edge that the cell's
+Drake checker validates, as every OMPL planner's state is validated
+(:class:`planning.planners.validity.EndRelaxedValidity`), to a nearby state the spheres call
+free; the search joins those. The path is returned raw, and the harness shortcuts, times and
+certifies it with the Drake geometry like every other planner's: the spheres only guide.
+
+Deterministic for a seed (numba's own generator, seeded in the compiled loop); stopped by its
+check budget (sphere states and Drake states together), never by the clock.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, step
+from planning.planners.validity import END_RELAX_RADIUS, EndRelaxedValidity
+from planning.spheres.kernels import rrt_connect, state_free, workspace
+from planning.spheres.model import DEFAULT_MAX_SPHERES, DEFAULT_TOLERANCE, sphere_model
+from planning.tasks import Task
+
+#: How many random directions an end is left along (after the TCP's straight moves) before its
+#: escape fails.
+ESCAPE_DIRECTIONS = 32
+#: Distances (fractions of twice END_RELAX_RADIUS) tried along each random direction, nearest first.
+ESCAPE_FRACTIONS = (0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
+#: How far the TCP moves (m) along each of its straight escape moves, nearest first.
+ESCAPE_TRAVEL = (0.01, 0.02, 0.04, 0.06, 0.08, 0.12)
+#: The escape tree's Drake checks at most, its reach around the end (rad, per joint) and step (rad).
+ESCAPE_CHECKS = 4000
+ESCAPE_REACH = 1.0
+ESCAPE_STEP = 0.1
+
+
+@dataclass(frozen=True)
+class SphereRrtConnectOptions(PlannerOptions):
+    """Options of :class:`SphereRrtConnect`.
+
+    Attributes:
+        max_checks: stop after this many state checks (spheres and Drake together).
+        extend_range: the extension range (rad); OMPL's default (0.2 x the joint box's
+            diagonal) when None.
+        resolution: edge-check step (rad); the cell's edge step (or the raw-check step near an
+            end inside the margin, for the Drake-checked escapes) when None.
+        margin: clearance (m) kept from the environment; the cell's ``planning_margin`` when None.
+        tolerance: how far a sphere may stick out past its piece of a link (m).
+        max_spheres: the most spheres one collision shape gets.
+    """
+
+    max_checks: int = count(100000, least=1)
+    extend_range: float | None = step()
+    resolution: float | None = step()
+    margin: float | None = distance()
+    tolerance: float = DEFAULT_TOLERANCE
+    max_spheres: int = count(DEFAULT_MAX_SPHERES, least=1)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.tolerance, (int, float)) and 0.0 < float(self.tolerance) < 1.0):
+            raise ValueError(f"tolerance must be a distance in m in (0, 1), got {self.tolerance!r}.")
+        super().__post_init__()
+
+
+class SphereRrtConnect(Planner):
+    """RRT-Connect over the sphere model, compiled (options: :class:`SphereRrtConnectOptions`)."""
+
+    options_class = SphereRrtConnectOptions
+    options: SphereRrtConnectOptions
+
+    def __init__(self, cell, **options) -> None:
+        super().__init__(cell, **options)
+        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
+        self.options = replace(self.options, margin=self.margin)
+        #: The cell's sphere model (built, or read from the cell folder's cache, on first use).
+        self.model = sphere_model(cell, tolerance=float(self.options.tolerance), max_spheres=self.options.max_spheres)
+
+    def _escape_directions(self, end: np.ndarray, rng: np.random.Generator) -> list[tuple[np.ndarray, tuple[float, ...]]]:
+        """Joint-space directions to leave ``end`` along, each with its distances (rad): first
+        the motions that move the TCP straight along the world's and its own axes (a grasp is
+        left by backing out; J+ e scaled to move the TCP by :data:`ESCAPE_TRAVEL`), then random
+        ones (up to twice :data:`END_RELAX_RADIUS`)."""
+        cell = self.cell
+        J = cell.tcp_jacobian(end)
+        R = cell.tcp_pose(end).rotation().matrix()
+        pinv = np.linalg.pinv(J)
+        out: list[tuple[np.ndarray, tuple[float, ...]]] = []
+        for axis in (*np.eye(3), *R.T):
+            for sign in (1.0, -1.0):
+                u = pinv @ (sign * axis)
+                moved = float(np.linalg.norm(J @ u))
+                if moved > 1e-9:
+                    out.append((u / moved, ESCAPE_TRAVEL))
+        n = cell.num_joints
+        for _ in range(ESCAPE_DIRECTIONS):
+            u = rng.normal(size=n)
+            out.append((u / np.linalg.norm(u), tuple(2 * END_RELAX_RADIUS * f for f in ESCAPE_FRACTIONS)))
+        return out
+
+    def _escape(self, end: np.ndarray, S, work, validity: EndRelaxedValidity, rng: np.random.Generator) -> np.ndarray | None:
+        """States from ``end`` to one the spheres call free, every edge between them valid for
+        Drake (``end`` alone if the spheres call it free); None if none is found within
+        :data:`ESCAPE_CHECKS` of Drake's checks. First the straight moves of
+        :meth:`_escape_directions`; then a tree grown from ``end`` with Drake's verdicts."""
+        if state_free(end, S, *work):
+            return end[None]
+        cell = self.cell
+        step = validity.step(self.options.resolution)
+        for u, distances in self._escape_directions(end, rng):
+            for s in distances:
+                q = np.clip(end + s * u, cell.lower_limits, cell.upper_limits)
+                if state_free(q, S, *work):
+                    if validity.edge(end, q, step):
+                        return np.array([end, q])
+                    break  # this direction's edge collides: the next direction
+        nodes, parents = [end], [-1]
+        stop = validity.checks + ESCAPE_CHECKS
+        while validity.checks < stop:
+            target = np.clip(end + rng.uniform(-ESCAPE_REACH, ESCAPE_REACH, size=end.shape), cell.lower_limits, cell.upper_limits)
+            near = int(np.argmin(np.linalg.norm(np.array(nodes) - target, axis=1)))
+            d = target - nodes[near]
+            length = float(np.linalg.norm(d))
+            if length < 1e-9:
+                continue
+            q = nodes[near] + d * min(1.0, ESCAPE_STEP / length)
+            if not validity.edge(nodes[near], q, step):
+                continue
+            nodes.append(q)
+            parents.append(near)
+            if state_free(q, S, *work):
+                chain = [len(nodes) - 1]
+                while parents[chain[-1]] >= 0:
+                    chain.append(parents[chain[-1]])
+                return np.array([nodes[i] for i in reversed(chain)])
+        return None
+
+    def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
+        t0 = time.perf_counter()
+        cell, opts = self.cell, self.options
+        query = task.query(cell, margin=self.margin)
+        scene = self.model.scene(query)
+        S = scene.arrays
+        work = workspace(S)
+        rng = np.random.default_rng(seed)
+        validity = None
+        start: np.ndarray | None
+        goal: np.ndarray | None
+        if state_free(task.start_q, S, *work) and state_free(task.goal_q, S, *work):
+            start, goal = task.start_q[None], task.goal_q[None]  # free for the spheres, so for Drake
+        else:
+            # Drake's verdicts (the ends inside the margin among them) only when an end needs them.
+            validity = EndRelaxedValidity(cell, query, [task.start_q, task.goal_q])
+            start = self._escape(task.start_q, S, work, validity, rng)
+            goal = self._escape(task.goal_q, S, work, validity, rng) if start is not None else None
+        drake_checks = validity.checks if validity is not None else 0
+        notes = {**(validity.notes(validity.step(opts.resolution)) if validity is not None else {}), "spheres": int(scene.radii.size)}
+        if start is None or goal is None:
+            which = "start" if start is None else "goal"
+            return PlanResult(
+                path=None,
+                planning_time=time.perf_counter() - t0,
+                collision_checks=drake_checks,
+                ik_calls=task.goal_ik_calls,
+                stopped_by="solution",
+                message=f"rrtconnect-fast: no state the spheres call free near the {which} along an edge Drake validates",
+                failure_kind="no_path",
+                extra=notes,
+            )
+        span = cell.upper_limits - cell.lower_limits
+        extend = float(opts.extend_range or 0.2 * np.linalg.norm(span))
+        sphere_step = float(opts.resolution or cell.edge_step)
+        budget = max(1, opts.max_checks - drake_checks)
+        path, checks = rrt_connect(
+            start[-1],
+            goal[-1],
+            cell.lower_limits.astype(float),
+            cell.upper_limits.astype(float),
+            extend,
+            sphere_step,
+            budget,
+            int(seed) % (2**31 - 1),
+            S,
+            *work,
+        )
+        total = int(checks) + drake_checks
+        result = PlanResult(
+            path=None,
+            planning_time=time.perf_counter() - t0,
+            collision_checks=total,
+            ik_calls=task.goal_ik_calls,
+            stopped_by="solution" if len(path) else "budget",
+            extra=notes,
+        )
+        if not len(path):
+            result.message = f"rrtconnect-fast: no path in {opts.max_checks} checks"
+            result.failure_kind = "budget_exhausted"
+            return result
+        # The start's escape, the search (from its end to the goal's escape's end), the goal's back.
+        result.path = np.vstack([start[:-1], path, goal[::-1][1:]])
+        if len(start) > 1 or len(goal) > 1:
+            result.extra["escape_states"] = len(start) + len(goal) - 2
+        return result

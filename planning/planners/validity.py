@@ -1,0 +1,76 @@
+"""What a planned state must keep: the margin, relaxed near an end that is itself inside it.
+
+A state is valid when :meth:`Cell.in_collision` says it is free in the task's query with the
+planning margin kept from the environment. An end that is free but closer than the margin (a
+benchmark's goal beside an obstacle) would make every plan fail; within
+:data:`END_RELAX_RADIUS` of such an end a state need only keep half the end's own clearance
+(:data:`RELAXED_CLEARANCE`, as the certificate's floor does near it). Such a problem's edges
+are checked at the harness's raw-check step (:data:`planning.pipeline.metrics.RAW_CHECK_FACTOR`
+x the edge step): near an end inside the margin less margin absorbs the motion between two
+samples (at 0.02 rad, 5 of 100 of MotionBenchMaker's UR5 table_pick paths touched the can).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from planning.cell.model import Cell
+from planning.cell.query import CellQuery
+from planning.pipeline.metrics import RAW_CHECK_FACTOR
+
+#: Around a start or goal that is free but inside the margin, states this close (rad, L2 over
+#: the joints) keep a smaller clearance: room to leave it (at a 1 m lever, 25 cm of travel).
+END_RELAX_RADIUS = 0.25
+#: Within END_RELAX_RADIUS of such an end a state keeps this fraction of the end's own clearance
+#: (the certificate's floor near it: :func:`planning.pipeline.certificate.end_floor`).
+RELAXED_CLEARANCE = 0.5
+
+
+class EndRelaxedValidity:
+    """The validity of a state (rad) for one problem: free in ``query`` (with its margin), or
+    within :data:`END_RELAX_RADIUS` of an end that is inside the margin and keeping
+    :data:`RELAXED_CLEARANCE` of that end's clearance. Counts its checks in :attr:`checks`.
+
+    Args:
+        cell: the cell.
+        query: the task's query with the planning margin.
+        ends: the problem's start and goal configurations (rad).
+    """
+
+    def __init__(self, cell: Cell, query: CellQuery, ends: Sequence[np.ndarray]) -> None:
+        self.cell, self.query = cell, query
+        n = cell.num_joints
+        #: The ends inside the margin (free at contact or not: the harness judges those).
+        self.inside = np.array([q for q in ends if cell.in_collision(q, query)]).reshape(-1, n)
+        self._near = [query.with_margin(RELAXED_CLEARANCE * cell.clearance(q, query).distance) for q in self.inside]
+        #: States checked so far.
+        self.checks = 0
+
+    def __call__(self, q: np.ndarray) -> bool:
+        self.checks += 1
+        if not self.cell.in_collision(q, self.query):
+            return True
+        if not len(self.inside):
+            return False
+        gaps = np.linalg.norm(self.inside - q, axis=1)
+        nearest = int(np.argmin(gaps))
+        return bool(gaps[nearest] <= END_RELAX_RADIUS) and not self.cell.in_collision(q, self._near[nearest])
+
+    def step(self, resolution: float | None = None) -> float:
+        """The edge-check step (rad): ``resolution`` if given, else the cell's edge step, or the
+        raw-check step where an end is inside the margin."""
+        if resolution is not None:
+            return float(resolution)
+        return float(self.cell.edge_step * RAW_CHECK_FACTOR if len(self.inside) else self.cell.edge_step)
+
+    def edge(self, q1: np.ndarray, q2: np.ndarray, step: float) -> bool:
+        """Whether every state of the straight edge ``q1`` -> ``q2`` at ``step`` (rad) apart is
+        valid, ``q1`` excluded (an edge grows from a state known valid)."""
+        n = max(1, int(np.ceil(float(np.linalg.norm(q2 - q1)) / step)))
+        return all(self(q1 + (q2 - q1) * (i / n)) for i in range(1, n + 1))
+
+    def notes(self, step: float) -> dict:
+        """For a result's ``extra``: the ends inside the margin and the step, when any."""
+        return {"ends_inside_margin": len(self.inside), "check_step": step} if len(self.inside) else {}

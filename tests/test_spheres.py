@@ -1,0 +1,191 @@
+"""The sphere model (#36): its coverings hold their shapes, its kinematics are Drake's, it is
+conservative against Drake's geometry on every shipped cell (a carried object and the margin
+included) and on an imported MotionBenchMaker Panda, it is cached by the cell's fingerprint;
+and ``rrtconnect-fast`` plans with it, deterministically, paths the pipeline certifies."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers_mbm import pack_mbm_archive
+from scipy.spatial import Delaunay
+
+from planning.cell.model import Cell
+from planning.cell.query import EMPTY_QUERY
+from planning.cli.cell_import import main as cell_import
+from planning.compare import ComparisonSettings, run_trial
+from planning.planners.registry import load_planner
+from planning.spheres import kernels
+from planning.spheres.covering import box_corners, cover_capsule, cover_convex, prism_corners
+from planning.spheres.model import build_sphere_model, cache_path, sphere_model
+from planning.tasks import load_test_set
+
+MACHINE_TENDING = Path(__file__).resolve().parents[1] / "models" / "machine_tending"
+#: Random configurations per cell in the conservativeness test (the issue's figure).
+SAMPLES = 100_000
+
+
+def _inside_some_sphere(points, centres, radii) -> np.ndarray:
+    d = np.linalg.norm(points[:, None, :] - centres[None], axis=2)
+    return (d <= radii[None] + 1e-12).any(axis=1)
+
+
+@pytest.mark.parametrize(
+    "corners",
+    [box_corners((0.4, 0.1, 0.05)), prism_corners(0.06, 0.3), np.random.default_rng(3).normal(size=(40, 3)) * [0.05, 0.2, 0.03]],
+    ids=["box", "cylinder", "hull"],
+)
+def test_a_covering_holds_every_point_of_its_shape(corners):
+    centres, radii = cover_convex(corners, 0.01, 12)
+    assert 1 < len(radii) <= 12
+    rng = np.random.default_rng(0)
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    points = rng.uniform(lo, hi, size=(20000, 3))
+    inside = Delaunay(corners).find_simplex(points) >= 0
+    assert inside.sum() > 1000
+    assert _inside_some_sphere(points[inside], centres, radii).all()
+    # The corners themselves (the extreme points) too.
+    assert _inside_some_sphere(corners, centres, radii).all()
+
+
+def test_a_capsule_covering_holds_the_capsule():
+    centres, radii = cover_capsule(0.05, 0.3, 0.01)
+    rng = np.random.default_rng(1)
+    p = rng.uniform([-0.05, -0.05, -0.2], [0.05, 0.05, 0.2], size=(20000, 3))
+    zc = np.clip(p[:, 2], -0.15, 0.15)
+    inside = np.linalg.norm(p - np.column_stack([0 * zc, 0 * zc, zc]), axis=1) <= 0.05
+    assert _inside_some_sphere(p[inside], centres, radii).all()
+
+
+@pytest.fixture(scope="module")
+def mbm_panda(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("mbm-spheres")
+    out = tmp / "panda-cell"
+    assert cell_import(["mbm", "--robot", "panda", "--archive", str(pack_mbm_archive(tmp)), "--out", str(out), "--sets", "table_pick"]) == 0
+    return out
+
+
+def test_the_compiled_kinematics_are_drakes(cell):
+    model = build_sphere_model(cell)
+    S = model.scene(EMPTY_QUERY).arrays
+    poses = kernels.workspace(S)[0]
+    plant = cell.plant
+    context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(5)
+    for q in rng.uniform(cell.lower_limits, cell.upper_limits, size=(25, cell.num_joints)):
+        kernels.body_poses(q, S, poses)
+        plant.SetPositions(context, q)
+        for i, name in enumerate(model.body_names):
+            X = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(name, cell.arm_instance)).GetAsMatrix4()
+            np.testing.assert_allclose(poses[i], X, atol=1e-12)
+
+
+def _conservative(cell: Cell, query, samples: int, seed: int) -> tuple[int, float]:
+    """Configurations the spheres call free that Drake finds in collision, and the false-
+    collision rate (Drake free, spheres not) over ``samples`` uniform configurations."""
+    scene = sphere_model(cell).scene(query)
+    S = scene.arrays
+    qs = np.random.default_rng(seed).uniform(cell.lower_limits, cell.upper_limits, size=(samples, cell.num_joints))
+    free = kernels.states_free(qs, S, *kernels.workspace(S))
+    drake_hit = cell.in_collision_batch(qs[free], query)
+    wrong = int(drake_hit.sum())
+    # The false-collision rate, on a subset (Drake's verdicts on every sample would take minutes).
+    sub = qs[~free][:4000]
+    false_rate = float((~cell.in_collision_batch(sub, query)).mean()) if len(sub) else 0.0
+    return wrong, false_rate
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", ["textile", "machine_tending"])
+def test_no_configuration_the_spheres_call_free_collides_for_drake(which, capsys):
+    cell = Cell() if which == "textile" else Cell(MACHINE_TENDING)
+    queries = {"bare, contact": EMPTY_QUERY}
+    for move in cell.config.moves:
+        task = load_test_set(move.number, cell=cell)[0]
+        queries[f"{move.name}, margin"] = task.query(cell, margin=cell.config.planning_margin)
+    for k, (what, query) in enumerate(queries.items()):
+        wrong, false_rate = _conservative(cell, query, SAMPLES, seed=1000 + k)
+        with capsys.disabled():
+            print(f"\n{which} {what}: {SAMPLES} configurations, the spheres' false-collision rate {false_rate:.1%}")
+        assert wrong == 0, f"{which} {what}: {wrong} configurations free for the spheres collide for Drake"
+
+
+@pytest.mark.slow
+def test_the_sphere_model_of_an_imported_panda_is_conservative(mbm_panda, capsys):
+    cell = Cell(mbm_panda)
+    task = load_test_set(1, cell=cell)[0]
+    for what, query in (("contact", task.query(cell)), ("margin", task.query(cell, margin=cell.config.planning_margin))):
+        wrong, false_rate = _conservative(cell, query, 20_000, seed=7)
+        with capsys.disabled():
+            print(f"\nMBM panda table_pick, {what}: the spheres' false-collision rate {false_rate:.1%}")
+        assert wrong == 0
+
+
+def test_the_model_is_cached_by_the_cells_fingerprint(tmp_path, cell, monkeypatch):
+    made = sphere_model(cell)
+    path = cache_path(cell, made.tolerance, made.max_spheres)
+    assert path.is_file() and cell.fingerprint in path.name
+    again = sphere_model(cell)
+    np.testing.assert_array_equal(again.centres, made.centres)
+    assert again.geom_names == made.geom_names
+    # A cache whose content names another cell is not read: the model is built again.
+    import planning.spheres.model as model_module
+
+    built = []
+    monkeypatch.setattr(model_module, "build_sphere_model", lambda c, **kw: built.append(1) or made)
+    with np.load(path, allow_pickle=False) as data:
+        stored = dict(data)
+    stored["fingerprint"] = np.asarray("0123456789abcdef")
+    with open(path, "wb") as fh:
+        np.savez(fh, **stored)
+    sphere_model(cell)
+    assert built == [1]
+
+
+def test_a_carried_object_is_covered_on_the_tcp_body(cell):
+    task = load_test_set(2, cell=cell)[0]
+    query = task.query(cell)
+    assert query.attached is not None
+    model = sphere_model(cell)
+    scene = model.scene(query)
+    assert scene.geom_names[-1] == query.attached.name
+    assert scene.radii.size > model.num_spheres
+    # Its shape is tested against what the TCP body is, and against no part of the TCP body.
+    held = len(scene.geom_body) - 1
+    partners = {int(g) for pair in scene.pairs if held in pair for g in pair if g != held}
+    assert partners and all(model.geom_body[g] != model.tcp_body for g in partners)
+
+
+def test_fast_rrtconnect_is_deterministic_and_its_paths_are_certified(cell):
+    planner = load_planner("rrtconnect-fast", cell)
+    settings = ComparisonSettings(1, seed=0, time_limit=5.0, simplify=True)
+    tasks = load_test_set(2, cell=cell)[:4]
+    for i, task in enumerate(tasks):
+        a = planner.plan(task, seed=i, time_limit=5.0, simplify=True)
+        b = planner.plan(task, seed=i, time_limit=5.0, simplify=True)
+        assert a.found and np.array_equal(a.path, b.path) and a.collision_checks == b.collision_checks
+        np.testing.assert_array_equal(a.path[0], task.start_q)
+        np.testing.assert_array_equal(a.path[-1], task.goal_q)
+        rec, _ = run_trial(cell, planner, task, i, settings)
+        assert rec.success and rec.certified, (rec.failure_kind, rec.failure)
+
+
+def test_fast_rrtconnect_leaves_a_goal_inside_the_margin_along_a_drake_checked_edge(mbm_panda):
+    cell = Cell(mbm_panda)
+    planner = load_planner("rrtconnect-fast", cell)
+    settings = ComparisonSettings(1, seed=0, time_limit=5.0, simplify=True)
+    escaped = 0
+    for i, task in enumerate(load_test_set(1, cell=cell)):
+        res = planner.plan(task, seed=i, time_limit=5.0, simplify=True)
+        escaped += "escape_states" in res.extra
+        rec, _ = run_trial(cell, planner, task, i, settings)
+        assert rec.success and rec.certified, (task.task_id, rec.failure_kind, rec.failure)
+    assert escaped
+
+
+def test_fast_rrtconnect_stops_on_its_check_budget(cell):
+    planner = load_planner("rrtconnect-fast", cell, max_checks=5)
+    task = load_test_set(1, cell=cell)[0]
+    res = planner.plan(task, seed=0, time_limit=5.0, simplify=True)
+    assert not res.found and res.failure_kind == "budget_exhausted" and res.stopped_by == "budget"
+    assert res.collision_checks == 5
