@@ -13,6 +13,8 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	@# Compile rrtconnect-fast's numba kernels once (cached beside their source; ~30 s)
+	$(BIN)/python -c "from planning.planners.sphere_rrtconnect import compile_kernels as c; print(f'compiled the sphere kernels in {c():.0f} s')"
 	touch $(STAMP)
 
 demo: $(STAMP)

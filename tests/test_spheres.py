@@ -189,3 +189,48 @@ def test_fast_rrtconnect_stops_on_its_check_budget(cell):
     res = planner.plan(task, seed=0, time_limit=5.0, simplify=True)
     assert not res.found and res.failure_kind == "budget_exhausted" and res.stopped_by == "budget"
     assert res.collision_checks == 5
+
+
+def test_cell_view_draws_the_sphere_model(tmp_path, capsys):
+    from planning.cli.cell_view import main as cell_view
+
+    page = tmp_path / "spheres.html"
+    assert cell_view(["--segment", "2", "--at", "goal", "--spheres", "--html", str(page)]) == 0
+    out = capsys.readouterr().out
+    assert "sphere model: " in out and " spheres (covering tolerance 10 mm)" in out
+    assert page.stat().st_size > 100_000
+
+
+@pytest.mark.parametrize(
+    "options, words",
+    [({"tolerance": 0.0}, "tolerance must be a distance in m"), ({"max_spheres": 0}, "max_spheres must be a whole number >= 1")],
+)
+def test_bad_sphere_options_are_refused_by_name(cell, options, words):
+    with pytest.raises(ValueError, match=words):
+        load_planner("rrtconnect-fast", cell, **options)
+
+
+def test_ctrl_c_inside_compiled_code_interrupts_the_trial_instead_of_failing_it(cell):
+    """Ctrl-C inside a numba search can reach Python as a SystemError caused by the interrupt
+    ("returned a result with an exception set": seen when rrtconnect-fast was interrupted on
+    MotionBenchMaker's cage set, where it was recorded as a planner_error). The harness raises
+    KeyboardInterrupt instead: the run stops and the trial is not recorded as the planner's."""
+    from planning.planners.base import Planner
+
+    class Interrupted(Planner):
+        def plan(self, task, *, seed, time_limit, simplify):
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                raise SystemError("CPUDispatcher(<function rrt_connect>) returned a result with an exception set") from exc
+
+    class Broken(Planner):
+        def plan(self, task, *, seed, time_limit, simplify):
+            raise SystemError("a planner's own bug")
+
+    task = load_test_set(2, cell=cell)[0]
+    settings = ComparisonSettings(1, seed=0, time_limit=5.0, simplify=True)
+    with pytest.raises(KeyboardInterrupt):
+        run_trial(cell, Interrupted(cell), task, 0, settings)
+    rec, _ = run_trial(cell, Broken(cell), task, 0, settings)  # a SystemError of its own stays the planner's
+    assert rec.failure_kind == "planner_error" and "a planner's own bug" in rec.failure

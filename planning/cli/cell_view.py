@@ -24,6 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled task (default 0)")
     p.add_argument("--html", type=path_arg, default=None, help="write a self-contained HTML page here instead of serving")
     p.add_argument("--at", choices=["start", "goal"], default="start", help="draw the arm at the task's start or goal")
+    p.add_argument(
+        "--spheres",
+        action="store_true",
+        help="also draw the sphere model rrtconnect-fast searches with (translucent orange; the carried object's included)",
+    )
     add_model_dir_option(p)
     add_meshcat_options(p)
     return p
@@ -52,6 +57,15 @@ def main(argv: list[str] | None = None) -> int:
     draw_task_objects(cell, meshcat, q, task)
     draw_frame(meshcat, "/cell/goal", task.goal_pose)
     cell.publish(q)
+    if args.spheres:
+        from planning.spheres import sphere_model
+        from planning.spheres.viz import draw_spheres
+
+        model = sphere_model(cell)
+        drawn = draw_spheres(meshcat, model.scene(task.query(cell)), q)
+        print(
+            f"sphere model: {drawn} spheres (covering tolerance {model.tolerance * 1e3:g} mm), cached in {cell.config.model_dir / '.cache' / 'spheres'}"
+        )
     spots = ", ".join(f"({s[0]:+.3f}, {s[1]:+.3f}, {s[2]:+.3f})" for s in task.spots)
     print(f"task {task.task_id}: segment {int(segment)} ({cell.config.move(int(segment)).name}), spot(s) {spots} m (W)")
     if args.html is not None:

@@ -235,6 +235,17 @@ class _TrialFailed(Exception):
         self.kind, self.message, self.trajectory = kind, message, trajectory
 
 
+def _reraise_interrupt(exc: BaseException) -> None:
+    """Raise KeyboardInterrupt if ``exc`` stands for one: Ctrl-C inside compiled code (a numba
+    planner's search) comes back as a SystemError caused by it ("returned a result with an
+    exception set"). An interrupted trial is not the planner's failure: it must not be recorded."""
+    seen = exc
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            raise KeyboardInterrupt from exc
+        seen = seen.__cause__ or seen.__context__
+
+
 def _ends_stage(cell: Cell, task: Task) -> None:
     """Stage 0: the task's start and goal configurations are free in its query (contact, no
     margin); else no planner can solve it, and it fails as ``invalid_start``/``invalid_goal``
@@ -257,6 +268,7 @@ def _plan_stage(
         # The planner gets a copy: whatever it does to it, the harness judges on its own task.
         res = planner.plan(task.copy(), seed=seed, time_limit=time_limit, simplify=simplify)
     except (Exception, SystemExit) as exc:  # a planner's bug must not stop the comparison
+        _reraise_interrupt(exc)
         raise _TrialFailed(FailureKind.PLANNER_ERROR, f"planner raised {type(exc).__name__}: {exc}{_where(exc)}") from None
     try:
         checked = validate_plan(cell, task, res)

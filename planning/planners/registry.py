@@ -50,10 +50,12 @@ _REGISTRY: dict[str, PlannerEntry] = {
         {"algorithm": "rrtconnect", "max_checks": 100000, "goal_branches": True},
         "OMPL RRT-Connect to every collision-free IK branch of the goal pose (100k checks)",
     ),
+    # A sphere check costs a tenth to a thirtieth of a Drake check here: 1M of them take about
+    # the time of the OMPL planners' 100k (seconds at worst), the same search time for each.
     "rrtconnect-fast": PlannerEntry(
         "planning.planners.sphere_rrtconnect:SphereRrtConnect",
-        {"max_checks": 100000},
-        "RRT-Connect over the cell's sphere model, compiled (numba; 100k checks); proven on the Drake geometry",
+        {"max_checks": 1000000},
+        "RRT-Connect over the cell's sphere model, compiled (numba; 1M sphere checks); proven on the Drake geometry",
     ),
     "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
     "rrtstar": PlannerEntry(

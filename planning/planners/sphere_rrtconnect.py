@@ -27,7 +27,7 @@ import numpy as np
 
 from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, step
 from planning.planners.validity import END_RELAX_RADIUS, EndRelaxedValidity
-from planning.spheres.kernels import rrt_connect, state_free, workspace
+from planning.spheres.kernels import edge_states_free, rrt_connect, state_free, workspace
 from planning.spheres.model import DEFAULT_MAX_SPHERES, DEFAULT_TOLERANCE, sphere_model
 from planning.tasks import Task
 
@@ -59,7 +59,7 @@ class SphereRrtConnectOptions(PlannerOptions):
         max_spheres: the most spheres one collision shape gets.
     """
 
-    max_checks: int = count(100000, least=1)
+    max_checks: int = count(1000000, least=1)
     extend_range: float | None = step()
     resolution: float | None = step()
     margin: float | None = distance()
@@ -107,6 +107,28 @@ class SphereRrtConnect(Planner):
             out.append((u / np.linalg.norm(u), tuple(2 * END_RELAX_RADIUS * f for f in ESCAPE_FRACTIONS)))
         return out
 
+    @staticmethod
+    def _edge_valid(q1: np.ndarray, q2: np.ndarray, step: float, S, work, validity: EndRelaxedValidity) -> bool:
+        """Whether every state of the edge ``q1`` -> ``q2`` (``q1`` excluded) at ``step`` (rad)
+        apart is valid: free for the spheres (so for Drake, margin kept), or else valid for
+        Drake's rule (:class:`EndRelaxedValidity`), asked for the states the spheres do not
+        call free only (the one nearest ``q2`` first)."""
+        qs, free = edge_states_free(q1, q2, step, S, *work)
+        order = np.flatnonzero(~free)
+        return all(validity(qs[i]) for i in (*order[-1:], *order[:-1]))
+
+    def _farther(self, q: np.ndarray, end: np.ndarray, u: np.ndarray, distances: tuple[float, ...], S, work) -> np.ndarray:
+        """The farthest state ``end + s u`` of ``distances`` reached from ``q`` along states the
+        spheres call free (``q`` if none): an escape leaves room for the search (a grasp's
+        first free state can sit in a pocket the trees cannot grow out of)."""
+        step = float(self.options.resolution or self.cell.edge_step)
+        for s in distances:
+            nxt = end + s * u
+            if not self.cell.within_limits(nxt) or not edge_states_free(q, nxt, step, S, *work)[1].all():
+                break
+            q = nxt
+        return q
+
     def _escape(self, end: np.ndarray, S, work, validity: EndRelaxedValidity, rng: np.random.Generator) -> np.ndarray | None:
         """States from ``end`` to one the spheres call free, every edge between them valid for
         Drake (``end`` alone if the spheres call it free); None if none is found within
@@ -117,23 +139,25 @@ class SphereRrtConnect(Planner):
         cell = self.cell
         step = validity.step(self.options.resolution)
         for u, distances in self._escape_directions(end, rng):
-            for s in distances:
-                q = np.clip(end + s * u, cell.lower_limits, cell.upper_limits)
+            for k, s in enumerate(distances):
+                q = end + s * u
+                if not cell.within_limits(q):
+                    break  # no clipping: a state on a limit leaves no room for the timed fit
                 if state_free(q, S, *work):
-                    if validity.edge(end, q, step):
-                        return np.array([end, q])
+                    if self._edge_valid(end, q, step, S, work, validity):
+                        return np.array([end, self._farther(q, end, u, distances[k + 1 :], S, work)])
                     break  # this direction's edge collides: the next direction
         nodes, parents = [end], [-1]
         stop = validity.checks + ESCAPE_CHECKS
         while validity.checks < stop:
-            target = np.clip(end + rng.uniform(-ESCAPE_REACH, ESCAPE_REACH, size=end.shape), cell.lower_limits, cell.upper_limits)
+            target = rng.uniform(np.maximum(end - ESCAPE_REACH, cell.lower_limits), np.minimum(end + ESCAPE_REACH, cell.upper_limits))
             near = int(np.argmin(np.linalg.norm(np.array(nodes) - target, axis=1)))
             d = target - nodes[near]
             length = float(np.linalg.norm(d))
             if length < 1e-9:
                 continue
             q = nodes[near] + d * min(1.0, ESCAPE_STEP / length)
-            if not validity.edge(nodes[near], q, step):
+            if not self._edge_valid(nodes[near], q, step, S, work, validity):
                 continue
             nodes.append(q)
             parents.append(near)
@@ -210,3 +234,16 @@ class SphereRrtConnect(Planner):
         if len(start) > 1 or len(goal) > 1:
             result.extra["escape_states"] = len(start) + len(goal) - 2
         return result
+
+
+def compile_kernels() -> float:
+    """Compile the sphere kernels now (numba writes them to its cache, beside
+    :mod:`planning.spheres.kernels`, so later processes start at once): plans one task of the
+    shipped cell's segment 2. ``make`` calls this after installing. Returns the seconds it took."""
+    from planning.cell.model import Cell
+    from planning.tasks import load_test_set
+
+    t0 = time.perf_counter()
+    cell = Cell()
+    SphereRrtConnect(cell).plan(load_test_set(2, cell=cell)[0], seed=0, time_limit=5.0, simplify=False)
+    return time.perf_counter() - t0

@@ -65,12 +65,6 @@ class EndRelaxedValidity:
             return float(resolution)
         return float(self.cell.edge_step * RAW_CHECK_FACTOR if len(self.inside) else self.cell.edge_step)
 
-    def edge(self, q1: np.ndarray, q2: np.ndarray, step: float) -> bool:
-        """Whether every state of the straight edge ``q1`` -> ``q2`` at ``step`` (rad) apart is
-        valid, ``q1`` excluded (an edge grows from a state known valid)."""
-        n = max(1, int(np.ceil(float(np.linalg.norm(q2 - q1)) / step)))
-        return all(self(q1 + (q2 - q1) * (i / n)) for i in range(1, n + 1))
-
     def notes(self, step: float) -> dict:
         """For a result's ``extra``: the ends inside the margin and the step, when any."""
         return {"ends_inside_margin": len(self.inside), "check_step": step} if len(self.inside) else {}

@@ -168,6 +168,21 @@ def states_free(qs, S, poses, centres_w, bounds_w):
     return out
 
 
+@njit(cache=True)
+def edge_states_free(q1, q2, step, S, poses, centres_w, bounds_w):
+    """The states of the edge ``q1`` -> ``q2`` at ``step`` (rad) apart, ``q1`` excluded (k, n),
+    and whether each is free in the scene: one call for a whole edge (a call from Python costs
+    tens of microseconds, a check a few)."""
+    d = q2 - q1
+    n = max(1, int(np.ceil(np.sqrt(np.sum(d * d)) / step)))
+    qs = np.empty((n, q1.shape[0]))
+    free = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        qs[i] = q1 + d * ((i + 1) / n)
+        free[i] = state_free(qs[i], S, poses, centres_w, bounds_w)
+    return qs, free
+
+
 #: The edge check's rake: the states ``RAKE`` apart first, then the ones between (a collision
 #: is found after fewer checks than walking from one end).
 RAKE = 8
