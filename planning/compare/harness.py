@@ -239,7 +239,7 @@ def _reraise_interrupt(exc: BaseException) -> None:
     """Raise KeyboardInterrupt if ``exc`` stands for one: Ctrl-C inside compiled code (a numba
     planner's search) comes back as a SystemError caused by it ("returned a result with an
     exception set"). An interrupted trial is not the planner's failure: it must not be recorded."""
-    seen = exc
+    seen: BaseException | None = exc
     while seen is not None:
         if isinstance(seen, KeyboardInterrupt):
             raise KeyboardInterrupt from exc
