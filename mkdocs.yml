@@ -16,6 +16,7 @@ nav:
   - "cell.yaml reference": cell-yaml.md
   - The machine-tending cell: machine-tending.md
   - "MotionBenchMaker's problems": motionbenchmaker.md
+  - "Fast classical search: rrtconnect-fast": fast-planning.md
   - Library: library.md
   - The learned planner: learned.md
   - Replays and notebooks: replays.md

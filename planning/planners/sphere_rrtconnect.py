@@ -7,12 +7,14 @@ task's objects as primitives, the planning margin kept from the environment. A s
 spheres call free is free for Drake, so the search never needs the Python callback per state
 that OMPL's bindings cost (:mod:`planning.spheres`).
 
-An end the spheres cannot call free (the spheres are larger than the links, or the end is a
-benchmark's grasp inside the margin) is left first along a short straight edge that the cell's
-Drake checker validates, as every OMPL planner's state is validated
-(:class:`planning.planners.validity.EndRelaxedValidity`), to a nearby state the spheres call
-free; the search joins those. The path is returned raw, and the harness shortcuts, times and
-certifies it with the Drake geometry like every other planner's: the spheres only guide.
+An end the spheres cannot call free (their covering sticks out past a link that clears an
+obstacle, or the end is a benchmark's grasp inside the margin) is left first: along the TCP's
+straight moves (backing out of a grasp) to the farthest state the spheres call free, else along
+random directions, else by a small tree grown with Drake's verdicts. Every state of those edges
+that the spheres do not call free is judged by the rule every OMPL planner's states are
+(:class:`planning.planners.validity.EndRelaxedValidity`); the search joins the escapes' ends.
+The path is returned raw, and the harness shortcuts, times and certifies it with the Drake
+geometry like every other planner's: the spheres only guide.
 
 Deterministic for a seed (numba's own generator, seeded in the compiled loop); stopped by its
 check budget (sphere states and Drake states together), never by the clock.
@@ -34,9 +36,11 @@ from planning.tasks import Task
 #: How many random directions an end is left along (after the TCP's straight moves) before its
 #: escape fails.
 ESCAPE_DIRECTIONS = 32
-#: Distances (fractions of twice END_RELAX_RADIUS) tried along each random direction, nearest first.
+#: Distances (fractions of twice END_RELAX_RADIUS) tried along each random direction, nearest first
+#: (the farthest of a free run is taken).
 ESCAPE_FRACTIONS = (0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
-#: How far the TCP moves (m) along each of its straight escape moves, nearest first.
+#: How far the TCP moves (m) along each of its straight escape moves, nearest first (the farthest
+#: of a free run is taken).
 ESCAPE_TRAVEL = (0.01, 0.02, 0.04, 0.06, 0.08, 0.12)
 #: The escape tree's Drake checks at most, its reach around the end (rad, per joint) and step (rad).
 ESCAPE_CHECKS = 4000
@@ -55,7 +59,8 @@ class SphereRrtConnectOptions(PlannerOptions):
         resolution: edge-check step (rad); the cell's edge step (or the raw-check step near an
             end inside the margin, for the Drake-checked escapes) when None.
         margin: clearance (m) kept from the environment; the cell's ``planning_margin`` when None.
-        tolerance: how far a sphere may stick out past its piece of a link (m).
+        tolerance: how far a sphere may stick out past its link's collision shape (m), where
+            ``max_spheres`` allow.
         max_spheres: the most spheres one collision shape gets.
     """
 
@@ -149,7 +154,9 @@ class SphereRrtConnect(Planner):
                     break  # this direction's edge collides: the next direction
         nodes, parents = [end], [-1]
         stop = validity.checks + ESCAPE_CHECKS
-        while validity.checks < stop:
+        for _ in range(10 * ESCAPE_CHECKS):  # each round asks Drake at least once, or returns
+            if validity.checks >= stop:
+                break
             target = rng.uniform(np.maximum(end - ESCAPE_REACH, cell.lower_limits), np.minimum(end + ESCAPE_REACH, cell.upper_limits))
             near = int(np.argmin(np.linalg.norm(np.array(nodes) - target, axis=1)))
             d = target - nodes[near]
