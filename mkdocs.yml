@@ -39,6 +39,9 @@ nav:
       - "MotionBenchMaker: the classical planners": results/motionbenchmaker.md
       - "Report: MotionBenchMaker, the Panda's 700 problems": results/motionbenchmaker/panda/report.md
       - "Report: MotionBenchMaker, the UR5's problems": results/motionbenchmaker/ur5/report.md
+      - "Report: MotionBenchMaker, the Panda's 700 problems, rrtconnect-fast": results/motionbenchmaker/panda-fast/report.md
+      - "Report: rrtconnect-fast on the textile cell, 100 tasks a move": results/rrtconnect-fast/textile/report.md
+      - "Report: rrtconnect-fast on the machine-tending cell, 100 tasks a move": results/rrtconnect-fast/machine-tending/report.md
   - Benchmarks: benchmarks.md
   - Architecture: ARCHITECTURE.md
   - Decisions:
