@@ -234,3 +234,18 @@ def test_ctrl_c_inside_compiled_code_interrupts_the_trial_instead_of_failing_it(
         run_trial(cell, Interrupted(cell), task, 0, settings)
     rec, _ = run_trial(cell, Broken(cell), task, 0, settings)  # a SystemError of its own stays the planner's
     assert rec.failure_kind == "planner_error" and "a planner's own bug" in rec.failure
+
+
+def test_a_robot_whose_spheres_touch_themselves_at_home_is_refused_with_the_pairs_named():
+    """One sphere a shape makes the machine-tending arm's link 6 and gripper touch at home, where
+    Drake keeps them apart (as the MotionBenchMaker UR5's 10 mm covering does with its forearm
+    and wrist): prepare() says so, naming the pair, and points to the planner that can plan it."""
+    from planning.planners.base import PlannerUnavailable
+
+    cell = Cell(MACHINE_TENDING)
+    planner = load_planner("rrtconnect-fast", cell, tolerance=0.1, max_spheres=1)
+    with pytest.raises(
+        PlannerUnavailable, match=r"makes link_6/Cylinder with gripper/Box touch at the home configuration.*plan this cell with rrtconnect"
+    ):
+        planner.prepare(2)
+    load_planner("rrtconnect-fast", cell).prepare(2)  # the shipped covering is fine

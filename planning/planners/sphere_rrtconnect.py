@@ -27,7 +27,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planning.planners.base import Planner, PlannerOptions, PlanResult, count, distance, step
+from planning.cell.query import EMPTY_QUERY
+from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, step
 from planning.planners.validity import END_RELAX_RADIUS, EndRelaxedValidity
 from planning.spheres.kernels import edge_states_free, rrt_connect, state_free, workspace
 from planning.spheres.model import DEFAULT_MAX_SPHERES, DEFAULT_TOLERANCE, sphere_model
@@ -89,6 +90,24 @@ class SphereRrtConnect(Planner):
         self.options = replace(self.options, margin=self.margin)
         #: The cell's sphere model (built, or read from the cell folder's cache, on first use).
         self.model = sphere_model(cell, tolerance=float(self.options.tolerance), max_spheres=self.options.max_spheres)
+
+    def prepare(self, segment: int) -> None:
+        """Refuse a robot the sphere model cannot search: one whose spheres make two of its own
+        links touch at the home configuration, where Drake's geometry keeps them apart (links
+        that sit closer together than the covering sticks out, as the MotionBenchMaker UR5's
+        forearm and wrist do; every state near such a pose would be blocked)."""
+        cell = self.cell
+        scene = self.model.scene(EMPTY_QUERY)
+        if cell.in_collision(cell.home, EMPTY_QUERY) or state_free(cell.home, scene.arrays, *workspace(scene.arrays)):
+            return
+        pairs = scene.touching_pairs(cell.home)
+        named = ", ".join(f"{a} with {b}" for a, b in pairs[:3]) or "its shapes and the scene"
+        raise PlannerUnavailable(
+            f"the sphere model of this robot (covering tolerance {self.options.tolerance * 1e3:g} mm, at most "
+            f"{self.options.max_spheres} spheres a shape) makes {named} touch at the home configuration, where "
+            "Drake's geometry keeps them apart: these links sit closer together than the spheres stick out, so "
+            "the search would be blocked near every pose; plan this cell with rrtconnect (Drake's exact geometry)."
+        )
 
     def _escape_directions(self, end: np.ndarray, rng: np.random.Generator) -> list[tuple[np.ndarray, tuple[float, ...]]]:
         """Joint-space directions to leave ``end`` along, each with its distances (rad): first

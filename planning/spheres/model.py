@@ -268,6 +268,22 @@ class SphereScene:
             ),
         )
 
+    def touching_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """The robot shape pairs whose spheres touch at configuration ``q`` (rad), by name."""
+        from planning.spheres.kernels import body_poses, workspace
+
+        poses = workspace(self.arrays)[0]
+        body_poses(np.asarray(q, dtype=float), self.arrays, poses)
+        X = poses[self.geom_body[self.sphere_geom]]
+        world = np.einsum("kij,kj->ki", X[:, :3, :3], self.centres) + X[:, :3, 3]
+        out = []
+        for g, h in self.pairs:
+            a, b = self.sphere_geom == g, self.sphere_geom == h
+            gap = np.linalg.norm(world[a][:, None] - world[b][None], axis=2) - self.radii[a][:, None] - self.radii[b][None]
+            if gap.min() <= 0.0:
+                out.append((self.geom_names[g], self.geom_names[h]))
+        return out
+
 
 def _primitive(shape: Shape) -> tuple[int, np.ndarray]:
     """A query object's shape as an obstacle kind and its sizes (see :class:`SphereModel`)."""
