@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planning.cell.query import EMPTY_QUERY
+from planning.cell.query import EMPTY_QUERY, CellQuery
 from planning.planners.base import Planner, PlannerOptions, PlannerUnavailable, PlanResult, count, distance, step
 from planning.planners.validity import END_RELAX_RADIUS, EndRelaxedValidity
 from planning.spheres.kernels import edge_states_free, rrt_connect, state_free, workspace
@@ -92,13 +92,22 @@ class SphereRrtConnect(Planner):
         self.model = sphere_model(cell, tolerance=float(self.options.tolerance), max_spheres=self.options.max_spheres)
 
     def prepare(self, segment: int) -> None:
-        """Refuse a robot the sphere model cannot search: one whose spheres make two of its own
+        """Load the compiled kernels, and refuse a robot the sphere model cannot search: one whose spheres make two of its own
         links touch at the home configuration, where Drake's geometry keeps them apart (links
         that sit closer together than the covering sticks out, as the MotionBenchMaker UR5's
         forearm and wrist do; every state near such a pose would be blocked)."""
         cell = self.cell
         scene = self.model.scene(EMPTY_QUERY)
-        if cell.in_collision(cell.home, EMPTY_QUERY) or state_free(cell.home, scene.arrays, *workspace(scene.arrays)):
+        S, work = scene.arrays, workspace(scene.arrays)
+        # Load the compiled kernels now (numba reads its cache on a function's first call, which
+        # would otherwise be timed as the first trial's planning).
+        lower, upper = cell.lower_limits.astype(float), cell.upper_limits.astype(float)
+        rrt_connect(cell.home, cell.home, lower, upper, 0.1, cell.edge_step, 1, 0, S, *work)
+        edge_states_free(cell.home, cell.home, cell.edge_step, S, *work)
+        move = cell.config.move(segment)
+        if move.carried is not None:  # and cover the carried object (remembered for every task)
+            self.model.scene(CellQuery(attached=cell.config.objects[move.carried].held()))
+        if cell.in_collision(cell.home, EMPTY_QUERY) or state_free(cell.home, S, *work):
             return
         pairs = scene.touching_pairs(cell.home)
         named = ", ".join(f"{a} with {b}" for a, b in pairs[:3]) or "its shapes and the scene"
@@ -205,13 +214,15 @@ class SphereRrtConnect(Planner):
         validity = None
         start: np.ndarray | None
         goal: np.ndarray | None
-        if state_free(task.start_q, S, *work) and state_free(task.goal_q, S, *work):
-            start, goal = task.start_q[None], task.goal_q[None]  # free for the spheres, so for Drake
+        # Writable copies: a task's arrays are read-only, which numba compiles (and loads) apart.
+        start_q, goal_q = np.array(task.start_q, dtype=float), np.array(task.goal_q, dtype=float)
+        if state_free(start_q, S, *work) and state_free(goal_q, S, *work):
+            start, goal = start_q[None], goal_q[None]  # free for the spheres, so for Drake
         else:
             # Drake's verdicts (the ends inside the margin among them) only when an end needs them.
-            validity = EndRelaxedValidity(cell, query, [task.start_q, task.goal_q])
-            start = self._escape(task.start_q, S, work, validity, rng)
-            goal = self._escape(task.goal_q, S, work, validity, rng) if start is not None else None
+            validity = EndRelaxedValidity(cell, query, [start_q, goal_q])
+            start = self._escape(start_q, S, work, validity, rng)
+            goal = self._escape(goal_q, S, work, validity, rng) if start is not None else None
         drake_checks = validity.checks if validity is not None else 0
         notes = {**(validity.notes(validity.step(opts.resolution)) if validity is not None else {}), "spheres": int(scene.radii.size)}
         if start is None or goal is None:
