@@ -230,7 +230,7 @@ def test_a_planner_that_solved_nothing_leaves_the_others_paired():
 def test_two_workers_give_the_records_of_a_serial_run(cell):
     from dataclasses import asdict
 
-    names = ["rrtconnect", "rrt", "aorrtc", "spline", "hm-ddpg"]  # PRM is not seed-deterministic
+    names = ["rrtconnect", "rrtconnect-fast", "rrt", "aorrtc", "spline", "hm-ddpg"]  # PRM is not seed-deterministic
     serial = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False)
     parallel = run_comparison(cell, names, segment=1, trials=4, seed=3, time_limit=5.0, simplify=True, progress=False, workers=2)
     timing = {
@@ -248,7 +248,7 @@ def test_two_workers_give_the_records_of_a_serial_run(cell):
     def comparable(r):
         return {k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in asdict(r).items() if k not in timing}
 
-    assert len(serial.records) == len(parallel.records) == 20
+    assert len(serial.records) == len(parallel.records) == 4 * len(names)
     assert [comparable(r) for r in serial.records] == [comparable(r) for r in parallel.records]
     assert set(serial.trajectories) == set(parallel.trajectories)
 
