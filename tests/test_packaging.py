@@ -20,8 +20,12 @@ def test_the_wheel_ships_every_model_file(tmp_path):
     )
     (wheel,) = tmp_path.glob("*.whl")
     shipped = {n.removeprefix("cell_models/") for n in zipfile.ZipFile(wheel).namelist() if n.startswith("cell_models/")}
+    # Caches the toolkit writes into a cell folder (.cache/: prepared models, sphere models) are
+    # derived and ignored by git, not part of the cell.
     files = {
-        p.relative_to(ROOT / "models").as_posix() for p in (ROOT / "models").rglob("*") if p.is_file() and "__pycache__" not in p.parts
+        p.relative_to(ROOT / "models").as_posix()
+        for p in (ROOT / "models").rglob("*")
+        if p.is_file() and "__pycache__" not in p.parts and ".cache" not in p.parts
     }
     assert files and files <= shipped, sorted(files - shipped)
     assert {"cell.yaml", "ur5_claw.urdf", "textile_cell.sdf", "policies/hm-ddpg-segment2.pt"} <= shipped
