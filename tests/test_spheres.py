@@ -172,7 +172,8 @@ def test_fast_rrtconnect_is_deterministic_and_its_paths_are_certified(cell):
 
 def test_fast_rrtconnect_leaves_a_goal_inside_the_margin_along_a_drake_checked_edge(mbm_panda):
     cell = Cell(mbm_panda)
-    planner = load_planner("rrtconnect-fast", cell)
+    # A 5 cm margin puts the published grasps inside it: the spheres cannot call them free.
+    planner = load_planner("rrtconnect-fast", cell, margin=0.05)
     settings = ComparisonSettings(1, seed=0, time_limit=5.0, simplify=True)
     escaped = 0
     for i, task in enumerate(load_test_set(1, cell=cell)):
@@ -197,7 +198,7 @@ def test_cell_view_draws_the_sphere_model(tmp_path, capsys):
     page = tmp_path / "spheres.html"
     assert cell_view(["--segment", "2", "--at", "goal", "--spheres", "--html", str(page)]) == 0
     out = capsys.readouterr().out
-    assert "sphere model: " in out and " spheres (covering tolerance 10 mm)" in out
+    assert "sphere model: " in out and " spheres (covering tolerance 5 mm)" in out
     assert page.stat().st_size > 100_000
 
 

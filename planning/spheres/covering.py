@@ -22,6 +22,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, QhullError
 
 #: Sides of the prism that stands in for a cylinder (circumscribed: its faces touch the cylinder).
@@ -34,6 +35,26 @@ def enclosing_ball(points: np.ndarray) -> tuple[np.ndarray, float]:
     points = np.asarray(points, dtype=float)
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     return centre, float(np.max(np.linalg.norm(points - centre, axis=1)))
+
+
+def deep_ball(points: np.ndarray, facets: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """The ball holding every point of ``points`` (k, 3) (a piece of a convex polytope) that
+    sticks out least past the polytope's face planes ``facets`` (rows n, offset; n . x + offset
+    <= 0 inside). Its excess, max over the faces of n . c + offset, plus its radius, is convex in
+    the centre c; minimised from :func:`enclosing_ball`'s centre (Nelder-Mead), which moves the
+    centre of a piece on the polytope's surface inwards: a larger ball whose cap barely clears
+    the face, as hand-made sphere models place them. Returns (centre, radius, excess) (m)."""
+    points = np.asarray(points, dtype=float)
+    centre0, radius0 = enclosing_ball(points)
+    normals, offsets = facets[:, :3], facets[:, 3]
+
+    def excess(c: np.ndarray) -> float:
+        return float(np.max(normals @ c + offsets) + np.max(np.linalg.norm(points - c, axis=1)))
+
+    simplex = np.vstack([centre0, centre0 + 0.5 * radius0 * np.eye(3)])  # steps of the piece's size
+    found = minimize(excess, centre0, method="Nelder-Mead", options={"initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-5, "maxiter": 300})
+    centre = found.x if found.fun < excess(centre0) else centre0
+    return centre, float(np.max(np.linalg.norm(points - centre, axis=1))), excess(centre)
 
 
 def _hull_vertices(points: np.ndarray) -> np.ndarray:
@@ -91,8 +112,7 @@ def cover_convex(points: np.ndarray, tolerance: float, max_spheres: int) -> tupl
     serial = itertools.count()  # ties go to the older piece (never compare arrays)
 
     def push(piece: np.ndarray) -> None:
-        centre, radius = enclosing_ball(piece)
-        excess = float(np.max(facets[:, :3] @ centre + facets[:, 3])) + radius
+        centre, radius, excess = deep_ball(piece, facets)
         heapq.heappush(heap, (-excess, next(serial), piece, centre, radius))
 
     push(points)
@@ -130,3 +150,47 @@ def cover_capsule(radius: float, length: float, tolerance: float) -> tuple[np.nd
     n = max(2, math.ceil(length / spacing) + 1)
     z = np.linspace(-0.5 * length, 0.5 * length, n)
     return np.column_stack([np.zeros(n), np.zeros(n), z]), np.full(n, big)
+
+
+def sphere_tree(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A bounding-ball tree over the spheres of one covering: a state check tests a node's ball
+    first and its children only where it reaches something, so a shape's spheres cost about
+    the log of their number near an obstacle and one test away from it.
+
+    Built top down: a node's spheres are split at the median of their centres along the axis of
+    largest spread; a node's ball holds all of its spheres (the midpoint of their extents, the
+    largest reach from it), so a node clear of an obstacle clears every sphere below it, and a
+    leaf is one sphere of the covering, exactly. Nodes in preorder, the root first.
+
+    Returns:
+        (centres (k, 3) m, radii (k,) m, children (k, 2): each node's two children as indices
+        into the tree, (-1, -1) for a leaf); k = 2 len(radii) - 1.
+    """
+    centres = np.asarray(centres, dtype=float).reshape(-1, 3)
+    radii = np.asarray(radii, dtype=float).reshape(-1)
+    if not len(radii):
+        return np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2), dtype=np.int64)
+    node_c: list[np.ndarray] = []
+    node_r: list[float] = []
+    children: list[list[int]] = []
+
+    def build(idx: np.ndarray) -> int:
+        c, r = centres[idx], radii[idx]
+        node = len(node_r)
+        if len(idx) == 1:
+            node_c.append(c[0])
+            node_r.append(float(r[0]))
+            children.append([-1, -1])
+            return node
+        centre = 0.5 * ((c - r[:, None]).min(axis=0) + (c + r[:, None]).max(axis=0))
+        node_c.append(centre)
+        node_r.append(float(np.max(np.linalg.norm(c - centre, axis=1) + r)))
+        children.append([-1, -1])
+        axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        order = idx[np.argsort(c[:, axis], kind="stable")]
+        half = len(order) // 2
+        children[node] = [build(order[:half]), build(order[half:])]
+        return node
+
+    build(np.arange(len(radii)))
+    return np.array(node_c).reshape(-1, 3), np.array(node_r, dtype=float), np.array(children, dtype=np.int64).reshape(-1, 2)

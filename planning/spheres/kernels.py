@@ -7,8 +7,9 @@ Compiled with numba (``cache=True``: the machine code is written beside this mod
 scene's :attr:`~planning.spheres.model.SphereScene.arrays` tuple (``S``) and a
 :func:`workspace` of scratch arrays, so a check allocates nothing. A configuration is free when
 no sphere of a shape comes within the margin (m) of an obstacle the shape is tested against and
-no two spheres of a tested shape pair touch; each shape's bounding ball is tested first.
-Units: m, rad.
+no two spheres of a tested shape pair touch. Each shape's spheres sit under a tree of bounding
+balls (:func:`planning.spheres.covering.sphere_tree`), descended only where a ball reaches
+something, and a node's centre is carried into W only when it is tested. Units: m, rad.
 """
 
 from __future__ import annotations
@@ -18,14 +19,16 @@ from numba import njit
 
 # Positions in SphereScene.arrays.
 _PARENT, _KIND, _X_PF, _X_MC, _X_FM0, _AXIS, _QI = 0, 1, 2, 3, 4, 5, 6
-_GEOM_BODY, _START, _CENTRES, _RADII, _BOUND_C, _BOUND_R, _PAIRS = 7, 8, 9, 10, 11, 12, 13
-_OBS_KIND, _OBS_POSE, _OBS_SIZE, _ALLOWED, _MARGIN = 14, 15, 16, 17, 18
+_GEOM_BODY, _NSTART, _NC, _NR, _NCHILD, _PAIRS = 7, 8, 9, 10, 11, 12
+_OBS_KIND, _OBS_POSE, _OBS_SIZE, _OBS_BALL, _ALLOWED, _MARGIN = 13, 14, 15, 16, 17, 18
 
 
 def workspace(S: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Scratch arrays for the kernels: body poses (nb + 3, 4, 4: the bodies', then three for
-    the kinematics' products), sphere centres in W (ns, 3) and shape ball centres in W (ng, 3)."""
-    return np.zeros((len(S[_PARENT]) + 3, 4, 4)), np.zeros((len(S[_RADII]), 3)), np.zeros((len(S[_BOUND_R]), 3))
+    the kinematics' products), the node stack of a tree's descent against an obstacle (nn,) and
+    the node-pair stack of two trees' descent against each other (2 nn + 2, 2)."""
+    nn = len(S[_NR])
+    return np.zeros((len(S[_PARENT]) + 3, 4, 4)), np.zeros(nn + 1, dtype=np.int64), np.zeros((2 * nn + 2, 2), dtype=np.int64)
 
 
 @njit(cache=True)
@@ -111,65 +114,91 @@ def _within(px, py, pz, kind, pose, size, o, reach):
 
 
 @njit(cache=True)
-def _world_centres(S, poses, centres_w, bounds_w):
-    geom_body, start, centres, bound_c = S[_GEOM_BODY], S[_START], S[_CENTRES], S[_BOUND_C]
-    for g in range(len(geom_body)):
-        b = geom_body[g]
-        for i in range(3):
-            bounds_w[g, i] = (
-                poses[b, i, 0] * bound_c[g, 0] + poses[b, i, 1] * bound_c[g, 1] + poses[b, i, 2] * bound_c[g, 2] + poses[b, i, 3]
-            )
-        for s in range(start[g], start[g + 1]):
-            for i in range(3):
-                centres_w[s, i] = (
-                    poses[b, i, 0] * centres[s, 0] + poses[b, i, 1] * centres[s, 1] + poses[b, i, 2] * centres[s, 2] + poses[b, i, 3]
-                )
+def _in_world(poses, b, c, n):
+    """Node ``n``'s centre ``c[n]`` (in body ``b``'s frame) in W."""
+    return (
+        poses[b, 0, 0] * c[n, 0] + poses[b, 0, 1] * c[n, 1] + poses[b, 0, 2] * c[n, 2] + poses[b, 0, 3],
+        poses[b, 1, 0] * c[n, 0] + poses[b, 1, 1] * c[n, 1] + poses[b, 1, 2] * c[n, 2] + poses[b, 1, 3],
+        poses[b, 2, 0] * c[n, 0] + poses[b, 2, 1] * c[n, 1] + poses[b, 2, 2] * c[n, 2] + poses[b, 2, 3],
+    )
 
 
 @njit(cache=True)
-def state_free(q, S, poses, centres_w, bounds_w):
-    """Whether configuration ``q`` (rad) is free in the scene (see the module docstring)."""
+def state_free(q, S, poses, stack, pair_stack):
+    """Whether configuration ``q`` (rad) is free in the scene (see the module docstring): each
+    shape's ball tree is descended where a node's ball reaches an obstacle (or the other shape's
+    node), and a leaf (a sphere) that reaches one is a collision."""
     body_poses(q, S, poses)
-    _world_centres(S, poses, centres_w, bounds_w)
-    start, radii, bound_r, pairs = S[_START], S[_RADII], S[_BOUND_R], S[_PAIRS]
-    kind, pose, size, allowed, margin = S[_OBS_KIND], S[_OBS_POSE], S[_OBS_SIZE], S[_ALLOWED], S[_MARGIN]
-    for g in range(len(bound_r)):
+    geom_body, nstart, nc, nr, nchild, pairs = S[_GEOM_BODY], S[_NSTART], S[_NC], S[_NR], S[_NCHILD], S[_PAIRS]
+    kind, pose, size, ball, allowed, margin = S[_OBS_KIND], S[_OBS_POSE], S[_OBS_SIZE], S[_OBS_BALL], S[_ALLOWED], S[_MARGIN]
+    for g in range(len(geom_body)):
+        root = nstart[g]
+        if root == nstart[g + 1]:
+            continue
+        b = geom_body[g]
+        rx, ry, rz = _in_world(poses, b, nc, root)
         for o in range(len(kind)):
             if not allowed[g, o]:
                 continue
-            if not _within(bounds_w[g, 0], bounds_w[g, 1], bounds_w[g, 2], kind, pose, size, o, bound_r[g] + margin):
+            # The obstacle's own ball first (a few operations), then its shape.
+            dx, dy, dz, reach = rx - ball[o, 0], ry - ball[o, 1], rz - ball[o, 2], nr[root] + margin + ball[o, 3]
+            if dx * dx + dy * dy + dz * dz > reach * reach:
                 continue
-            for s in range(start[g], start[g + 1]):
-                if _within(centres_w[s, 0], centres_w[s, 1], centres_w[s, 2], kind, pose, size, o, radii[s] + margin):
+            if not _within(rx, ry, rz, kind, pose, size, o, nr[root] + margin):
+                continue
+            if nchild[root, 0] < 0:
+                return False
+            stack[0], stack[1] = root + nchild[root, 0], root + nchild[root, 1]
+            top = 2
+            while top > 0:
+                top -= 1
+                n = stack[top]
+                x, y, z = _in_world(poses, b, nc, n)
+                if not _within(x, y, z, kind, pose, size, o, nr[n] + margin):
+                    continue
+                if nchild[n, 0] < 0:
                     return False
+                stack[top], stack[top + 1] = root + nchild[n, 0], root + nchild[n, 1]
+                top += 2
     for k in range(len(pairs)):
         g, h = pairs[k, 0], pairs[k, 1]
-        dx = bounds_w[g, 0] - bounds_w[h, 0]
-        dy = bounds_w[g, 1] - bounds_w[h, 1]
-        dz = bounds_w[g, 2] - bounds_w[h, 2]
-        if dx * dx + dy * dy + dz * dz > (bound_r[g] + bound_r[h]) ** 2:
+        bg, bh, rg, rh = geom_body[g], geom_body[h], nstart[g], nstart[h]
+        if rg == nstart[g + 1] or rh == nstart[h + 1]:
             continue
-        for s in range(start[g], start[g + 1]):
-            for t in range(start[h], start[h + 1]):
-                ex = centres_w[s, 0] - centres_w[t, 0]
-                ey = centres_w[s, 1] - centres_w[t, 1]
-                ez = centres_w[s, 2] - centres_w[t, 2]
-                if ex * ex + ey * ey + ez * ez <= (radii[s] + radii[t]) ** 2:
-                    return False
+        pair_stack[0, 0], pair_stack[0, 1] = rg, rh
+        top = 1
+        while top > 0:
+            top -= 1
+            i, j = pair_stack[top, 0], pair_stack[top, 1]
+            xi, yi, zi = _in_world(poses, bg, nc, i)
+            xj, yj, zj = _in_world(poses, bh, nc, j)
+            dx, dy, dz = xi - xj, yi - yj, zi - zj
+            if dx * dx + dy * dy + dz * dz > (nr[i] + nr[j]) ** 2:
+                continue
+            leaf_i, leaf_j = nchild[i, 0] < 0, nchild[j, 0] < 0
+            if leaf_i and leaf_j:
+                return False
+            if leaf_j or (not leaf_i and nr[i] >= nr[j]):  # descend the larger ball
+                pair_stack[top, 0], pair_stack[top, 1] = rg + nchild[i, 0], j
+                pair_stack[top + 1, 0], pair_stack[top + 1, 1] = rg + nchild[i, 1], j
+            else:
+                pair_stack[top, 0], pair_stack[top, 1] = i, rh + nchild[j, 0]
+                pair_stack[top + 1, 0], pair_stack[top + 1, 1] = i, rh + nchild[j, 1]
+            top += 2
     return True
 
 
 @njit(cache=True)
-def states_free(qs, S, poses, centres_w, bounds_w):
+def states_free(qs, S, poses, stack, pair_stack):
     """:func:`state_free` for each row of ``qs`` (k, n): a bool array."""
     out = np.empty(len(qs), dtype=np.bool_)
     for i in range(len(qs)):
-        out[i] = state_free(qs[i], S, poses, centres_w, bounds_w)
+        out[i] = state_free(qs[i], S, poses, stack, pair_stack)
     return out
 
 
 @njit(cache=True)
-def edge_states_free(q1, q2, step, S, poses, centres_w, bounds_w):
+def edge_states_free(q1, q2, step, S, poses, stack, pair_stack):
     """The states of the edge ``q1`` -> ``q2`` at ``step`` (rad) apart, ``q1`` excluded (k, n),
     and whether each is free in the scene: one call for a whole edge (a call from Python costs
     tens of microseconds, a check a few)."""
@@ -179,7 +208,7 @@ def edge_states_free(q1, q2, step, S, poses, centres_w, bounds_w):
     free = np.empty(n, dtype=np.bool_)
     for i in range(n):
         qs[i] = q1 + d * ((i + 1) / n)
-        free[i] = state_free(qs[i], S, poses, centres_w, bounds_w)
+        free[i] = state_free(qs[i], S, poses, stack, pair_stack)
     return qs, free
 
 
@@ -189,7 +218,7 @@ RAKE = 8
 
 
 @njit(cache=True)
-def edge_free(q1, q2, step, limit, S, poses, centres_w, bounds_w):
+def edge_free(q1, q2, step, limit, S, poses, stack, pair_stack):
     """Whether the straight edge ``q1`` -> ``q2`` is free at states ``step`` (rad, L2) apart:
     ``q2`` first, then the states between in :data:`RAKE` passes (every RAKE-th, then the next
     offsets; ``q1`` itself is not checked: an edge grows from a state known free), checking at
@@ -200,7 +229,7 @@ def edge_free(q1, q2, step, limit, S, poses, centres_w, bounds_w):
     n = max(1, int(np.ceil(length / step)))
     if limit < 1:
         return False, 0
-    if not state_free(q2, S, poses, centres_w, bounds_w):
+    if not state_free(q2, S, poses, stack, pair_stack):
         return False, 1
     checked = 1
     q = np.empty_like(q1)
@@ -212,7 +241,7 @@ def edge_free(q1, q2, step, limit, S, poses, centres_w, bounds_w):
             for j in range(q.shape[0]):
                 q[j] = q1[j] + d[j] * f
             checked += 1
-            if not state_free(q, S, poses, centres_w, bounds_w):
+            if not state_free(q, S, poses, stack, pair_stack):
                 return False, checked
     return True, checked
 
@@ -240,7 +269,7 @@ def _nearest(nodes, size, q):
 
 
 @njit(cache=True)
-def _extend(nodes, parent, sizes, t, target, extend, step, limit, S, poses, cw, bw):
+def _extend(nodes, parent, sizes, t, target, extend, step, limit, S, poses, stack, pair_stack):
     """Grow tree ``t`` from its nearest node towards ``target`` by at most ``extend`` (rad),
     checking at most ``limit`` states. Returns (status, new node, checks)."""
     near = _nearest(nodes[t], sizes[t], target)
@@ -249,7 +278,7 @@ def _extend(nodes, parent, sizes, t, target, extend, step, limit, S, poses, cw, 
     length = np.sqrt(np.sum(d * d))
     reached = length <= extend
     q_new = target.copy() if reached else q_near + d * (extend / length)
-    free, checks = edge_free(q_near, q_new, step, limit, S, poses, cw, bw)
+    free, checks = edge_free(q_near, q_new, step, limit, S, poses, stack, pair_stack)
     if not free or sizes[t] >= nodes.shape[1]:
         return _TRAPPED, -1, checks
     i = sizes[t]
@@ -283,7 +312,7 @@ def _joined(nodes, parent, a, ia, ib):
 
 
 @njit(cache=True)
-def rrt_connect(start, goal, lower, upper, extend, step, max_checks, seed, S, poses, cw, bw):
+def rrt_connect(start, goal, lower, upper, extend, step, max_checks, seed, S, poses, stack, pair_stack):
     """RRT-Connect from ``start`` to ``goal`` (rad) in the sphere scene ``S``, both free there.
 
     Returns (path (k, n) or an empty (0, n) array, checks). Seeds numba's generator with
@@ -307,14 +336,14 @@ def rrt_connect(start, goal, lower, upper, extend, step, max_checks, seed, S, po
             nodes, parent, cap = more_nodes, more_parent, grown
         for j in range(n):
             q_rand[j] = lower[j] + np.random.random() * (upper[j] - lower[j])
-        status, ia, c = _extend(nodes, parent, sizes, a, q_rand, extend, step, max_checks - checks, S, poses, cw, bw)
+        status, ia, c = _extend(nodes, parent, sizes, a, q_rand, extend, step, max_checks - checks, S, poses, stack, pair_stack)
         checks += c
         if status != _TRAPPED:
             b = 1 - a
             q_new = nodes[a, ia].copy()
             st = _TRAPPED
             while checks < max_checks:
-                st, ib, c = _extend(nodes, parent, sizes, b, q_new, extend, step, max_checks - checks, S, poses, cw, bw)
+                st, ib, c = _extend(nodes, parent, sizes, b, q_new, extend, step, max_checks - checks, S, poses, stack, pair_stack)
                 checks += c
                 if st != _ADVANCED:
                     break

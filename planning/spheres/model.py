@@ -19,6 +19,7 @@ robot's spheres are: a configuration it calls free is free for Drake (tested in
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,14 +32,16 @@ from pydrake.multibody.tree import BodyIndex
 from planning.cell.model import Cell
 from planning.cell.query import CellQuery, Shape
 from planning.files import atomic_path
-from planning.spheres.covering import box_corners, cover_capsule, cover_convex, prism_corners
+from planning.spheres import covering
+from planning.spheres.covering import box_corners, cover_capsule, cover_convex, prism_corners, sphere_tree
 
 #: The default covering tolerance (m): how far a sphere may stick out past its piece of a link.
-DEFAULT_TOLERANCE = 0.01
+DEFAULT_TOLERANCE = 0.005
 #: The most spheres a single collision shape gets.
-DEFAULT_MAX_SPHERES = 12
-#: Bumped when the stored layout or the covering changes (an older cache is then remade).
-FORMAT_VERSION = 1
+DEFAULT_MAX_SPHERES = 32
+#: A digest of the code that builds a model (this module and the covering's): part of a cached
+#: model's name and content, so a model another version of the code made is never read.
+BUILD_CODE = hashlib.sha256(Path(__file__).read_bytes() + Path(covering.__file__).read_bytes()).hexdigest()[:12]
 
 #: Obstacle kinds in :attr:`SphereScene.obstacle_kind` (the kernels' switch).
 BOX, CYLINDER, SPHERE, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
@@ -75,6 +78,10 @@ class SphereModel:
         radii: (ns,) sphere radii (m).
         geom_body: (ng,) each robot collision shape's body.
         geom_names: each shape's name, as the cell names it (body and geometry).
+        node_start: (ng + 1,) each shape's run of bounding-ball tree nodes (its root first).
+        node_centres, node_radii: (nn, 3) (nn,) the tree nodes' balls, in their body's frame (m).
+        node_children: (nn, 2) each node's children as offsets from its shape's root (-1: a
+            leaf, one sphere); :func:`planning.spheres.covering.sphere_tree`.
         self_pairs: (npairs, 2) robot shape pairs the checker tests (their bodies unfiltered).
         env_kind, env_pose, env_size: (ne,) (ne, 4, 4) (ne, 3) the environment's shapes: kind,
             pose in W, and sizes (box: half extents; cylinder, capsule: radius, half length;
@@ -102,6 +109,10 @@ class SphereModel:
     radii: np.ndarray
     geom_body: np.ndarray
     geom_names: tuple[str, ...]
+    node_start: np.ndarray
+    node_centres: np.ndarray
+    node_radii: np.ndarray
+    node_children: np.ndarray
     self_pairs: np.ndarray
     env_kind: np.ndarray
     env_pose: np.ndarray
@@ -139,16 +150,21 @@ class SphereModel:
             body_allowed.append(self.world_allowed[:, None])
             names.append(obj.name)
         sphere_geom, centres, radii, geom_body = self.sphere_geom, self.centres, self.radii, self.geom_body
+        node_start, node_c, node_r, node_ch = self.node_start, self.node_centres, self.node_radii, self.node_children
         geom_names, pairs = list(self.geom_names), self.self_pairs.reshape(-1, 2)
         if query.attached is not None:
             # The carried object is one more shape on the TCP body, tested as that body is.
             held = query.attached
-            c, r = _cover_shape(held.shape, tol, self.max_spheres)
+            c, r, tc, tr, tch = _cover_shape(held.shape, tol, self.max_spheres)
             X_BO = self.X_BT @ _transform(held.X_TO.transform())
             g = len(geom_body)
             sphere_geom = np.concatenate([sphere_geom, np.full(len(r), g)])
             centres = np.vstack([centres, c @ X_BO[:3, :3].T + X_BO[:3, 3]])
             radii = np.concatenate([radii, r])
+            node_start = np.append(node_start, node_start[-1] + len(tr))
+            node_c = np.vstack([node_c, tc @ X_BO[:3, :3].T + X_BO[:3, 3]])
+            node_r = np.concatenate([node_r, tr])
+            node_ch = np.vstack([node_ch, tch])
             geom_body = np.append(geom_body, self.tcp_body)
             geom_names.append(held.name)
             others = [h for h in range(g) if self.tcp_allowed[self.geom_body[h]]]
@@ -157,11 +173,15 @@ class SphereModel:
         return SphereScene(
             model=self,
             margin=float(query.margin),
-            sphere_geom=np.ascontiguousarray(sphere_geom, dtype=np.int64),
-            centres=np.ascontiguousarray(centres, dtype=float),
-            radii=np.ascontiguousarray(radii, dtype=float),
+            sphere_geom=sphere_geom,
+            centres=centres,
+            radii=radii,
             geom_body=np.ascontiguousarray(geom_body, dtype=np.int64),
             geom_names=tuple(geom_names),
+            node_start=np.ascontiguousarray(node_start, dtype=np.int64),
+            node_centres=np.ascontiguousarray(node_c, dtype=float),
+            node_radii=np.ascontiguousarray(node_r, dtype=float),
+            node_children=np.ascontiguousarray(node_ch, dtype=np.int64),
             pairs=np.ascontiguousarray(pairs.reshape(-1, 2), dtype=np.int64),
             obstacle_kind=np.ascontiguousarray(np.concatenate(kinds), dtype=np.int64),
             obstacle_pose=np.ascontiguousarray(np.concatenate(poses), dtype=float),
@@ -176,7 +196,7 @@ class SphereModel:
         for f in self.__dataclass_fields__:
             v = getattr(self, f)
             out[f] = np.array(list(v)) if isinstance(v, tuple) else np.asarray(v)
-        out["format_version"] = np.asarray(FORMAT_VERSION)
+        out["build_code"] = np.asarray(BUILD_CODE)
         return out
 
     @classmethod
@@ -207,6 +227,8 @@ class SphereScene:
         margin: clearance (m) kept from the environment (robot pairs at contact).
         sphere_geom, centres, radii, geom_body, geom_names: the robot's spheres, the carried
             object's appended (as one more shape on the TCP body).
+        node_start, node_centres, node_radii, node_children: the shapes' bounding-ball trees
+            (see :class:`SphereModel`), the carried object's appended: what the kernels test.
         pairs: (npairs, 2) shape pairs tested against each other.
         obstacle_kind, obstacle_pose, obstacle_size, obstacle_names: the environment's shapes
             and the query's standing objects (see :class:`SphereModel`).
@@ -220,6 +242,10 @@ class SphereScene:
     radii: np.ndarray
     geom_body: np.ndarray
     geom_names: tuple[str, ...]
+    node_start: np.ndarray
+    node_centres: np.ndarray
+    node_radii: np.ndarray
+    node_children: np.ndarray
     pairs: np.ndarray
     obstacle_kind: np.ndarray
     obstacle_pose: np.ndarray
@@ -230,18 +256,6 @@ class SphereScene:
 
     def __post_init__(self) -> None:
         m = self.model
-        ng = len(self.geom_body)
-        # Each shape's spheres as a contiguous run, and a ball around them (tested first).
-        order = np.argsort(self.sphere_geom, kind="stable")
-        sphere_geom, centres, radii = self.sphere_geom[order], self.centres[order], self.radii[order]
-        start = np.searchsorted(sphere_geom, np.arange(ng + 1)).astype(np.int64)
-        bound_c = np.zeros((ng, 3))
-        bound_r = np.zeros(ng)
-        for g in range(ng):
-            c, r = centres[start[g] : start[g + 1]], radii[start[g] : start[g + 1]]
-            if len(r):
-                centre = 0.5 * (c.min(axis=0) + c.max(axis=0))
-                bound_c[g], bound_r[g] = centre, float(np.max(np.linalg.norm(c - centre, axis=1) + r))
         object.__setattr__(
             self,
             "arrays",
@@ -254,15 +268,15 @@ class SphereScene:
                 m.axis,
                 m.q_index.astype(np.int64),
                 self.geom_body,
-                start,
-                np.ascontiguousarray(centres),
-                np.ascontiguousarray(radii),
-                bound_c,
-                bound_r,
+                self.node_start,
+                self.node_centres,
+                self.node_radii,
+                self.node_children,
                 self.pairs,
                 self.obstacle_kind,
                 self.obstacle_pose,
                 self.obstacle_size,
+                _obstacle_balls(self.obstacle_kind, self.obstacle_pose, self.obstacle_size),
                 self.geom_allowed,
                 float(self.margin),
             ),
@@ -285,6 +299,18 @@ class SphereScene:
         return out
 
 
+def _obstacle_balls(kind: np.ndarray, pose: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """A ball around each obstacle (rows: centre in W, radius; m), tested before its shape (a
+    half space's is infinite)."""
+    radius = np.full(len(kind), np.inf)
+    radius[kind == BOX] = np.linalg.norm(size[kind == BOX], axis=1)
+    for k in (CYLINDER, CAPSULE):
+        s = size[kind == k]
+        radius[kind == k] = np.hypot(s[:, 0], s[:, 1]) if k == CYLINDER else s[:, 0] + s[:, 1]
+    radius[kind == SPHERE] = size[kind == SPHERE, 0]
+    return np.ascontiguousarray(np.column_stack([pose[:, :3, 3], radius]).reshape(-1, 4))
+
+
 def _primitive(shape: Shape) -> tuple[int, np.ndarray]:
     """A query object's shape as an obstacle kind and its sizes (see :class:`SphereModel`)."""
     s = shape.size
@@ -298,16 +324,18 @@ def _primitive(shape: Shape) -> tuple[int, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=64)
-def _cover_shape(shape: Shape, tolerance: float, max_spheres: int) -> tuple[np.ndarray, np.ndarray]:
-    """Spheres covering a query object's primitive shape (in its frame); remembered, as a
-    carried object is the same in every task of a move (the arrays are not to be changed)."""
+def _cover_shape(shape: Shape, tolerance: float, max_spheres: int) -> tuple[np.ndarray, ...]:
+    """Spheres covering a query object's primitive shape (in its frame) and their tree
+    (:func:`~planning.spheres.covering.sphere_tree`); remembered, as a carried object is the same
+    in every task of a move (the arrays are not to be changed)."""
     s = shape.size
     if shape.kind == "sphere":
-        return np.zeros((1, 3)), np.array([s[0]])
-    if shape.kind == "capsule":
-        return cover_capsule(s[0], s[1], tolerance)
-    points = box_corners(s) if shape.kind == "box" else prism_corners(s[0], s[1])
-    return cover_convex(points, tolerance, max_spheres)
+        c, r = np.zeros((1, 3)), np.array([s[0]])
+    elif shape.kind == "capsule":
+        c, r = cover_capsule(s[0], s[1], tolerance)
+    else:
+        c, r = cover_convex(box_corners(s) if shape.kind == "box" else prism_corners(s[0], s[1]), tolerance, max_spheres)
+    return (c, r, *sphere_tree(c, r))
 
 
 def _cover_drake(shape, tolerance: float, max_spheres: int, where: str) -> tuple[np.ndarray, np.ndarray]:
@@ -446,6 +474,7 @@ def build_sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_
     sphere_geom: list[int] = []
     centres: list[np.ndarray] = []
     radii: list[np.ndarray] = []
+    trees: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     env_kind: list[int] = []
     env_pose: list[np.ndarray] = []
     env_size: list[np.ndarray] = []
@@ -458,12 +487,14 @@ def build_sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_
         X_BG = _transform(inspector.GetPoseInFrame(gid))
         if body is not None and int(body.index()) in index:
             c, r = _cover_drake(shape, tolerance, max_spheres, name)
+            c = c @ X_BG[:3, :3].T + X_BG[:3, 3]
             g = len(geom_body)
             geom_body.append(index[int(body.index())])
             geom_names.append(name)
             sphere_geom.extend([g] * len(r))
-            centres.append(c @ X_BG[:3, :3].T + X_BG[:3, 3])
+            centres.append(c)
             radii.append(r)
+            trees.append(sphere_tree(c, r))
         else:
             kind, size, X_GS = _env_primitive(shape, name)
             X_WB = _transform(plant.EvalBodyPoseInWorld(context, body)) if body is not None else np.eye(4)
@@ -496,6 +527,10 @@ def build_sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_
         radii=np.concatenate(radii) if radii else np.zeros(0),
         geom_body=geom_body_a,
         geom_names=tuple(geom_names),
+        node_start=np.cumsum([0] + [len(t[1]) for t in trees]).astype(np.int64),
+        node_centres=np.vstack([t[0] for t in trees]) if trees else np.zeros((0, 3)),
+        node_radii=np.concatenate([t[1] for t in trees]) if trees else np.zeros(0),
+        node_children=np.vstack([t[2] for t in trees]).astype(np.int64) if trees else np.zeros((0, 2), dtype=np.int64),
         self_pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2),
         env_kind=np.array(env_kind, dtype=np.int64),
         env_pose=np.array(env_pose, dtype=float).reshape(-1, 4, 4),
@@ -512,8 +547,9 @@ def build_sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_
 
 def cache_path(cell: Cell, tolerance: float, max_spheres: int) -> Path:
     """Where the sphere model of ``cell`` at these settings is cached: the cell folder's
-    ``.cache/spheres/``, named by the cell's fingerprint (an edited cell names another file)."""
-    return cell.config.model_dir / ".cache" / "spheres" / f"{cell.fingerprint}-{tolerance * 1000:g}mm-{max_spheres}-v{FORMAT_VERSION}.npz"
+    ``.cache/spheres/``, named by the cell's fingerprint and :data:`BUILD_CODE` (an edited cell,
+    or another version of the covering code, names another file)."""
+    return cell.config.model_dir / ".cache" / "spheres" / f"{cell.fingerprint}-{tolerance * 1000:g}mm-{max_spheres}-{BUILD_CODE}.npz"
 
 
 def sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_spheres: int = DEFAULT_MAX_SPHERES) -> SphereModel:
@@ -523,7 +559,7 @@ def sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_sphere
     path = cache_path(cell, tolerance, max_spheres)
     if path.is_file():
         with np.load(path, allow_pickle=False) as data:
-            if int(data["format_version"]) == FORMAT_VERSION and str(data["fingerprint"]) == cell.fingerprint:
+            if "build_code" in data and str(data["build_code"]) == BUILD_CODE and str(data["fingerprint"]) == cell.fingerprint:
                 return SphereModel.from_arrays(data)
     model = build_sphere_model(cell, tolerance=tolerance, max_spheres=max_spheres)
     try:
