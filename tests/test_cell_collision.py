@@ -6,7 +6,7 @@ from pydrake.math import RigidTransform
 
 from planning.cell.ik import solve_ik
 from planning.cell.query import EMPTY_QUERY as NONE
-from planning.cell.query import CellQuery
+from planning.cell.query import CellQuery, ObjectPose
 from planning.tasks import TaskSampler
 
 #: The name under which the carried bobbin is reported in body pairs.
@@ -261,3 +261,11 @@ def test_queries_refuse_what_is_not_a_query(cell):
     assert cell.in_collision(cell.home, query) and not cell.in_collision(cell.home, NONE)
     assert ("claw", "crate") in cell.colliding_pairs(cell.home, query)
     assert CellQuery(fixed=(box,)) == query and hash(CellQuery(fixed=(box,))) == hash(query)
+
+
+def test_a_poses_matrix_is_its_drake_transform():
+    rng = np.random.default_rng(8)
+    for _ in range(100):
+        pose = ObjectPose(tuple(rng.normal(size=3)), tuple(rng.uniform(-4.0, 4.0, size=3)))
+        np.testing.assert_allclose(pose.matrix(), pose.transform().GetAsMatrix4(), atol=1e-14)
+    np.testing.assert_array_equal(ObjectPose((0.1, 0.2, 0.3)).matrix()[:3, :3], np.eye(3))

@@ -16,7 +16,7 @@ from planning.cli.cell_import import main as cell_import
 from planning.compare import ComparisonSettings, run_trial
 from planning.planners.registry import load_planner
 from planning.spheres import kernels
-from planning.spheres.covering import box_corners, cover_capsule, cover_convex, prism_corners
+from planning.spheres.covering import _facets, box_corners, cover_capsule, cover_convex, deep_ball, enclosing_ball, prism_corners, sphere_tree
 from planning.spheres.model import build_sphere_model, cache_path, sphere_model
 from planning.tasks import load_test_set
 
@@ -46,6 +46,36 @@ def test_a_covering_holds_every_point_of_its_shape(corners):
     assert _inside_some_sphere(points[inside], centres, radii).all()
     # The corners themselves (the extreme points) too.
     assert _inside_some_sphere(corners, centres, radii).all()
+
+
+def test_a_deep_ball_holds_its_piece_and_sticks_out_no_more_than_the_bounding_ball():
+    # A patch of the top face of a box: the ball that sticks out least is centred below the face.
+    box = box_corners((0.2, 0.2, 0.2))
+    facets = _facets(box)
+    slab = box_corners((0.05, 0.05, 0.02)) + [0.0, 0.0, 0.09]
+    centre, radius, excess = deep_ball(slab, facets)
+    assert (np.linalg.norm(slab - centre, axis=1) <= radius + 1e-12).all()
+    c0, r0 = enclosing_ball(slab)
+    excess0 = float(np.max(facets[:, :3] @ c0 + facets[:, 3])) + r0
+    assert centre[2] < c0[2] and excess < 0.5 * excess0
+
+
+def test_a_sphere_tree_holds_its_spheres_and_its_leaves_are_the_spheres():
+    centres, radii = cover_convex(np.random.default_rng(4).normal(size=(60, 3)) * [0.2, 0.05, 0.04], 0.005, 24)
+    tc, tr, children = sphere_tree(centres, radii)
+    assert len(tr) == 2 * len(radii) - 1
+    leaves = children[:, 0] < 0
+    assert (children[leaves] == -1).all() and (children[~leaves] > np.flatnonzero(~leaves)[:, None]).all()
+    # The leaves are the covering's spheres, each once.
+    got = sorted(map(tuple, np.column_stack([tc[leaves], tr[leaves]]).round(12)))
+    assert got == sorted(map(tuple, np.column_stack([centres, radii]).round(12)))
+
+    def below(n):
+        return [n] if children[n, 0] < 0 else below(children[n, 0]) + below(children[n, 1])
+
+    for n in np.flatnonzero(~leaves):  # every node's ball holds every sphere below it
+        idx = below(n)
+        assert (np.linalg.norm(tc[idx] - tc[n], axis=1) + tr[idx] <= tr[n] + 1e-12).all()
 
 
 def test_a_capsule_covering_holds_the_capsule():

@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
 from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.geometry import Shape as DrakeShape
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -89,6 +91,21 @@ class ObjectPose:
         if not any(self.rpy):
             return RigidTransform(list(self.xyz))
         return RigidTransform(RollPitchYaw(list(self.rpy)), list(self.xyz))
+
+    def matrix(self) -> np.ndarray:
+        """This pose as a 4x4 homogeneous transform (m), Drake's roll-pitch-yaw convention
+        (R = Rz(yaw) Ry(pitch) Rx(roll)), computed without pydrake (a tenth of the cost of
+        :meth:`transform`, for code that needs the numbers per task)."""
+        r, p, y = self.rpy
+        cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+        X = np.eye(4)
+        X[:3, :3] = [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+        X[:3, 3] = self.xyz
+        return X
 
 
 @dataclass(frozen=True)

@@ -145,7 +145,7 @@ class SphereModel:
         for obj in query.fixed:
             k, s = _primitive(obj.shape)
             kinds.append(np.array([k]))
-            poses.append(_transform(obj.X_WO.transform())[None])
+            poses.append(obj.X_WO.matrix()[None])
             sizes.append(s[None])
             body_allowed.append(self.world_allowed[:, None])
             names.append(obj.name)
@@ -156,7 +156,7 @@ class SphereModel:
             # The carried object is one more shape on the TCP body, tested as that body is.
             held = query.attached
             c, r, tc, tr, tch = _cover_shape(held.shape, tol, self.max_spheres)
-            X_BO = self.X_BT @ _transform(held.X_TO.transform())
+            X_BO = self.X_BT @ held.X_TO.matrix()
             g = len(geom_body)
             sphere_geom = np.concatenate([sphere_geom, np.full(len(r), g)])
             centres = np.vstack([centres, c @ X_BO[:3, :3].T + X_BO[:3, 3]])
