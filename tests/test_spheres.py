@@ -16,7 +16,16 @@ from planning.cli.cell_import import main as cell_import
 from planning.compare import ComparisonSettings, run_trial
 from planning.planners.registry import load_planner
 from planning.spheres import kernels
-from planning.spheres.covering import _facets, box_corners, cover_capsule, cover_convex, deep_ball, enclosing_ball, prism_corners, sphere_tree
+from planning.spheres.covering import (
+    _facets,
+    box_corners,
+    cover_capsule,
+    cover_convex,
+    deep_ball,
+    enclosing_ball,
+    prism_corners,
+    sphere_tree,
+)
 from planning.spheres.model import build_sphere_model, cache_path, sphere_model
 from planning.tasks import load_test_set
 
@@ -96,7 +105,7 @@ def mbm_panda(tmp_path_factory) -> Path:
 
 
 def test_the_compiled_kinematics_are_drakes(cell):
-    model = build_sphere_model(cell)
+    model = sphere_model(cell)
     S = model.scene(EMPTY_QUERY).arrays
     poses = kernels.workspace(S)[0]
     plant = cell.plant
@@ -202,16 +211,17 @@ def test_fast_rrtconnect_is_deterministic_and_its_paths_are_certified(cell):
 
 def test_fast_rrtconnect_leaves_a_goal_inside_the_margin_along_a_drake_checked_edge(mbm_panda):
     cell = Cell(mbm_panda)
-    # A 5 cm margin puts the published grasps inside it: the spheres cannot call them free.
-    planner = load_planner("rrtconnect-fast", cell, margin=0.05)
     settings = ComparisonSettings(1, seed=0, time_limit=5.0, simplify=True)
-    escaped = 0
-    for i, task in enumerate(load_test_set(1, cell=cell)):
+    for i, task in enumerate(load_test_set(1, cell=cell)[:3]):
+        # The smallest of these margins that puts the published grasp inside it (as the default
+        # 10 mm does for many): the spheres cannot call it free, so it is left along an edge
+        # Drake validates.
+        margin = next(m for m in np.arange(0.01, 0.1, 0.005) if cell.in_collision(task.goal_q, task.query(cell, margin=m)))
+        planner = load_planner("rrtconnect-fast", cell, margin=float(margin))
         res = planner.plan(task, seed=i, time_limit=5.0, simplify=True)
-        escaped += "escape_states" in res.extra
+        assert res.found and res.extra["escape_states"] >= 1 and res.extra["ends_inside_margin"] == 1, res.extra
         rec, _ = run_trial(cell, planner, task, i, settings)
         assert rec.success and rec.certified, (task.task_id, rec.failure_kind, rec.failure)
-    assert escaped
 
 
 def test_fast_rrtconnect_stops_on_its_check_budget(cell):
@@ -228,7 +238,7 @@ def test_cell_view_draws_the_sphere_model(tmp_path, capsys):
     page = tmp_path / "spheres.html"
     assert cell_view(["--segment", "2", "--at", "goal", "--spheres", "--html", str(page)]) == 0
     out = capsys.readouterr().out
-    assert "sphere model: " in out and " spheres (covering tolerance 5 mm)" in out
+    assert "sphere model: " in out and " spheres (covering tolerance 1 mm)" in out
     assert page.stat().st_size > 100_000
 
 

@@ -20,7 +20,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
 from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.geometry import Shape as DrakeShape
 from pydrake.math import RigidTransform, RollPitchYaw

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import abc
 import enum
-from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -113,6 +113,15 @@ class Planner(abc.ABC):
         except TypeError as exc:
             known = ", ".join(f.name for f in fields(self.options_class))
             raise ValueError(f"{type(self).__name__}: {exc} ({f'its options: {known}' if known else 'it takes no options'}).") from None
+
+    def _resolve_margin(self) -> float:
+        """The clearance (m) this planner keeps from the environment: its ``margin`` option, or
+        the cell's ``planning_margin`` when that is None; written back into the options (so
+        ``run.json`` records the value used). For options classes with a ``margin`` field."""
+        option = self.options.margin
+        margin = float(self.cell.config.planning_margin if option is None else option)
+        self.options = replace(self.options, margin=margin)
+        return margin
 
     def prepare(self, segment: int) -> None:  # noqa: B027 (most planners need no preparation)
         """Called once before a run's trials on ``segment``; raise PlannerUnavailable if the

@@ -28,7 +28,7 @@ Deterministic: the rounding is seeded.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from itertools import islice
 
 import networkx as nx
@@ -87,8 +87,7 @@ class GcsPlanner(Planner):
     def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
-        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
-        self.options = replace(self.options, margin=self.margin)
+        self.margin = self._resolve_margin()
         self._regions: dict[int, list] = {}
         self._graphs: dict[int, nx.Graph] = {}
         self._centres: dict[int, list[np.ndarray]] = {}

@@ -28,7 +28,7 @@ shortcut, TOPP-RA, dense re-check); the optimiser's own duration is kept in
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
@@ -107,8 +107,7 @@ class KtoPlanner(Planner):
     def __init__(self, cell: Cell, **options) -> None:
         super().__init__(cell, **options)
         #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
-        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
-        self.options = replace(self.options, margin=self.margin)
+        self.margin = self._resolve_margin()
         self._checker_context = None  # the distance constraint's checker context, made on first use
 
     def initial_path(self, task: Task, seed: int) -> tuple[np.ndarray, dict]:

@@ -27,7 +27,7 @@ another looks for a solution, so the roadmap it stops with depends on thread tim
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from ompl import base as ob
@@ -122,8 +122,7 @@ class OmplPlanner(Planner):
     def __init__(self, cell, **options) -> None:
         super().__init__(cell, **options)
         #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
-        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
-        self.options = replace(self.options, margin=self.margin)
+        self.margin = self._resolve_margin()
 
     def _make(self, si):
         planner = ALGORITHMS[self.options.algorithm](si)

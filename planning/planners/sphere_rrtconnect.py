@@ -23,7 +23,7 @@ check budget (sphere states and Drake states together), never by the clock.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -43,6 +43,10 @@ ESCAPE_FRACTIONS = (0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
 #: How far the TCP moves (m) along each of its straight escape moves, nearest first (the farthest
 #: of a free run is taken).
 ESCAPE_TRAVEL = (0.01, 0.02, 0.04, 0.06, 0.08, 0.12)
+#: Checks the plain search gets before it starts again from trees seeded with each end's retreat
+#: moves (an end the spheres call free can sit in a pocket the trees cannot grow out of: a grasp
+#: between the objects it reaches for).
+FIRST_TRY_CHECKS = 20_000
 #: The escape tree's Drake checks at most, its reach around the end (rad, per joint) and step (rad).
 ESCAPE_CHECKS = 4000
 ESCAPE_REACH = 1.0
@@ -86,8 +90,7 @@ class SphereRrtConnect(Planner):
 
     def __init__(self, cell, **options) -> None:
         super().__init__(cell, **options)
-        self.margin = float(cell.config.planning_margin if self.options.margin is None else self.options.margin)
-        self.options = replace(self.options, margin=self.margin)
+        self.margin = self._resolve_margin()
         #: The cell's sphere model (built, or read from the cell folder's cache, on first use).
         self.model = sphere_model(cell, tolerance=float(self.options.tolerance), max_spheres=self.options.max_spheres)
 
@@ -102,7 +105,7 @@ class SphereRrtConnect(Planner):
         # Load the compiled kernels now (numba reads its cache on a function's first call, which
         # would otherwise be timed as the first trial's planning).
         lower, upper = cell.lower_limits.astype(float), cell.upper_limits.astype(float)
-        rrt_connect(cell.home, cell.home, lower, upper, 0.1, cell.edge_step, 1, 0, S, *work)
+        rrt_connect(cell.home[None], cell.home[None], lower, upper, 0.1, cell.edge_step, 1, 0, S, *work)
         edge_states_free(cell.home, cell.home, cell.edge_step, S, *work)
         move = cell.config.move(segment)
         if move.carried is not None:  # and cover the carried object (remembered for every task)
@@ -118,23 +121,28 @@ class SphereRrtConnect(Planner):
             "the search would be blocked near every pose; plan this cell with rrtconnect (Drake's exact geometry)."
         )
 
-    def _escape_directions(self, end: np.ndarray, rng: np.random.Generator) -> list[tuple[np.ndarray, tuple[float, ...]]]:
-        """Joint-space directions to leave ``end`` along, each with its distances (rad): first
-        the motions that move the TCP straight along the world's and its own axes (a grasp is
-        left by backing out; J+ e scaled to move the TCP by :data:`ESCAPE_TRAVEL`), then random
-        ones (up to twice :data:`END_RELAX_RADIUS`)."""
+    def _tcp_directions(self, end: np.ndarray) -> list[np.ndarray]:
+        """Joint-space directions that move the TCP straight along the world's and its own axes
+        from ``end``, each scaled to move it 1 m a unit (J+ e): a grasp is left by backing out."""
         cell = self.cell
         J = cell.tcp_jacobian(end)
         R = cell.tcp_pose(end).rotation().matrix()
         pinv = np.linalg.pinv(J)
-        out: list[tuple[np.ndarray, tuple[float, ...]]] = []
+        out = []
         for axis in (*np.eye(3), *R.T):
             for sign in (1.0, -1.0):
                 u = pinv @ (sign * axis)
                 moved = float(np.linalg.norm(J @ u))
                 if moved > 1e-9:
-                    out.append((u / moved, ESCAPE_TRAVEL))
-        n = cell.num_joints
+                    out.append(u / moved)
+        return out
+
+    def _escape_directions(self, end: np.ndarray, rng: np.random.Generator) -> list[tuple[np.ndarray, tuple[float, ...]]]:
+        """Joint-space directions to leave ``end`` along, each with its distances (rad): first
+        the TCP's straight moves (:meth:`_tcp_directions`, by :data:`ESCAPE_TRAVEL` m), then
+        random ones (up to twice :data:`END_RELAX_RADIUS`)."""
+        out = [(u, ESCAPE_TRAVEL) for u in self._tcp_directions(end)]
+        n = self.cell.num_joints
         for _ in range(ESCAPE_DIRECTIONS):
             u = rng.normal(size=n)
             out.append((u / np.linalg.norm(u), tuple(2 * END_RELAX_RADIUS * f for f in ESCAPE_FRACTIONS)))
@@ -150,24 +158,44 @@ class SphereRrtConnect(Planner):
         order = np.flatnonzero(~free)
         return all(validity(qs[i]) for i in (*order[-1:], *order[:-1]))
 
-    def _farther(self, q: np.ndarray, end: np.ndarray, u: np.ndarray, distances: tuple[float, ...], S, work) -> np.ndarray:
+    def _farther(self, q: np.ndarray, end: np.ndarray, u: np.ndarray, distances: tuple[float, ...], S, work) -> tuple[np.ndarray, int]:
         """The farthest state ``end + s u`` of ``distances`` reached from ``q`` along states the
-        spheres call free (``q`` if none): an escape leaves room for the search (a grasp's
-        first free state can sit in a pocket the trees cannot grow out of)."""
+        spheres call free (``q`` if none), and the states checked: an escape leaves room for the
+        search (a grasp's first free state can sit in a pocket the trees cannot grow out of)."""
         step = float(self.options.resolution or self.cell.edge_step)
+        checks = 0
         for s in distances:
             nxt = end + s * u
-            if not self.cell.within_limits(nxt) or not edge_states_free(q, nxt, step, S, *work)[1].all():
+            if not self.cell.within_limits(nxt):
+                break
+            free = edge_states_free(q, nxt, step, S, *work)[1]
+            checks += len(free)
+            if not free.all():
                 break
             q = nxt
-        return q
+        return q, checks
 
-    def _escape(self, end: np.ndarray, S, work, validity: EndRelaxedValidity, rng: np.random.Generator) -> np.ndarray | None:
+    def _retreats(self, root: np.ndarray, S, work) -> tuple[np.ndarray, int]:
+        """Seeds for a tree rooted at ``root`` (free for the spheres): the farthest state the
+        spheres call free along each of the TCP's straight moves (by :data:`ESCAPE_TRAVEL` m),
+        those that moved, (k, n); and the states checked."""
+        seeds, checks = [], 0
+        for u in self._tcp_directions(root):
+            q, c = self._farther(root, root, u, ESCAPE_TRAVEL, S, work)
+            checks += c
+            if not np.array_equal(q, root):
+                seeds.append(q)
+        return np.array(seeds).reshape(-1, self.cell.num_joints), checks
+
+    def _escape(
+        self, end: np.ndarray, S, work, validity: EndRelaxedValidity, rng: np.random.Generator, *, boxed: bool = False
+    ) -> np.ndarray | None:
         """States from ``end`` to one the spheres call free, every edge between them valid for
-        Drake (``end`` alone if the spheres call it free); None if none is found within
-        :data:`ESCAPE_CHECKS` of Drake's checks. First the straight moves of
-        :meth:`_escape_directions`; then a tree grown from ``end`` with Drake's verdicts."""
-        if state_free(end, S, *work):
+        Drake (``end`` alone if the spheres call it free, unless ``boxed``: free, but with no
+        free retreat); None if none is found within :data:`ESCAPE_CHECKS` of Drake's checks.
+        First the straight moves of :meth:`_escape_directions`; then a tree grown from ``end``
+        with Drake's verdicts."""
+        if not boxed and state_free(end, S, *work):
             return end[None]
         cell = self.cell
         step = validity.step(self.options.resolution)
@@ -178,7 +206,7 @@ class SphereRrtConnect(Planner):
                     break  # no clipping: a state on a limit leaves no room for the timed fit
                 if state_free(q, S, *work):
                     if self._edge_valid(end, q, step, S, work, validity):
-                        return np.array([end, self._farther(q, end, u, distances[k + 1 :], S, work)])
+                        return np.array([end, self._farther(q, end, u, distances[k + 1 :], S, work)[0]])
                     break  # this direction's edge collides: the next direction
         nodes, parents = [end], [-1]
         stop = validity.checks + ESCAPE_CHECKS
@@ -238,21 +266,36 @@ class SphereRrtConnect(Planner):
                 extra=notes,
             )
         span = cell.upper_limits - cell.lower_limits
+        lower, upper = cell.lower_limits.astype(float), cell.upper_limits.astype(float)
         extend = float(opts.extend_range or 0.2 * np.linalg.norm(span))
         sphere_step = float(opts.resolution or cell.edge_step)
+        search_seed = int(seed) % (2**31 - 1)
         budget = max(1, opts.max_checks - drake_checks)
         path, checks = rrt_connect(
-            start[-1],
-            goal[-1],
-            cell.lower_limits.astype(float),
-            cell.upper_limits.astype(float),
-            extend,
-            sphere_step,
-            budget,
-            int(seed) % (2**31 - 1),
-            S,
-            *work,
+            start[-1:], goal[-1:], lower, upper, extend, sphere_step, min(budget, FIRST_TRY_CHECKS), search_seed, S, *work
         )
+        if not len(path) and checks < budget:
+            # Start again with each tree seeded by its root's retreat moves; a root the spheres
+            # call free with no free retreat (boxed in by its fat spheres) is left by Drake's verdicts.
+            roots = []
+            for which, chain in (("start", start), ("goal", goal)):
+                seeds, c = self._retreats(chain[-1], S, work)
+                checks += c
+                if not len(seeds) and len(chain) == 1:
+                    validity = validity or EndRelaxedValidity(cell, query, [start_q, goal_q])
+                    before = validity.checks
+                    left = self._escape(chain[0], S, work, validity, rng, boxed=True)
+                    drake_checks += validity.checks - before
+                    if left is not None:
+                        chain = left
+                        start, goal = (left, goal) if which == "start" else (start, left)
+                roots.append(np.vstack([chain[-1:], seeds]))
+            notes["retreat_seeds"] = len(roots[0]) + len(roots[1]) - 2
+            if validity is not None:
+                notes.update(validity.notes(validity.step(opts.resolution)))
+            rest = max(1, opts.max_checks - drake_checks - checks)
+            path, more = rrt_connect(roots[0], roots[1], lower, upper, extend, sphere_step, rest, search_seed, S, *work)
+            checks += more
         total = int(checks) + drake_checks
         result = PlanResult(
             path=None,

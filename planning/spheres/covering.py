@@ -5,7 +5,9 @@ prism, a mesh its convex hull: what Drake's point queries use for a mesh), which
 pieces: the piece whose ball (around its vertices) sticks out furthest past the polytope's face
 planes is halved along its longest extent (in the shape's principal axes), until none sticks
 out more than the tolerance or the cap on spheres is reached. A link (long and round) becomes a
-chain of spheres along it, as hand-made robot sphere models are. A ball around all of a convex
+chain of spheres along it, as hand-made robot sphere models are. Each piece's ball holds all of
+its vertices, centred where it sticks out least past the polytope's faces (:func:`deep_ball`: a
+piece of a flat face gets a large ball centred deep inside). A ball around all of a convex
 piece's vertices holds the piece, and the pieces together are the polytope, so the covering is
 conservative by construction (``tests/test_spheres.py`` also checks it against Drake on random
 configurations); how far it sticks out is the price, and what the tolerance bounds.
@@ -52,7 +54,9 @@ def deep_ball(points: np.ndarray, facets: np.ndarray) -> tuple[np.ndarray, float
         return float(np.max(normals @ c + offsets) + np.max(np.linalg.norm(points - c, axis=1)))
 
     simplex = np.vstack([centre0, centre0 + 0.5 * radius0 * np.eye(3)])  # steps of the piece's size
-    found = minimize(excess, centre0, method="Nelder-Mead", options={"initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-5, "maxiter": 300})
+    found = minimize(
+        excess, centre0, method="Nelder-Mead", options={"initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-5, "maxiter": 300}
+    )
     centre = found.x if found.fun < excess(centre0) else centre0
     return centre, float(np.max(np.linalg.norm(points - centre, axis=1))), excess(centre)
 

@@ -313,24 +313,33 @@ def _joined(nodes, parent, a, ia, ib):
 
 @njit(cache=True)
 def rrt_connect(start, goal, lower, upper, extend, step, max_checks, seed, S, poses, stack, pair_stack):
-    """RRT-Connect from ``start`` to ``goal`` (rad) in the sphere scene ``S``, both free there.
+    """RRT-Connect from ``start`` to ``goal`` (rad) in the sphere scene ``S``.
 
-    Returns (path (k, n) or an empty (0, n) array, checks). Seeds numba's generator with
-    ``seed``; stops after ``max_checks`` state checks."""
+    ``start`` and ``goal`` are (k, n) arrays: each tree's root (row 0, free in the scene) and its
+    seeds (rows 1..k-1: states joined to the root by edges known free, e.g. a grasp's retreat
+    moves), the seeds hung from the root. Returns (path (k, n) from the start's root to the
+    goal's, or an empty (0, n) array; checks). Seeds numba's generator with ``seed``; stops
+    after ``max_checks`` state checks."""
     np.random.seed(seed)
-    n = start.shape[0]
-    cap = min(max_checks + 2, 1024)
+    n = start.shape[1]
+    cap = min(max_checks + 2, 1024) + len(start) + len(goal)
     nodes = np.empty((2, cap, n))
     parent = np.full((2, cap), -1, dtype=np.int64)
-    sizes = np.ones(2, dtype=np.int64)
-    nodes[0, 0], nodes[1, 0] = start, goal
+    sizes = np.empty(2, dtype=np.int64)
+    for t in range(2):
+        rows = start if t == 0 else goal
+        for i in range(len(rows)):
+            nodes[t, i] = rows[i]
+            parent[t, i] = -1 if i == 0 else 0
+        sizes[t] = len(rows)
     checks = 0
     a = 0
     q_rand = np.empty(n)
     while checks < max_checks:
-        if sizes.max() + 1 >= cap and cap < max_checks + 2:
+        most = max_checks + 2 + len(start) + len(goal)
+        if sizes.max() + 1 >= cap and cap < most:
             # A tree grows by at most one node a check: double the room, never past the budget.
-            grown = min(2 * cap, max_checks + 2)
+            grown = min(2 * cap, most)
             more_nodes, more_parent = np.empty((2, grown, n)), np.full((2, grown), -1, dtype=np.int64)
             more_nodes[:, :cap], more_parent[:, :cap] = nodes, parent
             nodes, parent, cap = more_nodes, more_parent, grown

@@ -30,15 +30,16 @@ from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, HalfSpac
 from pydrake.multibody.tree import BodyIndex
 
 from planning.cell.model import Cell
-from planning.cell.query import CellQuery, Shape
+from planning.cell.query import EMPTY_QUERY, CellQuery, Shape
 from planning.files import atomic_path
 from planning.spheres import covering
 from planning.spheres.covering import box_corners, cover_capsule, cover_convex, prism_corners, sphere_tree
+from planning.spheres.kernels import body_poses, workspace
 
 #: The default covering tolerance (m): how far a sphere may stick out past its piece of a link.
-DEFAULT_TOLERANCE = 0.005
+DEFAULT_TOLERANCE = 0.001
 #: The most spheres a single collision shape gets.
-DEFAULT_MAX_SPHERES = 32
+DEFAULT_MAX_SPHERES = 256
 #: A digest of the code that builds a model (this module and the covering's): part of a cached
 #: model's name and content, so a model another version of the code made is never read.
 BUILD_CODE = hashlib.sha256(Path(__file__).read_bytes() + Path(covering.__file__).read_bytes()).hexdigest()[:12]
@@ -284,8 +285,6 @@ class SphereScene:
 
     def touching_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
         """The robot shape pairs whose spheres touch at configuration ``q`` (rad), by name."""
-        from planning.spheres.kernels import body_poses, workspace
-
         poses = workspace(self.arrays)[0]
         body_poses(np.asarray(q, dtype=float), self.arrays, poses)
         X = poses[self.geom_body[self.sphere_geom]]
@@ -388,6 +387,12 @@ def _env_primitive(shape, where: str) -> tuple[int, np.ndarray, np.ndarray]:
     raise SphereModelError(f"{where}: a {type(shape).__name__} in the environment has no primitive form.")
 
 
+def _inboard_joints(cell: Cell) -> dict:
+    """Each body's inboard joint, by the body's index."""
+    plant = cell.plant
+    return {int(plant.get_joint(j).child_body().index()): plant.get_joint(j) for j in plant.GetJointIndices()}
+
+
 def _chain(cell: Cell, robot: list) -> dict:
     """The robot's kinematic chain as arrays, parents first."""
     plant = cell.plant
@@ -403,7 +408,7 @@ def _chain(cell: Cell, robot: list) -> dict:
         "axis": np.zeros((n, 3)),
         "q_index": np.full(n, -1, dtype=np.int64),
     }
-    joints = {int(plant.get_joint(j).child_body().index()): plant.get_joint(j) for j in plant.GetJointIndices()}
+    joints = _inboard_joints(cell)
     for i, b in enumerate(robot):
         joint = joints.get(int(b))
         if joint is None:
@@ -432,7 +437,7 @@ def _ordered_robot_bodies(cell: Cell) -> list:
     """The robot's body indices, every parent before its children."""
     plant = cell.plant
     bodies = list(plant.GetBodyIndices(cell.arm_instance))
-    joints = {int(plant.get_joint(j).child_body().index()): int(plant.get_joint(j).parent_body().index()) for j in plant.GetJointIndices()}
+    joints = {b: int(joint.parent_body().index()) for b, joint in _inboard_joints(cell).items()}
     done: set[int] = set()
     ordered = []
     pending = [int(b) for b in bodies]
@@ -463,8 +468,6 @@ def build_sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_
     robot = _ordered_robot_bodies(cell)
     index = {int(b): i for i, b in enumerate(robot)}
     chain = _chain(cell, robot)
-    from planning.cell.query import EMPTY_QUERY
-
     with cell.checker_for(EMPTY_QUERY) as checker:
         filtered = np.asarray(checker.GetFilteredCollisionMatrix())
     context = plant.CreateDefaultContext()
