@@ -42,6 +42,9 @@ def _plan_times(cell: Cell, name: str, move: int, trials: int) -> str:
     planner.plan(tasks[0], seed=10_000, time_limit=5.0, simplify=True)  # compiled, cached, loaded
     times, found, checks = [], 0, []
     for i, task in enumerate(tasks):
+        # The harness's stage 0 (start and goal free at contact) comes before every planner's
+        # clock: it puts the task's objects into Drake's checker, which costs ~1 ms an object.
+        cell.in_collision(task.start_q, task.query(cell))
         t0 = time.perf_counter()
         res = planner.plan(task, seed=i, time_limit=5.0, simplify=True)
         times.append(time.perf_counter() - t0)

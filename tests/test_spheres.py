@@ -26,7 +26,7 @@ from planning.spheres.covering import (
     prism_corners,
     sphere_tree,
 )
-from planning.spheres.model import build_sphere_model, cache_path, sphere_model
+from planning.spheres.model import cache_path, sphere_model
 from planning.tasks import load_test_set
 
 MACHINE_TENDING = Path(__file__).resolve().parents[1] / "models" / "machine_tending"
