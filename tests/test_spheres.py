@@ -290,3 +290,20 @@ def test_a_robot_whose_spheres_touch_themselves_at_home_is_refused_with_the_pair
     ):
         planner.prepare(2)
     load_planner("rrtconnect-fast", cell).prepare(2)  # the shipped covering is fine
+
+
+def test_fast_rrtconnect_keeps_its_retreats_off_the_joint_limits(cell):
+    # A root with a joint on its limit (as MotionBenchMaker's UR5 problems start and end): a
+    # waypoint there, with the path turning away, makes the timed fit overshoot the limit.
+    from planning.planners.sphere_rrtconnect import LIMIT_ROOM
+
+    planner = load_planner("rrtconnect-fast", cell)
+    task = load_test_set(2, cell=cell)[0]
+    scene = planner.model.scene(task.query(cell, margin=planner.margin))
+    S, work = scene.arrays, kernels.workspace(scene.arrays)
+    root = np.array(task.start_q, dtype=float)
+    root[5] = cell.upper_limits[5]
+    assert kernels.state_free(root, S, *work) and not planner._has_room(root)
+    seeds, checks = planner._retreats(root, S, work)
+    assert len(seeds) and checks > 0
+    assert (seeds >= cell.lower_limits + LIMIT_ROOM).all() and (seeds <= cell.upper_limits - LIMIT_ROOM).all()

@@ -43,6 +43,10 @@ ESCAPE_FRACTIONS = (0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
 #: How far the TCP moves (m) along each of its straight escape moves, nearest first (the farthest
 #: of a free run is taken).
 ESCAPE_TRAVEL = (0.01, 0.02, 0.04, 0.06, 0.08, 0.12)
+#: How far (rad) inside the joint limits an escape's or a retreat's end stays: a waypoint on a
+#: limit, with the path turning away from it, makes the timed cubic fit overshoot the limit
+#: (MotionBenchMaker's UR5 problems start and end within 3 mrad of +-pi).
+LIMIT_ROOM = 0.01
 #: Checks the plain search gets before it starts again from trees seeded with each end's retreat
 #: moves (an end the spheres call free can sit in a pocket the trees cannot grow out of: a grasp
 #: between the objects it reaches for).
@@ -123,18 +127,30 @@ class SphereRrtConnect(Planner):
 
     def _tcp_directions(self, end: np.ndarray) -> list[np.ndarray]:
         """Joint-space directions that move the TCP straight along the world's and its own axes
-        from ``end``, each scaled to move it 1 m a unit (J+ e): a grasp is left by backing out."""
+        from ``end``, each scaled to move it 1 m a unit (J+ e): a grasp is left by backing out.
+        A joint within 2 :data:`LIMIT_ROOM` of a limit is turned inward in the null space of
+        the TCP's translation (the TCP still moves straight), by 2 :data:`LIMIT_ROOM` over the
+        first of :data:`ESCAPE_TRAVEL`: a retreat that kept it on the limit would end there."""
         cell = self.cell
         J = cell.tcp_jacobian(end)
         R = cell.tcp_pose(end).rotation().matrix()
         pinv = np.linalg.pinv(J)
+        null = np.eye(cell.num_joints) - pinv @ J
+        turn = np.zeros(cell.num_joints)
+        rate = 2 * LIMIT_ROOM / ESCAPE_TRAVEL[0]  # rad of the joint per m of the TCP
+        for j in range(cell.num_joints):
+            inward = (
+                1.0 if end[j] < cell.lower_limits[j] + 2 * LIMIT_ROOM else -1.0 if end[j] > cell.upper_limits[j] - 2 * LIMIT_ROOM else 0.0
+            )
+            if inward and null[j, j] > 0.1:
+                turn += inward * rate * null[:, j] / null[j, j]
         out = []
         for axis in (*np.eye(3), *R.T):
             for sign in (1.0, -1.0):
                 u = pinv @ (sign * axis)
                 moved = float(np.linalg.norm(J @ u))
                 if moved > 1e-9:
-                    out.append(u / moved)
+                    out.append(u / moved + turn)
         return out
 
     def _escape_directions(self, end: np.ndarray, rng: np.random.Generator) -> list[tuple[np.ndarray, tuple[float, ...]]]:
@@ -158,11 +174,20 @@ class SphereRrtConnect(Planner):
         order = np.flatnonzero(~free)
         return all(validity(qs[i]) for i in (*order[-1:], *order[:-1]))
 
-    def _farther(self, q: np.ndarray, end: np.ndarray, u: np.ndarray, distances: tuple[float, ...], S, work) -> tuple[np.ndarray, int]:
-        """The farthest state ``end + s u`` of ``distances`` reached from ``q`` along states the
-        spheres call free (``q`` if none), and the states checked: an escape leaves room for the
-        search (a grasp's first free state can sit in a pocket the trees cannot grow out of)."""
+    def _has_room(self, q: np.ndarray) -> bool:
+        """Whether ``q`` (rad) lies :data:`LIMIT_ROOM` inside every joint's limits."""
+        room = np.minimum(LIMIT_ROOM, 0.25 * (self.cell.upper_limits - self.cell.lower_limits))
+        return bool(np.all(q >= self.cell.lower_limits + room) and np.all(q <= self.cell.upper_limits - room))
+
+    def _farther(
+        self, q: np.ndarray, end: np.ndarray, u: np.ndarray, distances: tuple[float, ...], S, work
+    ) -> tuple[np.ndarray | None, int]:
+        """The farthest state ``end + s u`` of ``distances`` (or ``q`` itself) reached from ``q``
+        along states the spheres call free that keeps :data:`LIMIT_ROOM` from the joint limits
+        (None if none does), and the states checked: an escape leaves room for the search (a
+        grasp's first free state can sit in a pocket the trees cannot grow out of)."""
         step = float(self.options.resolution or self.cell.edge_step)
+        best = q if self._has_room(q) else None
         checks = 0
         for s in distances:
             nxt = end + s * u
@@ -173,7 +198,9 @@ class SphereRrtConnect(Planner):
             if not free.all():
                 break
             q = nxt
-        return q, checks
+            if self._has_room(q):
+                best = q
+        return best, checks
 
     def _retreats(self, root: np.ndarray, S, work) -> tuple[np.ndarray, int]:
         """Seeds for a tree rooted at ``root`` (free for the spheres): the farthest state the
@@ -183,7 +210,7 @@ class SphereRrtConnect(Planner):
         for u in self._tcp_directions(root):
             q, c = self._farther(root, root, u, ESCAPE_TRAVEL, S, work)
             checks += c
-            if not np.array_equal(q, root):
+            if q is not None and not np.array_equal(q, root):
                 seeds.append(q)
         return np.array(seeds).reshape(-1, self.cell.num_joints), checks
 
@@ -204,16 +231,23 @@ class SphereRrtConnect(Planner):
                 q = end + s * u
                 if not cell.within_limits(q):
                     break  # no clipping: a state on a limit leaves no room for the timed fit
+                if not any(self._has_room(end + r * u) for r in distances[k:]):
+                    break  # this direction ends on a limit: the next direction
                 if state_free(q, S, *work):
                     if self._edge_valid(end, q, step, S, work, validity):
-                        return np.array([end, self._farther(q, end, u, distances[k + 1 :], S, work)[0]])
-                    break  # this direction's edge collides: the next direction
+                        farther = self._farther(q, end, u, distances[k + 1 :], S, work)[0]
+                        if farther is not None:
+                            return np.array([end, farther])
+                    break  # this direction's edge collides, or ends on a limit: the next direction
         nodes, parents = [end], [-1]
         stop = validity.checks + ESCAPE_CHECKS
+        room = np.minimum(LIMIT_ROOM, 0.25 * (cell.upper_limits - cell.lower_limits))
         for _ in range(10 * ESCAPE_CHECKS):  # each round asks Drake at least once, or returns
             if validity.checks >= stop:
                 break
-            target = rng.uniform(np.maximum(end - ESCAPE_REACH, cell.lower_limits), np.minimum(end + ESCAPE_REACH, cell.upper_limits))
+            target = rng.uniform(
+                np.maximum(end - ESCAPE_REACH, cell.lower_limits + room), np.minimum(end + ESCAPE_REACH, cell.upper_limits - room)
+            )
             near = int(np.argmin(np.linalg.norm(np.array(nodes) - target, axis=1)))
             d = target - nodes[near]
             length = float(np.linalg.norm(d))
