@@ -157,7 +157,7 @@ class SphereRrtConnect(Planner):
         """Joint-space directions to leave ``end`` along, each with its distances (rad): first
         the TCP's straight moves (:meth:`_tcp_directions`, by :data:`ESCAPE_TRAVEL` m), then
         random ones (up to twice :data:`END_RELAX_RADIUS`)."""
-        out = [(u, ESCAPE_TRAVEL) for u in self._tcp_directions(end)]
+        out: list[tuple[np.ndarray, tuple[float, ...]]] = [(u, ESCAPE_TRAVEL) for u in self._tcp_directions(end)]
         n = self.cell.num_joints
         for _ in range(ESCAPE_DIRECTIONS):
             u = rng.normal(size=n)

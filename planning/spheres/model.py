@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,7 @@ from pydrake.geometry import Box, Capsule, Convex, Cylinder, Ellipsoid, HalfSpac
 from pydrake.multibody.tree import BodyIndex
 
 from planning.cell.model import Cell
-from planning.cell.query import EMPTY_QUERY, CellQuery, Shape
+from planning.cell.query import EMPTY_QUERY, AttachedObject, CellQuery, Shape
 from planning.files import atomic_path
 from planning.spheres import covering
 from planning.spheres.covering import box_corners, cover_capsule, cover_convex, prism_corners, sphere_tree
@@ -43,6 +43,9 @@ DEFAULT_MAX_SPHERES = 256
 #: A digest of the code that builds a model (this module and the covering's): part of a cached
 #: model's name and content, so a model another version of the code made is never read.
 BUILD_CODE = hashlib.sha256(Path(__file__).read_bytes() + Path(covering.__file__).read_bytes()).hexdigest()[:12]
+
+#: How many carried objects' robot sides a model keeps (a move carries one object).
+MAX_ROBOT_PARTS = 16
 
 #: Obstacle kinds in :attr:`SphereScene.obstacle_kind` (the kernels' switch).
 BOX, CYLINDER, SPHERE, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
@@ -125,6 +128,8 @@ class SphereModel:
     X_BT: np.ndarray
     tcp_allowed: np.ndarray
     max_spheres: int = DEFAULT_MAX_SPHERES
+    #: The scene's robot side per carried object (:meth:`_robot_part`); not stored.
+    _robot_parts: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def num_spheres(self) -> int:
@@ -150,13 +155,33 @@ class SphereModel:
             sizes.append(s[None])
             body_allowed.append(self.world_allowed[:, None])
             names.append(obj.name)
+        part = self._robot_part(query.attached, tol)
+        geom_body = part["geom_body"]
+        geom_allowed = np.hstack(body_allowed)[geom_body]
+        return SphereScene(
+            model=self,
+            margin=float(query.margin),
+            **part,
+            obstacle_kind=np.ascontiguousarray(np.concatenate(kinds), dtype=np.int64),
+            obstacle_pose=np.ascontiguousarray(np.concatenate(poses), dtype=float),
+            obstacle_size=np.ascontiguousarray(np.concatenate(sizes), dtype=float),
+            geom_allowed=np.ascontiguousarray(geom_allowed, dtype=np.bool_),
+            obstacle_names=tuple(names),
+        )
+
+    def _robot_part(self, held: AttachedObject | None, tolerance: float) -> dict[str, Any]:
+        """The scene's robot side (the robot's spheres, trees and pairs, with ``held`` covered
+        on the TCP body as one more shape, tested as that body is), made once per carried
+        object and kept (a move's tasks all carry the same; the arrays are not to be changed)."""
+        key = (held, tolerance)
+        part = self._robot_parts.get(key)
+        if part is not None:
+            return part
         sphere_geom, centres, radii, geom_body = self.sphere_geom, self.centres, self.radii, self.geom_body
         node_start, node_c, node_r, node_ch = self.node_start, self.node_centres, self.node_radii, self.node_children
         geom_names, pairs = list(self.geom_names), self.self_pairs.reshape(-1, 2)
-        if query.attached is not None:
-            # The carried object is one more shape on the TCP body, tested as that body is.
-            held = query.attached
-            c, r, tc, tr, tch = _cover_shape(held.shape, tol, self.max_spheres)
+        if held is not None:
+            c, r, tc, tr, tch = _cover_shape(held.shape, tolerance, self.max_spheres)
             X_BO = self.X_BT @ held.X_TO.matrix()
             g = len(geom_body)
             sphere_geom = np.concatenate([sphere_geom, np.full(len(r), g)])
@@ -170,31 +195,27 @@ class SphereModel:
             geom_names.append(held.name)
             others = [h for h in range(g) if self.tcp_allowed[self.geom_body[h]]]
             pairs = np.vstack([pairs, np.array([[h, g] for h in others], dtype=np.int64).reshape(-1, 2)])
-        geom_allowed = np.hstack(body_allowed)[geom_body]
-        return SphereScene(
-            model=self,
-            margin=float(query.margin),
-            sphere_geom=sphere_geom,
-            centres=centres,
-            radii=radii,
-            geom_body=np.ascontiguousarray(geom_body, dtype=np.int64),
-            geom_names=tuple(geom_names),
-            node_start=np.ascontiguousarray(node_start, dtype=np.int64),
-            node_centres=np.ascontiguousarray(node_c, dtype=float),
-            node_radii=np.ascontiguousarray(node_r, dtype=float),
-            node_children=np.ascontiguousarray(node_ch, dtype=np.int64),
-            pairs=np.ascontiguousarray(pairs.reshape(-1, 2), dtype=np.int64),
-            obstacle_kind=np.ascontiguousarray(np.concatenate(kinds), dtype=np.int64),
-            obstacle_pose=np.ascontiguousarray(np.concatenate(poses), dtype=float),
-            obstacle_size=np.ascontiguousarray(np.concatenate(sizes), dtype=float),
-            geom_allowed=np.ascontiguousarray(geom_allowed, dtype=np.bool_),
-            obstacle_names=tuple(names),
-        )
+        part = {
+            "sphere_geom": sphere_geom,
+            "centres": centres,
+            "radii": radii,
+            "geom_body": np.ascontiguousarray(geom_body, dtype=np.int64),
+            "geom_names": tuple(geom_names),
+            "node_start": np.ascontiguousarray(node_start, dtype=np.int64),
+            "node_centres": np.ascontiguousarray(node_c, dtype=float),
+            "node_radii": np.ascontiguousarray(node_r, dtype=float),
+            "node_children": np.ascontiguousarray(node_ch, dtype=np.int64),
+            "pairs": np.ascontiguousarray(pairs.reshape(-1, 2), dtype=np.int64),
+        }
+        if len(self._robot_parts) >= MAX_ROBOT_PARTS:
+            self._robot_parts.clear()
+        self._robot_parts[key] = part
+        return part
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The model as plain arrays (for ``np.savez``; read back by :meth:`from_arrays`)."""
         out: dict[str, np.ndarray] = {}
-        for f in self.__dataclass_fields__:
+        for f in (f.name for f in fields(self) if f.init):
             v = getattr(self, f)
             out[f] = np.array(list(v)) if isinstance(v, tuple) else np.asarray(v)
         out["build_code"] = np.asarray(BUILD_CODE)
@@ -204,7 +225,7 @@ class SphereModel:
     def from_arrays(cls, arrays) -> SphereModel:
         """Inverse of :meth:`to_arrays` (numbers and strings only: nothing is unpickled)."""
         kw: dict[str, Any] = {}
-        for name in cls.__dataclass_fields__:
+        for name in (f.name for f in fields(cls) if f.init):
             v = arrays[name]
             if name in ("body_names", "geom_names", "env_names"):
                 kw[name] = tuple(str(s) for s in v.tolist())
