@@ -307,3 +307,33 @@ def test_fast_rrtconnect_keeps_its_retreats_off_the_joint_limits(cell):
     seeds, checks = planner._retreats(root, S, work)
     assert len(seeds) and checks > 0
     assert (seeds >= cell.lower_limits + LIMIT_ROOM).all() and (seeds <= cell.upper_limits - LIMIT_ROOM).all()
+
+
+def test_the_tree_descent_gives_every_spheres_own_verdict(cell):
+    # The compiled check descends ball trees; its verdict must be the one of testing every sphere
+    # against every obstacle and pair its shape is tested against (a node's ball holds the
+    # spheres below it, so skipping a node that reaches nothing skips no touching sphere).
+    task = load_test_set(2, cell=cell)[0]
+    scene = sphere_model(cell).scene(task.query(cell, margin=cell.config.planning_margin))
+    S = scene.arrays
+    work = kernels.workspace(S)
+    qs = np.random.default_rng(11).uniform(cell.lower_limits, cell.upper_limits, size=(60, cell.num_joints))
+
+    def every_sphere(q) -> bool:
+        kernels.body_poses(q, S, work[0])
+        X = work[0][scene.geom_body[scene.sphere_geom]]
+        w = np.einsum("kij,kj->ki", X[:, :3, :3], scene.centres) + X[:, :3, 3]
+        for s, g in enumerate(scene.sphere_geom):
+            for o in np.flatnonzero(scene.geom_allowed[g]):
+                reach = scene.radii[s] + scene.margin
+                if kernels._within(w[s, 0], w[s, 1], w[s, 2], scene.obstacle_kind, scene.obstacle_pose, scene.obstacle_size, o, reach):
+                    return False
+        for g, h in scene.pairs:
+            a, b = scene.sphere_geom == g, scene.sphere_geom == h
+            if (np.linalg.norm(w[a][:, None] - w[b][None], axis=2) <= scene.radii[a][:, None] + scene.radii[b][None]).any():
+                return False
+        return True
+
+    fast = kernels.states_free(qs, S, *work)
+    assert 0.05 < fast.mean() < 0.95  # both verdicts occur
+    assert [bool(f) for f in fast] == [every_sphere(q) for q in qs]
