@@ -337,3 +337,20 @@ def test_the_tree_descent_gives_every_spheres_own_verdict(cell):
     fast = kernels.states_free(qs, S, *work)
     assert 0.05 < fast.mean() < 0.95  # both verdicts occur
     assert [bool(f) for f in fast] == [every_sphere(q) for q in qs]
+
+
+def test_building_a_model_removes_the_files_other_code_versions_cached(cell):
+    # Settings no other test uses, so this test builds (cheaply: one sphere a shape).
+    path = cache_path(cell, 0.25, 1)
+    path.unlink(missing_ok=True)
+    stale = path.with_name(path.name.replace(path.stem.rsplit("-", 1)[1], "000000000000"))
+    other_cell = path.with_name("0123456789abcdef" + path.name[len(cell.fingerprint) :])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stale.write_bytes(b"made by another version of the code")
+    other_cell.write_bytes(b"a model of another (edited) cell")
+    try:
+        sphere_model(cell, tolerance=0.25, max_spheres=1)
+        assert path.is_file() and not stale.exists() and other_cell.exists()
+    finally:
+        other_cell.unlink(missing_ok=True)
+        stale.unlink(missing_ok=True)

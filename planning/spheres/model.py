@@ -579,7 +579,9 @@ def cache_path(cell: Cell, tolerance: float, max_spheres: int) -> Path:
 def sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_spheres: int = DEFAULT_MAX_SPHERES) -> SphereModel:
     """The sphere model of ``cell`` (:func:`build_sphere_model`), read from the cell folder's
     cache when one was made for this cell's fingerprint, else built and cached (a folder that
-    cannot be written to is not an error: the model is then built each time)."""
+    cannot be written to is not an error: the model is then built each time). Building one
+    removes the cached files of the same cell and settings that other code versions made (they
+    are never read)."""
     path = cache_path(cell, tolerance, max_spheres)
     if path.is_file():
         with np.load(path, allow_pickle=False) as data:
@@ -591,6 +593,9 @@ def sphere_model(cell: Cell, *, tolerance: float = DEFAULT_TOLERANCE, max_sphere
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, **model.to_arrays())  # type: ignore[arg-type]
+        for stale in path.parent.glob(f"{cell.fingerprint}-{tolerance * 1000:g}mm-{max_spheres}-*.npz"):
+            if stale != path:
+                stale.unlink(missing_ok=True)
     except OSError:
         pass
     return model
