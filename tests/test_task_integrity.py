@@ -70,6 +70,11 @@ def test_aorrtcs_zero_length_case_is_marked_as_the_straight_edge(cell):
     assert res.found and len(res.path) == 2 and res.extra.get("straight_edge") is True
 
 
-def test_prm_refuses_a_check_budget(cell):
-    with pytest.raises(ValueError, match="prm takes no max_checks"):
-        OmplPlanner(cell, algorithm="prm", max_checks=100)
+def test_prm_stops_on_its_check_budget(cell):
+    """PRM's budget is ended by its validity checker (no Python condition in its second thread):
+    the search stops at exactly the budget's checks, by the budget, long before its clock."""
+    task = load_test_set(1, cell=cell)[0]  # around the beam: not solved in 300 checks
+    res = OmplPlanner(cell, algorithm="prm", max_checks=300).plan(task, seed=0, time_limit=60.0, simplify=False)
+    assert not res.found and res.failure_kind == "budget_exhausted" and res.stopped_by == "budget", res.message
+    assert res.collision_checks == 300
+    assert res.planning_time < 30.0  # ended by the checker, not by the 60 s clock (300 checks take well under 1 s)

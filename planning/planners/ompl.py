@@ -21,7 +21,11 @@ first solution. Paths are returned raw: the harness shortcuts every planner's pa
 way (:mod:`planning.pipeline.shortcut`).
 
 PRM is the exception to seed-determinism: OMPL's PRM grows its roadmap in one thread while
-another looks for a solution, so the roadmap it stops with depends on thread timing.
+another looks for a solution, so the roadmap it stops with depends on thread timing. Its budget
+binds all the same: a Python stop condition asked from PRM's second thread deadlocks on the
+interpreter lock, so PRM's condition is OMPL's own clock, and the validity checker itself ends the
+search (``PlannerTerminationCondition.terminate``) at the budget, calling every later state
+invalid without a check: no milestone or edge is added past the budget.
 """
 
 from __future__ import annotations
@@ -73,7 +77,7 @@ class OmplOptions(PlannerOptions):
             check's finer step (:data:`planning.pipeline.metrics.RAW_CHECK_FACTOR` x the edge
             step).
         max_checks: stop after this many collision checks (or the time limit, whichever
-            comes first); None for no such budget (PRM takes none: see ``__post_init__``).
+            comes first); None for no such budget.
         refine_checks: anytime planners (RRT*, AORRTC) only: once a first solution is found,
             refine it for this many more checks, then stop (never past ``max_checks``); None to
             refine until ``max_checks``. A hard problem gets the whole budget to find a path,
@@ -98,13 +102,6 @@ class OmplOptions(PlannerOptions):
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f"unknown OMPL algorithm {self.algorithm!r}; known: {', '.join(sorted(ALGORITHMS))}.")
-        if self.algorithm == "prm" and self.max_checks is not None:
-            # OMPL's PRM asks its termination condition from its roadmap thread too; a Python
-            # condition there waits for the interpreter lock its solve() holds: a deadlock.
-            raise ValueError(
-                "prm takes no max_checks: OMPL's PRM grows its roadmap in a second thread, where a check budget "
-                "(a Python condition) deadlocks; it stops on its time limit."
-            )
         if self.refine_checks is not None and self.algorithm not in ANYTIME:
             raise ValueError(
                 f"refine_checks is for the anytime planners ({', '.join(sorted(ANYTIME))}); {self.algorithm} stops at its first solution."
@@ -144,11 +141,14 @@ class OmplPlanner(Planner):
         goals = sorted([task.goal_q, *others], key=lambda q: float(np.linalg.norm(q - task.start_q)))
         return goals, task.goal_ik_calls + ik.solver_calls
 
-    def _setup(self, task: Task, query: CellQuery, checks: list[int]):
+    def _setup(self, task: Task, query: CellQuery, checks: list[int], halt: list | None = None):
         """OMPL's problem: the joint-limit box, the validity checker (counting into ``checks``) at
         the edge resolution, the start, the goal configurations (IK; their count and time), and
-        the planner. Returns ``(setup, planner, goals, ik_calls, ik_time, notes)``, the notes
-        for the result's ``extra`` (the ends inside the margin and the finer step, when any)."""
+        the planner. With ``halt``, the checker ends the search at the budget itself: once
+        ``max_checks`` are made it calls ``terminate()`` on the condition ``halt`` holds by then
+        and every later state invalid, uncounted (PRM's budget: see the module's note). Returns
+        ``(setup, planner, goals, ik_calls, ik_time, notes)``, the notes for the result's
+        ``extra`` (the ends inside the margin and the finer step, when any)."""
         cell, n = self.cell, self.cell.num_joints
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
@@ -163,7 +163,12 @@ class OmplPlanner(Planner):
         ik_time = time.perf_counter() - t_ik
         validity = EndRelaxedValidity(cell, query, [task.start_q, *goals])
 
+        budget = self.options.max_checks
+
         def is_valid(state) -> bool:
+            if halt is not None and budget is not None and checks[0] >= budget:
+                halt[0].terminate()
+                return False
             checks[0] += 1
             return validity(np.array(state[0:n]))
 
@@ -190,7 +195,9 @@ class OmplPlanner(Planner):
         # Reseed OMPL's seed generator: every sampler and planner made after this is seeded from it.
         ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
         checks = [0]
-        setup, planner, goals, ik_calls, ik_time, notes = self._setup(task, query, checks)
+        # PRM's condition is OMPL's clock alone, ended at the budget by the checker (module note).
+        halt: list | None = [] if self.options.algorithm == "prm" else None
+        setup, planner, goals, ik_calls, ik_time, notes = self._setup(task, query, checks, halt)
 
         budget = self.options.max_checks
         progress: list[tuple[float, float]] = []
@@ -225,9 +232,9 @@ class OmplPlanner(Planner):
         # The clock is a safety net the budget reaches first: at least SECONDS_PER_CHECK a check.
         time_limit = max(float(time_limit), budget * SECONDS_PER_CHECK) if budget is not None else float(time_limit)
         stop = ob.timedPlannerTerminationCondition(min(time_limit, MAX_TIME_LIMIT))  # no overflow
-        if budget is not None or sample_cost:
-            # Not for PRM (no budget, no cost): it asks its condition from a second thread,
-            # and a Python condition there deadlocks on the interpreter lock.
+        if halt is not None:
+            halt.append(stop)
+        elif budget is not None or sample_cost:
             stop = ob.plannerOrTerminationCondition(stop, ob.PlannerTerminationCondition(out_of_budget))
         t0 = time.perf_counter()
         try:

@@ -61,12 +61,10 @@ _REGISTRY: dict[str, PlannerEntry] = {
     "rrtstar": PlannerEntry(
         "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"
     ),
-    # No check budget for PRM: OMPL grows its roadmap in a second thread, and a Python stop
-    # condition called from it hung a run here; it stops at its first solution (or the clock).
     "prm": PlannerEntry(
         "planning.planners.ompl:OmplPlanner",
-        {"algorithm": "prm"},
-        "OMPL PRM (first solution; not seed-deterministic: OMPL grows its roadmap in a thread)",
+        {"algorithm": "prm", "max_checks": 100000},
+        "OMPL PRM (first solution within 100k checks; not seed-deterministic: OMPL grows its roadmap in a thread)",
     ),
     "aorrtc": PlannerEntry(
         "planning.planners.ompl:OmplPlanner",
