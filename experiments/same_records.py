@@ -21,6 +21,8 @@ from pathlib import Path
 
 from planning.compare.records import TIMING_FIELDS  # the fields that measure the wall clock
 
+#: The notes of the OMPL planners' sphere filter: how verdicts were reached, not what they were.
+SPHERE_FILTER_NOTES = {"sphere_free_checks", "sphere_filter_off"}
 #: Planners whose records depend on thread timing (only their keys are compared).
 NOT_SEED_DETERMINISTIC = {"prm"}
 
@@ -35,9 +37,12 @@ def current_format(record: dict) -> dict:
     """A record as the toolkit writes it now: before #34, a hybrid's fallback flag was the note
     ``extra["fallback"]`` (now the field ``fallback``, None for a planner without one) and a
     certificate that a dense sample refuted was a ``timing_collision`` whose message began
-    "BUG: certified collision-free" (now the kind ``certificate_disagrees``)."""
+    "BUG: certified collision-free" (now the kind ``certificate_disagrees``). The OMPL planners'
+    sphere-filter notes (``sphere_free_checks``, ``sphere_filter_off``: how a verdict was
+    reached, never what it was) are left out, so a run with the filter compares with one without."""
     r = dict(record)
-    extra = dict(r.get("extra") or {})
+    extra = {k: v for k, v in (r.get("extra") or {}).items() if k not in SPHERE_FILTER_NOTES}
+    r["extra"] = extra
     if "fallback" not in r:
         r["fallback"] = extra.pop("fallback", None)
         r["extra"] = extra

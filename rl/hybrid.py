@@ -24,6 +24,7 @@ from planning.cell.model import Cell
 from planning.planners.base import Planner, PlanResult, count
 from planning.planners.kto import KtoOptions, KtoPlanner
 from planning.planners.ompl import OmplOptions, OmplPlanner
+from planning.planners.registry import SEARCH_BUDGET
 from planning.tasks import Task
 from rl.planner import PolicyOptions, PolicyPlanner
 
@@ -43,7 +44,7 @@ class PolicyThenPlannerOptions(PolicyOptions):
     fallback keeps the cell's planning margin."""
 
     fallback: str = "rrtconnect"
-    max_checks: int = count(100000, least=1)
+    max_checks: int = count(SEARCH_BUDGET, least=1)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -210,7 +210,10 @@ def test_a_goal_inside_the_margin_is_planned_at_half_its_clearance_near_it_and_c
     assert cell.in_collision(goal, task.query(cell, margin=cell.config.planning_margin))  # inside the margin
     planner = load_planner("rrtconnect", cell)
     res = planner.plan(near, seed=0, time_limit=60.0, simplify=False)
-    assert res.found and res.extra == {"ends_inside_margin": 1, "check_step": pytest.approx(cell.edge_step * RAW_CHECK_FACTOR)}
+    assert res.found and {k: res.extra[k] for k in ("ends_inside_margin", "check_step")} == {
+        "ends_inside_margin": 1,
+        "check_step": pytest.approx(cell.edge_step * RAW_CHECK_FACTOR),
+    }
     assert "check_step" not in planner.plan(task, seed=0, time_limit=60.0, simplify=False).extra
     rec, _ = run_trial(cell, planner, near, 0, ComparisonSettings(1, seed=0, time_limit=60.0, simplify=True))
     assert rec.success and rec.certified, rec.failure

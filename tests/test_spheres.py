@@ -354,3 +354,49 @@ def test_building_a_model_removes_the_files_other_code_versions_cached(cell):
     finally:
         other_cell.unlink(missing_ok=True)
         stale.unlink(missing_ok=True)
+
+
+def test_the_sphere_filter_gives_drakes_verdict_on_every_state(cell, mbm_panda):
+    """EndRelaxedValidity with the sphere model asks Drake only where the spheres are not free,
+    and its verdict is Drake's alone on every state: uniform ones, states near each end (a grasp
+    inside the margin among them, as the imported Panda's are) and with the carried bobbin."""
+    from planning.planners.validity import EndRelaxedValidity
+
+    rng = np.random.default_rng(41)
+    panda = Cell(mbm_panda)
+    inside = 0
+    # The imported Panda at 4 cm too: its grasps then lie inside the margin.
+    for c, segment, margin in ((cell, 2, cell.config.planning_margin), (panda, 1, panda.config.planning_margin), (panda, 1, 0.04)):
+        model = sphere_model(c)
+        for task in load_test_set(segment, cell=c)[:3]:
+            query = task.query(c, margin=margin)
+            ends = [task.start_q, task.goal_q]
+            uniform = rng.uniform(c.lower_limits, c.upper_limits, size=(300, c.num_joints))
+            near = np.vstack([q + rng.normal(scale=0.08, size=(150, c.num_joints)) for q in ends])
+            states = np.clip(np.vstack([uniform, near, *ends]), c.lower_limits, c.upper_limits)
+            drake = EndRelaxedValidity(c, query, ends)
+            filtered = EndRelaxedValidity(c, query, ends, model.scene(query))
+            assert [filtered(q) for q in states] == [drake(q) for q in states], task.task_id
+            assert 0 < filtered.sphere_free < len(states)  # both kinds of state were met
+            inside += len(drake.inside)
+    assert inside > 0  # ends inside the margin were among them
+    with pytest.raises(ValueError, match="make the scene from this query"):
+        EndRelaxedValidity(cell, EMPTY_QUERY.with_margin(0.01), [cell.home], sphere_model(cell).scene(EMPTY_QUERY))
+
+
+@pytest.mark.parametrize("algorithm", ["rrtconnect", "aorrtc"])
+def test_the_sphere_filter_changes_no_ompl_path(mbm_panda, algorithm):
+    """The same plan, check for check, with and without the filter; the filter answered most of
+    its checks (the notes say how many)."""
+    from planning.planners.ompl import OmplPlanner
+
+    cell = Cell(mbm_panda)
+    plain = OmplPlanner(cell, algorithm=algorithm, max_checks=30_000, sphere_filter=False)
+    fast = OmplPlanner(cell, algorithm=algorithm, max_checks=30_000)
+    assert fast.spheres is not None and plain.spheres is None
+    for i, task in enumerate(load_test_set(1, cell=cell)[:3]):
+        a = plain.plan(task, seed=i, time_limit=120.0, simplify=False)
+        b = fast.plan(task, seed=i, time_limit=120.0, simplify=False)
+        assert a.found == b.found and a.collision_checks == b.collision_checks, task.task_id
+        assert a.path is None or np.array_equal(a.path, b.path)
+        assert "sphere_free_checks" not in a.extra and 0 < b.extra["sphere_free_checks"] <= b.collision_checks

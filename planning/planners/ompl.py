@@ -42,6 +42,7 @@ from planning.cell.ik import solve_ik
 from planning.cell.query import CellQuery
 from planning.planners.base import MAX_TIME_LIMIT, Planner, PlannerOptions, PlanResult, count, distance, step
 from planning.planners.validity import EndRelaxedValidity
+from planning.spheres.model import SphereModel, SphereModelError, sphere_model
 from planning.tasks import Task
 
 ou.setLogLevel(ou.LOG_NONE)
@@ -89,6 +90,12 @@ class OmplOptions(PlannerOptions):
             them) instead of the task's one goal configuration: a goal of several states, the
             nearest to the start (joint space) first, which RRT-Connect's goal tree grows from
             first. The IK is part of the planning time.
+        sphere_filter: ask the cell's sphere model (:mod:`planning.spheres`) first: a state its
+            conservative spheres call free is valid without Drake's check, every other state is
+            Drake's to judge. The verdicts, so the paths, are those of Drake alone (tested); a
+            sphere check costs a few microseconds, Drake's 40-200. The model is built (and
+            cached in the cell folder) when the planner is made; a robot it cannot represent
+            (a joint or shape it names) plans with Drake alone, and every result's notes say why.
     """
 
     algorithm: str = "rrtconnect"
@@ -98,6 +105,7 @@ class OmplOptions(PlannerOptions):
     refine_checks: int | None = count(None, least=1, optional=True)
     margin: float | None = distance()
     goal_branches: bool = False
+    sphere_filter: bool = True
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
@@ -120,6 +128,15 @@ class OmplPlanner(Planner):
         super().__init__(cell, **options)
         #: Clearance (m) kept from the environment: the option, or the cell's planning margin.
         self.margin = self._resolve_margin()
+        #: The cell's sphere model, with ``sphere_filter`` (built, or read from the cell folder's cache).
+        self.spheres: SphereModel | None = None
+        #: Why the sphere filter is off though asked for (a robot the model cannot represent).
+        self.no_spheres = ""
+        if self.options.sphere_filter:
+            try:
+                self.spheres = sphere_model(cell)
+            except SphereModelError as err:
+                self.no_spheres = str(err)
 
     def _make(self, si):
         planner = ALGORITHMS[self.options.algorithm](si)
@@ -147,8 +164,8 @@ class OmplPlanner(Planner):
         the planner. With ``halt``, the checker ends the search at the budget itself: once
         ``max_checks`` are made it calls ``terminate()`` on the condition ``halt`` holds by then
         and every later state invalid, uncounted (PRM's budget: see the module's note). Returns
-        ``(setup, planner, goals, ik_calls, ik_time, notes)``, the notes for the result's
-        ``extra`` (the ends inside the margin and the finer step, when any)."""
+        ``(setup, planner, goals, ik_calls, ik_time, validity, step)``: the validity rule and
+        the edge-check step (rad) give the result's notes once the search is done."""
         cell, n = self.cell, self.cell.num_joints
         space = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
@@ -161,7 +178,7 @@ class OmplPlanner(Planner):
         t_ik = time.perf_counter()
         goals, ik_calls = self._goal_configurations(task, query)
         ik_time = time.perf_counter() - t_ik
-        validity = EndRelaxedValidity(cell, query, [task.start_q, *goals])
+        validity = EndRelaxedValidity(cell, query, [task.start_q, *goals], self.spheres.scene(query) if self.spheres else None)
 
         budget = self.options.max_checks
 
@@ -187,7 +204,7 @@ class OmplPlanner(Planner):
         setup.setGoal(goal_states)
         planner = self._make(si)
         setup.setPlanner(planner)
-        return setup, planner, goals, ik_calls, ik_time, validity.notes(step)
+        return setup, planner, goals, ik_calls, ik_time, validity, step
 
     def _plan(self, task: Task, query: CellQuery, seed: int, time_limit: float) -> PlanResult:
         """Plan ``task`` with every state checked in ``query`` (the task's, with the margin)."""
@@ -197,7 +214,7 @@ class OmplPlanner(Planner):
         checks = [0]
         # PRM's condition is OMPL's clock alone, ended at the budget by the checker (module note).
         halt: list | None = [] if self.options.algorithm == "prm" else None
-        setup, planner, goals, ik_calls, ik_time, notes = self._setup(task, query, checks, halt)
+        setup, planner, goals, ik_calls, ik_time, validity, check_step = self._setup(task, query, checks, halt)
 
         budget = self.options.max_checks
         progress: list[tuple[float, float]] = []
@@ -246,6 +263,9 @@ class OmplPlanner(Planner):
             cost = float(planner.bestCost().value())
             progress.append((planning_time, cost if np.isfinite(cost) else float("nan")))
         exact = bool(status) and setup.haveExactSolutionPath()
+        notes = validity.notes(check_step)
+        if self.no_spheres:
+            notes["sphere_filter_off"] = self.no_spheres
         by_budget = refined() or (budget is not None and checks[0] >= budget)
         stopped_by = "budget" if by_budget else ("time" if planning_time >= float(time_limit) else "solution")
         result = PlanResult(

@@ -41,35 +41,44 @@ class PlannerEntry:
     description: str = ""
 
 
+#: Every sampling planner's check budget: a million states checked. With the sphere filter
+#: (:class:`planning.planners.ompl.OmplOptions`) an OMPL check costs 10-20 us here where most
+#: states are free, so a search the budget ends takes seconds, not minutes: the hard problems of
+#: MotionBenchMaker's narrow sets need 0.4-1M checks. The same for every cell: a straight crossing
+#: of the joint box at the edge step is 650-770 checks for every shipped and imported cell.
+SEARCH_BUDGET = 1_000_000
+#: The anytime planners' refinement after their first solution (checks).
+REFINE_BUDGET = 10_000
+
 _REGISTRY: dict[str, PlannerEntry] = {
     "rrtconnect": PlannerEntry(
-        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": 100000}, "OMPL RRT-Connect (100k checks)"
+        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtconnect", "max_checks": SEARCH_BUDGET}, "OMPL RRT-Connect (1M checks)"
     ),
     "rrtconnect-ik": PlannerEntry(
         "planning.planners.ompl:OmplPlanner",
-        {"algorithm": "rrtconnect", "max_checks": 100000, "goal_branches": True},
-        "OMPL RRT-Connect to every collision-free IK branch of the goal pose (100k checks)",
+        {"algorithm": "rrtconnect", "max_checks": SEARCH_BUDGET, "goal_branches": True},
+        "OMPL RRT-Connect to every collision-free IK branch of the goal pose (1M checks)",
     ),
-    # A sphere check costs a tenth to a thirtieth of a Drake check here: 1M of them take about
-    # the time of the OMPL planners' 100k (seconds at worst), the same search time for each.
     "rrtconnect-fast": PlannerEntry(
         "planning.planners.sphere_rrtconnect:SphereRrtConnect",
-        {"max_checks": 1000000},
+        {"max_checks": SEARCH_BUDGET},
         "RRT-Connect over the cell's sphere model, compiled (numba; 1M sphere checks); proven on the Drake geometry",
     ),
-    "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": 40000}, "OMPL RRT (40k checks)"),
+    "rrt": PlannerEntry("planning.planners.ompl:OmplPlanner", {"algorithm": "rrt", "max_checks": SEARCH_BUDGET}, "OMPL RRT (1M checks)"),
     "rrtstar": PlannerEntry(
-        "planning.planners.ompl:OmplPlanner", {"algorithm": "rrtstar", "max_checks": 40000}, "OMPL RRT* (anytime: 40k checks)"
+        "planning.planners.ompl:OmplPlanner",
+        {"algorithm": "rrtstar", "max_checks": SEARCH_BUDGET, "refine_checks": REFINE_BUDGET},
+        "OMPL RRT* (anytime: a first solution within 1M checks, then 10k checks of refinement)",
     ),
     "prm": PlannerEntry(
         "planning.planners.ompl:OmplPlanner",
-        {"algorithm": "prm", "max_checks": 100000},
-        "OMPL PRM (first solution within 100k checks; not seed-deterministic: OMPL grows its roadmap in a thread)",
+        {"algorithm": "prm", "max_checks": SEARCH_BUDGET},
+        "OMPL PRM (first solution within 1M checks; not seed-deterministic: OMPL grows its roadmap in a thread)",
     ),
     "aorrtc": PlannerEntry(
         "planning.planners.ompl:OmplPlanner",
-        {"algorithm": "aorrtc", "max_checks": 100000, "refine_checks": 10000},
-        "OMPL AORRTC (anytime: a first solution within 100k checks, then 10k checks of refinement)",
+        {"algorithm": "aorrtc", "max_checks": SEARCH_BUDGET, "refine_checks": REFINE_BUDGET},
+        "OMPL AORRTC (anytime: a first solution within 1M checks, then 10k checks of refinement)",
     ),
     "spline": PlannerEntry("planning.planners.spline:SplinePlanner", {}, "cubic spline through IK of the teach points"),
     "gcs": PlannerEntry(

@@ -8,6 +8,11 @@ benchmark's goal beside an obstacle) would make every plan fail; within
 are checked at the harness's raw-check step (:data:`planning.pipeline.metrics.RAW_CHECK_FACTOR`
 x the edge step): near an end inside the margin less margin absorbs the motion between two
 samples (at 0.02 rad, 5 of 100 of MotionBenchMaker's UR5 table_pick paths touched the can).
+
+With a sphere scene (:mod:`planning.spheres`: the robot as conservative spheres, the query's
+objects and margin) a state the spheres call free is valid without asking Drake: the spheres
+hold the robot's collision geometry, so such a state keeps the margin for Drake too, and every
+verdict is the one Drake alone gives (a filter, not another rule: the same paths, sooner).
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ import numpy as np
 from planning.cell.model import Cell
 from planning.cell.query import CellQuery
 from planning.pipeline.metrics import RAW_CHECK_FACTOR
+from planning.spheres.kernels import state_free, workspace
+from planning.spheres.model import SphereScene
 
 #: Around a start or goal that is free but inside the margin, states this close (rad, L2 over
 #: the joints) keep a smaller clearance: room to leave it (at a 1 m lever, 25 cm of travel).
@@ -37,10 +44,18 @@ class EndRelaxedValidity:
         cell: the cell.
         query: the task's query with the planning margin.
         ends: the problem's start and goal configurations (rad).
+        spheres: the cell's sphere model in ``query`` (its margin); a state it calls free is
+            valid without Drake's check (the same verdict, see the module's note). None: every
+            state asks Drake.
     """
 
-    def __init__(self, cell: Cell, query: CellQuery, ends: Sequence[np.ndarray]) -> None:
+    def __init__(self, cell: Cell, query: CellQuery, ends: Sequence[np.ndarray], spheres: SphereScene | None = None) -> None:
+        if spheres is not None and spheres.margin != query.margin:
+            raise ValueError(f"the sphere scene keeps {spheres.margin} m, the query {query.margin} m: make the scene from this query.")
         self.cell, self.query = cell, query
+        self._spheres = (spheres.arrays, *workspace(spheres.arrays)) if spheres is not None else None
+        #: States the spheres called free (valid without a Drake check), of :attr:`checks`.
+        self.sphere_free = 0
         n = cell.num_joints
         #: The ends inside the margin (free at contact or not: the harness judges those).
         self.inside = np.array([q for q in ends if cell.in_collision(q, query)]).reshape(-1, n)
@@ -50,6 +65,9 @@ class EndRelaxedValidity:
 
     def __call__(self, q: np.ndarray) -> bool:
         self.checks += 1
+        if self._spheres is not None and state_free(q, *self._spheres):
+            self.sphere_free += 1
+            return True
         if not self.cell.in_collision(q, self.query):
             return True
         if not len(self.inside):
@@ -66,5 +84,9 @@ class EndRelaxedValidity:
         return float(self.cell.edge_step * RAW_CHECK_FACTOR if len(self.inside) else self.cell.edge_step)
 
     def notes(self, step: float) -> dict:
-        """For a result's ``extra``: the ends inside the margin and the step, when any."""
-        return {"ends_inside_margin": len(self.inside), "check_step": step} if len(self.inside) else {}
+        """For a result's ``extra``: the ends inside the margin and the step, when any; with
+        spheres, how many checks they answered."""
+        notes: dict = {"ends_inside_margin": len(self.inside), "check_step": step} if len(self.inside) else {}
+        if self._spheres is not None:
+            notes["sphere_free_checks"] = self.sphere_free
+        return notes

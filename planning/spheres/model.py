@@ -375,7 +375,17 @@ def _cover_drake(shape, tolerance: float, max_spheres: int, where: str) -> tuple
         points = np.array([hull.vertex(i) for i in range(hull.num_vertices())], dtype=float)
     else:
         raise SphereModelError(f"{where}: a {type(shape).__name__} has no sphere covering; use a box, cylinder, capsule, sphere or mesh.")
-    return cover_convex(points, tolerance, max_spheres)
+    c, r = _cover_points(points.tobytes(), tolerance, max_spheres)
+    return c.copy(), r.copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _cover_points(points: bytes, tolerance: float, max_spheres: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~planning.spheres.covering.cover_convex` of a polytope's vertices (as the bytes of an
+    (n, 3) float array), remembered in this process: a copy of a cell (another folder, an edited
+    scene: another fingerprint, so another cached model) has the same links, and their covering
+    is the build's cost (a Nelder-Mead per piece)."""
+    return cover_convex(np.frombuffer(points, dtype=float).reshape(-1, 3), tolerance, max_spheres)
 
 
 def _env_primitive(shape, where: str) -> tuple[int, np.ndarray, np.ndarray]:
