@@ -5,6 +5,10 @@ in W (3, m), joint angles (n, rad), pose offset to the goal S = [dx, dy, dz, d_a
 d_gamma] (6; m, then rad: see :func:`planning.cell.poses.pose_offset`), done flag (1: 1.0 once the
 TCP is within the success tolerances).
 
+A move whose tasks carry their own objects (an imported problem set's scenario) appends the
+scene's encoding, constant within an episode (:mod:`rl.scene`: each object's centre, rotation
+and half extents); a move whose tasks carry none (the shipped cells') observes Eq. 11 alone.
+
 Action (Eq. 13): joint increments, normalised to [-1, 1]^n and scaled by ``max_step``
 (1.5 degrees a step by default); the result is clipped to the joint limits. Each step checks
 the configuration it arrives at (at most 1.5 degrees per joint from the last one, a few cm of
@@ -54,6 +58,7 @@ from planning.cell.model import Cell
 from planning.cell.poses import pose_error, pose_offset
 from planning.route import JointRoute, taught_route
 from planning.tasks import ORIENTATION_TOLERANCE, POSITION_TOLERANCE, Task, TaskSampler, load_test_set, move_number
+from rl.scene import SceneLayout
 
 #: Largest joint increment per step (rad): 1.5 degrees, as in the paper.
 MAX_JOINT_STEP = float(np.radians(1.5))
@@ -162,9 +167,13 @@ class CellEnv(gym.Env):
         self.route_kind = route_kind
         self.route: JointRoute | None = None
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.cell.num_joints,), dtype=np.float32)
+        #: The objects the observation encodes: those every task of the move carries (none for
+        #: the shipped cells' moves).
+        self.scene = SceneLayout.of_tasks(load_test_set(self.segment, cell=self.cell))
+        scene_low, scene_high = self.scene.bounds()
         # TCP within 2 m of the base, joints within their limits, offsets within 4 m and pi rad.
-        low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0]])
-        high = np.concatenate([[2.0] * 3, self.cell.upper_limits, [4.0] * 3, [np.pi] * 3, [1.0]])
+        low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0], scene_low])
+        high = np.concatenate([[2.0] * 3, self.cell.upper_limits, [4.0] * 3, [np.pi] * 3, [1.0], scene_high])
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self._sampler: TaskSampler | None = None
         self._test_tasks: list[Task] | None = None
@@ -194,7 +203,9 @@ class CellEnv(gym.Env):
     def _observation(self, done: bool) -> np.ndarray:
         X = self._X
         assert self.task is not None, "reset() first"
-        return np.concatenate([X.translation(), self.q, pose_offset(X, self.task.goal_pose), [1.0 if done else 0.0]]).astype(np.float32)
+        return np.concatenate(
+            [X.translation(), self.q, pose_offset(X, self.task.goal_pose), [1.0 if done else 0.0], self._scene_features]
+        ).astype(np.float32)
 
     def _next_task(self) -> Task:
         if self.task_source is TaskSource.TEST:
@@ -254,6 +265,7 @@ class CellEnv(gym.Env):
             raise ValueError(
                 f"task {self.task.task_id} is of segment {int(self.task.segment)}, this env plays segment {int(self.segment)}."
             )
+        self._scene_features = self.scene.encode(self.task)
         self.route = self._route_of(self.task)
         self.q = self.task.start_q.copy()
         self._steps = 0

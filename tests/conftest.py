@@ -4,12 +4,15 @@ cost (``ray``, ``training``, ``browser``, ``notebook``) is ``slow`` too, so the 
 ``pytest -m "not slow"`` and ``pytest -m ray`` (say) picks the Ray tests alone."""
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers_mbm import pack_mbm_archive
 
 from planning.cell.config import DEFAULT_MODEL_DIR
 from planning.cell.model import Cell
+from planning.cli.cell_import import main as cell_import
 from planning.planners.registry import registry_snapshot, restore_registry
 
 #: The markers of costly tests, each of which makes a test slow as well (pyproject.toml lists them).
@@ -54,3 +57,13 @@ def models_without_policies_or_test_sets(tmp_path):
     d = tmp_path / "models"
     shutil.copytree(DEFAULT_MODEL_DIR, d, ignore=shutil.ignore_patterns("test_sets", "policies"))
     return d
+
+
+@pytest.fixture(scope="session")
+def mbm_panda(tmp_path_factory) -> Path:
+    """A cell folder of the Panda's table_pick problems the repository ships
+    (``tests/data/mbm``), imported by ``cell-import mbm``."""
+    tmp = tmp_path_factory.mktemp("mbm-panda")
+    out = tmp / "panda-cell"
+    assert cell_import(["mbm", "--robot", "panda", "--archive", str(pack_mbm_archive(tmp)), "--out", str(out), "--sets", "table_pick"]) == 0
+    return out

@@ -7,12 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers_mbm import pack_mbm_archive
 from scipy.spatial import Delaunay
 
 from planning.cell.model import Cell
 from planning.cell.query import EMPTY_QUERY
-from planning.cli.cell_import import main as cell_import
 from planning.compare import ComparisonSettings, run_trial
 from planning.planners.registry import load_planner
 from planning.spheres import kernels
@@ -94,14 +92,6 @@ def test_a_capsule_covering_holds_the_capsule():
     zc = np.clip(p[:, 2], -0.15, 0.15)
     inside = np.linalg.norm(p - np.column_stack([0 * zc, 0 * zc, zc]), axis=1) <= 0.05
     assert _inside_some_sphere(p[inside], centres, radii).all()
-
-
-@pytest.fixture(scope="module")
-def mbm_panda(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("mbm-spheres")
-    out = tmp / "panda-cell"
-    assert cell_import(["mbm", "--robot", "panda", "--archive", str(pack_mbm_archive(tmp)), "--out", str(out), "--sets", "table_pick"]) == 0
-    return out
 
 
 def test_the_compiled_kinematics_are_drakes(cell):
