@@ -167,9 +167,10 @@ class CellEnv(gym.Env):
         self.route_kind = route_kind
         self.route: JointRoute | None = None
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.cell.num_joints,), dtype=np.float32)
-        #: The objects the observation encodes: those every task of the move carries (none for
-        #: the shipped cells' moves).
-        self.scene = SceneLayout.of_tasks(load_test_set(self.segment, cell=self.cell))
+        #: The objects the observation encodes: those every task of a published move carries
+        #: (its problems, the test set); none for a move whose tasks are drawn (the shipped cells').
+        published = self.cell.config.move(self.segment).published
+        self.scene = SceneLayout.of_tasks(load_test_set(self.segment, cell=self.cell)) if published else SceneLayout()
         scene_low, scene_high = self.scene.bounds()
         # TCP within 2 m of the base, joints within their limits, offsets within 4 m and pi rad.
         low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0], scene_low])
