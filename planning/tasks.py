@@ -27,6 +27,7 @@ from planning.cell.moves import Endpoint, Move
 from planning.cell.poses import pose_from_dict, pose_to_dict
 from planning.cell.query import CellQuery, FixedObject
 from planning.errors import PublishedTasksError, UnknownMoveError
+from planning.scenarios import Scenario, load_scenario, scenario_path
 
 #: Success: TCP within this distance of the goal position (m). Same for every planner.
 POSITION_TOLERANCE = 0.01
@@ -220,6 +221,8 @@ class TaskSampler:
         self._exclude_test_sets = exclude_test_sets
         self._test_sets_read: set[int] = set()
         self._add_excluded(list(exclude) if exclude is not None else [])
+        self._scenarios: dict[int, Scenario | None] = {}
+        self._published: dict[int, list[np.ndarray]] = {}
 
     def _add_excluded(self, tasks: list[Task]) -> None:
         for t in tasks:
@@ -253,10 +256,15 @@ class TaskSampler:
         move = cfg.move(int(segment))
         seg = int(move.number)
         if move.start is None or move.goal is None:
-            raise PublishedTasksError(
-                f"move {seg} ({move.name}) of {cfg.model_dir} has published tasks: its problems are its test set "
-                f"({test_set_path(seg, cfg.test_set_dir)}), and no new ones can be drawn; load them with load_test_set."
-            )
+            scenario = self._scenarios.get(seg) if seg in self._scenarios else load_scenario(cfg.model_dir, move.name, cell.num_joints)
+            self._scenarios[seg] = scenario
+            if scenario is None:
+                raise PublishedTasksError(
+                    f"move {seg} ({move.name}) of {cfg.model_dir} has published tasks: its problems are its test set "
+                    f"({test_set_path(seg, cfg.test_set_dir)}), and no new ones can be drawn without a scenario "
+                    f"({scenario_path(cfg.model_dir, move.name)}, see planning.scenarios); load them with load_test_set."
+                )
+            return self._sample_scenario(seg, scenario)
         start_end, goal_end = move.start, move.goal
         _check_configuration_endpoints(cell, move)
         for _ in range(self.max_attempts):
@@ -292,9 +300,47 @@ class TaskSampler:
             "check its spots and offsets in cell.yaml."
         )
 
+    def _sample_scenario(self, seg: int, scenario: Scenario) -> Task:
+        """A task of the published move ``seg`` drawn from its scenario: a scene, a target, the
+        IK of its grasp; the start and goal free of contact in the scene (the benchmark's
+        validity), the scene never one of the published problems'."""
+        cell = self.cell
+        if seg not in self._published:
+            # A scene is refused when every object lies within TEST_SET_EXCLUSION_RADIUS of its
+            # place in one of the published problems (the test set is never trained on).
+            path = test_set_path(seg, cell.config.test_set_dir)
+            published = load_test_set(seg, path, cell=cell) if path.is_file() else []
+            self._published[seg] = [_scene_centres(t.obstacles, scenario) for t in published if t.obstacles]
+        for _ in range(self.max_attempts):
+            scene = scenario.draw_scene(self.rng)
+            centres = _scene_centres(scene, scenario)
+            if any(np.max(np.linalg.norm(centres - other, axis=1)) < TEST_SET_EXCLUSION_RADIUS for other in self._published[seg]):
+                continue
+            target = scenario.targets[int(self.rng.integers(len(scenario.targets)))]
+            goal = scenario.grasp_pose(scene, target)
+            query = CellQuery(fixed=scene)
+            if cell.in_collision(scenario.start_q, query):
+                continue
+            goal_q, calls = self._ik(goal, query)
+            if goal_q is None:
+                continue
+            task = Task(seg, f"{self.id_prefix}-s{seg}-{self.drawn:04d}", scenario.start_q, goal, goal_q, np.zeros((0, 3)), calls, scene)
+            self.drawn += 1
+            return task
+        raise RuntimeError(
+            f"no collision-free task of segment {seg} from its scenario {scenario.path} in {self.max_attempts} draws: "
+            "check its objects, variations and grasp."
+        )
+
     def sample_many(self, segment: int, n: int) -> list[Task]:
         """``n`` tasks of one segment, in draw order."""
         return [self.sample(segment) for _ in range(n)]
+
+
+def _scene_centres(objects: tuple[FixedObject, ...], scenario: Scenario) -> np.ndarray:
+    """The centres (W, m) of a scene's objects, in the scenario's order."""
+    by_name = {o.name: o for o in objects}
+    return np.array([by_name[o.name].X_WO.xyz if o.name in by_name else (np.inf,) * 3 for o in scenario.objects])
 
 
 # ---------------------------------------------------------------------- frozen test sets

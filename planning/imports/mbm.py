@@ -24,13 +24,20 @@ from planning.files import atomic_path
 from planning.imports.cell_folder import ImportSource, write_cell
 from planning.imports.moveit import MoveItProblem, read_problem
 from planning.imports.robot import import_robot
+from planning.scenarios import SCENARIO_DIR
 
 #: The archive's name and where ``make mbm-data`` puts it (the repository's ``.cache/mbm/``, or
 #: ``$CELL_PLANNING_DATA``).
 ARCHIVE_NAME = "vamp_planner-0.6.4.tar.gz"
 #: The problem sets of every robot but Baxter, in MotionBenchMaker's order.
 PROBLEM_SETS = ("table_pick", "table_under_pick", "box", "bookshelf_small", "bookshelf_tall", "bookshelf_thin", "cage")
-LICENCE = "the problems and the archive Apache-2.0 (VAMP, KavrakiLab); the robot models BSD-3-Clause (robowflex_resources)"
+LICENCE = (
+    "the problems and the archive Apache-2.0 (VAMP, KavrakiLab); the robot models BSD-3-Clause (robowflex_resources); "
+    "the scenarios BSD-3-Clause (motion_bench_maker's configs, KavrakiLab)"
+)
+#: The scenarios transcribed from MotionBenchMaker's configs (``<robot>/<set>.yaml``): copied into
+#: an imported cell's ``scenarios/`` so that tasks like a set's problems can be drawn for training.
+SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 
 
 @dataclass(frozen=True)
@@ -137,5 +144,10 @@ def import_mbm(
         write_cell(
             cell_dir, imported, problems, home=home, acceleration_limits=dict(zip(imported.joints, spec.acceleration_limits)), source=source
         )
+        for name in sets:  # the scenarios the toolkit has transcribed (planning.scenarios): tasks like the set's can be drawn
+            known = SCENARIOS / robot / f"{name}.yaml"
+            if known.is_file():
+                (cell_dir / SCENARIO_DIR).mkdir(exist_ok=True)
+                shutil.copyfile(known, cell_dir / SCENARIO_DIR / known.name)
         shutil.rmtree(cell_dir / ".cache", ignore_errors=True)  # the models prepared at the temporary path
     return out
