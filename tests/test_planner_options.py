@@ -64,3 +64,13 @@ def test_the_settings_object_carries_the_options():
     assert ComparisonSettings.from_json(legacy).planner_options == {}
     with pytest.raises(SettingsError, match="planner_options"):
         ComparisonSettings(1, planner_options={"rrtconnect": {"max_checks": [1, 2]}})
+
+
+def test_null_unsets_an_optional_option():
+    from planning.cli.compare_options import planner_options
+
+    assert planner_options(["aorrtc.refine_checks=null", "rrtconnect.max_checks=200000", "kto.solver=snopt"]) == {
+        "aorrtc": {"refine_checks": None},
+        "rrtconnect": {"max_checks": 200000},
+        "kto": {"solver": "snopt"},
+    }

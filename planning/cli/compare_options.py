@@ -124,7 +124,7 @@ def take_resumed_settings(args) -> str | None:
 
 def planner_options(given: list[str]) -> dict[str, dict]:
     """``--planner-option`` values as options by planner (a value read as YAML: 200000, 0.5,
-    true, a word).
+    true, null for None (an option's "none": ``aorrtc.refine_checks=null``), a word).
 
     Raises:
         ValueError: a value that is not ``PLANNER.OPTION=VALUE``, or an option given twice.
@@ -141,5 +141,5 @@ def planner_options(given: list[str]) -> dict[str, dict]:
         if option.strip() in options:
             raise ValueError(f"--planner-option {planner}.{option.strip()} is given twice.")
         parsed = yaml.safe_load(value)
-        options[option.strip()] = parsed if isinstance(parsed, (bool, int, float)) else value.strip()
+        options[option.strip()] = parsed if parsed is None or isinstance(parsed, (bool, int, float)) else value.strip()
     return out
