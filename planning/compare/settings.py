@@ -128,8 +128,8 @@ class ComparisonSettings:
             raise SettingsError("planner_options", f"must map planner names to their options, got {options!r}.")
         for name, given in options.items():
             for key, value in given.items():
-                if not isinstance(key, str) or not isinstance(value, (bool, int, float, str)) or value != value:
-                    raise SettingsError("planner_options", f"{name}.{key} must be a number, a truth value or a word, got {value!r}.")
+                if not isinstance(key, str) or not (value is None or isinstance(value, (bool, int, float, str))) or value != value:
+                    raise SettingsError("planner_options", f"{name}.{key} must be a number, a truth value, a word or None, got {value!r}.")
 
     def to_json(self) -> dict:
         """The recorded settings (:data:`RECORDED_SETTINGS`) as JSON values."""
