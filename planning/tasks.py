@@ -108,11 +108,12 @@ class Task:
         planner is handed, so that nothing it does reaches the harness's task."""
         return replace(self, goal_pose=RigidTransform(self.goal_pose))
 
-    def query(self, cell: Cell, *, margin: float = 0.0) -> CellQuery:
+    def query(self, cell: Cell, *, margin: float = 0.0, self_margin: float = 0.0) -> CellQuery:
         """The collision query this task is planned in: its move's carried and standing
         objects on its spots (:meth:`Cell.move_query`) and its own obstacles, with clearance
-        ``margin`` (m) from the environment."""
+        ``margin`` (m) from the environment and ``self_margin`` (m) between the arm's links."""
         query = cell.move_query(cell.config.move(int(self.segment)), self.spots, margin=margin)
+        query = replace(query, self_margin=self_margin) if self_margin else query
         return replace(query, fixed=query.fixed + self.obstacles) if self.obstacles else query
 
     def to_dict(self) -> dict:

@@ -73,7 +73,7 @@ class PolicyThenPlanner(Planner):
         collision-free and that keeps the fallback's margin (the start is always usable)."""
         cell = self.cell
         first_bad = free_prefix(cell, task, path)
-        query = task.query(cell, margin=self.fallback.margin)
+        query = self.fallback.planning_query(task, self.fallback.margin)
         for k in range(first_bad - 1, 0, -1):
             if not cell.in_collision(path[k], query):
                 return k

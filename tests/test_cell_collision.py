@@ -269,3 +269,20 @@ def test_a_poses_matrix_is_its_drake_transform():
         pose = ObjectPose(tuple(rng.normal(size=3)), tuple(rng.uniform(-4.0, 4.0, size=3)))
         np.testing.assert_allclose(pose.matrix(), pose.transform().GetAsMatrix4(), atol=1e-14)
     np.testing.assert_array_equal(ObjectPose((0.1, 0.2, 0.3)).matrix()[:3, :3], np.eye(3))
+
+
+def test_a_self_margin_keeps_the_arms_links_apart_and_the_environment_margin_does_not(cell):
+    """``CellQuery.self_margin`` pads the arm's own pairs (Drake's robot-robot padding), the
+    margin the environment's only: a configuration whose nearest pair is two of the arm's links
+    at d is in collision with a self margin above d and free with one below it."""
+    folded = np.radians([0, -60, 150, 0, -90, 0])  # the wrist in the upper arm
+    for q in np.linspace(folded, cell.home, 200):
+        c = cell.clearance(q, NONE)
+        if 0.004 < c.distance < 0.02 and c.body_a in ARM_BODIES and c.body_b in ARM_BODIES:
+            break
+    else:
+        raise AssertionError("no configuration with a self pair at 4-20 mm on the line")
+    d = c.distance
+    assert cell.in_collision(q, CellQuery(self_margin=d + 0.002))
+    assert not cell.in_collision(q, CellQuery(self_margin=d - 0.002))
+    assert CellQuery(margin=0.01, self_margin=0.003).with_margin(0.001).self_margin == 0.001  # capped by the margin

@@ -20,7 +20,7 @@ from planning.cli.cell_import import main as cell_import
 from planning.compare import ComparisonSettings, load_records, run_trial
 from planning.errors import CellModelError, PublishedTasksError
 from planning.failures import FailureKind
-from planning.imports.cell_folder import IMPORTED_PLANNING_MARGIN
+from planning.imports.cell_folder import IMPORTED_PLANNING_MARGIN, IMPORTED_SELF_MARGIN
 from planning.planners.registry import load_planner
 from planning.tasks import TaskSampler, load_test_set
 
@@ -42,6 +42,7 @@ def test_the_import_holds_the_published_problems(imported):
     cell = Cell(imported)
     assert [m.name for m in cell.config.moves] == ["table_pick", "bookshelf_small"] and all(m.published for m in cell.config.moves)
     assert cell.num_joints == 7 and cell.config.planning_margin == IMPORTED_PLANNING_MARGIN == 0.002
+    assert cell.config.planning_self_margin == IMPORTED_SELF_MARGIN == 0.001
     tasks = load_test_set(1, cell=cell)
     assert [t.task_id for t in tasks] == ["table_pick-0001", "table_pick-0002"]
     request = yaml.safe_load((DATA / "problems/table_pick_panda/request0001.yaml").read_text())

@@ -355,11 +355,13 @@ def test_the_sphere_filter_gives_drakes_verdict_on_every_state(cell, mbm_panda):
     rng = np.random.default_rng(41)
     panda = Cell(mbm_panda)
     inside = 0
-    # The imported Panda at 4 cm too: its grasps then lie inside the margin.
-    for c, segment, margin in ((cell, 2, cell.config.planning_margin), (panda, 1, panda.config.planning_margin), (panda, 1, 0.04)):
+    # The imported Panda at 4 cm too (its grasps then lie inside the margin), and with a self
+    # margin of 4 mm (its links' spheres then meet Drake's robot-robot padding).
+    cases = ((cell, 2, cell.config.planning_margin, 0.0), (panda, 1, panda.config.planning_margin, 0.001), (panda, 1, 0.04, 0.004))
+    for c, segment, margin, self_margin in cases:
         model = sphere_model(c)
         for task in load_test_set(segment, cell=c)[:3]:
-            query = task.query(c, margin=margin)
+            query = task.query(c, margin=margin, self_margin=self_margin)
             ends = [task.start_q, task.goal_q]
             uniform = rng.uniform(c.lower_limits, c.upper_limits, size=(300, c.num_joints))
             near = np.vstack([q + rng.normal(scale=0.08, size=(150, c.num_joints)) for q in ends])

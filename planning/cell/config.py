@@ -81,6 +81,9 @@ class CellConfig:
     #: its moves): the carried object's bore the viewer draws, Regions 1 and 2, the teach points.
     textile: TextileLayout | None = None
     planning_margin: float = DEFAULT_PLANNING_MARGIN
+    #: Clearance (m) the searching planners keep between the arm's own links (0: contact, the
+    #: shipped cells'); a planner setting, at most ``planning_margin`` where a planner uses it.
+    planning_self_margin: float = 0.0
     #: The numeric IK's settings (``ik:`` in cell.yaml): the posture it is pulled towards (rad;
     #: None: the UR5's elbow-up posture on a UR5, the middle of the joint limits otherwise),
     #: how many initial guesses it tries and their spread around that posture (rad).
@@ -164,6 +167,7 @@ def load_cell_config(model_dir: str | Path | None = None, filename: str = "cell.
         jerk_limits=np.array(spec.jerk_limits) if spec.jerk_limits is not None else DEFAULT_JERK_FACTOR * acceleration,
         tool_down_rpy=np.radians(spec.tool_down_rpy_deg),
         planning_margin=float(spec.planning_margin),
+        planning_self_margin=float(spec.planning_self_margin),
         ik_nominal=_joint_values(ik.nominal_deg, slides) if ik.nominal_deg is not None else None,
         ik_seeds=ik.seeds,
         ik_seed_spread=float(ik.seed_spread),

@@ -7,8 +7,8 @@ and tasks, taken from the parsed content, so comments, whitespace and key order 
 - the arm and scene model files (URDF/SDF), canonicalised XML (C14N 2.0, comments and
   whitespace between elements dropped), and the bytes of every mesh file they name (relative
   paths, ``file://`` and ``package://`` URIs through the cell's package map);
-- ``cell.yaml``'s parsed data, keys sorted, without ``planning_margin`` (a planner's setting:
-  changing it changes no task, region or policy) and ``package_map`` (where files lie).
+- ``cell.yaml``'s parsed data, keys sorted, without ``planning_margin`` and ``planning_self_margin`` (planners' settings:
+  changing them changes no task, region or policy) and ``package_map`` (where files lie).
 
 Every artifact stores the fingerprint of its cell; :func:`check_artifact` refuses one made for
 another cell (or made before fingerprints existed) with :class:`StaleArtifactError`, which names
@@ -32,7 +32,7 @@ from planning.errors import CellModelError
 FINGERPRINT_LENGTH = 16
 #: ``cell.yaml`` keys that are settings of the planners, not of the cell, or where files lie
 #: (the files a package map leads to are hashed themselves).
-NOT_FINGERPRINTED = ("planning_margin", "package_map")
+NOT_FINGERPRINTED = ("planning_margin", "planning_self_margin", "package_map")
 #: The key artifacts store their cell's fingerprint under.
 FINGERPRINT_KEY = "cell_fingerprint"
 

@@ -447,6 +447,8 @@ class Cell:
                 self._checker.AddCollisionShapeToFrame(_OBJECT_GROUP, self._tcp, held.shape.drake(), held.X_TO.transform())
         if query.margin != have.margin:
             self._checker.SetPaddingAllRobotEnvironmentPairs(query.margin)
+        if query.self_margin != have.self_margin:
+            self._checker.SetPaddingAllRobotRobotPairs(query.self_margin)
         self._applied = query
 
     @contextmanager
@@ -476,7 +478,8 @@ class Cell:
 
     def in_collision(self, q: ArrayLike, query: CellQuery) -> bool:
         """True if configuration ``q`` (rad) touches or penetrates anything (self, environment,
-        ``query``'s objects), or comes closer to the environment than ``query.margin``.
+        ``query``'s objects), or comes closer to the environment than ``query.margin`` or to
+        its own links than ``query.self_margin``.
 
         Without a margin it uses SceneGraph's ``HasCollisions`` on this cell's own context, which
         carries the same geometry (query objects included) and filters as the collision
@@ -486,7 +489,7 @@ class Cell:
         q = self.check_configuration(q)
         with self._lock:
             self._apply(query)
-            if query.margin > 0.0:
+            if query.margin > 0.0 or query.self_margin > 0.0:
                 return not self._checker.CheckConfigCollisionFree(q)
             self.plant.SetPositions(self._plant_context, q)
             return bool(self._context.GetQueryObject().HasCollisions())

@@ -164,12 +164,15 @@ class CellQuery:
         attached: the object the tool carries, if any.
         fixed: objects added to the world.
         margin: clearance (m) the arm and its attached object must keep from the environment
-            (the scene and the fixed objects); self-collision is unaffected. 0 is plain contact.
+            (the scene and the fixed objects). 0 is plain contact.
+        self_margin: clearance (m) the arm's links (and its attached object) must keep from
+            each other, where the cell checks the pair; 0 is plain contact.
     """
 
     attached: AttachedObject | None = None
     fixed: tuple[FixedObject, ...] = ()
     margin: float = 0.0
+    self_margin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.attached is not None and not isinstance(self.attached, AttachedObject):
@@ -179,14 +182,16 @@ class CellQuery:
             if not isinstance(f, FixedObject):
                 raise TypeError(f"fixed must hold FixedObjects, got {type(f).__name__}.")
         object.__setattr__(self, "fixed", fixed)
-        m = float(self.margin)
-        if not (math.isfinite(m) and m >= 0.0):
-            raise ValueError(f"margin must be a non-negative distance in m, got {self.margin!r}.")
-        object.__setattr__(self, "margin", m)
+        for name in ("margin", "self_margin"):
+            m = float(getattr(self, name))
+            if not (math.isfinite(m) and m >= 0.0):
+                raise ValueError(f"{name} must be a non-negative distance in m, got {getattr(self, name)!r}.")
+            object.__setattr__(self, name, m)
 
     def with_margin(self, margin: float) -> CellQuery:
-        """The same objects with clearance ``margin`` (m)."""
-        return replace(self, margin=margin)
+        """The same objects with clearance ``margin`` (m) from the environment, and a self margin
+        of at most that (``with_margin(0.0)``: plain contact everywhere, the geometric distances)."""
+        return replace(self, margin=margin, self_margin=min(self.self_margin, float(margin)))
 
     def with_fixed(self, *objects: FixedObject) -> CellQuery:
         """The same query with ``objects`` added to the world."""

@@ -208,6 +208,12 @@ class CellFile(KeyedMapping):
         le=0.1,
         description="clearance the searching planners keep (m), 0 to 0.1; a planner setting",
     )
+    planning_self_margin: Number = Field(
+        default=0.0,
+        ge=0.0,
+        le=0.1,
+        description="clearance the searching planners keep between the arm's own links (m), 0 to 0.1 (default 0: contact); a planner setting",
+    )
     ik: IkSettings | None = Field(default=None, description="the numeric IK's settings")
     objects: dict[str, ObjectSpec] = Field(default={}, description="objects the moves carry or have standing")
     spots: dict[str, Box] = Field(default={}, description="boxes in W (m) the moves' endpoints are drawn in")

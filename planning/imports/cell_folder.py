@@ -5,9 +5,9 @@ published problems (:mod:`planning.imports.moveit`), each task with its own obst
 A problem is valid as the benchmark's is: its start and goal free of contact. A problem whose
 start or goal is in collision in the imported geometry is kept as it is published; the
 comparison reports it as ``invalid_start`` or ``invalid_goal``. The searching planners keep the
-imported cell's planning margin (:data:`IMPORTED_PLANNING_MARGIN`) everywhere else, and near an
-end that is free but closer than that (:data:`planning.planners.validity.END_RELAX_RADIUS`) half
-the end's own clearance.
+imported cell's planning margin (:data:`IMPORTED_PLANNING_MARGIN`) everywhere else and
+:data:`IMPORTED_SELF_MARGIN` between the arm's own links, and near an end that is free but closer
+than that (:data:`planning.planners.validity.END_RELAX_RADIUS`) half the end's own clearance.
 """
 
 from __future__ import annotations
@@ -29,6 +29,10 @@ from planning.imports.robot import ImportedRobot
 #: objects), and enough for the certificate to prove the paths (its floor is 0.1 mm). On the
 #: Panda's `cage`, rrtconnect-fast solved 99 of 100 at 2 mm, 90 at 10 mm, every success certified.
 IMPORTED_PLANNING_MARGIN = 0.002
+#: The clearance (m) an imported cell's planners keep between the arm's own links: without it the
+#: anytime planners' shortest paths fold the UR5's forearm onto its wrist to within 0.1 mm (9 of
+#: AORRTC's 77 `table_under_pick` paths), closer than the certificate proves.
+IMPORTED_SELF_MARGIN = 0.001
 #: The scene every imported problem's obstacles are added to: nothing but the world.
 EMPTY_SCENE = """<?xml version="1.0"?>
 <sdf version="1.9">
@@ -90,6 +94,7 @@ def write_cell(
         "acceleration_limits": [float(acceleration_limits[j]) for j in joints],
         "tool_down_rpy_deg": [180.0, 0.0, 0.0],
         "planning_margin": IMPORTED_PLANNING_MARGIN,
+        "planning_self_margin": IMPORTED_SELF_MARGIN,
         "moves": [{"name": name, "tasks": "published", "reward_route": "straight"} for name in sets],
     }
     (out / "cell.yaml").write_text(_yaml_header(source, robot) + yaml.safe_dump(cell_yaml, sort_keys=False, width=140))

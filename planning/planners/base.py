@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from planning.cell.model import Cell
+from planning.cell.query import CellQuery
 from planning.failures import FailureKind, StopReason, parse_enum
 from planning.tasks import Task
 
@@ -122,6 +123,12 @@ class Planner(abc.ABC):
         margin = float(self.cell.config.planning_margin if option is None else option)
         self.options = replace(self.options, margin=margin)
         return margin
+
+    def planning_query(self, task: Task, margin: float) -> CellQuery:
+        """The query a planner keeping ``margin`` (m) from the environment plans ``task`` in:
+        its objects, ``margin``, and the cell's ``planning_self_margin`` (m) between the arm's
+        own links (at most ``margin``: a planner at contact keeps contact from itself too)."""
+        return task.query(self.cell, margin=margin, self_margin=min(float(margin), self.cell.config.planning_self_margin))
 
     def prepare(self, segment: int) -> None:  # noqa: B027 (most planners need no preparation)
         """Called once before a run's trials on ``segment``; raise PlannerUnavailable if the

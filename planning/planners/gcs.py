@@ -153,7 +153,7 @@ class GcsPlanner(Planner):
     def _plan(self, task: Task, seg: int, seed: int) -> PlanResult:
         regions = self._regions[seg]
         t0 = time.perf_counter()
-        entry_query = task.query(self.cell, margin=self.margin)
+        entry_query = self.planning_query(task, self.margin)
         ends = {name: self._entry(seg, q, entry_query) for name, q in (("start", task.start_q), ("goal", task.goal_q))}
         where = [name for name, p in ends.items() if p is None]
         if where:

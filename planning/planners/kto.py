@@ -187,7 +187,7 @@ class KtoPlanner(Planner):
                 status = result.get_solution_result().name if result is not None else "no solver available"
                 return None, float("nan"), f"{solver_name or 'no solver'} found no feasible trajectory ({status})"
             path, s_of = _sampled(traj, task)
-            margin_query = task.query(cell, margin=self.margin)
+            margin_query = self.planning_query(task, self.margin)
             bad = np.flatnonzero(~cell.edges_collision_free(list(zip(path[:-1], path[1:])), margin_query))
             if bad.size == 0:
                 return path, float(traj.end_time() - traj.start_time()), ""

@@ -145,7 +145,7 @@ class OmplPlanner(Planner):
         return planner
 
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
-        return self._plan(task, task.query(self.cell, margin=self.margin), seed, time_limit)
+        return self._plan(task, self.planning_query(task, self.margin), seed, time_limit)
 
     def _goal_configurations(self, task: Task, query: CellQuery) -> tuple[list[np.ndarray], int]:
         """The goal configurations to plan to (rad): the task's, and with ``goal_branches`` every

@@ -268,7 +268,7 @@ class SphereRrtConnect(Planner):
     def plan(self, task: Task, *, seed: int, time_limit: float, simplify: bool) -> PlanResult:
         t0 = time.perf_counter()
         cell, opts = self.cell, self.options
-        query = task.query(cell, margin=self.margin)
+        query = self.planning_query(task, self.margin)
         scene = self.model.scene(query)
         S = scene.arrays
         work = workspace(S)

@@ -50,8 +50,11 @@ class EndRelaxedValidity:
     """
 
     def __init__(self, cell: Cell, query: CellQuery, ends: Sequence[np.ndarray], spheres: SphereScene | None = None) -> None:
-        if spheres is not None and spheres.margin != query.margin:
-            raise ValueError(f"the sphere scene keeps {spheres.margin} m, the query {query.margin} m: make the scene from this query.")
+        if spheres is not None and (spheres.margin, spheres.self_margin) != (query.margin, query.self_margin):
+            raise ValueError(
+                f"the sphere scene keeps {spheres.margin} m (and {spheres.self_margin} m between the arm's links), the query "
+                f"{query.margin} m ({query.self_margin} m): make the scene from this query."
+            )
         self.cell, self.query = cell, query
         self._spheres = (spheres.arrays, *workspace(spheres.arrays)) if spheres is not None else None
         #: States the spheres called free (valid without a Drake check), of :attr:`checks`.

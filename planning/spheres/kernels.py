@@ -7,7 +7,7 @@ Compiled with numba (``cache=True``: the machine code is written beside this mod
 scene's :attr:`~planning.spheres.model.SphereScene.arrays` tuple (``S``) and a
 :func:`workspace` of scratch arrays, so a check allocates nothing. A configuration is free when
 no sphere of a shape comes within the margin (m) of an obstacle the shape is tested against and
-no two spheres of a tested shape pair touch. Each shape's spheres sit under a tree of bounding
+no two spheres of a tested shape pair come within the self margin (m) of each other. Each shape's spheres sit under a tree of bounding
 balls (:func:`planning.spheres.covering.sphere_tree`), descended only where a ball reaches
 something, and a node's centre is carried into W only when it is tested. Units: m, rad.
 """
@@ -20,7 +20,7 @@ from numba import njit
 # Positions in SphereScene.arrays.
 _PARENT, _KIND, _X_PF, _X_MC, _X_FM0, _AXIS, _QI = 0, 1, 2, 3, 4, 5, 6
 _GEOM_BODY, _NSTART, _NC, _NR, _NCHILD, _PAIRS = 7, 8, 9, 10, 11, 12
-_OBS_KIND, _OBS_POSE, _OBS_SIZE, _OBS_BALL, _ALLOWED, _MARGIN = 13, 14, 15, 16, 17, 18
+_OBS_KIND, _OBS_POSE, _OBS_SIZE, _OBS_BALL, _ALLOWED, _MARGIN, _SELF_MARGIN = 13, 14, 15, 16, 17, 18, 19
 
 
 def workspace(S: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,6 +131,7 @@ def state_free(q, S, poses, stack, pair_stack):
     body_poses(q, S, poses)
     geom_body, nstart, nc, nr, nchild, pairs = S[_GEOM_BODY], S[_NSTART], S[_NC], S[_NR], S[_NCHILD], S[_PAIRS]
     kind, pose, size, ball, allowed, margin = S[_OBS_KIND], S[_OBS_POSE], S[_OBS_SIZE], S[_OBS_BALL], S[_ALLOWED], S[_MARGIN]
+    self_margin = S[_SELF_MARGIN]
     for g in range(len(geom_body)):
         root = nstart[g]
         if root == nstart[g + 1]:
@@ -173,7 +174,7 @@ def state_free(q, S, poses, stack, pair_stack):
             xi, yi, zi = _in_world(poses, bg, nc, i)
             xj, yj, zj = _in_world(poses, bh, nc, j)
             dx, dy, dz = xi - xj, yi - yj, zi - zj
-            if dx * dx + dy * dy + dz * dz > (nr[i] + nr[j]) ** 2:
+            if dx * dx + dy * dy + dz * dz > (nr[i] + nr[j] + self_margin) ** 2:
                 continue
             leaf_i, leaf_j = nchild[i, 0] < 0, nchild[j, 0] < 0
             if leaf_i and leaf_j:

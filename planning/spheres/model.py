@@ -9,8 +9,8 @@ objects, the carried object's spheres on the TCP body, the margin) and gives the
 
 Semantics follow the cell's Drake collision checker: a robot body is tested against the
 environment and against other robot bodies exactly where the checker's filtered-collision
-matrix does not filter the pair; the margin is kept from the environment only (robot-robot
-pairs at contact). The environment's shapes are kept exact (box, cylinder, sphere, capsule,
+matrix does not filter the pair; the query's margin is kept from the environment and its self
+margin between robot pairs (0, contact, unless the cell sets ``planning_self_margin``). The environment's shapes are kept exact (box, cylinder, sphere, capsule,
 half space; a mesh as a box around its convex hull), so the model is conservative as long as the
 robot's spheres are: a configuration it calls free is free for Drake (tested in
 ``tests/test_spheres.py``). Units: m, rad; poses as 4x4 homogeneous transforms.
@@ -161,6 +161,7 @@ class SphereModel:
         return SphereScene(
             model=self,
             margin=float(query.margin),
+            self_margin=float(query.self_margin),
             **part,
             obstacle_kind=np.ascontiguousarray(np.concatenate(kinds), dtype=np.int64),
             obstacle_pose=np.ascontiguousarray(np.concatenate(poses), dtype=float),
@@ -246,7 +247,8 @@ class SphereScene:
 
     Attributes:
         model: the robot's sphere model.
-        margin: clearance (m) kept from the environment (robot pairs at contact).
+        margin: clearance (m) kept from the environment.
+        self_margin: clearance (m) kept between the robot's tested shape pairs.
         sphere_geom, centres, radii, geom_body, geom_names: the robot's spheres, the carried
             object's appended (as one more shape on the TCP body).
         node_start, node_centres, node_radii, node_children: the shapes' bounding-ball trees
@@ -259,6 +261,7 @@ class SphereScene:
 
     model: SphereModel
     margin: float
+    self_margin: float
     sphere_geom: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
@@ -301,6 +304,7 @@ class SphereScene:
                 _obstacle_balls(self.obstacle_kind, self.obstacle_pose, self.obstacle_size),
                 self.geom_allowed,
                 float(self.margin),
+                float(self.self_margin),
             ),
         )
 
