@@ -1,7 +1,7 @@
 """Budgets, not the clock, decide (#35 item 4): the same comparison run alone and beside three
 busy loops (a loaded 2-core machine) makes the same records of every budgeted planner; RRT on
-the machine-tending cell's second move is the case the 5 s clock used to decide (its 40k-check
-searches fail there)."""
+the machine-tending cell's second move at 40k checks is the case the 5 s clock used to decide
+(its searches fail there)."""
 
 import subprocess
 import sys
@@ -12,9 +12,13 @@ from planning.cell.config import SHIPPED_CELLS
 from planning.cell.model import Cell
 from planning.compare import ComparisonSettings, compare_planners
 from planning.compare.records import TIMING_FIELDS
+from planning.planners.registry import register_planner
 
 
 def _records(cell):
+    # RRT at its budget of issue 35 (40k checks), where the search fails: the case the clock once
+    # decided (the shipped 1M checks solve most of these tasks).
+    register_planner("rrt", "planning.planners.ompl:OmplPlanner", algorithm="rrt", max_checks=40_000, replace=True)
     settings = ComparisonSettings(trials=2, seed=11, workers=1)
     comparison = compare_planners(cell, ["rrt", "rrtconnect"], 2, settings, progress=False)
     return [{k: v for k, v in vars(r).items() if k not in TIMING_FIELDS} for r in comparison.records]

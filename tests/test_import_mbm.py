@@ -78,10 +78,12 @@ def test_the_srdf_disabled_pairs_are_drake_collision_filters(imported):
 
 
 @pytest.mark.slow  # plan-compare on the imported cell, end to end
-def test_published_moves_are_planned_and_never_drawn(imported, tmp_path):
-    cell = Cell(imported)
-    with pytest.raises(PublishedTasksError, match="published tasks"):
-        TaskSampler(cell, 0).sample(1)
+def test_published_moves_are_planned_and_drawn_only_from_a_scenario(imported, tmp_path):
+    bare = tmp_path / "no-scenarios"
+    shutil.copytree(imported, bare, ignore=shutil.ignore_patterns("scenarios", ".cache"))
+    with pytest.raises(PublishedTasksError, match="no new ones can be drawn without a scenario"):
+        TaskSampler(Cell(bare), 0).sample(1)
+    assert TaskSampler(Cell(imported), 0).sample(1).obstacles  # the scenario's: tests/test_scenarios.py
     from planning.cli.compare import main as plan_compare
 
     out = tmp_path / "run"
