@@ -125,6 +125,9 @@ def test_a_resume_on_a_remade_test_set_or_another_margin_is_refused(finished, ca
     capsys.readouterr()
     assert main(["--resume", str(out), "--no-progress"]) == 2  # the margin is no part of the fingerprint, but of the run
     assert "planning_margin: 0.01 != 0.02" in capsys.readouterr().err
+    yml.write_text(text + "planning_self_margin: 0.001\n")
+    assert main(["--resume", str(out), "--no-progress"]) == 2
+    assert "planning_self_margin: 0.0 != 0.001" in capsys.readouterr().err
     yml.write_text(text)
     assert cell_tasks(["--models", str(models), "--segment", "2", "--tasks", "12", "--no-progress"]) == 0  # same cell, other tasks
     capsys.readouterr()

@@ -55,6 +55,8 @@ class RunSpec:
         test_sets: the fingerprint of each of its segments' test sets
             (:func:`planning.tasks.test_set_fingerprint`), by segment number as text.
         planning_margin: the cell's planning margin (m; not part of the fingerprint).
+        planning_self_margin: the cell's planning self margin (m; not part of the fingerprint;
+            0 in a run.json from before it existed).
     """
 
     segment: int | str
@@ -65,6 +67,7 @@ class RunSpec:
     cell_fingerprint: str = ""
     test_sets: dict[str, str] = field(default_factory=dict)
     planning_margin: float = float("nan")
+    planning_self_margin: float = 0.0
 
     @classmethod
     def of(
@@ -95,7 +98,17 @@ class RunSpec:
         numbers = [m.number for m in config.moves] if segment == "all" else [int(segment)]
         test_sets = {str(n): test_set_fingerprint(n, config.test_set_dir) for n in numbers}
         models = str(model_dir) if model_dir is not None else None
-        return cls(segment, tuple(planners), settings, models, tuple(register), fingerprint, test_sets, config.planning_margin)
+        return cls(
+            segment,
+            tuple(planners),
+            settings,
+            models,
+            tuple(register),
+            fingerprint,
+            test_sets,
+            config.planning_margin,
+            config.planning_self_margin,
+        )
 
     def to_json(self) -> dict:
         return {
@@ -107,6 +120,7 @@ class RunSpec:
             "cell_fingerprint": self.cell_fingerprint,
             "test_sets": dict(self.test_sets),
             "planning_margin": self.planning_margin,
+            "planning_self_margin": self.planning_self_margin,
         }
 
     @classmethod
@@ -139,6 +153,7 @@ class RunSpec:
                 str(d["cell_fingerprint"]),
                 test_sets,
                 float(d["planning_margin"]),
+                float(d.get("planning_self_margin", 0.0)),
             )
         except FileNotFoundError:
             raise SessionError(
