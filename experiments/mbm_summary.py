@@ -33,6 +33,18 @@ def _table(robot: str, run: Path) -> list[str]:
     spec = json.loads((run / "run.json").read_text())
     import os
 
+    self_margin = spec.get("planning_self_margin")
+    if self_margin is None and (run / "cell.yaml").is_file():  # a run.json from before the key: the run's cell.yaml
+        import yaml
+
+        self_margin = (yaml.safe_load((run / "cell.yaml").read_text()) or {}).get("planning_self_margin", 0.0)
+    options = "".join(
+        f" --planner-option {name}.{key}={value}"
+        for name, given in (spec.get("planner_options") or {}).items()
+        for key, value in given.items()
+    )
+    margins = f"planning margin {1e3 * spec['planning_margin']:g} mm, {1e3 * float(self_margin or 0.0):g} mm between the arm's links"
+
     report = run / "report.md"
     lines = [
         f"## {robot}: {', '.join(spec['planners'])}, {spec['trials']} problems a set",
@@ -43,7 +55,7 @@ def _table(robot: str, run: Path) -> list[str]:
             else []
         ),
         f"`plan-compare --models <cell-import mbm --robot {robot}> --segment all --trials {spec['trials']} --seed {spec['seed']} "
-        f"--planners {','.join(spec['planners'])}` (cell fingerprint {spec['cell_fingerprint']}); per set: the planner's successes "
+        f"--planners {','.join(spec['planners'])}{options}` (cell fingerprint {spec['cell_fingerprint']}; {margins}); per set: the planner's successes "
         "among the problems whose start and goal are free, every success certified; the problems invalid in the imported geometry; "
         "the failures by kind.",
         "",
@@ -110,8 +122,8 @@ def main(argv: list[str]) -> int:
         "Made by `python experiments/mbm_summary.py " + " ".join(argv) + "` from the runs it names; the cells by "
         "`cell-import mbm` ([how they are imported and judged](../motionbenchmaker.md)). VAMP's figures are its own, on "
         "another machine and collision model (spheres, no certificate): the anchor, not a row of the same run. The learned "
-        "planners' rows are not run: no policy for these sets exists yet (each problem has its own scene, which the "
-        "learned planners do not observe).\n"
+        "planners' rows are not run: no policy for these sets is trained yet (their observation holds each problem's scene, "
+        "`rl.scene`, and their training tasks come from the set's scenario, `planning.scenarios`; issue 37).\n"
     )
     for arg in argv:
         robot, _, run = arg.partition("=")
