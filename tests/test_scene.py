@@ -74,3 +74,31 @@ def test_a_task_with_other_objects_is_refused_by_name(panda):
 def test_the_shipped_cells_observation_is_eq11_alone(cell):
     env = CellEnv(2, cell=cell, max_steps=5)
     assert env.scene == SceneLayout() and env.observation_space.shape == (16,)
+
+
+@pytest.mark.training  # trains
+def test_hm_ddpg_trains_on_drawn_scenes_and_its_policy_sees_the_scene(mbm_panda, tmp_path):
+    """A small HM-DDPG run on the imported table_pick end to end on the CPU, its tasks drawn from
+    the set's scenario (tests/test_scenarios.py), its network fed the scene's 144 floats."""
+    from rl.algorithms import Hyperparameters
+    from rl.policy import export_policy, load_policy
+    from rl.training import TrainConfig, train
+
+    config = TrainConfig(
+        segment=1,
+        algo="hm-ddpg",
+        episodes=3,
+        max_steps=20,
+        seed=3,
+        checkpoint_every=2,
+        models=str(mbm_panda),
+        hp=Hyperparameters(learning_starts=20, net_arch=[32, 32], saturation_episode=2),
+    )
+    out = tmp_path / "run"
+    result = train(config, out, progress=False)
+    assert result.episodes == 3
+    stem = tmp_path / "policy"
+    export_policy(result.model, stem, {"command": "test", "seed": 3})
+    net = load_policy(stem)
+    assert net.obs_dim == EQ11 + FEATURES_PER_OBJECT * 12
+    assert len((out / "episodes.csv").read_text().splitlines()) == 1 + 3
