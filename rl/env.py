@@ -169,15 +169,15 @@ class CellEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.cell.num_joints,), dtype=np.float32)
         #: The objects the observation encodes: those every task of a published move carries
         #: (its problems, the test set); none for a move whose tasks are drawn (the shipped cells').
-        published = self.cell.config.move(self.segment).published
-        self.scene = SceneLayout.of_tasks(load_test_set(self.segment, cell=self.cell)) if published else SceneLayout()
+        published_tasks = load_test_set(self.segment, cell=self.cell) if self.cell.config.move(self.segment).published else None
+        self.scene = SceneLayout.of_tasks(published_tasks) if published_tasks else SceneLayout()
         scene_low, scene_high = self.scene.bounds()
         # TCP within 2 m of the base, joints within their limits, offsets within 4 m and pi rad.
         low = np.concatenate([[-2.0] * 3, self.cell.lower_limits, [-4.0] * 3, [-np.pi] * 3, [0.0], scene_low])
         high = np.concatenate([[2.0] * 3, self.cell.upper_limits, [4.0] * 3, [np.pi] * 3, [1.0], scene_high])
         self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self._sampler: TaskSampler | None = None
-        self._test_tasks: list[Task] | None = None
+        self._test_tasks: list[Task] | None = published_tasks  # read once: the layout's tasks are the test set
         self._test_index = 0
         self._episode_draw_state: dict | None = None
         self._pending_draw_state: dict | None = None
